@@ -1,0 +1,290 @@
+"""Kinematics: FK (Pinocchio and closed form), analytic IK, task Jacobian,
+singularity and conditioning scans, and the published code's frame mapping.
+
+Frames. The URDF frame has +z joint axes and links along +x at q = 0, so for
+``rprr`` (Eq. 3.5 as printed):
+
+    x = L1 cos t1 + L3 cos(t1 + t3),  y = L1 sin t1 + L3 sin(t1 + t3),  z = d0 + d2
+
+(``rrpr``: t2 in place of t3, d3 in place of d2). The published MATLAB code uses
+x = L3 sin(t1 + t3) + L1 sin t1, y = L3 cos(t1 + t3) + L1 cos t1 (theta1 from
++y, IK with ``atan2(x, y)``). The two frames differ by the reflection that swaps
+x and y; :func:`to_published_frame` / :func:`from_published_frame` are that one
+mapping (DESIGN section 2). Joint angles are the same in both frames, so
+trajectory points given in the published frame map to the published joint
+references exactly, with the published signs.
+
+Task coordinates are [x, y, z, yaw] with yaw = t1 + t_elbow + t4 about +z.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .model import Robot
+from .params import ScaraPinError
+from .validation import as_state
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: Rows of the 6-D frame Jacobian kept in the 4x4 task Jacobian: vx, vy, vz, wz.
+TASK_ROWS = (0, 1, 2, 5)
+
+
+class UnreachableError(ScaraPinError):
+    """A target point lies outside the workspace or the joint limits."""
+
+
+# ----------------------------------------------------------------- frame mapping
+def to_published_frame(p) -> np.ndarray:
+    """Map points (..., 3) from the URDF frame to the published code's frame (swap x, y)."""
+    p = np.array(p, dtype=float)
+    p[..., [0, 1]] = p[..., [1, 0]]
+    return p
+
+
+def from_published_frame(p) -> np.ndarray:
+    """Map points (..., 3) from the published code's frame to the URDF frame (swap x, y).
+
+    The reflection is its own inverse.
+    """
+    return to_published_frame(p)
+
+
+# ----------------------------------------------------------------- forward kinematics
+def fk(robot: Robot, q) -> np.ndarray:
+    """End-effector pose [x, y, z, yaw] from Pinocchio's forward kinematics.
+
+    q : (n,) or (N, n) -> (4,) or (N, 4) [m, m, m, rad]; yaw in (-pi, pi].
+    """
+    q = as_state(q, robot.nq, "q")
+    m, d, fid = robot.model, robot.data, robot.ee_frame_id
+
+    def one(qi):
+        pin.framesForwardKinematics(m, d, qi)
+        oMf = d.oMf[fid]
+        R = oMf.rotation
+        return (*oMf.translation, np.arctan2(R[1, 0], R[0, 0]))
+
+    if q.ndim == 1:
+        return np.array(one(q))
+    return np.array([one(qi) for qi in q])
+
+
+def analytic_fk(robot: Robot, q) -> np.ndarray:
+    """Closed-form end-effector pose [x, y, z, yaw] of a SCARA topology (Eq. 3.5).
+
+    Derived from the joint tree: the tool axis is at L1 e(t1) + L3 e(t1 + t_e) in
+    the plane, the height is d0 + d. q : (n,) or (N, 4) -> (4,) or (N, 4).
+    """
+    q = as_state(q, robot.nq, "q")
+    p = robot.params
+    e, k = robot.elbow_index, robot.prismatic_index
+    t1, te, d, t4 = q[..., 0], q[..., e], q[..., k], q[..., 3]
+    x = p.L1 * np.cos(t1) + p.L3 * np.cos(t1 + te)
+    y = p.L1 * np.sin(t1) + p.L3 * np.sin(t1 + te)
+    yaw = np.angle(np.exp(1j * (t1 + te + t4)))
+    return np.stack([x, y, p.d0 + d, yaw], axis=-1)
+
+
+# ----------------------------------------------------------------- inverse kinematics
+def ik(robot: Robot, p, *, elbow: int = +1, theta4=0.0) -> np.ndarray:
+    """Analytic inverse kinematics of a SCARA topology (Eqs. 3.6-3.9).
+
+    cos t_e = (x^2 + y^2 - L1^2 - L3^2) / (2 L1 L3), sin t_e = elbow sqrt(1 - cos^2),
+    t1 = atan2(y, x) - atan2(L3 sin t_e, L1 + L3 cos t_e), d = z - d0, t4 given.
+
+    Parameters
+    ----------
+    p : (3,) or (N, 3), tool-axis point [x, y, z] in the URDF frame [m].
+    elbow : +1 (sin t_e >= 0, the published branch) or -1.
+    theta4 : float or (N,), tool angle [rad] (Eq. 3.9 sets 0).
+
+    Returns q : (4,) or (N, 4). Raises UnreachableError naming the first bad point.
+    """
+    if elbow not in (1, -1):
+        raise ScaraPinError(f"elbow must be +1 or -1, got {elbow!r}")
+    p = as_state(p, 3, "p")
+    par = robot.params
+    if par is None:
+        raise ScaraPinError("analytic IK is defined for 'rprr' and 'rrpr' only")
+    pts = np.atleast_2d(p)
+    L1, L3 = par.L1, par.L3
+    c = (pts[:, 0] ** 2 + pts[:, 1] ** 2 - L1**2 - L3**2) / (2 * L1 * L3)
+    bad = np.abs(c) > 1 + 1e-12
+    d = pts[:, 2] - par.d0
+    k = robot.prismatic_index
+    lo, hi = robot.model.lowerPositionLimit[k], robot.model.upperPositionLimit[k]
+    bad_z = (d < lo - 1e-12) | (d > hi + 1e-12)
+    if bad.any() or bad_z.any():
+        i = int(np.flatnonzero(bad | bad_z)[0])
+        r = float(np.hypot(pts[i, 0], pts[i, 1]))
+        if bad[i]:
+            why = (f"its distance from the base axis is {r:.4f} m, outside the annulus "
+                   f"[{abs(L1 - L3):.4f}, {L1 + L3:.4f}] m")
+        else:
+            why = (f"its height needs a stroke of {d[i]:.4f} m, outside the joint limits "
+                   f"[{lo:.3f}, {hi:.3f}] m (z in [{par.d0 + lo:.3f}, {par.d0 + hi:.3f}] m)")
+        raise UnreachableError(
+            f"point {pts[i].round(6).tolist()} (index {i}) is unreachable: {why}; "
+            "choose a point inside the workspace"
+        )
+    c = np.clip(c, -1.0, 1.0)
+    s = elbow * np.sqrt(1.0 - c**2)
+    te = np.arctan2(s, c)
+    t1 = np.arctan2(pts[:, 1], pts[:, 0]) - np.arctan2(L3 * s, L1 + L3 * c)
+    q = np.empty((len(pts), 4))
+    q[:, 0] = t1
+    q[:, robot.elbow_index] = te
+    q[:, k] = d
+    q[:, 3] = np.broadcast_to(np.asarray(theta4, dtype=float), (len(pts),))
+    return q[0] if p.ndim == 1 else q
+
+
+# ----------------------------------------------------------------- Jacobians
+def task_jacobian(robot: Robot, q) -> np.ndarray:
+    """4x4 task Jacobian d[x, y, z, yaw]/dq of the end-effector frame (Pinocchio,
+    LOCAL_WORLD_ALIGNED rows vx, vy, vz, wz). q : (n,) or (N, n) -> (4, n) or (N, 4, n)."""
+    q = as_state(q, robot.nq, "q")
+    m, d, fid = robot.model, robot.data, robot.ee_frame_id
+    rows = list(TASK_ROWS)
+
+    def one(qi):
+        return pin.computeFrameJacobian(m, d, qi, fid, _LWA)[rows]
+
+    if q.ndim == 1:
+        return one(q)
+    return np.array([one(qi) for qi in q])
+
+
+def ee_bias_acceleration(robot: Robot, q, dq) -> np.ndarray:
+    """dJ/dt dq for the end-effector position: its classical acceleration at ddq = 0 [m/s^2]."""
+    m, d, fid = robot.model, robot.data, robot.ee_frame_id
+    pin.forwardKinematics(m, d, q, dq, np.zeros(robot.nv))
+    return pin.getFrameClassicalAcceleration(m, d, fid, _LWA).linear.copy()
+
+
+def jacobian_det(robot: Robot, q) -> np.ndarray:
+    """det of the 4x4 task Jacobian. For rrpr it equals L1 L3 sin t2 (Eq. 3.10); for
+    rprr the column order [t1, d2, t3, t4] gives -L1 L3 sin t3 (same zero set)."""
+    return np.linalg.det(task_jacobian(robot, q))
+
+
+def manipulability(robot: Robot, q) -> np.ndarray:
+    """Yoshikawa manipulability sqrt(det(J J^T)) of the task Jacobian."""
+    J = task_jacobian(robot, q)
+    return np.sqrt(np.abs(np.linalg.det(J @ np.swapaxes(J, -1, -2))))
+
+
+def jacobian_condition(robot: Robot, q) -> np.ndarray:
+    """2-norm condition number of the task Jacobian (inf at a singularity)."""
+    sv = np.linalg.svd(task_jacobian(robot, q), compute_uv=False)
+    with np.errstate(divide="ignore"):
+        return sv[..., 0] / sv[..., -1]
+
+
+# ----------------------------------------------------------------- scans
+@dataclass(frozen=True)
+class JointScan:
+    """Conditioning over a (theta1, theta_elbow) grid; arrays of shape (n1, ne)."""
+
+    theta1: np.ndarray
+    theta_elbow: np.ndarray
+    det: np.ndarray
+    manipulability: np.ndarray
+    condition: np.ndarray
+    singular_elbow_angles: np.ndarray  #: roots of det along theta_elbow in [-pi, pi] [rad]
+
+
+@dataclass(frozen=True)
+class WorkspaceScan:
+    """Conditioning over an (x, y) grid at height z; arrays of shape (ny, nx).
+
+    ``reachable`` marks the grid points inside the annulus; the maps hold NaN elsewhere.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    z: float
+    elbow: int
+    reachable: np.ndarray
+    det: np.ndarray
+    manipulability: np.ndarray
+    condition: np.ndarray
+    mass_eigenvalues: np.ndarray  #: (ny, nx, n) eigenvalues of M, ascending
+    mass_condition: np.ndarray
+
+
+def _elbow_config(robot: Robot, theta1, theta_elbow) -> np.ndarray:
+    q = np.zeros((np.size(theta1), robot.nq))
+    q[:, 0] = np.ravel(theta1)
+    q[:, robot.elbow_index] = np.ravel(theta_elbow)
+    return q
+
+
+def singular_elbow_angles(robot: Robot, *, samples: int = 721) -> np.ndarray:
+    """The elbow angles in [-pi, pi] where det J = 0, found numerically (sign changes of
+    det along the elbow angle, refined by Brent's method). Expected: -pi, 0, pi (Eq. 3.11)."""
+    from scipy.optimize import brentq
+
+    grid = np.linspace(-np.pi, np.pi, samples)
+    det = jacobian_det(robot, _elbow_config(robot, np.zeros_like(grid), grid))
+    scale = np.max(np.abs(det))
+    roots = [grid[i] for i in (0, samples - 1) if abs(det[i]) < 1e-9 * scale]
+    for i in np.flatnonzero(np.sign(det[:-1]) * np.sign(det[1:]) < 0):
+        f = lambda t: float(jacobian_det(robot, _elbow_config(robot, [0.0], [t]))[0])  # noqa: E731
+        roots.append(brentq(f, grid[i], grid[i + 1], xtol=1e-13))
+    return np.array(sorted(roots))
+
+
+def joint_space_scan(robot: Robot, *, n_theta1: int = 37, n_elbow: int = 73) -> JointScan:
+    """det, manipulability and condition of J over theta1 x theta_elbow in [-pi, pi]^2."""
+    t1 = np.linspace(-np.pi, np.pi, n_theta1)
+    te = np.linspace(-np.pi, np.pi, n_elbow)
+    T1, TE = np.meshgrid(t1, te, indexing="ij")
+    q = _elbow_config(robot, T1, TE)
+    shape = T1.shape
+    return JointScan(
+        theta1=t1,
+        theta_elbow=te,
+        det=jacobian_det(robot, q).reshape(shape),
+        manipulability=manipulability(robot, q).reshape(shape),
+        condition=jacobian_condition(robot, q).reshape(shape),
+        singular_elbow_angles=singular_elbow_angles(robot),
+    )
+
+
+def workspace_scan(robot: Robot, *, n: int = 61, z: float | None = None,
+                   elbow: int = +1) -> WorkspaceScan:
+    """J and M conditioning over a square (x, y) grid covering the reach L1 + L3."""
+    from .dynamics import mass_matrix
+
+    par = robot.params
+    reach = par.L1 + par.L3
+    z = par.d0 if z is None else float(z)
+    xs = np.linspace(-reach, reach, n)
+    X, Y = np.meshgrid(xs, xs)
+    r = np.hypot(X, Y)
+    reachable = (r <= reach) & (r >= abs(par.L1 - par.L3)) & (r > 1e-9)
+    pts = np.column_stack([X[reachable], Y[reachable], np.full(reachable.sum(), z)])
+    q = ik(robot, pts, elbow=elbow)
+    nan = np.full(X.shape, np.nan)
+
+    def field(values):
+        out = nan.copy()
+        out[reachable] = values
+        return out
+
+    eig = np.linalg.eigvalsh(mass_matrix(robot, q))
+    eig_map = np.full((*X.shape, robot.nv), np.nan)
+    eig_map[reachable] = eig
+    return WorkspaceScan(
+        x=xs, y=xs, z=z, elbow=elbow, reachable=reachable,
+        det=field(jacobian_det(robot, q)),
+        manipulability=field(manipulability(robot, q)),
+        condition=field(jacobian_condition(robot, q)),
+        mass_eigenvalues=eig_map,
+        mass_condition=field(eig[:, -1] / eig[:, 0]),
+    )
