@@ -7,17 +7,24 @@ The equation of motion (thesis Eq. 3.13 / 4.1, without friction) is
 Every function takes either one state, ``q : (n,)``, or a batch, ``q : (N, n)``
 (time- or sample-first), and returns the matching single or stacked result.
 Units: q in [rad] or [m] per joint kind, dq in [rad/s, m/s], tau in [N m, N].
-All results are fresh arrays (never views into ``robot.data``).
+All results are fresh arrays (Pinocchio 4's bindings return copies, never views
+into ``robot.data``; a test guards that).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pinocchio as pin
 
 from .model import Robot
 from .params import ScaraPinError
-from .validation import as_state, same_batch
+from .validation import FLOAT64, as_state, same_batch
+
+_ndarray = np.ndarray
+_isfinite = math.isfinite
+_crba, _coriolis, _gravity = pin.crba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity
 
 
 def _states(robot: Robot, **arrays) -> list[np.ndarray]:
@@ -42,10 +49,14 @@ def mass_matrix(robot: Robot, q) -> np.ndarray:
 
     q : (n,) or (N, n) -> M : (n, n) or (N, n, n) [kg, kg m, kg m^2]
     """
-    (q,) = _states(robot, q=q)
+    # fast path, checks inlined (a call costs 0.06 us): finite float64 vector of the right shape
+    if (type(q) is _ndarray and q.shape == robot.vector_shape and q.dtype is FLOAT64
+            and _isfinite(sum(q.tolist()))):
+        return _crba(robot.model, robot.data, q)
     m, d = robot.model, robot.data
+    (q,) = _states(robot, q=q)
     if q.ndim == 1:
-        return pin.crba(m, d, q).copy()
+        return pin.crba(m, d, q)
     return _stack(lambda qi: pin.crba(m, d, qi), [q], (robot.nv, robot.nv))
 
 
@@ -54,10 +65,15 @@ def coriolis_matrix(robot: Robot, q, dq) -> np.ndarray:
 
     q, dq : (n,) or (N, n) -> C : (n, n) or (N, n, n)
     """
-    q, dq = _states(robot, q=q, dq=dq)
+    shape = robot.vector_shape
+    if (type(q) is _ndarray and type(dq) is _ndarray and q.shape == shape and dq.shape == shape
+            and q.dtype is FLOAT64 and dq.dtype is FLOAT64
+            and _isfinite(sum(q.tolist()) + sum(dq.tolist()))):
+        return _coriolis(robot.model, robot.data, q, dq)
     m, d = robot.model, robot.data
+    q, dq = _states(robot, q=q, dq=dq)
     if q.ndim == 1:
-        return pin.computeCoriolisMatrix(m, d, q, dq).copy()
+        return pin.computeCoriolisMatrix(m, d, q, dq)
     return _stack(lambda a, b: pin.computeCoriolisMatrix(m, d, a, b), [q, dq],
                   (robot.nv, robot.nv))
 
@@ -67,10 +83,13 @@ def gravity(robot: Robot, q) -> np.ndarray:
 
     q : (n,) or (N, n) -> G : (n,) or (N, n) [N m, N]
     """
-    (q,) = _states(robot, q=q)
+    if (type(q) is _ndarray and q.shape == robot.vector_shape and q.dtype is FLOAT64
+            and _isfinite(sum(q.tolist()))):
+        return _gravity(robot.model, robot.data, q)
     m, d = robot.model, robot.data
+    (q,) = _states(robot, q=q)
     if q.ndim == 1:
-        return pin.computeGeneralizedGravity(m, d, q).copy()
+        return pin.computeGeneralizedGravity(m, d, q)
     return _stack(lambda a: pin.computeGeneralizedGravity(m, d, a), [q], (robot.nv,))
 
 
@@ -82,7 +101,7 @@ def nonlinear_effects(robot: Robot, q, dq) -> np.ndarray:
     q, dq = _states(robot, q=q, dq=dq)
     m, d = robot.model, robot.data
     if q.ndim == 1:
-        return pin.nonLinearEffects(m, d, q, dq).copy()
+        return pin.nonLinearEffects(m, d, q, dq)
     return _stack(lambda a, b: pin.nonLinearEffects(m, d, a, b), [q, dq], (robot.nv,))
 
 
@@ -94,7 +113,7 @@ def inverse_dynamics(robot: Robot, q, dq, ddq) -> np.ndarray:
     q, dq, ddq = _states(robot, q=q, dq=dq, ddq=ddq)
     m, d = robot.model, robot.data
     if q.ndim == 1:
-        return pin.rnea(m, d, q, dq, ddq).copy()
+        return pin.rnea(m, d, q, dq, ddq)
     return _stack(lambda a, b, c: pin.rnea(m, d, a, b, c), [q, dq, ddq], (robot.nv,))
 
 
@@ -106,7 +125,7 @@ def forward_dynamics(robot: Robot, q, dq, tau) -> np.ndarray:
     q, dq, tau = _states(robot, q=q, dq=dq, tau=tau)
     m, d = robot.model, robot.data
     if q.ndim == 1:
-        return pin.aba(m, d, q, dq, tau).copy()
+        return pin.aba(m, d, q, dq, tau)
     return _stack(lambda a, b, c: pin.aba(m, d, a, b, c), [q, dq, tau], (robot.nv,))
 
 
@@ -136,8 +155,8 @@ def mcg(robot: Robot, q, dq) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     q, dq = _states(robot, q=q, dq=dq)
     m, d = robot.model, robot.data
     if q.ndim == 1:
-        return (pin.crba(m, d, q).copy(), pin.computeCoriolisMatrix(m, d, q, dq).copy(),
-                pin.computeGeneralizedGravity(m, d, q).copy())
+        return (pin.crba(m, d, q), pin.computeCoriolisMatrix(m, d, q, dq),
+                pin.computeGeneralizedGravity(m, d, q))
     n_samples, n = q.shape
     M = np.empty((n_samples, n, n))
     C = np.empty((n_samples, n, n))

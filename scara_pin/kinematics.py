@@ -232,7 +232,7 @@ def singular_elbow_angles(robot: Robot, *, samples: int = 721) -> np.ndarray:
     grid = np.linspace(-np.pi, np.pi, samples)
     det = jacobian_det(robot, _elbow_config(robot, np.zeros_like(grid), grid))
     scale = np.max(np.abs(det))
-    roots = [grid[i] for i in (0, samples - 1) if abs(det[i]) < 1e-9 * scale]
+    roots = list(grid[np.abs(det) < 1e-12 * scale])  # grid points that are exact roots
     for i in np.flatnonzero(np.sign(det[:-1]) * np.sign(det[1:]) < 0):
         f = lambda t: float(jacobian_det(robot, _elbow_config(robot, [0.0], [t]))[0])  # noqa: E731
         roots.append(brentq(f, grid[i], grid[i + 1], xtol=1e-13))

@@ -7,7 +7,7 @@ the indices of the elbow and prismatic joints.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +40,11 @@ class Robot:
     ee_frame_id: int
     joint_kinds: tuple[str, ...]
     params: RobotParams | None = None
+    #: (nv,), cached for the validation fast path of the dynamics calls
+    vector_shape: tuple[int] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "vector_shape", (self.model.nv,))
 
     @property
     def nq(self) -> int:
@@ -73,6 +78,19 @@ class Robot:
     def fresh_data(self) -> pin.Data:
         """A new Pinocchio Data for this model (for use in another thread)."""
         return self.model.createData()
+
+
+def example_robot_data_dir() -> Path:
+    """The ``robots`` folder of the installed example-robot-data wheel (data only, no module)."""
+    import site
+    import sysconfig
+
+    roots = [sysconfig.get_paths()["purelib"], *site.getsitepackages()]
+    for root in roots:
+        candidate = Path(root) / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+        if candidate.is_dir():
+            return candidate
+    raise ScaraPinError("example-robot-data is not installed: pip install example-robot-data")
 
 
 def _joint_kinds(model: pin.Model) -> tuple[str, ...]:

@@ -30,7 +30,7 @@ import numpy as np
 
 from .dynamics import mcg
 from .model import Robot, load_robot
-from .params import PUBLISHED_GRAVITY, RobotParams, ScaraPinError, get_preset
+from .params import PUBLISHED_GRAVITY, RobotParams, get_preset
 from .validation import as_state, choice
 
 MODELS = ("rprr-text", "rprr-code", "rrpr-text")
@@ -120,7 +120,8 @@ def variant_mcg(q, dq, links: LinkArrays, form: VariantForm):
 class StandardForm:
     """Switches that select the printed or a corrected version of Eqs. 3.27-3.28."""
 
-    index_typos: bool = False   #: Eq. 3.28 prints m3 r3^2, m3 r3, 2 L3 m3 r3 for m2 r2^2, m2 r2, 2 L2 m2 r2
+    #: Eq. 3.28 prints m3 r3^2, m3 r3, 2 L3 m3 r3 for m2 r2^2, m2 r2, 2 L2 m2 r2
+    index_typos: bool = False
     c12_uses_angle: bool = False  #: Eq. 3.27 prints (theta1 + dtheta2) for (dtheta1 + dtheta2)
     gravity_on_joint1: bool = False  #: Eq. 3.27 puts g (m2 + m3 + m4) on joint 1 (3 rows)
     com_at_L_plus_r: bool = True
@@ -320,10 +321,3 @@ def compare(model: str, *, params: RobotParams | None = None, n_samples: int = 5
                    EntryDifference(e.matrix, e.index, e.max_abs, e.pinocchio_max_abs,
                                    ("unexplained",)) for e in entries]
     return Comparison(model, n_samples, entries, steps, residual)
-
-
-def check_model_name(model: str) -> str:
-    """Validate a published model name."""
-    if model not in MODELS:
-        raise ScaraPinError(f"unknown published model {model!r}: expected one of {', '.join(MODELS)}")
-    return model

@@ -72,7 +72,8 @@ def _translation(x=0.0, y=0.0, z=0.0) -> np.ndarray:
 
 
 def _material(name: str) -> yourdfpy.Material:
-    return yourdfpy.Material(name=f"{name}_color", color=yourdfpy.Color(rgba=np.array(_COLORS[name])))
+    color = yourdfpy.Color(rgba=np.array(_COLORS[name]))
+    return yourdfpy.Material(name=f"{name}_color", color=color)
 
 
 def _box_link(part: Part, height: float) -> yourdfpy.Link:

@@ -14,13 +14,16 @@ import numpy as np
 
 from .params import ScaraPinError
 
+#: The dtype object of float64 (compared with ``is`` on fast paths).
+FLOAT64 = np.dtype(np.float64)
+
 
 def as_state(x, n: int, name: str) -> np.ndarray:
     """``x`` as a float array of shape (n,) or (N, n); raise on anything else or non-finite.
 
     The single-vector path is kept cheap (it sits in front of every dynamics call).
     """
-    a = x if type(x) is np.ndarray and x.dtype == np.float64 else np.asarray(x, dtype=float)
+    a = x if type(x) is np.ndarray and x.dtype is FLOAT64 else np.asarray(x, dtype=float)
     shape = a.shape
     if shape == (n,):
         if not math.isfinite(sum(a.tolist())):

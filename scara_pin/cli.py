@@ -1,0 +1,162 @@
+"""The ``scara-pin`` command line: a thin layer over the library.
+
+Every user error (bad numbers, unknown names, unreachable points, existing
+output folders) ends in one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from .params import PRESETS, ROBOT_NAMES, ScaraPinError
+
+_JOINT_NAMES = {
+    "rprr": ("theta1 [rad]", "d2 [m]", "theta3 [rad]", "theta4 [rad]"),
+    "rrpr": ("theta1 [rad]", "theta2 [rad]", "d3 [m]", "theta4 [rad]"),
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit 2 (argparse's own convention)
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def _values(values: list[float] | None, n: int, name: str, default: float | None = None):
+    if values is None:
+        if default is None:
+            raise ScaraPinError(f"{name} is required")
+        return np.full(n, default)
+    if len(values) != n:
+        raise ScaraPinError(f"{name} takes exactly {n} values, got {len(values)}")
+    a = np.array(values, dtype=float)
+    if not np.isfinite(a).all():
+        raise ScaraPinError(f"{name} must be finite numbers, got {values}")
+    return a
+
+
+def _format_matrix(name: str, A: np.ndarray) -> str:
+    rows = np.atleast_2d(A)
+    body = "\n".join("  [" + "  ".join(f"{v: .6g}".rjust(12) for v in row) + " ]" for row in rows)
+    return f"{name} =\n{body}"
+
+
+def _cmd_dynamics(args) -> int:
+    from .dynamics import coriolis_matrix, gravity, mass_matrix
+    from .model import load_robot
+
+    scara = args.robot in ROBOT_NAMES
+    if not scara and args.payload is not None:
+        raise ScaraPinError("--payload applies to rprr and rrpr only")
+    robot = load_robot(args.robot, **({"preset": args.preset, "payload": args.payload}
+                                      if scara else {}))
+    q = _values(args.q, robot.nq, "--q")
+    dq = _values(args.dq, robot.nv, "--dq", default=0.0)
+    M, C, G = mass_matrix(robot, q), coriolis_matrix(robot, q, dq), gravity(robot, q)
+    Cdq = C @ dq
+    if args.json:
+        out = {"robot": robot.name, "preset": args.preset if scara else None,
+               "q": q.tolist(), "dq": dq.tolist(),
+               "M": M.tolist(), "C": C.tolist(), "G": G.tolist(), "C_dq": Cdq.tolist()}
+        print(json.dumps(out))
+        return 0
+    names = _JOINT_NAMES.get(robot.name)
+    origin = f" (preset {args.preset})" if scara else ""
+    print(f"robot {robot.name}{origin}, q = {q.tolist()}, dq = {dq.tolist()}")
+    if names:
+        print("joints: " + ", ".join(names))
+    print(_format_matrix("M(q) [kg, kg m, kg m^2]", M))
+    print(_format_matrix("C(q, dq)", C))
+    print(_format_matrix("G(q) [N m, N]", G[None, :]))
+    print(_format_matrix("C(q, dq) dq [N m, N]", Cdq[None, :]))
+    return 0
+
+
+def _cmd_kinematics(args) -> int:
+    from .kinematics import fk, from_published_frame, ik, jacobian_det, manipulability
+    from .model import load_robot
+
+    robot = load_robot(args.robot, preset=args.preset)
+    if (args.q is None) == (args.xyz is None):
+        raise ScaraPinError("give exactly one of --q (forward kinematics) or --xyz (inverse)")
+    if args.xyz is not None:
+        p = _values(args.xyz, 3, "--xyz")
+        p_urdf = from_published_frame(p) if args.frame == "published" else p
+        q = ik(robot, p_urdf, elbow=args.elbow, theta4=args.theta4)
+    else:
+        q = _values(args.q, robot.nq, "--q")
+    pose = fk(robot, q)
+    xyz = pose[:3] if args.frame == "urdf" else from_published_frame(pose[:3])
+    out = {"robot": robot.name, "frame": args.frame, "q": q.tolist(), "xyz": xyz.tolist(),
+           "yaw": float(pose[3]), "det_J": float(jacobian_det(robot, q)),
+           "manipulability": float(manipulability(robot, q))}
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    names = _JOINT_NAMES[robot.name]
+    print(f"robot {robot.name}, task frame '{args.frame}'")
+    for name, v in zip(names, q, strict=True):
+        print(f"  {name:14s} {v: .6f}")
+    print(f"  end effector [m]  x {xyz[0]: .6f}  y {xyz[1]: .6f}  z {xyz[2]: .6f}  "
+          f"yaw {pose[3]: .6f} rad")
+    print(f"  det J {out['det_J']: .6g}   manipulability {out['manipulability']:.6g}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="scara-pin", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def robot_args(p, *, any_urdf=False):
+        if any_urdf:
+            p.add_argument("--robot", required=True, metavar="{rprr,rrpr,PATH.urdf}",
+                           help="rprr = the R-P-R-R variant, rrpr = the standard SCARA, "
+                           "or the path of any URDF")
+        else:
+            p.add_argument("--robot", required=True, choices=ROBOT_NAMES,
+                           help="rprr = the R-P-R-R variant, rrpr = the standard SCARA")
+        p.add_argument("--preset", default="thesis", choices=list(PRESETS),
+                       help="parameter preset (default: thesis, the appendix code values)")
+
+    p = sub.add_parser("dynamics", help="print M(q), C(q, dq), G(q) and C dq")
+    robot_args(p, any_urdf=True)
+    p.add_argument("--q", type=float, nargs="+", required=True, metavar="Q",
+                   help="joint positions [rad or m], one per joint")
+    p.add_argument("--dq", type=float, nargs="+", metavar="DQ",
+                   help="joint velocities [rad/s or m/s], one per joint (default 0)")
+    p.add_argument("--payload", type=float, default=None, help="point mass on the tool [kg]")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_dynamics)
+
+    p = sub.add_parser("kinematics", help="forward (--q) or inverse (--xyz) kinematics")
+    robot_args(p)
+    p.add_argument("--q", type=float, nargs="+", metavar="Q")
+    p.add_argument("--xyz", type=float, nargs="+", metavar="X", help="tool point [m]")
+    p.add_argument("--frame", choices=("urdf", "published"), default="urdf",
+                   help="task frame of --xyz and the output (published = the thesis code's)")
+    p.add_argument("--elbow", type=int, choices=(1, -1), default=1)
+    p.add_argument("--theta4", type=float, default=0.0)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_cmd_kinematics)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ScaraPinError as exc:
+        print(f"scara-pin {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"scara-pin {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

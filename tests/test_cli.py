@@ -1,0 +1,80 @@
+"""The CLI: JSON output equals the library; bad input exits 2 with one clear line."""
+
+import json
+
+import numpy as np
+import pytest
+
+import scara_pin as sp
+from scara_pin.cli import main
+from scara_pin.model import example_robot_data_dir
+
+
+def _run(capsys, argv):
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("name", ["rprr", "rrpr"])
+def test_dynamics_json_matches_library(capsys, name):
+    q, dq = [0.1, 0.05, 0.7, 0.2], [0.5, -0.1, 1.0, 2.0]
+    code, out, _ = _run(capsys, ["dynamics", "--robot", name, "--q", *map(str, q),
+                                 "--dq", *map(str, dq), "--json"])
+    assert code == 0
+    data = json.loads(out)
+    robot = sp.load_robot(name)
+    np.testing.assert_allclose(data["M"], sp.mass_matrix(robot, q), atol=1e-15)
+    np.testing.assert_allclose(data["C"], sp.coriolis_matrix(robot, q, dq), atol=1e-15)
+    np.testing.assert_allclose(data["G"], sp.gravity(robot, q), atol=1e-15)
+    np.testing.assert_allclose(data["C_dq"], sp.coriolis_matrix(robot, q, dq) @ dq, atol=1e-15)
+
+
+def test_dynamics_text_and_preset(capsys):
+    code, out, _ = _run(capsys, ["dynamics", "--robot", "rprr", "--q", "0", "0", "0", "0",
+                                 "--preset", "table-5.1"])
+    assert code == 0 and "M(q)" in out and "G(q)" in out
+    assert "4.9" in out  # (0.2 + 0.2 + 0.1) kg * 9.81 = 4.905 N on the slider
+
+
+def test_dynamics_any_urdf(capsys):
+    path = example_robot_data_dir() / "double_pendulum_description/urdf/double_pendulum.urdf"
+    code, out, _ = _run(capsys, ["dynamics", "--robot", str(path), "--q", "0.1", "0.2",
+                                 "--json"])
+    assert code == 0 and np.array(json.loads(out)["M"]).shape == (2, 2)
+
+
+def test_kinematics_ik_and_fk(capsys):
+    code, out, _ = _run(capsys, ["kinematics", "--robot", "rprr", "--xyz", "-0.11", "0.09",
+                                 "0.2", "--frame", "published", "--json"])
+    data = json.loads(out)
+    assert code == 0
+    np.testing.assert_allclose(data["xyz"], [-0.11, 0.09, 0.2], atol=1e-12)
+    code, out, _ = _run(capsys, ["kinematics", "--robot", "rrpr", "--q", *data_q(data)])
+    assert code == 0 and "end effector" in out
+
+
+def data_q(data):
+    q = data["q"]
+    return [str(q[0]), str(q[2]), str(q[1]), str(q[3])]  # rprr order -> rrpr order
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["dynamics", "--robot", "rprr", "--q", "1", "2", "3"], "exactly 4 values"),
+    (["dynamics", "--robot", "rprr", "--q", "1", "nan", "3", "4"], "finite"),
+    (["dynamics", "--robot", "scara", "--q", "1", "2", "3", "4"], "unknown robot"),
+    (["dynamics", "--robot", "rprr", "--q", "1", "2", "3", "4", "--dq", "1"], "exactly 4"),
+    (["kinematics", "--robot", "rprr", "--xyz", "1", "1", "0.3"], "unreachable"),
+    (["kinematics", "--robot", "rprr"], "exactly one of --q"),
+])
+def test_bad_input_exit_2_one_line(capsys, argv, message):
+    code, out, err = _run(capsys, argv)
+    assert code == 2
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_argparse_errors_exit_2(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["dynamics", "--robot", "rprr", "--q", "a", "b", "c", "d"])
+    assert info.value.code == 2
+    assert "invalid float" in capsys.readouterr().err
