@@ -1,0 +1,132 @@
+"""The study's three controllers behind one interface (thesis Ch. 4, DESIGN section 6).
+
+With e = qd - q, de = dqd - dq, s = de + lambda e and sat(x) = clip(x, -1, 1):
+
+    pd       u = Kp e + Kd de                                   (Eq. 4.5)
+    pd-smc   u = Kp e + Kd de + Ks sat(s / phi)                 (Eq. 4.8)
+    apd-smc  u = tau_hat + Kp e + Kd de + Ks sat(s / phi),
+             d tau_hat / dt = sigma s,  tau_hat(0) = 0          (Eqs. 4.9, 4.10)
+
+An optional per-joint torque limit clips u. The adaptive estimate tau_hat is part
+of the integrated state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .params import ScaraPinError
+from .validation import as_vector, choice, positive
+
+CONTROLLERS = ("pd", "pd-smc", "apd-smc")
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Controller gains, one per joint; lambda and phi as in the code.
+
+    kp [N m/rad], kd [N m s/rad], ks [N m], lam [1/s], phi [rad/s], sigma [N m/(rad)].
+    """
+
+    kp: np.ndarray
+    kd: np.ndarray
+    ks: np.ndarray
+    lam: np.ndarray
+    phi: float
+    sigma: float
+    name: str = "custom"
+
+    def __post_init__(self) -> None:
+        for k in ("kp", "kd", "ks", "lam"):
+            a = as_vector(getattr(self, k), 4, f"gain {k}")
+            if np.any(a < 0):
+                raise ScaraPinError(f"gain {k} must be >= 0, got {a.tolist()}")
+            object.__setattr__(self, k, a)
+        positive(self.phi, "gain phi")
+        positive(self.sigma, "gain sigma", allow_zero=True)
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "kp": self.kp.tolist(), "kd": self.kd.tolist(),
+                "ks": self.ks.tolist(), "lambda": self.lam.tolist(), "phi": self.phi,
+                "sigma": self.sigma}
+
+    def replace(self, **changes) -> Gains:
+        import dataclasses
+
+        return dataclasses.replace(self, **changes)
+
+
+#: The appendix code's gains (Table 5.3 is garbled in print):
+#: kp = [6,10,5,3]*250, kd = [6,10,5,7]*175, K = [20 15 10 10]*5, l = 10*10, phi 0.2, sigma 2000.
+THESIS_GAINS = Gains(
+    kp=np.array([1500.0, 2500.0, 1250.0, 750.0]),
+    kd=np.array([1050.0, 1750.0, 875.0, 1225.0]),
+    ks=np.array([100.0, 75.0, 50.0, 50.0]),
+    lam=np.array([100.0, 100.0, 100.0, 100.0]),
+    phi=0.2,
+    sigma=2000.0,
+    name="thesis",
+)
+
+
+@dataclass(frozen=True)
+class Controller:
+    """One of ``pd``, ``pd-smc``, ``apd-smc`` with its gains and optional torque limit [N m]."""
+
+    kind: str
+    gains: Gains = THESIS_GAINS
+    torque_limit: np.ndarray | None = None
+    _smc: bool = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        choice(self.kind, CONTROLLERS, "controller")
+        object.__setattr__(self, "_smc", self.kind != "pd")
+        if self.torque_limit is not None:
+            lim = np.broadcast_to(np.asarray(self.torque_limit, dtype=float), (4,)).copy()
+            if not np.all(np.isfinite(lim)) or np.any(lim <= 0):
+                raise ScaraPinError(f"torque_limit must be positive and finite, got {lim}")
+            object.__setattr__(self, "torque_limit", lim)
+
+    @property
+    def adaptive(self) -> bool:
+        return self.kind == "apd-smc"
+
+    def torque(self, e: np.ndarray, de: np.ndarray, tau_hat: np.ndarray | None) -> np.ndarray:
+        """Control torque u (4,) [N m, N]."""
+        g = self.gains
+        u = g.kp * e + g.kd * de
+        if self._smc:
+            u = u + g.ks * np.clip((de + g.lam * e) / g.phi, -1.0, 1.0)
+        if tau_hat is not None:
+            u = u + tau_hat
+        if self.torque_limit is not None:
+            u = np.clip(u, -self.torque_limit, self.torque_limit)
+        return u
+
+    def partials(self, e: np.ndarray, de: np.ndarray,
+                 tau_hat: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Diagonals of du/de, du/d(de) and du/d(tau_hat) (a.e.; 0 where u is clipped)."""
+        g = self.gains
+        du_de, du_dde = g.kp.copy(), g.kd.copy()
+        if self._smc:
+            inside = np.abs(de + g.lam * e) < g.phi
+            du_de = du_de + np.where(inside, g.ks * g.lam / g.phi, 0.0)
+            du_dde = du_dde + np.where(inside, g.ks / g.phi, 0.0)
+        du_dtau = np.ones(4) if tau_hat is not None else np.zeros(4)
+        if self.torque_limit is not None:
+            free = np.abs(self.torque(e, de, tau_hat)) < self.torque_limit
+            du_de, du_dde, du_dtau = du_de * free, du_dde * free, du_dtau * free
+        return du_de, du_dde, du_dtau
+
+    def adaptation(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
+        """d tau_hat / dt = sigma s (Eq. 4.10)."""
+        g = self.gains
+        return g.sigma * (de + g.lam * e)
+
+
+def make_controller(kind: str, *, gains: Gains = THESIS_GAINS,
+                    torque_limit=None) -> Controller:
+    """A controller by name (``pd``, ``pd-smc``, ``apd-smc``)."""
+    return Controller(kind, gains, torque_limit)

@@ -1,0 +1,123 @@
+"""Fixed-step integrators for stiff closed loops, and their stability check.
+
+- :func:`rk4_step`: classical 4th-order Runge-Kutta. Explicit: stable only where
+  |R(h lambda)| <= 1, R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24 (on the negative real
+  axis, h |lambda| <= 2.785). :func:`rk4_max_stable_step` finds the largest
+  stable step for a set of eigenvalues.
+- :func:`ros2_step`: the 2-stage L-stable linearly implicit Rosenbrock method
+  ROS2 (Verwer, Spee, Blom & Hundsdorfer, SIAM J. Sci. Comput. 20, 1999),
+  second order, gamma = 1 + 1/sqrt(2):
+  W = I - gamma h J,  W k1 = f(t, y),  W k2 = f(t + h, y + h k1) - 2 k1,
+  y+ = y + h (1.5 k1 + 0.5 k2). One Jacobian and one LU factorisation per step.
+- :func:`integrate_fixed`: a fixed-step loop that stops with a clear error when
+  the state diverges.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+from scipy.linalg import lu_factor, lu_solve
+
+from .params import ScaraPinError
+
+GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
+METHODS = ("ros2", "rk4")
+
+
+class DivergenceError(ScaraPinError):
+    """The integration produced a non-finite or runaway state."""
+
+
+def rk4_step(f: Callable, t: float, y: np.ndarray, h: float, jac=None) -> np.ndarray:
+    """One classical RK4 step of dy/dt = f(t, y)."""
+    k1 = f(t, y)
+    k2 = f(t + 0.5 * h, y + 0.5 * h * k1)
+    k3 = f(t + 0.5 * h, y + 0.5 * h * k2)
+    k4 = f(t + h, y + h * k3)
+    return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def ros2_step(f: Callable, t: float, y: np.ndarray, h: float, jac: Callable) -> np.ndarray:
+    """One ROS2 step of dy/dt = f(t, y) with Jacobian ``jac(t, y)`` (see module doc)."""
+    W = np.eye(len(y)) - (GAMMA * h) * jac(t, y)
+    lu = lu_factor(W, check_finite=False)
+    k1 = lu_solve(lu, f(t, y), check_finite=False)
+    k2 = lu_solve(lu, f(t + h, y + h * k1) - 2.0 * k1, check_finite=False)
+    return y + h * (1.5 * k1 + 0.5 * k2)
+
+
+def rk4_amplification(z: np.ndarray) -> np.ndarray:
+    """|R(z)| of RK4, R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24."""
+    return np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
+
+
+def rk4_max_stable_step(eigenvalues: np.ndarray) -> float:
+    """Largest h with |R(h lambda)| <= 1 for every eigenvalue (bisection; inf if all are 0).
+
+    Eigenvalues with Re > 0 (an unstable ODE) are ignored: no step makes them decay.
+    """
+    lam = np.asarray(eigenvalues, dtype=complex)
+    lam = lam[(lam.real <= 0) & (np.abs(lam) > 0)]
+    if lam.size == 0:
+        return math.inf
+
+    def stable(h: float) -> bool:
+        return bool(np.all(rk4_amplification(h * lam) <= 1.0 + 1e-12))
+
+    lo, hi = 0.0, 3.0 / np.abs(lam).max()
+    while stable(hi):  # purely imaginary-dominated spectra can allow larger steps
+        lo, hi = hi, 2 * hi
+        if hi > 1e6:
+            return math.inf
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
+
+
+def integrate_fixed(
+    f: Callable, t0: float, y0: np.ndarray, h: float, n_steps: int, *,
+    method: str = "ros2", jac: Callable | None = None, substeps: int = 1,
+    store_every: int = 1, limit: float = 1e8, names: list[str] | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Integrate with ``n_steps`` fixed steps of ``h`` (each split into ``substeps``).
+
+    Returns (t, Y): the times and states every ``store_every`` steps (time-first).
+    Raises DivergenceError naming the time and the state component (by ``names``)
+    when a state becomes non-finite or exceeds ``limit`` in magnitude.
+    """
+    if method not in METHODS:
+        raise ScaraPinError(f"unknown integrator {method!r}: expected one of {', '.join(METHODS)}")
+    if method == "ros2" and jac is None:
+        raise ScaraPinError("ros2 needs the Jacobian jac(t, y)")
+    step = ros2_step if method == "ros2" else rk4_step
+    n_out = n_steps // store_every + 1
+    Y = np.empty((n_out, len(y0)))
+    T = np.empty(n_out)
+    y = np.array(y0, dtype=float)
+    Y[0], T[0] = y, t0
+    hs = h / substeps
+    k_out = 1
+    report = max(1, n_steps // 50)
+    isfinite = math.isfinite
+    for k in range(n_steps):
+        t = t0 + k * h
+        for j in range(substeps):
+            y = step(f, t + j * hs, y, hs, jac)
+        if not isfinite(sum(y.tolist())) or np.abs(y).max() > limit:
+            i = int(np.argmax(~np.isfinite(y) | (np.abs(y) > limit)))
+            what = names[i] if names else f"state {i}"
+            raise DivergenceError(
+                f"integration diverged at t = {t + h:.6g} s: {what} = {y[i]:.3g} "
+                f"({method}, step {h:.3g} s); use a smaller step or the implicit 'ros2' scheme"
+            )
+        if (k + 1) % store_every == 0:
+            Y[k_out], T[k_out] = y, t + h
+            k_out += 1
+        if progress is not None and (k + 1) % report == 0:
+            progress((k + 1) / n_steps)
+    return T[:k_out], Y[:k_out]
