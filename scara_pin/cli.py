@@ -9,7 +9,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -107,6 +109,58 @@ def _cmd_kinematics(args) -> int:
     return 0
 
 
+def _cmd_simulate(args) -> int:
+    from .metrics import summary
+    from .progress import Progress
+    from .simulate import simulate
+    from .trajectory import SingularPathWarning
+
+    if args.save is not None and Path(args.save).exists() and not args.force:
+        raise ScaraPinError(f"{args.save} exists; pass --force to overwrite it")
+    progress = Progress(f"simulate {args.robot} {args.trajectory} {args.controller}",
+                        enabled=not args.quiet)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SingularPathWarning)
+        result = simulate(args.robot, args.trajectory, args.controller,
+                          conventions=args.conventions, preset=args.preset,
+                          payload=args.payload, integrator=args.integrator, dt=args.dt,
+                          rk4_max_substeps=args.rk4_max_substeps, friction=args.friction,
+                          reference=args.reference, progress=progress)
+    for w in caught:
+        if issubclass(w.category, SingularPathWarning):
+            print(f"scara-pin simulate: warning: {w.message}", file=sys.stderr)
+    progress.done(f"{result.settings['wall_time_s']:.2f} s")
+    if args.save is not None:
+        result.save(args.save)
+    if args.csv is not None:
+        result.to_csv(args.csv)
+    out = summary(result)
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    _print_summary(out)
+    return 0
+
+
+def _print_summary(out: dict) -> None:
+    print(f"{out['robot']} / {out['trajectory']} / {out['controller']}  conventions "
+          f"{out['conventions']} (friction {out['friction']}, reference {out['reference']}, "
+          f"task frame {out['task_frame']}), {out['integrator']} dt {out['dt']:.4g} s, "
+          f"{out['wall_time_s']:.2f} s")
+    rows = [("joint error mean", out["joint_error"]["mean"]),
+            ("joint error SD", out["joint_error"]["sd"]),
+            ("max torque (signed)", out["max_torque"]),
+            ("peak |u|", out["peak_abs_torque"])]
+    print(f"  {'':22s}" + "".join(f"{'joint ' + str(j + 1):>13s}" for j in range(4)))
+    for name, vals in rows:
+        print(f"  {name:22s}" + "".join(f"{v:13.4e}" for v in vals))
+    print(f"  {'':22s}" + "".join(f"{a:>13s}" for a in "xyz"))
+    for name, key in (("task error mean [m]", "mean"), ("task error SD [m]", "sd")):
+        print(f"  {name:22s}" + "".join(f"{v:13.4e}" for v in out["task_error"][key]))
+    c = out["contour_error"]
+    print(f"  contour error [m]: mean {c['mean']:.3e}, max {c['max']:.3e}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="scara-pin", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -142,6 +196,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--theta4", type=float, default=0.0)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_kinematics)
+
+    from .controllers import CONTROLLERS
+    from .friction import MODELS as FRICTION_MODELS
+    from .integrators import METHODS
+    from .simulate import CONVENTIONS
+    from .trajectory import REFERENCE_MODES, STUDY_TRAJECTORIES
+
+    p = sub.add_parser("simulate", help="simulate one robot, trajectory and controller")
+    robot_args(p)
+    p.add_argument("--trajectory", required=True, choices=list(STUDY_TRAJECTORIES))
+    p.add_argument("--controller", required=True, choices=CONTROLLERS)
+    p.add_argument("--conventions", choices=list(CONVENTIONS), default="physical",
+                   help="published = the study's setup; physical (default) = dissipative "
+                   "friction, analytic reference, g = 9.81")
+    p.add_argument("--integrator", choices=METHODS, default="ros2")
+    p.add_argument("--dt", type=float, default=None, help="step [s]")
+    p.add_argument("--rk4-max-substeps", type=int, default=1,
+                   help="let RK4 split each step into up to this many substeps")
+    p.add_argument("--friction", choices=FRICTION_MODELS, default=None)
+    p.add_argument("--reference", choices=REFERENCE_MODES, default=None)
+    p.add_argument("--payload", type=float, default=None, help="point mass on the tool [kg]")
+    p.add_argument("--save", metavar="RUN.npz", help="save the run (.npz)")
+    p.add_argument("--csv", metavar="RUN.csv", help="export the time series as CSV")
+    p.add_argument("--force", action="store_true", help="overwrite --save")
+    p.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress line on stderr")
+    p.set_defaults(func=_cmd_simulate)
     return parser
 
 

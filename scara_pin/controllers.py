@@ -21,6 +21,7 @@ from .params import ScaraPinError
 from .validation import as_vector, choice, positive
 
 CONTROLLERS = ("pd", "pd-smc", "apd-smc")
+_ONES, _ZEROS = np.ones(4), np.zeros(4)
 
 
 @dataclass(frozen=True)
@@ -98,27 +99,32 @@ class Controller:
         g = self.gains
         u = g.kp * e + g.kd * de
         if self._smc:
-            u = u + g.ks * np.clip((de + g.lam * e) / g.phi, -1.0, 1.0)
+            u += g.ks * np.minimum(np.maximum((de + g.lam * e) / g.phi, -1.0), 1.0)
         if tau_hat is not None:
-            u = u + tau_hat
+            u += tau_hat
         if self.torque_limit is not None:
-            u = np.clip(u, -self.torque_limit, self.torque_limit)
+            u = np.minimum(np.maximum(u, -self.torque_limit), self.torque_limit)
         return u
 
-    def partials(self, e: np.ndarray, de: np.ndarray,
-                 tau_hat: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Diagonals of du/de, du/d(de) and du/d(tau_hat) (a.e.; 0 where u is clipped)."""
+    def torque_and_partials(self, e: np.ndarray, de: np.ndarray, tau_hat: np.ndarray | None):
+        """u and the diagonals of du/de, du/d(de), du/d(tau_hat) (a.e.; 0 where u is clipped)."""
         g = self.gains
-        du_de, du_dde = g.kp.copy(), g.kd.copy()
+        u = g.kp * e + g.kd * de
+        du_de, du_dde = g.kp, g.kd
         if self._smc:
-            inside = np.abs(de + g.lam * e) < g.phi
-            du_de = du_de + np.where(inside, g.ks * g.lam / g.phi, 0.0)
-            du_dde = du_dde + np.where(inside, g.ks / g.phi, 0.0)
-        du_dtau = np.ones(4) if tau_hat is not None else np.zeros(4)
+            z = (de + g.lam * e) / g.phi
+            inside = np.abs(z) < 1.0
+            u += g.ks * np.minimum(np.maximum(z, -1.0), 1.0)
+            du_de = du_de + inside * (g.ks * g.lam / g.phi)
+            du_dde = du_dde + inside * (g.ks / g.phi)
+        du_dtau = _ONES if tau_hat is not None else _ZEROS
+        if tau_hat is not None:
+            u += tau_hat
         if self.torque_limit is not None:
-            free = np.abs(self.torque(e, de, tau_hat)) < self.torque_limit
+            free = np.abs(u) < self.torque_limit
+            u = np.minimum(np.maximum(u, -self.torque_limit), self.torque_limit)
             du_de, du_dde, du_dtau = du_de * free, du_dde * free, du_dtau * free
-        return du_de, du_dde, du_dtau
+        return u, du_de, du_dde, du_dtau
 
     def adaptation(self, e: np.ndarray, de: np.ndarray) -> np.ndarray:
         """d tau_hat / dt = sigma s (Eq. 4.10)."""

@@ -129,9 +129,20 @@ def forward_dynamics(robot: Robot, q, dq, tau) -> np.ndarray:
     return _stack(lambda a, b, c: pin.aba(m, d, a, b, c), [q, dq, tau], (robot.nv,))
 
 
+_LOWER: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
 def symmetrize_upper(A: np.ndarray) -> np.ndarray:
-    """Fill the strict lower triangle of a square matrix from its upper triangle."""
-    return np.triu(A) + np.triu(A, 1).T
+    """Fill, in place, the strict lower triangle of a square matrix from its upper one.
+
+    (Pinocchio fills only the upper triangle of M^-1.) Returns ``A``.
+    """
+    n = A.shape[0]
+    il = _LOWER.get(n)
+    if il is None:
+        il = _LOWER[n] = np.tril_indices(n, -1)
+    A[il] = A.T[il]
+    return A
 
 
 def aba_derivatives(robot: Robot, q, dq, tau) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -144,7 +155,7 @@ def aba_derivatives(robot: Robot, q, dq, tau) -> tuple[np.ndarray, np.ndarray, n
     if q.ndim != 1:
         raise ScaraPinError("aba_derivatives takes one state (n,), not a batch")
     ddq_dq, ddq_dv, minv = pin.computeABADerivatives(robot.model, robot.data, q, dq, tau)
-    return ddq_dq.copy(), ddq_dv.copy(), symmetrize_upper(minv)
+    return ddq_dq, ddq_dv, symmetrize_upper(minv)
 
 
 def mcg(robot: Robot, q, dq) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

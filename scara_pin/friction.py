@@ -72,32 +72,38 @@ class Friction:
     def _coulomb_sign(self) -> float:
         return -1.0 if self.model == "published" else 1.0
 
-    def _sign(self, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(sigma(dq), d sigma/d dq)."""
-        if self.smooth_eps is None:
-            return np.sign(dq), np.zeros_like(dq)
-        th = np.tanh(dq / self.smooth_eps)
-        return th, (1.0 - th * th) / self.smooth_eps
-
     def torque(self, dq: np.ndarray) -> np.ndarray:
         """Friction torque f(dq) [N m, N], same shape as dq."""
-        if self.model == "none":
-            return np.zeros_like(dq)
-        p = self.params
-        g = p.fc + (p.fs - p.fc) * np.exp(-((dq / p.ft) ** 2))
-        sig, _ = self._sign(dq)
-        return p.factor * (self._coulomb_sign * g * sig + p.b * dq)
+        return self.torque_and_derivative(dq, derivative=False)[0]
 
     def derivative(self, dq: np.ndarray) -> np.ndarray:
         """Diagonal of df/d(dq) (sign: the a.e. derivative, 0 at the jump)."""
+        return self.torque_and_derivative(dq)[1]
+
+    def torque_and_derivative(self, dq: np.ndarray, *, derivative: bool = True):
+        """(f(dq), df/d(dq) or None), elementwise.
+
+        g = fc + (fs - fc) exp(-(dq/ft)^2), f = k (c g sigma(dq) + b dq), c = -1 (published)
+        or +1 (dissipative); df/d dq = k (c (g' sigma + g sigma') + b).
+        """
         if self.model == "none":
-            return np.zeros_like(dq)
+            return np.zeros_like(dq), (np.zeros_like(dq) if derivative else None)
         p = self.params
-        ex = np.exp(-((dq / p.ft) ** 2))
+        kc = p.factor * self._coulomb_sign
+        x = dq * (1.0 / p.ft)
+        ex = np.exp(-x * x)
         g = p.fc + (p.fs - p.fc) * ex
-        dg = (p.fs - p.fc) * ex * (-2.0 * dq / p.ft**2)
-        sig, dsig = self._sign(dq)
-        return p.factor * (self._coulomb_sign * (dg * sig + g * dsig) + p.b)
+        if self.smooth_eps is None:
+            sig = np.sign(dq)
+        else:
+            sig = np.tanh(dq / self.smooth_eps)
+        f = kc * g * sig + (p.factor * p.b) * dq
+        if not derivative:
+            return f, None
+        slope = ((-2.0 * (p.fs - p.fc) / p.ft) * x * ex) * sig  # g' sigma
+        if self.smooth_eps is not None:
+            slope += g * (1.0 - sig * sig) / self.smooth_eps  # + g sigma'
+        return f, kc * slope + p.factor * p.b
 
 
 def make_friction(model: str = "dissipative", *, scale: float = 1.0,

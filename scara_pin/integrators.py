@@ -78,23 +78,30 @@ def rk4_max_stable_step(eigenvalues: np.ndarray) -> float:
     return lo
 
 
+def stepper(method: str, f: Callable, jac: Callable | None = None) -> Callable:
+    """``step(t, y, h) -> y_next`` for ``method`` ("ros2" needs ``jac``)."""
+    if method not in METHODS:
+        raise ScaraPinError(f"unknown integrator {method!r}: expected one of {', '.join(METHODS)}")
+    if method == "rk4":
+        return lambda t, y, h: rk4_step(f, t, y, h)
+    if jac is None:
+        raise ScaraPinError("ros2 needs the Jacobian jac(t, y)")
+    return lambda t, y, h: ros2_step(f, t, y, h, jac)
+
+
 def integrate_fixed(
-    f: Callable, t0: float, y0: np.ndarray, h: float, n_steps: int, *,
-    method: str = "ros2", jac: Callable | None = None, substeps: int = 1,
-    store_every: int = 1, limit: float = 1e8, names: list[str] | None = None,
+    step: Callable, t0: float, y0: np.ndarray, h: float, n_steps: int, *,
+    substeps: int = 1, store_every: int = 1, limit: float = 1e8,
+    names: list[str] | None = None, label: str = "",
     progress: Callable[[float], None] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Integrate with ``n_steps`` fixed steps of ``h`` (each split into ``substeps``).
+    """Integrate with ``n_steps`` fixed steps of ``h`` (each split into ``substeps``)
+    of ``step(t, y, h) -> y_next`` (see :func:`stepper`).
 
     Returns (t, Y): the times and states every ``store_every`` steps (time-first).
     Raises DivergenceError naming the time and the state component (by ``names``)
     when a state becomes non-finite or exceeds ``limit`` in magnitude.
     """
-    if method not in METHODS:
-        raise ScaraPinError(f"unknown integrator {method!r}: expected one of {', '.join(METHODS)}")
-    if method == "ros2" and jac is None:
-        raise ScaraPinError("ros2 needs the Jacobian jac(t, y)")
-    step = ros2_step if method == "ros2" else rk4_step
     n_out = n_steps // store_every + 1
     Y = np.empty((n_out, len(y0)))
     T = np.empty(n_out)
@@ -107,13 +114,16 @@ def integrate_fixed(
     for k in range(n_steps):
         t = t0 + k * h
         for j in range(substeps):
-            y = step(f, t + j * hs, y, hs, jac)
-        if not isfinite(sum(y.tolist())) or np.abs(y).max() > limit:
-            i = int(np.argmax(~np.isfinite(y) | (np.abs(y) > limit)))
+            y = step(t + j * hs, y, hs)
+        values = y.tolist()
+        if not isfinite(sum(values)) or max(map(abs, values)) > limit:
+            bad = ~np.isfinite(y) | (np.abs(y) > limit)
+            i = int(np.argmax(bad))
             what = names[i] if names else f"state {i}"
             raise DivergenceError(
                 f"integration diverged at t = {t + h:.6g} s: {what} = {y[i]:.3g} "
-                f"({method}, step {h:.3g} s); use a smaller step or the implicit 'ros2' scheme"
+                f"({label or 'fixed step'}, step {h:.3g} s); use a smaller step or the "
+                "implicit 'ros2' scheme"
             )
         if (k + 1) % store_every == 0:
             Y[k_out], T[k_out] = y, t + h

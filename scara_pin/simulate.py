@@ -24,10 +24,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.linalg.lapack import dgetrf as _dgetrf
+from scipy.linalg.lapack import dgetrs as _dgetrs
 
 from .controllers import THESIS_GAINS, Controller, Gains
 from .friction import Friction, FrictionParams
-from .integrators import METHODS, integrate_fixed, rk4_max_stable_step
+from .integrators import GAMMA, METHODS, integrate_fixed, rk4_max_stable_step
 from .kinematics import fk
 from .model import Robot, load_robot
 from .params import PUBLISHED_GRAVITY, ScaraPinError
@@ -42,28 +44,44 @@ CONVENTIONS: dict[str, dict[str, Any]] = {
     "physical": {"friction": "dissipative", "reference": "analytic",
                  "task_frame": "urdf", "gravity": 9.81},
 }
-#: Default steps [s]: the code's sample spacing T/(N-1) for ``published`` (so the
-#: stored samples are the code's ``tspan``), 0.5 ms otherwise.
-DEFAULT_DT = {"published": 2.0 / 1999.0, "physical": 5e-4}
+#: The published reference's sample spacing, T / (N - 1) with N = 2000, T = 2 s.
+PUBLISHED_SAMPLE_DT = 2.0 / 1999.0
+#: Default steps [s]. ``published``: half the sample spacing, so that the held
+#: reference's jumps (at (j + 1/2) dt_s) fall on step boundaries and every
+#: second stored state is a sample time of the code's ``tspan``; 0.5 ms otherwise.
+DEFAULT_DT = {"published": PUBLISHED_SAMPLE_DT / 2.0, "physical": 5e-4}
+_EYE4 = np.eye(4)
 _STATE_NAMES = [f"{k}[{j + 1}]" for k in ("q", "dq", "tau_hat") for j in range(4)]
 
 
 class _ReferenceTable:
-    """The reference precomputed at every time the fixed-step scheme asks for."""
+    """The reference precomputed at every time the fixed-step scheme asks for.
+
+    ``side = -1`` returns the left limit: a step's last stage must see the
+    reference of the interval it closes, so that a held (piecewise constant)
+    reference whose jumps fall on step boundaries is integrated exactly.
+    """
 
     def __init__(self, reference: JointReference, h_table: float, t_end: float) -> None:
         n = int(math.ceil(t_end / h_table - 1e-9)) + 2
         self.h = h_table
         self.t = np.arange(n) * h_table
         qd, dqd, _ = reference.evaluate(self.t)
-        self.qd, self.dqd = qd, dqd
+        self.right = (qd, dqd)
+        if reference.mode == "published":
+            qd_l, dqd_l, _ = reference.evaluate(self.t - 1e-7 * h_table)
+            self.left = (qd_l, dqd_l)
+        else:
+            self.left = self.right
         self.reference = reference
 
-    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, t: float, side: int = 1) -> tuple[np.ndarray, np.ndarray]:
         i = int(t / self.h + 0.5)
         if i < len(self.t) and abs(self.t[i] - t) <= 1e-9 * self.h:
-            return self.qd[i], self.dqd[i]
-        qd, dqd, _ = self.reference.evaluate([t])
+            qd, dqd = self.right if side > 0 else self.left
+            return qd[i], dqd[i]
+        eps = 0.0 if side > 0 else 1e-7 * self.h
+        qd, dqd, _ = self.reference.evaluate([t - eps])
         return qd[0], dqd[0]
 
 
@@ -83,9 +101,10 @@ class ClosedLoop:
         n = self.n
         return y[:n], y[n:2 * n], (y[2 * n:3 * n] if self.adaptive else None)
 
-    def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+    def rhs(self, t: float, y: np.ndarray, side: int = 1) -> np.ndarray:
+        """dy/dt at (t, y); ``side = -1`` takes the reference's left limit at t."""
         q, dq, tau_hat = self._split(y)
-        qd, dqd = self.reference(t)
+        qd, dqd = self.reference(t, side)
         e, de = qd - q, dqd - dq
         u = self.controller.torque(e, de, tau_hat)
         ddq = self.plant.aba(q, dq, u - self.friction.torque(dq))
@@ -93,25 +112,78 @@ class ClosedLoop:
             return np.concatenate((dq, ddq, self.controller.adaptation(e, de)))
         return np.concatenate((dq, ddq))
 
-    def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
-        n = self.n
+    def _linearise(self, t: float, y: np.ndarray):
+        """f(t, y) and the blocks of the closed-loop Jacobian at (t, y)."""
         q, dq, tau_hat = self._split(y)
         qd, dqd = self.reference(t)
         e, de = qd - q, dqd - dq
         ctrl = self.controller
-        u = ctrl.torque(e, de, tau_hat)
-        du_de, du_dde, du_dth = ctrl.partials(e, de, tau_hat)
-        A, B, minv = self.plant.aba_derivatives(q, dq, u - self.friction.torque(dq))
+        u, du_de, du_dde, du_dth = ctrl.torque_and_partials(e, de, tau_hat)
+        f, df = self.friction.torque_and_derivative(dq)
+        ddq, A, B, minv = self.plant.aba_derivatives(q, dq, u - f)
+        Aq = A - minv * du_de                  # d ddq / dq
+        Av = B - minv * (du_dde + df)          # d ddq / d dq
+        Ath = minv * du_dth if self.adaptive else None  # d ddq / d tau_hat
+        ds = ctrl.adaptation(e, de) if self.adaptive else None
+        return dq, ddq, ds, Aq, Av, Ath
+
+    def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The dense closed-loop Jacobian d f / d y (ny, ny)."""
+        n = self.n
+        _, _, _, Aq, Av, Ath = self._linearise(t, y)
         J = np.zeros((self.ny, self.ny))
         J[:n, n:2 * n] = np.eye(n)
-        J[n:2 * n, :n] = A - minv * du_de
-        J[n:2 * n, n:2 * n] = B - minv * (du_dde + self.friction.derivative(dq))
+        J[n:2 * n, :n] = Aq
+        J[n:2 * n, n:2 * n] = Av
         if self.adaptive:
-            J[n:2 * n, 2 * n:] = minv * du_dth
-            g = ctrl.gains
+            g = self.controller.gains
+            J[n:2 * n, 2 * n:] = Ath
             J[2 * n:, :n] = np.diag(-g.sigma * g.lam)
             J[2 * n:, n:2 * n] = -g.sigma * np.eye(n)
         return J
+
+    def ros2_step(self, t: float, y: np.ndarray, h: float) -> np.ndarray:
+        """One ROS2 step (:func:`~scara_pin.integrators.ros2_step`), exploiting the
+        Jacobian's structure: W k = r with W = I - c J, c = gamma h, reduces to the
+        4x4 system S k_v = r_v + c Aq r_q + c Ath (r_t - c sigma lambda r_q) with
+        S = I - c Av - c^2 Aq + c Ath diag(c^2 sigma lambda + c sigma), then
+        k_q = r_q + c k_v and k_t = r_t - c sigma lambda k_q - c sigma k_v.
+        Equal to the dense step to round-off (tested)."""
+        c = GAMMA * h
+        dq, ddq, ds, Aq, Av, Ath = self._linearise(t, y)
+        cAq = c * Aq
+        S = _EYE4 - c * Av - c * cAq
+        if self.adaptive:
+            g = self.controller.gains
+            csl, csig = c * g.sigma * g.lam, c * g.sigma
+            cAth = c * Ath
+            S += cAth * (c * csl + csig)
+        lu, piv, info = _dgetrf(S)
+        if info != 0:
+            raise ScaraPinError(f"ROS2 iteration matrix is singular at t = {t:.6g} s")
+
+        def solve(rq, rv, rt):
+            if rt is None:
+                kv = _dgetrs(lu, piv, rv + cAq @ rq)[0]
+                return np.concatenate((rq + c * kv, kv))
+            kv = _dgetrs(lu, piv, rv + cAq @ rq + cAth @ (rt - csl * rq))[0]
+            kq = rq + c * kv
+            return np.concatenate((kq, kv, rt - csl * kq - csig * kv))
+
+        k1 = solve(dq, ddq, ds)
+        f2 = self.rhs(t + h, y + h * k1, -1) - 2.0 * k1
+        n = self.n
+        k2 = solve(f2[:n], f2[n:2 * n], f2[2 * n:] if self.adaptive else None)
+        return y + h * (1.5 * k1 + 0.5 * k2)
+
+    def rk4_step(self, t: float, y: np.ndarray, h: float) -> np.ndarray:
+        """One classical RK4 step; the last stage takes the reference's left limit."""
+        f = self.rhs
+        k1 = f(t, y)
+        k2 = f(t + 0.5 * h, y + 0.5 * h * k1)
+        k3 = f(t + 0.5 * h, y + 0.5 * h * k2)
+        k4 = f(t + h, y + h * k3, -1)
+        return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
     def outputs(self, t: np.ndarray, Y: np.ndarray, reference: JointReference):
         """Reference, control torque and friction torque at stored samples (time-first)."""
@@ -187,22 +259,16 @@ class SimulationResult:
         return cls(**arrays, settings=settings)
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the time series as CSV (one row per sample, SI units in the header)."""
+        """Write the time series as CSV, one row per sample (SI units: s, rad or m,
+        rad/s or m/s, N m or N); written whole or not at all."""
         path = Path(path)
-        cols = [("t_s", self.t[:, None])]
-        for name, unit in (("q", ""), ("qd", ""), ("dq", ""), ("dqd", ""), ("u", ""),
-                           ("tau_hat", ""), ("friction", "")):
-            cols.append((name, getattr(self, name)))
-        header, blocks = [], []
-        for name, arr in cols:
-            if arr.shape[1] == 1:
-                header.append(name)
-            else:
-                header += [f"{name}{j + 1}" for j in range(arr.shape[1])]
-            blocks.append(arr)
-        for name, arr in (("p", self.p), ("p_ref", self.p_ref)):
+        header, blocks = ["t_s"], [self.t[:, None]]
+        for name in ("q", "qd", "dq", "dqd", "u", "tau_hat", "friction"):
+            header += [f"{name}{j + 1}" for j in range(4)]
+            blocks.append(getattr(self, name))
+        for name in ("p", "p_ref"):
             header += [f"{name}_{a}_m" for a in "xyz"]
-            blocks.append(arr)
+            blocks.append(getattr(self, name))
         tmp = path.with_name(path.name + ".part")
         np.savetxt(tmp, np.hstack(blocks), delimiter=",", header=",".join(header), comments="")
         tmp.replace(path)
@@ -254,6 +320,8 @@ def simulate(
     rk4_max_substeps: int = 1,
     plant=None,
     elbow: int = +1,
+    t_end: float | None = None,
+    warn: bool = True,
     progress=None,
 ) -> SimulationResult:
     """Simulate one robot tracking one trajectory under one controller.
@@ -273,6 +341,9 @@ def simulate(
         ``rk4_max_substeps`` > 1 lets it substep instead of failing)
     dt : step [s]; default: 2/1999 s (published) or 0.5 ms (physical)
     plant : an object with ``aba``/``aba_derivatives`` (default: Pinocchio)
+    t_end : final time [s] (default: the trajectory's duration; the reference holds
+        its end point after it)
+    warn : emit a SingularPathWarning when the path passes near a singularity
     progress : callable(fraction) called during the run
     """
     choice(conventions, CONVENTIONS, "conventions")
@@ -290,11 +361,17 @@ def simulate(
     else:
         fric = Friction(friction or conv["friction"], friction_params or FrictionParams())
     ref_mode = reference or conv["reference"]
-    ref = make_reference(rob, traj, ref_mode, elbow=elbow, warn=False)
+    ref = make_reference(rob, traj, ref_mode, elbow=elbow, warn=warn)
     plant = plant if plant is not None else PinocchioPlant(rob)
 
-    T = traj.duration
+    T = traj.duration if t_end is None else positive(t_end, "t_end")
     n_steps = int(math.ceil(T / dt - 1e-9))
+    # Store at the published reference's sample times when the step divides them.
+    store_every = 1
+    if ref_mode == "published":
+        ratio = (ref.samples_t[1] - ref.samples_t[0]) / dt
+        if ratio >= 1 and abs(ratio - round(ratio)) < 1e-6 and n_steps % round(ratio) == 0:
+            store_every = int(round(ratio))
     y0 = np.zeros(12 if ctrl.adaptive else 8)
     qd0, dqd0, _ = ref.evaluate([0.0])
     y0[:4], y0[4:8] = qd0[0], dqd0[0]
@@ -305,8 +382,9 @@ def simulate(
     loop = ClosedLoop(plant, ctrl, fric, _ReferenceTable(ref, h_table, n_steps * dt))
 
     t0 = time.perf_counter()
-    t, Y = integrate_fixed(loop.rhs, 0.0, y0, dt, n_steps, method=integrator, jac=loop.jacobian,
-                           substeps=substeps, names=_STATE_NAMES, progress=progress)
+    step = loop.ros2_step if integrator == "ros2" else loop.rk4_step
+    t, Y = integrate_fixed(step, 0.0, y0, dt, n_steps, substeps=substeps, names=_STATE_NAMES,
+                           store_every=store_every, label=integrator, progress=progress)
     wall = time.perf_counter() - t0
     qd, dqd, u, tau_hat, f = loop.outputs(t, Y, ref)
     settings = {
@@ -326,6 +404,7 @@ def simulate(
         "integrator": integrator,
         "dt": dt,
         "substeps": substeps,
+        "store_every": store_every,
         "plant": getattr(plant, "name", type(plant).__name__),
         "wall_time_s": wall,
         "closest_sin_elbow": ref.closest.sin_elbow,

@@ -1,0 +1,106 @@
+"""Tracking metrics, pure functions of a :class:`~scara_pin.simulate.SimulationResult`.
+
+As the thesis reports them (DESIGN section 8), over the stored samples:
+
+- per joint: mean and SD of e = qd - q (SD with N - 1, as MATLAB's ``std``);
+- per task axis: mean and SD of FK(qd) - FK(q), in the run's task frame;
+- maximum input torque: the signed max of u over time (u(0) = 0, so a joint
+  whose u stays negative reports 0, as published), beside peak |u|;
+
+and beyond: average |u|, RMS errors, contour error (distance of the tool to the
+reference path), and chattering as the total variation of u per second.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .simulate import SimulationResult
+
+
+def joint_error(result: SimulationResult) -> dict[str, np.ndarray]:
+    """mean, sd, rms, max_abs of e = qd - q per joint (4,) [rad, m]."""
+    return _stats(result.qd - result.q)
+
+
+def task_error(result: SimulationResult, frame: str | None = None) -> dict[str, np.ndarray]:
+    """mean, sd, rms, max_abs of FK(qd) - FK(q) per axis x, y, z (3,) [m]."""
+    p, p_ref = result.task_positions(frame)
+    return _stats(p_ref - p)
+
+
+def _stats(err: np.ndarray) -> dict[str, np.ndarray]:
+    return {
+        "mean": err.mean(axis=0),
+        "sd": err.std(axis=0, ddof=1),
+        "rms": np.sqrt((err**2).mean(axis=0)),
+        "max_abs": np.abs(err).max(axis=0),
+    }
+
+
+def torque(result: SimulationResult) -> dict[str, np.ndarray]:
+    """max (signed, as published), min, peak_abs, mean_abs, rms of u per joint [N m, N]."""
+    u = result.u
+    return {
+        "max": u.max(axis=0),
+        "min": u.min(axis=0),
+        "peak_abs": np.abs(u).max(axis=0),
+        "mean_abs": np.abs(u).mean(axis=0),
+        "rms": np.sqrt((u**2).mean(axis=0)),
+    }
+
+
+def chattering(result: SimulationResult) -> np.ndarray:
+    """Total variation of u per unit time, sum |u[k+1] - u[k]| / T, per joint [N m/s]."""
+    T = result.t[-1] - result.t[0]
+    return np.abs(np.diff(result.u, axis=0)).sum(axis=0) / T
+
+
+def point_to_polyline(points: np.ndarray, polyline: np.ndarray, *, chunk: int = 512) -> np.ndarray:
+    """Distance of each point (N, 3) to a polyline (M, 3) [m] (exact point-segment distances)."""
+    a, b = polyline[:-1], polyline[1:]
+    ab = b - a
+    len2 = np.maximum((ab**2).sum(axis=1), 1e-300)
+    out = np.empty(len(points))
+    for i in range(0, len(points), chunk):
+        p = points[i:i + chunk, None, :]
+        w = np.clip(((p - a) * ab).sum(axis=2) / len2, 0.0, 1.0)
+        d2 = ((a + w[..., None] * ab - p) ** 2).sum(axis=2)
+        out[i:i + chunk] = np.sqrt(d2.min(axis=1))
+    return out
+
+
+def contour_error(result: SimulationResult) -> dict[str, float]:
+    """Distance of the tool from the reference *path* (not the moving target) [m].
+
+    The path is the reference tool trajectory FK(qd) over the run, taken as a
+    polyline. Returns mean, rms and max over the samples.
+    """
+    d = point_to_polyline(result.p, result.p_ref)
+    return {"mean": float(d.mean()), "rms": float(np.sqrt((d**2).mean())),
+            "max": float(d.max())}
+
+
+def summary(result: SimulationResult) -> dict:
+    """All metrics of one run as plain lists and floats (JSON-ready, SI units)."""
+    je, te, tq = joint_error(result), task_error(result), torque(result)
+    return {
+        "robot": result.settings["robot"],
+        "trajectory": result.settings["trajectory"],
+        "controller": result.settings["controller"],
+        "conventions": result.settings["conventions"],
+        "task_frame": result.settings["task_frame"],
+        "joint_error": {k: v.tolist() for k, v in je.items()},
+        "task_error": {k: v.tolist() for k, v in te.items()},
+        "max_torque": tq["max"].tolist(),
+        "peak_abs_torque": tq["peak_abs"].tolist(),
+        "mean_abs_torque": tq["mean_abs"].tolist(),
+        "rms_torque": tq["rms"].tolist(),
+        "contour_error": contour_error(result),
+        "chattering": chattering(result).tolist(),
+        "integrator": result.settings["integrator"],
+        "dt": result.settings["dt"],
+        "wall_time_s": result.settings["wall_time_s"],
+        "friction": result.settings["friction"],
+        "reference": result.settings["reference"],
+    }
