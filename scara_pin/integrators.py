@@ -7,8 +7,10 @@
 - :func:`ros2_step`: the 2-stage L-stable linearly implicit Rosenbrock method
   ROS2 (Verwer, Spee, Blom & Hundsdorfer, SIAM J. Sci. Comput. 20, 1999),
   second order, gamma = 1 + 1/sqrt(2):
-  W = I - gamma h J,  W k1 = f(t, y),  W k2 = f(t + h, y + h k1) - 2 k1,
-  y+ = y + h (1.5 k1 + 0.5 k2). One Jacobian and one LU factorisation per step.
+  W = I - gamma h J,  W k1 = f(t, y) + gamma h f_t,
+  W k2 = f(t + h, y + h k1) - 2 k1 - gamma h f_t,  y+ = y + h (1.5 k1 + 0.5 k2).
+  One Jacobian and one LU factorisation per step; f_t (the explicit time
+  derivative) is ROS2 on the autonomous system [y, t].
 - :func:`integrate_fixed`: a fixed-step loop that stops with a clear error when
   the state diverges.
 """
@@ -40,12 +42,21 @@ def rk4_step(f: Callable, t: float, y: np.ndarray, h: float, jac=None) -> np.nda
     return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
-def ros2_step(f: Callable, t: float, y: np.ndarray, h: float, jac: Callable) -> np.ndarray:
-    """One ROS2 step of dy/dt = f(t, y) with Jacobian ``jac(t, y)`` (see module doc)."""
-    W = np.eye(len(y)) - (GAMMA * h) * jac(t, y)
+def ros2_step(f: Callable, t: float, y: np.ndarray, h: float, jac: Callable,
+              dfdt: Callable | None = None) -> np.ndarray:
+    """One ROS2 step of dy/dt = f(t, y) with Jacobian ``jac(t, y)`` (see module doc).
+
+    For a non-autonomous f, ``dfdt(t, y)`` (the explicit time derivative) keeps the
+    method second order and L-stable: it is ROS2 applied to the autonomous system
+    [y, t], i.e. W k1 = f + gamma h f_t and W k2 = f(t + h, y + h k1) - 2 k1 - gamma h f_t.
+    Without it the stiff error is O(h) in the driving term's rate.
+    """
+    c = GAMMA * h
+    W = np.eye(len(y)) - c * jac(t, y)
     lu = lu_factor(W, check_finite=False)
-    k1 = lu_solve(lu, f(t, y), check_finite=False)
-    k2 = lu_solve(lu, f(t + h, y + h * k1) - 2.0 * k1, check_finite=False)
+    ft = c * dfdt(t, y) if dfdt is not None else 0.0
+    k1 = lu_solve(lu, f(t, y) + ft, check_finite=False)
+    k2 = lu_solve(lu, f(t + h, y + h * k1) - 2.0 * k1 - ft, check_finite=False)
     return y + h * (1.5 * k1 + 0.5 * k2)
 
 
@@ -78,15 +89,16 @@ def rk4_max_stable_step(eigenvalues: np.ndarray) -> float:
     return lo
 
 
-def stepper(method: str, f: Callable, jac: Callable | None = None) -> Callable:
-    """``step(t, y, h) -> y_next`` for ``method`` ("ros2" needs ``jac``)."""
+def stepper(method: str, f: Callable, jac: Callable | None = None,
+            dfdt: Callable | None = None) -> Callable:
+    """``step(t, y, h) -> y_next`` for ``method`` ("ros2" needs ``jac``; ``dfdt`` optional)."""
     if method not in METHODS:
         raise ScaraPinError(f"unknown integrator {method!r}: expected one of {', '.join(METHODS)}")
     if method == "rk4":
         return lambda t, y, h: rk4_step(f, t, y, h)
     if jac is None:
         raise ScaraPinError("ros2 needs the Jacobian jac(t, y)")
-    return lambda t, y, h: ros2_step(f, t, y, h, jac)
+    return lambda t, y, h: ros2_step(f, t, y, h, jac, dfdt)
 
 
 def integrate_fixed(
@@ -120,10 +132,12 @@ def integrate_fixed(
             bad = ~np.isfinite(y) | (np.abs(y) > limit)
             i = int(np.argmax(bad))
             what = names[i] if names else f"state {i}"
+            advice = ("check the plant, the gains and the friction model, or try a smaller step"
+                      if label == "ros2" else
+                      "use a smaller step or the implicit 'ros2' scheme")
             raise DivergenceError(
                 f"integration diverged at t = {t + h:.6g} s: {what} = {y[i]:.3g} "
-                f"({label or 'fixed step'}, step {h:.3g} s); use a smaller step or the "
-                "implicit 'ros2' scheme"
+                f"({label or 'fixed step'}, step {h:.3g} s); {advice}"
             )
         if (k + 1) % store_every == 0:
             Y[k_out], T[k_out] = y, t + h

@@ -66,23 +66,29 @@ class _ReferenceTable:
         n = int(math.ceil(t_end / h_table - 1e-9)) + 2
         self.h = h_table
         self.t = np.arange(n) * h_table
-        qd, dqd, _ = reference.evaluate(self.t)
-        self.right = (qd, dqd)
+        self.reference = reference
+        self.right = self._signals(self.t)
         if reference.mode == "published":
-            qd_l, dqd_l, _ = reference.evaluate(self.t - 1e-7 * h_table)
-            self.left = (qd_l, dqd_l)
+            self.left = self._signals(self.t - 1e-7 * h_table)
         else:
             self.left = self.right
-        self.reference = reference
 
-    def __call__(self, t: float, side: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    def _signals(self, t: np.ndarray):
+        """(qd, dqd, d qd/dt, d dqd/dt). A held reference is constant between its
+        jumps, so its time rates are zero (its dqd is a sampled signal, not d qd/dt)."""
+        qd, dqd, ddqd = self.reference.evaluate(t)
+        if self.reference.mode == "published":
+            return qd, dqd, np.zeros_like(qd), np.zeros_like(qd)
+        return qd, dqd, dqd, ddqd
+
+    def __call__(self, t: float, side: int = 1):
+        """(qd, dqd, d qd/dt, d dqd/dt) at t, each (4,)."""
         i = int(t / self.h + 0.5)
         if i < len(self.t) and abs(self.t[i] - t) <= 1e-9 * self.h:
-            qd, dqd = self.right if side > 0 else self.left
-            return qd[i], dqd[i]
+            table = self.right if side > 0 else self.left
+            return table[0][i], table[1][i], table[2][i], table[3][i]
         eps = 0.0 if side > 0 else 1e-7 * self.h
-        qd, dqd, _ = self.reference.evaluate([t - eps])
-        return qd[0], dqd[0]
+        return tuple(x[0] for x in self._signals(np.array([t - eps])))
 
 
 class ClosedLoop:
@@ -104,7 +110,7 @@ class ClosedLoop:
     def rhs(self, t: float, y: np.ndarray, side: int = 1) -> np.ndarray:
         """dy/dt at (t, y); ``side = -1`` takes the reference's left limit at t."""
         q, dq, tau_hat = self._split(y)
-        qd, dqd = self.reference(t, side)
+        qd, dqd, _, _ = self.reference(t, side)
         e, de = qd - q, dqd - dq
         u = self.controller.torque(e, de, tau_hat)
         ddq = self.plant.aba(q, dq, u - self.friction.torque(dq))
@@ -113,9 +119,14 @@ class ClosedLoop:
         return np.concatenate((dq, ddq))
 
     def _linearise(self, t: float, y: np.ndarray):
-        """f(t, y) and the blocks of the closed-loop Jacobian at (t, y)."""
+        """f(t, y), the blocks of the closed-loop Jacobian and df/dt at (t, y).
+
+        The reference drives the loop: with its time rates r_q = d qd/dt and
+        r_v = d dqd/dt, df/dt = [0; M^-1 (du/de r_q + du/d de r_v); sigma (lambda r_q + r_v)]
+        (zero for a held reference between its jumps).
+        """
         q, dq, tau_hat = self._split(y)
-        qd, dqd = self.reference(t)
+        qd, dqd, rate_q, rate_v = self.reference(t)
         e, de = qd - q, dqd - dq
         ctrl = self.controller
         u, du_de, du_dde, du_dth = ctrl.torque_and_partials(e, de, tau_hat)
@@ -125,12 +136,20 @@ class ClosedLoop:
         Av = B - minv * (du_dde + df)          # d ddq / d dq
         Ath = minv * du_dth if self.adaptive else None  # d ddq / d tau_hat
         ds = ctrl.adaptation(e, de) if self.adaptive else None
-        return dq, ddq, ds, Aq, Av, Ath
+        ft_v = minv @ (du_de * rate_q + du_dde * rate_v)
+        ft_t = ctrl.adaptation(rate_q, rate_v) if self.adaptive else None
+        return dq, ddq, ds, Aq, Av, Ath, ft_v, ft_t
+
+    def dfdt(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The explicit time derivative of f (through the reference), (ny,)."""
+        _, _, _, _, _, _, ft_v, ft_t = self._linearise(t, y)
+        parts = (np.zeros(self.n), ft_v) + ((ft_t,) if self.adaptive else ())
+        return np.concatenate(parts)
 
     def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
         """The dense closed-loop Jacobian d f / d y (ny, ny)."""
         n = self.n
-        _, _, _, Aq, Av, Ath = self._linearise(t, y)
+        _, _, _, Aq, Av, Ath, _, _ = self._linearise(t, y)
         J = np.zeros((self.ny, self.ny))
         J[:n, n:2 * n] = np.eye(n)
         J[n:2 * n, :n] = Aq
@@ -148,9 +167,11 @@ class ClosedLoop:
         4x4 system S k_v = r_v + c Aq r_q + c Ath (r_t - c sigma lambda r_q) with
         S = I - c Av - c^2 Aq + c Ath diag(c^2 sigma lambda + c sigma), then
         k_q = r_q + c k_v and k_t = r_t - c sigma lambda k_q - c sigma k_v.
+        The time derivative enters as W k1 = f + c f_t, W k2 = f2 - 2 k1 - c f_t (ROS2 on
+        the autonomous system [y, t]), which keeps second order for the driven loop.
         Equal to the dense step to round-off (tested)."""
         c = GAMMA * h
-        dq, ddq, ds, Aq, Av, Ath = self._linearise(t, y)
+        dq, ddq, ds, Aq, Av, Ath, ft_v, ft_t = self._linearise(t, y)
         cAq = c * Aq
         S = _EYE4 - c * Av - c * cAq
         if self.adaptive:
@@ -170,10 +191,12 @@ class ClosedLoop:
             kq = rq + c * kv
             return np.concatenate((kq, kv, rt - csl * kq - csig * kv))
 
-        k1 = solve(dq, ddq, ds)
+        cft_v = c * ft_v
+        cft_t = c * ft_t if self.adaptive else None
+        k1 = solve(dq, ddq + cft_v, ds + cft_t if self.adaptive else None)
         f2 = self.rhs(t + h, y + h * k1, -1) - 2.0 * k1
         n = self.n
-        k2 = solve(f2[:n], f2[n:2 * n], f2[2 * n:] if self.adaptive else None)
+        k2 = solve(f2[:n], f2[n:2 * n] - cft_v, f2[2 * n:] - cft_t if self.adaptive else None)
         return y + h * (1.5 * k1 + 0.5 * k2)
 
     def rk4_step(self, t: float, y: np.ndarray, h: float) -> np.ndarray:
@@ -376,7 +399,7 @@ def simulate(
     qd0, dqd0, _ = ref.evaluate([0.0])
     y0[:4], y0[4:8] = qd0[0], dqd0[0]
     # RK4's stability check needs the loop; the table's resolution depends on substeps.
-    probe = ClosedLoop(plant, ctrl, fric, lambda t: tuple(x[0] for x in ref.evaluate([t])[:2]))
+    probe = ClosedLoop(plant, ctrl, fric, _ReferenceTable(ref, dt, dt))
     substeps = rk4_substeps(probe, y0, dt, rk4_max_substeps) if integrator == "rk4" else 1
     h_table = dt / substeps / (2 if integrator == "rk4" else 1)
     loop = ClosedLoop(plant, ctrl, fric, _ReferenceTable(ref, h_table, n_steps * dt))

@@ -78,3 +78,35 @@ def test_argparse_errors_exit_2(capsys):
         main(["dynamics", "--robot", "rprr", "--q", "a", "b", "c", "d"])
     assert info.value.code == 2
     assert "invalid float" in capsys.readouterr().err
+
+
+def test_simulate_json_has_the_required_keys(capsys, tmp_path):
+    run = tmp_path / "run.npz"
+    code, out, err = _run(capsys, ["simulate", "--robot", "rrpr", "--trajectory", "circle-2",
+                                   "--controller", "pd-smc", "--conventions", "published",
+                                   "--json", "--save", str(run)])
+    assert code == 0, err
+    data = json.loads(out)
+    for key in ("mean", "sd"):
+        assert len(data["joint_error"][key]) == 4 and len(data["task_error"][key]) == 3
+    assert len(data["max_torque"]) == 4 and len(data["peak_abs_torque"]) == 4
+    assert data["integrator"] == "ros2" and data["dt"] > 0 and data["wall_time_s"] > 0
+    assert "%" in err  # progress on stderr
+    from scara_pin.metrics import summary
+    from scara_pin.simulate import SimulationResult
+
+    saved = summary(SimulationResult.load(run))
+    np.testing.assert_allclose(saved["joint_error"]["mean"], data["joint_error"]["mean"])
+    # an existing --save target is not overwritten without --force
+    code, _, err = _run(capsys, ["simulate", "--robot", "rrpr", "--trajectory", "circle-2",
+                                 "--controller", "pd", "--save", str(run), "--quiet"])
+    assert code == 2 and "--force" in err
+
+
+def test_simulate_warns_near_singularity_and_refuses_rk4(capsys):
+    code, out, err = _run(capsys, ["simulate", "--robot", "rprr", "--trajectory", "circle-1",
+                                   "--controller", "pd", "--quiet"])
+    assert code == 0 and "warning: trajectory 'circle-1'" in err and "joint error" in out
+    code, _, err = _run(capsys, ["simulate", "--robot", "rprr", "--trajectory", "linear-1",
+                                 "--controller", "pd", "--integrator", "rk4", "--quiet"])
+    assert code == 2 and "RK4 needs dt <=" in err and err.count("\n") == 1
