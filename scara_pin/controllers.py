@@ -80,10 +80,18 @@ class Controller:
     gains: Gains = THESIS_GAINS
     torque_limit: np.ndarray | None = None
     _smc: bool = field(init=False, repr=False)
+    _inv_phi: float = field(init=False, repr=False)
+    _ks_lam_phi: np.ndarray = field(init=False, repr=False)
+    _ks_phi: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         choice(self.kind, CONTROLLERS, "controller")
         object.__setattr__(self, "_smc", self.kind != "pd")
+        g = self.gains
+        # constants of the hot path: 1/phi, Ks lambda/phi, Ks/phi
+        object.__setattr__(self, "_inv_phi", 1.0 / g.phi)
+        object.__setattr__(self, "_ks_lam_phi", g.ks * g.lam / g.phi)
+        object.__setattr__(self, "_ks_phi", g.ks / g.phi)
         if self.torque_limit is not None:
             lim = np.broadcast_to(np.asarray(self.torque_limit, dtype=float), (4,)).copy()
             if not np.all(np.isfinite(lim)) or np.any(lim <= 0):
@@ -99,7 +107,7 @@ class Controller:
         g = self.gains
         u = g.kp * e + g.kd * de
         if self._smc:
-            u += g.ks * np.minimum(np.maximum((de + g.lam * e) / g.phi, -1.0), 1.0)
+            u += g.ks * np.minimum(np.maximum((de + g.lam * e) * self._inv_phi, -1.0), 1.0)
         if tau_hat is not None:
             u += tau_hat
         if self.torque_limit is not None:
@@ -107,19 +115,24 @@ class Controller:
         return u
 
     def torque_and_partials(self, e: np.ndarray, de: np.ndarray, tau_hat: np.ndarray | None):
-        """u and the diagonals of du/de, du/d(de), du/d(tau_hat) (a.e.; 0 where u is clipped)."""
+        """u and the diagonals of du/de, du/d(de), du/d(tau_hat) (a.e.; 0 where u is clipped).
+
+        Inside the boundary layer (|s| < phi) du/de = Kp + Ks lambda/phi and
+        du/d(de) = Kd + Ks/phi; outside, Kp and Kd.
+        """
         g = self.gains
         u = g.kp * e + g.kd * de
         du_de, du_dde = g.kp, g.kd
         if self._smc:
-            z = (de + g.lam * e) / g.phi
-            inside = np.abs(z) < 1.0
-            u += g.ks * np.minimum(np.maximum(z, -1.0), 1.0)
-            du_de = du_de + inside * (g.ks * g.lam / g.phi)
-            du_dde = du_dde + inside * (g.ks / g.phi)
-        du_dtau = _ONES if tau_hat is not None else _ZEROS
+            z = (de + g.lam * e) * self._inv_phi
+            sat = np.minimum(np.maximum(z, -1.0), 1.0)
+            u += g.ks * sat
+            inside = sat == z
+            du_de = du_de + inside * self._ks_lam_phi
+            du_dde = du_dde + inside * self._ks_phi
         if tau_hat is not None:
             u += tau_hat
+        du_dtau = _ONES if tau_hat is not None else _ZEROS
         if self.torque_limit is not None:
             free = np.abs(u) < self.torque_limit
             u = np.minimum(np.maximum(u, -self.torque_limit), self.torque_limit)

@@ -68,10 +68,6 @@ class Friction:
         if self.smooth_eps is not None:
             positive(self.smooth_eps, "smooth_eps")
 
-    @property
-    def _coulomb_sign(self) -> float:
-        return -1.0 if self.model == "published" else 1.0
-
     def torque(self, dq: np.ndarray) -> np.ndarray:
         """Friction torque f(dq) [N m, N], same shape as dq."""
         return self.torque_and_derivative(dq, derivative=False)[0]
@@ -89,21 +85,23 @@ class Friction:
         if self.model == "none":
             return np.zeros_like(dq), (np.zeros_like(dq) if derivative else None)
         p = self.params
-        kc = p.factor * self._coulomb_sign
+        kc = p.factor * (-1.0 if self.model == "published" else 1.0)
         x = dq * (1.0 / p.ft)
-        ex = np.exp(-x * x)
-        g = p.fc + (p.fs - p.fc) * ex
+        ex = np.exp(-(x * x))
+        kcg = kc * p.fc + (kc * (p.fs - p.fc)) * ex  # k c g
         if self.smooth_eps is None:
             sig = np.sign(dq)
         else:
-            sig = np.tanh(dq / self.smooth_eps)
-        f = kc * g * sig + (p.factor * p.b) * dq
+            sig = np.tanh(dq * (1.0 / self.smooth_eps))
+        kb = p.factor * p.b
+        f = kcg * sig + kb * dq
         if not derivative:
             return f, None
-        slope = ((-2.0 * (p.fs - p.fc) / p.ft) * x * ex) * sig  # g' sigma
+        # k c g' sigma = k c (fs - fc) (-2 x / ft) exp(-x^2) sigma
+        df = ((kc * (p.fs - p.fc) * -2.0 / p.ft) * x * ex) * sig + kb
         if self.smooth_eps is not None:
-            slope += g * (1.0 - sig * sig) / self.smooth_eps  # + g sigma'
-        return f, kc * slope + p.factor * p.b
+            df += kcg * (1.0 - sig * sig) * (1.0 / self.smooth_eps)
+        return f, df
 
 
 def make_friction(model: str = "dissipative", *, scale: float = 1.0,

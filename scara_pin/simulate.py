@@ -29,7 +29,7 @@ from scipy.linalg.lapack import dgetrs as _dgetrs
 
 from .controllers import THESIS_GAINS, Controller, Gains
 from .friction import Friction, FrictionParams
-from .integrators import GAMMA, METHODS, integrate_fixed, rk4_max_stable_step
+from .integrators import GAMMA, METHODS, DivergenceError, integrate_fixed, rk4_max_stable_step
 from .kinematics import fk
 from .model import Robot, load_robot
 from .params import PUBLISHED_GRAVITY, ScaraPinError
@@ -51,6 +51,9 @@ PUBLISHED_SAMPLE_DT = 2.0 / 1999.0
 #: second stored state is a sample time of the code's ``tspan``; 0.5 ms otherwise.
 DEFAULT_DT = {"published": PUBLISHED_SAMPLE_DT / 2.0, "physical": 5e-4}
 _EYE4 = np.eye(4)
+_ZERO4 = np.zeros(4)
+#: Fixed-step schemes, and ``scipy`` (solve_ivp, variable step, for verification).
+INTEGRATORS = (*METHODS, "scipy")
 _STATE_NAMES = [f"{k}[{j + 1}]" for k in ("q", "dq", "tau_hat") for j in range(4)]
 
 
@@ -102,6 +105,8 @@ class ClosedLoop:
         self.n = 4
         self.adaptive = controller.adaptive
         self.ny = 12 if self.adaptive else 8
+        self._W: np.ndarray | None = None
+        self._W_c = 0.0
 
     def _split(self, y):
         n = self.n
@@ -161,42 +166,45 @@ class ClosedLoop:
             J[2 * n:, n:2 * n] = -g.sigma * np.eye(n)
         return J
 
+    def _iteration_matrix(self, c: float) -> np.ndarray:
+        """W = I - c J with the blocks that do not depend on the state filled in
+        (cached per c): the dq row block and the adaptive row block."""
+        if self._W is None or self._W_c != c:
+            n = self.n
+            W = np.eye(self.ny)
+            W[:n, n:2 * n] = -c * np.eye(n)
+            if self.adaptive:
+                g = self.controller.gains
+                W[2 * n:, :n] = np.diag(c * g.sigma * g.lam)
+                W[2 * n:, n:2 * n] = c * g.sigma * np.eye(n)
+            self._W, self._W_c = W, c
+        return self._W
+
     def ros2_step(self, t: float, y: np.ndarray, h: float) -> np.ndarray:
-        """One ROS2 step (:func:`~scara_pin.integrators.ros2_step`), exploiting the
-        Jacobian's structure: W k = r with W = I - c J, c = gamma h, reduces to the
-        4x4 system S k_v = r_v + c Aq r_q + c Ath (r_t - c sigma lambda r_q) with
-        S = I - c Av - c^2 Aq + c Ath diag(c^2 sigma lambda + c sigma), then
-        k_q = r_q + c k_v and k_t = r_t - c sigma lambda k_q - c sigma k_v.
-        The time derivative enters as W k1 = f + c f_t, W k2 = f2 - 2 k1 - c f_t (ROS2 on
-        the autonomous system [y, t]), which keeps second order for the driven loop.
-        Equal to the dense step to round-off (tested)."""
+        """One ROS2 step (:func:`~scara_pin.integrators.ros2_step`) with the analytic
+        closed-loop Jacobian: W = I - gamma h J, whose constant blocks are cached, is
+        factorised once (LAPACK getrf) and solved twice. The time derivative of f
+        enters as W k1 = f + c f_t, W k2 = f2 - 2 k1 - c f_t (ROS2 on the autonomous
+        system [y, t]), which keeps second order for the reference-driven loop.
+        Equal to the generic dense step to round-off (tested)."""
         c = GAMMA * h
+        n = self.n
+        W = self._iteration_matrix(c)
         dq, ddq, ds, Aq, Av, Ath, ft_v, ft_t = self._linearise(t, y)
-        cAq = c * Aq
-        S = _EYE4 - c * Av - c * cAq
+        W[n:2 * n, :n] = -c * Aq
+        W[n:2 * n, n:2 * n] = _EYE4 - c * Av
         if self.adaptive:
-            g = self.controller.gains
-            csl, csig = c * g.sigma * g.lam, c * g.sigma
-            cAth = c * Ath
-            S += cAth * (c * csl + csig)
-        lu, piv, info = _dgetrf(S)
+            W[n:2 * n, 2 * n:] = -c * Ath
+            cft = np.concatenate((_ZERO4, c * ft_v, c * ft_t))
+            f1 = np.concatenate((dq, ddq, ds))
+        else:
+            cft = np.concatenate((_ZERO4, c * ft_v))
+            f1 = np.concatenate((dq, ddq))
+        lu, piv, info = _dgetrf(W)
         if info != 0:
             raise ScaraPinError(f"ROS2 iteration matrix is singular at t = {t:.6g} s")
-
-        def solve(rq, rv, rt):
-            if rt is None:
-                kv = _dgetrs(lu, piv, rv + cAq @ rq)[0]
-                return np.concatenate((rq + c * kv, kv))
-            kv = _dgetrs(lu, piv, rv + cAq @ rq + cAth @ (rt - csl * rq))[0]
-            kq = rq + c * kv
-            return np.concatenate((kq, kv, rt - csl * kq - csig * kv))
-
-        cft_v = c * ft_v
-        cft_t = c * ft_t if self.adaptive else None
-        k1 = solve(dq, ddq + cft_v, ds + cft_t if self.adaptive else None)
-        f2 = self.rhs(t + h, y + h * k1, -1) - 2.0 * k1
-        n = self.n
-        k2 = solve(f2[:n], f2[n:2 * n] - cft_v, f2[2 * n:] - cft_t if self.adaptive else None)
+        k1 = _dgetrs(lu, piv, f1 + cft)[0]
+        k2 = _dgetrs(lu, piv, self.rhs(t + h, y + h * k1, -1) - 2.0 * k1 - cft)[0]
         return y + h * (1.5 * k1 + 0.5 * k2)
 
     def rk4_step(self, t: float, y: np.ndarray, h: float) -> np.ndarray:
@@ -213,8 +221,7 @@ class ClosedLoop:
         qd, dqd, _ = reference.evaluate(t)
         q, dq = Y[:, :4], Y[:, 4:8]
         tau_hat = Y[:, 8:12] if self.adaptive else np.zeros_like(q)
-        u = np.array([self.controller.torque(a, b, c if self.adaptive else None)
-                      for a, b, c in zip(qd - q, dqd - dq, tau_hat, strict=True)])
+        u = self.controller.torque(qd - q, dqd - dq, tau_hat if self.adaptive else None)
         return qd, dqd, u, tau_hat, self.friction.torque(dq)
 
 
@@ -298,6 +305,46 @@ class SimulationResult:
         return path
 
 
+class _WallClockExceeded(Exception):
+    def __init__(self, t: float) -> None:
+        self.t = t
+
+
+def integrate_scipy(loop: ClosedLoop, y0: np.ndarray, t_out: np.ndarray, *,
+                    method: str = "Radau", rtol: float = 1e-5, atol: float = 1e-8,
+                    max_wall_s: float = 180.0,
+                    use_jacobian: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Variable-step reference with ``scipy.integrate.solve_ivp``, sampled at ``t_out``.
+
+    The implicit methods get the analytic closed-loop Jacobian unless
+    ``use_jacobian`` is False (then scipy differences f). For verification on
+    smooth cases: raises ScaraPinError when it fails or runs longer than ``max_wall_s``.
+    """
+    from scipy.integrate import solve_ivp
+
+    deadline = time.perf_counter() + max_wall_s
+
+    def fun(t, y):
+        if time.perf_counter() > deadline:
+            raise _WallClockExceeded(t)
+        return loop.rhs(t, y)
+
+    implicit = method in ("Radau", "BDF", "LSODA")
+    try:
+        sol = solve_ivp(fun, (t_out[0], t_out[-1]), y0, method=method, t_eval=t_out,
+                        jac=loop.jacobian if implicit and use_jacobian else None,
+                        rtol=rtol, atol=atol)
+    except _WallClockExceeded as stop:
+        raise ScaraPinError(
+            f"solve_ivp ({method}, rtol {rtol:g}) did not finish within {max_wall_s:g} s "
+            f"of wall time (it reached t = {stop.t:.4g} s of {t_out[-1]:g} s)"
+        ) from None
+    if not sol.success:
+        raise DivergenceError(f"solve_ivp ({method}) failed at t = {sol.t[-1]:.6g} s: "
+                              f"{sol.message}")
+    return sol.t, sol.y.T
+
+
 def _resolve_robot(robot, preset, params, gravity, payload) -> Robot:
     if isinstance(robot, Robot):
         return robot
@@ -344,6 +391,7 @@ def simulate(
     plant=None,
     elbow: int = +1,
     t_end: float | None = None,
+    scipy_options: dict | None = None,
     warn: bool = True,
     progress=None,
 ) -> SimulationResult:
@@ -360,8 +408,10 @@ def simulate(
         options below override single items.
     friction : "published" | "dissipative" | "none" | Friction
     reference : "analytic" | "published"
-    integrator : "ros2" (L-stable, default) or "rk4" (checked for stability first;
-        ``rk4_max_substeps`` > 1 lets it substep instead of failing)
+    integrator : "ros2" (L-stable, default), "rk4" (checked for stability first;
+        ``rk4_max_substeps`` > 1 lets it substep instead of failing), or "scipy"
+        (solve_ivp, variable step, for verification; ``scipy_options`` go to
+        :func:`integrate_scipy`; dt then sets only the output samples)
     dt : step [s]; default: 2/1999 s (published) or 0.5 ms (physical)
     plant : an object with ``aba``/``aba_derivatives`` (default: Pinocchio)
     t_end : final time [s] (default: the trajectory's duration; the reference holds
@@ -371,7 +421,7 @@ def simulate(
     """
     choice(conventions, CONVENTIONS, "conventions")
     conv = CONVENTIONS[conventions]
-    choice(integrator, METHODS, "integrator")
+    choice(integrator, INTEGRATORS, "integrator")
     dt = positive(DEFAULT_DT[conventions] if dt is None else dt, "dt")
     if not isinstance(rk4_max_substeps, int) or rk4_max_substeps < 1:
         raise ScaraPinError(f"rk4_max_substeps must be an integer >= 1, got {rk4_max_substeps!r}")
@@ -405,9 +455,14 @@ def simulate(
     loop = ClosedLoop(plant, ctrl, fric, _ReferenceTable(ref, h_table, n_steps * dt))
 
     t0 = time.perf_counter()
-    step = loop.ros2_step if integrator == "ros2" else loop.rk4_step
-    t, Y = integrate_fixed(step, 0.0, y0, dt, n_steps, substeps=substeps, names=_STATE_NAMES,
-                           store_every=store_every, label=integrator, progress=progress)
+    if integrator == "scipy":
+        t_out = np.arange(0, n_steps + 1, store_every) * dt
+        t, Y = integrate_scipy(loop, y0, t_out, **(scipy_options or {}))
+    else:
+        step = loop.ros2_step if integrator == "ros2" else loop.rk4_step
+        t, Y = integrate_fixed(step, 0.0, y0, dt, n_steps, substeps=substeps,
+                               names=_STATE_NAMES, store_every=store_every, label=integrator,
+                               progress=progress)
     wall = time.perf_counter() - t0
     qd, dqd, u, tau_hat, f = loop.outputs(t, Y, ref)
     settings = {
