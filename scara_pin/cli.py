@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import warnings
 from collections.abc import Sequence
@@ -161,6 +162,48 @@ def _print_summary(out: dict) -> None:
     print(f"  contour error [m]: mean {c['mean']:.3e}, max {c['max']:.3e}")
 
 
+def _cmd_view(args) -> int:
+    from .model import load_robot
+    from .simulate import SimulationResult, simulate
+    from .trajectory import SingularPathWarning
+    from .viz import ViewItem, serve, write_html
+
+    if args.html is not None and Path(args.html).exists() and not args.force:
+        raise ScaraPinError(f"{args.html} exists; pass --force to overwrite it")
+    names = ["rprr", "rrpr"] if args.robot == "both" else [args.robot]
+    if args.run is not None:
+        if args.robot == "both":
+            raise ScaraPinError("--run replays one saved run: give --robot rprr or rrpr")
+        run = SimulationResult.load(args.run)
+        if run.settings.get("robot") != args.robot:
+            raise ScaraPinError(f"{args.run} is a run of {run.settings.get('robot')!r}, "
+                                f"not {args.robot!r}")
+        runs = [run]
+    else:
+        if args.trajectory is None or args.controller is None:
+            raise ScaraPinError("give --trajectory and --controller, or --run RUN.npz")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SingularPathWarning)
+            runs = [simulate(n, args.trajectory, args.controller, conventions=args.conventions)
+                    for n in names]
+    spacing = 0.6 if len(names) > 1 else 0.0
+    items = [ViewItem(load_robot(n, gravity=r.settings.get("gravity")), r,
+                      (0.0, spacing * (i - (len(names) - 1) / 2), 0.0))
+             for i, (n, r) in enumerate(zip(names, runs, strict=True))]
+    if args.html is not None:
+        path = write_html(args.html, items, overwrite=args.force)
+        print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB); open it in a browser")
+        return 0
+    def _stop(signum, frame):  # SIGTERM ends the server like Ctrl-C (cleanly)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _stop)
+    serve(items, announce=lambda url: print(f"meshcat viewer: {url}  (Ctrl-C to stop)",
+                                            flush=True),
+          stop_after=args.serve_seconds)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="scara-pin", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -223,6 +266,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("view", help="animate robots in Meshcat (server or HTML file)")
+    p.add_argument("--robot", required=True, choices=(*ROBOT_NAMES, "both"))
+    p.add_argument("--trajectory", choices=list(STUDY_TRAJECTORIES))
+    p.add_argument("--controller", choices=CONTROLLERS)
+    p.add_argument("--conventions", choices=list(CONVENTIONS), default="physical")
+    p.add_argument("--run", metavar="RUN.npz", help="replay a run saved by simulate --save")
+    p.add_argument("--html", metavar="FILE", help="write a self-contained HTML animation")
+    p.add_argument("--force", action="store_true", help="overwrite --html")
+    p.add_argument("--serve-seconds", type=float, default=None, help=argparse.SUPPRESS)
+    p.set_defaults(func=_cmd_view)
     return parser
 
 

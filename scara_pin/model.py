@@ -40,6 +40,8 @@ class Robot:
     ee_frame_id: int
     joint_kinds: tuple[str, ...]
     params: RobotParams | None = None
+    #: the URDF text the model was built from (for visual geometry)
+    urdf_xml: str = field(default="", repr=False)
     #: (nv,), cached for the validation fast path of the dynamics calls
     vector_shape: tuple[int] = field(init=False, repr=False)
 
@@ -134,7 +136,8 @@ def load_robot(
             p = p.replace(payload=float(payload))
         if gravity is not None:
             p = p.replace(gravity=float(gravity))
-        model = pin.buildModelFromXML(urdf_string(topology, p))
+        xml = urdf_string(topology, p)
+        model = pin.buildModelFromXML(xml)
         model.gravity.linear = np.array([0.0, 0.0, -p.gravity])
         frame_name = "ee"
         params_out: RobotParams | None = p
@@ -148,6 +151,7 @@ def load_robot(
         if params is not None or payload is not None:
             raise ScaraPinError("params and payload apply to 'rprr' and 'rrpr' only")
         try:
+            xml = path.read_text()
             model = pin.buildModelFromUrdf(str(path))
         except Exception as exc:  # pinocchio raises plain RuntimeError/ValueError
             raise ScaraPinError(f"could not load URDF {str(path)!r}: {exc}") from None
@@ -166,4 +170,5 @@ def load_robot(
         ee_frame_id=model.getFrameId(frame_name),
         joint_kinds=_joint_kinds(model),
         params=params_out,
+        urdf_xml=xml,
     )

@@ -1,0 +1,205 @@
+"""Meshcat viewing: an interactive server and self-contained HTML animations.
+
+The robots' visual geometry (boxes and cylinders of the generated URDF) is read
+with Pinocchio (``buildGeomFromUrdfString``) and posed by
+``updateGeometryPlacements``; the reference path and the actual tool path are
+drawn as lines. ``write_html`` starts a local meshcat server, records the scene
+and its animation, asks the server for the standalone page (three.js inlined),
+writes it atomically and stops the server: the file opens in a browser with no
+server running. meshcat is imported here only.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .model import Robot
+from .params import ScaraPinError
+from .simulate import SimulationResult
+
+#: Colours of the reference path and the actual tool path (RGB hex).
+REFERENCE_COLOR = 0x1F77B4
+ACTUAL_COLOR = 0xD62728
+
+
+@dataclass(frozen=True)
+class ViewItem:
+    """One robot in the scene: its model, a run to replay, and where to place it."""
+
+    robot: Robot
+    result: SimulationResult
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def prefix(self) -> str:
+        return self.robot.name
+
+
+def _meshcat():
+    try:
+        import meshcat
+        import meshcat.geometry as mg
+        from meshcat.animation import Animation
+    except ImportError as exc:  # pragma: no cover - meshcat is a dependency
+        raise ScaraPinError(f"meshcat is not installed: {exc}") from None
+    return meshcat, mg, Animation
+
+
+def visual_model(robot: Robot) -> pin.GeometryModel:
+    """The robot's visual GeometryModel, from its URDF text."""
+    if not robot.urdf_xml:
+        raise ScaraPinError(f"robot {robot.name!r} has no URDF text to take geometry from")
+    return pin.buildGeomFromUrdfString(robot.model, robot.urdf_xml, pin.GeometryType.VISUAL)
+
+
+def _shape(geometry, mg):
+    """meshcat geometry and a fixed correction transform for a coal primitive."""
+    kind = type(geometry).__name__
+    if kind == "Box":
+        return mg.Box((2 * np.asarray(geometry.halfSide)).tolist()), np.eye(4)
+    if kind == "Cylinder":
+        # coal cylinders lie along z, meshcat's along y
+        fix = np.array([[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1.0]])
+        return mg.Cylinder(2 * geometry.halfLength, geometry.radius), fix
+    if kind == "Sphere":
+        return mg.Sphere(geometry.radius), np.eye(4)
+    raise ScaraPinError(f"visual geometry {kind} is not supported (boxes, cylinders, spheres)")
+
+
+class _Posed:
+    """A robot's geometry in a meshcat scene, posable by q."""
+
+    def __init__(self, vis, item: ViewItem) -> None:
+        _, mg, _ = _meshcat()
+        self.item = item
+        self.model = item.robot.model
+        self.data = self.model.createData()
+        self.geom = visual_model(item.robot)
+        self.gdata = pin.GeometryData(self.geom)
+        self.offset = np.eye(4)
+        self.offset[:3, 3] = item.offset
+        self.names, self.fixes = [], []
+        for go in self.geom.geometryObjects:
+            shape, fix = _shape(go.geometry, mg)
+            color = go.meshColor
+            rgb = int(255 * color[0]) << 16 | int(255 * color[1]) << 8 | int(255 * color[2])
+            name = f"{item.prefix}/{go.name}"
+            vis[name].set_object(shape, mg.MeshLambertMaterial(color=rgb, opacity=float(color[3])))
+            self.names.append(name)
+            self.fixes.append(fix)
+
+    def transforms(self, q: np.ndarray) -> list[np.ndarray]:
+        pin.forwardKinematics(self.model, self.data, q)
+        pin.updateGeometryPlacements(self.model, self.data, self.geom, self.gdata)
+        return [self.offset @ m.homogeneous @ fix
+                for m, fix in zip(self.gdata.oMg, self.fixes, strict=True)]
+
+    def pose(self, target, q: np.ndarray) -> None:
+        for name, T in zip(self.names, self.transforms(q), strict=True):
+            target[name].set_transform(T)
+
+
+def _line(vis, name: str, points: np.ndarray, color: int, offset) -> None:
+    _, mg, _ = _meshcat()
+    pts = (np.asarray(points) + np.asarray(offset)).T.astype(np.float32)
+    vis[name].set_object(mg.Line(mg.PointsGeometry(pts), mg.LineBasicMaterial(color=color)))
+
+
+def build_scene(vis, items: Sequence[ViewItem], *, fps: float = 30.0):
+    """Put the robots and their paths into ``vis`` and attach an animation at ``fps``
+    (real time). Returns the number of animation frames."""
+    _, _, Animation = _meshcat()
+    if not items:
+        raise ScaraPinError("nothing to show: give at least one robot and run")
+    posed = []
+    for item in items:
+        p = _Posed(vis, item)
+        p.pose(vis, item.result.q[0])
+        _line(vis, f"paths/{item.prefix}/reference", item.result.p_ref, REFERENCE_COLOR,
+              item.offset)
+        _line(vis, f"paths/{item.prefix}/actual", item.result.p, ACTUAL_COLOR, item.offset)
+        posed.append(p)
+    duration = max(float(i.result.t[-1]) for i in items)
+    n_frames = int(round(duration * fps)) + 1
+    anim = Animation(default_framerate=fps)
+    for k in range(n_frames):
+        t = k / fps
+        with anim.at_frame(vis, k) as frame:
+            for p in posed:
+                r = p.item.result
+                i = min(int(np.searchsorted(r.t, t)), len(r.t) - 1)
+                p.pose(frame, r.q[i])
+    vis.set_animation(anim, play=True, repetitions=0)
+    return n_frames
+
+
+def start_viewer():
+    """A meshcat Visualizer with its own local server (127.0.0.1); meshcat's own
+    banner is swallowed (callers print the URL where they want it)."""
+    import contextlib
+    import io
+
+    meshcat, _, _ = _meshcat()
+    with contextlib.redirect_stdout(io.StringIO()):
+        return meshcat.Visualizer()
+
+
+def stop_viewer(vis) -> None:
+    """Stop the meshcat server started by :func:`start_viewer`."""
+    proc = getattr(vis.window, "server_proc", None)
+    if proc is not None and proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except Exception:  # noqa: BLE001 - last resort
+            proc.kill()
+
+
+def html_commands(html: str) -> list[dict]:
+    """Decode the scene commands embedded in a meshcat static HTML page (for checks)."""
+    import base64
+    import re
+
+    import umsgpack
+
+    blobs = re.findall(r'data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"', html)
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+
+
+def write_html(path: str | Path, items: Sequence[ViewItem], *, fps: float = 30.0,
+               overwrite: bool = False) -> Path:
+    """Write a self-contained HTML animation of ``items`` to ``path`` (atomic)."""
+    path = Path(path)
+    if path.exists() and not overwrite:
+        raise ScaraPinError(f"{path} exists; pass overwrite=True (CLI: --force) to replace it")
+    vis = start_viewer()
+    try:
+        build_scene(vis, items, fps=fps)
+        html = vis.static_html()
+    finally:
+        stop_viewer(vis)
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_text(html)
+    tmp.replace(path)
+    return path
+
+
+def serve(items: Sequence[ViewItem], *, fps: float = 30.0, announce=print,
+          stop_after: float | None = None) -> None:
+    """Show ``items`` on a local meshcat server and keep serving until interrupted
+    (or for ``stop_after`` seconds). ``announce`` receives the viewer URL."""
+    vis = start_viewer()
+    try:
+        build_scene(vis, items, fps=fps)
+        announce(vis.url())
+        t0 = time.monotonic()
+        while stop_after is None or time.monotonic() - t0 < stop_after:
+            time.sleep(0.2)
+    finally:
+        stop_viewer(vis)
