@@ -36,3 +36,55 @@ class PinocchioPlant:
 
     def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
         return pin.rnea(self.model, self.data, q, dq, ddq)
+
+
+class ClosedFormPlant:
+    """The published closed-form model as the plant (``scara_pin.thesis``).
+
+    ddq = M^-1 (tau - C(q, dq) dq - G) with the published M, C, G of ``model``
+    ("rprr-code" reproduces the appendix code; "rprr-text" and "rrpr-text" the
+    printed equations). Derivatives: d ddq/d dq is exact (C is linear in dq:
+    d(C dq)/d dq_j = C(q, e_j) dq + C(q, dq) e_j); d ddq/dq by central differences
+    (the closed forms are smooth trigonometric polynomials), all in one batched call.
+    """
+
+    def __init__(self, model: str = "rprr-code", params=None, *, form=None,
+                 h: float = 1e-6) -> None:
+        from .params import get_preset
+        from .thesis import MODELS, ladder, link_arrays, standard_mcg, variant_mcg
+        from .validation import choice
+
+        choice(model, MODELS, "published model")
+        self.name = f"closed-form {model}"
+        params = params or get_preset("thesis")
+        topology = model.split("-")[0]
+        self._links = link_arrays(params, topology)
+        #: the published form by default; any rung of ``thesis.ladder`` may be given
+        self._form = form if form is not None else ladder(model, params.gravity)[0].form
+        self._fn = variant_mcg if topology == "rprr" else standard_mcg
+        self.h = h
+
+    def _mcg(self, q, dq):
+        return self._fn(q, dq, self._links, self._form)
+
+    def aba(self, q, dq, tau) -> np.ndarray:
+        M, C, G = self._mcg(q[None], dq[None])
+        return np.linalg.solve(M[0], tau - C[0] @ dq - G[0])
+
+    def aba_derivatives(self, q, dq, tau):
+        n, h = len(q), self.h
+        eye = np.eye(n)
+        qs = np.vstack([q, q + h * eye, q - h * eye, np.tile(q, (n, 1))])
+        dqs = np.vstack([np.tile(dq, (2 * n + 1, 1)), eye])
+        M, C, G = self._mcg(qs, dqs)
+        rhs = tau - np.einsum("kij,kj->ki", C[: 2 * n + 1], dqs[: 2 * n + 1]) - G[: 2 * n + 1]
+        ddq_all = np.linalg.solve(M[: 2 * n + 1], rhs[..., None])[..., 0]
+        ddq = ddq_all[0]
+        ddq_dq = ((ddq_all[1:n + 1] - ddq_all[n + 1:2 * n + 1]) / (2 * h)).T
+        minv = np.linalg.inv(M[0])
+        dh_ddq = np.einsum("jik,k->ij", C[2 * n + 1:], dq) + C[0]  # d(C dq)/d dq, column j
+        return ddq, ddq_dq, -minv @ dh_ddq, minv
+
+    def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
+        M, C, G = self._mcg(q[None], dq[None])
+        return M[0] @ ddq + C[0] @ dq + G[0]

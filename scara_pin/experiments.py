@@ -1,0 +1,101 @@
+"""Batches of simulations: run specifications, a process pool, and result tables.
+
+A :class:`RunSpec` names one simulation by value (robot, trajectory, controller,
+conventions, step, plant, ...), so it can be sent to a worker process, cached,
+and written into a table row. :func:`run_many` runs a list of them on a local
+process pool (all cores by default) in a deterministic order.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import warnings
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+from .simulate import SimulationResult, simulate
+from .trajectory import STUDY_TRAJECTORIES, SingularPathWarning
+
+CONTROLLER_ORDER = ("pd", "pd-smc", "apd-smc")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One simulation, by value.
+
+    plant : "pinocchio" or a published closed-form model ("rprr-code", ...)
+    friction : None (the conventions' default) or a friction model name
+    friction_scale : multiplies the friction parameters
+    """
+
+    robot: str
+    trajectory: str
+    controller: str
+    conventions: str = "published"
+    dt: float | None = None
+    plant: str = "pinocchio"
+    friction: str | None = None
+    friction_scale: float = 1.0
+    smooth_eps: float | None = None
+    payload: float = 0.0
+    t_end: float | None = None
+
+    def label(self) -> str:
+        return "/".join((self.robot, self.trajectory, self.controller, self.conventions))
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def run_spec(spec: RunSpec) -> SimulationResult:
+    """Run one :class:`RunSpec` (module-level, so worker processes can call it)."""
+    from .friction import Friction, FrictionParams
+    from .model import load_robot
+    from .plant import ClosedFormPlant
+    from .simulate import CONVENTIONS
+
+    conv = CONVENTIONS[spec.conventions]
+    robot = load_robot(spec.robot, gravity=conv["gravity"], payload=spec.payload)
+    plant = None
+    if spec.plant != "pinocchio":
+        plant = ClosedFormPlant(spec.plant, robot.params)
+    friction = None
+    if spec.friction is not None or spec.friction_scale != 1.0 or spec.smooth_eps is not None:
+        friction = Friction(spec.friction or conv["friction"],
+                            FrictionParams().scaled(spec.friction_scale), spec.smooth_eps)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SingularPathWarning)
+        return simulate(robot, spec.trajectory, spec.controller, conventions=spec.conventions,
+                        dt=spec.dt, plant=plant, friction=friction, t_end=spec.t_end)
+
+
+def run_many(specs: Sequence[RunSpec], *, workers: int | None = None,
+             progress: Callable[[float], None] | None = None) -> list[SimulationResult]:
+    """Run ``specs`` on a process pool (``workers`` processes, default: all cores;
+    1 runs in this process). Results come back in the order of ``specs``."""
+    specs = list(specs)
+    workers = (os.cpu_count() or 1) if workers is None else workers
+    if workers <= 1 or len(specs) <= 1:
+        out = []
+        for i, spec in enumerate(specs):
+            out.append(run_spec(spec))
+            if progress:
+                progress((i + 1) / len(specs))
+        return out
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(run_spec, s) for s in specs]
+        out = []
+        for i, f in enumerate(futures):
+            out.append(f.result())
+            if progress:
+                progress((i + 1) / len(specs))
+        return out
+
+
+def study_matrix(robots=("rprr",), trajectories=tuple(STUDY_TRAJECTORIES),
+                 controllers=CONTROLLER_ORDER, **common) -> list[RunSpec]:
+    """The robots x trajectories x controllers matrix of RunSpecs."""
+    return [RunSpec(r, t, c, **common) for r in robots for t in trajectories
+            for c in controllers]

@@ -1,0 +1,302 @@
+"""The comparison report: sections of text, tables and figures, written whole.
+
+A section is built by a script in ``comparisons/`` (``build(ctx) -> Section``).
+:func:`write_report` runs the sections into a temporary folder beside the
+target, writes ``report.md``, ``report.html`` (figures embedded), ``figures/*.png``
+and every table as ``tables/*.csv`` and ``tables/*.json``, then moves the folder
+into place in one rename: an interrupted or failed run leaves nothing behind.
+matplotlib is imported here only (Agg backend).
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import html
+import importlib.util
+import json
+import shutil
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .params import ScaraPinError
+
+#: The sections of the default report, in order (files in comparisons/).
+SECTIONS = ("models", "equations", "dynamics_comparison", "study", "beyond")
+COMPARISONS_DIR = Path(__file__).resolve().parent.parent / "comparisons"
+
+
+# ------------------------------------------------------------------ blocks
+@dataclass
+class Table:
+    """A table: ``columns`` names, ``rows`` of values, a caption; saved as CSV and JSON."""
+
+    name: str
+    columns: list[str]
+    rows: list[list[Any]]
+    caption: str = ""
+    fmt: str = "{:.4g}"
+
+    def cell(self, v: Any) -> str:
+        if isinstance(v, (float, np.floating)):
+            return self.fmt.format(float(v))
+        return str(v)
+
+    def markdown(self) -> str:
+        def esc(text: str) -> str:
+            return text.replace("|", "\\|")
+
+        head = "| " + " | ".join(esc(c) for c in self.columns) + " |"
+        sep = "|" + "|".join("---" for _ in self.columns) + "|"
+        body = ["| " + " | ".join(esc(self.cell(v)) for v in row) + " |" for row in self.rows]
+        cap = f"\n\n*Table {self.name}: {self.caption}*" if self.caption else ""
+        return "\n".join([head, sep, *body]) + cap
+
+    def html(self) -> str:
+        head = "".join(f"<th>{html.escape(c)}</th>" for c in self.columns)
+        body = "".join("<tr>" + "".join(f"<td>{html.escape(self.cell(v))}</td>" for v in row)
+                       + "</tr>" for row in self.rows)
+        cap = f"<caption>Table {html.escape(self.name)}: {html.escape(self.caption)}</caption>" \
+            if self.caption else ""
+        return f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+    def save(self, folder: Path) -> None:
+        folder.mkdir(parents=True, exist_ok=True)
+        with open(folder / f"{self.name}.csv", "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(self.columns)
+            for row in self.rows:
+                w.writerow([float(v) if isinstance(v, np.floating) else v for v in row])
+        records = [{c: (float(v) if isinstance(v, np.floating) else v)
+                    for c, v in zip(self.columns, row, strict=True)} for row in self.rows]
+        (folder / f"{self.name}.json").write_text(json.dumps(
+            {"name": self.name, "caption": self.caption, "columns": self.columns,
+             "rows": records}, indent=1))
+
+
+@dataclass
+class Figure:
+    path: str  #: relative to the report folder
+    caption: str
+
+
+@dataclass
+class Text:
+    body: str  #: plain text; paragraphs separated by blank lines; `code` kept
+
+
+@dataclass
+class Link:
+    path: str
+    label: str
+
+
+@dataclass
+class Section:
+    key: str
+    title: str
+    blocks: list = field(default_factory=list)
+    subsections: list[Section] = field(default_factory=list)
+
+    def add(self, block) -> Any:
+        self.blocks.append(block)
+        return block
+
+
+# ------------------------------------------------------------------ context
+class ReportContext:
+    """What a section script gets: the output folder, the mode, and helpers."""
+
+    def __init__(self, out: Path, *, quick: bool = False, workers: int | None = None,
+                 progress: Callable[[str], None] | None = None) -> None:
+        self.out = out
+        self.quick = quick
+        self.workers = workers
+        self._progress = progress or (lambda msg: None)
+        self._runs: dict = {}
+        self.tables: list[Table] = []
+
+    def note(self, message: str) -> None:
+        self._progress(message)
+
+    def table(self, name: str, columns: list[str], rows: list[list[Any]], caption: str = "",
+              fmt: str = "{:.4g}") -> Table:
+        t = Table(name, columns, rows, caption, fmt)
+        t.save(self.out / "tables")
+        self.tables.append(t)
+        return t
+
+    def figure(self, name: str, draw: Callable, caption: str, *, size=(8, 5)) -> Figure:
+        """Render ``draw(fig)`` to ``figures/<name>.png``; names the figure on failure."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        path = self.out / "figures" / f"{name}.png"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig = plt.figure(figsize=size)
+        try:
+            draw(fig)
+            fig.savefig(path, dpi=110, bbox_inches="tight")
+        except Exception as exc:
+            raise ScaraPinError(f"figure {name!r} failed to render: {exc}") from exc
+        finally:
+            plt.close(fig)
+        return Figure(f"figures/{name}.png", caption)
+
+    def runs(self, specs) -> list:
+        """Simulate ``specs`` (cached by value), on the context's process pool."""
+        from .experiments import run_many
+
+        todo = [s for s in dict.fromkeys(specs) if s not in self._runs]
+        if todo:
+            t0 = time.perf_counter()
+            results = run_many(todo, workers=self.workers)
+            self._runs.update(zip(todo, results, strict=True))
+            self.note(f"  {len(todo)} simulations in {time.perf_counter() - t0:.1f} s")
+        return [self._runs[s] for s in specs]
+
+
+# ------------------------------------------------------------------ writing
+def _md_blocks(section: Section, level: int) -> list[str]:
+    out = [f"{'#' * level} {section.title}", ""]
+    for b in section.blocks:
+        if isinstance(b, Text):
+            out += [b.body, ""]
+        elif isinstance(b, Table):
+            out += [b.markdown(), ""]
+        elif isinstance(b, Figure):
+            out += [f"![{b.caption}]({b.path})", "", f"*{b.caption}*", ""]
+        elif isinstance(b, Link):
+            out += [f"[{b.label}]({b.path})", ""]
+    for sub in section.subsections:
+        out += _md_blocks(sub, level + 1)
+    return out
+
+
+def _inline(text: str) -> str:
+    parts = html.escape(text).split("`")
+    return "".join(f"<code>{p}</code>" if i % 2 else p for i, p in enumerate(parts))
+
+
+def _html_blocks(section: Section, level: int, root: Path) -> list[str]:
+    out = [f"<h{level} id='{section.key}'>{html.escape(section.title)}</h{level}>"]
+    for b in section.blocks:
+        if isinstance(b, Text):
+            for para in b.body.split("\n\n"):
+                if para.lstrip().startswith("- "):
+                    items = "".join(f"<li>{_inline(x.strip()[2:])}</li>"
+                                    for x in para.strip().splitlines())
+                    out.append(f"<ul>{items}</ul>")
+                else:
+                    out.append(f"<p>{_inline(para)}</p>")
+        elif isinstance(b, Table):
+            out.append(b.html())
+        elif isinstance(b, Figure):
+            data = base64.b64encode((root / b.path).read_bytes()).decode()
+            out.append(f"<figure><img src='data:image/png;base64,{data}' "
+                       f"alt='{html.escape(b.caption)}'><figcaption>{html.escape(b.caption)}"
+                       f"</figcaption></figure>")
+        elif isinstance(b, Link):
+            out.append(f"<p><a href='{html.escape(b.path)}'>{html.escape(b.label)}</a></p>")
+    for sub in section.subsections:
+        out += _html_blocks(sub, level + 1, root)
+    return out
+
+
+_CSS = """body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;
+line-height:1.45;color:#222}table{border-collapse:collapse;margin:1em 0;font-size:.85em}
+th,td{border:1px solid #ccc;padding:.25em .5em;text-align:right}th{background:#f3f3f3}
+caption{caption-side:bottom;font-style:italic;text-align:left;padding:.3em 0}
+figure{margin:1em 0}img{max-width:100%}figcaption{font-style:italic;font-size:.9em}
+code{background:#f4f4f4;padding:0 .2em}nav a{margin-right:1em}"""
+
+
+def render(sections: Sequence[Section], root: Path, title: str, preamble: str) -> None:
+    """Write ``report.md`` and ``report.html`` for ``sections`` into ``root``."""
+    md = [f"# {title}", "", preamble, ""]
+    for s in sections:
+        md += _md_blocks(s, 2)
+    (root / "report.md").write_text("\n".join(md))
+    nav = "".join(f"<a href='#{s.key}'>{html.escape(s.title)}</a>" for s in sections)
+    body = [f"<h1>{html.escape(title)}</h1>", f"<p>{_inline(preamble)}</p>", f"<nav>{nav}</nav>"]
+    for s in sections:
+        body += _html_blocks(s, 2, root)
+    (root / "report.html").write_text(
+        f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}"
+        f"</title><style>{_CSS}</style></head><body>{''.join(body)}</body></html>")
+
+
+def load_section(key: str):
+    """Import ``comparisons/<key>.py`` (the scripts live beside the package)."""
+    path = COMPARISONS_DIR / f"{key}.py"
+    if not path.is_file():
+        raise ScaraPinError(f"comparison script {path} not found: the report runs from a "
+                            "checkout of the scara-pin repository (pip install -e .)")
+    spec = importlib.util.spec_from_file_location(f"scara_pin_comparisons_{key}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def write_report(out: str | Path, *, sections: Sequence[str] = SECTIONS, quick: bool = False,
+                 force: bool = False, workers: int | None = None,
+                 progress: Callable[[str], None] | None = None,
+                 title: str = "scara-pin: the R-P-R-R SCARA variant versus the standard SCARA"
+                 ) -> Path:
+    """Build the report into ``out`` (whole or not at all). Returns the folder."""
+    out = Path(out).resolve()
+    if out.exists() and not force:
+        raise ScaraPinError(f"output folder {out} exists; pass --force to replace it, or "
+                            "choose another --out")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    note = progress or (lambda m: None)
+    t0 = time.perf_counter()
+    try:
+        ctx = ReportContext(tmp, quick=quick, workers=workers, progress=note)
+        built = []
+        for i, key in enumerate(sections):
+            module = load_section(key)
+            note(f"[{i + 1}/{len(sections)}] {key}: {module.__doc__.splitlines()[0]}")
+            built.append(module.build(ctx))
+        mode = "quick (reduced set)" if quick else "full"
+        preamble = (f"Generated by scara-pin ({mode} run, {time.strftime('%Y-%m-%d %H:%M')}, "
+                    f"{time.perf_counter() - t0:.0f} s). Every table is also in `tables/` as "
+                    "CSV and JSON; figures are in `figures/`.")
+        render(built, tmp, title, preamble)
+        if out.exists():
+            shutil.rmtree(out)
+        tmp.rename(out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    note(f"report written to {out} in {time.perf_counter() - t0:.1f} s")
+    return out
+
+
+def section_main(key: str, argv=None) -> int:
+    """Command line of one comparison script: ``python comparisons/<key>.py --out DIR``."""
+    import argparse
+    import sys
+
+    ap = argparse.ArgumentParser(description=f"Build the '{key}' section of the report alone.")
+    ap.add_argument("--out", required=True, help="output folder (must not exist)")
+    ap.add_argument("--quick", action="store_true", help="reduced set")
+    ap.add_argument("--force", action="store_true", help="replace an existing --out")
+    args = ap.parse_args(argv)
+    try:
+        write_report(args.out, sections=[key], quick=args.quick, force=args.force,
+                     progress=lambda m: print(m, file=sys.stderr),
+                     title=f"scara-pin report section: {key}")
+    except ScaraPinError as exc:
+        print(f"{key}: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
