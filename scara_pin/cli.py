@@ -10,6 +10,7 @@ import argparse
 import json
 import signal
 import sys
+import time
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -204,6 +205,21 @@ def _cmd_view(args) -> int:
     return 0
 
 
+def _cmd_report(args) -> int:
+    from .report import write_report
+
+    t0 = time.perf_counter()
+
+    def note(message: str) -> None:
+        print(f"[{time.perf_counter() - t0:6.1f} s] {message}", file=sys.stderr, flush=True)
+
+    out = write_report(args.out, quick=args.quick, force=args.force, workers=args.workers,
+                       progress=note)
+    print(f"{out / 'report.html'}")
+    print(f"{out / 'report.md'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="scara-pin", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -277,6 +293,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="overwrite --html")
     p.add_argument("--serve-seconds", type=float, default=None, help=argparse.SUPPRESS)
     p.set_defaults(func=_cmd_view)
+
+    p = sub.add_parser("report", help="build the comparison report (the main job)")
+    p.add_argument("--out", default="report", help="output folder (default: ./report)")
+    p.add_argument("--quick", action="store_true", help="a reduced set (2 trajectories, 1 s)")
+    p.add_argument("--force", action="store_true", help="replace an existing --out folder")
+    p.add_argument("--workers", type=int, default=None,
+                   help="simulation processes (default: all cores; 1 = in process)")
+    p.set_defaults(func=_cmd_report)
     return parser
 
 

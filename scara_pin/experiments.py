@@ -99,3 +99,60 @@ def study_matrix(robots=("rprr",), trajectories=tuple(STUDY_TRAJECTORIES),
     """The robots x trajectories x controllers matrix of RunSpecs."""
     return [RunSpec(r, t, c, **common) for r in robots for t in trajectories
             for c in controllers]
+
+
+# ------------------------------------------------------------------ tables of results
+AXES = ("x", "y", "z")
+
+
+def joint_error_rows(results: Sequence[SimulationResult]) -> tuple[list[str], list[list]]:
+    """The study's layout: per run, mean and SD of e for joints 1-4 [rad, m]."""
+    from .metrics import joint_error
+
+    cols = ["controller"] + [f"mean e{j}" for j in range(1, 5)] + \
+        [f"SD e{j}" for j in range(1, 5)]
+    rows = []
+    for r in results:
+        je = joint_error(r)
+        rows.append([r.settings["controller"], *je["mean"], *je["sd"]])
+    return cols, rows
+
+
+def torque_rows(results: Sequence[SimulationResult]) -> tuple[list[str], list[list]]:
+    """Per run: signed max of u (as published) and peak |u| per joint [N m, N]."""
+    from .metrics import torque
+
+    cols = ["controller"] + [f"max u{j}" for j in range(1, 5)] + \
+        [f"peak |u{j}|" for j in range(1, 5)]
+    rows = []
+    for r in results:
+        tq = torque(r)
+        rows.append([r.settings["controller"], *tq["max"], *tq["peak_abs"]])
+    return cols, rows
+
+
+def task_error_rows(results: Sequence[SimulationResult]) -> tuple[list[str], list[list]]:
+    """Per run: mean and SD of FK(qd) - FK(q) per axis, in the run's task frame [m]."""
+    from .metrics import task_error
+
+    cols = ["controller"] + [f"mean e{a}" for a in AXES] + [f"SD e{a}" for a in AXES]
+    rows = []
+    for r in results:
+        te = task_error(r)
+        rows.append([r.settings["controller"], *te["mean"], *te["sd"]])
+    return cols, rows
+
+
+def extra_rows(results: Sequence[SimulationResult]) -> tuple[list[str], list[list]]:
+    """Per run: contour error, RMS joint error, mean |u| and chattering (beyond the study)."""
+    from .metrics import chattering, contour_error, joint_error, torque
+
+    cols = ["robot", "trajectory", "controller", "contour mean [m]", "contour max [m]",
+            "RMS e2", "mean |u| (sum) [N m]", "chattering (sum) [N m/s]"]
+    rows = []
+    for r in results:
+        c = contour_error(r)
+        rows.append([r.settings["robot"], r.settings["trajectory"], r.settings["controller"],
+                     c["mean"], c["max"], joint_error(r)["rms"][1],
+                     float(torque(r)["mean_abs"].sum()), float(chattering(r).sum())])
+    return cols, rows

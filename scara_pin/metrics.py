@@ -56,18 +56,28 @@ def chattering(result: SimulationResult) -> np.ndarray:
     return np.abs(np.diff(result.u, axis=0)).sum(axis=0) / T
 
 
-def point_to_polyline(points: np.ndarray, polyline: np.ndarray, *, chunk: int = 512) -> np.ndarray:
-    """Distance of each point (N, 3) to a polyline (M, 3) [m] (exact point-segment distances)."""
-    a, b = polyline[:-1], polyline[1:]
+def point_to_polyline(points: np.ndarray, polyline: np.ndarray, *, k: int = 8) -> np.ndarray:
+    """Distance of each point (N, 3) to a polyline (M, 3) [m].
+
+    Point-to-segment distances over the segments incident to the ``k`` polyline
+    vertices nearest to each point (a KD-tree query): exact whenever the closest
+    segment touches one of them, which holds for a polyline sampled finely
+    relative to its curvature (the reference paths here: thousands of samples).
+    """
+    from scipy.spatial import cKDTree
+
+    polyline = np.asarray(polyline, dtype=float)
+    m = len(polyline)
+    if m == 1:
+        return np.linalg.norm(points - polyline[0], axis=1)
+    _, idx = cKDTree(polyline).query(points, k=min(k, m))
+    idx = np.atleast_2d(idx.T).T if idx.ndim == 1 else idx
+    seg = np.concatenate([np.clip(idx - 1, 0, m - 2), np.clip(idx, 0, m - 2)], axis=1)
+    a, b = polyline[seg], polyline[seg + 1]
     ab = b - a
-    len2 = np.maximum((ab**2).sum(axis=1), 1e-300)
-    out = np.empty(len(points))
-    for i in range(0, len(points), chunk):
-        p = points[i:i + chunk, None, :]
-        w = np.clip(((p - a) * ab).sum(axis=2) / len2, 0.0, 1.0)
-        d2 = ((a + w[..., None] * ab - p) ** 2).sum(axis=2)
-        out[i:i + chunk] = np.sqrt(d2.min(axis=1))
-    return out
+    p = points[:, None, :]
+    w = np.clip(((p - a) * ab).sum(axis=2) / np.maximum((ab**2).sum(axis=2), 1e-300), 0, 1)
+    return np.sqrt(((a + w[..., None] * ab - p) ** 2).sum(axis=2).min(axis=1))
 
 
 def contour_error(result: SimulationResult) -> dict[str, float]:

@@ -300,3 +300,49 @@ def section_main(key: str, argv=None) -> int:
         print(f"{key}: error: {exc}", file=sys.stderr)
         return 2
     return 0
+
+
+# ------------------------------------------------------------------ plots of runs
+JOINT_LABELS = {"rprr": ("theta1 [rad]", "d2 [m]", "theta3 [rad]", "theta4 [rad]"),
+                "rrpr": ("theta1 [rad]", "theta2 [rad]", "d3 [m]", "theta4 [rad]")}
+CONTROLLER_COLORS = {"pd": "tab:red", "pd-smc": "tab:blue", "apd-smc": "tab:green"}
+
+
+def plot_runs(fig, results: Sequence, *, title: str = "") -> None:
+    """3 x 4 panels for runs of one robot and trajectory under several controllers:
+    joint errors, control torques, task-space errors (x, y, z) and the 3-D paths."""
+    robot = results[0].settings["robot"]
+    axes = fig.subplots(3, 4)
+    for r in results:
+        c = r.settings["controller"]
+        color = CONTROLLER_COLORS.get(c)
+        e = r.qd - r.q
+        p, p_ref = r.task_positions()
+        for j in range(4):
+            axes[0, j].plot(r.t, e[:, j], color=color, lw=0.8, label=c)
+            axes[1, j].plot(r.t, r.u[:, j], color=color, lw=0.8, label=c)
+        for k in range(3):
+            axes[2, k].plot(r.t, p_ref[:, k] - p[:, k], color=color, lw=0.8, label=c)
+    for j in range(4):
+        axes[0, j].set_title(f"e{j + 1}: {JOINT_LABELS[robot][j]}", fontsize=8)
+        axes[1, j].set_title(f"u{j + 1} [N m, N]", fontsize=8)
+    frame = results[0].settings.get("task_frame", "urdf")
+    for k, a in enumerate("xyz"):
+        axes[2, k].set_title(f"task error {a} [m] ({frame} frame)", fontsize=8)
+    axes[2, 3].remove()
+    ax3 = fig.add_subplot(3, 4, 12, projection="3d")
+    p, p_ref = results[0].task_positions()
+    ax3.plot(*p_ref.T, "k--", lw=1, label="reference")
+    for r in results:
+        ax3.plot(*r.task_positions()[0].T, color=CONTROLLER_COLORS.get(r.settings["controller"]),
+                 lw=0.8)
+    ax3.set_title("tool path [m]", fontsize=8)
+    ax3.tick_params(labelsize=6)
+    for i, ax in enumerate(axes.flat):
+        if i != 11:  # the 3-D panel replaced the last one
+            ax.tick_params(labelsize=7)
+            ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
+    axes[0, 0].legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()

@@ -136,6 +136,8 @@ def build_scene(vis, items: Sequence[ViewItem], *, fps: float = 30.0):
                 i = min(int(np.searchsorted(r.t, t)), len(r.t) - 1)
                 p.pose(frame, r.q[i])
     vis.set_animation(anim, play=True, repetitions=0)
+    # a camera close enough to see 0.5 m robots (meshcat's camera frame is y-up)
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [0.9, 0.8, 1.3])
     return n_frames
 
 

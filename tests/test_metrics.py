@@ -1,0 +1,50 @@
+"""Metrics against hand computations."""
+
+import numpy as np
+import pytest
+
+from scara_pin.metrics import chattering, contour_error, joint_error, point_to_polyline, torque
+from scara_pin.simulate import SimulationResult
+
+
+def brute_distance(p, poly):
+    a, b = poly[:-1], poly[1:]
+    ab = b - a
+    w = np.clip(((p - a) * ab).sum(1) / (ab**2).sum(1), 0, 1)
+    return np.sqrt(((a + w[:, None] * ab - p) ** 2).sum(1)).min()
+
+
+def test_point_to_polyline_equals_brute_force():
+    rng = np.random.default_rng(7)
+    s = np.linspace(0, 1, 500)
+    poly = np.column_stack([np.cos(6 * s), np.sin(6 * s), s])  # a helix
+    pts = poly[rng.integers(0, 500, 300)] + rng.normal(0, 0.01, (300, 3))
+    d = point_to_polyline(pts, poly)
+    np.testing.assert_allclose(d, [brute_distance(p, poly) for p in pts], atol=1e-15)
+
+
+def fake_result(n=101):
+    t = np.linspace(0, 1, n)
+    q = np.zeros((n, 4))
+    qd = np.zeros((n, 4))
+    qd[:, 1] = 0.01 * np.sin(2 * np.pi * t)
+    u = np.column_stack([-np.ones(n), np.linspace(0, 2, n), np.sin(t), np.zeros(n)])
+    u[0] = 0.0
+    p_ref = np.column_stack([t, np.zeros(n), np.zeros(n)])
+    p = p_ref + np.array([0.0, 0.002, 0.0])
+    return SimulationResult(t=t, q=q, dq=q, qd=qd, dqd=q, u=u, tau_hat=q, friction=q, p=p,
+                            p_ref=p_ref, settings={"task_frame": "urdf"})
+
+
+def test_metrics_by_hand():
+    r = fake_result()
+    je = joint_error(r)
+    e2 = 0.01 * np.sin(2 * np.pi * r.t)
+    assert je["mean"][1] == pytest.approx(e2.mean())
+    assert je["sd"][1] == pytest.approx(e2.std(ddof=1))
+    tq = torque(r)
+    assert tq["max"][0] == 0.0 and tq["peak_abs"][0] == 1.0  # u(0) = 0, then u = -1
+    assert tq["max"][1] == pytest.approx(2.0)
+    np.testing.assert_allclose(chattering(r)[[0, 1]], [1.0, 2.0])  # TV / T
+    c = contour_error(r)
+    assert c["mean"] == pytest.approx(0.002) and c["max"] == pytest.approx(0.002)
