@@ -1,0 +1,133 @@
+"""The comparison report: every section and file, tables equal to the library, atomic output."""
+
+import json
+import os
+import warnings
+
+import numpy as np
+import pytest
+
+from scara_pin.cli import main
+from scara_pin.metrics import joint_error, torque
+from scara_pin.params import ScaraPinError
+from scara_pin.report import SECTIONS, ReportContext, load_section, write_report
+from scara_pin.simulate import simulate
+from scara_pin.thesis import compare
+from scara_pin.trajectory import SingularPathWarning
+
+
+@pytest.fixture(scope="module")
+def quick_report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rep") / "report"
+    code = main(["report", "--quick", "--out", str(out)])
+    assert code == 0
+    return out
+
+
+def table(out, name):
+    return json.loads((out / "tables" / f"{name}.json").read_text())
+
+
+def test_every_section_and_file(quick_report):
+    out = quick_report
+    md = (out / "report.md").read_text()
+    for title in ("1. Models", "2. Published equations versus Pinocchio",
+                  "3. Variant versus standard dynamics", "4. The study's experiment, reproduced",
+                  "5. Beyond the study", "5.1 The same matrix", "5.2 The standard SCARA",
+                  "5.3 Contour error", "5.4 The adaptive estimate",
+                  "5.5 The published closed-form model", "5.6 Animations"):
+        assert title in md, title
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == len(list((out / "figures").glob("*.png")))
+    for fig in ("robot_poses", "equations_mass_matrix_error", "workspace_maps",
+                "inverse_dynamics_torques", "study_linear-1", "study_circle-2",
+                "contour_chattering", "adaptive_estimate"):
+        assert (out / "figures" / f"{fig}.png").stat().st_size > 10_000, fig
+    for name in ("parameters", "equations_rprr_code", "structure", "gravity", "workspace",
+                 "singularities", "inverse_dynamics", "study_linear_1_joint_errors",
+                 "study_circle_2_torques", "study_step_check", "physical_vs_published",
+                 "standard_vs_variant_published", "contour_chattering", "closed_form_plant"):
+        assert (out / "tables" / f"{name}.csv").is_file(), name
+        assert table(out, name)["rows"], name
+    for t in ("linear-1", "circle-2"):
+        assert (out / "animations" / f"{t}.html").stat().st_size > 100_000
+        assert f"animations/{t}.html" in html
+    # nothing but the report in the parent (no temporary folder left)
+    assert [p.name for p in out.parent.iterdir()] == ["report"]
+
+
+def test_study_tables_agree_with_direct_library_calls(quick_report):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SingularPathWarning)
+        r = simulate("rprr", "circle-2", "apd-smc", conventions="published", t_end=1.0)
+    rows = {row["controller"]: row for row in table(quick_report, "study_circle_2_joint_errors")
+            ["rows"]}
+    je = joint_error(r)
+    np.testing.assert_allclose([rows["apd-smc"][f"mean e{j}"] for j in range(1, 5)],
+                               je["mean"], rtol=1e-9)
+    np.testing.assert_allclose([rows["apd-smc"][f"SD e{j}"] for j in range(1, 5)],
+                               je["sd"], rtol=1e-9)
+    rows = {row["controller"]: row for row in table(quick_report, "study_circle_2_torques")
+            ["rows"]}
+    np.testing.assert_allclose([rows["apd-smc"][f"max u{j}"] for j in range(1, 5)],
+                               torque(r)["max"], rtol=1e-9)
+
+
+def test_equation_table_agrees_with_compare(quick_report):
+    c = compare("rprr-code", n_samples=100, seed=1)
+    rows = table(quick_report, "equations_rprr_code")["rows"]
+    got = {(r["matrix"], r["entry"]): r for r in rows}
+    for e in c.disagreements():
+        row = got[(e.matrix, ",".join(map(str, e.index)))]
+        assert row["max |published - Pinocchio|"] == pytest.approx(e.max_abs, rel=1e-12)
+        assert row["cause(s)"] == "; ".join(e.causes)
+
+
+def test_existing_folder_is_not_overwritten(tmp_path, capsys):
+    out = tmp_path / "rep"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    code = main(["report", "--quick", "--out", str(out)])
+    assert code == 2
+    assert "--force" in capsys.readouterr().err
+    assert (out / "keep.txt").read_text() == "mine"
+
+
+def test_failure_leaves_no_partial_folder(tmp_path, monkeypatch):
+    real = load_section
+
+    def broken(key):
+        if key == "equations":
+            raise RuntimeError("simulated crash in the middle of the report")
+        return real(key)
+
+    monkeypatch.setattr("scara_pin.report.load_section", broken)
+    out = tmp_path / "rep"
+    with pytest.raises(RuntimeError, match="simulated crash"):
+        write_report(out, sections=["models", "equations"], quick=True)
+    assert not out.exists()
+    assert os.listdir(tmp_path) == []  # the temporary folder is gone too
+
+
+def test_failing_figure_is_named(tmp_path):
+    ctx = ReportContext(tmp_path, quick=True)
+
+    def draw(fig):
+        raise ValueError("no data")
+
+    with pytest.raises(ScaraPinError, match="figure 'broken_plot' failed to render: no data"):
+        ctx.figure("broken_plot", draw, "a figure that fails")
+
+
+def test_sections_are_scripts_that_run_alone(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parent.parent / "comparisons" / "models.py"
+    out = tmp_path / "models"
+    proc = subprocess.run([sys.executable, str(script), "--out", str(out)], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "1. Models" in (out / "report.md").read_text()
+    assert set(SECTIONS) == {"models", "equations", "dynamics_comparison", "study", "beyond"}
