@@ -220,6 +220,23 @@ def _cmd_report(args) -> int:
     return 0
 
 
+def _cmd_sweep(args) -> int:
+    from .sweep import load_scenario, run_sweep
+
+    scenario = load_scenario(args.scenario)
+    out = Path(args.out) if args.out else Path("sweeps") / scenario.name
+    t0 = time.perf_counter()
+
+    def note(message: str) -> None:
+        if not args.quiet:
+            print(f"[{time.perf_counter() - t0:6.1f} s] {message}", file=sys.stderr, flush=True)
+
+    table = run_sweep(scenario, out, workers=args.workers, dask=args.dask, progress=note)
+    print(table)
+    print(out / "summary.md")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="scara-pin", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -301,6 +318,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None,
                    help="simulation processes (default: all cores; 1 = in process)")
     p.set_defaults(func=_cmd_report)
+
+    p = sub.add_parser("sweep", help="run a parameter sweep from a scenario file (resumable)")
+    p.add_argument("scenario", metavar="SCENARIO.toml")
+    p.add_argument("--out", default=None, help="output folder (default: sweeps/<name>); "
+                   "a folder of the same scenario resumes")
+    p.add_argument("--workers", type=int, default=None, help="local processes (default: all)")
+    p.add_argument("--dask", metavar="ADDRESS", default=None,
+                   help="run on an existing Dask cluster (scheduler address)")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_cmd_sweep)
     return parser
 
 

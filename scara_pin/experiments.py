@@ -23,11 +23,16 @@ CONTROLLER_ORDER = ("pd", "pd-smc", "apd-smc")
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One simulation, by value.
+    """One simulation, by value (hashable, picklable, JSON-ready through ``as_dict``).
 
     plant : "pinocchio" or a published closed-form model ("rprr-code", ...)
     friction : None (the conventions' default) or a friction model name
-    friction_scale : multiplies the friction parameters
+    friction_scale : multiplies the friction parameters b, fc, fs
+    mass_scale, inertia_scale : ((part, factor), ...) on the parts' masses and Izz
+    gain_scale : ((gain, factor), ...) on the thesis gains (kp, kd, ks, lam, phi, sigma)
+    noise_q, noise_dq : measurement noise SD [rad or m, per second for dq]
+    torque_limit : per-joint |u| limit [N m, N] or None
+    control_rate : sampled-data control rate [Hz] or None (continuous)
     """
 
     robot: str
@@ -41,23 +46,46 @@ class RunSpec:
     smooth_eps: float | None = None
     payload: float = 0.0
     t_end: float | None = None
+    mass_scale: tuple = ()
+    inertia_scale: tuple = ()
+    gain_scale: tuple = ()
+    noise_q: float = 0.0
+    noise_dq: float = 0.0
+    torque_limit: float | None = None
+    control_rate: float | None = None
+    seed: int = 0
 
     def label(self) -> str:
         return "/".join((self.robot, self.trajectory, self.controller, self.conventions))
 
     def as_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        d = dataclasses.asdict(self)
+        for k in ("mass_scale", "inertia_scale", "gain_scale"):
+            d[k] = dict(d[k])
+        return d
+
+    def gains(self):
+        from .controllers import THESIS_GAINS
+
+        scale = dict(self.gain_scale)
+        if not scale:
+            return THESIS_GAINS
+        g = THESIS_GAINS
+        return g.replace(name="scaled", **{k: getattr(g, k) * f for k, f in scale.items()})
 
 
 def run_spec(spec: RunSpec) -> SimulationResult:
     """Run one :class:`RunSpec` (module-level, so worker processes can call it)."""
     from .friction import Friction, FrictionParams
     from .model import load_robot
+    from .params import get_preset
     from .plant import ClosedFormPlant
     from .simulate import CONVENTIONS
 
     conv = CONVENTIONS[spec.conventions]
-    robot = load_robot(spec.robot, gravity=conv["gravity"], payload=spec.payload)
+    params = get_preset("thesis").scaled(mass=dict(spec.mass_scale),
+                                         inertia=dict(spec.inertia_scale))
+    robot = load_robot(spec.robot, params=params, gravity=conv["gravity"], payload=spec.payload)
     plant = None
     if spec.plant != "pinocchio":
         plant = ClosedFormPlant(spec.plant, robot.params)
@@ -68,7 +96,10 @@ def run_spec(spec: RunSpec) -> SimulationResult:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SingularPathWarning)
         return simulate(robot, spec.trajectory, spec.controller, conventions=spec.conventions,
-                        dt=spec.dt, plant=plant, friction=friction, t_end=spec.t_end)
+                        dt=spec.dt, plant=plant, friction=friction, t_end=spec.t_end,
+                        gains=spec.gains(), torque_limit=spec.torque_limit,
+                        control_rate=spec.control_rate, noise_q=spec.noise_q,
+                        noise_dq=spec.noise_dq, seed=spec.seed)
 
 
 def run_many(specs: Sequence[RunSpec], *, workers: int | None = None,

@@ -107,6 +107,9 @@ class ClosedLoop:
         self.ny = 12 if self.adaptive else 8
         self._W: np.ndarray | None = None
         self._W_c = 0.0
+        #: measurement noise added to q and dq as the controller sees them (held per step)
+        self.noise_q = _ZERO4
+        self.noise_dq = _ZERO4
 
     def _split(self, y):
         n = self.n
@@ -116,7 +119,7 @@ class ClosedLoop:
         """dy/dt at (t, y); ``side = -1`` takes the reference's left limit at t."""
         q, dq, tau_hat = self._split(y)
         qd, dqd, _, _ = self.reference(t, side)
-        e, de = qd - q, dqd - dq
+        e, de = qd - q - self.noise_q, dqd - dq - self.noise_dq
         u = self.controller.torque(e, de, tau_hat)
         ddq = self.plant.aba(q, dq, u - self.friction.torque(dq))
         if self.adaptive:
@@ -132,7 +135,7 @@ class ClosedLoop:
         """
         q, dq, tau_hat = self._split(y)
         qd, dqd, rate_q, rate_v = self.reference(t)
-        e, de = qd - q, dqd - dq
+        e, de = qd - q - self.noise_q, dqd - dq - self.noise_dq
         ctrl = self.controller
         u, du_de, du_dde, du_dth = ctrl.torque_and_partials(e, de, tau_hat)
         f, df = self.friction.torque_and_derivative(dq)
@@ -216,13 +219,82 @@ class ClosedLoop:
         k4 = f(t + h, y + h * k3, -1)
         return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
-    def outputs(self, t: np.ndarray, Y: np.ndarray, reference: JointReference):
-        """Reference, control torque and friction torque at stored samples (time-first)."""
+    def outputs(self, t: np.ndarray, Y: np.ndarray, reference: JointReference, *,
+                noise_q=0.0, noise_dq=0.0):
+        """Reference, control torque and friction torque at stored samples (time-first).
+        ``noise_q``/``noise_dq`` (N, 4): the measurement noise the controller saw."""
         qd, dqd, _ = reference.evaluate(t)
         q, dq = Y[:, :4], Y[:, 4:8]
         tau_hat = Y[:, 8:12] if self.adaptive else np.zeros_like(q)
-        u = self.controller.torque(qd - q, dqd - dq, tau_hat if self.adaptive else None)
+        u = self.controller.torque(qd - q - noise_q, dqd - dq - noise_dq,
+                                   tau_hat if self.adaptive else None)
         return qd, dqd, u, tau_hat, self.friction.torque(dq)
+
+
+class SampledDataLoop:
+    """Sampled-data control: the controller runs every ``Tc`` seconds on the measured
+    state (with noise) and holds u (zero-order hold); the plant is integrated between
+    samples by ROS2 with the plant-only Jacobian. The adaptive law is integrated at the
+    controller rate, tau_hat[k+1] = tau_hat[k] + Tc sigma s[k] (forward Euler, as a
+    digital controller would)."""
+
+    def __init__(self, loop: ClosedLoop, Tc: float, steps_per_sample: int, rng,
+                 noise: tuple[np.ndarray, np.ndarray]) -> None:
+        self.loop = loop
+        self.Tc = Tc
+        self.m = steps_per_sample
+        self.rng = rng
+        self.noise = noise
+        self.u = np.zeros(4)
+        self.k = 0
+        self.log_t: list[float] = []
+        self.log_u: list[np.ndarray] = []
+
+    def _measure(self):
+        sq, sdq = self.noise
+        if not (np.any(sq) or np.any(sdq)):
+            return _ZERO4, _ZERO4
+        return self.rng.normal(0.0, 1.0, 4) * sq, self.rng.normal(0.0, 1.0, 4) * sdq
+
+    def rhs(self, t: float, y: np.ndarray, side: int = 1) -> np.ndarray:
+        n = 4
+        q, dq = y[:n], y[n:2 * n]
+        ddq = self.loop.plant.aba(q, dq, self.u - self.loop.friction.torque(dq))
+        return np.concatenate((dq, ddq, np.zeros(len(y) - 2 * n)))
+
+    def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
+        n = 4
+        q, dq = y[:n], y[n:2 * n]
+        f, df = self.loop.friction.torque_and_derivative(dq)
+        _, A, B, minv = self.loop.plant.aba_derivatives(q, dq, self.u - f)
+        J = np.zeros((len(y), len(y)))
+        J[:n, n:2 * n] = np.eye(n)
+        J[n:2 * n, :n] = A
+        J[n:2 * n, n:2 * n] = B - minv * df
+        return J
+
+    def step(self, t: float, y: np.ndarray, h: float) -> np.ndarray:
+        from .integrators import ros2_step
+
+        if self.k % self.m == 0:  # a control instant
+            loop = self.loop
+            nq, ndq = self._measure()
+            q, dq, tau_hat = loop._split(y)
+            qd, dqd, _, _ = loop.reference(t)
+            e, de = qd - q - nq, dqd - dq - ndq
+            self.u = loop.controller.torque(e, de, tau_hat)
+            self.log_t.append(t)
+            self.log_u.append(self.u.copy())
+            if loop.adaptive:
+                y = y.copy()
+                y[8:12] += self.Tc * loop.controller.adaptation(e, de)
+        self.k += 1
+        return ros2_step(self.rhs, t, y, h, self.jacobian)
+
+    def held_u(self, t: np.ndarray) -> np.ndarray:
+        """The held control torque at times t (N, 4)."""
+        idx = np.searchsorted(np.array(self.log_t), t, side="right") - 1
+        return np.array(self.log_u)[np.clip(idx, 0, len(self.log_u) - 1)]
 
 
 @dataclass(frozen=True)
@@ -392,6 +464,10 @@ def simulate(
     elbow: int = +1,
     t_end: float | None = None,
     scipy_options: dict | None = None,
+    control_rate: float | None = None,
+    noise_q=0.0,
+    noise_dq=0.0,
+    seed: int = 0,
     warn: bool = True,
     progress=None,
 ) -> SimulationResult:
@@ -416,6 +492,11 @@ def simulate(
     plant : an object with ``aba``/``aba_derivatives`` (default: Pinocchio)
     t_end : final time [s] (default: the trajectory's duration; the reference holds
         its end point after it)
+    control_rate : sampled-data control at this rate [Hz] (zero-order hold, plant
+        integrated between samples); None = continuous control
+    noise_q, noise_dq : standard deviation of Gaussian measurement noise on q and dq
+        (scalar or per joint) [rad, m, rad/s, m/s]; drawn per control sample
+        (sampled-data) or per integration step (continuous), seeded by ``seed``
     warn : emit a SingularPathWarning when the path passes near a singularity
     progress : callable(fraction) called during the run
     """
@@ -455,16 +536,61 @@ def simulate(
     loop = ClosedLoop(plant, ctrl, fric, _ReferenceTable(ref, h_table, n_steps * dt))
 
     t0 = time.perf_counter()
-    if integrator == "scipy":
+    sq = np.broadcast_to(np.asarray(noise_q, dtype=float), (4,)).copy()
+    sdq = np.broadcast_to(np.asarray(noise_dq, dtype=float), (4,)).copy()
+    if not (np.all(np.isfinite(sq)) and np.all(np.isfinite(sdq))) or np.any(sq < 0) \
+            or np.any(sdq < 0):
+        raise ScaraPinError("noise_q and noise_dq must be finite standard deviations >= 0")
+    noisy = bool(np.any(sq) or np.any(sdq))
+    rng = np.random.default_rng(seed)
+    sampled = None
+    if control_rate is not None:
+        rate = positive(control_rate, "control_rate")
+        if integrator != "ros2":
+            raise ScaraPinError("sampled-data control runs with integrator 'ros2'")
+        Tc = 1.0 / rate
+        m = max(1, int(math.ceil(Tc / dt - 1e-9)))
+        h = Tc / m
+        n_steps = int(math.ceil(T / h - 1e-9))
+        loop = ClosedLoop(plant, ctrl, fric, _ReferenceTable(ref, h, n_steps * h))
+        sampled = SampledDataLoop(loop, Tc, m, rng, (sq, sdq))
+        ratio = dt / h
+        store_every = int(round(ratio)) if abs(ratio - round(ratio)) < 1e-9 and ratio >= 1 else 1
+        dt_run = h
+    else:
+        dt_run = dt
+    t0 = time.perf_counter()
+    noise_log: list = []
+    if sampled is not None:
+        t, Y = integrate_fixed(sampled.step, 0.0, y0, dt_run, n_steps, store_every=store_every,
+                               names=_STATE_NAMES, label="ros2", progress=progress)
+    elif integrator == "scipy":
+        if noisy:
+            raise ScaraPinError("measurement noise needs a fixed-step integrator")
         t_out = np.arange(0, n_steps + 1, store_every) * dt
         t, Y = integrate_scipy(loop, y0, t_out, **(scipy_options or {}))
     else:
-        step = loop.ros2_step if integrator == "ros2" else loop.rk4_step
+        base = loop.ros2_step if integrator == "ros2" else loop.rk4_step
+        step = base
+        if noisy:
+            def step(t, y, h):  # noise held over each step
+                loop.noise_q = rng.normal(0.0, 1.0, 4) * sq
+                loop.noise_dq = rng.normal(0.0, 1.0, 4) * sdq
+                noise_log.append((loop.noise_q, loop.noise_dq))
+                return base(t, y, h)
         t, Y = integrate_fixed(step, 0.0, y0, dt, n_steps, substeps=substeps,
                                names=_STATE_NAMES, store_every=store_every, label=integrator,
                                progress=progress)
     wall = time.perf_counter() - t0
-    qd, dqd, u, tau_hat, f = loop.outputs(t, Y, ref)
+    if noise_log:  # the noise of the step that starts at each stored sample
+        k = np.minimum(np.round(t / dt).astype(int), len(noise_log) - 1)
+        nq = np.array([noise_log[i][0] for i in k])
+        ndq = np.array([noise_log[i][1] for i in k])
+        qd, dqd, u, tau_hat, f = loop.outputs(t, Y, ref, noise_q=nq, noise_dq=ndq)
+    else:
+        qd, dqd, u, tau_hat, f = loop.outputs(t, Y, ref)
+    if sampled is not None:
+        u = sampled.held_u(t)
     settings = {
         "robot": rob.name,
         "preset": rob.params.preset if rob.params else None,
@@ -480,9 +606,13 @@ def simulate(
         "task_frame": conv["task_frame"],
         "conventions": conventions,
         "integrator": integrator,
-        "dt": dt,
+        "dt": dt_run,
         "substeps": substeps,
         "store_every": store_every,
+        "control_rate": control_rate,
+        "noise_q": sq.tolist(),
+        "noise_dq": sdq.tolist(),
+        "seed": seed,
         "plant": getattr(plant, "name", type(plant).__name__),
         "wall_time_s": wall,
         "closest_sin_elbow": ref.closest.sin_elbow,

@@ -1,0 +1,532 @@
+"""Parameter sweeps: declarative scenarios (TOML), resumable runs, pools and Dask.
+
+A scenario file::
+
+    name = "payload"
+    [base]                        # every run starts from these values
+    robot = "rprr"
+    trajectory = "linear-1"
+    conventions = "published"
+    [grid]                        # full factorial over these lists
+    controller = ["pd", "pd-smc", "apd-smc"]
+    payload = [0.0, 1.0, 2.0]
+    [monte_carlo]                 # optional: n seeded draws for every grid point
+    n = 20
+    seed = 1
+    uniform = { friction_scale = [0.5, 2.0] }
+    normal = { "mass_scale.forearm" = [1.0, 0.1] }   # mean, SD
+    choice = { trajectory = ["linear-1", "circle-2"] }
+
+Parameters: see :data:`PARAMETERS`. ``scale`` parameters use dotted names
+(``mass_scale.tool``, ``inertia_scale.arm``, ``gain_scale.kd``).
+
+:func:`run_sweep` writes each finished run at once as a line of ``runs.jsonl``
+(inputs, metrics or error), so an interrupted sweep resumes where it stopped and
+never recomputes or loses a finished run. A failed run is recorded with its error
+and the rest go on. At the end it writes ``results.csv`` and ``results.json`` (one
+row per run, in scenario order), ``summary.md`` and summary figures.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import os
+import time
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .params import ROBOT_NAMES, ScaraPinError
+
+
+class ScenarioError(ScaraPinError):
+    """A malformed scenario: the message names the file, the section and the field."""
+
+
+def _num(lo: float | None = None, *, positive: bool = False, optional: bool = False,
+         integer: bool = False):
+    def check(v):
+        if v is None and optional:
+            return None
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ValueError(f"must be a number, got {v!r}")
+        v = int(v) if integer else float(v)
+        if integer and not isinstance(v, int):
+            raise ValueError("must be an integer")
+        if not math.isfinite(v):
+            raise ValueError(f"must be finite, got {v!r}")
+        if positive and v <= 0:
+            raise ValueError(f"must be > 0, got {v!r}")
+        if lo is not None and v < lo:
+            raise ValueError(f"must be >= {lo}, got {v!r}")
+        return v
+    return check
+
+
+def _one_of(*options):
+    def check(v):
+        if v not in options:
+            raise ValueError(f"must be one of {', '.join(map(str, options))}, got {v!r}")
+        return v
+    return check
+
+
+def _parameters() -> dict[str, Callable]:
+    from .controllers import CONTROLLERS
+    from .friction import MODELS as FRICTIONS
+    from .simulate import CONVENTIONS
+    from .thesis import MODELS
+    from .trajectory import STUDY_TRAJECTORIES
+
+    p: dict[str, Callable] = {
+        "robot": _one_of(*ROBOT_NAMES),
+        "trajectory": _one_of(*STUDY_TRAJECTORIES),
+        "controller": _one_of(*CONTROLLERS),
+        "conventions": _one_of(*CONVENTIONS),
+        "plant": _one_of("pinocchio", *MODELS),
+        "friction": _one_of(*FRICTIONS),
+        "dt": _num(positive=True, optional=True),
+        "t_end": _num(positive=True, optional=True),
+        "friction_scale": _num(0.0),
+        "smooth_eps": _num(positive=True, optional=True),
+        "payload": _num(0.0),
+        "noise_q": _num(0.0),
+        "noise_dq": _num(0.0),
+        "torque_limit": _num(positive=True, optional=True),
+        "control_rate": _num(positive=True, optional=True),
+        "seed": _num(0, integer=True),
+    }
+    for part in ("arm", "slider", "forearm", "tool"):
+        p[f"mass_scale.{part}"] = _num(positive=True)
+        p[f"inertia_scale.{part}"] = _num(positive=True)
+    for gain in ("kp", "kd", "ks", "lam", "phi", "sigma"):
+        p[f"gain_scale.{gain}"] = _num(0.0)
+    return p
+
+
+#: Parameter name -> validator (raises ValueError with the reason).
+PARAMETERS = _parameters()
+REQUIRED = ("robot", "trajectory", "controller")
+
+
+@dataclass(frozen=True)
+class MonteCarlo:
+    n: int
+    seed: int
+    uniform: dict = field(default_factory=dict)
+    normal: dict = field(default_factory=dict)
+    choice: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    base: dict
+    grid: dict
+    monte_carlo: MonteCarlo | None
+    source: str = ""
+
+    def runs(self) -> list[dict]:
+        """Every run's parameters, in a fixed order (grid points x draws)."""
+        keys = list(self.grid)
+        points = [dict(zip(keys, combo, strict=True))
+                  for combo in itertools.product(*(self.grid[k] for k in keys))] or [{}]
+        draws: list[dict] = [{}]
+        mc = self.monte_carlo
+        if mc is not None:
+            rng = np.random.default_rng(mc.seed)
+            draws = []
+            for _ in range(mc.n):
+                d = {}
+                for k, (lo, hi) in mc.uniform.items():
+                    d[k] = float(rng.uniform(lo, hi))
+                for k, (mu, sd) in mc.normal.items():
+                    d[k] = float(rng.normal(mu, sd))
+                for k, options in mc.choice.items():
+                    d[k] = options[int(rng.integers(len(options)))]
+                draws.append(d)
+        out = []
+        for point in points:
+            for draw in draws:
+                run = {**self.base, **point, **draw}
+                for k, v in run.items():
+                    try:
+                        run[k] = PARAMETERS[k](v)
+                    except ValueError as exc:
+                        raise ScenarioError(f"{self.source}: parameter '{k}' drawn or set to "
+                                            f"{v!r}: {exc}") from None
+                out.append(run)
+        return out
+
+    def fingerprint(self) -> str:
+        return hashlib.sha1(json.dumps(self.runs(), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _check_params(table: dict, where: str, *, lists: bool) -> dict:
+    out = {}
+    for key, value in _flatten(table).items():
+        if key not in PARAMETERS:
+            raise ScenarioError(f"{where}: unknown parameter '{key}' (known: "
+                                f"{', '.join(sorted(PARAMETERS))})")
+        values = value if lists else [value]
+        if lists and (not isinstance(value, list) or not value):
+            raise ScenarioError(f"{where}: parameter '{key}' must be a non-empty list")
+        for v in values:
+            try:
+                PARAMETERS[key](v)
+            except ValueError as exc:
+                raise ScenarioError(f"{where}: parameter '{key}' {exc}") from None
+        out[key] = value
+    return out
+
+
+def _flatten(table: dict, prefix: str = "") -> dict:
+    """{'mass_scale': {'tool': [..]}} -> {'mass_scale.tool': [..]}."""
+    out = {}
+    for k, v in table.items():
+        name = f"{prefix}{k}"
+        if isinstance(v, dict) and name in ("mass_scale", "inertia_scale", "gain_scale"):
+            out.update(_flatten(v, name + "."))
+        else:
+            out[name] = v
+    return out
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file; errors name the field."""
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"no scenario file {str(path)!r}")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    return parse_scenario(data, source=str(path))
+
+
+def parse_scenario(data: dict, *, source: str = "scenario") -> Scenario:
+    known = {"name", "base", "grid", "monte_carlo"}
+    for key in data:
+        if key not in known:
+            raise ScenarioError(f"{source}: unknown section or key '{key}' (expected "
+                                f"{', '.join(sorted(known))})")
+    name = data.get("name", Path(source).stem)
+    if not isinstance(name, str):
+        raise ScenarioError(f"{source}: 'name' must be a string")
+    base = _check_params(data.get("base", {}), f"{source} [base]", lists=False)
+    grid = _check_params(data.get("grid", {}), f"{source} [grid]", lists=True)
+    mc = None
+    if "monte_carlo" in data:
+        m = data["monte_carlo"]
+        where = f"{source} [monte_carlo]"
+        for key in m:
+            if key not in ("n", "seed", "uniform", "normal", "choice"):
+                raise ScenarioError(f"{where}: unknown key '{key}' (expected n, seed, uniform, "
+                                    "normal, choice)")
+        n, seed = m.get("n"), m.get("seed", 0)
+        if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+            raise ScenarioError(f"{where}: 'n' must be an integer >= 1, got {n!r}")
+        if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+            raise ScenarioError(f"{where}: 'seed' must be an integer >= 0, got {seed!r}")
+        dists = {}
+        for kind in ("uniform", "normal", "choice"):
+            table = _flatten(m.get(kind, {}))
+            for key, v in table.items():
+                if key not in PARAMETERS:
+                    raise ScenarioError(f"{where}.{kind}: unknown parameter '{key}'")
+                if kind == "choice":
+                    if not isinstance(v, list) or not v:
+                        raise ScenarioError(f"{where}.choice: '{key}' must be a non-empty list")
+                    for x in v:
+                        try:
+                            PARAMETERS[key](x)
+                        except ValueError as exc:
+                            raise ScenarioError(f"{where}.choice: '{key}' {exc}") from None
+                elif not (isinstance(v, list) and len(v) == 2
+                          and all(isinstance(x, (int, float)) for x in v)):
+                    what = "[low, high]" if kind == "uniform" else "[mean, sd]"
+                    raise ScenarioError(f"{where}.{kind}: '{key}' must be {what}, got {v!r}")
+            dists[kind] = table
+        mc = MonteCarlo(n, seed, **dists)
+    if not grid and mc is None and not base:
+        raise ScenarioError(f"{source}: needs a [grid], a [monte_carlo] or at least a [base]")
+    scenario = Scenario(name, base, grid, mc, source)
+    runs = scenario.runs()
+    for run in runs:
+        missing = [k for k in REQUIRED if k not in run]
+        if missing:
+            raise ScenarioError(f"{source}: every run needs {', '.join(REQUIRED)}; "
+                                f"'{missing[0]}' is set in neither [base] nor [grid]")
+    return scenario
+
+
+# ------------------------------------------------------------------ running
+def run_id(params: dict) -> str:
+    """A stable identifier of one run's parameters."""
+    return hashlib.sha1(json.dumps(params, sort_keys=True).encode()).hexdigest()[:12]
+
+
+def spec_of(params: dict):
+    from .experiments import RunSpec
+
+    plain = {k: v for k, v in params.items() if "." not in k}
+    for group in ("mass_scale", "inertia_scale", "gain_scale"):
+        items = tuple(sorted((k.split(".", 1)[1], v) for k, v in params.items()
+                             if k.startswith(group + ".")))
+        if items:
+            plain[group] = items
+    return RunSpec(**plain)
+
+
+METRIC_COLUMNS: list[str] = (
+    [f"e{j}_{s}" for s in ("mean", "sd", "rms") for j in range(1, 5)]
+    + [f"task_{a}_{s}" for s in ("mean", "sd") for a in "xyz"]
+    + [f"u{j}_max" for j in range(1, 5)] + [f"u{j}_peak" for j in range(1, 5)]
+    + ["contour_mean", "contour_max", "chattering"]
+)
+
+
+def sweep_task(params: dict) -> dict:
+    """Run one sweep point; never raises: failures come back as a record with the error."""
+    from .experiments import run_spec
+    from .integrators import DivergenceError
+    from .metrics import chattering, contour_error, joint_error, task_error, torque
+
+    t0 = time.perf_counter()
+    record: dict[str, Any] = {"id": run_id(params), "inputs": params}
+    try:
+        r = run_spec(spec_of(params))
+        je, te, tq = joint_error(r), task_error(r), torque(r)
+        c = contour_error(r)
+        m = {}
+        for s in ("mean", "sd", "rms"):
+            for j in range(4):
+                m[f"e{j + 1}_{s}"] = float(je[s][j])
+        for s in ("mean", "sd"):
+            for k, a in enumerate("xyz"):
+                m[f"task_{a}_{s}"] = float(te[s][k])
+        for j in range(4):
+            m[f"u{j + 1}_max"] = float(tq["max"][j])
+            m[f"u{j + 1}_peak"] = float(tq["peak_abs"][j])
+        m["contour_mean"], m["contour_max"] = c["mean"], c["max"]
+        m["chattering"] = float(chattering(r).sum())
+        record.update(status="ok", metrics=m, error="")
+    except DivergenceError as exc:
+        record.update(status="diverged", metrics={}, error=str(exc))
+    except Exception as exc:  # noqa: BLE001 - recorded, and the sweep goes on
+        record.update(status="failed", metrics={}, error=f"{type(exc).__name__}: {exc}")
+    record["wall_time_s"] = time.perf_counter() - t0
+    return record
+
+
+def read_records(path: Path) -> dict[str, dict]:
+    """Finished records of a runs.jsonl by id; a torn last line (a kill mid-write) is
+    dropped and the file rewritten without it."""
+    if not path.is_file():
+        return {}
+    records, good, torn = {}, [], False
+    for line in path.read_text().splitlines():
+        try:
+            rec = json.loads(line)
+            records[rec["id"]] = rec
+            good.append(line)
+        except (json.JSONDecodeError, KeyError, TypeError):
+            torn = True
+    if torn:
+        tmp = path.with_suffix(".jsonl.part")
+        tmp.write_text("".join(g + "\n" for g in good))
+        tmp.replace(path)
+    return records
+
+
+def _executor(workers: int | None, dask: str | None):
+    """(submit-all, iterate-as-completed) for a local pool or a Dask cluster."""
+    if dask is not None:
+        try:
+            from distributed import Client, as_completed
+        except ImportError:
+            raise ScaraPinError("--dask needs the 'distributed' package: pip install "
+                                "'scara-pin[dask]'") from None
+        try:
+            client = Client(dask, timeout="10s")
+        except Exception as exc:  # noqa: BLE001 - any connection failure
+            raise ScaraPinError(f"cannot reach the Dask scheduler at {dask!r}: {exc}") from None
+
+        def run(todo):
+            futures = client.map(sweep_task, todo, pure=False)
+            try:
+                for fut in as_completed(futures):
+                    yield fut.result()
+            finally:
+                client.close()
+        return run
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import as_completed as done
+
+    n = (os.cpu_count() or 1) if workers is None else workers
+
+    def run(todo):
+        if n <= 1:
+            for params in todo:
+                yield sweep_task(params)
+            return
+        with ProcessPoolExecutor(max_workers=n) as pool:
+            for fut in done([pool.submit(sweep_task, p) for p in todo]):
+                yield fut.result()
+    return run
+
+
+def run_sweep(scenario: Scenario, out: str | Path, *, workers: int | None = None,
+              dask: str | None = None, progress: Callable[[str], None] | None = None,
+              figures: bool = True) -> Path:
+    """Run (or resume) a sweep into ``out``; returns the results table path."""
+    out = Path(out)
+    note = progress or (lambda m: None)
+    runs = scenario.runs()
+    fingerprint = scenario.fingerprint()
+    meta = out / "scenario.json"
+    if out.exists() and any(out.iterdir()):
+        if not meta.is_file() or json.loads(meta.read_text()).get("fingerprint") != fingerprint:
+            raise ScaraPinError(f"{out} holds something other than this scenario's sweep; "
+                                "choose another --out (a folder of this scenario resumes)")
+    out.mkdir(parents=True, exist_ok=True)
+    meta.write_text(json.dumps({"name": scenario.name, "fingerprint": fingerprint,
+                                "source": scenario.source, "runs": len(runs)}, indent=1))
+    jsonl = out / "runs.jsonl"
+    done = read_records(jsonl)
+    todo, seen = [], set(done)
+    for params in runs:
+        rid = run_id(params)
+        if rid not in seen:
+            todo.append(params)
+            seen.add(rid)
+    note(f"sweep '{scenario.name}': {len(runs)} runs, {len(runs) - len(todo)} already done, "
+         f"{len(todo)} to run")
+    t0 = time.perf_counter()
+    with open(jsonl, "a") as fh:
+        for i, rec in enumerate(_executor(workers, dask)(todo)):
+            fh.write(json.dumps(rec) + "\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+            done[rec["id"]] = rec
+            note(f"  [{i + 1}/{len(todo)}] {rec['status']:8s} {_short(rec['inputs'])} "
+                 f"({time.perf_counter() - t0:.1f} s)")
+    return write_results(scenario, out, done, figures=figures)
+
+
+def _short(params: dict) -> str:
+    return " ".join(f"{k}={v}" for k, v in params.items() if k not in ("conventions",))
+
+
+def results_table(scenario: Scenario, records: dict[str, dict]) -> tuple[list[str], list[list]]:
+    """One row per run in scenario order: its inputs, status, metrics and error."""
+    runs = scenario.runs()
+    inputs = sorted({k for r in runs for k in r})
+    cols = ["index", "id", *inputs, "status", *METRIC_COLUMNS, "error"]
+    rows = []
+    for i, params in enumerate(runs):
+        rec = records.get(run_id(params))
+        if rec is None:
+            continue
+        m = rec.get("metrics", {})
+        rows.append([i, rec["id"], *(params.get(k, "") for k in inputs), rec["status"],
+                     *(m.get(c, "") for c in METRIC_COLUMNS), rec.get("error", "")])
+    return cols, rows
+
+
+def write_results(scenario: Scenario, out: Path, records: dict[str, dict], *,
+                  figures: bool = True) -> Path:
+    """results.csv, results.json, summary.md (and figures), each written whole."""
+    import csv
+
+    cols, rows = results_table(scenario, records)
+    tmp = out / "results.csv.part"
+    with open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        w.writerows(rows)
+    tmp.replace(out / "results.csv")
+    tmp = out / "results.json.part"
+    tmp.write_text(json.dumps([dict(zip(cols, r, strict=True)) for r in rows], indent=1))
+    tmp.replace(out / "results.json")
+    (out / "summary.md").write_text(summary_markdown(scenario, cols, rows))
+    if figures:
+        summary_figures(out, cols, rows)
+    return out / "results.csv"
+
+
+def _stability(cols, rows) -> tuple[list[list], list[str]]:
+    """(controller, rate, gain scales..., stable runs, runs) per group, and the gain columns."""
+    idx = {c: i for i, c in enumerate(cols)}
+    groups: dict[tuple, list] = {}
+    gain_cols = [c for c in cols if c.startswith("gain_scale.")]
+    for r in rows:
+        key = (r[idx["controller"]], r[idx["control_rate"]] if "control_rate" in idx else "",
+               *(r[idx[c]] for c in gain_cols))
+        groups.setdefault(key, []).append(r[idx["status"]])
+    return [[*k, sum(s == "ok" for s in v), len(v)] for k, v in groups.items()], gain_cols
+
+
+def summary_markdown(scenario: Scenario, cols, rows) -> str:
+    idx = {c: i for i, c in enumerate(cols)}
+    ok = [r for r in rows if r[idx["status"]] == "ok"]
+    lines = [f"# Sweep '{scenario.name}'", "", f"{len(rows)} runs: {len(ok)} ok, "
+             f"{sum(r[idx['status']] == 'diverged' for r in rows)} diverged, "
+             f"{sum(r[idx['status']] == 'failed' for r in rows)} failed.", "",
+             "## Stability (runs that completed without diverging)", "",
+             "| controller | control rate [Hz] | gain scales | stable runs |", "|---|---|---|---|"]
+    stab, gain_cols = _stability(cols, rows)
+    for s in stab:
+        gains = ", ".join(f"{c.split('.')[1]} x{v}" for c, v in zip(gain_cols, s[2:-2],
+                                                                     strict=True)) or "thesis"
+        rate = s[1] if s[1] not in ("", None) else "continuous"
+        verdict = "stable" if s[-2] == s[-1] else ("unstable" if s[-2] == 0 else "partly")
+        lines.append(f"| {s[0]} | {rate} | {gains} | {s[-2]}/{s[-1]} ({verdict}) |")
+    lines += ["", "## Worst cases (largest RMS error of joint 2)", ""]
+    worst = sorted(ok, key=lambda r: -float(r[idx["e2_rms"]]))[:5]
+    inputs = [c for c in cols[2:idx["status"]]]
+    lines.append("| " + " | ".join(inputs) + " | e2 RMS | peak u |")
+    lines.append("|" + "---|" * (len(inputs) + 2))
+    for r in worst:
+        peak = max(float(r[idx[f"u{j}_peak"]]) for j in range(1, 5))
+        lines.append("| " + " | ".join(str(r[idx[c]]) for c in inputs)
+                     + f" | {float(r[idx['e2_rms']]):.3e} | {peak:.3g} |")
+    failed = [r for r in rows if r[idx["status"]] != "ok"]
+    if failed:
+        lines += ["", "## Runs that did not finish", ""]
+        lines += [f"- run {r[0]} ({r[idx['status']]}): {r[idx['error']]}" for r in failed[:20]]
+    return "\n".join(lines) + "\n"
+
+
+def summary_figures(out: Path, cols, rows) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    idx = {c: i for i, c in enumerate(cols)}
+    ok = [r for r in rows if r[idx["status"]] == "ok"]
+    if not ok:
+        return
+    (out / "figures").mkdir(exist_ok=True)
+    controllers = sorted({r[idx["controller"]] for r in ok})
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for ax, metric, label in ((axes[0], "e2_rms", "RMS error of joint 2"),
+                              (axes[1], "contour_mean", "mean contour error [m]")):
+        data = [[float(r[idx[metric]]) for r in ok if r[idx["controller"]] == c]
+                for c in controllers]
+        ax.boxplot(data, tick_labels=controllers)
+        ax.set_yscale("log")
+        ax.set_title(label, fontsize=9)
+    fig.suptitle("error distributions per controller", fontsize=10)
+    tmp = out / "figures" / "distributions.part.png"
+    fig.savefig(tmp, dpi=100, bbox_inches="tight")
+    plt.close(fig)
+    tmp.replace(out / "figures" / "distributions.png")
