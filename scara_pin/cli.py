@@ -237,6 +237,44 @@ def _cmd_sweep(args) -> int:
     return 0
 
 
+def _cmd_tune(args) -> int:
+    from .experiments import RunSpec
+    from .tuning import tune
+
+    base = [RunSpec(r, t, args.controller, args.conventions, t_end=args.t_end)
+            for r in args.robot for t in args.trajectory]
+    t0 = time.perf_counter()
+    result = tune(args.controller, base, parameters=args.param or ["kp", "kd"],
+                  bounds=(args.low, args.high), max_peak_torque=args.max_peak_torque,
+                  method=args.method, points=args.points, max_evals=args.max_evals,
+                  workers=args.workers,
+                  progress=None if args.json else lambda m: print(m, file=sys.stderr))
+    best, thesis = result.best, result.thesis
+    out = {"controller": result.controller, "parameters": list(result.parameters),
+           "objective": "mean RMS task-space position error [m]",
+           "constraint_max_peak_torque": result.max_peak_torque,
+           "thesis": {"scales": thesis.scales, "objective": thesis.objective,
+                      "peak_torque": thesis.peak_torque},
+           "best": {"scales": best.scales, "objective": best.objective,
+                    "peak_torque": best.peak_torque, "gains": result.best_gains().as_dict()},
+           "evaluations": len(result.evaluated), "wall_time_s": time.perf_counter() - t0}
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"tuned {', '.join(result.parameters)} of {result.controller} over "
+          f"{len(base)} run(s), {len(result.evaluated)} evaluations "
+          f"({out['wall_time_s']:.1f} s); objective: mean RMS task error")
+    limit = "" if result.max_peak_torque is None else f", peak |u| <= {result.max_peak_torque}"
+    print(f"  constraint: no divergence{limit}")
+    print(f"  study gains: {thesis.objective:.4e} m, peak |u| {thesis.peak_torque:.4g}")
+    scales = ", ".join(f"{k} x{v:.3g}" for k, v in best.scales.items())
+    print(f"  best:        {best.objective:.4e} m, peak |u| {best.peak_torque:.4g} ({scales})")
+    g = result.best_gains()
+    print(f"  best gains: Kp {g.kp.tolist()}, Kd {g.kd.tolist()}, Ks {g.ks.tolist()}, "
+          f"lambda {g.lam.tolist()}, phi {g.phi}, sigma {g.sigma}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="scara-pin", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -328,6 +366,26 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run on an existing Dask cluster (scheduler address)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_sweep)
+
+    p = sub.add_parser("tune", help="search gain scale factors for one controller")
+    p.add_argument("--controller", required=True, choices=CONTROLLERS)
+    p.add_argument("--robot", nargs="+", default=["rprr"], choices=ROBOT_NAMES)
+    p.add_argument("--trajectory", nargs="+", default=["linear-1"],
+                   choices=list(STUDY_TRAJECTORIES))
+    p.add_argument("--conventions", choices=list(CONVENTIONS), default="physical")
+    p.add_argument("--param", action="append", choices=("kp", "kd", "ks", "lam", "phi",
+                                                        "sigma"),
+                   help="a gain to scale (repeat; default kp and kd)")
+    p.add_argument("--low", type=float, default=0.1, help="lowest scale factor")
+    p.add_argument("--high", type=float, default=10.0, help="highest scale factor")
+    p.add_argument("--max-peak-torque", type=float, default=None, help="[N m, N]")
+    p.add_argument("--method", choices=("grid", "nelder-mead"), default="grid")
+    p.add_argument("--points", type=int, default=5, help="grid points per gain")
+    p.add_argument("--max-evals", type=int, default=40, help="Nelder-Mead evaluations")
+    p.add_argument("--t-end", type=float, default=None, help="shorter horizon [s]")
+    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_cmd_tune)
     return parser
 
 

@@ -28,7 +28,7 @@ import numpy as np
 from .params import ScaraPinError
 
 #: The sections of the default report, in order (files in comparisons/).
-SECTIONS = ("models", "equations", "dynamics_comparison", "study", "beyond")
+SECTIONS = ("models", "equations", "dynamics_comparison", "study", "beyond", "robustness")
 COMPARISONS_DIR = Path(__file__).resolve().parent.parent / "comparisons"
 
 

@@ -35,18 +35,20 @@ def test_every_section_and_file(quick_report):
                   "3. Variant versus standard dynamics", "4. The study's experiment, reproduced",
                   "5. Beyond the study", "5.1 The same matrix", "5.2 The standard SCARA",
                   "5.3 Contour error", "5.4 The adaptive estimate",
-                  "5.5 The published closed-form model", "5.6 Animations"):
+                  "5.5 The published closed-form model", "5.6 Animations",
+                  "6. Robustness to payload and friction"):
         assert title in md, title
     html = (out / "report.html").read_text()
     assert html.count("data:image/png;base64,") == len(list((out / "figures").glob("*.png")))
     for fig in ("robot_poses", "equations_mass_matrix_error", "workspace_maps",
                 "inverse_dynamics_torques", "study_linear-1", "study_circle-2",
-                "contour_chattering", "adaptive_estimate"):
+                "contour_chattering", "adaptive_estimate", "robustness"):
         assert (out / "figures" / f"{fig}.png").stat().st_size > 10_000, fig
     for name in ("parameters", "equations_rprr_code", "structure", "gravity", "workspace",
                  "singularities", "inverse_dynamics", "study_linear_1_joint_errors",
                  "study_circle_2_torques", "study_step_check", "physical_vs_published",
-                 "standard_vs_variant_published", "contour_chattering", "closed_form_plant"):
+                 "standard_vs_variant_published", "contour_chattering", "closed_form_plant",
+                 "robustness", "robustness_spread", "sampled_data"):
         assert (out / "tables" / f"{name}.csv").is_file(), name
         assert table(out, name)["rows"], name
     for t in ("linear-1", "circle-2"):
@@ -130,4 +132,5 @@ def test_sections_are_scripts_that_run_alone(tmp_path):
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert "1. Models" in (out / "report.md").read_text()
-    assert set(SECTIONS) == {"models", "equations", "dynamics_comparison", "study", "beyond"}
+    assert set(SECTIONS) == {"models", "equations", "dynamics_comparison", "study", "beyond",
+                             "robustness"}

@@ -1,0 +1,201 @@
+"""Sweeps: scenario validation, pool vs Dask, resume after a kill, seeded Monte Carlo."""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scara_pin.controllers import THESIS_GAINS
+from scara_pin.simulate import simulate
+from scara_pin.sweep import ScenarioError, load_scenario, parse_scenario, run_id, run_sweep
+
+SMALL = """
+name = "small"
+[base]
+robot = "rprr"
+trajectory = "linear-1"
+conventions = "physical"
+t_end = 0.1
+[grid]
+controller = ["pd", "apd-smc"]
+payload = [0.0, 1.5]
+"""
+
+
+def write(tmp_path, text, name="s.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def rows_of(out):
+    with open(out / "results.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    return rows
+
+
+def test_grid_on_a_pool_and_on_dask_give_identical_tables(tmp_path):
+    from distributed import LocalCluster
+
+    scenario = load_scenario(write(tmp_path, SMALL))
+    run_sweep(scenario, tmp_path / "pool", workers=2, figures=False)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        run_sweep(scenario, tmp_path / "dask", dask=cluster.scheduler_address, figures=False)
+    pool, dask = rows_of(tmp_path / "pool"), rows_of(tmp_path / "dask")
+    assert len(pool) == 4 and all(r["status"] == "ok" for r in pool)
+    assert pool == dask
+    # the table agrees with a direct run
+    direct = simulate("rprr", "linear-1", "apd-smc", payload=1.5, t_end=0.1)
+    row = next(r for r in pool if r["controller"] == "apd-smc" and r["payload"] == "1.5")
+    from scara_pin.metrics import joint_error
+
+    assert float(row["e2_mean"]) == pytest.approx(joint_error(direct)["mean"][1], rel=1e-12)
+
+
+def test_resume_after_a_kill_loses_nothing_and_repeats_nothing(tmp_path):
+    text = SMALL.replace('payload = [0.0, 1.5]', 'payload = [0.0, 0.5, 1.0, 1.5, 2.0]') \
+        .replace("t_end = 0.1", "t_end = 0.4")
+    path = write(tmp_path, text)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "scara_pin.cli", "sweep", str(path), "--out", str(out),
+           "--workers", "1"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    jsonl = out / "runs.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if jsonl.is_file() and len(jsonl.read_text().splitlines()) >= 3:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    first = [json.loads(x)["id"] for x in jsonl.read_text().splitlines() if x.strip()]
+    assert 3 <= len(first) < 10, "the sweep was not interrupted in the middle"
+    assert not (out / "results.csv").exists()
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert f"{len(set(first))} already done, {10 - len(set(first))} to run" in done.stderr
+    ids = [json.loads(x)["id"] for x in jsonl.read_text().splitlines()]
+    assert len(ids) == 10 and len(set(ids)) == 10  # none lost, none twice
+    assert ids[:len(first)] == first
+    assert len(rows_of(out)) == 10
+
+
+def test_a_torn_last_line_is_dropped(tmp_path):
+    scenario = load_scenario(write(tmp_path, SMALL))
+    out = tmp_path / "o"
+    run_sweep(scenario, out, workers=1, figures=False)
+    lines = (out / "runs.jsonl").read_text().splitlines()
+    (out / "runs.jsonl").write_text("\n".join(lines[:2]) + "\n" + lines[2][:40])
+    run_sweep(scenario, out, workers=1, figures=False)
+    ids = [json.loads(x)["id"] for x in (out / "runs.jsonl").read_text().splitlines()]
+    assert sorted(ids) == sorted({run_id(p) for p in scenario.runs()})
+
+
+def test_seeded_monte_carlo_is_reproducible(tmp_path):
+    text = SMALL + """
+[monte_carlo]
+n = 3
+seed = 11
+uniform = { friction_scale = [0.5, 2.0] }
+normal = { "mass_scale.tool" = [1.0, 0.1] }
+"""
+    a = load_scenario(write(tmp_path, text, "a.toml")).runs()
+    b = load_scenario(write(tmp_path, text, "b.toml")).runs()
+    c = load_scenario(write(tmp_path, text.replace("seed = 11", "seed = 12"), "c.toml")).runs()
+    assert len(a) == 4 * 3 and a == b and a != c
+    assert all(0.5 <= r["friction_scale"] <= 2.0 for r in a)
+    ra = run_sweep(load_scenario(write(tmp_path, text, "a.toml")), tmp_path / "ra", workers=2,
+                   figures=False)
+    rb = run_sweep(load_scenario(write(tmp_path, text, "b.toml")), tmp_path / "rb", workers=1,
+                   figures=False)
+    assert rows_of(ra.parent) == rows_of(rb.parent)
+
+
+def test_a_failed_run_is_recorded_and_the_rest_go_on(tmp_path):
+    text = SMALL.replace('payload = [0.0, 1.5]', 'control_rate = [500.0]') \
+        .replace('controller = ["pd", "apd-smc"]', 'controller = ["pd"]')
+    text = text.replace("[grid]", "[grid]\ntrajectory = [\"linear-1\"]\n")
+    out = tmp_path / "f"
+    run_sweep(load_scenario(write(tmp_path, text)), out, workers=1)
+    rows = rows_of(out)
+    assert rows[0]["status"] == "diverged" and "diverged at t =" in rows[0]["error"]
+    summary = (out / "summary.md").read_text()
+    assert "0/1 (unstable)" in summary
+
+
+def test_existing_folder_of_another_scenario_is_refused(tmp_path):
+    out = tmp_path / "x"
+    out.mkdir()
+    (out / "mine.txt").write_text("keep")
+    with pytest.raises(Exception, match="choose another --out"):
+        run_sweep(load_scenario(write(tmp_path, SMALL)), out, workers=1)
+    assert (out / "mine.txt").read_text() == "keep"
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[grid]\npaylod = [1.0]", r"\[grid\]: unknown parameter 'paylod'"),
+    ("[base]\nrobot = 'rprr'\ntrajectory = 'linear-1'\ncontroller = 'pd'\npayload = -1",
+     r"\[base\]: parameter 'payload' must be >= 0"),
+    ("[base]\nrobot = 'rppr'", r"parameter 'robot' must be one of rprr, rrpr"),
+    ("[grid]\ncontroller = 'pd'", r"parameter 'controller' must be a non-empty list"),
+    ("[base]\nrobot = 'rprr'\n[grid]\ncontroller = ['pd']", r"'trajectory' is set in neither"),
+    ("[monte_carlo]\nn = 0", r"\[monte_carlo\]: 'n' must be an integer >= 1"),
+    ("[monte_carlo]\nn = 2\nuniform = { payload = [1.0] }", r"'payload' must be \[low, high\]"),
+    ("[bse]\nrobot = 'rprr'", r"unknown section or key 'bse'"),
+    ("robot = [", "not valid TOML"),
+])
+def test_malformed_scenarios_name_the_field(tmp_path, text, message):
+    with pytest.raises(ScenarioError, match=message):
+        load_scenario(write(tmp_path, text))
+
+
+def test_sampled_data_control_approaches_the_continuous_result():
+    """Soft gains (the thesis's / 1000; the study's own need > 1 MHz, see the sweep
+    'controller-rate'): the zero-order-hold error shrinks as the rate grows."""
+    g = THESIS_GAINS.replace(kp=THESIS_GAINS.kp / 1000, kd=THESIS_GAINS.kd / 1000,
+                             ks=THESIS_GAINS.ks / 1000, sigma=2.0)
+    # the same plant step (10 us) everywhere, so only the controller's rate differs
+    kw = dict(gains=g, warn=False, t_end=0.1, friction="none", dt=1e-5)
+    cont = simulate("rprr", "linear-1", "pd-smc", **kw)
+    errs = []
+    for rate in (1e4, 1e5):
+        r = simulate("rprr", "linear-1", "pd-smc", control_rate=rate, **kw)
+        np.testing.assert_allclose(r.t, cont.t)
+        errs.append(np.abs(r.q - cont.q).max())
+    assert errs[1] < 0.3 * errs[0]  # first order in the sample period: ~0.1
+    assert errs[1] < 1e-6
+
+
+def test_parse_scenario_expands_dotted_scales():
+    s = parse_scenario({"base": {"robot": "rrpr", "trajectory": "circle-2",
+                                 "controller": "pd", "mass_scale": {"tool": 2.0}},
+                        "grid": {"gain_scale": {"kd": [0.5, 1.0]}}})
+    runs = s.runs()
+    assert [r["gain_scale.kd"] for r in runs] == [0.5, 1.0]
+    assert all(r["mass_scale.tool"] == 2.0 for r in runs)
+
+
+def test_sweep_cli(tmp_path, capsys):
+    from scara_pin.cli import main
+
+    out = tmp_path / "cli"
+    assert main(["sweep", str(write(tmp_path, SMALL)), "--out", str(out), "--workers", "1",
+                 "--quiet"]) == 0
+    assert (out / "results.json").is_file() and (out / "figures" / "distributions.png").is_file()
+    assert main(["sweep", str(tmp_path / "missing.toml")]) == 2
+    assert "no scenario file" in capsys.readouterr().err
+
+
+def test_shipped_scenarios_parse():
+    root = Path(__file__).resolve().parent.parent / "scenarios"
+    for path in root.glob("*.toml"):
+        assert load_scenario(path).runs()

@@ -1,0 +1,35 @@
+"""Gain tuning over a scenario."""
+
+import math
+
+import pytest
+
+from scara_pin.experiments import RunSpec
+from scara_pin.params import ScaraPinError
+from scara_pin.tuning import tune
+
+BASE = [RunSpec("rprr", "linear-1", "pd", "physical", t_end=0.3)]
+
+
+def test_grid_tuning_of_pd_prefers_stiffer_proportional_gains():
+    res = tune("pd", BASE, parameters=["kp"], bounds=(0.1, 10.0), points=3, workers=1)
+    by_kp = {round(c.scales["kp"], 6): c.objective for c in res.evaluated}
+    # PD's tracking error falls as Kp grows (the gravity offset m g / Kp shrinks)
+    assert by_kp[0.1] > by_kp[1.0] > by_kp[10.0]
+    assert res.best.scales["kp"] == pytest.approx(10.0)
+    assert res.best.objective <= res.thesis.objective
+    assert res.best_gains().kp[1] == pytest.approx(25000.0)
+
+
+def test_torque_constraint_makes_candidates_infeasible():
+    res = tune("pd", BASE, parameters=["kd"], bounds=(0.5, 2.0), points=2,
+               max_peak_torque=10.0, workers=1)  # the slider alone needs ~80 N
+    assert all(math.isinf(c.objective) for c in res.evaluated)
+    assert "peak |u|" in res.thesis.note
+
+
+def test_bad_tuning_input():
+    with pytest.raises(ScaraPinError, match="unknown gain"):
+        tune("pd", BASE, parameters=["kx"])
+    with pytest.raises(ScaraPinError, match="bounds"):
+        tune("pd", BASE, bounds=(2.0, 1.0))
