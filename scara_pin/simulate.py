@@ -443,6 +443,108 @@ def rk4_substeps(loop: ClosedLoop, y0: np.ndarray, dt: float, max_substeps: int)
     return n
 
 
+@dataclass
+class _Setup:
+    """Everything one run needs before its integration (shared by simulate and batches)."""
+
+    robot: Robot
+    traj: Trajectory
+    ctrl: Controller
+    fric: Friction
+    ref: JointReference
+    ref_mode: str
+    plant: Any
+    conv: dict
+    conventions: str
+    integrator: str
+    dt: float
+    T: float
+    n_steps: int
+    store_every: int
+    y0: np.ndarray
+    substeps: int
+    loop: ClosedLoop
+
+
+def _setup(robot, trajectory, controller, *, conventions, preset, params, payload, gains,
+           torque_limit, friction, friction_params, reference, integrator, dt,
+           rk4_max_substeps, plant, elbow, t_end, warn) -> _Setup:
+    choice(conventions, CONVENTIONS, "conventions")
+    conv = CONVENTIONS[conventions]
+    choice(integrator, INTEGRATORS, "integrator")
+    dt = positive(DEFAULT_DT[conventions] if dt is None else dt, "dt")
+    if not isinstance(rk4_max_substeps, int) or rk4_max_substeps < 1:
+        raise ScaraPinError(f"rk4_max_substeps must be an integer >= 1, got {rk4_max_substeps!r}")
+    rob = _resolve_robot(robot, preset, params, conv["gravity"], payload)
+    traj = get_trajectory(trajectory) if isinstance(trajectory, str) else trajectory
+    ctrl = controller if isinstance(controller, Controller) else \
+        Controller(controller, gains, torque_limit)
+    if isinstance(friction, Friction):
+        fric = friction
+    else:
+        fric = Friction(friction or conv["friction"], friction_params or FrictionParams())
+    ref_mode = reference or conv["reference"]
+    ref = make_reference(rob, traj, ref_mode, elbow=elbow, warn=warn)
+    plant = plant if plant is not None else PinocchioPlant(rob)
+
+    T = traj.duration if t_end is None else positive(t_end, "t_end")
+    n_steps = int(math.ceil(T / dt - 1e-9))
+    # Store at the published reference's sample times when the step divides them.
+    store_every = 1
+    if ref_mode == "published":
+        ratio = (ref.samples_t[1] - ref.samples_t[0]) / dt
+        if ratio >= 1 and abs(ratio - round(ratio)) < 1e-6 and n_steps % round(ratio) == 0:
+            store_every = int(round(ratio))
+    y0 = np.zeros(12 if ctrl.adaptive else 8)
+    qd0, dqd0, _ = ref.evaluate([0.0])
+    y0[:4], y0[4:8] = qd0[0], dqd0[0]
+    # RK4's stability check needs the loop; the table's resolution depends on substeps.
+    probe = ClosedLoop(plant, ctrl, fric, _ReferenceTable(ref, dt, dt))
+    substeps = rk4_substeps(probe, y0, dt, rk4_max_substeps) if integrator == "rk4" else 1
+    h_table = dt / substeps / (2 if integrator == "rk4" else 1)
+    loop = ClosedLoop(plant, ctrl, fric, _ReferenceTable(ref, h_table, n_steps * dt))
+
+    return _Setup(rob, traj, ctrl, fric, ref, ref_mode, plant, conv, conventions, integrator,
+                  dt, T, n_steps, store_every, y0, substeps, loop)
+
+
+def _result(su: _Setup, t: np.ndarray, Y: np.ndarray, wall: float, *, dt_run: float,
+            extra: dict, u: np.ndarray | None = None, noise_q=0.0,
+            noise_dq=0.0) -> SimulationResult:
+    """The frozen result of an integrated run, with the settings that produced it."""
+    qd, dqd, u_cont, tau_hat, f = su.loop.outputs(t, Y, su.ref, noise_q=noise_q,
+                                                  noise_dq=noise_dq)
+    rob, ctrl, fric = su.robot, su.ctrl, su.fric
+    settings = {
+        "robot": rob.name,
+        "preset": rob.params.preset if rob.params else None,
+        "payload_kg": rob.params.payload if rob.params else 0.0,
+        "gravity": float(-rob.model.gravity.linear[2]),
+        "trajectory": su.traj.name,
+        "controller": ctrl.kind,
+        "gains": ctrl.gains.as_dict(),
+        "torque_limit": None if ctrl.torque_limit is None else ctrl.torque_limit.tolist(),
+        "friction": fric.model,
+        "friction_params": dataclasses.asdict(fric.params),
+        "reference": su.ref_mode,
+        "task_frame": su.conv["task_frame"],
+        "conventions": su.conventions,
+        "integrator": su.integrator,
+        "dt": dt_run,
+        "substeps": su.substeps,
+        "store_every": su.store_every,
+        **extra,
+        "plant": getattr(su.plant, "name", type(su.plant).__name__),
+        "wall_time_s": wall,
+        "closest_sin_elbow": su.ref.closest.sin_elbow,
+    }
+    return SimulationResult(
+        t=t, q=Y[:, :4], dq=Y[:, 4:8], qd=qd, dqd=dqd, u=u_cont if u is None else u,
+        tau_hat=tau_hat, friction=f, p=fk(rob, Y[:, :4])[:, :3], p_ref=fk(rob, qd)[:, :3],
+        settings=settings,
+    )
+
+
 def simulate(
     robot: str | Robot = "rprr",
     trajectory: str | Trajectory = "linear-1",
@@ -500,41 +602,14 @@ def simulate(
     warn : emit a SingularPathWarning when the path passes near a singularity
     progress : callable(fraction) called during the run
     """
-    choice(conventions, CONVENTIONS, "conventions")
-    conv = CONVENTIONS[conventions]
-    choice(integrator, INTEGRATORS, "integrator")
-    dt = positive(DEFAULT_DT[conventions] if dt is None else dt, "dt")
-    if not isinstance(rk4_max_substeps, int) or rk4_max_substeps < 1:
-        raise ScaraPinError(f"rk4_max_substeps must be an integer >= 1, got {rk4_max_substeps!r}")
-    rob = _resolve_robot(robot, preset, params, conv["gravity"], payload)
-    traj = get_trajectory(trajectory) if isinstance(trajectory, str) else trajectory
-    ctrl = controller if isinstance(controller, Controller) else \
-        Controller(controller, gains, torque_limit)
-    if isinstance(friction, Friction):
-        fric = friction
-    else:
-        fric = Friction(friction or conv["friction"], friction_params or FrictionParams())
-    ref_mode = reference or conv["reference"]
-    ref = make_reference(rob, traj, ref_mode, elbow=elbow, warn=warn)
-    plant = plant if plant is not None else PinocchioPlant(rob)
-
-    T = traj.duration if t_end is None else positive(t_end, "t_end")
-    n_steps = int(math.ceil(T / dt - 1e-9))
-    # Store at the published reference's sample times when the step divides them.
-    store_every = 1
-    if ref_mode == "published":
-        ratio = (ref.samples_t[1] - ref.samples_t[0]) / dt
-        if ratio >= 1 and abs(ratio - round(ratio)) < 1e-6 and n_steps % round(ratio) == 0:
-            store_every = int(round(ratio))
-    y0 = np.zeros(12 if ctrl.adaptive else 8)
-    qd0, dqd0, _ = ref.evaluate([0.0])
-    y0[:4], y0[4:8] = qd0[0], dqd0[0]
-    # RK4's stability check needs the loop; the table's resolution depends on substeps.
-    probe = ClosedLoop(plant, ctrl, fric, _ReferenceTable(ref, dt, dt))
-    substeps = rk4_substeps(probe, y0, dt, rk4_max_substeps) if integrator == "rk4" else 1
-    h_table = dt / substeps / (2 if integrator == "rk4" else 1)
-    loop = ClosedLoop(plant, ctrl, fric, _ReferenceTable(ref, h_table, n_steps * dt))
-
+    su = _setup(robot, trajectory, controller, conventions=conventions, preset=preset,
+                params=params, payload=payload, gains=gains, torque_limit=torque_limit,
+                friction=friction, friction_params=friction_params, reference=reference,
+                integrator=integrator, dt=dt, rk4_max_substeps=rk4_max_substeps, plant=plant,
+                elbow=elbow, t_end=t_end, warn=warn)
+    ctrl, fric, ref, plant = su.ctrl, su.fric, su.ref, su.plant
+    dt, T, n_steps, store_every = su.dt, su.T, su.n_steps, su.store_every
+    y0, substeps, loop = su.y0, su.substeps, su.loop
     t0 = time.perf_counter()
     sq = np.broadcast_to(np.asarray(noise_q, dtype=float), (4,)).copy()
     sdq = np.broadcast_to(np.asarray(noise_dq, dtype=float), (4,)).copy()
@@ -582,42 +657,14 @@ def simulate(
                                names=_STATE_NAMES, store_every=store_every, label=integrator,
                                progress=progress)
     wall = time.perf_counter() - t0
+    extra = {"control_rate": control_rate, "noise_q": sq.tolist(), "noise_dq": sdq.tolist(),
+             "seed": seed}
     if noise_log:  # the noise of the step that starts at each stored sample
         k = np.minimum(np.round(t / dt).astype(int), len(noise_log) - 1)
         nq = np.array([noise_log[i][0] for i in k])
         ndq = np.array([noise_log[i][1] for i in k])
-        qd, dqd, u, tau_hat, f = loop.outputs(t, Y, ref, noise_q=nq, noise_dq=ndq)
-    else:
-        qd, dqd, u, tau_hat, f = loop.outputs(t, Y, ref)
+        return _result(su, t, Y, wall, dt_run=dt_run, extra=extra, noise_q=nq, noise_dq=ndq)
     if sampled is not None:
-        u = sampled.held_u(t)
-    settings = {
-        "robot": rob.name,
-        "preset": rob.params.preset if rob.params else None,
-        "payload_kg": rob.params.payload if rob.params else 0.0,
-        "gravity": float(-rob.model.gravity.linear[2]),
-        "trajectory": traj.name,
-        "controller": ctrl.kind,
-        "gains": ctrl.gains.as_dict(),
-        "torque_limit": None if ctrl.torque_limit is None else ctrl.torque_limit.tolist(),
-        "friction": fric.model,
-        "friction_params": dataclasses.asdict(fric.params),
-        "reference": ref_mode,
-        "task_frame": conv["task_frame"],
-        "conventions": conventions,
-        "integrator": integrator,
-        "dt": dt_run,
-        "substeps": substeps,
-        "store_every": store_every,
-        "control_rate": control_rate,
-        "noise_q": sq.tolist(),
-        "noise_dq": sdq.tolist(),
-        "seed": seed,
-        "plant": getattr(plant, "name", type(plant).__name__),
-        "wall_time_s": wall,
-        "closest_sin_elbow": ref.closest.sin_elbow,
-    }
-    return SimulationResult(
-        t=t, q=Y[:, :4], dq=Y[:, 4:8], qd=qd, dqd=dqd, u=u, tau_hat=tau_hat, friction=f,
-        p=fk(rob, Y[:, :4])[:, :3], p_ref=fk(rob, qd)[:, :3], settings=settings,
-    )
+        su.loop = loop
+        return _result(su, t, Y, wall, dt_run=dt_run, extra=extra, u=sampled.held_u(t))
+    return _result(su, t, Y, wall, dt_run=dt_run, extra=extra)
