@@ -231,7 +231,8 @@ def _cmd_sweep(args) -> int:
         if not args.quiet:
             print(f"[{time.perf_counter() - t0:6.1f} s] {message}", file=sys.stderr, flush=True)
 
-    table = run_sweep(scenario, out, workers=args.workers, dask=args.dask, progress=note)
+    table = run_sweep(scenario, out, workers=args.workers, dask=args.dask, progress=note,
+                      lockstep=not args.no_lockstep)
     print(table)
     print(out / "summary.md")
     return 0
@@ -364,6 +365,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="local processes (default: all)")
     p.add_argument("--dask", metavar="ADDRESS", default=None,
                    help="run on an existing Dask cluster (scheduler address)")
+    p.add_argument("--no-lockstep", action="store_true",
+                   help="run every point alone instead of in lockstep batches")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_sweep)
 

@@ -98,6 +98,34 @@ class Controller:
                 raise ScaraPinError(f"torque_limit must be positive and finite, got {lim}")
             object.__setattr__(self, "torque_limit", lim)
 
+    @classmethod
+    def stacked(cls, controllers: list[Controller]) -> Controller:
+        """One controller whose gains are (K, 4) arrays, for K runs in lockstep.
+
+        The control law's methods then act on (K, 4) errors at once. The kinds, phi,
+        sigma and torque limits must agree (they stay scalars).
+        """
+        first = controllers[0]
+        for c in controllers[1:]:
+            if (c.kind, c.gains.phi, c.gains.sigma) != (first.kind, first.gains.phi,
+                                                        first.gains.sigma) or \
+                    (c.torque_limit is None) != (first.torque_limit is None) or \
+                    (c.torque_limit is not None and np.any(c.torque_limit != first.torque_limit)):
+                raise ScaraPinError("controllers of a lockstep batch need the same kind, phi, "
+                                    "sigma and torque limit")
+        g = object.__new__(Gains)
+        for k in ("kp", "kd", "ks", "lam"):
+            object.__setattr__(g, k, np.array([getattr(c.gains, k) for c in controllers]))
+        for k in ("phi", "sigma"):
+            object.__setattr__(g, k, getattr(first.gains, k))
+        object.__setattr__(g, "name", "stacked")
+        out = object.__new__(cls)
+        for k, v in (("kind", first.kind), ("gains", g), ("torque_limit", first.torque_limit),
+                     ("_smc", first._smc), ("_inv_phi", first._inv_phi),
+                     ("_ks_lam_phi", g.ks * g.lam / g.phi), ("_ks_phi", g.ks / g.phi)):
+            object.__setattr__(out, k, v)
+        return out
+
     @property
     def adaptive(self) -> bool:
         return self.kind == "apd-smc"

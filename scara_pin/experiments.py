@@ -74,8 +74,8 @@ class RunSpec:
         return g.replace(name="scaled", **{k: getattr(g, k) * f for k, f in scale.items()})
 
 
-def run_spec(spec: RunSpec) -> SimulationResult:
-    """Run one :class:`RunSpec` (module-level, so worker processes can call it)."""
+def simulate_arguments(spec: RunSpec) -> tuple[tuple, dict]:
+    """The positional and keyword arguments of :func:`simulate` for ``spec``."""
     from .friction import Friction, FrictionParams
     from .model import load_robot
     from .params import get_preset
@@ -93,36 +93,56 @@ def run_spec(spec: RunSpec) -> SimulationResult:
     if spec.friction is not None or spec.friction_scale != 1.0 or spec.smooth_eps is not None:
         friction = Friction(spec.friction or conv["friction"],
                             FrictionParams().scaled(spec.friction_scale), spec.smooth_eps)
+    kwargs = dict(conventions=spec.conventions, dt=spec.dt, plant=plant, friction=friction,
+                  t_end=spec.t_end, gains=spec.gains(), torque_limit=spec.torque_limit,
+                  control_rate=spec.control_rate, noise_q=spec.noise_q,
+                  noise_dq=spec.noise_dq, seed=spec.seed, warn=False)
+    return (robot, spec.trajectory, spec.controller), kwargs
+
+
+def run_spec(spec: RunSpec) -> SimulationResult:
+    """Run one :class:`RunSpec` (module-level, so worker processes can call it)."""
+    args, kwargs = simulate_arguments(spec)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SingularPathWarning)
-        return simulate(robot, spec.trajectory, spec.controller, conventions=spec.conventions,
-                        dt=spec.dt, plant=plant, friction=friction, t_end=spec.t_end,
-                        gains=spec.gains(), torque_limit=spec.torque_limit,
-                        control_rate=spec.control_rate, noise_q=spec.noise_q,
-                        noise_dq=spec.noise_dq, seed=spec.seed)
+        return simulate(*args, **kwargs)
 
 
-def run_many(specs: Sequence[RunSpec], *, workers: int | None = None,
+def _run_chunk(specs: list[RunSpec]) -> list:
+    from .batch import run_batched
+
+    return run_batched(specs)
+
+
+def run_many(specs: Sequence[RunSpec], *, workers: int | None = None, lockstep: bool = True,
              progress: Callable[[float], None] | None = None) -> list[SimulationResult]:
-    """Run ``specs`` on a process pool (``workers`` processes, default: all cores;
-    1 runs in this process). Results come back in the order of ``specs``."""
+    """Run ``specs`` on a process pool (``workers`` processes, default: all cores; 1 runs
+    in this process), compatible runs in lockstep batches unless ``lockstep`` is False.
+    Results come back in the order of ``specs``; a diverged run raises its error."""
+    from .batch import plan_chunks
+
     specs = list(specs)
     workers = (os.cpu_count() or 1) if workers is None else workers
-    if workers <= 1 or len(specs) <= 1:
-        out = []
-        for i, spec in enumerate(specs):
-            out.append(run_spec(spec))
-            if progress:
-                progress((i + 1) / len(specs))
+    plan = plan_chunks(specs, workers) if lockstep else [[i] for i in range(len(specs))]
+    out: list = [None] * len(specs)
+
+    def store(idx, results):
+        for i, r in zip(idx, results, strict=True):
+            if isinstance(r, Exception):
+                raise r
+            out[i] = r
+        if progress:
+            progress(sum(x is not None for x in out) / len(specs))
+
+    if workers <= 1 or len(plan) <= 1:
+        for idx in plan:
+            store(idx, _run_chunk([specs[i] for i in idx]))
         return out
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(run_spec, s) for s in specs]
-        out = []
-        for i, f in enumerate(futures):
-            out.append(f.result())
-            if progress:
-                progress((i + 1) / len(specs))
-        return out
+        futures = [(idx, pool.submit(_run_chunk, [specs[i] for i in idx])) for idx in plan]
+        for idx, f in futures:
+            store(idx, f.result())
+    return out
 
 
 def study_matrix(robots=("rprr",), trajectories=tuple(STUDY_TRAJECTORIES),

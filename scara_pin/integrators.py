@@ -140,7 +140,7 @@ def integrate_fixed(
                 f"({label or 'fixed step'}, step {h:.3g} s); {advice}"
             )
         if (k + 1) % store_every == 0:
-            Y[k_out], T[k_out] = y, t + h
+            Y[k_out], T[k_out] = y, t0 + (k + 1) * h
             k_out += 1
         if progress is not None and (k + 1) % report == 0:
             progress((k + 1) / n_steps)

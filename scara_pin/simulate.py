@@ -30,7 +30,7 @@ from scipy.linalg.lapack import dgetrs as _dgetrs
 from .controllers import THESIS_GAINS, Controller, Gains
 from .friction import Friction, FrictionParams
 from .integrators import GAMMA, METHODS, DivergenceError, integrate_fixed, rk4_max_stable_step
-from .kinematics import fk
+from .kinematics import analytic_fk, fk
 from .model import Robot, load_robot
 from .params import PUBLISHED_GRAVITY, ScaraPinError
 from .plant import PinocchioPlant
@@ -538,10 +538,13 @@ def _result(su: _Setup, t: np.ndarray, Y: np.ndarray, wall: float, *, dt_run: fl
         "wall_time_s": wall,
         "closest_sin_elbow": su.ref.closest.sin_elbow,
     }
+    # tool positions: the closed form for the SCARAs (equal to Pinocchio's FK to 1e-12,
+    # tested; vectorised), Pinocchio's FK otherwise
+    position = analytic_fk if rob.is_scara else fk
     return SimulationResult(
         t=t, q=Y[:, :4], dq=Y[:, 4:8], qd=qd, dqd=dqd, u=u_cont if u is None else u,
-        tau_hat=tau_hat, friction=f, p=fk(rob, Y[:, :4])[:, :3], p_ref=fk(rob, qd)[:, :3],
-        settings=settings,
+        tau_hat=tau_hat, friction=f, p=position(rob, Y[:, :4])[:, :3],
+        p_ref=position(rob, qd)[:, :3], settings=settings,
     )
 
 

@@ -293,18 +293,19 @@ METRIC_COLUMNS: list[str] = (
 )
 
 
-def sweep_task(params: dict) -> dict:
-    """Run one sweep point; never raises: failures come back as a record with the error."""
-    from .experiments import run_spec
+def _record(params: dict, result, wall: float) -> dict:
+    """The runs.jsonl record of one run: its inputs, status, metrics and error."""
     from .integrators import DivergenceError
     from .metrics import chattering, contour_error, joint_error, task_error, torque
 
-    t0 = time.perf_counter()
     record: dict[str, Any] = {"id": run_id(params), "inputs": params}
-    try:
-        r = run_spec(spec_of(params))
-        je, te, tq = joint_error(r), task_error(r), torque(r)
-        c = contour_error(r)
+    if isinstance(result, DivergenceError):
+        record.update(status="diverged", metrics={}, error=str(result))
+    elif isinstance(result, Exception):
+        record.update(status="failed", metrics={}, error=f"{type(result).__name__}: {result}")
+    else:
+        je, te, tq = joint_error(result), task_error(result), torque(result)
+        c = contour_error(result)
         m = {}
         for s in ("mean", "sd", "rms"):
             for j in range(4):
@@ -316,14 +317,48 @@ def sweep_task(params: dict) -> dict:
             m[f"u{j + 1}_max"] = float(tq["max"][j])
             m[f"u{j + 1}_peak"] = float(tq["peak_abs"][j])
         m["contour_mean"], m["contour_max"] = c["mean"], c["max"]
-        m["chattering"] = float(chattering(r).sum())
+        m["chattering"] = float(chattering(result).sum())
         record.update(status="ok", metrics=m, error="")
-    except DivergenceError as exc:
-        record.update(status="diverged", metrics={}, error=str(exc))
-    except Exception as exc:  # noqa: BLE001 - recorded, and the sweep goes on
-        record.update(status="failed", metrics={}, error=f"{type(exc).__name__}: {exc}")
-    record["wall_time_s"] = time.perf_counter() - t0
+    record["wall_time_s"] = wall
     return record
+
+
+def sweep_task(params: dict) -> dict:
+    """Run one sweep point; never raises: failures come back as a record with the error."""
+    from .experiments import run_spec
+
+    t0 = time.perf_counter()
+    try:
+        result = run_spec(spec_of(params))
+    except Exception as exc:  # noqa: BLE001 - recorded, and the sweep goes on
+        result = exc
+    return _record(params, result, time.perf_counter() - t0)
+
+
+def sweep_batch_task(chunk: list[dict]) -> list[dict]:
+    """Run a chunk of sweep points, in lockstep where they are compatible (see
+    :mod:`scara_pin.batch`); a chunk that fails as a whole is rerun point by point."""
+    from .batch import run_batched
+
+    if len(chunk) == 1:
+        return [sweep_task(chunk[0])]
+    t0 = time.perf_counter()
+    try:
+        results = run_batched([spec_of(p) for p in chunk])
+    except Exception:  # noqa: BLE001 - isolate the failing point(s)
+        return [sweep_task(p) for p in chunk]
+    wall = (time.perf_counter() - t0) / len(chunk)
+    return [_record(p, r, wall) for p, r in zip(chunk, results, strict=True)]
+
+
+def chunks(todo: list[dict], workers: int, *, lockstep: bool, size: int = 24) -> list[list]:
+    """Group compatible runs (same batch key and horizon) into lockstep chunks."""
+    if not lockstep:
+        return [[p] for p in todo]
+    from .batch import plan_chunks
+
+    return [[todo[i] for i in idx]
+            for idx in plan_chunks([spec_of(p) for p in todo], workers, size=size)]
 
 
 def read_records(path: Path) -> dict[str, dict]:
@@ -347,7 +382,8 @@ def read_records(path: Path) -> dict[str, dict]:
 
 
 def _executor(workers: int | None, dask: str | None):
-    """(submit-all, iterate-as-completed) for a local pool or a Dask cluster."""
+    """A function mapping chunks to an iterator of record lists (as they complete), on
+    a local process pool or a Dask cluster."""
     if dask is not None:
         try:
             from distributed import Client, as_completed
@@ -359,8 +395,8 @@ def _executor(workers: int | None, dask: str | None):
         except Exception as exc:  # noqa: BLE001 - any connection failure
             raise ScaraPinError(f"cannot reach the Dask scheduler at {dask!r}: {exc}") from None
 
-        def run(todo):
-            futures = client.map(sweep_task, todo, pure=False)
+        def run(tasks):
+            futures = client.map(sweep_batch_task, tasks, pure=False)
             try:
                 for fut in as_completed(futures):
                     yield fut.result()
@@ -372,21 +408,31 @@ def _executor(workers: int | None, dask: str | None):
 
     n = (os.cpu_count() or 1) if workers is None else workers
 
-    def run(todo):
+    def run(tasks):
         if n <= 1:
-            for params in todo:
-                yield sweep_task(params)
+            for chunk in tasks:
+                yield sweep_batch_task(chunk)
             return
         with ProcessPoolExecutor(max_workers=n) as pool:
-            for fut in done([pool.submit(sweep_task, p) for p in todo]):
+            for fut in done([pool.submit(sweep_batch_task, c) for c in tasks]):
                 yield fut.result()
     return run
 
 
+def _n_workers(workers: int | None, dask: str | None) -> int:
+    if dask is not None:
+        return 4
+    return (os.cpu_count() or 1) if workers is None else workers
+
+
 def run_sweep(scenario: Scenario, out: str | Path, *, workers: int | None = None,
               dask: str | None = None, progress: Callable[[str], None] | None = None,
-              figures: bool = True) -> Path:
-    """Run (or resume) a sweep into ``out``; returns the results table path."""
+              figures: bool = True, lockstep: bool = True) -> Path:
+    """Run (or resume) a sweep into ``out``; returns the results table path.
+
+    ``lockstep`` batches compatible runs (:mod:`scara_pin.batch`, the same results
+    to round-off, several times faster); records are written as each chunk completes.
+    """
     out = Path(out)
     note = progress or (lambda m: None)
     runs = scenario.runs()
@@ -410,14 +456,18 @@ def run_sweep(scenario: Scenario, out: str | Path, *, workers: int | None = None
     note(f"sweep '{scenario.name}': {len(runs)} runs, {len(runs) - len(todo)} already done, "
          f"{len(todo)} to run")
     t0 = time.perf_counter()
+    tasks = chunks(todo, _n_workers(workers, dask), lockstep=lockstep)
+    finished = 0
     with open(jsonl, "a") as fh:
-        for i, rec in enumerate(_executor(workers, dask)(todo)):
-            fh.write(json.dumps(rec) + "\n")
+        for records in _executor(workers, dask)(tasks):
+            for rec in records:
+                fh.write(json.dumps(rec) + "\n")
+                finished += 1
+                done[rec["id"]] = rec
+                note(f"  [{finished}/{len(todo)}] {rec['status']:8s} {_short(rec['inputs'])} "
+                     f"({time.perf_counter() - t0:.1f} s)")
             fh.flush()
             os.fsync(fh.fileno())
-            done[rec["id"]] = rec
-            note(f"  [{i + 1}/{len(todo)}] {rec['status']:8s} {_short(rec['inputs'])} "
-                 f"({time.perf_counter() - t0:.1f} s)")
     return write_results(scenario, out, done, figures=figures)
 
 

@@ -195,8 +195,10 @@ class JointReference:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         if self.mode == "published":
             dt = self.samples_t[1] - self.samples_t[0]
-            # MATLAB: j = int32(t/dt + 1), 1-based, round half away from zero
-            j = np.floor(t / dt + 1.0 + 0.5).astype(int) - 1
+            # MATLAB: j = int32(t/dt + 1), 1-based, round half away from zero. At an exact
+            # tie (t on a jump) the 1e-9 makes the choice deterministic, up as MATLAB does,
+            # instead of leaving it to the last bit of t.
+            j = np.floor(t / dt + 1.0 + 0.5 + 1e-9).astype(int) - 1
             j = np.clip(j, 0, len(self.samples_t) - 1)
             ddq = np.zeros_like(self.samples_q[j])
             return self.samples_q[j], self.samples_dq[j], ddq

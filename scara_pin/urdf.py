@@ -175,7 +175,7 @@ def build_urdf(topology: str, params: RobotParams | None = None) -> yourdfpy.URD
                                  origin=np.eye(4)))
     robot = yourdfpy.Robot(name=f"scara_{topology}", links=links, joints=joints,
                            materials=[], transmission=[], gazebo=[])
-    return yourdfpy.URDF(robot=robot, build_scene_graph=True, load_meshes=False)
+    return yourdfpy.URDF(robot=robot, build_scene_graph=False, load_meshes=False)
 
 
 def urdf_string(topology: str, params: RobotParams | None = None) -> str:
