@@ -237,20 +237,15 @@ def parse_scenario(data: dict, *, source: str = "scenario") -> Scenario:
             raise ScenarioError(f"{where}: 'seed' must be an integer >= 0, got {seed!r}")
         dists = {}
         for kind in ("uniform", "normal", "choice"):
+            if kind == "choice":  # lists of values, like a grid
+                dists[kind] = _check_params(m.get(kind, {}), f"{where}.choice", lists=True)
+                continue
             table = _flatten(m.get(kind, {}))
             for key, v in table.items():
                 if key not in PARAMETERS:
                     raise ScenarioError(f"{where}.{kind}: unknown parameter '{key}'")
-                if kind == "choice":
-                    if not isinstance(v, list) or not v:
-                        raise ScenarioError(f"{where}.choice: '{key}' must be a non-empty list")
-                    for x in v:
-                        try:
-                            PARAMETERS[key](x)
-                        except ValueError as exc:
-                            raise ScenarioError(f"{where}.choice: '{key}' {exc}") from None
-                elif not (isinstance(v, list) and len(v) == 2
-                          and all(isinstance(x, (int, float)) for x in v)):
+                if not (isinstance(v, list) and len(v) == 2
+                        and all(isinstance(x, (int, float)) for x in v)):
                     what = "[low, high]" if kind == "uniform" else "[mean, sd]"
                     raise ScenarioError(f"{where}.{kind}: '{key}' must be {what}, got {v!r}")
             dists[kind] = table

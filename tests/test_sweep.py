@@ -151,6 +151,8 @@ def test_existing_folder_of_another_scenario_is_refused(tmp_path):
     ("[monte_carlo]\nn = 0", r"\[monte_carlo\]: 'n' must be an integer >= 1"),
     ("[monte_carlo]\nn = 2\nuniform = { payload = [1.0] }", r"'payload' must be \[low, high\]"),
     ("[bse]\nrobot = 'rprr'", r"unknown section or key 'bse'"),
+    ("[monte_carlo]\nn = 2\nchoice = { robot = ['rprr', 'scara'] }",
+     r"\[monte_carlo\]\.choice: parameter 'robot' must be one of"),
     ("robot = [", "not valid TOML"),
 ])
 def test_malformed_scenarios_name_the_field(tmp_path, text, message):
