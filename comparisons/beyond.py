@@ -161,16 +161,31 @@ def build(ctx) -> Section:
     # 5.5 the published closed-form model as the plant
     sub = Section("beyond-closed-form", "5.5 The published closed-form model as the plant")
     cf = ctx.runs(study.specs(ctx, plant="rprr-code"))
-    cols, rows = _compare_rows(published, cf, "Pinocchio plant", "closed-form plant")
+    rows = []
+    for a, b in zip(published, cf, strict=True):
+        ja, jb = joint_error(a), joint_error(b)
+        rows.append([a.settings["trajectory"], a.settings["controller"],
+                     *(x for j in (0, 2, 3) for x in (ja["mean"][j], jb["mean"][j])),
+                     ja["mean"][1] - jb["mean"][1],
+                     float(torque(a)["peak_abs"][[0, 2, 3]].max()),
+                     float(torque(b)["peak_abs"][[0, 2, 3]].max())])
+    cols = ["trajectory", "controller"] + [f"mean e{j} {p}" for j in (1, 3, 4)
+                                           for p in ("Pinocchio", "closed form")] + \
+        ["mean e2 difference", "peak |u| revolute Pinocchio", "peak |u| revolute closed form"]
     sub.add(Text(
         "The study's matrix again, with everything equal except the plant: the appendix "
         "code's M, C, G (with its errors, section 2) instead of Pinocchio's rigid-body model. "
-        "The difference is what the equation errors did to the published tracking results."))
+        "The difference is what the equation errors did to the published tracking results. "
+        "The slider (joint 2) is decoupled and its row is right in both models, so its error "
+        "is unchanged; the errors act on the planar joints."))
     sub.add(ctx.table("closed_form_plant", cols, rows, "variant, published conventions: "
-                      "Pinocchio plant versus the published closed-form plant", fmt="{:.3e}"))
-    diffs = [abs(r[2] - r[3]) / max(abs(r[2]), 1e-12) for r in rows]
-    sub.add(Text(f"The joint-2 mean error changes by {100 * min(diffs):.2g} to "
-                 f"{100 * max(diffs):.2g} % between the two plants."))
+                      "Pinocchio plant versus the published closed-form plant [rad, m, N m]",
+                      fmt="{:.3e}"))
+    ratios = [abs(r[3] - r[2]) / max(abs(r[2]), 1e-12) for r in rows]
+    sub.add(Text(f"The mean error of joint 1 changes by {100 * min(ratios):.2g} to "
+                 f"{100 * max(ratios):.2g} % between the two plants; the largest revolute "
+                 f"torque peak moves from {max(r[9] for r in rows):.3g} to "
+                 f"{max(r[10] for r in rows):.3g} N m."))
     sec.subsections.append(sub)
 
     # 5.6 animations

@@ -76,19 +76,25 @@ def build(ctx) -> Section:
     factor = 2 if ctx.quick else 4
     tight = ctx.runs(specs(ctx, dt=dt / factor))
     rows = []
+
+    def rel(x, y):  # relative to the larger of |y| and 1 % of the row's scale
+        x, y = np.array(x), np.array(y)
+        return float(np.max(np.abs(x - y) / np.maximum(np.abs(y), 0.01 * np.abs(y).max())))
+
     for a, b in zip(runs, tight, strict=True):
         ja, jb = joint_error_rows([a])[1][0][1:], joint_error_rows([b])[1][0][1:]
         ta, tb = torque_rows([a])[1][0][1:], torque_rows([b])[1][0][1:]
-        rel = lambda x, y: float(np.max(np.abs(np.array(x) - np.array(y))  # noqa: E731
-                                        / np.maximum(np.abs(np.array(y)), 1e-12)))
         rows.append([a.settings["trajectory"], a.settings["controller"],
-                     rel(ja[:4], jb[:4]), rel(ja[4:], jb[4:]), rel(ta[:4], tb[:4]),
-                     rel(ta[4:], tb[4:]), abs(ja[1] - jb[1]) / abs(jb[1])])
+                     rel(ja[:4], jb[:4]), rel(ja[4:], jb[4:]),
+                     float(np.max(np.abs(np.subtract(ta[:4], tb[:4])))),
+                     float(np.max(np.abs(np.subtract(ta[4:], tb[4:])))),
+                     abs(ja[1] - jb[1]) / abs(jb[1])])
     sec.add(ctx.table("study_step_check", ["trajectory", "controller", "mean e (max rel)",
-                                           "SD e (max rel)", "max u (max rel)",
-                                           "peak |u| (max rel)", "mean e2 (rel)"], rows,
-                      f"relative difference of the table entries between dt = {dt:.4g} s and "
-                      f"a tighter run at dt/{factor} (the tighter run as reference)",
+                                           "SD e (max rel)", "max u (max abs diff) [N m]",
+                                           "peak |u| (max abs diff) [N m]", "mean e2 (rel)"],
+                      rows, f"difference of the table entries between dt = {dt:.4g} s and a "
+                      f"tighter run at dt/{factor} (the tighter run as reference; relative "
+                      "differences are floored at 1 % of the largest entry of the row)",
                       fmt="{:.2e}"))
     worst = max(r[6] for r in rows)
     sec.add(Text(
