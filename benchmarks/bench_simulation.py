@@ -25,6 +25,7 @@ import warnings
 
 import numpy as np
 
+from scara_pin.experiments import RunSpec, run_many
 from scara_pin.friction import Friction
 from scara_pin.metrics import joint_error
 from scara_pin.params import ScaraPinError
@@ -48,6 +49,7 @@ def main(argv=None) -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--scipy-cap", type=float, default=180.0, help="wall-clock cap [s]")
     ap.add_argument("--no-profile", action="store_true")
+    ap.add_argument("--skip-scipy", action="store_true", help="leave out the solve_ivp part")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore", SingularPathWarning)
 
@@ -65,7 +67,13 @@ def main(argv=None) -> None:
         t0 = time.perf_counter()
         for k in keys:
             simulate(*k, conventions=conv)
-        print(f"  24-run matrix ({conv}, default steps): {time.perf_counter() - t0:.2f} s")
+        print(f"  24-run matrix ({conv}, default steps), one by one: "
+              f"{time.perf_counter() - t0:.2f} s")
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            run_many([RunSpec(*k, conventions=conv) for k in keys], workers=workers)
+            print(f"  24-run matrix ({conv}), lockstep batches on {workers} worker(s): "
+                  f"{time.perf_counter() - t0:.2f} s")
 
     print(f"\nsolve_ivp on the same closed loop (cap {args.scipy_cap:g} s):")
     cases = [("published conventions (sign friction, held reference)",
@@ -73,6 +81,8 @@ def main(argv=None) -> None:
              ("physical conventions, smooth sign (tanh, eps 0.01)",
               dict(conventions="physical", dt=5e-4,
                    friction=Friction("dissipative", smooth_eps=0.01)))]
+    if args.skip_scipy:
+        cases = []
     for label, kw in cases:
         ros2_t, ros2 = timed(lambda kw=kw: simulate(*CASE, **kw), args.repeats)
         e2 = joint_error(ros2)["mean"][1]

@@ -7,6 +7,7 @@ Library entry points::
     M = sp.mass_matrix(robot, q)             # CRBA
     C = sp.coriolis_matrix(robot, q, dq)
     G = sp.gravity(robot, q)
+    run = sp.simulate("rprr", "linear-1", "apd-smc", conventions="published")
 """
 
 from .dynamics import (
@@ -31,6 +32,7 @@ from .kinematics import (
 )
 from .model import Robot, load_robot
 from .params import PRESETS, RobotParams, ScaraPinError, get_preset
+from .simulate import SimulationResult, simulate
 
 __version__ = "0.1.0"
 
@@ -38,5 +40,6 @@ __all__ = [
     "PRESETS", "Robot", "RobotParams", "ScaraPinError", "aba_derivatives", "analytic_fk",
     "coriolis_matrix", "fk", "forward_dynamics", "from_published_frame", "get_preset",
     "gravity", "ik", "inverse_dynamics", "jacobian_det", "load_robot", "manipulability",
-    "mass_matrix", "mcg", "nonlinear_effects", "task_jacobian", "to_published_frame",
+    "mass_matrix", "mcg", "nonlinear_effects", "simulate", "SimulationResult", "task_jacobian",
+    "to_published_frame",
 ]

@@ -171,9 +171,3 @@ class Controller:
         """d tau_hat / dt = sigma s (Eq. 4.10)."""
         g = self.gains
         return g.sigma * (de + g.lam * e)
-
-
-def make_controller(kind: str, *, gains: Gains = THESIS_GAINS,
-                    torque_limit=None) -> Controller:
-    """A controller by name (``pd``, ``pd-smc``, ``apd-smc``)."""
-    return Controller(kind, gains, torque_limit)

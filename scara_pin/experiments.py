@@ -16,7 +16,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 from .simulate import SimulationResult, simulate
-from .trajectory import STUDY_TRAJECTORIES, SingularPathWarning
+from .trajectory import SingularPathWarning
 
 CONTROLLER_ORDER = ("pd", "pd-smc", "apd-smc")
 
@@ -143,13 +143,6 @@ def run_many(specs: Sequence[RunSpec], *, workers: int | None = None, lockstep: 
         for idx, f in futures:
             store(idx, f.result())
     return out
-
-
-def study_matrix(robots=("rprr",), trajectories=tuple(STUDY_TRAJECTORIES),
-                 controllers=CONTROLLER_ORDER, **common) -> list[RunSpec]:
-    """The robots x trajectories x controllers matrix of RunSpecs."""
-    return [RunSpec(r, t, c, **common) for r in robots for t in trajectories
-            for c in controllers]
 
 
 # ------------------------------------------------------------------ tables of results

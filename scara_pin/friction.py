@@ -121,9 +121,3 @@ class Friction:
         if self.smooth_eps is not None:
             df += kcg * (1.0 - sig * sig) * (1.0 / self.smooth_eps)
         return f, df
-
-
-def make_friction(model: str = "dissipative", *, scale: float = 1.0,
-                  smooth_eps: float | None = None) -> Friction:
-    """A :class:`Friction` with the code's parameters scaled by ``scale``."""
-    return Friction(model, FrictionParams().scaled(scale), smooth_eps)
