@@ -30,6 +30,17 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
 
+def _positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {v}")
+    return v
+
+
 def _values(values: list[float] | None, n: int, name: str, default: float | None = None):
     if values is None:
         if default is None:
@@ -121,13 +132,22 @@ def _cmd_simulate(args) -> int:
         raise ScaraPinError(f"{args.save} exists; pass --force to overwrite it")
     progress = Progress(f"simulate {args.robot} {args.trajectory} {args.controller}",
                         enabled=not args.quiet)
+    friction = args.friction
+    if args.smooth_friction is not None:
+        from .friction import Friction
+
+        conv_friction = "published" if args.conventions == "published" else "dissipative"
+        friction = Friction(args.friction or conv_friction, smooth_eps=args.smooth_friction)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", SingularPathWarning)
         result = simulate(args.robot, args.trajectory, args.controller,
                           conventions=args.conventions, preset=args.preset,
                           payload=args.payload, integrator=args.integrator, dt=args.dt,
-                          rk4_max_substeps=args.rk4_max_substeps, friction=args.friction,
-                          reference=args.reference, progress=progress)
+                          rk4_max_substeps=args.rk4_max_substeps, friction=friction,
+                          reference=args.reference, t_end=args.t_end,
+                          control_rate=args.control_rate, noise_q=args.noise_q,
+                          noise_dq=args.noise_dq, torque_limit=args.torque_limit,
+                          progress=progress)
     for w in caught:
         if issubclass(w.category, SingularPathWarning):
             print(f"scara-pin simulate: warning: {w.message}", file=sys.stderr)
@@ -314,8 +334,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from .controllers import CONTROLLERS
     from .friction import MODELS as FRICTION_MODELS
-    from .integrators import METHODS
-    from .simulate import CONVENTIONS
+    from .simulate import CONVENTIONS, INTEGRATORS
     from .trajectory import REFERENCE_MODES, STUDY_TRAJECTORIES
 
     p = sub.add_parser("simulate", help="simulate one robot, trajectory and controller")
@@ -325,11 +344,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--conventions", choices=list(CONVENTIONS), default="physical",
                    help="published = the study's setup; physical (default) = dissipative "
                    "friction, analytic reference, g = 9.81")
-    p.add_argument("--integrator", choices=METHODS, default="ros2")
+    p.add_argument("--integrator", choices=INTEGRATORS, default="ros2",
+                   help="ros2 (L-stable, default), rk4 (stability-checked) or scipy "
+                   "(solve_ivp Radau, for verification)")
     p.add_argument("--dt", type=float, default=None, help="step [s]")
-    p.add_argument("--rk4-max-substeps", type=int, default=1,
+    p.add_argument("--t-end", type=float, default=None, help="final time [s]")
+    p.add_argument("--control-rate", type=float, default=None,
+                   help="sampled-data control at this rate [Hz] (zero-order hold)")
+    p.add_argument("--noise-q", type=float, default=0.0, help="sensor noise SD on q")
+    p.add_argument("--noise-dq", type=float, default=0.0, help="sensor noise SD on dq")
+    p.add_argument("--torque-limit", type=float, default=None, help="|u| limit [N m, N]")
+    p.add_argument("--rk4-max-substeps", type=_positive_int, default=1,
                    help="let RK4 split each step into up to this many substeps")
     p.add_argument("--friction", choices=FRICTION_MODELS, default=None)
+    p.add_argument("--smooth-friction", type=float, default=None, metavar="EPS",
+                   help="tanh(dq/EPS) instead of sign(dq) in the friction [rad/s]")
     p.add_argument("--reference", choices=REFERENCE_MODES, default=None)
     p.add_argument("--payload", type=float, default=None, help="point mass on the tool [kg]")
     p.add_argument("--save", metavar="RUN.npz", help="save the run (.npz)")
@@ -354,7 +383,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="report", help="output folder (default: ./report)")
     p.add_argument("--quick", action="store_true", help="a reduced set (2 trajectories, 1 s)")
     p.add_argument("--force", action="store_true", help="replace an existing --out folder")
-    p.add_argument("--workers", type=int, default=None,
+    p.add_argument("--workers", type=_positive_int, default=None,
                    help="simulation processes (default: all cores; 1 = in process)")
     p.set_defaults(func=_cmd_report)
 
@@ -362,7 +391,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", metavar="SCENARIO.toml")
     p.add_argument("--out", default=None, help="output folder (default: sweeps/<name>); "
                    "a folder of the same scenario resumes")
-    p.add_argument("--workers", type=int, default=None, help="local processes (default: all)")
+    p.add_argument("--workers", type=_positive_int, default=None,
+                   help="local processes (default: all)")
     p.add_argument("--dask", metavar="ADDRESS", default=None,
                    help="run on an existing Dask cluster (scheduler address)")
     p.add_argument("--no-lockstep", action="store_true",
@@ -383,10 +413,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--high", type=float, default=10.0, help="highest scale factor")
     p.add_argument("--max-peak-torque", type=float, default=None, help="[N m, N]")
     p.add_argument("--method", choices=("grid", "nelder-mead"), default="grid")
-    p.add_argument("--points", type=int, default=5, help="grid points per gain")
-    p.add_argument("--max-evals", type=int, default=40, help="Nelder-Mead evaluations")
+    p.add_argument("--points", type=_positive_int, default=5, help="grid points per gain")
+    p.add_argument("--max-evals", type=_positive_int, default=40,
+                   help="Nelder-Mead evaluations")
     p.add_argument("--t-end", type=float, default=None, help="shorter horizon [s]")
-    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--workers", type=_positive_int, default=None)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_tune)
     return parser

@@ -132,9 +132,13 @@ def integrate_fixed(
             bad = ~np.isfinite(y) | (np.abs(y) > limit)
             i = int(np.argmax(bad))
             what = names[i] if names else f"state {i}"
-            advice = ("check the plant, the gains and the friction model, or try a smaller step"
-                      if label == "ros2" else
-                      "use a smaller step or the implicit 'ros2' scheme")
+            if label == "ros2":
+                advice = "check the plant, the gains and the friction model, or try a smaller step"
+            elif label.startswith("sampled-data"):
+                advice = ("the controller rate is too low for these gains: raise the rate or "
+                          "lower the gains (a zero-order hold destabilises stiff loops)")
+            else:
+                advice = "use a smaller step or the implicit 'ros2' scheme"
             raise DivergenceError(
                 f"integration diverged at t = {t + h:.6g} s: {what} = {y[i]:.3g} "
                 f"({label or 'fixed step'}, step {h:.3g} s); {advice}"

@@ -413,7 +413,9 @@ def integrate_scipy(loop: ClosedLoop, y0: np.ndarray, t_out: np.ndarray, *,
         ) from None
     if not sol.success:
         raise DivergenceError(f"solve_ivp ({method}) failed at t = {sol.t[-1]:.6g} s: "
-                              f"{sol.message}")
+                              f"{sol.message} (a discontinuous right-hand side, e.g. sign(dq) "
+                              "friction, stops variable-step solvers: use a smooth friction "
+                              "sign, smooth_eps / --smooth-friction)")
     return sol.t, sol.y.T
 
 
@@ -641,7 +643,8 @@ def simulate(
     noise_log: list = []
     if sampled is not None:
         t, Y = integrate_fixed(sampled.step, 0.0, y0, dt_run, n_steps, store_every=store_every,
-                               names=_STATE_NAMES, label="ros2", progress=progress)
+                               names=_STATE_NAMES, label=f"sampled-data control at {rate:g} Hz",
+                               progress=progress)
     elif integrator == "scipy":
         if noisy:
             raise ScaraPinError("measurement noise needs a fixed-step integrator")

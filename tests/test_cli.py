@@ -110,3 +110,24 @@ def test_simulate_warns_near_singularity_and_refuses_rk4(capsys):
     code, _, err = _run(capsys, ["simulate", "--robot", "rprr", "--trajectory", "linear-1",
                                  "--controller", "pd", "--integrator", "rk4", "--quiet"])
     assert code == 2 and "RK4 needs dt <=" in err and err.count("\n") == 1
+
+
+def test_simulate_options_sampled_data_noise_and_scipy(capsys):
+    code, _, err = _run(capsys, ["simulate", "--robot", "rrpr", "--trajectory", "linear-1",
+                                 "--controller", "pd", "--control-rate", "1000", "--quiet"])
+    assert code == 2 and "controller rate is too low" in err
+    code, out, err = _run(capsys, ["simulate", "--robot", "rprr", "--trajectory", "linear-2",
+                                   "--controller", "pd-smc", "--t-end", "0.2", "--noise-q",
+                                   "1e-4", "--torque-limit", "150", "--json", "--quiet"])
+    assert code == 0, err
+    assert json.loads(out)["peak_abs_torque"][1] <= 150.0
+    code, out, err = _run(capsys, ["simulate", "--robot", "rprr", "--trajectory", "linear-2",
+                                   "--controller", "pd", "--integrator", "scipy", "--t-end",
+                                   "0.05", "--smooth-friction", "0.01", "--json", "--quiet"])
+    assert code == 0 and json.loads(out)["integrator"] == "scipy"
+
+
+def test_bad_worker_count(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["report", "--workers", "0"])
+    assert info.value.code == 2 and "integer >= 1" in capsys.readouterr().err
