@@ -182,6 +182,10 @@ def build(ctx) -> Section:
                       "Pinocchio plant versus the published closed-form plant [rad, m, N m]",
                       fmt="{:.3e}"))
     ratios = [abs(r[3] - r[2]) / max(abs(r[2]), 1e-12) for r in rows]
+    ctx.finding(f"Running the study with its own erroneous closed-form model as the plant "
+                f"changes joint 1's mean error by {100 * min(ratios):.2g}-"
+                f"{100 * max(ratios):.2g} % against the Pinocchio plant; the slider is "
+                "unaffected (its row of the model is right).")
     sub.add(Text(f"The mean error of joint 1 changes by {100 * min(ratios):.2g} to "
                  f"{100 * max(ratios):.2g} % between the two plants; the largest revolute "
                  f"torque peak moves from {max(r[9] for r in rows):.3g} to "

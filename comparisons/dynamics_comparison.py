@@ -207,6 +207,11 @@ def build(ctx) -> Section:
     def more(a, b):
         return "more" if a > b else "less"
 
+    ctx.finding(f"The variant's slider lifts {g_v / 9.81:.0f} kg ({g_v:.1f} N), twice the "
+                f"standard SCARA's {g_s / 9.81:.0f} kg; in exchange its planar inertia is "
+                f"lower (largest M11 {m11['rprr']:.3f} against {m11['rrpr']:.3f} kg m^2). "
+                f"Along the four study paths it needs {w_v:.0f} J of |work| against "
+                f"{w_s:.0f} J.")
     sec.add(Text(
         "In words. The two robots share the planar kinematics: the same singular set "
         "(elbow = 0, +-pi), the same determinant L1 L3 |sin(elbow)| and identical "

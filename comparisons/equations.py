@@ -47,6 +47,12 @@ def build(ctx) -> Section:
         sec.subsections.append(sub)
         summary_rows.append([model, len(c.disagreements()), len(c.steps) - 1,
                              max(res.values())])
+    code = next(r for r in summary_rows if r[0] == "rprr-code")
+    ctx.finding(f"The appendix code's closed-form model (the one behind the published results) "
+                f"disagrees with Pinocchio in {code[1]} entries of M, C and G, from "
+                f"{code[2]} errors: the COM taken at L + r instead of r, M13 with p2/4 for "
+                "p2/2, the sign of C31 and g = 9.8; every difference is explained (the "
+                "corrected form matches to 1e-15).")
     sec.blocks.insert(1, ctx.table("equations_summary", ["model", "entries that disagree",
                                                          "errors found", "corrected residual"],
                                    summary_rows, "summary of the check"))

@@ -65,9 +65,10 @@ def build(ctx) -> Section:
           "rrpr": [["1", "L1 = 0.25", 0, 0, "theta1"], ["2", "L3 = 0.25", 0, 0, "theta2"],
                    ["3", 0, 0, "d3", 0], ["4", 0, 0, 0, "theta4"]]}
     for name, rows in dh.items():
+        origin = "Table 3.1" if name == "rprr" else "the same convention; the thesis prints none"
         sec.add(ctx.table(f"dh_{name}", ["frame", "a_i [m]", "alpha_i", "d_i [m]", "theta_i"],
-                          rows, f"DH parameters of {name} (Table 3.1 for the variant); the "
-                          "base frame sits at height d0 above the floor"))
+                          rows, f"DH parameters of {name} ({origin}); the base frame sits at "
+                          "height d0 above the floor"))
     for name in ("rprr", "rrpr"):
         robot = load_robot(name)
         m = robot.model

@@ -99,6 +99,12 @@ def build(ctx) -> Section:
                       stab_rows, "the study's gains under sampled-data control (zero-order "
                       "hold, variant, linear-1, first 50 ms, physical conventions)"))
     survivors = [f"{c} at {r:g} Hz" for (c, r), ok in stable.items() if ok]
+    ctx.finding(f"With fixed study gains, APD-SMC's RMS task error changes by at most a factor "
+                f"{worst_apd:.2f} over 0-2 kg of payload or 0.5-2x friction and stays below "
+                f"{apd_vs_pd:.3f} times PD's; but the gains do not survive a digital "
+                "controller: " + (f"only {', '.join(survivors)} stayed stable." if survivors
+                                  else f"every controller diverged at "
+                                  f"{', '.join(f'{r:g}' for r in rates)} Hz."))
     sec.add(Text(
         f"Over these ranges APD-SMC's RMS error varies by at most a factor {worst_apd:.2f} "
         f"(PD's by {worst_pd:.2f}), and it stays at most {apd_vs_pd:.3f} times PD's error at "

@@ -114,6 +114,10 @@ def build(ctx) -> Section:
     pd = [r for r in runs if r.settings["controller"] == "pd"]
     ratio = [abs(joint_error_rows([a])[1][0][2]) / abs(joint_error_rows([b])[1][0][2])
              for a, b in zip(apd, pd, strict=True)]
+    ctx.finding(f"Reproducing the study's setup, the sliding-mode controllers beat PD by far "
+                f"on the vertical joint: APD-SMC's joint-2 mean error is {min(ratio):.3f}-"
+                f"{max(ratio):.3f} times PD's on every trajectory (the result tables of the "
+                "thesis are withheld, so this is a reproduction of its setup, not a match).")
     sec.add(Text(
         "Observations. On every trajectory the sliding-mode controllers reduce the joint-2 "
         f"(vertical) mean error far below PD's: APD-SMC's is {min(ratio):.3f} to "

@@ -31,6 +31,7 @@ def table(out, name):
 def test_every_section_and_file(quick_report):
     out = quick_report
     md = (out / "report.md").read_text()
+    assert md.count("\n- ") >= 5 and "## Key findings" in md
     for title in ("1. Models", "2. Published equations versus Pinocchio",
                   "3. Variant versus standard dynamics", "4. The study's experiment, reproduced",
                   "5. Beyond the study", "5.1 The same matrix", "5.2 The standard SCARA",
