@@ -107,9 +107,12 @@ class ClosedLoop:
         self.ny = 12 if self.adaptive else 8
         self._W: np.ndarray | None = None
         self._W_c = 0.0
-        #: measurement noise added to q and dq as the controller sees them (held per step)
-        self.noise_q = _ZERO4
-        self.noise_dq = _ZERO4
+        #: measurement noise added to q and dq as the controller sees them (held per
+        #: step); None when there is none (the common case skips the two subtractions)
+        self.noise_q: np.ndarray | None = None
+        self.noise_dq: np.ndarray | None = None
+        #: a held reference has zero time rates between its jumps: df/dt = 0
+        self._held = getattr(getattr(reference, "reference", None), "mode", "") == "published"
 
     def _split(self, y):
         n = self.n
@@ -119,7 +122,9 @@ class ClosedLoop:
         """dy/dt at (t, y); ``side = -1`` takes the reference's left limit at t."""
         q, dq, tau_hat = self._split(y)
         qd, dqd, _, _ = self.reference(t, side)
-        e, de = qd - q - self.noise_q, dqd - dq - self.noise_dq
+        e, de = qd - q, dqd - dq
+        if self.noise_q is not None:
+            e, de = e - self.noise_q, de - self.noise_dq
         u = self.controller.torque(e, de, tau_hat)
         ddq = self.plant.aba(q, dq, u - self.friction.torque(dq))
         if self.adaptive:
@@ -135,15 +140,22 @@ class ClosedLoop:
         """
         q, dq, tau_hat = self._split(y)
         qd, dqd, rate_q, rate_v = self.reference(t)
-        e, de = qd - q - self.noise_q, dqd - dq - self.noise_dq
+        e, de = qd - q, dqd - dq
+        if self.noise_q is not None:
+            e, de = e - self.noise_q, de - self.noise_dq
         ctrl = self.controller
         u, du_de, du_dde, du_dth = ctrl.torque_and_partials(e, de, tau_hat)
         f, df = self.friction.torque_and_derivative(dq)
         ddq, A, B, minv = self.plant.aba_derivatives(q, dq, u - f)
         Aq = A - minv * du_de                  # d ddq / dq
         Av = B - minv * (du_dde + df)          # d ddq / d dq
-        Ath = minv * du_dth if self.adaptive else None  # d ddq / d tau_hat
-        ds = ctrl.adaptation(e, de) if self.adaptive else None
+        if self.adaptive:  # d ddq / d tau_hat (M^-1 itself unless u is clipped)
+            Ath = minv if ctrl.torque_limit is None else minv * du_dth
+            ds = ctrl.adaptation(e, de)
+        else:
+            Ath = ds = None
+        if self._held:
+            return dq, ddq, ds, Aq, Av, Ath, None, None
         ft_v = minv @ (du_de * rate_q + du_dde * rate_v)
         ft_t = ctrl.adaptation(rate_q, rate_v) if self.adaptive else None
         return dq, ddq, ds, Aq, Av, Ath, ft_v, ft_t
@@ -151,6 +163,8 @@ class ClosedLoop:
     def dfdt(self, t: float, y: np.ndarray) -> np.ndarray:
         """The explicit time derivative of f (through the reference), (ny,)."""
         _, _, _, _, _, _, ft_v, ft_t = self._linearise(t, y)
+        if ft_v is None:  # a held reference
+            return np.zeros(self.ny)
         parts = (np.zeros(self.n), ft_v) + ((ft_t,) if self.adaptive else ())
         return np.concatenate(parts)
 
@@ -181,6 +195,10 @@ class ClosedLoop:
                 W[2 * n:, :n] = np.diag(c * g.sigma * g.lam)
                 W[2 * n:, n:2 * n] = c * g.sigma * np.eye(n)
             self._W, self._W_c = W, c
+            # views of the state-dependent blocks, written in place every step
+            self._W_q = W[n:2 * n, :n]
+            self._W_v = W[n:2 * n, n:2 * n]
+            self._W_t = W[n:2 * n, 2 * n:]
         return self._W
 
     def ros2_step(self, t: float, y: np.ndarray, h: float) -> np.ndarray:
@@ -191,23 +209,26 @@ class ClosedLoop:
         system [y, t]), which keeps second order for the reference-driven loop.
         Equal to the generic dense step to round-off (tested)."""
         c = GAMMA * h
-        n = self.n
         W = self._iteration_matrix(c)
         dq, ddq, ds, Aq, Av, Ath, ft_v, ft_t = self._linearise(t, y)
-        W[n:2 * n, :n] = -c * Aq
-        W[n:2 * n, n:2 * n] = _EYE4 - c * Av
+        np.multiply(Aq, -c, out=self._W_q)
+        np.subtract(_EYE4, c * Av, out=self._W_v)
         if self.adaptive:
-            W[n:2 * n, 2 * n:] = -c * Ath
-            cft = np.concatenate((_ZERO4, c * ft_v, c * ft_t))
+            np.multiply(Ath, -c, out=self._W_t)
             f1 = np.concatenate((dq, ddq, ds))
         else:
-            cft = np.concatenate((_ZERO4, c * ft_v))
             f1 = np.concatenate((dq, ddq))
         lu, piv, info = _dgetrf(W)
         if info != 0:
             raise ScaraPinError(f"ROS2 iteration matrix is singular at t = {t:.6g} s")
-        k1 = _dgetrs(lu, piv, f1 + cft)[0]
-        k2 = _dgetrs(lu, piv, self.rhs(t + h, y + h * k1, -1) - 2.0 * k1 - cft)[0]
+        if ft_v is None:  # a held reference: no time-derivative term
+            k1 = _dgetrs(lu, piv, f1)[0]
+            k2 = _dgetrs(lu, piv, self.rhs(t + h, y + h * k1, -1) - 2.0 * k1)[0]
+        else:
+            parts = (_ZERO4, c * ft_v, c * ft_t) if self.adaptive else (_ZERO4, c * ft_v)
+            cft = np.concatenate(parts)
+            k1 = _dgetrs(lu, piv, f1 + cft)[0]
+            k2 = _dgetrs(lu, piv, self.rhs(t + h, y + h * k1, -1) - 2.0 * k1 - cft)[0]
         return y + h * (1.5 * k1 + 0.5 * k2)
 
     def rk4_step(self, t: float, y: np.ndarray, h: float) -> np.ndarray:
