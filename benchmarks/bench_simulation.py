@@ -56,10 +56,15 @@ def main(argv=None) -> None:
     print(f"study case {'/'.join(CASE)}, ROS2, dt 0.5 ms (4000 steps); median of "
           f"{args.repeats} runs")
     for conv in ("published", "physical"):
-        t_call, r = timed(lambda c=conv: simulate(*CASE, conventions=c, dt=5e-4), args.repeats)
-        integ = r.settings["wall_time_s"]
-        print(f"  {conv:9s}: simulate() {t_call:.3f} s, of which integration {integ:.3f} s "
-              f"({integ / 4000 * 1e6:.0f} us/step)")
+        calls, integ = [], []
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            r = simulate(*CASE, conventions=conv, dt=5e-4)
+            calls.append(time.perf_counter() - t0)
+            integ.append(r.settings["wall_time_s"])
+        t_call, t_int = statistics.median(calls), statistics.median(integ)
+        print(f"  {conv:9s}: simulate() {t_call:.3f} s, of which integration {t_int:.3f} s "
+              f"({t_int / 4000 * 1e6:.0f} us/step)")
 
     keys = [(rb, tr, c) for rb in ("rprr", "rrpr") for tr in STUDY_TRAJECTORIES
             for c in ("pd", "pd-smc", "apd-smc")]
