@@ -571,7 +571,30 @@ def summary_figures(out: Path, cols, rows) -> None:
         ax.set_yscale("log")
         ax.set_title(label, fontsize=9)
     fig.suptitle("error distributions per controller", fontsize=10)
-    tmp = out / "figures" / "distributions.part.png"
+    _save(fig, out / "figures" / "distributions.png")
+    # the worst cases: the runs with the largest RMS error of joint 2, and what they were
+    inputs = [c for c in cols[2:idx["status"]]
+              if len({str(r[idx[c]]) for r in ok}) > 1]  # the inputs that vary
+    worst = sorted(ok, key=lambda r: -float(r[idx["e2_rms"]]))[:10]
+    fig, ax = plt.subplots(figsize=(10, 0.45 * len(worst) + 1.2))
+    def show(v):
+        return f"{v:.3g}" if isinstance(v, float) else str(v)
+
+    labels = [", ".join(f"{c}={show(r[idx[c]])}" for c in inputs) or f"run {r[0]}"
+              for r in worst]
+    ax.barh(range(len(worst)), [float(r[idx["e2_rms"]]) for r in worst], color="tab:red")
+    ax.set_yticks(range(len(worst)), labels, fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xscale("log")
+    ax.set_xlabel("RMS error of joint 2", fontsize=8)
+    ax.set_title(f"the {len(worst)} worst runs", fontsize=10)
+    _save(fig, out / "figures" / "worst_cases.png")
+
+
+def _save(fig, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    tmp = path.with_name(path.stem + ".part.png")
     fig.savefig(tmp, dpi=100, bbox_inches="tight")
     plt.close(fig)
-    tmp.replace(out / "figures" / "distributions.png")
+    tmp.replace(path)

@@ -193,6 +193,7 @@ def test_sweep_cli(tmp_path, capsys):
     assert main(["sweep", str(write(tmp_path, SMALL)), "--out", str(out), "--workers", "1",
                  "--quiet"]) == 0
     assert (out / "results.json").is_file() and (out / "figures" / "distributions.png").is_file()
+    assert (out / "figures" / "worst_cases.png").stat().st_size > 5000
     assert main(["sweep", str(tmp_path / "missing.toml")]) == 2
     assert "no scenario file" in capsys.readouterr().err
 
