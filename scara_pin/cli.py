@@ -128,8 +128,11 @@ def _cmd_simulate(args) -> int:
     from .simulate import simulate
     from .trajectory import SingularPathWarning
 
-    if args.save is not None and Path(args.save).exists() and not args.force:
-        raise ScaraPinError(f"{args.save} exists; pass --force to overwrite it")
+    for target in (args.save, args.csv):
+        if target is not None and Path(target).exists() and not args.force:
+            raise ScaraPinError(f"{target} exists; pass --force to overwrite it")
+    if args.save is not None and not str(args.save).endswith(".npz"):
+        raise ScaraPinError(f"--save takes a .npz path, got {args.save!r}")
     progress = Progress(f"simulate {args.robot} {args.trajectory} {args.controller}",
                         enabled=not args.quiet)
     friction = args.friction
@@ -363,7 +366,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--payload", type=float, default=None, help="point mass on the tool [kg]")
     p.add_argument("--save", metavar="RUN.npz", help="save the run (.npz)")
     p.add_argument("--csv", metavar="RUN.csv", help="export the time series as CSV")
-    p.add_argument("--force", action="store_true", help="overwrite --save")
+    p.add_argument("--force", action="store_true", help="overwrite --save and --csv")
     p.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     p.set_defaults(func=_cmd_simulate)
