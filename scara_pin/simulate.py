@@ -84,6 +84,15 @@ class _ReferenceTable:
             return qd, dqd, np.zeros_like(qd), np.zeros_like(qd)
         return qd, dqd, dqd, ddqd
 
+    def many(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(qd, dqd) at times t (N,), from the table when t lies on its grid."""
+        i = np.rint(t / self.h).astype(int)
+        if len(t) and i.max() < len(self.t) and np.allclose(self.t[i], t, rtol=0,
+                                                            atol=1e-9 * self.h):
+            return self.right[0][i], self.right[1][i]
+        qd, dqd, _ = self.reference.evaluate(t)
+        return qd, dqd
+
     def __call__(self, t: float, side: int = 1):
         """(qd, dqd, d qd/dt, d dqd/dt) at t, each (4,)."""
         i = int(t / self.h + 0.5)
@@ -244,7 +253,8 @@ class ClosedLoop:
                 noise_q=0.0, noise_dq=0.0):
         """Reference, control torque and friction torque at stored samples (time-first).
         ``noise_q``/``noise_dq`` (N, 4): the measurement noise the controller saw."""
-        qd, dqd, _ = reference.evaluate(t)
+        table = self.reference
+        qd, dqd = table.many(t) if hasattr(table, "many") else reference.evaluate(t)[:2]
         q, dq = Y[:, :4], Y[:, 4:8]
         tau_hat = Y[:, 8:12] if self.adaptive else np.zeros_like(q)
         u = self.controller.torque(qd - q - noise_q, dqd - dq - noise_dq,
