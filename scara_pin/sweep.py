@@ -386,7 +386,7 @@ def _executor(workers: int | None, dask: str | None):
             raise ScaraPinError("--dask needs the 'distributed' package: pip install "
                                 "'scara-pin[dask]'") from None
         try:
-            client = Client(dask, timeout="10s")
+            client = Client(dask, timeout="5s")
         except Exception as exc:  # noqa: BLE001 - any connection failure
             raise ScaraPinError(f"cannot reach the Dask scheduler at {dask!r}: {exc}") from None
 

@@ -131,3 +131,22 @@ def test_bad_worker_count(capsys):
     with pytest.raises(SystemExit) as info:
         main(["report", "--workers", "0"])
     assert info.value.code == 2 and "integer >= 1" in capsys.readouterr().err
+
+
+def test_tune_json(capsys):
+    code, out, err = _run(capsys, ["tune", "--controller", "pd", "--param", "kp", "--points",
+                                   "2", "--t-end", "0.2", "--workers", "1", "--json"])
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["parameters"] == ["kp"] and data["evaluations"] == 3  # thesis + 2 points
+    assert data["best"]["objective"] <= data["thesis"]["objective"]
+    assert len(data["best"]["gains"]["kp"]) == 4
+
+
+def test_sweep_unreachable_dask_scheduler(capsys, tmp_path):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text("[base]\nrobot = 'rprr'\ntrajectory = 'linear-1'\ncontroller = 'pd'\n"
+                        "t_end = 0.05\n")
+    code, _, err = _run(capsys, ["sweep", str(scenario), "--out", str(tmp_path / "o"),
+                                 "--dask", "tcp://127.0.0.1:1", "--quiet"])
+    assert code == 2 and "cannot reach the Dask scheduler" in err
