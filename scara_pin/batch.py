@@ -20,12 +20,14 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
+from .closed_loop import STATE_NAMES
 from .controllers import Controller
 from .experiments import RunSpec, simulate_arguments
 from .friction import Friction
 from .integrators import GAMMA, DivergenceError
 from .plant import PinocchioPlant
-from .simulate import _STATE_NAMES, SimulationResult, _result, _setup
+from .result import SimulationResult
+from .simulate import _result, _setup
 from .trajectory import SingularPathWarning
 
 _SETUP_KEYS = ("conventions", "preset", "params", "payload", "gains", "torque_limit",
@@ -161,7 +163,7 @@ def _integrate(setups, limit: float = 1e8):
         for k in np.flatnonzero(bad):
             j = int(np.argmax(~np.isfinite(Ynew[k]) | (np.abs(Ynew[k]) > limit)))
             errors[k] = DivergenceError(
-                f"integration diverged at t = {t + h:.6g} s: {_STATE_NAMES[j]} = "
+                f"integration diverged at t = {t + h:.6g} s: {STATE_NAMES[j]} = "
                 f"{Ynew[k, j]:.3g} (ros2 lockstep batch, step {h:.3g} s); check the plant, "
                 "the gains and the friction model, or try a smaller step")
             alive[k] = False

@@ -188,7 +188,8 @@ def _print_summary(out: dict) -> None:
 
 def _cmd_view(args) -> int:
     from .model import load_robot
-    from .simulate import SimulationResult, simulate
+    from .result import SimulationResult
+    from .simulate import simulate
     from .trajectory import SingularPathWarning
     from .viz import ViewItem, serve, write_html
 

@@ -15,7 +15,8 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
-from .simulate import SimulationResult, simulate
+from .result import SimulationResult
+from .simulate import simulate
 from .trajectory import SingularPathWarning
 
 CONTROLLER_ORDER = ("pd", "pd-smc", "apd-smc")

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .simulate import SimulationResult
+from .result import SimulationResult
 
 
 def joint_error(result: SimulationResult) -> dict[str, np.ndarray]:

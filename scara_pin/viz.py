@@ -21,7 +21,7 @@ import pinocchio as pin
 
 from .model import Robot
 from .params import ScaraPinError
-from .simulate import SimulationResult
+from .result import SimulationResult
 
 #: Colours of the reference path and the actual tool path (RGB hex).
 REFERENCE_COLOR = 0x1F77B4

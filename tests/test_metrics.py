@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from scara_pin.metrics import chattering, contour_error, joint_error, point_to_polyline, torque
-from scara_pin.simulate import SimulationResult
+from scara_pin.result import SimulationResult
 
 
 def brute_distance(p, poly):

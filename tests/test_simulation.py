@@ -8,13 +8,15 @@ import pinocchio as pin
 import pytest
 
 import scara_pin as sp
+from scara_pin.closed_loop import ClosedLoop
 from scara_pin.controllers import THESIS_GAINS, Controller
 from scara_pin.friction import Friction
 from scara_pin.integrators import DivergenceError, integrate_fixed, ros2_step
 from scara_pin.metrics import contour_error, joint_error, summary, task_error, torque
 from scara_pin.params import ScaraPinError
 from scara_pin.plant import PinocchioPlant
-from scara_pin.simulate import ClosedLoop, SimulationResult, simulate
+from scara_pin.result import SimulationResult
+from scara_pin.simulate import simulate
 from scara_pin.trajectory import STUDY_TRAJECTORIES, SingularPathWarning
 
 ZERO = THESIS_GAINS.replace(kp=np.zeros(4), kd=np.zeros(4), ks=np.zeros(4), lam=np.zeros(4))
