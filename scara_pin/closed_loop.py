@@ -89,7 +89,7 @@ class ClosedLoop:
         self.plant = plant
         self.controller = controller
         self.friction = friction
-        self.reference = reference  # callable t -> (qd, dqd)
+        self.reference = reference  # (t, side) -> (qd, dqd, d qd/dt, d dqd/dt), e.g. a table
         self.n = 4
         self.adaptive = controller.adaptive
         self.ny = 12 if self.adaptive else 8
