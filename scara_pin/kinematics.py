@@ -166,6 +166,42 @@ def ee_bias_acceleration(robot: Robot, q, dq) -> np.ndarray:
     return pin.getFrameClassicalAcceleration(m, d, fid, _LWA).linear.copy()
 
 
+def position_jacobian(robot: Robot, q) -> np.ndarray:
+    """Closed-form d[x, y, z]/d(t1, t_elbow, d) of a SCARA topology, (N, 3, 3).
+
+    With a = t1, b = t1 + t_elbow: columns [-L1 sin a - L3 sin b, L1 cos a + L3 cos b, 0],
+    [-L3 sin b, L3 cos b, 0], [0, 0, 1]. Equal to the matching block of
+    :func:`task_jacobian` (tested); vectorised for whole trajectories.
+    """
+    q = np.atleast_2d(as_state(q, robot.nq, "q"))
+    p = robot.params
+    a = q[:, 0]
+    b = a + q[:, robot.elbow_index]
+    J = np.zeros((len(q), 3, 3))
+    J[:, 0, 1] = -p.L3 * np.sin(b)
+    J[:, 1, 1] = p.L3 * np.cos(b)
+    J[:, 0, 0] = -p.L1 * np.sin(a) + J[:, 0, 1]
+    J[:, 1, 0] = p.L1 * np.cos(a) + J[:, 1, 1]
+    J[:, 2, 2] = 1.0
+    return J
+
+
+def position_bias(robot: Robot, q, dq) -> np.ndarray:
+    """Closed-form dJ/dt dq of the tool position of a SCARA topology, (N, 3) [m/s^2]:
+    -(L1 w1^2 e(a) + L3 (w1 + we)^2 e(b)) in the plane, 0 vertically. Equal to
+    :func:`ee_bias_acceleration` (tested)."""
+    q = np.atleast_2d(as_state(q, robot.nq, "q"))
+    dq = np.atleast_2d(as_state(dq, robot.nv, "dq"))
+    p = robot.params
+    e = robot.elbow_index
+    a, b = q[:, 0], q[:, 0] + q[:, e]
+    wa, wb = dq[:, 0], dq[:, 0] + dq[:, e]
+    out = np.zeros((len(q), 3))
+    out[:, 0] = -p.L1 * wa**2 * np.cos(a) - p.L3 * wb**2 * np.cos(b)
+    out[:, 1] = -p.L1 * wa**2 * np.sin(a) - p.L3 * wb**2 * np.sin(b)
+    return out
+
+
 def jacobian_det(robot: Robot, q) -> np.ndarray:
     """det of the 4x4 task Jacobian. For rrpr it equals L1 L3 sin t2 (Eq. 3.10); for
     rprr the column order [t1, d2, t3, t4] gives -L1 L3 sin t3 (same zero set)."""

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kinematics import ee_bias_acceleration, from_published_frame, ik, task_jacobian
+from .kinematics import from_published_frame, ik, position_bias, position_jacobian
 from .model import Robot
 from .params import ScaraPinError
 from .validation import as_vector, choice, positive
@@ -209,7 +209,9 @@ def _analytic(robot: Robot, traj: Trajectory, t: np.ndarray, elbow: int):
     """(q, dq, ddq) at times t: IK, then the position rows of the task Jacobian.
 
     With Jp the 3x3 block of columns (t1, t_elbow, d): dq = Jp^-1 v and
-    ddq = Jp^-1 (a - dJp dq), where dJp dq is the tool's acceleration at ddq = 0.
+    ddq = Jp^-1 (a - dJp dq), where dJp dq is the tool's acceleration at ddq = 0
+    (:func:`~scara_pin.kinematics.position_jacobian` and ``position_bias``, the
+    closed forms of Pinocchio's frame Jacobian and classical acceleration, vectorised).
     """
     p, v, a, s = traj.task(t)
     w = 2 * np.pi * traj.tool_turns
@@ -217,13 +219,12 @@ def _analytic(robot: Robot, traj: Trajectory, t: np.ndarray, elbow: int):
     q[:, 0] = np.unwrap(q[:, 0])
     _, ds, dds = quintic(t, traj.duration)
     cols = [0, robot.elbow_index, robot.prismatic_index]
-    Jp = task_jacobian(robot, q)[:, :3, :][:, :, cols]
+    Jp = position_jacobian(robot, q)
     dq = np.zeros_like(q)
     dq[:, cols] = np.linalg.solve(Jp, v[..., None])[..., 0]
     dq[:, 3] = w * ds
-    bias = np.array([ee_bias_acceleration(robot, qi, dqi) for qi, dqi in zip(q, dq, strict=True)])
     ddq = np.zeros_like(q)
-    ddq[:, cols] = np.linalg.solve(Jp, (a - bias)[..., None])[..., 0]
+    ddq[:, cols] = np.linalg.solve(Jp, (a - position_bias(robot, q, dq))[..., None])[..., 0]
     ddq[:, 3] = w * dds
     return q, dq, ddq
 

@@ -124,3 +124,17 @@ def test_workspace_scan(robot):
 
 def test_committed_urdf_path_exists():
     assert Path(URDF_DIR / "scara_rprr.urdf").is_file()
+
+
+def test_closed_form_position_jacobian_and_bias_equal_pinocchio(robot, rng):
+    from scara_pin.kinematics import ee_bias_acceleration, position_bias, position_jacobian
+
+    q, dq = random_states(robot, rng, 30)
+    cols = [0, robot.elbow_index, robot.prismatic_index]
+    Jp = position_jacobian(robot, q)
+    bias = position_bias(robot, q, dq)
+    for k in range(len(q)):
+        np.testing.assert_allclose(Jp[k], sp.task_jacobian(robot, q[k])[:3][:, cols],
+                                   atol=1e-14)
+        np.testing.assert_allclose(bias[k], ee_bias_acceleration(robot, q[k], dq[k]),
+                                   atol=1e-12)
