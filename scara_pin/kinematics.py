@@ -34,7 +34,14 @@ TASK_ROWS = (0, 1, 2, 5)
 
 
 class UnreachableError(ScaraPinError):
-    """A target point lies outside the workspace or the joint limits."""
+    """A target point lies outside the workspace or the joint limits.
+
+    ``index`` is the position of the first such point in the array given to :func:`ik`.
+    """
+
+    def __init__(self, message: str, index: int = 0) -> None:
+        super().__init__(message)
+        self.index = index
 
 
 # ----------------------------------------------------------------- frame mapping
@@ -129,7 +136,8 @@ def ik(robot: Robot, p, *, elbow: int = +1, theta4=0.0) -> np.ndarray:
                    f"[{lo:.3f}, {hi:.3f}] m (z in [{par.d0 + lo:.3f}, {par.d0 + hi:.3f}] m)")
         raise UnreachableError(
             f"point {pts[i].round(6).tolist()} (index {i}) is unreachable: {why}; "
-            "choose a point inside the workspace"
+            "choose a point inside the workspace",
+            index=i,
         )
     c = np.clip(c, -1.0, 1.0)
     s = elbow * np.sqrt(1.0 - c**2)

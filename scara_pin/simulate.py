@@ -173,8 +173,10 @@ def _setup(robot, trajectory, controller, *, conventions, preset, params, payloa
     qd0, dqd0, _ = ref.evaluate([0.0])
     y0[:4], y0[4:8] = qd0[0], dqd0[0]
     # RK4's stability check needs the loop; the table's resolution depends on substeps.
-    probe = ClosedLoop(plant, ctrl, fric, ReferenceTable(ref, dt, dt))
-    substeps = rk4_substeps(probe, y0, dt, rk4_max_substeps) if integrator == "rk4" else 1
+    substeps = 1
+    if integrator == "rk4":
+        probe = ClosedLoop(plant, ctrl, fric, ReferenceTable(ref, dt, dt))
+        substeps = rk4_substeps(probe, y0, dt, rk4_max_substeps)
     h_table = dt / substeps / (2 if integrator == "rk4" else 1)
     loop = ClosedLoop(plant, ctrl, fric, ReferenceTable(ref, h_table, n_steps * dt))
 

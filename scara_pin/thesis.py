@@ -24,6 +24,7 @@ and the steps responsible for it.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -229,8 +230,6 @@ def ladder(model: str, gravity: float = 9.81) -> list[Step]:
     fixes.append(("COM at r", "the pseudo-inertia (Eq. 3.19) takes the COM at +r from the "
                   "distal DH frame, i.e. at L + r from the proximal axis ((L + r)^2 terms in "
                   "p1, p3); the parts' COM is at r", dict(com_at_L_plus_r=False)))
-    import dataclasses
-
     for name, cause, change in fixes:
         f = dataclasses.replace(f, **change)
         steps.append(Step(name, cause, f))

@@ -24,7 +24,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kinematics import from_published_frame, ik, position_bias, position_jacobian
+from .kinematics import (
+    UnreachableError,
+    from_published_frame,
+    ik,
+    position_bias,
+    position_jacobian,
+)
 from .model import Robot
 from .params import ScaraPinError
 from .validation import as_vector, choice, positive
@@ -248,10 +254,10 @@ def make_reference(robot: Robot, trajectory: Trajectory | str, mode: str = "anal
     p_check = traj.task(t_check)[0]
     try:
         q_check = ik(robot, p_check, elbow=elbow)
-    except ScaraPinError as exc:
-        bad = _first_unreachable(robot, p_check, elbow)
+    except UnreachableError as exc:
         raise ScaraPinError(
-            f"trajectory {traj.name!r} leaves the workspace at t = {t_check[bad]:.4f} s: {exc}"
+            f"trajectory {traj.name!r} leaves the workspace at t = {t_check[exc.index]:.4f} s: "
+            f"{exc}"
         ) from None
     sin_e = np.sin(q_check[:, robot.elbow_index])
     k = int(np.argmin(np.abs(sin_e)))
@@ -286,12 +292,3 @@ def make_reference(robot: Robot, trajectory: Trajectory | str, mode: str = "anal
         warnings.warn(f"published reference of {traj.name!r}: theta1 wraps by 2 pi (atan2), "
                       "as it would in the code", SingularPathWarning, stacklevel=2)
     return JointReference(robot.name, traj, mode, elbow, closest, t, q, dq, _robot=robot)
-
-
-def _first_unreachable(robot: Robot, p: np.ndarray, elbow: int) -> int:
-    for i, pi in enumerate(p):
-        try:
-            ik(robot, pi, elbow=elbow)
-        except ScaraPinError:
-            return i
-    return 0
