@@ -150,42 +150,35 @@ def run_many(specs: Sequence[RunSpec], *, workers: int | None = None, lockstep: 
 AXES = ("x", "y", "z")
 
 
+def _controller_rows(results, metric, stats: tuple[str, str], headers: list[str]):
+    """One row per run: its controller, then ``metric(run)[stat]`` for both ``stats``."""
+    rows = [[r.settings["controller"], *(x for k in stats for x in metric(r)[k])]
+            for r in results]
+    return ["controller", *headers], rows
+
+
 def joint_error_rows(results: Sequence[SimulationResult]) -> tuple[list[str], list[list]]:
     """The study's layout: per run, mean and SD of e for joints 1-4 [rad, m]."""
     from .metrics import joint_error
 
-    cols = ["controller"] + [f"mean e{j}" for j in range(1, 5)] + \
-        [f"SD e{j}" for j in range(1, 5)]
-    rows = []
-    for r in results:
-        je = joint_error(r)
-        rows.append([r.settings["controller"], *je["mean"], *je["sd"]])
-    return cols, rows
+    headers = [f"mean e{j}" for j in range(1, 5)] + [f"SD e{j}" for j in range(1, 5)]
+    return _controller_rows(results, joint_error, ("mean", "sd"), headers)
 
 
 def torque_rows(results: Sequence[SimulationResult]) -> tuple[list[str], list[list]]:
     """Per run: signed max of u (as published) and peak |u| per joint [N m, N]."""
     from .metrics import torque
 
-    cols = ["controller"] + [f"max u{j}" for j in range(1, 5)] + \
-        [f"peak |u{j}|" for j in range(1, 5)]
-    rows = []
-    for r in results:
-        tq = torque(r)
-        rows.append([r.settings["controller"], *tq["max"], *tq["peak_abs"]])
-    return cols, rows
+    headers = [f"max u{j}" for j in range(1, 5)] + [f"peak |u{j}|" for j in range(1, 5)]
+    return _controller_rows(results, torque, ("max", "peak_abs"), headers)
 
 
 def task_error_rows(results: Sequence[SimulationResult]) -> tuple[list[str], list[list]]:
     """Per run: mean and SD of FK(qd) - FK(q) per axis, in the run's task frame [m]."""
     from .metrics import task_error
 
-    cols = ["controller"] + [f"mean e{a}" for a in AXES] + [f"SD e{a}" for a in AXES]
-    rows = []
-    for r in results:
-        te = task_error(r)
-        rows.append([r.settings["controller"], *te["mean"], *te["sd"]])
-    return cols, rows
+    headers = [f"mean e{a}" for a in AXES] + [f"SD e{a}" for a in AXES]
+    return _controller_rows(results, task_error, ("mean", "sd"), headers)
 
 
 def extra_rows(results: Sequence[SimulationResult]) -> tuple[list[str], list[list]]:
