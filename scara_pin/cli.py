@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
 import time
@@ -17,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .io import check_distinct, check_file_target, write_files
 from .params import PRESETS, ROBOT_NAMES, ScaraPinError
 
 _JOINT_NAMES = {
@@ -128,11 +130,12 @@ def _cmd_simulate(args) -> int:
     from .simulate import simulate
     from .trajectory import SingularPathWarning
 
-    for target in (args.save, args.csv):
-        if target is not None and Path(target).exists() and not args.force:
-            raise ScaraPinError(f"{target} exists; pass --force to overwrite it")
     if args.save is not None and not str(args.save).endswith(".npz"):
         raise ScaraPinError(f"--save takes a .npz path, got {args.save!r}")
+    check_distinct([args.save, args.csv])
+    for target in (args.save, args.csv):
+        if target is not None:
+            check_file_target(target, overwrite=args.force)
     progress = Progress(f"simulate {args.robot} {args.trajectory} {args.controller}",
                         enabled=not args.quiet)
     friction = args.friction
@@ -155,10 +158,10 @@ def _cmd_simulate(args) -> int:
         if issubclass(w.category, SingularPathWarning):
             print(f"scara-pin simulate: warning: {w.message}", file=sys.stderr)
     progress.done(f"{result.settings['wall_time_s']:.2f} s")
-    if args.save is not None:
-        result.save(args.save)
-    if args.csv is not None:
-        result.to_csv(args.csv)
+    outputs = [(path, write) for path, write in ((args.save, result.npz_writer()),
+                                                 (args.csv, result.csv_writer()))
+               if path is not None]
+    write_files(outputs, overwrite=args.force)  # all of them or none
     out = summary(result)
     if args.json:
         print(json.dumps(out))
@@ -192,9 +195,13 @@ def _cmd_view(args) -> int:
     from .simulate import simulate
     from .trajectory import SingularPathWarning
     from .viz import ViewItem, serve, write_html
+    from .viz_server import LOOPBACK
 
-    if args.html is not None and Path(args.html).exists() and not args.force:
-        raise ScaraPinError(f"{args.html} exists; pass --force to overwrite it")
+    if args.html is not None:
+        check_file_target(args.html, overwrite=args.force)
+    if args.host not in LOOPBACK:
+        print(f"scara-pin view: warning: the viewer listens on {args.host}, not only on this "
+              "machine: anyone who can reach that address sees the scene", file=sys.stderr)
     names = ["rprr", "rrpr"] if args.robot == "both" else [args.robot]
     if args.run is not None:
         if args.robot == "both":
@@ -219,13 +226,8 @@ def _cmd_view(args) -> int:
         path = write_html(args.html, items, overwrite=args.force)
         print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB); open it in a browser")
         return 0
-    def _stop(signum, frame):  # SIGTERM ends the server like Ctrl-C (cleanly)
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, _stop)
-    serve(items, announce=lambda url: print(f"meshcat viewer: {url}  (Ctrl-C to stop)",
-                                            flush=True),
-          stop_after=args.serve_seconds)
+    serve(items, host=args.host, stop_after=args.serve_seconds,
+          announce=lambda url: print(f"meshcat viewer: {url}  (Ctrl-C to stop)", flush=True))
     return 0
 
 
@@ -380,6 +382,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--run", metavar="RUN.npz", help="replay a run saved by simulate --save")
     p.add_argument("--html", metavar="FILE", help="write a self-contained HTML animation")
     p.add_argument("--force", action="store_true", help="overwrite --html")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address the viewer listens on (default 127.0.0.1: this machine "
+                   "only; 0.0.0.0 exposes the scene to the network, with a warning)")
     p.add_argument("--serve-seconds", type=float, default=None, help=argparse.SUPPRESS)
     p.set_defaults(func=_cmd_view)
 
@@ -427,9 +432,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that every ``finally`` cleans up."""
+
+
+def _terminate(signum, frame):
+    raise Terminated
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return args.func(args)
     except ScaraPinError as exc:
@@ -438,6 +452,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"scara-pin {args.command}: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print(f"scara-pin {args.command}: terminated", file=sys.stderr)
+        return 143
+    except BrokenPipeError:
+        # the reader went away (``| head``): stop quietly, as Unix tools do
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -12,9 +12,9 @@ import dataclasses
 import os
 import warnings
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
+from .processes import worker_pool
 from .result import SimulationResult
 from .simulate import simulate
 from .trajectory import SingularPathWarning
@@ -139,7 +139,7 @@ def run_many(specs: Sequence[RunSpec], *, workers: int | None = None, lockstep: 
         for idx in plan:
             store(idx, _run_chunk([specs[i] for i in idx]))
         return out
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with worker_pool(workers) as pool:
         futures = [(idx, pool.submit(_run_chunk, [specs[i] for i in idx])) for idx in plan]
         for idx, f in futures:
             store(idx, f.result())

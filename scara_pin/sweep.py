@@ -29,13 +29,17 @@ row per run, in scenario order), ``summary.md`` and summary figures.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import io
 import itertools
 import json
 import math
 import os
+import re
 import time
 import tomllib
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,6 +47,14 @@ from typing import Any
 
 import numpy as np
 
+from .io import (
+    FolderLock,
+    check_folder_target,
+    mark_folder,
+    os_errors,
+    write_file,
+    write_text,
+)
 from .params import ROBOT_NAMES, ScaraPinError
 
 
@@ -199,13 +211,21 @@ def _flatten(table: dict, prefix: str = "") -> dict:
     return out
 
 
+_PLAIN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file; errors name the field."""
     path = Path(path)
     if not path.is_file():
         raise ScenarioError(f"no scenario file {str(path)!r}")
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") \
+            from None
+    except OSError as exc:
+        raise ScenarioError(f"cannot read {path}: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
     return parse_scenario(data, source=str(path))
@@ -218,8 +238,10 @@ def parse_scenario(data: dict, *, source: str = "scenario") -> Scenario:
             raise ScenarioError(f"{source}: unknown section or key '{key}' (expected "
                                 f"{', '.join(sorted(known))})")
     name = data.get("name", Path(source).stem)
-    if not isinstance(name, str):
-        raise ScenarioError(f"{source}: 'name' must be a string")
+    if not isinstance(name, str) or not _PLAIN_NAME.fullmatch(name) or name in (".", ".."):
+        raise ScenarioError(f"{source}: 'name' must be a plain name (letters, digits, '.', "
+                            f"'_', '-'; no '/' or '..'), got {name!r}: it names the default "
+                            "output folder sweeps/<name>")
     base = _check_params(data.get("base", {}), f"{source} [base]", lists=False)
     grid = _check_params(data.get("grid", {}), f"{source} [grid]", lists=True)
     mc = None
@@ -356,23 +378,37 @@ def chunks(todo: list[dict], workers: int, *, lockstep: bool, size: int = 24) ->
             for idx in plan_chunks([spec_of(p) for p in todo], workers, size=size)]
 
 
-def read_records(path: Path) -> dict[str, dict]:
-    """Finished records of a runs.jsonl by id; a torn last line (a kill mid-write) is
-    dropped and the file rewritten without it."""
+def read_records(path: Path, *, note: Callable[[str], None] | None = None
+                 ) -> dict[str, dict]:
+    """Finished records of a runs.jsonl by id.
+
+    A damaged line (a kill mid-write, binary garbage, a bad line in the middle) is
+    skipped with a warning naming its line number, and the file is rewritten without
+    it; those runs are run again.
+    """
     if not path.is_file():
         return {}
-    records, good, torn = {}, [], False
-    for line in path.read_text().splitlines():
+    with os_errors(path, "read"):
+        text = path.read_bytes().decode("utf-8", errors="replace")
+    records, good, bad = {}, [], []
+    for number, line in enumerate(text.splitlines(), start=1):
         try:
             rec = json.loads(line)
+            if not isinstance(rec, dict) or not isinstance(rec.get("id"), str):
+                raise TypeError
             records[rec["id"]] = rec
             good.append(line)
         except (json.JSONDecodeError, KeyError, TypeError):
-            torn = True
-    if torn:
-        tmp = path.with_suffix(".jsonl.part")
-        tmp.write_text("".join(g + "\n" for g in good))
-        tmp.replace(path)
+            bad.append(number)
+    if bad:
+        shown = ", ".join(map(str, bad[:10])) + (" ..." if len(bad) > 10 else "")
+        message = (f"{path}: skipped {len(bad)} damaged line(s) (line {shown}); "
+                   "their runs will be run again")
+        warnings.warn(message, stacklevel=2)
+        if note:
+            note(f"warning: {message}")
+        with os_errors(path):
+            write_text(path, "".join(g + "\n" for g in good))
     return records
 
 
@@ -398,8 +434,9 @@ def _executor(workers: int | None, dask: str | None):
             finally:
                 client.close()
         return run
-    from concurrent.futures import ProcessPoolExecutor
     from concurrent.futures import as_completed as done
+
+    from .processes import worker_pool
 
     n = (os.cpu_count() or 1) if workers is None else workers
 
@@ -408,7 +445,7 @@ def _executor(workers: int | None, dask: str | None):
             for chunk in tasks:
                 yield sweep_batch_task(chunk)
             return
-        with ProcessPoolExecutor(max_workers=n) as pool:
+        with worker_pool(n) as pool:
             for fut in done([pool.submit(sweep_batch_task, c) for c in tasks]):
                 yield fut.result()
     return run
@@ -428,42 +465,58 @@ def run_sweep(scenario: Scenario, out: str | Path, *, workers: int | None = None
     ``lockstep`` batches compatible runs (:mod:`scara_pin.batch`, the same results
     to round-off, several times faster); records are written as each chunk completes.
     """
-    out = Path(out)
     note = progress or (lambda m: None)
     runs = scenario.runs()
     fingerprint = scenario.fingerprint()
+    out = check_folder_target(out, kind="sweep", force=False, resume=True)
     meta = out / "scenario.json"
-    if out.exists() and any(out.iterdir()):
-        if not meta.is_file() or json.loads(meta.read_text()).get("fingerprint") != fingerprint:
-            raise ScaraPinError(f"{out} holds something other than this scenario's sweep; "
-                                "choose another --out (a folder of this scenario resumes)")
-    out.mkdir(parents=True, exist_ok=True)
-    meta.write_text(json.dumps({"name": scenario.name, "fingerprint": fingerprint,
-                                "source": scenario.source, "runs": len(runs)}, indent=1))
-    jsonl = out / "runs.jsonl"
-    done = read_records(jsonl)
-    todo, seen = [], set(done)
-    for params in runs:
-        rid = run_id(params)
-        if rid not in seen:
-            todo.append(params)
-            seen.add(rid)
-    note(f"sweep '{scenario.name}': {len(runs)} runs, {len(runs) - len(todo)} already done, "
-         f"{len(todo)} to run")
-    t0 = time.perf_counter()
-    tasks = chunks(todo, _n_workers(workers, dask), lockstep=lockstep)
-    finished = 0
-    with open(jsonl, "a") as fh:
-        for records in _executor(workers, dask)(tasks):
-            for rec in records:
-                fh.write(json.dumps(rec) + "\n")
-                finished += 1
-                done[rec["id"]] = rec
-                note(f"  [{finished}/{len(todo)}] {rec['status']:8s} {_short(rec['inputs'])} "
-                     f"({time.perf_counter() - t0:.1f} s)")
-            fh.flush()
-            os.fsync(fh.fileno())
-    return write_results(scenario, out, done, figures=figures)
+    if out.is_dir() and any(out.iterdir()):
+        if _fingerprint_of(meta) != fingerprint:
+            raise ScaraPinError(f"{out} holds the sweep of another scenario; choose another "
+                                "--out (a folder of this scenario resumes)")
+    executor = _executor(workers, dask)  # contacts the scheduler before any folder exists
+    with os_errors(out):
+        out.mkdir(exist_ok=True)
+    with FolderLock(out):
+        mark_folder(out, "sweep")
+        with os_errors(meta):
+            write_text(meta, json.dumps({"name": scenario.name, "fingerprint": fingerprint,
+                                         "source": scenario.source, "runs": len(runs)},
+                                        indent=1))
+        jsonl = out / "runs.jsonl"
+        done = read_records(jsonl, note=note)
+        todo, seen = [], set(done)
+        for params in runs:
+            rid = run_id(params)
+            if rid not in seen:
+                todo.append(params)
+                seen.add(rid)
+        note(f"sweep '{scenario.name}': {len(runs)} runs, {len(runs) - len(todo)} already "
+             f"done, {len(todo)} to run")
+        t0 = time.perf_counter()
+        tasks = chunks(todo, _n_workers(workers, dask), lockstep=lockstep)
+        finished = 0
+        with os_errors(jsonl), open(jsonl, "a") as fh, \
+                contextlib.closing(executor(tasks)) as results:
+            for records in results:
+                for rec in records:
+                    fh.write(json.dumps(rec) + "\n")
+                    finished += 1
+                    done[rec["id"]] = rec
+                    note(f"  [{finished}/{len(todo)}] {rec['status']:8s} "
+                         f"{_short(rec['inputs'])} ({time.perf_counter() - t0:.1f} s)")
+                fh.flush()
+                os.fsync(fh.fileno())
+        return write_results(scenario, out, done, figures=figures)
+
+
+def _fingerprint_of(meta: Path) -> str | None:
+    """The fingerprint recorded in a sweep folder's scenario.json (None if unreadable)."""
+    try:
+        data = json.loads(meta.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data.get("fingerprint") if isinstance(data, dict) else None
 
 
 def _short(params: dict) -> str:
@@ -492,16 +545,14 @@ def write_results(scenario: Scenario, out: Path, records: dict[str, dict], *,
     import csv
 
     cols, rows = results_table(scenario, records)
-    tmp = out / "results.csv.part"
-    with open(tmp, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        w.writerows(rows)
-    tmp.replace(out / "results.csv")
-    tmp = out / "results.json.part"
-    tmp.write_text(json.dumps([dict(zip(cols, r, strict=True)) for r in rows], indent=1))
-    tmp.replace(out / "results.json")
-    (out / "summary.md").write_text(summary_markdown(scenario, cols, rows))
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(cols)
+    w.writerows(rows)
+    write_text(out / "results.csv", buf.getvalue())
+    write_text(out / "results.json",
+               json.dumps([dict(zip(cols, r, strict=True)) for r in rows], indent=1))
+    write_text(out / "summary.md", summary_markdown(scenario, cols, rows))
     if figures:
         summary_figures(out, cols, rows)
     return out / "results.csv"
@@ -594,7 +645,8 @@ def summary_figures(out: Path, cols, rows) -> None:
 def _save(fig, path: Path) -> None:
     import matplotlib.pyplot as plt
 
-    tmp = path.with_name(path.stem + ".part.png")
-    fig.savefig(tmp, dpi=100, bbox_inches="tight")
-    plt.close(fig)
-    tmp.replace(path)
+    try:
+        write_file(path, lambda fh: fig.savefig(fh, format="png", dpi=100, bbox_inches="tight"),
+                   overwrite=True)
+    finally:
+        plt.close(fig)

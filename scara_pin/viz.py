@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .io import check_file_target, text_writer, write_file
 from .model import Robot
 from .params import ScaraPinError
 from .result import SimulationResult
@@ -141,26 +142,61 @@ def build_scene(vis, items: Sequence[ViewItem], *, fps: float = 30.0):
     return n_frames
 
 
-def start_viewer():
-    """A meshcat Visualizer with its own local server (127.0.0.1); meshcat's own
-    banner is swallowed (callers print the URL where they want it)."""
+def start_viewer(*, host: str = "127.0.0.1"):
+    """A meshcat Visualizer with its own server (:mod:`scara_pin.viz_server`).
+
+    The server's web port listens on ``host`` only (default: loopback), its ZeroMQ
+    port on 127.0.0.1, and it exits with this process, even after SIGKILL.
+    meshcat's own banner is swallowed (callers print the URL where they want it).
+    """
     import contextlib
     import io
+    import os
+    import subprocess
+    import sys
 
     meshcat, _, _ = _meshcat()
-    with contextlib.redirect_stdout(io.StringIO()):
-        return meshcat.Visualizer()
+    cmd = [sys.executable, "-u", "-m", "scara_pin.viz_server", "--host", host,
+           "--parent", str(os.getpid())]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                            stdin=subprocess.DEVNULL)
+    urls = {}
+    while len(urls) < 2:
+        line = proc.stdout.readline().decode("utf-8", "replace").strip()
+        if not line and proc.poll() is not None:
+            raise ScaraPinError(f"the meshcat server did not start (exit status "
+                                f"{proc.returncode}); is --host {host!r} an address of "
+                                "this machine?")
+        key, _, value = line.partition("=")
+        if key in ("zmq_url", "web_url"):
+            urls[key] = value
+    proc.stdout.close()
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            vis = meshcat.Visualizer(zmq_url=urls["zmq_url"])
+    except BaseException:
+        _stop_process(proc)
+        raise
+    vis.window.server_proc = proc
+    vis.window.web_url = urls["web_url"]
+    return vis
 
 
-def stop_viewer(vis) -> None:
-    """Stop the meshcat server started by :func:`start_viewer`."""
-    proc = getattr(vis.window, "server_proc", None)
-    if proc is not None and proc.poll() is None:
+def _stop_process(proc) -> None:
+    if proc.poll() is None:
         proc.terminate()
         try:
             proc.wait(timeout=5)
         except Exception:  # noqa: BLE001 - last resort
             proc.kill()
+            proc.wait()
+
+
+def stop_viewer(vis) -> None:
+    """Stop the meshcat server started by :func:`start_viewer`."""
+    proc = getattr(vis.window, "server_proc", None)
+    if proc is not None:
+        _stop_process(proc)
 
 
 def html_commands(html: str) -> list[dict]:
@@ -176,27 +212,25 @@ def html_commands(html: str) -> list[dict]:
 
 def write_html(path: str | Path, items: Sequence[ViewItem], *, fps: float = 30.0,
                overwrite: bool = False) -> Path:
-    """Write a self-contained HTML animation of ``items`` to ``path`` (atomic)."""
-    path = Path(path)
-    if path.exists() and not overwrite:
-        raise ScaraPinError(f"{path} exists; pass overwrite=True (CLI: --force) to replace it")
+    """Write a self-contained HTML animation of ``items`` to ``path`` (whole or not at
+    all; an existing file is replaced only with ``overwrite``)."""
+    path = check_file_target(path, overwrite=overwrite, option="overwrite=True (CLI: --force)")
     vis = start_viewer()
     try:
         build_scene(vis, items, fps=fps)
         html = vis.static_html()
     finally:
         stop_viewer(vis)
-    tmp = path.with_name(path.name + ".part")
-    tmp.write_text(html)
-    tmp.replace(path)
-    return path
+    return write_file(path, text_writer(html), overwrite=overwrite,
+                      option="overwrite=True (CLI: --force)")
 
 
 def serve(items: Sequence[ViewItem], *, fps: float = 30.0, announce=print,
-          stop_after: float | None = None) -> None:
-    """Show ``items`` on a local meshcat server and keep serving until interrupted
-    (or for ``stop_after`` seconds). ``announce`` receives the viewer URL."""
-    vis = start_viewer()
+          stop_after: float | None = None, host: str = "127.0.0.1") -> None:
+    """Show ``items`` on a meshcat server listening on ``host`` (default: loopback only)
+    and keep serving until interrupted (or for ``stop_after`` seconds). ``announce``
+    receives the viewer URL."""
+    vis = start_viewer(host=host)
     try:
         build_scene(vis, items, fps=fps)
         announce(vis.url())

@@ -92,7 +92,7 @@ def test_existing_folder_is_not_overwritten(tmp_path, capsys):
     (out / "keep.txt").write_text("mine")
     code = main(["report", "--quick", "--out", str(out)])
     assert code == 2
-    assert "--force" in capsys.readouterr().err
+    assert "not written by scara-pin" in capsys.readouterr().err
     assert (out / "keep.txt").read_text() == "mine"
 
 

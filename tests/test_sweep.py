@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from scara_pin.controllers import THESIS_GAINS
+from scara_pin.params import ScaraPinError
 from scara_pin.simulate import simulate
 from scara_pin.sweep import ScenarioError, load_scenario, parse_scenario, run_id, run_sweep
 
@@ -95,9 +96,45 @@ def test_a_torn_last_line_is_dropped(tmp_path):
     run_sweep(scenario, out, workers=1, figures=False)
     lines = (out / "runs.jsonl").read_text().splitlines()
     (out / "runs.jsonl").write_text("\n".join(lines[:2]) + "\n" + lines[2][:40])
-    run_sweep(scenario, out, workers=1, figures=False)
+    with pytest.warns(UserWarning, match=r"skipped 1 damaged line\(s\) \(line 3\)"):
+        run_sweep(scenario, out, workers=1, figures=False)
     ids = [json.loads(x)["id"] for x in (out / "runs.jsonl").read_text().splitlines()]
     assert sorted(ids) == sorted({run_id(p) for p in scenario.runs()})
+
+
+def test_garbage_in_the_middle_of_the_records_is_skipped_with_a_warning(tmp_path):
+    scenario = load_scenario(write(tmp_path, SMALL))
+    out = tmp_path / "o"
+    run_sweep(scenario, out, workers=1, figures=False)
+    lines = (out / "runs.jsonl").read_bytes().splitlines()
+    damaged = lines[:1] + [b"\xff\xfe\x00garbage{"] + lines[2:]
+    (out / "runs.jsonl").write_bytes(b"\n".join(damaged) + b"\n")
+    with pytest.warns(UserWarning, match=r"line 2\)"):
+        run_sweep(scenario, out, workers=1, figures=False)
+    assert len(rows_of(out)) == 4
+
+
+def test_a_damaged_scenario_json_is_a_clear_error(tmp_path):
+    scenario = load_scenario(write(tmp_path, SMALL))
+    out = tmp_path / "o"
+    run_sweep(scenario, out, workers=1, figures=False)
+    (out / "scenario.json").write_bytes(b"{not json")
+    with pytest.raises(ScaraPinError, match="another scenario"):
+        run_sweep(scenario, out, workers=1, figures=False)
+
+
+@pytest.mark.parametrize("name", ["../../x", "/abs/x", "a/b", "..", ""])
+def test_a_scenario_name_is_a_plain_name(tmp_path, name):
+    with pytest.raises(ScenarioError, match="plain name"):
+        parse_scenario({"name": name, "base": {"robot": "rprr", "trajectory": "linear-1",
+                                               "controller": "pd"}})
+
+
+def test_a_scenario_that_is_not_utf8_is_refused(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_bytes(b'name = "caf\xe9"\n')
+    with pytest.raises(ScenarioError, match="not UTF-8"):
+        load_scenario(path)
 
 
 def test_seeded_monte_carlo_is_reproducible(tmp_path):

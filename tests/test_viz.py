@@ -88,7 +88,7 @@ def test_server_mode_answers_on_localhost_and_cleans_up():
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
             raise
-    assert proc.returncode in (0, 130)
+    assert proc.returncode == 143  # SIGTERM: stopped cleanly, 128 + 15
     time.sleep(0.5)
     with pytest.raises(OSError):  # the meshcat server is gone with it
         urllib.request.urlopen(url, timeout=2)

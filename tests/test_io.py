@@ -1,0 +1,290 @@
+"""Outputs: marked folders, no-clobber atomic files, locks, OS errors (scara_pin.io).
+
+Driven through the real CLI where a user meets them. A full disk and a read-only
+folder are real tmpfs mounts where the machine allows it (root), else injected.
+"""
+
+import errno
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from scara_pin.cli import main
+from scara_pin.io import (
+    MARKER,
+    FolderLock,
+    OutputError,
+    mark_folder,
+    write_file,
+    write_files,
+    write_folder,
+)
+from scara_pin.report import write_report
+
+
+def _files(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir())
+
+
+def _user_folder(path: Path) -> Path:
+    path.mkdir()
+    (path / "thesis.tex").write_text("years of work")
+    (path / "sub").mkdir()
+    (path / "sub" / "data.csv").write_text("1,2")
+    return path
+
+
+# ------------------------------------------------------------------ --force on folders
+def test_force_refuses_a_folder_of_user_files(tmp_path, capsys):
+    user = _user_folder(tmp_path / "mine")
+    assert main(["report", "--quick", "--out", str(user), "--force"]) == 2
+    err = capsys.readouterr().err
+    assert "not written by scara-pin" in err and err.count("\n") == 1
+    assert (user / "thesis.tex").read_text() == "years of work"
+    assert (user / "sub" / "data.csv").is_file()
+
+
+def test_force_refuses_the_current_folder(tmp_path, monkeypatch, capsys):
+    user = _user_folder(tmp_path / "cwd")
+    monkeypatch.chdir(user)
+    assert main(["report", "--quick", "--out", ".", "--force"]) == 2
+    assert "not written by scara-pin" in capsys.readouterr().err
+    assert _files(user) == ["sub", "thesis.tex"]
+
+
+def test_force_refuses_a_folder_of_another_kind(tmp_path, capsys):
+    sweep = tmp_path / "sweep"
+    sweep.mkdir()
+    mark_folder(sweep, "sweep")
+    (sweep / "runs.jsonl").write_text("")
+    assert main(["report", "--quick", "--out", str(sweep), "--force"]) == 2
+    assert "a scara-pin sweep folder, not a report folder" in capsys.readouterr().err
+    assert (sweep / "runs.jsonl").exists()
+
+
+def test_force_never_follows_a_symlink(tmp_path, capsys):
+    target = _user_folder(tmp_path / "elsewhere")
+    mark_folder(target, "report")  # even a marked folder behind a link is refused
+    link = tmp_path / "rep"
+    link.symlink_to(target)
+    assert main(["report", "--quick", "--out", str(link), "--force"]) == 2
+    assert "symbolic link" in capsys.readouterr().err
+    assert (target / "thesis.tex").read_text() == "years of work"
+    assert link.is_symlink()
+
+
+def test_force_replaces_its_own_report_folder(tmp_path):
+    out = tmp_path / "rep"
+    write_report(out, sections=["models"], quick=True)
+    assert json.loads((out / MARKER).read_text())["kind"] == "report"
+    (out / "report.md").write_text("old")
+    with pytest.raises(OutputError, match="--force"):
+        write_report(out, sections=["models"], quick=True)
+    write_report(out, sections=["models"], quick=True, force=True)
+    assert "1. Models" in (out / "report.md").read_text()
+    assert _files(tmp_path) == ["rep"]  # no temporary or old folder left
+
+
+def test_a_killed_runs_temporary_folder_is_swept_up(tmp_path):
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = tmp_path / f".rep.part-{dead.pid}-abc123"
+    stale.mkdir()
+    mark_folder(stale, "report")
+    (stale / "report.md").write_text("half")
+    unmarked = tmp_path / f".rep.part-{dead.pid}-user"  # not ours: kept
+    unmarked.mkdir()
+    write_folder(tmp_path / "rep", lambda tmp: (tmp / "x.txt").write_text("x"), kind="report")
+    assert _files(tmp_path) == [unmarked.name, "rep"]
+
+
+def test_failure_inside_a_folder_build_leaves_nothing(tmp_path):
+    def build(tmp):
+        (tmp / "a.txt").write_text("a")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    with pytest.raises(OutputError, match="No space left on device"):
+        write_folder(tmp_path / "rep", lambda t: _in_os_errors(build, t), kind="report")
+    assert _files(tmp_path) == []
+
+
+def _in_os_errors(build, tmp):
+    from scara_pin.io import os_errors
+
+    with os_errors(tmp):
+        build(tmp)
+
+
+# ------------------------------------------------------------------ files
+def test_write_files_is_all_or_none(tmp_path, monkeypatch):
+    import scara_pin.io as sio
+
+    real = sio._commit
+    calls = []
+
+    def failing_second(tmp, path, **kw):
+        calls.append(path)
+        if len(calls) == 2:
+            raise OutputError(f"cannot write {path}: injected")
+        return real(tmp, path, **kw)
+
+    monkeypatch.setattr(sio, "_commit", failing_second)
+    a, b = tmp_path / "run.npz", tmp_path / "run.csv"
+    with pytest.raises(OutputError, match="injected"):
+        write_files([(a, lambda fh: fh.write(b"A")), (b, lambda fh: fh.write(b"B"))])
+    assert _files(tmp_path) == []
+
+
+def test_no_clobber_between_racing_writers(tmp_path):
+    target = tmp_path / "run.txt"
+    code = ("import sys; from scara_pin.io import write_file, OutputError\n"
+            "try:\n"
+            "    write_file(sys.argv[1], lambda fh: fh.write(sys.argv[2].encode() * 200000))\n"
+            "except OutputError as e:\n"
+            "    print(e, file=sys.stderr); sys.exit(2)\n")
+    procs = [subprocess.Popen([sys.executable, "-c", code, str(target), str(i)],
+                              stderr=subprocess.PIPE, text=True) for i in range(4)]
+    codes = [p.wait(timeout=60) for p in procs]
+    errs = [p.stderr.read() for p in procs]
+    assert sorted(codes) == [0, 2, 2, 2], errs
+    winner = codes.index(0)
+    assert target.read_text() == str(winner) * 200000  # one writer's content, whole
+    assert _files(tmp_path) == ["run.txt"]
+    assert all("exists" in e for c, e in zip(codes, errs, strict=True) if c)
+
+
+def test_simulate_save_and_csv_on_one_path_are_refused(tmp_path, capsys):
+    path = str(tmp_path / "run.npz")
+    code = main(["simulate", "--robot", "rprr", "--trajectory", "linear-1", "--controller",
+                 "pd", "--t-end", "0.01", "--quiet", "--save", path, "--csv", path])
+    assert code == 2
+    assert "same file" in capsys.readouterr().err
+    assert _files(tmp_path) == []
+
+
+def test_simulate_csv_failure_leaves_no_npz(tmp_path, monkeypatch, capsys):
+    from scara_pin.result import SimulationResult
+
+    def broken_csv(self):
+        def write(fh):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return write
+
+    monkeypatch.setattr(SimulationResult, "csv_writer", broken_csv)
+    code = main(["simulate", "--robot", "rprr", "--trajectory", "linear-1", "--controller",
+                 "pd", "--t-end", "0.01", "--quiet", "--save", str(tmp_path / "run.npz"),
+                 "--csv", str(tmp_path / "run.csv")])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "run.csv" in err and "No space left on device" in err and err.count("\n") == 1
+    assert _files(tmp_path) == []
+
+
+@pytest.mark.parametrize("where", ["missing", "is-a-dir", "proc"])
+def test_bad_output_paths_are_one_line_errors(tmp_path, capsys, where):
+    path = {"missing": tmp_path / "no" / "such" / "run.npz",
+            "is-a-dir": tmp_path / "adir.npz",
+            "proc": Path("/proc/self/run.npz")}[where]
+    if where == "is-a-dir":
+        path.mkdir()
+    code = main(["simulate", "--robot", "rprr", "--trajectory", "linear-1", "--controller",
+                 "pd", "--t-end", "0.01", "--quiet", "--save", str(path)])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("scara-pin simulate: error:") and err.count("\n") == 1
+    assert str(path.parent if where != "is-a-dir" else path) in err
+
+
+def _mount_tmpfs(path: Path, options: str) -> bool:
+    path.mkdir()
+    proc = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(path)],
+                          capture_output=True)
+    return proc.returncode == 0
+
+
+@pytest.fixture
+def small_disk(tmp_path, monkeypatch):
+    """A 64 KiB tmpfs where the machine allows mounts, else a disk that fails writes."""
+    disk = tmp_path / "disk"
+    if _mount_tmpfs(disk, "size=64k"):
+        yield disk
+        subprocess.run(["umount", str(disk)], check=False)
+        return
+    import scara_pin.io as sio
+
+    real = sio._stage
+
+    def full(path, write):
+        if Path(path).parent == disk:
+            raise OutputError(f"cannot write {path}: No space left on device")
+        return real(path, write)
+
+    monkeypatch.setattr(sio, "_stage", full)
+    yield disk
+
+
+def test_full_disk(small_disk, capsys):
+    code = main(["simulate", "--robot", "rprr", "--trajectory", "linear-1", "--controller",
+                 "pd", "--t-end", "0.5", "--quiet", "--save", str(small_disk / "run.npz"),
+                 "--csv", str(small_disk / "run.csv")])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "No space left on device" in err and err.count("\n") == 1
+    assert _files(small_disk) == []
+
+
+def test_read_only_folder(tmp_path, capsys):
+    ro = tmp_path / "ro"
+    if not _mount_tmpfs(ro, "ro,size=64k"):
+        pytest.skip("cannot mount a read-only tmpfs here (needs root)")
+    try:
+        code = main(["report", "--quick", "--out", str(ro / "rep")])
+        assert code == 2
+        assert "not writable" in capsys.readouterr().err
+    finally:
+        subprocess.run(["umount", str(ro)], check=False)
+
+
+def test_closed_pipe_exits_quietly():
+    proc = subprocess.run(
+        f"{sys.executable} -m scara_pin.cli dynamics --robot rprr --q 0 0 0 0 --json "
+        "| head -c1", shell=True, capture_output=True, text=True, timeout=60)
+    assert proc.stdout == "{"
+    assert proc.stderr == ""
+
+
+# ------------------------------------------------------------------ locks
+def test_folder_lock_names_the_holder(tmp_path):
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time; from scara_pin.io import FolderLock\n"
+         "lock = FolderLock(sys.argv[1]).acquire(); print('locked', flush=True); "
+         "time.sleep(60)", str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        with pytest.raises(OutputError, match=f"PID {holder.pid}"):
+            FolderLock(tmp_path).acquire()
+    finally:
+        holder.kill()
+        holder.wait()
+    with FolderLock(tmp_path):  # a killed holder leaves no stale lock
+        pass
+
+
+def test_existing_file_needs_overwrite(tmp_path):
+    path = tmp_path / "a.txt"
+    write_file(path, lambda fh: fh.write(b"1"))
+    with pytest.raises(OutputError, match="exists"):
+        write_file(path, lambda fh: fh.write(b"2"))
+    write_file(path, lambda fh: fh.write(b"2"), overwrite=True)
+    assert path.read_text() == "2"
+    assert oct(path.stat().st_mode & 0o777) == oct(0o666 & ~_umask())
+
+
+def _umask():
+    m = os.umask(0)
+    os.umask(m)
+    return m
