@@ -16,11 +16,11 @@ from typing import Any
 
 import numpy as np
 
-from .closed_loop import STATE_NAMES as _STATE_NAMES
-from .closed_loop import ClosedLoop, ReferenceTable, SampledDataLoop
+from .closed_loop import ClosedLoop, ReferenceTable
 from .controllers import THESIS_GAINS, Controller, Gains
+from .engine import Engine
 from .friction import Friction, FrictionParams
-from .integrators import METHODS, DivergenceError, integrate_fixed, rk4_max_stable_step
+from .integrators import METHODS, DivergenceError, rk4_max_stable_step
 from .kinematics import analytic_fk, fk
 from .model import Robot, load_robot
 from .params import PUBLISHED_GRAVITY, ScaraPinError
@@ -289,7 +289,6 @@ def simulate(
     ctrl, fric, ref, plant = su.ctrl, su.fric, su.ref, su.plant
     dt, T, n_steps, store_every = su.dt, su.T, su.n_steps, su.store_every
     y0, substeps, loop = su.y0, su.substeps, su.loop
-    t0 = time.perf_counter()
     sq = np.broadcast_to(np.asarray(noise_q, dtype=float), (4,)).copy()
     sdq = np.broadcast_to(np.asarray(noise_dq, dtype=float), (4,)).copy()
     if not (np.all(np.isfinite(sq)) and np.all(np.isfinite(sdq))) or np.any(sq < 0) \
@@ -297,7 +296,13 @@ def simulate(
         raise ScaraPinError("noise_q and noise_dq must be finite standard deviations >= 0")
     noisy = bool(np.any(sq) or np.any(sdq))
     rng = np.random.default_rng(seed)
-    sampled = None
+    scale = np.stack([sq, sdq])  # (2, n)
+    rates = su.ref_mode != "published"
+    y0 = np.zeros(12)
+    y0[:len(su.y0)] = su.y0
+    t0 = time.perf_counter()
+    noise = None
+    u_held = None
     if control_rate is not None:
         rate = positive(control_rate, "control_rate")
         if integrator != "ros2":
@@ -307,44 +312,42 @@ def simulate(
         h = Tc / m
         n_steps = int(math.ceil(T / h - 1e-9))
         loop = ClosedLoop(plant, ctrl, fric, ReferenceTable(ref, h, n_steps * h))
-        sampled = SampledDataLoop(loop, Tc, m, rng, (sq, sdq))
         ratio = dt / h
         store_every = int(round(ratio)) if abs(ratio - round(ratio)) < 1e-9 and ratio >= 1 else 1
         dt_run = h
-    else:
-        dt_run = dt
-    t0 = time.perf_counter()
-    noise_log: list = []
-    if sampled is not None:
-        t, Y = integrate_fixed(sampled.step, 0.0, y0, dt_run, n_steps, store_every=store_every,
-                               names=_STATE_NAMES, label=f"sampled-data control at {rate:g} Hz",
-                               progress=progress)
+        if noisy:
+            noise = rng.normal(0.0, 1.0, (-(-n_steps // m), 2, 4)) * scale
+        engine = Engine(plant, ctrl, fric, loop.reference, n=4, rates=rates)
+        run = engine.run(y0, h, n_steps, store_every=store_every, noise=noise,
+                         control_every=m, label=f"sampled-data control at {rate:g} Hz",
+                         progress=progress)
+        t, Y, u_held = run.t, run.Y, run.u_held
+        noise = None  # the result's u is the held torque; it needs no noise
     elif integrator == "scipy":
+        dt_run = dt
         if noisy:
             raise ScaraPinError("measurement noise needs a fixed-step integrator")
         t_out = np.arange(0, n_steps + 1, store_every) * dt
-        t, Y = integrate_scipy(loop, y0, t_out, **(scipy_options or {}))
+        t, Y = integrate_scipy(loop, su.y0, t_out, **(scipy_options or {}))
     else:
-        base = loop.ros2_step if integrator == "ros2" else loop.rk4_step
-        step = base
+        dt_run = dt
         if noisy:
-            def step(t, y, h):  # noise held over each step
-                loop.noise_q = rng.normal(0.0, 1.0, 4) * sq
-                loop.noise_dq = rng.normal(0.0, 1.0, 4) * sdq
-                noise_log.append((loop.noise_q, loop.noise_dq))
-                return base(t, y, h)
-        t, Y = integrate_fixed(step, 0.0, y0, dt, n_steps, substeps=substeps,
-                               names=_STATE_NAMES, store_every=store_every, label=integrator,
-                               progress=progress)
+            noise = rng.normal(0.0, 1.0, (n_steps * substeps, 2, 4)) * scale
+        engine = Engine(plant, ctrl, fric, loop.reference, n=4, rates=rates)
+        run = engine.run(y0, dt, n_steps, integrator=integrator, substeps=substeps,
+                         store_every=store_every, noise=noise, label=integrator,
+                         progress=progress)
+        t, Y = run.t, run.Y
     wall = time.perf_counter() - t0
     extra = {"control_rate": control_rate, "noise_q": sq.tolist(), "noise_dq": sdq.tolist(),
              "seed": seed}
-    if noise_log:  # the noise of the step that starts at each stored sample
-        k = np.minimum(np.round(t / dt).astype(int), len(noise_log) - 1)
-        nq = np.array([noise_log[i][0] for i in k])
-        ndq = np.array([noise_log[i][1] for i in k])
-        return _result(su, t, Y, wall, dt_run=dt_run, extra=extra, noise_q=nq, noise_dq=ndq)
-    if sampled is not None:
+    if noise is not None:  # the noise of the step that starts at each stored sample
+        k = np.minimum(np.round(t / dt).astype(int) * substeps, len(noise) - 1)
+        return _result(su, t, Y, wall, dt_run=dt_run, extra=extra, noise_q=noise[k, 0],
+                       noise_dq=noise[k, 1])
+    if u_held is not None:
         su.loop = loop
-        return _result(su, t, Y, wall, dt_run=dt_run, extra=extra, u=sampled.held_u(t))
+        instants = (np.arange(len(u_held)) * m) * dt_run  # the control instants, as k h
+        idx = np.minimum(np.searchsorted(instants, t, side="right") - 1, len(u_held) - 1)
+        return _result(su, t, Y, wall, dt_run=dt_run, extra=extra, u=u_held[np.maximum(idx, 0)])
     return _result(su, t, Y, wall, dt_run=dt_run, extra=extra)
