@@ -12,7 +12,8 @@ from scara_pin.experiments import CONTROLLER_ORDER, extra_rows
 from scara_pin.friction import Friction
 from scara_pin.metrics import joint_error, torque
 from scara_pin.model import load_robot
-from scara_pin.report import CONTROLLER_COLORS, Link, Section, Text, section_main
+from scara_pin.output.figures import CONTROLLER_COLORS
+from scara_pin.report import Link, Section, Text, section_main
 from scara_pin.trajectory import make_reference
 
 
@@ -29,7 +30,7 @@ def _compare_rows(left, right, left_name, right_name):
     rows = []
     for a, b in zip(left, right, strict=True):
         ja, jb = joint_error(a), joint_error(b)
-        rows.append([a.settings["trajectory"], a.settings["controller"],
+        rows.append([a.info.trajectory, a.info.controller,
                      ja["mean"][1], jb["mean"][1], float(np.abs(ja["sd"]).max()),
                      float(np.abs(jb["sd"]).max()), float(torque(a)["peak_abs"].max()),
                      float(torque(b)["peak_abs"].max())])
@@ -73,7 +74,7 @@ def build(ctx) -> Section:
                       "variant versus standard, published conventions", fmt="{:.3e}"))
     vert = []
     for a, b, c, d in zip(published, std_pub, physical, std_phy, strict=True):
-        vert.append([a.settings["trajectory"], a.settings["controller"],
+        vert.append([a.info.trajectory, a.info.controller,
                      *(float(np.abs(x.task_positions()[1][:, 2] - x.task_positions()[0][:, 2])
                              .mean()) for x in (a, b, c, d))])
     sub.add(ctx.table("vertical_error", ["trajectory", "controller", "rprr published",
@@ -88,7 +89,7 @@ def build(ctx) -> Section:
     sub = Section("beyond-contour", "5.3 Contour error and chattering")
     allruns = published + std_pub + physical + std_phy
     cols, rows = extra_rows(allruns)
-    conv = [r.settings["conventions"] for r in allruns]
+    conv = [r.info.conventions for r in allruns]
     rows = [[c, *row] for c, row in zip(conv, rows, strict=True)]
     sub.add(Text(
         "Contour error is the distance of the tool from the reference path (the curve, not "
@@ -126,16 +127,16 @@ def build(ctx) -> Section:
     sub = Section("beyond-adaptive", "5.4 The adaptive estimate against the needed torque")
     traj = study.trajectories(ctx)[0]
     runs = {c: r for c, r in (("published", published), ("physical", physical))
-            for r in r if r.settings["controller"] == "apd-smc"
-            and r.settings["trajectory"] == traj}
+            for r in r if r.info.controller == "apd-smc"
+            and r.info.trajectory == traj}
 
     def draw_adaptive(fig):
         axes = fig.subplots(2, 4)
         for i, (conv_name, r) in enumerate(runs.items()):
-            robot = load_robot("rprr", gravity=r.settings["gravity"])
+            robot = load_robot("rprr", gravity=r.info.gravity)
             ref = make_reference(robot, traj, "analytic", warn=False)
             q, dq, ddq = ref.evaluate(r.t)
-            fric = Friction(r.settings["friction"])
+            fric = Friction(r.info.friction)
             from scara_pin.dynamics import inverse_dynamics
 
             needed = inverse_dynamics(robot, q, dq, ddq) + fric.torque(dq)
@@ -164,7 +165,7 @@ def build(ctx) -> Section:
     rows = []
     for a, b in zip(published, cf, strict=True):
         ja, jb = joint_error(a), joint_error(b)
-        rows.append([a.settings["trajectory"], a.settings["controller"],
+        rows.append([a.info.trajectory, a.info.controller,
                      *(x for j in (0, 2, 3) for x in (ja["mean"][j], jb["mean"][j])),
                      ja["mean"][1] - jb["mean"][1],
                      float(torque(a)["peak_abs"][[0, 2, 3]].max()),
@@ -198,7 +199,7 @@ def build(ctx) -> Section:
 
     anim_dir = ctx.out / "animations"
     anim_dir.mkdir(exist_ok=True)
-    by = {(r.settings["robot"], r.settings["trajectory"], r.settings["controller"]): r
+    by = {(r.info.robot, r.info.trajectory, r.info.controller): r
           for r in physical + std_phy}
     sub.add(Text("Self-contained HTML animations (open in a browser; no server needed): both "
                  "robots side by side under APD-SMC, physical conventions, with the reference "

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from scara_pin.experiments import CONTROLLER_ORDER, RunSpec
+from scara_pin.experiments import CONTROLLER_ORDER
 from scara_pin.metrics import joint_error, torque
-from scara_pin.report import CONTROLLER_COLORS, Section, Text, section_main
+from scara_pin.output.figures import CONTROLLER_COLORS
+from scara_pin.report import Section, Text, section_main
+from scara_pin.sim.spec import RunSpec
 
 ROBOTS = ("rprr", "rrpr")
 
@@ -30,9 +32,10 @@ def build(ctx) -> Section:
         f"{frictions[0]:g} to {frictions[-1]:g}. Metric: the RMS task-space position error "
         "sqrt(mean ||FK(qd) - FK(q)||^2) [m], one number for all axes. The same study as a "
         "resumable sweep: `scara-pin sweep scenarios/payload_friction.toml`."))
-    studies = {"payload": [RunSpec(r, traj, c, payload=p, t_end=t_end) for r in ROBOTS
+    studies = {"payload": [RunSpec(r, traj, c, "published", payload=p, t_end=t_end) for r in ROBOTS
                            for c in CONTROLLER_ORDER for p in payloads],
-               "friction_scale": [RunSpec(r, traj, c, friction_scale=f, t_end=t_end)
+               "friction_scale": [RunSpec(r, traj, c, "published", friction_scale=f,
+                                          t_end=t_end)
                                   for r in ROBOTS for c in CONTROLLER_ORDER for f in frictions]}
     data = {}
     rows = []

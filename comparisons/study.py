@@ -6,13 +6,13 @@ import numpy as np
 
 from scara_pin.experiments import (
     CONTROLLER_ORDER,
-    RunSpec,
     joint_error_rows,
     task_error_rows,
     torque_rows,
 )
-from scara_pin.report import Section, Text, plot_runs, section_main
-from scara_pin.simulate import DEFAULT_DT
+from scara_pin.output.figures import plot_runs
+from scara_pin.report import Section, Text, section_main
+from scara_pin.sim.spec import DEFAULT_DT, RunSpec
 from scara_pin.trajectory import STUDY_TRAJECTORIES
 
 FMT = "{:.3e}"
@@ -35,17 +35,17 @@ def matrix_tables(ctx, sec: Section, results, *, prefix: str, what: str) -> None
     """The study's three tables per trajectory (joint errors, torques, task errors)."""
     by_traj: dict[str, list] = {}
     for r in results:
-        by_traj.setdefault(r.settings["trajectory"], []).append(r)
+        by_traj.setdefault(r.info.trajectory, []).append(r)
     for traj, runs in by_traj.items():
-        s = runs[0].settings
-        setup = (f"{what}; {s['robot']}, {traj}; friction {s['friction']}, reference "
-                 f"{s['reference']}, g = {s['gravity']}; {s['integrator']}, dt = "
-                 f"{s['dt']:.4g} s, t_end = {runs[0].t[-1]:.3g} s")
+        s = runs[0].info
+        setup = (f"{what}; {s.robot}, {traj}; friction {s.friction}, reference "
+                 f"{s.reference}, g = {s.gravity}; {s.integrator}, dt = "
+                 f"{s.dt:.4g} s, t_end = {runs[0].t[-1]:.3g} s")
         sub = Section(f"{prefix}-{traj}", f"{traj}")
         for kind, fn, unit in (("joint_errors", joint_error_rows, "[rad; m for the slider]"),
                                ("torques", torque_rows, "[N m; N for the slider]"),
                                ("task_errors", task_error_rows,
-                                f"[m, {s['task_frame']} frame]")):
+                                f"[m, {s.task_frame} frame]")):
             cols, rows = fn(runs)
             sub.add(ctx.table(f"{prefix}_{traj}_{kind}".replace("-", "_"), cols, rows,
                               f"{kind.replace('_', ' ')} {unit}: {setup}", fmt=FMT))
@@ -84,7 +84,7 @@ def build(ctx) -> Section:
     for a, b in zip(runs, tight, strict=True):
         ja, jb = joint_error_rows([a])[1][0][1:], joint_error_rows([b])[1][0][1:]
         ta, tb = torque_rows([a])[1][0][1:], torque_rows([b])[1][0][1:]
-        rows.append([a.settings["trajectory"], a.settings["controller"],
+        rows.append([a.info.trajectory, a.info.controller,
                      rel(ja[:4], jb[:4]), rel(ja[4:], jb[4:]),
                      float(np.max(np.abs(np.subtract(ta[:4], tb[:4])))),
                      float(np.max(np.abs(np.subtract(ta[4:], tb[4:])))),
@@ -105,13 +105,13 @@ def build(ctx) -> Section:
         "on the step. The appendix code's ode15s (rtol 1e-5, atol 1e-3) had the same "
         "sensitivity."))
     for traj in trajectories(ctx):
-        group = [r for r in runs if r.settings["trajectory"] == traj]
+        group = [r for r in runs if r.info.trajectory == traj]
         sec.add(ctx.figure(f"study_{traj}", lambda fig, g=group, t=traj: plot_runs(
             fig, g, title=f"rprr, {t}, published conventions"),
             f"{traj}: joint errors, control torques, task-space errors and tool paths of "
             "the three controllers (variant, published conventions)", size=(13, 8)))
-    apd = [r for r in runs if r.settings["controller"] == "apd-smc"]
-    pd = [r for r in runs if r.settings["controller"] == "pd"]
+    apd = [r for r in runs if r.info.controller == "apd-smc"]
+    pd = [r for r in runs if r.info.controller == "pd"]
     ratio = [abs(joint_error_rows([a])[1][0][2]) / abs(joint_error_rows([b])[1][0][2])
              for a, b in zip(apd, pd, strict=True)]
     ctx.finding(f"Reproducing the study's setup, the sliding-mode controllers beat PD by far "

@@ -10,6 +10,9 @@ Library entry points::
     run = sp.simulate("rprr", "linear-1", "apd-smc", conventions="published")
 """
 
+from importlib.metadata import PackageNotFoundError, version
+
+from .controllers import CONTROLLERS, THESIS_GAINS, Controller, Gains
 from .dynamics import (
     aba_derivatives,
     coriolis_matrix,
@@ -20,6 +23,7 @@ from .dynamics import (
     mcg,
     nonlinear_effects,
 )
+from .friction import Friction, FrictionParams
 from .kinematics import (
     analytic_fk,
     fk,
@@ -32,14 +36,23 @@ from .kinematics import (
 )
 from .model import Robot, load_robot
 from .params import PRESETS, RobotParams, ScaraPinError, get_preset
-from .simulate import SimulationResult, simulate
-
-__version__ = "0.1.0"
+from .sim.result import SimulationResult
+from .sim.simulate import simulate
+from .sim.spec import RunInfo, RunSpec
+from .thesis import compare
+from .trajectory import JointTrajectory, Trajectory, circle, joint_trajectory, linear
 
 __all__ = [
-    "PRESETS", "Robot", "RobotParams", "ScaraPinError", "aba_derivatives", "analytic_fk",
+    "CONTROLLERS", "PRESETS", "THESIS_GAINS", "Controller", "Friction", "FrictionParams",
+    "Gains", "JointTrajectory", "Robot", "RobotParams", "RunInfo", "RunSpec", "ScaraPinError",
+    "SimulationResult", "Trajectory", "aba_derivatives", "analytic_fk", "circle", "compare",
     "coriolis_matrix", "fk", "forward_dynamics", "from_published_frame", "get_preset",
-    "gravity", "ik", "inverse_dynamics", "jacobian_det", "load_robot", "manipulability",
-    "mass_matrix", "mcg", "nonlinear_effects", "simulate", "SimulationResult", "task_jacobian",
-    "to_published_frame",
+    "gravity", "ik", "inverse_dynamics", "jacobian_det", "joint_trajectory", "linear",
+    "load_robot", "manipulability", "mass_matrix", "mcg", "nonlinear_effects", "simulate",
+    "task_jacobian", "to_published_frame",
 ]
+
+try:
+    __version__ = version("scara-pin")
+except PackageNotFoundError:  # pragma: no cover - a source tree without installation
+    __version__ = "0.0.0+unknown"

@@ -127,7 +127,7 @@ def _cmd_kinematics(args) -> int:
 def _cmd_simulate(args) -> int:
     from .metrics import summary
     from .progress import Progress
-    from .simulate import simulate
+    from .sim.simulate import simulate
     from .trajectory import SingularPathWarning
 
     if args.save is not None and not str(args.save).endswith(".npz"):
@@ -146,18 +146,18 @@ def _cmd_simulate(args) -> int:
         friction = Friction(args.friction or conv_friction, smooth_eps=args.smooth_friction)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", SingularPathWarning)
-        result = simulate(args.robot, args.trajectory, args.controller,
+        result = simulate(args.robot, _trajectory(args), args.controller,
                           conventions=args.conventions, preset=args.preset,
-                          payload=args.payload, integrator=args.integrator, dt=args.dt,
-                          rk4_max_substeps=args.rk4_max_substeps, friction=friction,
-                          reference=args.reference, t_end=args.t_end,
+                          payload=args.payload or 0.0, integrator=args.integrator,
+                          dt=args.dt, rk4_max_substeps=args.rk4_max_substeps,
+                          friction=friction, reference=args.reference, t_end=args.t_end,
                           control_rate=args.control_rate, noise_q=args.noise_q,
                           noise_dq=args.noise_dq, torque_limit=args.torque_limit,
-                          progress=progress)
+                          seed=args.seed, max_steps=args.max_steps, progress=progress)
     for w in caught:
         if issubclass(w.category, SingularPathWarning):
             print(f"scara-pin simulate: warning: {w.message}", file=sys.stderr)
-    progress.done(f"{result.settings['wall_time_s']:.2f} s")
+    progress.done(f"{result.info.wall_time_s:.2f} s")
     outputs = [(path, write) for path, write in ((args.save, result.npz_writer()),
                                                  (args.csv, result.csv_writer()))
                if path is not None]
@@ -168,6 +168,23 @@ def _cmd_simulate(args) -> int:
         return 0
     _print_summary(out)
     return 0
+
+
+def _trajectory(args):
+    """The study trajectory named by --trajectory, or the joint quintic of --q-start,
+    --q-end and --duration (``--trajectory joint``)."""
+    from .trajectory import joint_trajectory
+
+    if args.trajectory != "joint":
+        if args.q_start is not None or args.q_end is not None:
+            raise ScaraPinError("--q-start and --q-end go with --trajectory joint")
+        return args.trajectory
+    if args.q_start is None or args.q_end is None:
+        raise ScaraPinError("--trajectory joint needs --q-start and --q-end (one value "
+                            "per joint)")
+    q0 = _values(args.q_start, len(args.q_start), "--q-start")
+    q1 = _values(args.q_end, len(args.q_start), "--q-end")
+    return joint_trajectory(q0, q1, args.duration)
 
 
 def _print_summary(out: dict) -> None:
@@ -191,8 +208,8 @@ def _print_summary(out: dict) -> None:
 
 def _cmd_view(args) -> int:
     from .model import load_robot
-    from .result import SimulationResult
-    from .simulate import simulate
+    from .sim.result import SimulationResult
+    from .sim.simulate import simulate
     from .trajectory import SingularPathWarning
     from .viz import ViewItem, serve, write_html
     from .viz_server import LOOPBACK
@@ -207,8 +224,8 @@ def _cmd_view(args) -> int:
         if args.robot == "both":
             raise ScaraPinError("--run replays one saved run: give --robot rprr or rrpr")
         run = SimulationResult.load(args.run)
-        if run.settings.get("robot") != args.robot:
-            raise ScaraPinError(f"{args.run} is a run of {run.settings.get('robot')!r}, "
+        if run.info.robot != args.robot:
+            raise ScaraPinError(f"{args.run} is a run of {run.info.robot!r}, "
                                 f"not {args.robot!r}")
         runs = [run]
     else:
@@ -219,7 +236,7 @@ def _cmd_view(args) -> int:
             runs = [simulate(n, args.trajectory, args.controller, conventions=args.conventions)
                     for n in names]
     spacing = 0.6 if len(names) > 1 else 0.0
-    items = [ViewItem(load_robot(n, gravity=r.settings.get("gravity")), r,
+    items = [ViewItem(load_robot(n, gravity=r.info.gravity), r,
                       (0.0, spacing * (i - (len(names) - 1) / 2), 0.0))
              for i, (n, r) in enumerate(zip(names, runs, strict=True))]
     if args.html is not None:
@@ -257,15 +274,14 @@ def _cmd_sweep(args) -> int:
         if not args.quiet:
             print(f"[{time.perf_counter() - t0:6.1f} s] {message}", file=sys.stderr, flush=True)
 
-    table = run_sweep(scenario, out, workers=args.workers, dask=args.dask, progress=note,
-                      lockstep=not args.no_lockstep)
+    table = run_sweep(scenario, out, workers=args.workers, dask=args.dask, progress=note)
     print(table)
     print(out / "summary.md")
     return 0
 
 
 def _cmd_tune(args) -> int:
-    from .experiments import RunSpec
+    from .sim.spec import RunSpec
     from .tuning import tune
 
     base = [RunSpec(r, t, args.controller, args.conventions, t_end=args.t_end)
@@ -308,8 +324,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     def robot_args(p, *, any_urdf=False):
         if any_urdf:
-            p.add_argument("--robot", required=True, metavar="{rprr,rrpr,PATH.urdf}",
+            p.add_argument("--robot", required=True, metavar="{rprr,rrpr,ur5,...,PATH.urdf}",
                            help="rprr = the R-P-R-R variant, rrpr = the standard SCARA, "
+                           "an example-robot-data robot (ur3, ur5, ur10, double_pendulum) "
                            "or the path of any URDF")
         else:
             p.add_argument("--robot", required=True, choices=ROBOT_NAMES,
@@ -340,12 +357,23 @@ def build_parser() -> argparse.ArgumentParser:
 
     from .controllers import CONTROLLERS
     from .friction import MODELS as FRICTION_MODELS
-    from .simulate import CONVENTIONS, INTEGRATORS
+    from .sim.spec import CONVENTIONS, INTEGRATORS
     from .trajectory import REFERENCE_MODES, STUDY_TRAJECTORIES
 
     p = sub.add_parser("simulate", help="simulate one robot, trajectory and controller")
-    robot_args(p)
-    p.add_argument("--trajectory", required=True, choices=list(STUDY_TRAJECTORIES))
+    robot_args(p, any_urdf=True)
+    p.add_argument("--trajectory", required=True, choices=[*STUDY_TRAJECTORIES, "joint"],
+                   help="a study trajectory, or 'joint': a joint-space quintic from "
+                   "--q-start to --q-end (any robot)")
+    p.add_argument("--q-start", type=float, nargs="+", metavar="Q",
+                   help="start of --trajectory joint [rad or m], one per joint")
+    p.add_argument("--q-end", type=float, nargs="+", metavar="Q",
+                   help="end of --trajectory joint [rad or m], one per joint")
+    p.add_argument("--duration", type=float, default=2.0,
+                   help="duration of --trajectory joint [s] (default 2)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
+    p.add_argument("--max-steps", type=_positive_int, default=20_000_000,
+                   help="refuse a run of more steps (default 2e7)")
     p.add_argument("--controller", required=True, choices=CONTROLLERS)
     p.add_argument("--conventions", choices=list(CONVENTIONS), default="physical",
                    help="published = the study's setup; physical (default) = dissipative "
@@ -404,8 +432,6 @@ def build_parser() -> argparse.ArgumentParser:
                    help="local processes (default: all)")
     p.add_argument("--dask", metavar="ADDRESS", default=None,
                    help="run on an existing Dask cluster (scheduler address)")
-    p.add_argument("--no-lockstep", action="store_true",
-                   help="run every point alone instead of in lockstep batches")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_sweep)
 

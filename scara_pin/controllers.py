@@ -21,14 +21,14 @@ from .params import ScaraPinError
 from .validation import as_vector, choice, positive
 
 CONTROLLERS = ("pd", "pd-smc", "apd-smc")
-_ONES, _ZEROS = np.ones(4), np.zeros(4)
 
 
 @dataclass(frozen=True)
 class Gains:
-    """Controller gains, one per joint; lambda and phi as in the code.
+    """Controller gains, one per joint (n joints, any n); phi and sigma scalars.
 
-    kp [N m/rad], kd [N m s/rad], ks [N m], lam [1/s], phi [rad/s], sigma [N m/(rad)].
+    kp [N m/rad], kd [N m s/rad], ks [N m], lam [1/s], phi [rad/s], sigma [N m/(rad)]
+    (per metre and N for a prismatic joint).
     """
 
     kp: np.ndarray
@@ -40,13 +40,55 @@ class Gains:
     name: str = "custom"
 
     def __post_init__(self) -> None:
+        n = np.size(self.kp)
         for k in ("kp", "kd", "ks", "lam"):
-            a = as_vector(getattr(self, k), 4, f"gain {k}")
+            a = as_vector(getattr(self, k), n, f"gain {k}")
             if np.any(a < 0):
                 raise ScaraPinError(f"gain {k} must be >= 0, got {a.tolist()}")
             object.__setattr__(self, k, a)
-        positive(self.phi, "gain phi")
-        positive(self.sigma, "gain sigma", allow_zero=True)
+        object.__setattr__(self, "phi", positive(self.phi, "gain phi"))
+        object.__setattr__(self, "sigma", positive(self.sigma, "gain sigma", allow_zero=True))
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return len(self.kp)
+
+    @classmethod
+    def for_robot(cls, robot, *, bandwidth_hz: float = 5.0, damping: float = 1.0,
+                  samples: int = 256, seed: int = 0) -> Gains:
+        """Gains placed for ``robot`` joint by joint, by one stated rule.
+
+        For joint j, I_j is the largest diagonal entry M_jj(q) over ``samples`` seeded
+        configurations drawn uniformly in the joint limits (|theta| <= pi; [-pi, pi]
+        where the URDF sets no limits). With
+        w = 2 pi ``bandwidth_hz`` and zeta = ``damping``, the PD part places the
+        poles of I_j s^2 + Kd s + Kp at the natural frequency w and damping zeta:
+
+            Kp_j = I_j w^2,   Kd_j = 2 zeta I_j w.
+
+        Sliding-mode terms: lambda_j = w (the surface s = de + lambda e has the same
+        bandwidth), phi = 0.2 rad/s (the study's layer), Ks_j = phi Kd_j / 2 (inside
+        the layer the switching term adds half of Kd to the damping and
+        lambda Kd / 2 to the stiffness), and sigma = min_j Kp_j / 10 (tau_hat acts as
+        an integral term sigma lambda e with time constant about 10 / w).
+        """
+        from .dynamics import mass_matrix
+        from .model import joint_range
+
+        positive(bandwidth_hz, "bandwidth_hz")
+        positive(damping, "damping")
+        lo, hi = joint_range(robot.model)
+        lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
+        q = np.random.default_rng(seed).uniform(lo, hi, size=(samples, robot.nq))
+        inertia = np.diagonal(mass_matrix(robot, q), axis1=1, axis2=2).max(axis=0)
+        w = 2 * np.pi * bandwidth_hz
+        kp = inertia * w**2
+        kd = 2 * damping * inertia * w
+        phi = 0.2
+        return cls(kp=kp, kd=kd, ks=phi * kd / 2, lam=np.full(robot.nv, w), phi=phi,
+                   sigma=float(kp.min() / 10), name=f"for_robot({bandwidth_hz:g} Hz, "
+                   f"zeta {damping:g})")
 
     def as_dict(self) -> dict:
         return {"name": self.name, "kp": self.kp.tolist(), "kd": self.kd.tolist(),
@@ -93,45 +135,22 @@ class Controller:
         object.__setattr__(self, "_ks_lam_phi", g.ks * g.lam / g.phi)
         object.__setattr__(self, "_ks_phi", g.ks / g.phi)
         if self.torque_limit is not None:
-            lim = np.broadcast_to(np.asarray(self.torque_limit, dtype=float), (4,)).copy()
+            try:
+                lim = np.broadcast_to(np.asarray(self.torque_limit, dtype=float),
+                                      (g.n,)).copy()
+            except (ValueError, TypeError):
+                raise ScaraPinError(f"torque_limit must be one number or {g.n} numbers (one "
+                                    f"per joint), got {self.torque_limit!r}") from None
             if not np.all(np.isfinite(lim)) or np.any(lim <= 0):
                 raise ScaraPinError(f"torque_limit must be positive and finite, got {lim}")
             object.__setattr__(self, "torque_limit", lim)
-
-    @classmethod
-    def stacked(cls, controllers: list[Controller]) -> Controller:
-        """One controller whose gains are (K, 4) arrays, for K runs in lockstep.
-
-        The control law's methods then act on (K, 4) errors at once. The kinds, phi,
-        sigma and torque limits must agree (they stay scalars).
-        """
-        first = controllers[0]
-        for c in controllers[1:]:
-            if (c.kind, c.gains.phi, c.gains.sigma) != (first.kind, first.gains.phi,
-                                                        first.gains.sigma) or \
-                    (c.torque_limit is None) != (first.torque_limit is None) or \
-                    (c.torque_limit is not None and np.any(c.torque_limit != first.torque_limit)):
-                raise ScaraPinError("controllers of a lockstep batch need the same kind, phi, "
-                                    "sigma and torque limit")
-        g = object.__new__(Gains)
-        for k in ("kp", "kd", "ks", "lam"):
-            object.__setattr__(g, k, np.array([getattr(c.gains, k) for c in controllers]))
-        for k in ("phi", "sigma"):
-            object.__setattr__(g, k, getattr(first.gains, k))
-        object.__setattr__(g, "name", "stacked")
-        out = object.__new__(cls)
-        for k, v in (("kind", first.kind), ("gains", g), ("torque_limit", first.torque_limit),
-                     ("_smc", first._smc), ("_inv_phi", first._inv_phi),
-                     ("_ks_lam_phi", g.ks * g.lam / g.phi), ("_ks_phi", g.ks / g.phi)):
-            object.__setattr__(out, k, v)
-        return out
 
     @property
     def adaptive(self) -> bool:
         return self.kind == "apd-smc"
 
     def torque(self, e: np.ndarray, de: np.ndarray, tau_hat: np.ndarray | None) -> np.ndarray:
-        """Control torque u (4,) [N m, N]."""
+        """Control torque u (n,) or (N, n) [N m, N]."""
         g = self.gains
         u = g.kp * e + g.kd * de
         if self._smc:
@@ -160,7 +179,7 @@ class Controller:
             du_dde = du_dde + inside * self._ks_phi
         if tau_hat is not None:
             u += tau_hat
-        du_dtau = _ONES if tau_hat is not None else _ZEROS
+        du_dtau = np.ones_like(u) if tau_hat is not None else np.zeros_like(u)
         if self.torque_limit is not None:
             free = np.abs(u) < self.torque_limit
             u = np.minimum(np.maximum(u, -self.torque_limit), self.torque_limit)

@@ -19,7 +19,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import ScaraPinError
 from .validation import choice, positive
 
 MODELS = ("published", "dissipative", "none")
@@ -68,24 +67,6 @@ class Friction:
         choice(self.model, MODELS, "friction model")
         if self.smooth_eps is not None:
             positive(self.smooth_eps, "smooth_eps")
-
-    @classmethod
-    def stacked(cls, frictions: list[Friction]) -> Friction:
-        """One friction model whose parameters are (K, 1) arrays, for K runs in lockstep
-        (same model, sign and ft; b, fc, fs and the factor may differ)."""
-        first = frictions[0]
-        if any((f.model, f.smooth_eps, f.params.ft) != (first.model, first.smooth_eps,
-                                                        first.params.ft) for f in frictions):
-            raise ScaraPinError("frictions of a lockstep batch need the same model, sign "
-                                "function and ft")
-        p = object.__new__(FrictionParams)
-        for k in ("b", "fc", "fs", "factor"):
-            object.__setattr__(p, k, np.array([[getattr(f.params, k)] for f in frictions]))
-        object.__setattr__(p, "ft", first.params.ft)
-        out = object.__new__(cls)
-        for k, v in (("model", first.model), ("params", p), ("smooth_eps", first.smooth_eps)):
-            object.__setattr__(out, k, v)
-        return out
 
     def torque(self, dq: np.ndarray) -> np.ndarray:
         """Friction torque f(dq) [N m, N], same shape as dq."""

@@ -1,9 +1,9 @@
-"""Tracking metrics, pure functions of a :class:`~scara_pin.simulate.SimulationResult`.
+"""Tracking metrics, pure functions of a :class:`~scara_pin.sim.result.SimulationResult`.
 
 As the thesis reports them (DESIGN section 8), over the stored samples:
 
-- per joint: mean and SD of e = qd - q (SD with N - 1, as MATLAB's ``std``);
-- per task axis: mean and SD of FK(qd) - FK(q), in the run's task frame;
+- per joint: mean and SD of e = q_ref - q (SD with N - 1, as MATLAB's ``std``);
+- per task axis: mean and SD of FK(q_ref) - FK(q), in the run's task frame;
 - maximum input torque: the signed max of u over time (u(0) = 0, so a joint
   whose u stays negative reports 0, as published), beside peak |u|;
 
@@ -15,16 +15,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from .result import SimulationResult
+from .sim.result import SimulationResult
 
 
 def joint_error(result: SimulationResult) -> dict[str, np.ndarray]:
-    """mean, sd, rms, max_abs of e = qd - q per joint (4,) [rad, m]."""
-    return _stats(result.qd - result.q)
+    """mean, sd, rms, max_abs of e = q_ref - q per joint (n,) [rad or m]."""
+    return _stats(result.q_ref - result.q)
 
 
 def task_error(result: SimulationResult, frame: str | None = None) -> dict[str, np.ndarray]:
-    """mean, sd, rms, max_abs of FK(qd) - FK(q) per axis x, y, z (3,) [m]."""
+    """mean, sd, rms, max_abs of FK(q_ref) - FK(q) per axis x, y, z (3,) [m]."""
     p, p_ref = result.task_positions(frame)
     return _stats(p_ref - p)
 
@@ -83,7 +83,7 @@ def point_to_polyline(points: np.ndarray, polyline: np.ndarray, *, k: int = 8) -
 def contour_error(result: SimulationResult) -> dict[str, float]:
     """Distance of the tool from the reference *path* (not the moving target) [m].
 
-    The path is the reference tool trajectory FK(qd) over the run, taken as a
+    The path is the reference tool trajectory FK(q_ref) over the run, taken as a
     polyline. Returns mean, rms and max over the samples.
     """
     d = point_to_polyline(result.p, result.p_ref)
@@ -94,12 +94,14 @@ def contour_error(result: SimulationResult) -> dict[str, float]:
 def summary(result: SimulationResult) -> dict:
     """All metrics of one run as plain lists and floats (JSON-ready, SI units)."""
     je, te, tq = joint_error(result), task_error(result), torque(result)
+    info = result.info
     return {
-        "robot": result.settings["robot"],
-        "trajectory": result.settings["trajectory"],
-        "controller": result.settings["controller"],
-        "conventions": result.settings["conventions"],
-        "task_frame": result.settings["task_frame"],
+        "robot": info.robot,
+        "trajectory": info.trajectory,
+        "controller": info.controller,
+        "conventions": info.conventions,
+        "task_frame": info.task_frame,
+        "joint_units": list(info.joint_units),
         "joint_error": {k: v.tolist() for k, v in je.items()},
         "task_error": {k: v.tolist() for k, v in te.items()},
         "max_torque": tq["max"].tolist(),
@@ -108,9 +110,10 @@ def summary(result: SimulationResult) -> dict:
         "rms_torque": tq["rms"].tolist(),
         "contour_error": contour_error(result),
         "chattering": chattering(result).tolist(),
-        "integrator": result.settings["integrator"],
-        "dt": result.settings["dt"],
-        "wall_time_s": result.settings["wall_time_s"],
-        "friction": result.settings["friction"],
-        "reference": result.settings["reference"],
+        "integrator": info.integrator,
+        "dt": info.dt,
+        "steps": info.steps,
+        "wall_time_s": info.wall_time_s,
+        "friction": info.friction,
+        "reference": info.reference,
     }

@@ -95,6 +95,57 @@ def example_robot_data_dir() -> Path:
     raise ScaraPinError("example-robot-data is not installed: pip install example-robot-data")
 
 
+#: Robots of example-robot-data by name: (package folder, URDF file).
+EXAMPLE_ROBOTS = {
+    "ur3": ("ur_description", "ur3_robot.urdf"),
+    "ur5": ("ur_description", "ur5_robot.urdf"),
+    "ur10": ("ur_description", "ur10_robot.urdf"),
+    "double_pendulum": ("double_pendulum_description", "double_pendulum.urdf"),
+}
+
+
+def example_robot_urdf(name: str) -> Path:
+    """The URDF path of an example-robot-data robot named in :data:`EXAMPLE_ROBOTS`."""
+    folder, file = EXAMPLE_ROBOTS[name]
+    path = example_robot_data_dir() / folder / "urdf" / file
+    if not path.is_file():
+        raise ScaraPinError(f"example-robot-data has no {path}; is version 6 installed?")
+    return path
+
+
+def joint_range(model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) joint limits, with [-pi, pi] where the URDF sets none (lower >= upper)
+    and clipped to [-pi, pi] for revolute joints' samples."""
+    lo = np.array(model.lowerPositionLimit, dtype=float)
+    hi = np.array(model.upperPositionLimit, dtype=float)
+    unset = ~(lo < hi) | ~np.isfinite(lo) | ~np.isfinite(hi)
+    lo[unset], hi[unset] = -np.pi, np.pi
+    return lo, hi
+
+
+def check_inertias(model: pin.Model) -> None:
+    """Refuse physically invalid bodies: mass <= 0 (on a moving body), an inertia that is
+    not positive definite, or one that breaks the triangle inequality
+    (I_xx + I_yy >= I_zz and its permutations), naming the link."""
+    for j in range(1, model.njoints):
+        inertia = model.inertias[j]
+        name = model.names[j]
+        m = float(inertia.mass)
+        if not np.isfinite(m) or m <= 0:
+            raise ScaraPinError(f"the body moved by joint {name!r} has mass {m:g} kg; "
+                                "a mass must be > 0")
+        Ic = np.asarray(inertia.inertia)
+        eig = np.linalg.eigvalsh(0.5 * (Ic + Ic.T)) if np.isfinite(Ic).all() else [np.nan]
+        if not np.all(np.isfinite(eig)) or min(eig) <= 0:
+            raise ScaraPinError(f"the body moved by joint {name!r} has an inertia tensor that is "
+                                f"not positive definite (principal moments {np.round(eig, 9)})")
+        a, b, c = sorted(eig)
+        if a + b < c * (1 - 1e-9):
+            raise ScaraPinError(f"the body moved by joint {name!r} has principal moments "
+                                f"{a:.3g}, {b:.3g}, {c:.3g} kg m^2, which break the triangle "
+                                "inequality (no rigid body has them)")
+
+
 def _joint_kinds(model: pin.Model) -> tuple[str, ...]:
     kinds = []
     for joint in model.joints[1:]:
@@ -128,7 +179,17 @@ def load_robot(
     gravity : float, m/s^2, optional magnitude of gravity along -z (overrides params).
     ee_frame : str, frame name of the end effector for a generic URDF
         (default: the last frame of the model).
+
+    Also takes the robots of example-robot-data by name (:data:`EXAMPLE_ROBOTS`:
+    "ur5", "double_pendulum", ...). A URDF whose bodies are physically invalid
+    (mass <= 0, inertia not positive definite or breaking the triangle inequality)
+    is refused, naming the link.
     """
+    if not isinstance(name, (str, Path)):
+        raise TypeError(f"load_robot: name must be a robot name or a URDF path, "
+                        f"got {type(name).__name__}")
+    if str(name) in EXAMPLE_ROBOTS:
+        name = example_robot_urdf(str(name))
     if str(name) in ROBOT_NAMES:
         topology = str(name)
         p = params if params is not None else get_preset(preset)
@@ -145,7 +206,8 @@ def load_robot(
         path = Path(name)
         if path.suffix.lower() != ".urdf" or not path.is_file():
             raise ScaraPinError(
-                f"unknown robot {str(name)!r}: expected 'rprr', 'rrpr' or the path of an "
+                f"unknown robot {str(name)!r}: expected 'rprr', 'rrpr', one of "
+                f"{', '.join(EXAMPLE_ROBOTS)} (example-robot-data) or the path of an "
                 "existing .urdf file"
             )
         if params is not None or payload is not None:
@@ -155,6 +217,7 @@ def load_robot(
             model = pin.buildModelFromUrdf(str(path))
         except Exception as exc:  # pinocchio raises plain RuntimeError/ValueError
             raise ScaraPinError(f"could not load URDF {str(path)!r}: {exc}") from None
+        check_inertias(model)
         if gravity is not None:
             model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
         topology = path.stem

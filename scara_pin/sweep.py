@@ -55,76 +55,17 @@ from .io import (
     write_file,
     write_text,
 )
-from .params import ROBOT_NAMES, ScaraPinError
+from .params import ScaraPinError
+from .sim.spec import SWEEP_PARAMETERS, RunSpec
 
 
 class ScenarioError(ScaraPinError):
     """A malformed scenario: the message names the file, the section and the field."""
 
 
-def _num(lo: float | None = None, *, positive: bool = False, optional: bool = False,
-         integer: bool = False):
-    def check(v):
-        if v is None and optional:
-            return None
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ValueError(f"must be a number, got {v!r}")
-        v = int(v) if integer else float(v)
-        if integer and not isinstance(v, int):
-            raise ValueError("must be an integer")
-        if not math.isfinite(v):
-            raise ValueError(f"must be finite, got {v!r}")
-        if positive and v <= 0:
-            raise ValueError(f"must be > 0, got {v!r}")
-        if lo is not None and v < lo:
-            raise ValueError(f"must be >= {lo}, got {v!r}")
-        return v
-    return check
-
-
-def _one_of(*options):
-    def check(v):
-        if v not in options:
-            raise ValueError(f"must be one of {', '.join(map(str, options))}, got {v!r}")
-        return v
-    return check
-
-
-def _parameters() -> dict[str, Callable]:
-    from .controllers import CONTROLLERS
-    from .friction import MODELS as FRICTIONS
-    from .simulate import CONVENTIONS
-    from .thesis import MODELS
-    from .trajectory import STUDY_TRAJECTORIES
-
-    p: dict[str, Callable] = {
-        "robot": _one_of(*ROBOT_NAMES),
-        "trajectory": _one_of(*STUDY_TRAJECTORIES),
-        "controller": _one_of(*CONTROLLERS),
-        "conventions": _one_of(*CONVENTIONS),
-        "plant": _one_of("pinocchio", *MODELS),
-        "friction": _one_of(*FRICTIONS),
-        "dt": _num(positive=True, optional=True),
-        "t_end": _num(positive=True, optional=True),
-        "friction_scale": _num(0.0),
-        "smooth_eps": _num(positive=True, optional=True),
-        "payload": _num(0.0),
-        "noise_q": _num(0.0),
-        "noise_dq": _num(0.0),
-        "torque_limit": _num(positive=True, optional=True),
-        "control_rate": _num(positive=True, optional=True),
-        "seed": _num(0, integer=True),
-    }
-    for part in ("arm", "slider", "forearm", "tool"):
-        p[f"mass_scale.{part}"] = _num(positive=True)
-        p[f"inertia_scale.{part}"] = _num(positive=True)
-    for gain in ("kp", "kd", "ks", "lam", "phi", "sigma"):
-        p[f"gain_scale.{gain}"] = _num(0.0)
-    return p
-
-
-#: Parameter name -> validator (raises ValueError with the reason).
-PARAMETERS = _parameters()
+#: Parameter name -> check(value) (raises ScaraPinError naming the field); derived from
+#: the fields of :class:`~scara_pin.sim.spec.RunSpec`, with dotted scale keys.
+PARAMETERS = SWEEP_PARAMETERS
 REQUIRED = ("robot", "trajectory", "controller")
 
 
@@ -171,7 +112,7 @@ class Scenario:
                 for k, v in run.items():
                     try:
                         run[k] = PARAMETERS[k](v)
-                    except ValueError as exc:
+                    except ValueError as exc:  # ScaraPinError is a ValueError
                         raise ScenarioError(f"{self.source}: parameter '{k}' drawn or set to "
                                             f"{v!r}: {exc}") from None
                 out.append(run)
@@ -194,7 +135,7 @@ def _check_params(table: dict, where: str, *, lists: bool) -> dict:
             try:
                 PARAMETERS[key](v)
             except ValueError as exc:
-                raise ScenarioError(f"{where}: parameter '{key}' {exc}") from None
+                raise ScenarioError(f"{where}: parameter '{key}': {exc}") from None
         out[key] = value
     return out
 
@@ -266,10 +207,18 @@ def parse_scenario(data: dict, *, source: str = "scenario") -> Scenario:
             for key, v in table.items():
                 if key not in PARAMETERS:
                     raise ScenarioError(f"{where}.{kind}: unknown parameter '{key}'")
+                what = "[low, high]" if kind == "uniform" else "[mean, sd]"
                 if not (isinstance(v, list) and len(v) == 2
-                        and all(isinstance(x, (int, float)) for x in v)):
-                    what = "[low, high]" if kind == "uniform" else "[mean, sd]"
-                    raise ScenarioError(f"{where}.{kind}: '{key}' must be {what}, got {v!r}")
+                        and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                and math.isfinite(x) for x in v)):
+                    raise ScenarioError(f"{where}.{kind}: '{key}' must be {what} of finite "
+                                        f"numbers, got {v!r}")
+                if kind == "uniform" and v[0] > v[1]:
+                    raise ScenarioError(f"{where}.uniform: '{key}' needs low <= high, "
+                                        f"got {v!r}")
+                if kind == "normal" and v[1] < 0:
+                    raise ScenarioError(f"{where}.normal: '{key}' needs an SD >= 0, "
+                                        f"got {v[1]!r}")
             dists[kind] = table
         mc = MonteCarlo(n, seed, **dists)
     if not grid and mc is None and not base:
@@ -290,16 +239,9 @@ def run_id(params: dict) -> str:
     return hashlib.sha1(json.dumps(params, sort_keys=True).encode()).hexdigest()[:12]
 
 
-def spec_of(params: dict):
-    from .experiments import RunSpec
-
-    plain = {k: v for k, v in params.items() if "." not in k}
-    for group in ("mass_scale", "inertia_scale", "gain_scale"):
-        items = tuple(sorted((k.split(".", 1)[1], v) for k, v in params.items()
-                             if k.startswith(group + ".")))
-        if items:
-            plain[group] = items
-    return RunSpec(**plain)
+def spec_of(params: dict) -> RunSpec:
+    """The RunSpec of one sweep point (flat parameters, dotted scale keys)."""
+    return RunSpec.from_params(params)
 
 
 METRIC_COLUMNS: list[str] = (
@@ -312,8 +254,8 @@ METRIC_COLUMNS: list[str] = (
 
 def _record(params: dict, result, wall: float) -> dict:
     """The runs.jsonl record of one run: its inputs, status, metrics and error."""
-    from .integrators import DivergenceError
     from .metrics import chattering, contour_error, joint_error, task_error, torque
+    from .sim.integrators import DivergenceError
 
     record: dict[str, Any] = {"id": run_id(params), "inputs": params}
     if isinstance(result, DivergenceError):
@@ -323,14 +265,15 @@ def _record(params: dict, result, wall: float) -> dict:
     else:
         je, te, tq = joint_error(result), task_error(result), torque(result)
         c = contour_error(result)
+        n = result.n_joints
         m = {}
         for s in ("mean", "sd", "rms"):
-            for j in range(4):
+            for j in range(n):
                 m[f"e{j + 1}_{s}"] = float(je[s][j])
         for s in ("mean", "sd"):
             for k, a in enumerate("xyz"):
                 m[f"task_{a}_{s}"] = float(te[s][k])
-        for j in range(4):
+        for j in range(n):
             m[f"u{j + 1}_max"] = float(tq["max"][j])
             m[f"u{j + 1}_peak"] = float(tq["peak_abs"][j])
         m["contour_mean"], m["contour_max"] = c["mean"], c["max"]
@@ -341,7 +284,8 @@ def _record(params: dict, result, wall: float) -> dict:
 
 
 def sweep_task(params: dict) -> dict:
-    """Run one sweep point; never raises: failures come back as a record with the error."""
+    """Run one sweep point; never raises: a failure comes back as a record with its
+    error (a spec that cannot be built, a divergence, any other error)."""
     from .experiments import run_spec
 
     t0 = time.perf_counter()
@@ -350,32 +294,6 @@ def sweep_task(params: dict) -> dict:
     except Exception as exc:  # noqa: BLE001 - recorded, and the sweep goes on
         result = exc
     return _record(params, result, time.perf_counter() - t0)
-
-
-def sweep_batch_task(chunk: list[dict]) -> list[dict]:
-    """Run a chunk of sweep points, in lockstep where they are compatible (see
-    :mod:`scara_pin.batch`); a chunk that fails as a whole is rerun point by point."""
-    from .batch import run_batched
-
-    if len(chunk) == 1:
-        return [sweep_task(chunk[0])]
-    t0 = time.perf_counter()
-    try:
-        results = run_batched([spec_of(p) for p in chunk])
-    except Exception:  # noqa: BLE001 - isolate the failing point(s)
-        return [sweep_task(p) for p in chunk]
-    wall = (time.perf_counter() - t0) / len(chunk)
-    return [_record(p, r, wall) for p, r in zip(chunk, results, strict=True)]
-
-
-def chunks(todo: list[dict], workers: int, *, lockstep: bool, size: int = 24) -> list[list]:
-    """Group compatible runs (same batch key and horizon) into lockstep chunks."""
-    if not lockstep:
-        return [[p] for p in todo]
-    from .batch import plan_chunks
-
-    return [[todo[i] for i in idx]
-            for idx in plan_chunks([spec_of(p) for p in todo], workers, size=size)]
 
 
 def read_records(path: Path, *, note: Callable[[str], None] | None = None
@@ -413,7 +331,7 @@ def read_records(path: Path, *, note: Callable[[str], None] | None = None
 
 
 def _executor(workers: int | None, dask: str | None):
-    """A function mapping chunks to an iterator of record lists (as they complete), on
+    """A function mapping sweep points to an iterator of records (as they complete), on
     a local process pool or a Dask cluster."""
     if dask is not None:
         try:
@@ -427,7 +345,7 @@ def _executor(workers: int | None, dask: str | None):
             raise ScaraPinError(f"cannot reach the Dask scheduler at {dask!r}: {exc}") from None
 
         def run(tasks):
-            futures = client.map(sweep_batch_task, tasks, pure=False)
+            futures = client.map(sweep_task, tasks, pure=False)
             try:
                 for fut in as_completed(futures):
                     yield fut.result()
@@ -442,28 +360,22 @@ def _executor(workers: int | None, dask: str | None):
 
     def run(tasks):
         if n <= 1:
-            for chunk in tasks:
-                yield sweep_batch_task(chunk)
+            for params in tasks:
+                yield sweep_task(params)
             return
         with worker_pool(n) as pool:
-            for fut in done([pool.submit(sweep_batch_task, c) for c in tasks]):
+            for fut in done([pool.submit(sweep_task, p) for p in tasks]):
                 yield fut.result()
     return run
 
 
-def _n_workers(workers: int | None, dask: str | None) -> int:
-    if dask is not None:
-        return 4
-    return (os.cpu_count() or 1) if workers is None else workers
-
-
 def run_sweep(scenario: Scenario, out: str | Path, *, workers: int | None = None,
               dask: str | None = None, progress: Callable[[str], None] | None = None,
-              figures: bool = True, lockstep: bool = True) -> Path:
+              figures: bool = True) -> Path:
     """Run (or resume) a sweep into ``out``; returns the results table path.
 
-    ``lockstep`` batches compatible runs (:mod:`scara_pin.batch`, the same results
-    to round-off, several times faster); records are written as each chunk completes.
+    Each run is one task (on the local pool or Dask); its record is written to
+    ``runs.jsonl`` as it completes. The folder is locked while the sweep runs.
     """
     note = progress or (lambda m: None)
     runs = scenario.runs()
@@ -494,19 +406,17 @@ def run_sweep(scenario: Scenario, out: str | Path, *, workers: int | None = None
         note(f"sweep '{scenario.name}': {len(runs)} runs, {len(runs) - len(todo)} already "
              f"done, {len(todo)} to run")
         t0 = time.perf_counter()
-        tasks = chunks(todo, _n_workers(workers, dask), lockstep=lockstep)
         finished = 0
         with os_errors(jsonl), open(jsonl, "a") as fh, \
-                contextlib.closing(executor(tasks)) as results:
-            for records in results:
-                for rec in records:
-                    fh.write(json.dumps(rec) + "\n")
-                    finished += 1
-                    done[rec["id"]] = rec
-                    note(f"  [{finished}/{len(todo)}] {rec['status']:8s} "
-                         f"{_short(rec['inputs'])} ({time.perf_counter() - t0:.1f} s)")
+                contextlib.closing(executor(todo)) as results:
+            for rec in results:
+                fh.write(json.dumps(rec) + "\n")
                 fh.flush()
                 os.fsync(fh.fileno())
+                finished += 1
+                done[rec["id"]] = rec
+                note(f"  [{finished}/{len(todo)}] {rec['status']:8s} "
+                     f"{_short(rec['inputs'])} ({time.perf_counter() - t0:.1f} s)")
         return write_results(scenario, out, done, figures=figures)
 
 
@@ -527,15 +437,18 @@ def results_table(scenario: Scenario, records: dict[str, dict]) -> tuple[list[st
     """One row per run in scenario order: its inputs, status, metrics and error."""
     runs = scenario.runs()
     inputs = sorted({k for r in runs for k in r})
-    cols = ["index", "id", *inputs, "status", *METRIC_COLUMNS, "error"]
+    metrics = list(METRIC_COLUMNS)
+    for rec in records.values():  # robots with more joints add columns
+        metrics += [k for k in rec.get("metrics", {}) if k not in metrics]
+    cols = ["index", "id", *inputs, "status", *metrics, "error"]
     rows = []
     for i, params in enumerate(runs):
         rec = records.get(run_id(params))
         if rec is None:
             continue
         m = rec.get("metrics", {})
-        rows.append([i, rec["id"], *(params.get(k, "") for k in inputs), rec["status"],
-                     *(m.get(c, "") for c in METRIC_COLUMNS), rec.get("error", "")])
+        rows.append([i, rec["id"], *(params.get(k) for k in inputs), rec["status"],
+                     *(m.get(c) for c in metrics), rec.get("error") or None])
     return cols, rows
 
 
@@ -548,7 +461,7 @@ def write_results(scenario: Scenario, out: Path, records: dict[str, dict], *,
     buf = io.StringIO()
     w = csv.writer(buf)
     w.writerow(cols)
-    w.writerows(rows)
+    w.writerows([["" if v is None else v for v in r] for r in rows])  # CSV: empty
     write_text(out / "results.csv", buf.getvalue())
     write_text(out / "results.json",
                json.dumps([dict(zip(cols, r, strict=True)) for r in rows], indent=1))

@@ -165,6 +165,45 @@ def circle(center, radius: float, *, plane: str = "yz", duration: float = 2.0,
                       duration, frame)
 
 
+@dataclass(frozen=True)
+class JointTrajectory:
+    """A joint-space quintic from ``q_start`` to ``q_end`` in ``duration`` seconds:
+    q(t) = q0 + s(t) (q1 - q0) with the time scaling of Eq. 5.1 (any robot)."""
+
+    q_start: tuple[float, ...]
+    q_end: tuple[float, ...]
+    duration: float = 2.0
+    name: str = "joint"
+
+    def __post_init__(self) -> None:
+        n = len(np.atleast_1d(self.q_start))
+        object.__setattr__(self, "q_start", tuple(as_vector(self.q_start, n, "q_start")))
+        object.__setattr__(self, "q_end", tuple(as_vector(self.q_end, n, "q_end")))
+        object.__setattr__(self, "duration", positive(self.duration, "duration"))
+
+    @property
+    def n(self) -> int:
+        return len(self.q_start)
+
+    def joint(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, dq, ddq), each (N, n), at times t (N,) [s]."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        s, ds, dds = quintic(t, self.duration)
+        q0, dq = np.asarray(self.q_start), np.subtract(self.q_end, self.q_start)
+        return q0 + s[:, None] * dq, ds[:, None] * dq, dds[:, None] * dq
+
+
+def joint_trajectory(q_start, q_end, duration: float = 2.0, *,
+                     name: str = "joint") -> JointTrajectory:
+    """A joint-space quintic from ``q_start`` to ``q_end`` [rad, m] in ``duration`` [s]."""
+    q0 = np.atleast_1d(np.asarray(q_start, dtype=float))
+    q1 = np.atleast_1d(np.asarray(q_end, dtype=float))
+    if q0.shape != q1.shape or q0.ndim != 1:
+        raise ScaraPinError(f"q_start and q_end must be vectors of one length, got "
+                            f"shapes {q0.shape} and {q1.shape}")
+    return JointTrajectory(tuple(q0), tuple(q1), duration, name)
+
+
 # ------------------------------------------------------------------ joint references
 @dataclass(frozen=True)
 class Closest:
@@ -179,15 +218,16 @@ class Closest:
 class JointReference:
     """Joint reference of one robot along one trajectory.
 
-    ``evaluate(t)`` returns (qd, dqd, ddqd), each (N, 4), at times t (N,).
+    ``evaluate(t)`` returns (qd, dqd, ddqd), each (N, n), at times t (N,).
     For ``published`` the samples are held as in the code; ``samples`` holds them.
+    ``closest`` is the closest approach to the elbow singularity (SCARAs only).
     """
 
     robot_name: str
-    trajectory: Trajectory
+    trajectory: Trajectory | JointTrajectory
     mode: str
     elbow: int
-    closest: Closest
+    closest: Closest | None
     samples_t: np.ndarray | None = None
     samples_q: np.ndarray | None = None
     samples_dq: np.ndarray | None = None
@@ -208,6 +248,8 @@ class JointReference:
             j = np.clip(j, 0, len(self.samples_t) - 1)
             ddq = np.zeros_like(self.samples_q[j])
             return self.samples_q[j], self.samples_dq[j], ddq
+        if isinstance(self.trajectory, JointTrajectory):
+            return self.trajectory.joint(t)
         return _analytic(self._robot, self.trajectory, t, self.elbow)[:3]
 
 
@@ -235,20 +277,56 @@ def _analytic(robot: Robot, traj: Trajectory, t: np.ndarray, elbow: int):
     return q, dq, ddq
 
 
-def make_reference(robot: Robot, trajectory: Trajectory | str, mode: str = "analytic", *,
-                   elbow: int = +1, n_samples: int = 2000, check_samples: int = 2001,
-                   warn: bool = True) -> JointReference:
+def _sampled(t: np.ndarray, q: np.ndarray):
+    """The published code's forward differences (``diff``, last row repeated)."""
+    dt = t[1] - t[0]
+    dq = np.empty_like(q)
+    dq[:-1] = np.diff(q, axis=0) / dt
+    dq[-1] = dq[-2]
+    return dq
+
+
+def _joint_reference(robot: Robot, traj: JointTrajectory, mode: str, n_samples: int):
+    if traj.n != robot.nq:
+        raise ScaraPinError(f"the joint trajectory has {traj.n} joints, {robot.name} has "
+                            f"{robot.nq}")
+    from .model import joint_range
+
+    lo, hi = joint_range(robot.model)
+    unset = ~(robot.model.lowerPositionLimit < robot.model.upperPositionLimit)
+    lo, hi = np.where(unset, -np.inf, lo), np.where(unset, np.inf, hi)
+    for label, q in (("q_start", traj.q_start), ("q_end", traj.q_end)):
+        out = np.flatnonzero((np.asarray(q) < lo - 1e-12) | (np.asarray(q) > hi + 1e-12))
+        if out.size:
+            j = int(out[0])
+            raise ScaraPinError(f"{label}[{j}] = {q[j]:g} is outside joint {j + 1}'s limits "
+                                f"[{lo[j]:g}, {hi[j]:g}] of {robot.name}")
+    if mode == "analytic":
+        return JointReference(robot.name, traj, mode, 1, None, _robot=robot)
+    t = np.linspace(0.0, traj.duration, n_samples)
+    q = traj.joint(t)[0]
+    return JointReference(robot.name, traj, mode, 1, None, t, q, _sampled(t, q), _robot=robot)
+
+
+def make_reference(robot: Robot, trajectory: Trajectory | JointTrajectory | str,
+                   mode: str = "analytic", *, elbow: int = +1, n_samples: int = 2000,
+                   check_samples: int = 2001, warn: bool = True) -> JointReference:
     """Joint reference of ``robot`` along ``trajectory``.
 
-    Refuses (ScaraPinError, naming the time and point) a path that leaves the
-    workspace or crosses the elbow singularity (|sin t_e| < 1e-3, where the joint
-    rates become unbounded); warns (SingularPathWarning) with the closest approach
-    when it passes near one (|sin t_e| < 0.5).
+    A task-space trajectory (SCARAs only): refuses (ScaraPinError, naming the time
+    and point) a path that leaves the workspace or crosses the elbow singularity
+    (|sin t_e| < 1e-3, where the joint rates become unbounded); warns
+    (SingularPathWarning) with the closest approach when it passes near one
+    (|sin t_e| < 0.5). A :class:`JointTrajectory` (any robot): its end points must lie
+    in the joint limits.
     """
-    if not robot.is_scara:
-        raise ScaraPinError("trajectories and references are defined for rprr and rrpr")
-    traj = get_trajectory(trajectory) if isinstance(trajectory, str) else trajectory
     choice(mode, REFERENCE_MODES, "reference mode")
+    if isinstance(trajectory, JointTrajectory):
+        return _joint_reference(robot, trajectory, mode, n_samples)
+    if not robot.is_scara:
+        raise ScaraPinError(f"task-space trajectories are defined for rprr and rrpr; for "
+                            f"{robot.name} use joint_trajectory(q_start, q_end, duration)")
+    traj = get_trajectory(trajectory) if isinstance(trajectory, str) else trajectory
     T = traj.duration
     t_check = np.linspace(0.0, T, check_samples)
     p_check = traj.task(t_check)[0]
@@ -284,10 +362,7 @@ def make_reference(robot: Robot, trajectory: Trajectory | str, mode: str = "anal
     p, _, _, s = traj.task(t)
     q = ik(robot, p, elbow=elbow, theta4=0.0)
     q[:, 3] = 2 * np.pi * traj.tool_turns * s
-    dt = T / (n_samples - 1)
-    dq = np.empty_like(q)
-    dq[:-1] = np.diff(q, axis=0) / dt
-    dq[-1] = dq[-2]
+    dq = _sampled(t, q)
     if np.any(np.abs(np.diff(q[:, 0])) > np.pi):
         warnings.warn(f"published reference of {traj.name!r}: theta1 wraps by 2 pi (atan2), "
                       "as it would in the code", SingularPathWarning, stacklevel=2)

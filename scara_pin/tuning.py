@@ -18,8 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .experiments import RunSpec, run_many
+from .experiments import run_many
 from .params import ScaraPinError
+from .sim.spec import RunSpec
 
 GAINS = ("kp", "kd", "ks", "lam", "phi", "sigma")
 

@@ -22,7 +22,7 @@ import pinocchio as pin
 from .io import check_file_target, text_writer, write_file
 from .model import Robot
 from .params import ScaraPinError
-from .result import SimulationResult
+from .sim.result import SimulationResult
 
 #: Colours of the reference path and the actual tool path (RGB hex).
 REFERENCE_COLOR = 0x1F77B4

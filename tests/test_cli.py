@@ -93,7 +93,7 @@ def test_simulate_json_has_the_required_keys(capsys, tmp_path):
     assert data["integrator"] == "ros2" and data["dt"] > 0 and data["wall_time_s"] > 0
     assert "%" in err  # progress on stderr
     from scara_pin.metrics import summary
-    from scara_pin.result import SimulationResult
+    from scara_pin.sim.result import SimulationResult
 
     saved = summary(SimulationResult.load(run))
     np.testing.assert_allclose(saved["joint_error"]["mean"], data["joint_error"]["mean"])

@@ -167,7 +167,7 @@ def test_simulate_save_and_csv_on_one_path_are_refused(tmp_path, capsys):
 
 
 def test_simulate_csv_failure_leaves_no_npz(tmp_path, monkeypatch, capsys):
-    from scara_pin.result import SimulationResult
+    from scara_pin.sim.result import SimulationResult
 
     def broken_csv(self):
         def write(fh):

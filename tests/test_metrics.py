@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from scara_pin.metrics import chattering, contour_error, joint_error, point_to_polyline, torque
-from scara_pin.result import SimulationResult
+from scara_pin.sim.result import SimulationResult
+from scara_pin.sim.spec import RunInfo
 
 
 def brute_distance(p, poly):
@@ -32,8 +33,16 @@ def fake_result(n=101):
     u[0] = 0.0
     p_ref = np.column_stack([t, np.zeros(n), np.zeros(n)])
     p = p_ref + np.array([0.0, 0.002, 0.0])
-    return SimulationResult(t=t, q=q, dq=q, qd=qd, dqd=q, u=u, tau_hat=q, friction=q, p=p,
-                            p_ref=p_ref, settings={"task_frame": "urdf"})
+    info = RunInfo(robot="rprr", joint_names=("j1", "j2", "j3", "j4"),
+                   joint_units=("rad", "m", "rad", "rad"), preset="thesis", payload_kg=0.0,
+                   gravity=9.81, trajectory="fake", controller="pd", gains={},
+                   torque_limit=None, friction="none", friction_params={},
+                   reference="analytic", task_frame="urdf", conventions="physical",
+                   integrator="ros2", plant="pinocchio", dt=0.01, substeps=1, store_every=1,
+                   steps=n - 1, control_rate=None, noise_q=[0.0] * 4, noise_dq=[0.0] * 4,
+                   seed=0, wall_time_s=0.0, closest_sin_elbow=None)
+    return SimulationResult(t=t, q=q, dq=q, q_ref=qd, dq_ref=q, u=u, tau_hat=q, friction=q,
+                            p=p, p_ref=p_ref, info=info)
 
 
 def test_metrics_by_hand():

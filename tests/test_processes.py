@@ -76,7 +76,7 @@ def _start_sweep(tmp_path, out, workers="2"):
     scenario = tmp_path / "slow.toml"
     scenario.write_text(SWEEP)
     return subprocess.Popen([sys.executable, "-m", "scara_pin.cli", "sweep", str(scenario),
-                             "--out", str(out), "--workers", workers, "--no-lockstep"],
+                             "--out", str(out), "--workers", workers],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 

@@ -11,7 +11,7 @@ from scara_pin.cli import main
 from scara_pin.metrics import joint_error, torque
 from scara_pin.params import ScaraPinError
 from scara_pin.report import SECTIONS, ReportContext, load_section, write_report
-from scara_pin.simulate import simulate
+from scara_pin.sim.simulate import simulate
 from scara_pin.thesis import compare
 from scara_pin.trajectory import SingularPathWarning
 

@@ -14,7 +14,7 @@ import pytest
 
 from scara_pin.controllers import THESIS_GAINS
 from scara_pin.params import ScaraPinError
-from scara_pin.simulate import simulate
+from scara_pin.sim.simulate import simulate
 from scara_pin.sweep import ScenarioError, load_scenario, parse_scenario, run_id, run_sweep
 
 SMALL = """
@@ -181,15 +181,15 @@ def test_existing_folder_of_another_scenario_is_refused(tmp_path):
 @pytest.mark.parametrize("text, message", [
     ("[grid]\npaylod = [1.0]", r"\[grid\]: unknown parameter 'paylod'"),
     ("[base]\nrobot = 'rprr'\ntrajectory = 'linear-1'\ncontroller = 'pd'\npayload = -1",
-     r"\[base\]: parameter 'payload' must be >= 0"),
-    ("[base]\nrobot = 'rppr'", r"parameter 'robot' must be one of rprr, rrpr"),
+     r"\[base\]: parameter 'payload': payload must be >= 0"),
+    ("[base]\nrobot = 'rppr'", r"parameter 'robot': unknown robot 'rppr': expected one of rprr, rrpr"),
     ("[grid]\ncontroller = 'pd'", r"parameter 'controller' must be a non-empty list"),
     ("[base]\nrobot = 'rprr'\n[grid]\ncontroller = ['pd']", r"'trajectory' is set in neither"),
     ("[monte_carlo]\nn = 0", r"\[monte_carlo\]: 'n' must be an integer >= 1"),
     ("[monte_carlo]\nn = 2\nuniform = { payload = [1.0] }", r"'payload' must be \[low, high\]"),
     ("[bse]\nrobot = 'rprr'", r"unknown section or key 'bse'"),
     ("[monte_carlo]\nn = 2\nchoice = { robot = ['rprr', 'scara'] }",
-     r"\[monte_carlo\]\.choice: parameter 'robot' must be one of"),
+     r"\[monte_carlo\]\.choice: parameter 'robot': unknown robot 'scara'"),
     ("robot = [", "not valid TOML"),
 ])
 def test_malformed_scenarios_name_the_field(tmp_path, text, message):

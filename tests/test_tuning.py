@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from scara_pin.experiments import RunSpec
 from scara_pin.params import ScaraPinError
+from scara_pin.sim.spec import RunSpec
 from scara_pin.tuning import tune
 
 BASE = [RunSpec("rprr", "linear-1", "pd", "physical", t_end=0.3)]

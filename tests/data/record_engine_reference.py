@@ -1,8 +1,8 @@
 """Record the trajectories of the numpy ROS2/RK4 steps that the compiled engine replaced.
 
-Run once, before the old steps were removed (commit 420a4ff):
-
-    python tests/data/record_engine_reference.py
+Run once, at commit 420a4ff (the numpy steps, before the engine): ``git checkout
+420a4ff && python tests/data/record_engine_reference.py``. Run on a later commit it
+records the engine itself, which makes the equality test circular: don't.
 
 It writes ``engine_reference.npz``: for each case, q, dq (and tau_hat) at every 10th
 stored sample and at the end. ``tests/test_engine.py`` holds the engine to these.
@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 
 from scara_pin.controllers import THESIS_GAINS
-from scara_pin.simulate import simulate
 
 ROBOTS = ("rprr", "rrpr")
 TRAJECTORIES = ("linear-1", "linear-2", "circle-1", "circle-2")
@@ -52,6 +51,8 @@ def cases():
 
 
 def main() -> None:
+    from scara_pin.simulate import simulate  # the numpy steps' module, at that commit
+
     out, index = {}, {}
     for name, kw in cases():
         r = simulate(**kw, warn=False) if "warn" not in kw else simulate(**kw)

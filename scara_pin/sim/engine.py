@@ -22,11 +22,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..controllers import Controller
+from ..friction import Friction
+from ..params import ScaraPinError
 from . import kernels as K
-from .controllers import Controller
-from .friction import Friction
 from .integrators import GAMMA, DivergenceError
-from .params import ScaraPinError
 
 #: A state component whose magnitude exceeds this is taken as divergence.
 DIVERGENCE_LIMIT = 1e8
@@ -151,6 +151,16 @@ class Engine:
         """
         n, S, b = self.n, self.S, self.buffers
         ny = 3 * n
+        per_step = substeps * (2 if integrator == "rk4" else 1)
+        need = n_steps * per_step + 2
+        if int(self.X_table[0]) < need:
+            raise ScaraPinError(f"the reference table has {int(self.X_table[0])} samples; "
+                                f"{n_steps} steps need {need}")
+        if noise is not None:
+            draws = -(-n_steps // control_every) if control_every else n_steps * substeps
+            if noise.shape != (draws, 2, n):
+                raise ScaraPinError(f"noise must have shape ({draws}, 2, {n}), "
+                                    f"got {noise.shape}")
         X = self._inputs(noise)
         n_out = n_steps // store_every + 1
         Y = np.empty(n_out * ny)

@@ -1,6 +1,11 @@
-"""The closed loop: plant + friction + controller, its Jacobian, and its steps.
+"""The closed loop in numpy: its right-hand side, Jacobian and outputs, and the
+reference table.
 
-State y = [q (4), dq (4), tau_hat (4, APD-SMC only)], and
+The engine (:mod:`scara_pin.sim.engine`) steps the same loop with compiled kernels;
+this numpy form serves the variable-step scipy reference, RK4's stability check
+and the outputs at the stored samples.
+
+State y = [q (n), dq (n), tau_hat (n; 0 without adaptation)], and
 
     dy/dt = [dq;  aba(q, dq, u - f(dq));  sigma s]
 
@@ -12,8 +17,7 @@ controller's and friction's own partials (DESIGN section 7):
     d ddq/dq = A - M^-1 diag(du/de),   d ddq/d dq = B - M^-1 diag(du/d de + df/d dq),
     d ddq/d tau_hat = M^-1,   d(sigma s)/dq = -sigma lambda,  d(sigma s)/d dq = -sigma.
 
-Also here: the reference table the fixed-step schemes read, and sampled-data
-control (zero-order hold).
+Also here: the reference table the fixed-step engine reads.
 """
 
 from __future__ import annotations
@@ -21,19 +25,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg.lapack import dgetrf as _dgetrf
-from scipy.linalg.lapack import dgetrs as _dgetrs
 
-from .controllers import Controller
-from .friction import Friction
-from .integrators import GAMMA
-from .params import ScaraPinError
-from .trajectory import JointReference
-
-_EYE4 = np.eye(4)
-_ZERO4 = np.zeros(4)
-#: Names of the state components, for error messages.
-STATE_NAMES = [f"{k}[{j + 1}]" for k in ("q", "dq", "tau_hat") for j in range(4)]
+from ..controllers import Controller
+from ..friction import Friction
+from ..trajectory import JointReference
 
 
 class ReferenceTable:
@@ -73,7 +68,7 @@ class ReferenceTable:
         return qd, dqd
 
     def __call__(self, t: float, side: int = 1):
-        """(qd, dqd, d qd/dt, d dqd/dt) at t, each (4,)."""
+        """(qd, dqd, d qd/dt, d dqd/dt) at t, each (n,)."""
         i = int(t / self.h + 0.5)
         if i < len(self.t) and abs(self.t[i] - t) <= 1e-9 * self.h:
             table = self.right if side > 0 else self.left
@@ -85,16 +80,15 @@ class ReferenceTable:
 class ClosedLoop:
     """The right-hand side and Jacobian of the closed loop (see module docstring)."""
 
-    def __init__(self, plant, controller: Controller, friction: Friction, reference) -> None:
+    def __init__(self, plant, controller: Controller, friction: Friction, reference,
+                 n: int) -> None:
         self.plant = plant
         self.controller = controller
         self.friction = friction
         self.reference = reference  # (t, side) -> (qd, dqd, d qd/dt, d dqd/dt), e.g. a table
-        self.n = 4
+        self.n = n
         self.adaptive = controller.adaptive
-        self.ny = 12 if self.adaptive else 8
-        self._W: np.ndarray | None = None
-        self._W_c = 0.0
+        self.ny = 3 * n  # tau_hat stays 0 without adaptation
         #: measurement noise added to q and dq as the controller sees them (held per
         #: step); None when there is none (the common case skips the two subtractions)
         self.noise_q: np.ndarray | None = None
@@ -117,7 +111,7 @@ class ClosedLoop:
         ddq = self.plant.aba(q, dq, u - self.friction.torque(dq))
         if self.adaptive:
             return np.concatenate((dq, ddq, self.controller.adaptation(e, de)))
-        return np.concatenate((dq, ddq))
+        return np.concatenate((dq, ddq, np.zeros(self.n)))
 
     def _linearise(self, t: float, y: np.ndarray):
         """f(t, y), the blocks of the closed-loop Jacobian and df/dt at (t, y).
@@ -153,8 +147,8 @@ class ClosedLoop:
         _, _, _, _, _, _, ft_v, ft_t = self._linearise(t, y)
         if ft_v is None:  # a held reference
             return np.zeros(self.ny)
-        parts = (np.zeros(self.n), ft_v) + ((ft_t,) if self.adaptive else ())
-        return np.concatenate(parts)
+        return np.concatenate((np.zeros(self.n), ft_v,
+                               ft_t if self.adaptive else np.zeros(self.n)))
 
     def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
         """The dense closed-loop Jacobian d f / d y (ny, ny)."""
@@ -171,137 +165,15 @@ class ClosedLoop:
             J[2 * n:, n:2 * n] = -g.sigma * np.eye(n)
         return J
 
-    def _iteration_matrix(self, c: float) -> np.ndarray:
-        """W = I - c J with the blocks that do not depend on the state filled in
-        (cached per c): the dq row block and the adaptive row block."""
-        if self._W is None or self._W_c != c:
-            n = self.n
-            W = np.eye(self.ny)
-            W[:n, n:2 * n] = -c * np.eye(n)
-            if self.adaptive:
-                g = self.controller.gains
-                W[2 * n:, :n] = np.diag(c * g.sigma * g.lam)
-                W[2 * n:, n:2 * n] = c * g.sigma * np.eye(n)
-            self._W, self._W_c = W, c
-            # views of the state-dependent blocks, written in place every step
-            self._W_q = W[n:2 * n, :n]
-            self._W_v = W[n:2 * n, n:2 * n]
-            self._W_t = W[n:2 * n, 2 * n:]
-        return self._W
-
-    def ros2_step(self, t: float, y: np.ndarray, h: float) -> np.ndarray:
-        """One ROS2 step (:func:`~scara_pin.integrators.ros2_step`) with the analytic
-        closed-loop Jacobian: W = I - gamma h J, whose constant blocks are cached, is
-        factorised once (LAPACK getrf) and solved twice. The time derivative of f
-        enters as W k1 = f + c f_t, W k2 = f2 - 2 k1 - c f_t (ROS2 on the autonomous
-        system [y, t]), which keeps second order for the reference-driven loop.
-        Equal to the generic dense step to round-off (tested)."""
-        c = GAMMA * h
-        W = self._iteration_matrix(c)
-        dq, ddq, ds, Aq, Av, Ath, ft_v, ft_t = self._linearise(t, y)
-        np.multiply(Aq, -c, out=self._W_q)
-        np.subtract(_EYE4, c * Av, out=self._W_v)
-        if self.adaptive:
-            np.multiply(Ath, -c, out=self._W_t)
-            f1 = np.concatenate((dq, ddq, ds))
-        else:
-            f1 = np.concatenate((dq, ddq))
-        lu, piv, info = _dgetrf(W)
-        if info != 0:
-            raise ScaraPinError(f"ROS2 iteration matrix is singular at t = {t:.6g} s")
-        if ft_v is None:  # a held reference: no time-derivative term
-            k1 = _dgetrs(lu, piv, f1)[0]
-            k2 = _dgetrs(lu, piv, self.rhs(t + h, y + h * k1, -1) - 2.0 * k1)[0]
-        else:
-            parts = (_ZERO4, c * ft_v, c * ft_t) if self.adaptive else (_ZERO4, c * ft_v)
-            cft = np.concatenate(parts)
-            k1 = _dgetrs(lu, piv, f1 + cft)[0]
-            k2 = _dgetrs(lu, piv, self.rhs(t + h, y + h * k1, -1) - 2.0 * k1 - cft)[0]
-        return y + h * (1.5 * k1 + 0.5 * k2)
-
-    def rk4_step(self, t: float, y: np.ndarray, h: float) -> np.ndarray:
-        """One classical RK4 step; the last stage takes the reference's left limit."""
-        f = self.rhs
-        k1 = f(t, y)
-        k2 = f(t + 0.5 * h, y + 0.5 * h * k1)
-        k3 = f(t + 0.5 * h, y + 0.5 * h * k2)
-        k4 = f(t + h, y + h * k3, -1)
-        return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-
     def outputs(self, t: np.ndarray, Y: np.ndarray, reference: JointReference, *,
                 noise_q=0.0, noise_dq=0.0):
         """Reference, control torque and friction torque at stored samples (time-first).
-        ``noise_q``/``noise_dq`` (N, 4): the measurement noise the controller saw."""
+        ``noise_q``/``noise_dq`` (N, n): the measurement noise the controller saw."""
+        n = self.n
         table = self.reference
         qd, dqd = table.many(t) if hasattr(table, "many") else reference.evaluate(t)[:2]
-        q, dq = Y[:, :4], Y[:, 4:8]
-        tau_hat = Y[:, 8:12] if self.adaptive else np.zeros_like(q)
+        q, dq = Y[:, :n], Y[:, n:2 * n]
+        tau_hat = Y[:, 2 * n:3 * n] if self.adaptive else np.zeros_like(q)
         u = self.controller.torque(qd - q - noise_q, dqd - dq - noise_dq,
                                    tau_hat if self.adaptive else None)
         return qd, dqd, u, tau_hat, self.friction.torque(dq)
-
-
-class SampledDataLoop:
-    """Sampled-data control: the controller runs every ``Tc`` seconds on the measured
-    state (with noise) and holds u (zero-order hold); the plant is integrated between
-    samples by ROS2 with the plant-only Jacobian. The adaptive law is integrated at the
-    controller rate, tau_hat[k+1] = tau_hat[k] + Tc sigma s[k] (forward Euler, as a
-    digital controller would)."""
-
-    def __init__(self, loop: ClosedLoop, Tc: float, steps_per_sample: int, rng,
-                 noise: tuple[np.ndarray, np.ndarray]) -> None:
-        self.loop = loop
-        self.Tc = Tc
-        self.m = steps_per_sample
-        self.rng = rng
-        self.noise = noise
-        self.u = np.zeros(4)
-        self.k = 0
-        self.log_t: list[float] = []
-        self.log_u: list[np.ndarray] = []
-
-    def _measure(self):
-        sq, sdq = self.noise
-        if not (np.any(sq) or np.any(sdq)):
-            return _ZERO4, _ZERO4
-        return self.rng.normal(0.0, 1.0, 4) * sq, self.rng.normal(0.0, 1.0, 4) * sdq
-
-    def rhs(self, t: float, y: np.ndarray, side: int = 1) -> np.ndarray:
-        n = 4
-        q, dq = y[:n], y[n:2 * n]
-        ddq = self.loop.plant.aba(q, dq, self.u - self.loop.friction.torque(dq))
-        return np.concatenate((dq, ddq, np.zeros(len(y) - 2 * n)))
-
-    def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
-        n = 4
-        q, dq = y[:n], y[n:2 * n]
-        f, df = self.loop.friction.torque_and_derivative(dq)
-        _, A, B, minv = self.loop.plant.aba_derivatives(q, dq, self.u - f)
-        J = np.zeros((len(y), len(y)))
-        J[:n, n:2 * n] = np.eye(n)
-        J[n:2 * n, :n] = A
-        J[n:2 * n, n:2 * n] = B - minv * df
-        return J
-
-    def step(self, t: float, y: np.ndarray, h: float) -> np.ndarray:
-        from .integrators import ros2_step
-
-        if self.k % self.m == 0:  # a control instant
-            loop = self.loop
-            nq, ndq = self._measure()
-            q, dq, tau_hat = loop._split(y)
-            qd, dqd, _, _ = loop.reference(t)
-            e, de = qd - q - nq, dqd - dq - ndq
-            self.u = loop.controller.torque(e, de, tau_hat)
-            self.log_t.append(t)
-            self.log_u.append(self.u.copy())
-            if loop.adaptive:
-                y = y.copy()
-                y[8:12] += self.Tc * loop.controller.adaptation(e, de)
-        self.k += 1
-        return ros2_step(self.rhs, t, y, h, self.jacobian)
-
-    def held_u(self, t: np.ndarray) -> np.ndarray:
-        """The held control torque at times t (N, 4)."""
-        idx = np.searchsorted(np.array(self.log_t), t, side="right") - 1
-        return np.array(self.log_u)[np.clip(idx, 0, len(self.log_u) - 1)]

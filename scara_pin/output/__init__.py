@@ -1,0 +1,1 @@
+"""Outputs a person reads: figures (matplotlib, imported lazily), the report and views."""

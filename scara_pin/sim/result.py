@@ -1,0 +1,191 @@
+"""The frozen result of one simulation: time-first arrays, its spec and run info."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import BinaryIO
+
+import numpy as np
+
+from ..io import write_file
+from ..params import ScaraPinError
+from ..validation import choice
+from .spec import RunInfo, RunSpec
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """One simulation, time-first arrays at the stored samples (n joints).
+
+    t (N,) [s]; q, dq (N, n) and their references q_ref, dq_ref [rad or m, rad/s or
+    m/s]; u, tau_hat, friction (N, n) [N m or N]; p, p_ref (N, 3) tool position
+    FK(q) and FK(q_ref) [m] in the URDF frame; ``info``: what the run resolved and
+    did (:class:`~scara_pin.sim.spec.RunInfo`); ``spec``: the
+    :class:`~scara_pin.sim.spec.RunSpec` it ran (None when loaded from a file whose
+    spec held objects).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    q_ref: np.ndarray
+    dq_ref: np.ndarray
+    u: np.ndarray
+    tau_hat: np.ndarray
+    friction: np.ndarray
+    p: np.ndarray
+    p_ref: np.ndarray
+    info: RunInfo
+    spec: RunSpec | None = None
+
+    ARRAYS = ("t", "q", "dq", "q_ref", "dq_ref", "u", "tau_hat", "friction", "p", "p_ref")
+
+    def __repr__(self) -> str:
+        i = self.info
+        return (f"SimulationResult({i.robot}, {i.trajectory}, {i.controller}, conventions "
+                f"{i.conventions}: {len(self.t)} samples over {self.t[-1]:g} s of "
+                f"{i.n_joints} joints, {i.integrator} dt {i.dt:.3g} s, {i.steps} steps in "
+                f"{i.wall_time_s:.3f} s; arrays {', '.join(self.ARRAYS)})")
+
+    @property
+    def n_joints(self) -> int:
+        return self.q.shape[1]
+
+    @property
+    def e(self) -> np.ndarray:
+        """Joint tracking error q_ref - q (N, n)."""
+        return self.q_ref - self.q
+
+    def task_positions(self, frame: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(p, p_ref) in ``frame`` ("urdf" | "published"; default: the run's task frame)."""
+        from ..kinematics import to_published_frame
+
+        frame = frame or self.info.task_frame
+        choice(frame, ("urdf", "published"), "task frame")
+        if frame == "published":
+            return to_published_frame(self.p), to_published_frame(self.p_ref)
+        return self.p, self.p_ref
+
+    def plot(self, *, frame: str | None = None):
+        """A matplotlib Figure of the run: joint errors, torques and the task path.
+
+        matplotlib is imported here only (the Agg backend when no display is set).
+        """
+        from ..output.figures import plot_result
+
+        return plot_result(self, frame=frame)
+
+    def npz_writer(self) -> Callable[[BinaryIO], None]:
+        """A writer of this run as .npz, for :func:`scara_pin.io.write_files`."""
+        def write(fh: BinaryIO) -> None:
+            spec = None if self.spec is None else self.spec.as_dict()
+            np.savez_compressed(fh, info=np.array(json.dumps(self.info.as_dict())),
+                                spec=np.array(json.dumps(spec)),
+                                **{k: getattr(self, k) for k in self.ARRAYS})
+        return write
+
+    def save(self, path: str | Path, *, overwrite: bool = False) -> Path:
+        """Write the run to ``path`` (.npz), whole or not at all; an existing file is
+        replaced only with ``overwrite``."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            raise ScaraPinError(f"save path must end in .npz, got {str(path)!r}")
+        return write_file(path, self.npz_writer(), overwrite=overwrite,
+                          option="overwrite=True (CLI: --force)")
+
+    @classmethod
+    def load(cls, path: str | Path) -> SimulationResult:
+        path = Path(path)
+        if not path.is_file():
+            raise ScaraPinError(f"no simulation file {str(path)!r}")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                arrays = {k: z[k] for k in cls.ARRAYS}
+                info = json.loads(str(z["info"]))
+                spec = json.loads(str(z["spec"]))
+        except (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+            raise ScaraPinError(f"{str(path)!r} is not a scara-pin simulation file "
+                                f"(damaged or of another kind: {exc})") from None
+        problem = cls._check_loaded(arrays)
+        if problem:
+            raise ScaraPinError(f"{str(path)!r} is not a valid scara-pin simulation file: "
+                                f"{problem}")
+        try:
+            run_info = RunInfo.from_dict(info)
+            run_spec = _spec_from_dict(spec)
+        except (ScaraPinError, TypeError) as exc:
+            raise ScaraPinError(f"{str(path)!r} is not a valid scara-pin simulation file: "
+                                f"{exc}") from None
+        return cls(**arrays, info=run_info, spec=run_spec)
+
+    @classmethod
+    def _check_loaded(cls, arrays: dict) -> str | None:
+        """What is wrong with arrays read from a file, or None."""
+        t = arrays["t"]
+        if t.ndim != 1 or t.size < 1 or t.dtype.kind != "f":
+            return f"t must be a 1-D float array, got shape {t.shape} of {t.dtype}"
+        n = arrays["q"].shape[1] if arrays["q"].ndim == 2 else -1
+        for k in cls.ARRAYS[1:]:
+            a = arrays[k]
+            width = 3 if k in ("p", "p_ref") else n
+            if a.dtype.kind != "f" or a.shape != (t.size, width):
+                return f"{k} has shape {a.shape} of {a.dtype}, expected ({t.size}, {width}) float"
+        for k in cls.ARRAYS:
+            if not np.isfinite(arrays[k]).all():
+                return f"{k} holds NaN or infinite values"
+        return None
+
+    def csv_writer(self) -> Callable[[BinaryIO], None]:
+        """A writer of the time series as CSV, for :func:`scara_pin.io.write_files`."""
+        header, blocks = ["t [s]"], [self.t[:, None]]
+        units = self.info.joint_units
+        rate = {"rad": "rad/s", "m": "m/s"}
+        force = {"rad": "N m", "m": "N"}
+        for name, unit in (("q", None), ("q_ref", None), ("dq", rate), ("dq_ref", rate),
+                           ("u", force), ("tau_hat", force), ("friction", force)):
+            header += [f"{name}{j + 1} [{unit[units[j]] if unit else units[j]}]"
+                       for j in range(self.n_joints)]
+            blocks.append(getattr(self, name))
+        for name in ("p", "p_ref"):
+            header += [f"{name}_{a} [m]" for a in "xyz"]
+            blocks.append(getattr(self, name))
+
+        def write(fh: BinaryIO) -> None:
+            np.savetxt(fh, np.hstack(blocks), delimiter=",", header=",".join(header),
+                       comments="")
+        return write
+
+    def to_csv(self, path: str | Path, *, overwrite: bool = False) -> Path:
+        """Write the time series as CSV, one row per sample (SI units: s, rad or m,
+        rad/s or m/s, N m or N), whole or not at all."""
+        return write_file(path, self.csv_writer(), overwrite=overwrite,
+                          option="overwrite=True (CLI: --force)")
+
+
+def _spec_from_dict(data) -> RunSpec | None:
+    """The RunSpec a file recorded, or None when it held objects (gains, a plant)."""
+    if data is None:
+        return None
+    if not isinstance(data, dict):
+        raise ScaraPinError("the recorded spec is not a JSON object")
+    if data.get("gains") is not None or data.get("plant") not in (None, "pinocchio",
+                                                                   *_plant_names()):
+        return None
+    plain = dict(data)
+    plain.pop("gains", None)
+    for k in ("mass_scale", "inertia_scale", "gain_scale"):
+        plain[k] = tuple(sorted(dict(plain.get(k) or {}).items()))
+    try:
+        return RunSpec(**plain)
+    except ScaraPinError:
+        return None
+
+
+def _plant_names() -> tuple[str, ...]:
+    from ..thesis import MODELS
+
+    return tuple(MODELS)

@@ -1,0 +1,395 @@
+"""``simulate``: one run of a :class:`~scara_pin.sim.spec.RunSpec`, on the engine.
+
+simulate(spec) resolves the spec (robot, reference, controller, friction, plant),
+checks the work it asks for (steps and memory, against ``max_steps``), chooses the
+step layout (RK4's stability check, the published reference's aligned samples,
+sampled-data control), runs :class:`~scara_pin.sim.engine.Engine` (or scipy's
+``solve_ivp`` for verification) and returns a frozen
+:class:`~scara_pin.sim.result.SimulationResult`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import asdict
+from typing import Any
+
+import numpy as np
+
+from ..controllers import Controller
+from ..friction import Friction, FrictionParams
+from ..kinematics import analytic_fk, fk
+from ..model import Robot, load_robot
+from ..params import ScaraPinError, get_preset
+from ..plant import ClosedFormPlant, PinocchioPlant
+from ..trajectory import SingularPathWarning, make_reference
+from .engine import Engine
+from .integrators import StepCheck, integrate_scipy, rk4_substeps
+from .loop import ClosedLoop, ReferenceTable
+from .result import SimulationResult
+from .spec import CONVENTIONS, DEFAULT_DT, RunInfo, RunSpec
+
+#: Default bound on the fixed steps of one run (each stores at most 3n floats);
+#: ``max_steps`` overrides it.
+MAX_STEPS = 20_000_000
+#: Default bound on the memory of one run's arrays [bytes].
+MAX_BYTES = 4 * 2**30
+_D = RunSpec  # the defaults of simulate's keywords are the spec's
+
+
+def _robot(spec: RunSpec, gravity: float) -> Robot:
+    if isinstance(spec.robot, Robot):
+        if spec.payload or spec.mass_scale or spec.inertia_scale:
+            raise ScaraPinError("payload and part scales apply to a robot given by name; "
+                                "load the Robot with them instead")
+        return spec.robot
+    name = str(spec.robot)
+    from ..params import ROBOT_NAMES
+
+    if name in ROBOT_NAMES:
+        params = get_preset(spec.preset).scaled(mass=dict(spec.mass_scale),
+                                                inertia=dict(spec.inertia_scale))
+        return load_robot(name, params=params, gravity=gravity, payload=spec.payload)
+    if spec.payload or spec.mass_scale or spec.inertia_scale:
+        raise ScaraPinError("payload and part scales apply to rprr and rrpr only")
+    return load_robot(name, gravity=gravity)
+
+
+def _friction(spec: RunSpec, conv: dict, robot: Robot) -> Friction:
+    """The spec's friction; by default the conventions' model on rprr and rrpr (the
+    study's constants are the SCARA's) and none on other robots."""
+    if isinstance(spec.friction, Friction):
+        return spec.friction
+    default = conv["friction"] if robot.is_scara else "none"
+    return Friction(spec.friction or default,
+                    FrictionParams().scaled(spec.friction_scale), spec.smooth_eps)
+
+
+def _plant(spec: RunSpec, robot: Robot):
+    if not isinstance(spec.plant, str):
+        return spec.plant
+    if spec.plant == "pinocchio":
+        return PinocchioPlant(robot)
+    if not robot.is_scara:
+        raise ScaraPinError(f"the closed-form plant {spec.plant!r} models rprr or rrpr only")
+    return ClosedFormPlant(spec.plant, robot.params)
+
+
+def _noise_sd(value, n: int, name: str) -> np.ndarray:
+    try:
+        sd = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+    except ValueError:
+        raise ScaraPinError(f"{name} takes one number or {n} (one per joint), "
+                            f"got {value!r}") from None
+    return sd
+
+
+def _check_work(n_steps: int, n_out: int, n_table: int, n: int, *, max_steps: int,
+                what: str) -> None:
+    """Refuse a run whose steps or memory exceed the bounds, with the figures."""
+    nbytes = 8 * (n_out * (3 * n + 6 * n + 6) + 8 * n_table * n)
+    if n_steps > max_steps or nbytes > MAX_BYTES:
+        raise ScaraPinError(
+            f"{what} needs {n_steps:.3g} steps and about {nbytes / 2**30:.3g} GiB; the limits "
+            f"are {max_steps:.3g} steps (max_steps, CLI --max-steps) and "
+            f"{MAX_BYTES / 2**30:.0f} GiB: shorten t_end, enlarge dt or lower the control "
+            "rate, or raise max_steps")
+
+
+def run(spec: RunSpec, *, progress=None, warn: bool = True, scipy_options: dict | None = None,
+        max_steps: int = MAX_STEPS) -> SimulationResult:
+    """Run one :class:`RunSpec` (see :func:`simulate` for the meaning of each field)."""
+    if not isinstance(spec, RunSpec):
+        raise TypeError(f"run: spec must be a RunSpec, got {type(spec).__name__}")
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress must be a callable(fraction) or None, got {progress!r}")
+    if scipy_options is not None and not isinstance(scipy_options, dict):
+        raise TypeError(f"scipy_options must be a dict or None, got {scipy_options!r}")
+    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
+        raise ScaraPinError(f"max_steps must be an integer >= 1, got {max_steps!r}")
+    conv = CONVENTIONS[spec.conventions]
+    robot = _robot(spec, conv["gravity"])
+    n = robot.nv
+    if robot.nq != n:
+        raise ScaraPinError(f"{robot.name} has nq = {robot.nq} != nv = {n}; the engine "
+                            "runs robots of 1-DOF joints")
+    gains = spec.gains_or_default(robot)
+    if gains.n != n:
+        raise ScaraPinError(f"the gains are for {gains.n} joints, {robot.name} has {n}")
+    ctrl = Controller(spec.controller, gains, spec.torque_limit)
+    fric = _friction(spec, conv, robot)
+    ref_mode = spec.reference or conv["reference"]
+    ref = make_reference(robot, spec.trajectory, ref_mode, elbow=spec.elbow, warn=warn)
+    plant = _plant(spec, robot)
+    integrator = spec.integrator
+    dt = DEFAULT_DT[spec.conventions] if spec.dt is None else spec.dt
+    T = ref.duration if spec.t_end is None else spec.t_end
+    sq, sdq = _noise_sd(spec.noise_q, n, "noise_q"), _noise_sd(spec.noise_dq, n, "noise_dq")
+    noisy = bool(np.any(sq) or np.any(sdq))
+    rng = np.random.default_rng(spec.seed)
+
+    control_every = None
+    if spec.control_rate is not None:
+        if integrator != "ros2":
+            raise ScaraPinError("sampled-data control runs with integrator 'ros2'")
+        Tc = 1.0 / spec.control_rate
+        if Tc / dt > max_steps:
+            _check_work(math.ceil(Tc / dt), 0, 0, n, max_steps=max_steps, what="one sample")
+        control_every = max(1, int(math.ceil(Tc / dt - 1e-9)))
+        h = Tc / control_every
+    else:
+        h = dt
+    steps_f = T / h
+    if not math.isfinite(steps_f) or steps_f > max_steps:
+        _check_work(int(min(steps_f, 1e300)), int(min(steps_f, 1e300)), 0, n,
+                    max_steps=max_steps, what=f"t_end {T:g} s at dt {h:g} s")
+    n_steps = int(math.ceil(steps_f - 1e-9))
+
+    # Store at the published reference's sample times when the step divides them.
+    store_every = 1
+    if control_every is not None:
+        ratio = dt / h
+        if abs(ratio - round(ratio)) < 1e-9 and ratio >= 1:
+            store_every = int(round(ratio))
+    elif ref_mode == "published":
+        ratio = (ref.samples_t[1] - ref.samples_t[0]) / dt
+        if ratio >= 1 and abs(ratio - round(ratio)) < 1e-6 and n_steps % round(ratio) == 0:
+            store_every = int(round(ratio))
+    y0 = np.zeros(3 * n)
+    qd0, dqd0, _ = ref.evaluate([0.0])
+    y0[:n], y0[n:2 * n] = qd0[0], dqd0[0]
+
+    step_check: StepCheck | None = None
+    substeps = 1
+    if integrator == "rk4":
+        probe = ClosedLoop(plant, ctrl, fric, ReferenceTable(ref, dt, dt), n)
+        step_check = rk4_substeps(probe, y0, dt, spec.rk4_max_substeps)
+        substeps = step_check.substeps
+    h_table = h / substeps / (2 if integrator == "rk4" else 1)
+    n_out = n_steps // store_every + 1
+    _check_work(n_steps * substeps, n_out, int(n_steps * h / h_table) + 2, n,
+                max_steps=max_steps, what=f"t_end {T:g} s at dt {h:g} s")
+    loop = ClosedLoop(plant, ctrl, fric, ReferenceTable(ref, h_table, n_steps * h), n)
+
+    t0 = time.perf_counter()
+    noise = None
+    u_held = None
+    if integrator == "scipy":
+        if noisy or control_every is not None:
+            raise ScaraPinError("measurement noise and sampled-data control need the "
+                                "fixed-step integrators (ros2, rk4)")
+        t_out = np.arange(0, n_steps + 1, store_every) * dt
+        t, Y = integrate_scipy(loop, y0, t_out, **(scipy_options or {}))
+    else:
+        scale = np.stack([sq, sdq])  # (2, n)
+        engine = Engine(plant, ctrl, fric, loop.reference, n=n, rates=ref_mode != "published")
+        if control_every is not None:
+            if noisy:
+                noise = rng.normal(0.0, 1.0, (-(-n_steps // control_every), 2, n)) * scale
+            out = engine.run(y0, h, n_steps, store_every=store_every, noise=noise,
+                             control_every=control_every,
+                             label=f"sampled-data control at {spec.control_rate:g} Hz",
+                             progress=progress)
+            noise = None  # the result's u is the held torque
+            u_held = out.u_held
+        else:
+            if noisy:
+                noise = rng.normal(0.0, 1.0, (n_steps * substeps, 2, n)) * scale
+            out = engine.run(y0, h, n_steps, integrator=integrator, substeps=substeps,
+                             store_every=store_every, noise=noise, label=integrator,
+                             progress=progress)
+        t, Y = out.t, out.Y
+    wall = time.perf_counter() - t0
+
+    qd, dqd, u, tau_hat, f = _outputs(loop, ref, t, Y, noise, n_steps * substeps, dt,
+                                      substeps)
+    if u_held is not None:
+        instants = (np.arange(len(u_held)) * control_every) * h  # as k h, bit for bit
+        idx = np.minimum(np.searchsorted(instants, t, side="right") - 1, len(u_held) - 1)
+        u = u_held[np.maximum(idx, 0)]
+    kinds = robot.joint_kinds
+    info = RunInfo(
+        robot=robot.name,
+        joint_names=tuple(robot.model.names[1:]),
+        joint_units=tuple("m" if k == "prismatic" else "rad" for k in kinds),
+        preset=robot.params.preset if robot.params else None,
+        payload_kg=robot.params.payload if robot.params else 0.0,
+        gravity=float(-robot.model.gravity.linear[2]),
+        trajectory=spec.trajectory_name,
+        controller=ctrl.kind,
+        gains=ctrl.gains.as_dict(),
+        torque_limit=None if ctrl.torque_limit is None else ctrl.torque_limit.tolist(),
+        friction=fric.model,
+        friction_params={**asdict(fric.params), "smooth_eps": fric.smooth_eps},
+        reference=ref_mode,
+        task_frame=conv["task_frame"] if robot.is_scara else "urdf",
+        conventions=spec.conventions,
+        integrator=integrator,
+        plant=getattr(plant, "name", type(plant).__name__),
+        dt=h,
+        substeps=substeps,
+        store_every=store_every,
+        steps=n_steps,
+        control_rate=spec.control_rate,
+        noise_q=sq.tolist(),
+        noise_dq=sdq.tolist(),
+        seed=spec.seed,
+        wall_time_s=wall,
+        closest_sin_elbow=None if ref.closest is None else ref.closest.sin_elbow,
+        step_check=None if step_check is None else step_check.as_dict(),
+    )
+    # tool positions: the closed form for the SCARAs (equal to Pinocchio's FK to 1e-12,
+    # tested; vectorised), Pinocchio's FK otherwise
+    position = analytic_fk if robot.is_scara else fk
+    q = Y[:, :n]
+    return SimulationResult(t=t, q=q, dq=Y[:, n:2 * n], q_ref=qd, dq_ref=dqd, u=u,
+                            tau_hat=tau_hat, friction=f, p=position(robot, q)[:, :3],
+                            p_ref=position(robot, qd)[:, :3], info=info, spec=spec)
+
+
+def _outputs(loop, ref, t, Y, noise, n_noise, dt, substeps):
+    """Reference, torque, tau_hat and friction at the stored samples; with noise, the
+    noise of the step that starts at each sample."""
+    if noise is None:
+        return loop.outputs(t, Y, ref)
+    k = np.minimum(np.round(t / dt).astype(int) * substeps, n_noise - 1)
+    return loop.outputs(t, Y, ref, noise_q=noise[k, 0], noise_dq=noise[k, 1])
+
+
+def simulate(
+    robot: Any = _D.robot,
+    trajectory: Any = _D.trajectory,
+    controller: str = _D.controller,
+    *,
+    spec: RunSpec | None = None,
+    conventions: str = _D.conventions,
+    preset: str = _D.preset,
+    payload: float = _D.payload,
+    mass_scale: tuple = _D.mass_scale,
+    inertia_scale: tuple = _D.inertia_scale,
+    gains=_D.gains,
+    gain_scale: tuple = _D.gain_scale,
+    torque_limit=_D.torque_limit,
+    friction=_D.friction,
+    friction_scale: float = _D.friction_scale,
+    smooth_eps: float | None = _D.smooth_eps,
+    reference: str | None = _D.reference,
+    plant=_D.plant,
+    integrator: str = _D.integrator,
+    dt: float | None = _D.dt,
+    t_end: float | None = _D.t_end,
+    rk4_max_substeps: int = _D.rk4_max_substeps,
+    control_rate: float | None = _D.control_rate,
+    noise_q=_D.noise_q,
+    noise_dq=_D.noise_dq,
+    seed: int = _D.seed,
+    elbow: int = _D.elbow,
+    scipy_options: dict | None = None,
+    max_steps: int = MAX_STEPS,
+    warn: bool = True,
+    progress=None,
+) -> SimulationResult:
+    """Simulate one robot tracking one trajectory under one controller.
+
+    Give a :class:`~scara_pin.sim.spec.RunSpec` as ``spec``, or the keywords that build
+    one (the defaults are the spec's).
+
+    Parameters
+    ----------
+    robot : "rprr" | "rrpr" | an example-robot-data name ("ur5", ...) | URDF path | Robot
+    trajectory : a study case ("linear-1", "linear-2", "circle-1", "circle-2"), a
+        Trajectory, or a joint-space ``joint_trajectory(q_start, q_end, duration)``
+        (any robot)
+    controller : "pd" | "pd-smc" | "apd-smc"
+    spec : RunSpec, optional; then no other run keyword may be given
+    conventions : "physical" (default: dissipative friction, analytic reference,
+        g = 9.81) or "published" (the study's: published friction sign, held sampled
+        reference, the code's frame for task errors, g = 9.8). The options below
+        override single items.
+    preset : "thesis" (the appendix code's parameters) or "table-5.1"
+    payload : point mass on the tool [kg] (rprr, rrpr)
+    mass_scale, inertia_scale : ((part, factor), ...) or {part: factor}; factors
+        multiply, e.g. {"tool": 2} makes the 2 kg tool 4 kg
+    gains : Gains; default: the study's for rprr and rrpr, ``Gains.for_robot`` otherwise
+    gain_scale : ((gain, factor), ...) on kp, kd, ks, lam, phi, sigma
+    torque_limit : |u| limit per joint [N m, N], one number or one per joint
+    friction : "published" | "dissipative" | "none" | Friction; default: the conventions'
+        on rprr and rrpr, "none" on other robots (the study's constants are the SCARA's)
+    friction_scale : factor on the friction parameters b, fc, fs
+    smooth_eps : tanh(dq / eps) instead of sign(dq) in the friction [rad/s]
+    reference : "analytic" | "published"; default: the conventions'
+    plant : "pinocchio", a published closed-form model ("rprr-code", ...) or an object
+        with ``aba`` and ``aba_derivatives``
+    integrator : "ros2" (L-stable, default), "rk4" (checked for stability first;
+        ``rk4_max_substeps`` > 1 lets it substep instead of failing) or "scipy"
+        (solve_ivp, variable step, for verification; dt then sets only the outputs)
+    dt : step [s]; default: 1/1999 s, half the published sample spacing 2/1999 s, under
+        the published conventions (the held reference's jumps fall on step
+        boundaries), 0.5 ms under the physical ones
+    t_end : final time [s]; default: the trajectory's duration (the reference holds
+        its end point after it)
+    rk4_max_substeps : most RK4 substeps per dt
+    control_rate : sampled-data control at this rate [Hz] (zero-order hold); None =
+        continuous control
+    noise_q, noise_dq : SD of Gaussian measurement noise on q and dq [rad, m, rad/s,
+        m/s], one number or one per joint; drawn per control sample (sampled-data) or
+        per step (continuous), seeded by ``seed``
+    seed : integer >= 0 of the noise generator
+    elbow : +1 or -1, the IK branch of the reference
+    scipy_options : keywords of :func:`~scara_pin.sim.integrators.integrate_scipy`
+    max_steps : refuse a run of more fixed steps than this (default 2e7)
+    warn : emit a SingularPathWarning when the path passes near a singularity
+    progress : callable(fraction) called during the run, or None
+
+    Returns
+    -------
+    SimulationResult
+        Time-first arrays (t, q, dq, q_ref, dq_ref, u, tau_hat, friction, p, p_ref),
+        the spec and the run's :class:`~scara_pin.sim.spec.RunInfo`.
+
+    Raises
+    ------
+    ScaraPinError
+        On a bad value (naming it), an unreachable or singular path, or a run beyond
+        the bounds; :class:`~scara_pin.sim.integrators.DivergenceError` (a
+        ScaraPinError) when the integration diverges, naming the time and the joint.
+    """
+    fields = dict(robot=robot, trajectory=trajectory, controller=controller,
+                  conventions=conventions, preset=preset, payload=payload,
+                  mass_scale=mass_scale, inertia_scale=inertia_scale, gains=gains,
+                  gain_scale=gain_scale, torque_limit=torque_limit, friction=friction,
+                  friction_scale=friction_scale, smooth_eps=smooth_eps, reference=reference,
+                  plant=plant, integrator=integrator, dt=dt, t_end=t_end,
+                  rk4_max_substeps=rk4_max_substeps, control_rate=control_rate,
+                  noise_q=noise_q, noise_dq=noise_dq, seed=seed, elbow=elbow)
+    if spec is not None:
+        changed = [k for k, v in fields.items() if not _same(v, getattr(_D, k))]
+        if changed:
+            raise ScaraPinError(f"give either spec or run keywords, not both (got "
+                                f"{', '.join(changed)})")
+    else:
+        if isinstance(mass_scale, dict):
+            fields["mass_scale"] = tuple(mass_scale.items())
+        if isinstance(inertia_scale, dict):
+            fields["inertia_scale"] = tuple(inertia_scale.items())
+        if isinstance(gain_scale, dict):
+            fields["gain_scale"] = tuple(gain_scale.items())
+        spec = RunSpec(**fields)
+    if not isinstance(warn, bool):
+        raise TypeError(f"warn must be True or False, got {warn!r}")
+    if not warn:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SingularPathWarning)
+            return run(spec, progress=progress, warn=False, scipy_options=scipy_options,
+                       max_steps=max_steps)
+    return run(spec, progress=progress, warn=True, scipy_options=scipy_options,
+               max_steps=max_steps)
+
+
+def _same(a, b) -> bool:
+    try:
+        return a is b or bool(a == b)
+    except (TypeError, ValueError):
+        return False

@@ -1,0 +1,408 @@
+"""One description of a run (:class:`RunSpec`) and what a run did (:class:`RunInfo`).
+
+A :class:`RunSpec` is frozen and holds the run by value: robot, preset and part
+scales, payload, trajectory, controller and gains, friction, conventions,
+integrator, step, horizon, control rate, noise and seed. ``simulate`` takes one
+(or keywords that build one); sweeps, tuning and the report build lists of them;
+the sweep's scenario schema (:data:`SWEEP_PARAMETERS`) is derived from its fields.
+Every field is checked when the spec is made, so a bad value fails at once with a
+message that names it.
+
+A :class:`RunInfo` records what a run resolved and did: the friction model and
+reference the conventions chose, gravity, the step, substeps and steps taken, the
+wall time and RK4's stability figures. It travels with the result and its files.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..params import PUBLISHED_GRAVITY, ScaraPinError
+
+#: The conventions switch: ``published`` reproduces the study's setup.
+CONVENTIONS: dict[str, dict[str, Any]] = {
+    "published": {"friction": "published", "reference": "published",
+                  "task_frame": "published", "gravity": PUBLISHED_GRAVITY},
+    "physical": {"friction": "dissipative", "reference": "analytic",
+                 "task_frame": "urdf", "gravity": 9.81},
+}
+#: The published reference's sample spacing, T / (N - 1) with N = 2000, T = 2 s.
+PUBLISHED_SAMPLE_DT = 2.0 / 1999.0
+#: Default steps [s]. ``published``: half the sample spacing, so that the held
+#: reference's jumps fall on step boundaries; 0.5 ms otherwise.
+DEFAULT_DT = {"published": PUBLISHED_SAMPLE_DT / 2.0, "physical": 5e-4}
+#: Fixed-step schemes of the engine, and ``scipy`` (solve_ivp, for verification).
+INTEGRATORS = ("ros2", "rk4", "scipy")
+#: Largest payload, horizon and control rate a spec accepts.
+MAX_PAYLOAD_KG = 1e3
+MAX_T_END_S = 1e4
+MAX_RATE_HZ = 1e9
+PARTS = ("arm", "slider", "forearm", "tool")
+GAIN_NAMES = ("kp", "kd", "ks", "lam", "phi", "sigma")
+
+
+# ------------------------------------------------------------------ field rules
+def _number(value, name: str, *, low: float | None = None, positive: bool = False,
+            high: float | None = None, integer: bool = False):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScaraPinError(f"{name} must be a number, got {value!r}")
+    if integer:
+        if isinstance(value, float) and not value.is_integer():
+            raise ScaraPinError(f"{name} must be an integer, got {value!r}")
+        value = int(value)
+    else:
+        value = float(value)
+    if not math.isfinite(value):
+        raise ScaraPinError(f"{name} must be finite, got {value!r}")
+    if positive and value <= 0:
+        raise ScaraPinError(f"{name} must be > 0, got {value!r}")
+    if low is not None and value < low:
+        raise ScaraPinError(f"{name} must be >= {low:g}, got {value!r}")
+    if high is not None and value > high:
+        raise ScaraPinError(f"{name} must be <= {high:g}, got {value!r}")
+    return value
+
+
+def _per_joint(value, name: str, *, low: float = 0.0, positive: bool = False):
+    """A number or a tuple of numbers (one per joint)."""
+    if isinstance(value, (list, tuple)):
+        if not value:
+            raise ScaraPinError(f"{name} must be a number or a non-empty list, got []")
+        return tuple(_number(v, name, low=low, positive=positive) for v in value)
+    if hasattr(value, "tolist") and not isinstance(value, (int, float)):
+        return _per_joint(tuple(value.tolist()), name, low=low, positive=positive)
+    return _number(value, name, low=low, positive=positive)
+
+
+def _names(kind: str) -> tuple[str, ...]:
+    """The allowed names of a choice field (imported late: no import cycle)."""
+    if kind == "robot":
+        from ..model import EXAMPLE_ROBOTS
+        from ..params import ROBOT_NAMES
+
+        return (*ROBOT_NAMES, *EXAMPLE_ROBOTS)
+    if kind == "trajectory":
+        from ..trajectory import STUDY_TRAJECTORIES
+
+        return tuple(STUDY_TRAJECTORIES)
+    if kind == "controller":
+        from ..controllers import CONTROLLERS
+
+        return CONTROLLERS
+    if kind == "friction":
+        from ..friction import MODELS
+
+        return MODELS
+    if kind == "plant":
+        from ..thesis import MODELS
+
+        return ("pinocchio", *MODELS)
+    if kind == "preset":
+        from ..params import PRESETS
+
+        return tuple(PRESETS)
+    if kind == "reference":
+        from ..trajectory import REFERENCE_MODES
+
+        return REFERENCE_MODES
+    return {"conventions": tuple(CONVENTIONS), "integrator": INTEGRATORS,
+            "elbow": (1, -1)}[kind]
+
+
+def _choice(kind: str, *, optional: bool = False, objects: tuple[str, ...] = ()):
+    def check(value, name):
+        if value is None and optional:
+            return None
+        if not isinstance(value, (str, int)) or isinstance(value, bool):
+            if type(value).__name__ in objects:
+                return value
+            if kind == "plant" and hasattr(value, "aba") and hasattr(value, "aba_derivatives"):
+                return value
+            raise ScaraPinError(f"{name} must be a name, got {type(value).__name__}")
+        if kind == "robot" and isinstance(value, str) and value.lower().endswith(".urdf"):
+            return value
+        options = _names(kind)
+        if value not in options:
+            raise ScaraPinError(f"unknown {name} {value!r}: expected one of "
+                                f"{', '.join(map(str, options))}")
+        return value
+    return check
+
+
+def _num(**kw):
+    optional = kw.pop("optional", False)
+
+    def check(value, name):
+        if value is None and optional:
+            return None
+        return _number(value, name, **kw)
+    return check
+
+
+def _joint_values(**kw):
+    optional = kw.pop("optional", False)
+
+    def check(value, name):
+        if value is None and optional:
+            return None
+        return _per_joint(value, name, **kw)
+    return check
+
+
+def _scales(keys: tuple[str, ...], *, allow_zero: bool):
+    def check(value, name):
+        items = value.items() if isinstance(value, dict) else value
+        try:
+            pairs = tuple(sorted((str(k), v) for k, v in items))
+        except (TypeError, ValueError):
+            raise ScaraPinError(f"{name} must be pairs (name, factor), got {value!r}") from None
+        out = []
+        for k, v in pairs:
+            if k not in keys:
+                raise ScaraPinError(f"unknown {name} key {k!r}: expected one of "
+                                    f"{', '.join(keys)}")
+            out.append((k, _number(v, f"{name}.{k}", low=0.0, positive=not allow_zero)))
+        return tuple(out)
+    return check
+
+
+def _any(value, name):
+    return value
+
+
+def _rule(check: Callable, *, sweep: bool = True, help: str = "") -> dict:
+    return {"check": check, "sweep": sweep, "help": help}
+
+
+# ------------------------------------------------------------------ the spec
+@dataclass(frozen=True)
+class RunSpec:
+    """One simulation, by value. Every field is checked on construction.
+
+    Objects may stand for names where a library user has them: ``robot`` a
+    :class:`~scara_pin.model.Robot` or URDF path, ``trajectory`` a
+    :class:`~scara_pin.trajectory.Trajectory` or ``JointTrajectory``, ``gains`` a
+    :class:`~scara_pin.controllers.Gains`, ``friction`` a ``Friction``, ``plant`` a
+    plant object.
+    """
+
+    robot: Any = field(default="rprr", metadata=_rule(
+        _choice("robot", objects=("Robot", "PosixPath", "WindowsPath")),
+        help="rprr, rrpr, an example-robot-data name or a URDF path"))
+    trajectory: Any = field(default="linear-1", metadata=_rule(
+        _choice("trajectory", objects=("Trajectory", "JointTrajectory")),
+        help="a study trajectory"))
+    controller: str = field(default="apd-smc", metadata=_rule(_choice("controller")))
+    conventions: str = field(default="physical", metadata=_rule(
+        _choice("conventions"), help="published = the study's setup"))
+    preset: str = field(default="thesis", metadata=_rule(_choice("preset")))
+    payload: float = field(default=0.0, metadata=_rule(
+        _num(low=0.0, high=MAX_PAYLOAD_KG), help="point mass on the tool [kg]"))
+    mass_scale: tuple = field(default=(), metadata=_rule(
+        _scales(PARTS, allow_zero=False), sweep=False, help="(part, factor) on masses"))
+    inertia_scale: tuple = field(default=(), metadata=_rule(
+        _scales(PARTS, allow_zero=False), sweep=False, help="(part, factor) on Izz"))
+    gains: Any = field(default=None, metadata=_rule(
+        _any, sweep=False, help="Gains; None = the study's (SCARAs) or Gains.for_robot"))
+    gain_scale: tuple = field(default=(), metadata=_rule(
+        _scales(GAIN_NAMES, allow_zero=True), sweep=False, help="(gain, factor)"))
+    torque_limit: Any = field(default=None, metadata=_rule(
+        _joint_values(positive=True, optional=True), help="|u| limit [N m, N]"))
+    friction: Any = field(default=None, metadata=_rule(
+        _choice("friction", optional=True, objects=("Friction",)),
+        help="None = the conventions' model"))
+    friction_scale: float = field(default=1.0, metadata=_rule(
+        _num(low=0.0, high=1e6), help="factor on b, fc, fs"))
+    smooth_eps: float | None = field(default=None, metadata=_rule(
+        _num(positive=True, optional=True), help="tanh(dq/eps) sign [rad/s]"))
+    reference: str | None = field(default=None, metadata=_rule(
+        _choice("reference", optional=True), help="None = the conventions' reference"))
+    plant: Any = field(default="pinocchio", metadata=_rule(
+        _choice("plant", objects=("ClosedFormPlant", "PinocchioPlant"))))
+    integrator: str = field(default="ros2", metadata=_rule(_choice("integrator")))
+    dt: float | None = field(default=None, metadata=_rule(
+        _num(positive=True, optional=True), help="step [s]; None = the conventions'"))
+    t_end: float | None = field(default=None, metadata=_rule(
+        _num(positive=True, high=MAX_T_END_S, optional=True), help="horizon [s]"))
+    rk4_max_substeps: int = field(default=1, metadata=_rule(
+        _num(low=1, integer=True, high=10**6), sweep=False))
+    control_rate: float | None = field(default=None, metadata=_rule(
+        _num(positive=True, high=MAX_RATE_HZ, optional=True),
+        help="sampled-data control rate [Hz]"))
+    noise_q: Any = field(default=0.0, metadata=_rule(
+        _joint_values(), help="sensor noise SD on q [rad, m]"))
+    noise_dq: Any = field(default=0.0, metadata=_rule(
+        _joint_values(), help="sensor noise SD on dq [rad/s, m/s]"))
+    seed: int = field(default=0, metadata=_rule(_num(low=0, integer=True)))
+    elbow: int = field(default=1, metadata=_rule(_choice("elbow"), sweep=False))
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = f.metadata["check"](getattr(self, f.name), f.name)
+            object.__setattr__(self, f.name, value)
+
+    def replace(self, **changes) -> RunSpec:
+        """A copy with some fields changed (checked again)."""
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def robot_name(self) -> str:
+        r = self.robot
+        return getattr(r, "name", None) or str(r)
+
+    @property
+    def trajectory_name(self) -> str:
+        return getattr(self.trajectory, "name", None) or str(self.trajectory)
+
+    def label(self) -> str:
+        return "/".join((self.robot_name, self.trajectory_name, self.controller,
+                         self.conventions))
+
+    def as_dict(self) -> dict:
+        """JSON-ready: objects are described by name (gains by value)."""
+        out = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if f.name in ("mass_scale", "inertia_scale", "gain_scale"):
+                v = dict(v)
+            elif f.name == "gains" and v is not None:
+                v = v.as_dict()
+            elif f.name == "robot":
+                v = self.robot_name
+            elif f.name == "trajectory":
+                v = self.trajectory_name
+            elif f.name == "friction" and v is not None and not isinstance(v, str):
+                v = v.model
+            elif f.name == "plant" and not isinstance(v, str):
+                v = getattr(v, "name", type(v).__name__)
+            elif isinstance(v, tuple):
+                v = list(v)
+            out[f.name] = v
+        return out
+
+    @classmethod
+    def from_params(cls, params: dict) -> RunSpec:
+        """A spec from flat parameters, with dotted scale keys (``mass_scale.tool``),
+        as a sweep scenario writes them."""
+        plain = {k: v for k, v in params.items() if "." not in k}
+        for group in ("mass_scale", "inertia_scale", "gain_scale"):
+            items = tuple(sorted((k.split(".", 1)[1], v) for k, v in params.items()
+                                 if k.startswith(group + ".")))
+            if items:
+                plain[group] = items
+        unknown = set(plain) - {f.name for f in dataclasses.fields(cls)}
+        if unknown:
+            raise ScaraPinError(f"unknown run parameter(s) {', '.join(sorted(unknown))}")
+        return cls(**plain)
+
+    def gains_or_default(self, robot):
+        """The gains of this run: ``gains``, else the study's (SCARAs) or
+        ``Gains.for_robot``; then ``gain_scale`` applied."""
+        from ..controllers import THESIS_GAINS, Gains
+
+        g = self.gains
+        if g is None:
+            g = THESIS_GAINS if robot.is_scara else Gains.for_robot(robot)
+        scale = dict(self.gain_scale)
+        if scale:
+            g = g.replace(name=f"{g.name} scaled", **{k: getattr(g, k) * f
+                                                       for k, f in scale.items()})
+        return g
+
+
+def _sweep_parameters() -> dict[str, Callable]:
+    """Scenario parameter -> check(value) -> value, derived from RunSpec's fields."""
+    out: dict[str, Callable] = {}
+    for f in dataclasses.fields(RunSpec):
+        check = f.metadata["check"]
+        if f.metadata["sweep"]:
+            out[f.name] = (lambda c, n: (lambda v: c(v, n)))(check, f.name)
+    for group, keys in (("mass_scale", PARTS), ("inertia_scale", PARTS),
+                        ("gain_scale", GAIN_NAMES)):
+        for key in keys:
+            name = f"{group}.{key}"
+            positive = group != "gain_scale"
+            out[name] = (lambda n, p: (lambda v: _number(v, n, low=0.0, positive=p)))(
+                name, positive)
+    return out
+
+
+#: Sweep scenario parameters: name -> check(value) (derived from :class:`RunSpec`).
+SWEEP_PARAMETERS = _sweep_parameters()
+
+
+# ------------------------------------------------------------------ what a run did
+@dataclass(frozen=True)
+class RunInfo:
+    """What a run resolved and did (typed; JSON through :meth:`as_dict`).
+
+    Units: gravity [m/s^2], payload [kg], dt and wall time [s], control rate [Hz],
+    noise SDs [rad, m, rad/s, m/s].
+    """
+
+    robot: str
+    joint_names: tuple[str, ...]
+    joint_units: tuple[str, ...]
+    preset: str | None
+    payload_kg: float
+    gravity: float
+    trajectory: str
+    controller: str
+    gains: dict
+    torque_limit: list | None
+    friction: str
+    friction_params: dict
+    reference: str
+    task_frame: str
+    conventions: str
+    integrator: str
+    plant: str
+    dt: float
+    substeps: int
+    store_every: int
+    steps: int
+    control_rate: float | None
+    noise_q: list
+    noise_dq: list
+    seed: int
+    wall_time_s: float
+    closest_sin_elbow: float | None
+    step_check: dict | None = None
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joint_names)
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> RunInfo:
+        """Rebuild from :meth:`as_dict`; raises ScaraPinError on missing or wrong fields."""
+        if not isinstance(data, dict):
+            raise ScaraPinError("run information must be a JSON object")
+        names = {f.name for f in dataclasses.fields(cls)}
+        required = {f.name for f in dataclasses.fields(cls)
+                    if f.default is dataclasses.MISSING}
+        missing = required - set(data)
+        if missing:
+            raise ScaraPinError(f"run information lacks {', '.join(sorted(missing))}")
+        kw = {k: v for k, v in data.items() if k in names}
+        for k in ("joint_names", "joint_units"):
+            if not isinstance(kw[k], (list, tuple)) or not all(isinstance(x, str)
+                                                                for x in kw[k]):
+                raise ScaraPinError(f"run information field {k} must be a list of names")
+            kw[k] = tuple(kw[k])
+        for k in ("dt", "gravity", "wall_time_s", "payload_kg"):
+            if isinstance(kw[k], bool) or not isinstance(kw[k], (int, float)):
+                raise ScaraPinError(f"run information field {k} must be a number, "
+                                    f"got {kw[k]!r}")
+        for k in ("substeps", "store_every", "steps", "seed"):
+            if isinstance(kw[k], bool) or not isinstance(kw[k], int):
+                raise ScaraPinError(f"run information field {k} must be an integer, "
+                                    f"got {kw[k]!r}")
+        return cls(**kw)

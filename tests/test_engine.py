@@ -1,0 +1,245 @@
+"""The one engine: equal to the numpy steps it replaced, convergence orders against
+closed forms, energy, scipy's Radau, divergence errors, any robot."""
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import scara_pin as sp
+from scara_pin.controllers import THESIS_GAINS, Controller, Gains
+from scara_pin.friction import Friction, FrictionParams
+from scara_pin.plant import PinocchioPlant
+from scara_pin.sim.engine import Engine
+from scara_pin.sim.integrators import DivergenceError
+from scara_pin.sim.simulate import simulate
+from scara_pin.trajectory import joint_trajectory
+
+DATA = Path(__file__).parent / "data"
+
+
+class ConstantTable:
+    """A reference table holding q_ref constant (zero velocity and rates)."""
+
+    def __init__(self, q_ref, n_t=20_002):
+        q = np.tile(np.asarray(q_ref, float), (n_t, 1))
+        z = np.zeros_like(q)
+        self.h = 1.0
+        self.right = self.left = (q, z, z, z)
+
+
+def slider_gains(kp, kd):
+    """PD on joint 2 only; the other joints are free."""
+    z = np.zeros(4)
+    return THESIS_GAINS.replace(kp=np.array([0, kp, 0, 0.0]), kd=np.array([0, kd, 0, 0.0]),
+                                ks=z, lam=z)
+
+
+# ------------------------------------------------------------------ equality
+def _recorded_cases():
+    sys.path.insert(0, str(DATA))
+    try:
+        from record_engine_reference import cases
+    finally:
+        sys.path.pop(0)
+    return list(cases())
+
+
+@pytest.fixture(scope="module")
+def recorded():
+    return np.load(DATA / "engine_reference.npz")
+
+
+@pytest.mark.parametrize("name, kw", _recorded_cases(), ids=[c[0] for c in _recorded_cases()])
+def test_engine_equals_the_numpy_steps_it_replaced(recorded, name, kw):
+    """The 24 study runs under both conventions, RK4 (with substeps), noise, a torque
+    limit, sampled-data control and a payload, recorded from the numpy ROS2/RK4 steps
+    before they were removed (tests/data/record_engine_reference.py)."""
+    key = name.replace("/", "__")
+    r = simulate(**{"warn": False, **kw})
+    idx = recorded[f"{key}__idx"]
+    assert len(r.t) == int(recorded[f"{key}__n"])
+    np.testing.assert_array_equal(r.t[idx], recorded[f"{key}__t"])
+    np.testing.assert_allclose(r.q[idx], recorded[f"{key}__q"], rtol=0, atol=1e-13)
+    np.testing.assert_allclose(r.dq[idx], recorded[f"{key}__dq"], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(r.tau_hat[idx], recorded[f"{key}__tau_hat"], rtol=0,
+                               atol=1e-9)
+    np.testing.assert_allclose(r.u[idx], recorded[f"{key}__u"], rtol=1e-9, atol=1e-8)
+
+
+# ------------------------------------------------------------------ closed forms
+def _slider_run(rprr, integrator, h, T=0.2, rates=False):
+    """m e'' + Kd e' + Kp e = m g on the slider of rprr (M22 = 8 kg, uncoupled)."""
+    kp, kd = 400.0, 40.0
+    q_ref = np.array([0.2, 0.05, 0.9, 0.0])
+    engine = Engine(PinocchioPlant(rprr), Controller("pd", slider_gains(kp, kd)),
+                    Friction("none"), ConstantTable(q_ref), n=4, rates=rates)
+    y0 = np.zeros(12)
+    y0[:4] = q_ref
+    y0[1] -= 0.01
+    out = engine.run(y0, h, int(round(T / h)), integrator=integrator)
+    m, g = 8.0, 9.81
+    s1, s2 = np.roots([m, kd, kp])
+    e_ss = m * g / kp
+    A = (0.01 - e_ss) * s2 / (s2 - s1)
+    B = (0.01 - e_ss) - A
+    exact = (e_ss + A * np.exp(s1 * out.t) + B * np.exp(s2 * out.t)).real
+    return out, q_ref[1] - out.Y[:, 1], exact, q_ref
+
+
+@pytest.mark.parametrize("integrator, order", [("rk4", 4), ("ros2", 2)])
+def test_convergence_order_against_the_slider_closed_form(rprr, integrator, order):
+    errs = []
+    for h in (4e-3, 2e-3, 1e-3):
+        _, e, exact, _ = _slider_run(rprr, integrator, h)
+        errs.append(np.abs(e - exact).max())
+    rates = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    np.testing.assert_allclose(rates, order, atol=0.25)
+
+
+def test_slider_pd_matches_its_closed_form_and_leaves_the_free_joints(rprr):
+    out, e, exact, q_ref = _slider_run(rprr, "ros2", 1e-4, T=1.0)
+    np.testing.assert_allclose(e, exact, atol=2e-7)
+    np.testing.assert_allclose(out.Y[:, [0, 2, 3]], np.tile(q_ref[[0, 2, 3]], (len(out.t), 1)),
+                               atol=1e-12)
+
+
+@pytest.mark.parametrize("integrator, order", [("rk4", 4), ("ros2", 2)])
+def test_free_motion_conserves_energy_to_the_schemes_order(robot, integrator, order):
+    z = np.zeros(4)
+    free = THESIS_GAINS.replace(kp=z, kd=z, ks=z, lam=z)
+    engine = Engine(PinocchioPlant(robot), Controller("pd", free), Friction("none"),
+                    ConstantTable(z), n=4, rates=False)
+    y0 = np.array([0.1, 0.3, -0.2, 0.0, 2.0, -1.0, 3.0, 5.0, 0, 0, 0, 0])
+    m, d = robot.model, robot.model.createData()
+    drifts = []
+    for h in (4e-3, 2e-3):
+        Y = engine.run(y0, h, int(round(0.4 / h)), integrator=integrator).Y
+
+        def energy(y):
+            return (pin.computeKineticEnergy(m, d, y[:4], y[4:8])
+                    + pin.computePotentialEnergy(m, d, y[:4]))
+        drifts.append(abs(energy(Y[-1]) - energy(Y[0])))
+    assert np.log2(drifts[0] / drifts[1]) == pytest.approx(order, abs=0.6)
+    assert drifts[1] < (1e-6 if integrator == "rk4" else 1e-2)
+
+
+def test_ros2_time_derivative_term_keeps_second_order(rprr):
+    """A reference-driven stiff loop (APD-SMC, linear-1, smooth friction): ROS2 with the
+    df/dt term converges at second order to a fine RK4 run."""
+    kw = dict(t_end=0.004, warn=False, friction=Friction("dissipative", smooth_eps=0.01))
+    rk4 = simulate("rprr", "linear-1", "apd-smc", integrator="rk4", dt=2e-5,
+                   rk4_max_substeps=400, **kw)
+    assert rk4.info.substeps >= 50 and rk4.info.step_check["substeps"] == rk4.info.substeps
+    diffs = []
+    for dt, every in ((2e-5, 1), (1e-5, 2)):
+        ros2 = simulate("rprr", "linear-1", "apd-smc", dt=dt, **kw)
+        diffs.append(np.abs(ros2.q[::every] - rk4.q).max())
+    assert diffs[0] < 1e-3 * np.abs(rk4.e).max()
+    assert np.log2(diffs[0] / diffs[1]) == pytest.approx(2.0, abs=0.3)
+
+
+def test_engine_agrees_with_scipy_radau_on_a_smooth_case():
+    """Physical conventions with a smooth friction sign on the double pendulum: ROS2
+    against solve_ivp (Radau, rtol 1e-8, the analytic Jacobian)."""
+    traj = joint_trajectory([0.0, 0.0], [0.6, -0.4], 0.5)
+    gains = Gains.for_robot(sp.load_robot("double_pendulum"), bandwidth_hz=10.0)
+    kw = dict(trajectory=traj, controller="apd-smc", t_end=0.5, gains=gains,
+              friction=Friction("dissipative", FrictionParams().scaled(0.01), smooth_eps=0.5))
+    radau = simulate("double_pendulum", integrator="scipy", dt=1e-3,
+                     scipy_options=dict(rtol=1e-8, atol=1e-10), **kw)
+    ros2 = simulate("double_pendulum", dt=1e-4, **kw)
+    np.testing.assert_allclose(ros2.q[::10], radau.q, rtol=0, atol=2e-6)
+    assert np.abs(radau.q[-1] - radau.q[0]).max() > 0.3  # it moved
+
+
+def test_a_diverging_step_names_the_time_and_the_component(rprr):
+    engine = Engine(PinocchioPlant(rprr), Controller("pd"), Friction("none"),
+                    ConstantTable([0.2, 0.05, 0.9, 0.0]), n=4, rates=False)
+    y0 = np.zeros(12)
+    with pytest.raises(DivergenceError, match=r"diverged at t = [0-9.e-]+ s: (q|dq)\[\d\] = "
+                                              r".*\(rk4, step 0\.001 s\); use a smaller step"):
+        engine.run(y0, 1e-3, 100, integrator="rk4")
+
+
+class NaNPlant:
+    name = "nan"
+
+    def __init__(self, robot):
+        self.inner = PinocchioPlant(robot)
+
+    def aba(self, q, dq, tau):
+        return np.full(4, np.nan)
+
+    def aba_derivatives(self, q, dq, tau):
+        ddq, A, B, minv = self.inner.aba_derivatives(q, dq, tau)
+        return np.full(4, np.nan), A, B, minv
+
+
+def test_a_plant_that_returns_nan_stops_the_run_with_time_and_joint(rprr):
+    message = r"diverged at t = 0.0005 s: q\[1\] = nan \(ros2.*check the plant"
+    with pytest.raises(DivergenceError, match=message):
+        simulate(rprr, "linear-1", "pd", plant=NaNPlant(rprr), warn=False)
+
+
+# ------------------------------------------------------------------ any robot
+@pytest.mark.parametrize("name, q_end", [("double_pendulum", [0.8, -0.5]),
+                                         ("ur5", [0.5, -0.6, 0.9, -0.4, 0.3, 0.7])])
+@pytest.mark.parametrize("controller", ["pd", "pd-smc", "apd-smc"])
+def test_any_robot_tracks_a_joint_quintic(name, q_end, controller):
+    robot = sp.load_robot(name)
+    gains = Gains.for_robot(robot, bandwidth_hz=8.0, damping=1.0)
+    traj = sp.joint_trajectory(np.zeros(robot.nq), q_end, 1.0)
+    r = simulate(robot, traj, controller, gains=gains, t_end=1.5)
+    assert r.n_joints == robot.nv and r.q.shape == (len(r.t), robot.nv)
+    assert np.all(np.isfinite(r.q))
+    span = np.abs(np.asarray(q_end)).max()
+    # PD without gravity compensation sags; the sliding-mode and adaptive terms help
+    limit = {"pd": 0.5, "pd-smc": 0.3, "apd-smc": 0.1}[controller]
+    assert np.abs(r.e[-1]).max() < limit * span
+    np.testing.assert_allclose(r.q_ref[-1], q_end, atol=1e-12)
+
+
+def test_gains_for_robot_follow_their_rule():
+    robot = sp.load_robot("double_pendulum")
+    g = Gains.for_robot(robot, bandwidth_hz=4.0, damping=0.7)
+    w = 2 * np.pi * 4.0
+    # the largest M_jj over q: M11 is largest with the pendulum stretched (q2 = 0)
+    M = sp.mass_matrix(robot, np.zeros(2))
+    q2 = np.linspace(-np.pi, np.pi, 721)
+    M22 = [sp.mass_matrix(robot, np.array([0.0, a]))[1, 1] for a in q2]
+    np.testing.assert_allclose(g.kp / w**2, [M[0, 0], max(M22)], rtol=0.02)
+    np.testing.assert_allclose(g.kd, 2 * 0.7 * g.kp / w, rtol=1e-12)
+    np.testing.assert_allclose(g.lam, w)
+    np.testing.assert_allclose(g.ks, g.phi * g.kd / 2)
+    assert g.sigma == pytest.approx(g.kp.min() / 10)
+
+
+def test_the_study_gains_stay_the_default_for_the_scaras():
+    r = simulate("rrpr", "linear-1", "pd", t_end=0.01)
+    assert r.info.gains == THESIS_GAINS.as_dict()
+
+
+def test_joint_trajectory_refuses_points_outside_the_limits():
+    with pytest.raises(sp.ScaraPinError, match=r"q_end\[1\] = 10 is outside joint 2's limits"):
+        simulate("rprr", sp.joint_trajectory([0, 0, 0, 0], [0, 10, 0, 0]), "pd")
+
+
+def test_gains_of_the_wrong_length_are_refused():
+    with pytest.raises(sp.ScaraPinError, match="gains are for 4 joints, ur5_robot has 6"):
+        simulate("ur5", sp.joint_trajectory(np.zeros(6), np.ones(6) * 0.1), "pd",
+                 gains=THESIS_GAINS)
+
+
+def test_result_round_trips_with_its_spec_and_info(tmp_path):
+    r = simulate("rprr", "circle-2", "apd-smc", conventions="published", t_end=0.2)
+    path = r.save(tmp_path / "run.npz")
+    back = sp.SimulationResult.load(path)
+    for k in sp.SimulationResult.ARRAYS:
+        np.testing.assert_array_equal(getattr(back, k), getattr(r, k))
+    assert back.info == r.info and back.spec == r.spec
+    assert "apd-smc" in repr(r) and "samples" in repr(r)
+    json.dumps(r.info.as_dict(), allow_nan=False)
