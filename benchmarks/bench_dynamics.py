@@ -5,7 +5,8 @@ Run:  python benchmarks/bench_dynamics.py [--repeats 7] [--calls 20000] [--batch
 Prints the median over ``repeats`` runs of the time per call, measured in this
 run for both scara-pin (input checks included) and the raw Pinocchio call, and
 the ratio. (Pinocchio 4's bindings already return owned copies.)
-Goal (issue 2): ratio <= 1.5 per call; batched M/C/G >= 100,000 configs/s.
+Goals: ratio <= 1.3 per call (the ``check=False`` path for inner loops; the checked
+call is printed too); batched M/C/G >= 100,000 configs/s.
 """
 
 from __future__ import annotations
@@ -40,6 +41,11 @@ def bench_robot(name: str, args, rng) -> None:
         "C": (lambda: sp.coriolis_matrix(robot, q, dq),
               lambda: pin.computeCoriolisMatrix(m, d, q, dq)),
         "G": (lambda: sp.gravity(robot, q), lambda: pin.computeGeneralizedGravity(m, d, q)),
+        "M-u": (lambda: sp.mass_matrix(robot, q, check=False), lambda: pin.crba(m, d, q)),
+        "C-u": (lambda: sp.coriolis_matrix(robot, q, dq, check=False),
+                lambda: pin.computeCoriolisMatrix(m, d, q, dq)),
+        "G-u": (lambda: sp.gravity(robot, q, check=False),
+                lambda: pin.computeGeneralizedGravity(m, d, q)),
     }
     for term, (ours, raw) in cases.items():
         # interleave the two so that machine load affects both alike

@@ -1,122 +1,120 @@
-"""Speed of the closed-loop simulation: one study run, the 24-run matrix, and
-``solve_ivp`` on the same closed loop, with a profile of where the time goes.
+"""Speed of the engine, as ratios to raw Pinocchio measured in the same process.
 
-Run:  python benchmarks/bench_simulation.py [--repeats 5] [--scipy-cap 180] [--no-profile]
+Run:  python benchmarks/bench_simulation.py [--repeats 7] [--skip-scipy]
 
-The study's stiff case: variant (rprr), linear-1, APD-SMC, ROS2 at 0.5 ms. It is
-timed under both conventions. ``solve_ivp`` (Radau, rtol 1e-5, with the same
-analytic closed-loop Jacobian, and again with scipy's finite-difference Jacobian)
-runs on the same closed loop with a wall-clock cap. With sign(dq) friction the
-ODE is discontinuous, so the scipy comparison is also run with a smooth sign
-(tanh, eps = 0.01 rad/s), where both must agree.
-Goals (issue 3): a study run <= 0.25 s; the 24-run matrix <= 10 s; >= 100x
-faster than solve_ivp at matching metrics (joint 2 mean error within 1 %).
+Baseline: 16,000 raw ``pin.aba`` calls (the study run's 4000 steps need 4000
+``computeABADerivatives`` + 4000 ``aba``; 16,000 aba calls is the yardstick the
+issue fixes). Printed, each the median of ``repeats``:
+
+- one study run (rprr, linear-1, APD-SMC, 2 s at 0.5 ms, ROS2) under both
+  conventions: goal <= 2x the baseline;
+- the 24-run study matrix in one process: goal <= 60x the baseline;
+- the first run of a fresh process with the kernel cache warm: goal <= 0.4 s;
+- solve_ivp (Radau, rtol 1e-5, analytic Jacobian) on the same loop, with a smooth
+  friction sign, against ROS2.
 """
 
 from __future__ import annotations
 
 import argparse
-import cProfile
-import io
-import pstats
 import statistics
+import subprocess
+import sys
 import time
 import warnings
 
 import numpy as np
+import pinocchio as pin
 
-from scara_pin.experiments import RunSpec, run_many
-from scara_pin.friction import Friction
+import scara_pin as sp
+from scara_pin.experiments import run_many
 from scara_pin.metrics import joint_error
 from scara_pin.params import ScaraPinError
-from scara_pin.simulate import simulate
+from scara_pin.sim.spec import RunSpec
 from scara_pin.trajectory import STUDY_TRAJECTORIES, SingularPathWarning
 
 CASE = ("rprr", "linear-1", "apd-smc")
 
 
-def timed(fn, repeats: int) -> tuple[float, object]:
-    times, out = [], None
+def median_time(fn, repeats: int) -> float:
+    times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        out = fn()
+        fn()
         times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
+    return statistics.median(times)
+
+
+def raw_aba(calls: int) -> float:
+    robot = sp.load_robot("rprr")
+    m, d = robot.model, robot.model.createData()
+    q, v, tau = np.array([0.1, 0.05, 0.7, 0.2]), np.ones(4), np.ones(4)
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        pin.aba(m, d, q, v, tau)
+    return time.perf_counter() - t0
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--scipy-cap", type=float, default=180.0, help="wall-clock cap [s]")
-    ap.add_argument("--no-profile", action="store_true")
-    ap.add_argument("--skip-scipy", action="store_true", help="leave out the solve_ivp part")
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--skip-scipy", action="store_true", help="leave out solve_ivp")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore", SingularPathWarning)
+    sp.simulate(*CASE, t_end=0.01)  # compile or load the kernels first
 
-    print(f"study case {'/'.join(CASE)}, ROS2, dt 0.5 ms (4000 steps); median of "
-          f"{args.repeats} runs")
+    base = median_time(lambda: raw_aba(16000), args.repeats)
+    print(f"baseline: 16,000 raw pin.aba calls {base * 1e3:.1f} ms "
+          f"({base / 16000 * 1e6:.2f} us each); median of {args.repeats}")
     for conv in ("published", "physical"):
-        calls, integ = [], []
-        for _ in range(args.repeats):
-            t0 = time.perf_counter()
-            r = simulate(*CASE, conventions=conv, dt=5e-4)
-            calls.append(time.perf_counter() - t0)
-            integ.append(r.settings["wall_time_s"])
-        t_call, t_int = statistics.median(calls), statistics.median(integ)
-        print(f"  {conv:9s}: simulate() {t_call:.3f} s, of which integration {t_int:.3f} s "
-              f"({t_int / 4000 * 1e6:.0f} us/step)")
+        walls: list[float] = []
+        t = median_time(lambda c=conv, w=walls: w.append(
+            sp.simulate(*CASE, conventions=c, dt=5e-4).info.wall_time_s), args.repeats)
+        step = statistics.median(walls) / 4000 * 1e6
+        print(f"  study run ({conv:9s}, 4000 ROS2 steps): {t * 1e3:6.1f} ms = "
+              f"{t / base:.2f}x baseline (goal <= 2); integration {step:.2f} us/step")
 
     keys = [(rb, tr, c) for rb in ("rprr", "rrpr") for tr in STUDY_TRAJECTORIES
             for c in ("pd", "pd-smc", "apd-smc")]
     for conv in ("published", "physical"):
-        t0 = time.perf_counter()
-        for k in keys:
-            simulate(*k, conventions=conv)
-        print(f"  24-run matrix ({conv}, default steps), one by one: "
-              f"{time.perf_counter() - t0:.2f} s")
-        for workers in (1, 2):
-            t0 = time.perf_counter()
-            run_many([RunSpec(*k, conventions=conv) for k in keys], workers=workers)
-            print(f"  24-run matrix ({conv}), lockstep batches on {workers} worker(s): "
-                  f"{time.perf_counter() - t0:.2f} s")
+        specs = [RunSpec(*k, conv) for k in keys]
+        t = median_time(lambda s=specs: run_many(s, workers=1), max(3, args.repeats // 2))
+        print(f"  24-run matrix ({conv:9s}, default steps), 1 process: {t:.2f} s = "
+              f"{t / base:.1f}x baseline (goal <= 60)")
+        t2 = median_time(lambda s=specs: run_many(s, workers=2), 3)
+        print(f"  24-run matrix ({conv:9s}), 2 worker processes: {t2:.2f} s "
+              f"({t / t2:.2f}x the single process)")
 
-    print(f"\nsolve_ivp on the same closed loop (cap {args.scipy_cap:g} s):")
-    cases = [("published conventions (sign friction, held reference)",
-              dict(conventions="published", dt=5e-4)),
-             ("physical conventions, smooth sign (tanh, eps 0.01)",
-              dict(conventions="physical", dt=5e-4,
-                   friction=Friction("dissipative", smooth_eps=0.01)))]
+    code = ("import time; t0 = time.perf_counter(); import scara_pin as sp; t1 = "
+            "time.perf_counter(); sp.simulate('rprr', 'linear-1', 'apd-smc', dt=5e-4); "
+            "print(t1 - t0, time.perf_counter() - t1)")
+    firsts = []
+    for _ in range(3):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             check=True).stdout.split()
+        firsts.append((float(out[0]), float(out[1])))
+    imp, first = (statistics.median(x) for x in zip(*firsts, strict=True))
+    print(f"  fresh process, kernel cache warm: import {imp:.2f} s, first study run "
+          f"{first:.3f} s (goal <= 0.4 s)")
+
     if args.skip_scipy:
-        cases = []
-    for label, kw in cases:
-        ros2_t, ros2 = timed(lambda kw=kw: simulate(*CASE, **kw), args.repeats)
-        e2 = joint_error(ros2)["mean"][1]
-        print(f"  {label}\n    ros2 at 0.5 ms: {ros2_t:.3f} s, joint-2 mean error {e2:.6e} rad")
-        for jac_label, options in (("analytic Jacobian", {}),
-                                   ("finite-difference Jacobian", {"use_jacobian": False})):
-            opts = dict(method="Radau", rtol=1e-5, max_wall_s=args.scipy_cap, **options)
-            t0 = time.perf_counter()
-            try:
-                ref = simulate(*CASE, integrator="scipy", scipy_options=opts, **kw)
-            except ScaraPinError as exc:
-                print(f"    Radau ({jac_label}): {exc}")
-                continue
-            t_ref = time.perf_counter() - t0
-            e_ref = joint_error(ref)["mean"][1]
-            print(f"    Radau ({jac_label}): {t_ref:.2f} s, joint-2 mean error {e_ref:.6e} rad; "
-                  f"ros2 is {t_ref / ros2_t:.1f}x faster, metric difference "
-                  f"{100 * abs(e2 - e_ref) / abs(e_ref):.3f} %")
-
-    if not args.no_profile:
-        prof = cProfile.Profile()
-        prof.enable()
-        simulate(*CASE, conventions="published", dt=5e-4)
-        prof.disable()
-        buf = io.StringIO()
-        pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(12)
-        print("\nprofile of one study run (tottime, cProfile inflates small calls):")
-        print("\n".join(buf.getvalue().splitlines()[6:22]))
-    np.set_printoptions()
+        return
+    fric = sp.Friction("dissipative", smooth_eps=0.01)
+    kw = dict(conventions="physical", dt=5e-4, friction=fric)
+    t_ros2 = median_time(lambda: sp.simulate(*CASE, **kw), args.repeats)
+    e2 = joint_error(sp.simulate(*CASE, **kw))["mean"][1]
+    t0 = time.perf_counter()
+    try:
+        ref = sp.simulate(*CASE, integrator="scipy",
+                          scipy_options=dict(method="Radau", rtol=1e-5, max_wall_s=300), **kw)
+    except ScaraPinError as exc:
+        print(f"  solve_ivp Radau: {exc}")
+        return
+    t_ref = time.perf_counter() - t0
+    e_ref = joint_error(ref)["mean"][1]
+    print(f"  solve_ivp Radau (rtol 1e-5, analytic Jacobian, smooth sign): {t_ref:.2f} s, "
+          f"{t_ref / t_ros2:.0f}x ROS2; joint-2 mean error differs by "
+          f"{100 * abs(e2 - e_ref) / abs(e_ref):.3f} %")
 
 
 if __name__ == "__main__":

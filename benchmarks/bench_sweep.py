@@ -5,9 +5,8 @@ Run:  python benchmarks/bench_sweep.py [--runs 24] [--repeats 3]
 The study's stiff case (variant, linear-1, APD-SMC, published conventions, ROS2
 at the default step) repeated over a payload grid, through ``run_sweep`` (the
 same path as ``scara-pin sweep``: runs.jsonl written per run, tables at the end).
-Median of ``repeats`` sweeps, with lockstep batching (the default) and without
-(one run per task), on 1 and 2 workers. Goal (issue 5): >= 8 study runs per second
-with 2 workers.
+Median of ``repeats`` sweeps on 1 and 2 workers, one run per task. Goals: 2 workers
+faster than 1, and >= 40 study runs per second on 2 workers.
 """
 
 from __future__ import annotations
@@ -37,20 +36,17 @@ def main(argv=None) -> None:
     print(f"{args.runs} study runs per sweep, {os.cpu_count()} cores; median of "
           f"{args.repeats} sweeps")
     base = None
-    for lockstep in (False, True):
-        for workers in (1, 2):
-            times = []
-            for _ in range(args.repeats):
-                with tempfile.TemporaryDirectory() as tmp:
-                    t0 = time.perf_counter()
-                    run_sweep(scenario, f"{tmp}/out", workers=workers, figures=False,
-                              lockstep=lockstep)
-                    times.append(time.perf_counter() - t0)
-            t = statistics.median(times)
-            base = base or t
-            mode = "lockstep batches" if lockstep else "one run per task"
-            print(f"  {mode:16s}, {workers} worker(s): {t:.2f} s, {args.runs / t:.2f} runs/s "
-                  f"({base / t:.2f}x the 1-worker process pool)")
+    for workers in (1, 2):
+        times = []
+        for _ in range(args.repeats):
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                run_sweep(scenario, f"{tmp}/out", workers=workers, figures=False)
+                times.append(time.perf_counter() - t0)
+        t = statistics.median(times)
+        base = base or t
+        print(f"  {workers} worker(s): {t:.2f} s, {args.runs / t:.1f} runs/s "
+              f"({base / t:.2f}x 1 worker; goal on 2: >= 40 runs/s and faster than 1)")
 
 
 if __name__ == "__main__":

@@ -7,8 +7,13 @@ The equation of motion (thesis Eq. 3.13 / 4.1, without friction) is
 Every function takes either one state, ``q : (n,)``, or a batch, ``q : (N, n)``
 (time- or sample-first), and returns the matching single or stacked result.
 Units: q in [rad] or [m] per joint kind, dq in [rad/s, m/s], tau in [N m, N].
-All results are fresh arrays (Pinocchio 4's bindings return copies, never views
-into ``robot.data``; a test guards that).
+All results are fresh arrays (Pinocchio 4's ``crba``, ``rnea``, ``aba`` ... return
+copies; ``computeABADerivatives`` returns views, which :func:`aba_derivatives`
+copies; a test guards both).
+
+``check=False`` (M, C and G) skips the shape and finite check of a single state,
+for inner loops that already hold valid float64 vectors: then the call costs what
+Pinocchio's does.
 """
 
 from __future__ import annotations
@@ -44,11 +49,14 @@ def _stack(fn, arrays: list[np.ndarray], shape: tuple[int, ...]) -> np.ndarray:
     return out
 
 
-def mass_matrix(robot: Robot, q) -> np.ndarray:
+def mass_matrix(robot: Robot, q, *, check: bool = True) -> np.ndarray:
     """Joint-space inertia matrix M(q) by CRBA.
 
     q : (n,) or (N, n) -> M : (n, n) or (N, n, n) [kg, kg m, kg m^2]
+    check : False skips the input check of a single state (inner loops)
     """
+    if not check:
+        return _crba(robot.model, robot.data, q)
     # fast path, checks inlined (a call costs 0.06 us): finite float64 vector of the right shape
     if (type(q) is _ndarray and q.shape == robot.vector_shape and q.dtype is FLOAT64
             and _isfinite(sum(q.tolist()))):
@@ -60,11 +68,14 @@ def mass_matrix(robot: Robot, q) -> np.ndarray:
     return _stack(lambda qi: pin.crba(m, d, qi), [q], (robot.nv, robot.nv))
 
 
-def coriolis_matrix(robot: Robot, q, dq) -> np.ndarray:
+def coriolis_matrix(robot: Robot, q, dq, *, check: bool = True) -> np.ndarray:
     """Coriolis/centrifugal matrix C(q, dq) (Pinocchio's, with dM/dt - 2C skew).
 
-    q, dq : (n,) or (N, n) -> C : (n, n) or (N, n, n)
+    q, dq : (n,) or (N, n) -> C : (n, n) or (N, n, n) [kg m^2/s and mixed]
+    check : False skips the input check of a single state (inner loops)
     """
+    if not check:
+        return _coriolis(robot.model, robot.data, q, dq)
     shape = robot.vector_shape
     if (type(q) is _ndarray and type(dq) is _ndarray and q.shape == shape and dq.shape == shape
             and q.dtype is FLOAT64 and dq.dtype is FLOAT64
@@ -78,11 +89,14 @@ def coriolis_matrix(robot: Robot, q, dq) -> np.ndarray:
                   (robot.nv, robot.nv))
 
 
-def gravity(robot: Robot, q) -> np.ndarray:
+def gravity(robot: Robot, q, *, check: bool = True) -> np.ndarray:
     """Generalised gravity G(q) = rnea(q, 0, 0).
 
     q : (n,) or (N, n) -> G : (n,) or (N, n) [N m, N]
+    check : False skips the input check of a single state (inner loops)
     """
+    if not check:
+        return _gravity(robot.model, robot.data, q)
     if (type(q) is _ndarray and q.shape == robot.vector_shape and q.dtype is FLOAT64
             and _isfinite(sum(q.tolist()))):
         return _gravity(robot.model, robot.data, q)
@@ -129,33 +143,18 @@ def forward_dynamics(robot: Robot, q, dq, tau) -> np.ndarray:
     return _stack(lambda a, b, c: pin.aba(m, d, a, b, c), [q, dq, tau], (robot.nv,))
 
 
-_LOWER: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-
-
-def symmetrize_upper(A: np.ndarray) -> np.ndarray:
-    """Fill, in place, the strict lower triangle of a square matrix from its upper one.
-
-    (Pinocchio fills only the upper triangle of M^-1.) Returns ``A``.
-    """
-    n = A.shape[0]
-    il = _LOWER.get(n)
-    if il is None:
-        il = _LOWER[n] = np.tril_indices(n, -1)
-    A[il] = A.T[il]
-    return A
-
-
 def aba_derivatives(robot: Robot, q, dq, tau) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Partial derivatives of ABA: (d ddq/dq, d ddq/d dq, M^-1), each (n, n).
 
-    From Pinocchio's ``computeABADerivatives`` (Carpentier & Mansard, RSS 2018).
-    Single state only.
+    From Pinocchio's ``computeABADerivatives`` (Carpentier & Mansard, RSS 2018), which
+    returns views into ``robot.data``; these are copies, so the next call leaves them
+    alone. Pinocchio 4.1 fills M^-1 whole (symmetric). Single state only.
     """
     q, dq, tau = _states(robot, q=q, dq=dq, tau=tau)
     if q.ndim != 1:
         raise ScaraPinError("aba_derivatives takes one state (n,), not a batch")
     ddq_dq, ddq_dv, minv = pin.computeABADerivatives(robot.model, robot.data, q, dq, tau)
-    return ddq_dq, ddq_dv, symmetrize_upper(minv)
+    return ddq_dq.copy(), ddq_dv.copy(), minv.copy()
 
 
 def mcg(robot: Robot, q, dq) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -12,7 +12,6 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .dynamics import symmetrize_upper
 from .model import Robot
 
 
@@ -32,7 +31,7 @@ class PinocchioPlant:
     def aba_derivatives(self, q, dq, tau):
         """(ddq, d ddq/dq, d ddq/d dq, M^-1); ABA's derivatives compute ddq on the way."""
         ddq_dq, ddq_dv, minv = pin.computeABADerivatives(self.model, self.data, q, dq, tau)
-        return self.data.ddq.copy(), ddq_dq, ddq_dv, symmetrize_upper(minv)
+        return self.data.ddq.copy(), ddq_dq.copy(), ddq_dv.copy(), minv.copy()
 
     def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
         return pin.rnea(self.model, self.data, q, dq, ddq)

@@ -153,6 +153,20 @@ def test_results_are_not_views_into_data(robot):
     kept = M0.copy()
     sp.mass_matrix(robot, np.ones(4))
     np.testing.assert_array_equal(M0, kept)
+    first = sp.aba_derivatives(robot, np.zeros(4), np.zeros(4), np.ones(4))
+    kept = [a.copy() for a in first]
+    sp.aba_derivatives(robot, np.ones(4), np.ones(4), -np.ones(4))
+    for a, b in zip(first, kept, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_unchecked_calls_equal_the_checked_ones(robot, rng):
+    q, dq = random_states(robot, rng, 1)
+    np.testing.assert_array_equal(sp.mass_matrix(robot, q[0], check=False),
+                                  sp.mass_matrix(robot, q[0]))
+    np.testing.assert_array_equal(sp.coriolis_matrix(robot, q[0], dq[0], check=False),
+                                  sp.coriolis_matrix(robot, q[0], dq[0]))
+    np.testing.assert_array_equal(sp.gravity(robot, q[0], check=False), sp.gravity(robot, q[0]))
 
 
 def test_aba_derivatives_against_finite_differences(robot, rng):

@@ -16,6 +16,7 @@ published closed-form model) has its results copied into buffers.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -52,8 +53,9 @@ class _PinocchioBuffers:
         if not all(np.shares_memory(a, b) for a, b in ((self.A, data.ddq_dq),
                                                         (self.Mi, data.Minv))):
             raise ScaraPinError("Pinocchio's Data buffers are not row-major views")
-        self.derivatives = lambda q, v, tau: pin.computeABADerivatives(model, data, q, v, tau)
-        self.aba = lambda q, v, tau: pin.aba(model, data, q, v, tau)
+        # bound methods without a Python frame per call: functools.partial is C
+        self.derivatives = functools.partial(pin.computeABADerivatives, model, data)
+        self.aba = functools.partial(pin.aba, model, data)
 
 
 class _CopiedBuffers:

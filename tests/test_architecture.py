@@ -1,0 +1,93 @@
+"""The package's import graph, read from the ast of every module: no module imports a
+private name from another, and there is no import cycle (lazy imports included)."""
+
+import ast
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parent.parent / "scara_pin"
+
+
+def module_name(path: Path) -> str:
+    rel = path.relative_to(PACKAGE.parent).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def imports(path: Path) -> list[tuple[str, list[str]]]:
+    """(imported module, names) of every import statement in a module, lazy ones too."""
+    me = module_name(path)
+    package = me if path.name == "__init__.py" else me.rsplit(".", 1)[0]
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            names = [a.name for a in node.names]
+            if not node.module:  # from . import x: x is a module
+                out += [(f"{target}.{n}", []) for n in names]
+            else:
+                out.append((target, names))
+        elif isinstance(node, ast.Import):
+            out += [(a.name, []) for a in node.names]
+    return [(t, n) for t, n in out if t == "scara_pin" or t.startswith("scara_pin.")]
+
+
+MODULES = {module_name(p): p for p in PACKAGE.rglob("*.py")}
+
+
+def test_no_module_imports_a_private_name_from_another():
+    bad = []
+    for name, path in MODULES.items():
+        for target, names in imports(path):
+            if any(part.startswith("_") and part != "__init__" for part in target.split(".")):
+                bad.append(f"{name} imports private module {target}")
+            bad += [f"{name} imports {target}.{n}" for n in names
+                    if n.startswith("_") and target != name]
+    assert not bad, "\n".join(bad)
+
+
+def _resolve(target: str) -> str | None:
+    """The module a target names (a module, or a package whose name is imported)."""
+    while target and target not in MODULES:
+        target = target.rsplit(".", 1)[0] if "." in target else ""
+    return target or None
+
+
+def test_the_package_has_no_import_cycle():
+    graph = {name: set() for name in MODULES}
+    for name, path in MODULES.items():
+        for target, names in imports(path):
+            for t in [f"{target}.{n}" for n in names if f"{target}.{n}" in MODULES] or [target]:
+                dep = _resolve(t)
+                if dep and dep != name and not (name.startswith(dep + ".")
+                                                or dep == "scara_pin"):
+                    graph[name].add(dep)
+    state: dict[str, int] = {}
+    cycles = []
+
+    def visit(node, stack):
+        state[node] = 1
+        for dep in sorted(graph[node]):
+            if state.get(dep) == 1:
+                cycles.append(" -> ".join(stack[stack.index(dep):] + [dep]))
+            elif dep not in state:
+                visit(dep, stack + [dep])
+        state[node] = 2
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node, [node])
+    assert not cycles, "\n".join(cycles)
+
+
+def test_one_ros2_step_and_one_rk4_step_in_the_package():
+    text = {name: path.read_text() for name, path in MODULES.items()}
+    ros2 = [n for n, t in text.items() if "def ros2_stage(" in t or "def ros2_step(" in t]
+    rk4 = [n for n, t in text.items() if "def rk4_stage(" in t or "def rk4_step(" in t]
+    assert ros2 == ["scara_pin.sim.kernels"] and rk4 == ["scara_pin.sim.kernels"]
