@@ -196,7 +196,8 @@ def _print_summary(out: dict) -> None:
             ("joint error SD", out["joint_error"]["sd"]),
             ("max torque (signed)", out["max_torque"]),
             ("peak |u|", out["peak_abs_torque"])]
-    print(f"  {'':22s}" + "".join(f"{'joint ' + str(j + 1):>13s}" for j in range(4)))
+    n = len(out["joint_error"]["mean"])
+    print(f"  {'':22s}" + "".join(f"{'joint ' + str(j + 1):>13s}" for j in range(n)))
     for name, vals in rows:
         print(f"  {name:22s}" + "".join(f"{v:13.4e}" for v in vals))
     print(f"  {'':22s}" + "".join(f"{a:>13s}" for a in "xyz"))

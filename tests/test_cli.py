@@ -150,3 +150,18 @@ def test_sweep_unreachable_dask_scheduler(capsys, tmp_path):
     code, _, err = _run(capsys, ["sweep", str(scenario), "--out", str(tmp_path / "o"),
                                  "--dask", "tcp://127.0.0.1:1", "--quiet"])
     assert code == 2 and "cannot reach the Dask scheduler" in err
+
+
+def test_simulate_any_urdf_on_a_joint_trajectory(tmp_path, capsys):
+    from scara_pin.model import example_robot_urdf
+
+    urdf = str(example_robot_urdf("double_pendulum"))
+    code = main(["simulate", "--robot", urdf, "--trajectory", "joint", "--q-start", "0", "0",
+                 "--q-end", "0.5", "-0.3", "--duration", "0.5", "--controller", "apd-smc",
+                 "--json", "--quiet"])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["robot"] == "double_pendulum" and len(out["joint_error"]["mean"]) == 2
+    assert main(["simulate", "--robot", urdf, "--trajectory", "joint", "--controller", "pd",
+                 "--quiet"]) == 2
+    assert "needs --q-start and --q-end" in capsys.readouterr().err
