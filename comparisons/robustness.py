@@ -45,13 +45,18 @@ def build(ctx) -> Section:
             value = getattr(s, what)
             err = _task_rms(r)
             data[(what, s.robot, s.controller, value)] = err
-            rows.append([what, value, s.robot, s.controller, err, joint_error(r)["mean"][
-                1 if s.robot == "rprr" else 2], float(torque(r)["peak_abs"].max())])
+            slider = r.info.joint_units.index("m")
+            revolute = [j for j, u in enumerate(r.info.joint_units) if u == "rad"]
+            peak = torque(r)["peak_abs"]
+            rows.append([what, value, s.robot, s.controller, err,
+                         float(joint_error(r)["mean"][slider]),
+                         float(peak[revolute].max()), float(peak[slider])])
     sec.add(ctx.table("robustness", ["perturbation", "value", "robot", "controller",
                                      "RMS task error [m]", "mean error of the slider [m]",
-                                     "peak |u| [N m, N]"], rows,
+                                     "peak |u| revolute [N m]", "peak |u| slider [N]"], rows,
                       f"fixed study gains under payload [kg] and friction scaling, {traj}, "
-                      "published conventions", fmt="{:.4g}"))
+                      "published conventions", fmt="{:.4g}",
+                      units=[None, None, None, None, "m", "m", "N m", "N"]))
 
     def draw(fig):
         axes = fig.subplots(2, 2)

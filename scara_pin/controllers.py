@@ -1,14 +1,23 @@
-"""The study's three controllers behind one interface (thesis Ch. 4, DESIGN section 6).
+"""The study's three controllers and two baselines behind one interface (thesis Ch. 4).
 
-With e = qd - q, de = dqd - dq, s = de + lambda e and sat(x) = clip(x, -1, 1):
+With e = q_ref - q, de = dq_ref - dq, s = de + lambda e and sat(x) = clip(x, -1, 1):
 
-    pd       u = Kp e + Kd de                                   (Eq. 4.5)
-    pd-smc   u = Kp e + Kd de + Ks sat(s / phi)                 (Eq. 4.8)
-    apd-smc  u = tau_hat + Kp e + Kd de + Ks sat(s / phi),
-             d tau_hat / dt = sigma s,  tau_hat(0) = 0          (Eqs. 4.9, 4.10)
+    pd               u = Kp e + Kd de                              (Eq. 4.5)
+    pd-smc           u = Kp e + Kd de + Ks sat(s / phi)            (Eq. 4.8)
+    apd-smc          u = tau_hat + Kp e + Kd de + Ks sat(s / phi),
+                     d tau_hat / dt = sigma s,  tau_hat(0) = 0     (Eqs. 4.9, 4.10)
+    pd-gravity       u = Kp e + Kd de + G(q)                        (baseline)
+    computed-torque  u = M(q) (ddq_ref + Kp e + Kd de) + C(q, dq) dq + G(q)
+                       = rnea(q, dq, ddq_ref + Kp e + Kd de)        (baseline)
 
-An optional per-joint torque limit clips u. The adaptive estimate tau_hat is part
-of the integrated state.
+Computed torque's Kp [1/s^2] and Kd [1/s] are acceleration gains (the PD acts through
+M); its default gains are :meth:`Gains.for_computed_torque` (5 Hz, critically damped),
+not the study's torque gains.
+
+The study's PD has no gravity compensation: its vertical joint sags by about G/Kp.
+The two baselines use the nominal Pinocchio model (``model``), evaluated at the
+measured state. An optional per-joint torque limit clips u. The adaptive estimate
+tau_hat is part of the integrated state.
 """
 
 from __future__ import annotations
@@ -20,7 +29,9 @@ import numpy as np
 from .params import ScaraPinError
 from .validation import as_vector, choice, positive
 
-CONTROLLERS = ("pd", "pd-smc", "apd-smc")
+CONTROLLERS = ("pd", "pd-smc", "apd-smc", "pd-gravity", "computed-torque")
+#: The controllers that use the nominal rigid-body model.
+MODEL_BASED = ("pd-gravity", "computed-torque")
 
 
 @dataclass(frozen=True)
@@ -90,6 +101,21 @@ class Gains:
                    sigma=float(kp.min() / 10), name=f"for_robot({bandwidth_hz:g} Hz, "
                    f"zeta {damping:g})")
 
+    @classmethod
+    def for_computed_torque(cls, n: int, *, bandwidth_hz: float = 5.0,
+                            damping: float = 1.0) -> Gains:
+        """Acceleration gains for ``computed-torque``, whose PD acts through M: with
+        w = 2 pi ``bandwidth_hz`` each joint's error obeys e'' + Kd e' + Kp e = 0 with
+        Kp = w^2 [1/s^2] and Kd = 2 zeta w [1/s] (the same poles as :meth:`for_robot`);
+        the sliding-mode terms are unused."""
+        positive(bandwidth_hz, "bandwidth_hz")
+        positive(damping, "damping")
+        w = 2 * np.pi * bandwidth_hz
+        z = np.zeros(n)
+        return cls(kp=np.full(n, w**2), kd=np.full(n, 2 * damping * w), ks=z, lam=z,
+                   phi=1.0, sigma=0.0,
+                   name=f"computed torque ({bandwidth_hz:g} Hz, zeta {damping:g})")
+
     def as_dict(self) -> dict:
         return {"name": self.name, "kp": self.kp.tolist(), "kd": self.kd.tolist(),
                 "ks": self.ks.tolist(), "lambda": self.lam.tolist(), "phi": self.phi,
@@ -116,11 +142,14 @@ THESIS_GAINS = Gains(
 
 @dataclass(frozen=True)
 class Controller:
-    """One of ``pd``, ``pd-smc``, ``apd-smc`` with its gains and optional torque limit [N m]."""
+    """One of :data:`CONTROLLERS` with its gains, an optional torque limit [N m, N] and,
+    for ``pd-gravity`` and ``computed-torque``, the nominal model (a ``pinocchio.Model``).
+    """
 
     kind: str
     gains: Gains = THESIS_GAINS
     torque_limit: np.ndarray | None = None
+    model: object | None = field(default=None, compare=False, repr=False)
     _smc: bool = field(init=False, repr=False)
     _inv_phi: float = field(init=False, repr=False)
     _ks_lam_phi: np.ndarray = field(init=False, repr=False)
@@ -128,7 +157,10 @@ class Controller:
 
     def __post_init__(self) -> None:
         choice(self.kind, CONTROLLERS, "controller")
-        object.__setattr__(self, "_smc", self.kind != "pd")
+        if self.model_based and self.model is None:
+            raise ScaraPinError(f"controller {self.kind!r} needs the nominal model "
+                                "(Controller(..., model=robot.model))")
+        object.__setattr__(self, "_smc", self.kind in ("pd-smc", "apd-smc"))
         g = self.gains
         # constants of the hot path: 1/phi, Ks lambda/phi, Ks/phi
         object.__setattr__(self, "_inv_phi", 1.0 / g.phi)
@@ -149,10 +181,53 @@ class Controller:
     def adaptive(self) -> bool:
         return self.kind == "apd-smc"
 
-    def torque(self, e: np.ndarray, de: np.ndarray, tau_hat: np.ndarray | None) -> np.ndarray:
-        """Control torque u (n,) or (N, n) [N m, N]."""
+    @property
+    def model_based(self) -> bool:
+        return self.kind in MODEL_BASED
+
+    def model_input(self, q_meas, dq_meas, e, de, ddq_ref):
+        """(q, v, a) at which the model term is rnea(q, v, a): (q, 0, 0) = G(q) for
+        pd-gravity, (q, dq, ddq_ref + Kp e + Kd de) for computed torque."""
+        if self.kind == "pd-gravity":
+            return q_meas, np.zeros_like(q_meas), np.zeros_like(q_meas)
         g = self.gains
-        u = g.kp * e + g.kd * de
+        return q_meas, dq_meas, ddq_ref + g.kp * e + g.kd * de
+
+    def model_term(self, q, v, a) -> np.ndarray:
+        """rnea(q, v, a) of the nominal model, for one state (n,) or a batch (N, n)."""
+        import pinocchio as pin
+
+        data = self._data()
+        if np.ndim(q) == 1:
+            return pin.rnea(self.model, data, q, v, a)
+        return np.array([pin.rnea(self.model, data, *x) for x in zip(q, v, a, strict=True)])
+
+    def model_partials(self, q, v, a):
+        """(rnea, d rnea/dq, d rnea/dv, M) of the nominal model at one state."""
+        import pinocchio as pin
+
+        data = self._data()
+        dq, dv, M = pin.computeRNEADerivatives(self.model, data, q, v, a)
+        return data.tau.copy(), dq.copy(), dv.copy(), np.array(M)
+
+    def _data(self):
+        data = self.__dict__.get("_pin_data")
+        if data is None:
+            data = self.model.createData()
+            object.__setattr__(self, "_pin_data", data)
+        return data
+
+    def torque(self, e: np.ndarray, de: np.ndarray, tau_hat: np.ndarray | None,
+               model_term: np.ndarray | None = None) -> np.ndarray:
+        """Control torque u (n,) or (N, n) [N m, N]; ``model_term`` is rnea at
+        :meth:`model_input` for the model-based controllers."""
+        g = self.gains
+        if self.kind == "computed-torque":
+            u = np.array(model_term, dtype=float)
+        else:
+            u = g.kp * e + g.kd * de
+            if self.kind == "pd-gravity":
+                u = u + model_term
         if self._smc:
             u += g.ks * np.minimum(np.maximum((de + g.lam * e) * self._inv_phi, -1.0), 1.0)
         if tau_hat is not None:
@@ -161,15 +236,24 @@ class Controller:
             u = np.minimum(np.maximum(u, -self.torque_limit), self.torque_limit)
         return u
 
-    def torque_and_partials(self, e: np.ndarray, de: np.ndarray, tau_hat: np.ndarray | None):
+    def torque_and_partials(self, e: np.ndarray, de: np.ndarray, tau_hat: np.ndarray | None,
+                            model_term: np.ndarray | None = None):
         """u and the diagonals of du/de, du/d(de), du/d(tau_hat) (a.e.; 0 where u is clipped).
 
         Inside the boundary layer (|s| < phi) du/de = Kp + Ks lambda/phi and
-        du/d(de) = Kd + Ks/phi; outside, Kp and Kd.
+        du/d(de) = Kd + Ks/phi; outside, Kp and Kd. For computed torque the PD acts
+        through M: its diagonal partials are 0 and the full ones come from
+        :meth:`model_partials`.
         """
         g = self.gains
-        u = g.kp * e + g.kd * de
-        du_de, du_dde = g.kp, g.kd
+        if self.kind == "computed-torque":
+            u = np.array(model_term, dtype=float)
+            du_de, du_dde = np.zeros_like(u), np.zeros_like(u)
+        else:
+            u = g.kp * e + g.kd * de
+            du_de, du_dde = g.kp, g.kd
+            if self.kind == "pd-gravity":
+                u = u + model_term
         if self._smc:
             z = (de + g.lam * e) * self._inv_phi
             sat = np.minimum(np.maximum(z, -1.0), 1.0)

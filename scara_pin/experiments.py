@@ -14,6 +14,8 @@ import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from .processes import worker_pool
 from .sim.result import SimulationResult
 from .sim.simulate import run
@@ -90,47 +92,69 @@ def run_many(specs: Sequence[RunSpec], *, workers: int | None = None,
 AXES = ("x", "y", "z")
 
 
-def _controller_rows(results, metric, stats: tuple[str, str], headers: list[str]):
-    """One row per run: its controller, then ``metric(run)[stat]`` for both ``stats``."""
-    rows = [[r.info.controller, *(x for k in stats for x in metric(r)[k])]
+def joint_units(result: SimulationResult) -> tuple[str, ...]:
+    """'rad' or 'm' per joint of a run."""
+    return tuple(result.info.joint_units)
+
+
+def torque_units(result: SimulationResult) -> tuple[str, ...]:
+    """'N m' or 'N' per joint of a run."""
+    return tuple("N" if u == "m" else "N m" for u in result.info.joint_units)
+
+
+def _controller_rows(results, metric, stats: tuple[str, str], names: list[str],
+                     units: list[str]):
+    """One row per run: its controller, then ``metric(run)[stat]`` for both ``stats``;
+    returns (columns with units, rows, units)."""
+    rows = [[r.info.controller, *(float(x) for k in stats for x in metric(r)[k])]
             for r in results]
-    return ["controller", *headers], rows
+    cols = ["controller", *(f"{n} [{u}]" for n, u in zip(names, units, strict=True))]
+    return cols, rows, [None, *units]
 
 
-def joint_error_rows(results: Sequence[SimulationResult]) -> tuple[list[str], list[list]]:
-    """The study's layout: per run, mean and SD of e for joints 1-4 [rad, m]."""
+def joint_error_rows(results: Sequence[SimulationResult]):
+    """The study's layout: per run, mean and SD of e per joint [rad or m]."""
     from .metrics import joint_error
 
-    headers = [f"mean e{j}" for j in range(1, 5)] + [f"SD e{j}" for j in range(1, 5)]
-    return _controller_rows(results, joint_error, ("mean", "sd"), headers)
+    n, u = results[0].n_joints, list(joint_units(results[0]))
+    names = [f"mean e{j}" for j in range(1, n + 1)] + [f"SD e{j}" for j in range(1, n + 1)]
+    return _controller_rows(results, joint_error, ("mean", "sd"), names, u + u)
 
 
-def torque_rows(results: Sequence[SimulationResult]) -> tuple[list[str], list[list]]:
-    """Per run: signed max of u (as published) and peak |u| per joint [N m, N]."""
+def torque_rows(results: Sequence[SimulationResult]):
+    """Per run: signed max of u (as published) and peak |u| per joint [N m or N]."""
     from .metrics import torque
 
-    headers = [f"max u{j}" for j in range(1, 5)] + [f"peak |u{j}|" for j in range(1, 5)]
-    return _controller_rows(results, torque, ("max", "peak_abs"), headers)
+    n, u = results[0].n_joints, list(torque_units(results[0]))
+    names = [f"max u{j}" for j in range(1, n + 1)] + [f"peak |u{j}|" for j in range(1, n + 1)]
+    return _controller_rows(results, torque, ("max", "peak_abs"), names, u + u)
 
 
-def task_error_rows(results: Sequence[SimulationResult]) -> tuple[list[str], list[list]]:
-    """Per run: mean and SD of FK(qd) - FK(q) per axis, in the run's task frame [m]."""
+def task_error_rows(results: Sequence[SimulationResult]):
+    """Per run: mean and SD of FK(q_ref) - FK(q) per axis, in the run's task frame [m]."""
     from .metrics import task_error
 
-    headers = [f"mean e{a}" for a in AXES] + [f"SD e{a}" for a in AXES]
-    return _controller_rows(results, task_error, ("mean", "sd"), headers)
+    names = [f"mean e{a}" for a in AXES] + [f"SD e{a}" for a in AXES]
+    return _controller_rows(results, task_error, ("mean", "sd"), names, ["m"] * 6)
 
 
-def extra_rows(results: Sequence[SimulationResult]) -> tuple[list[str], list[list]]:
-    """Per run: contour error, RMS joint error, mean |u| and chattering (beyond the study)."""
-    from .metrics import chattering, contour_error, joint_error, torque
+def extra_rows(results: Sequence[SimulationResult]):
+    """Per run: contour error [m], RMS task error [m], and per joint the mean |u| and the
+    chattering (total variation per second of u in 5 ms bin means) in the joint's units."""
+    from .metrics import chattering, contour_error, task_error, torque
 
+    first = results[0]
+    tu = torque_units(first)
+    n = first.n_joints
     cols = ["robot", "trajectory", "controller", "contour mean [m]", "contour max [m]",
-            "RMS e2", "mean |u| (sum) [N m]", "chattering (sum) [N m/s]"]
+            "RMS task error [m]",
+            *(f"mean |u{j + 1}| [{tu[j]}]" for j in range(n)),
+            *(f"chattering u{j + 1} [{tu[j]}/s]" for j in range(n))]
+    units = [None, None, None, "m", "m", "m", *tu, *(f"{u}/s" for u in tu)]
     rows = []
     for r in results:
         c = contour_error(r)
-        rows.append([r.info.robot, r.info.trajectory, r.info.controller,
-                     c["mean"], c["max"], joint_error(r)["rms"][1],
-                     float(torque(r)["mean_abs"].sum()), float(chattering(r).sum())])
-    return cols, rows
+        rms = float(np.sqrt((task_error(r)["rms"] ** 2).sum()))
+        rows.append([r.info.robot, r.info.trajectory, r.info.controller, c["mean"], c["max"],
+                     rms, *map(float, torque(r)["mean_abs"]), *map(float, chattering(r))])
+    return cols, rows, units

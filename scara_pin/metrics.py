@@ -8,7 +8,8 @@ As the thesis reports them (DESIGN section 8), over the stored samples:
   whose u stays negative reports 0, as published), beside peak |u|;
 
 and beyond: average |u|, RMS errors, contour error (distance of the tool to the
-reference path), and chattering as the total variation of u per second.
+reference path), and chattering as the total variation per second of u averaged over
+5 ms bins (per joint, in the joint's units).
 """
 
 from __future__ import annotations
@@ -50,10 +51,34 @@ def torque(result: SimulationResult) -> dict[str, np.ndarray]:
     }
 
 
-def chattering(result: SimulationResult) -> np.ndarray:
-    """Total variation of u per unit time, sum |u[k+1] - u[k]| / T, per joint [N m/s]."""
-    T = result.t[-1] - result.t[0]
-    return np.abs(np.diff(result.u, axis=0)).sum(axis=0) / T
+#: The rate [Hz] of the bins over which chattering averages u (so that it converges).
+CHATTERING_RATE_HZ = 200.0
+
+
+def chattering(result: SimulationResult, *, rate_hz: float = CHATTERING_RATE_HZ) -> np.ndarray:
+    """Chattering per joint: the total variation per second of u averaged over bins of
+    1/``rate_hz`` seconds, sum |ubar_k+1 - ubar_k| / T [N m/s, or N/s for a prismatic
+    joint].
+
+    The bin means filter out what happens within a bin (5 ms), so the figure converges
+    as the step shrinks (the total variation of the raw samples grows with their
+    number); where the samples are sparser than the bins, u is interpolated on the bin
+    centres. It is per joint, never summed over joints of different units.
+    """
+    t, u = result.t, result.u
+    T = t[-1] - t[0]
+    if T <= 0:
+        return np.zeros(u.shape[1])
+    edges = t[0] + np.arange(int(np.floor(T * rate_hz)) + 1) / rate_hz
+    idx = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, len(edges) - 1)
+    counts = np.bincount(idx, minlength=len(edges))
+    if np.any(counts == 0):  # sparser samples than bins: interpolate on the bin centres
+        centres = np.minimum(edges + 0.5 / rate_hz, t[-1])
+        ubar = np.column_stack([np.interp(centres, t, u[:, j]) for j in range(u.shape[1])])
+    else:
+        ubar = np.column_stack([np.bincount(idx, weights=u[:, j], minlength=len(edges))
+                                for j in range(u.shape[1])]) / counts[:, None]
+    return np.abs(np.diff(ubar, axis=0)).sum(axis=0) / T
 
 
 def point_to_polyline(points: np.ndarray, polyline: np.ndarray, *, k: int = 8) -> np.ndarray:

@@ -33,51 +33,121 @@ COMPARISONS_DIR = Path(__file__).resolve().parent.parent / "comparisons"
 
 
 # ------------------------------------------------------------------ blocks
+#: A simulated value has converged when it changes between the run at dt and the run at
+#: dt/4 by at most CONVERGENCE_RTOL of its value, or by at most the absolute floor of its
+#: unit (a floor keeps values near zero from failing on round-off).
+CONVERGENCE_RTOL = 0.01
+CONVERGENCE_FLOORS = {"rad": 1e-5, "m": 1e-6, "N m": 0.05, "N": 0.05, "rad/s": 1e-3,
+                      "m/s": 1e-4, "J": 0.01, "N m/s": 0.5, "N/s": 0.5, "1": 0.0}
+MARK = "\u2020"  # dagger
+
+
+def converged(value: float, fine: float, unit: str | None) -> bool:
+    """Whether ``value`` (at dt) agrees with ``fine`` (at dt/4) within the tolerance."""
+    floor = CONVERGENCE_FLOORS.get(unit or "1", 0.0)
+    return abs(value - fine) <= max(CONVERGENCE_RTOL * abs(fine), floor)
+
+
 @dataclass
 class Table:
-    """A table: ``columns`` names, ``rows`` of values, a caption; saved as CSV and JSON."""
+    """A table: ``columns`` names, ``rows`` of values, a caption; saved as CSV and JSON.
+
+    ``units`` names each column's unit (None for labels). With ``fine`` (the same table
+    from runs at a quarter of the step), every number that has not converged (see
+    :func:`converged`) is marked with a dagger, listed in ``marks`` and in the JSON.
+    """
 
     name: str
     columns: list[str]
     rows: list[list[Any]]
     caption: str = ""
     fmt: str = "{:.4g}"
+    units: list[str | None] | None = None
+    fine: list[list[Any]] | None = None
+    reason: str = ""
+    marks: list[tuple[int, int, float, float]] = field(default_factory=list)
 
-    def cell(self, v: Any) -> str:
+    def __post_init__(self) -> None:
+        if self.fine is None:
+            return
+        if len(self.fine) != len(self.rows):
+            raise ScaraPinError(f"table {self.name}: the check has {len(self.fine)} rows, "
+                                f"the table {len(self.rows)}")
+        units = self.units or [None] * len(self.columns)
+        for i, (row, check) in enumerate(zip(self.rows, self.fine, strict=True)):
+            for j, (v, w) in enumerate(zip(row, check, strict=True)):
+                if isinstance(v, (float, np.floating)) and isinstance(w, (float, np.floating)):
+                    if not converged(float(v), float(w), units[j]):
+                        self.marks.append((i, j, float(v), float(w)))
+        if self.marks:
+            self.caption += (f" {MARK} not converged: changes by more than "
+                             f"{100 * CONVERGENCE_RTOL:g} % (and more than its unit's floor) "
+                             f"between dt and dt/4; {len(self.marks)} of the values. "
+                             f"{self.reason}").rstrip()
+        else:
+            self.caption += (" Every value agrees with the run at dt/4 (within "
+                             f"{100 * CONVERGENCE_RTOL:g} % or its unit's floor).")
+
+    @property
+    def marked(self) -> set[tuple[int, int]]:
+        return {(i, j) for i, j, _, _ in self.marks}
+
+    def cell(self, v: Any, mark: bool = False) -> str:
         if isinstance(v, (float, np.floating)):
-            return self.fmt.format(float(v))
-        return str(v)
+            return self.fmt.format(float(v)) + (f" {MARK}" if mark else "")
+        return "" if v is None else str(v)
+
+    def _cells(self):
+        marked = self.marked
+        for i, row in enumerate(self.rows):
+            yield [(self.cell(v, (i, j) in marked), isinstance(v, (int, float, np.number))
+                    and not isinstance(v, bool)) for j, v in enumerate(row)]
 
     def markdown(self) -> str:
         def esc(text: str) -> str:
             return text.replace("|", "\\|")
 
         head = "| " + " | ".join(esc(c) for c in self.columns) + " |"
-        sep = "|" + "|".join("---" for _ in self.columns) + "|"
-        body = ["| " + " | ".join(esc(self.cell(v)) for v in row) + " |" for row in self.rows]
+        numeric = [all(isinstance(r[j], (int, float, np.number)) for r in self.rows)
+                   for j in range(len(self.columns))] if self.rows else []
+        sep = "|" + "|".join("---:" if n else ":---" for n in numeric) + "|" if numeric \
+            else "|" + "|".join("---" for _ in self.columns) + "|"
+        body = ["| " + " | ".join(esc(c) for c, _ in row) + " |" for row in self._cells()]
         cap = f"\n\n*Table {self.name}: {self.caption}*" if self.caption else ""
         return "\n".join([head, sep, *body]) + cap
 
     def html(self) -> str:
         head = "".join(f"<th>{html.escape(c)}</th>" for c in self.columns)
-        body = "".join("<tr>" + "".join(f"<td>{html.escape(self.cell(v))}</td>" for v in row)
-                       + "</tr>" for row in self.rows)
+        body = "".join(
+            "<tr>" + "".join(f'<td class="{"num" if num else "txt"}">{html.escape(c)}</td>'
+                             for c, num in row) + "</tr>" for row in self._cells())
         cap = f"<caption>Table {html.escape(self.name)}: {html.escape(self.caption)}</caption>" \
             if self.caption else ""
         return f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
     def save(self, folder: Path) -> None:
         folder.mkdir(parents=True, exist_ok=True)
+
+        def plain(v):
+            if isinstance(v, (float, np.floating)):
+                v = float(v)
+                return v if np.isfinite(v) else None  # JSON holds no NaN or Infinity
+            return v
+
         with open(folder / f"{self.name}.csv", "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(self.columns)
             for row in self.rows:
-                w.writerow([float(v) if isinstance(v, np.floating) else v for v in row])
-        records = [{c: (float(v) if isinstance(v, np.floating) else v)
-                    for c, v in zip(self.columns, row, strict=True)} for row in self.rows]
-        (folder / f"{self.name}.json").write_text(json.dumps(
-            {"name": self.name, "caption": self.caption, "columns": self.columns,
-             "rows": records}, indent=1))
+                w.writerow(["" if plain(v) is None else plain(v) for v in row])
+        records = [{c: plain(v) for c, v in zip(self.columns, row, strict=True)}
+                   for row in self.rows]
+        doc = {"name": self.name, "caption": self.caption, "columns": self.columns,
+               "units": dict(zip(self.columns, self.units, strict=True)) if self.units else None,
+               "rows": records}
+        if self.fine is not None:
+            doc["not_converged"] = [{"row": i, "column": self.columns[j], "value": v,
+                                     "at_dt_over_4": w} for i, j, v, w in self.marks]
+        (folder / f"{self.name}.json").write_text(json.dumps(doc, indent=1, allow_nan=False))
 
 
 @dataclass
@@ -131,8 +201,11 @@ class ReportContext:
         self._progress(message)
 
     def table(self, name: str, columns: list[str], rows: list[list[Any]], caption: str = "",
-              fmt: str = "{:.4g}") -> Table:
-        t = Table(name, columns, rows, caption, fmt)
+              fmt: str = "{:.4g}", *, units: list[str | None] | None = None,
+              fine: list[list[Any]] | None = None, reason: str = "") -> Table:
+        """A table, saved as CSV and JSON; with ``fine`` (the rows from runs at dt/4) its
+        unconverged values are marked (see :class:`Table`)."""
+        t = Table(name, columns, rows, caption, fmt, units, fine, reason)
         t.save(self.out / "tables")
         self.tables.append(t)
         return t
@@ -155,6 +228,14 @@ class ReportContext:
         finally:
             plt.close(fig)
         return Figure(f"figures/{name}.png", caption)
+
+    def checked_runs(self, specs) -> tuple[list, list]:
+        """(runs at the specs' steps, the same runs at a quarter of the step)."""
+        from .sim.spec import DEFAULT_DT
+
+        fine = [s.replace(dt=(s.dt or DEFAULT_DT[s.conventions]) / 4) for s in specs]
+        both = self.runs([*specs, *fine])
+        return both[:len(specs)], both[len(specs):]
 
     def runs(self, specs) -> list:
         """Simulate ``specs`` (cached by value), on the context's process pool."""
@@ -203,7 +284,7 @@ def _html_blocks(section: Section, level: int, root: Path) -> list[str]:
                 else:
                     out.append(f"<p>{_inline(para)}</p>")
         elif isinstance(b, Table):
-            out.append(b.html())
+            out.append(f"<div class=\"scroll\">{b.html()}</div>")
         elif isinstance(b, Figure):
             data = base64.b64encode((root / b.path).read_bytes()).decode()
             out.append(f"<figure><img src='data:image/png;base64,{data}' "
@@ -218,7 +299,9 @@ def _html_blocks(section: Section, level: int, root: Path) -> list[str]:
 
 _CSS = """body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;
 line-height:1.45;color:#222}table{border-collapse:collapse;margin:1em 0;font-size:.85em}
-th,td{border:1px solid #ccc;padding:.25em .5em;text-align:right}th{background:#f3f3f3}
+th,td{border:1px solid #ccc;padding:.25em .5em;text-align:left}th{background:#f3f3f3}
+td.num{text-align:right;white-space:nowrap;font-variant-numeric:tabular-nums}
+.scroll{overflow-x:auto}
 caption{caption-side:bottom;font-style:italic;text-align:left;padding:.3em 0}
 figure{margin:1em 0}img{max-width:100%}figcaption{font-style:italic;font-size:.9em}
 code{background:#f4f4f4;padding:0 .2em}nav a{margin-right:1em}"""

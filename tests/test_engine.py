@@ -16,7 +16,7 @@ from scara_pin.plant import PinocchioPlant
 from scara_pin.sim.engine import Engine
 from scara_pin.sim.integrators import DivergenceError
 from scara_pin.sim.simulate import simulate
-from scara_pin.trajectory import joint_trajectory
+from scara_pin.trajectory import joint_trajectory, make_reference
 
 DATA = Path(__file__).parent / "data"
 
@@ -59,6 +59,8 @@ def test_engine_equals_the_numpy_steps_it_replaced(recorded, name, kw):
     limit, sampled-data control and a payload, recorded from the numpy ROS2/RK4 steps
     before they were removed (tests/data/record_engine_reference.py)."""
     key = name.replace("/", "__")
+    if kw.get("conventions") == "published":
+        kw = {"dt": 1 / 1999, **kw}  # the step of the recording (then the default)
     r = simulate(**{"warn": False, **kw})
     idx = recorded[f"{key}__idx"]
     assert len(r.t) == int(recorded[f"{key}__n"])
@@ -243,3 +245,42 @@ def test_result_round_trips_with_its_spec_and_info(tmp_path):
     assert back.info == r.info and back.spec == r.spec
     assert "apd-smc" in repr(r) and "samples" in repr(r)
     json.dumps(r.info.as_dict(), allow_nan=False)
+
+
+# ------------------------------------------------------------------ the two baselines
+def test_pd_gravity_holds_a_static_pose_with_zero_steady_error():
+    """Without friction, PD + G(q) at a static pose is exact: e = 0 for all time; the
+    study's PD sags by G/Kp (the slider's weight over its Kp, toward that value)."""
+    pose = [0.1, 0.05, 0.3, 0.0]
+    hold = sp.joint_trajectory(pose, pose, 0.5)
+    r = simulate("rprr", hold, "pd-gravity", friction="none", t_end=1.0)
+    assert np.abs(r.e).max() < 1e-12
+    pd = simulate("rprr", hold, "pd", friction="none", t_end=6.0)
+    G = sp.gravity(sp.load_robot("rprr"), np.array(pose))
+    np.testing.assert_allclose(pd.e[-1, 1], G[1] / THESIS_GAINS.kp[1], rtol=2e-3)
+
+
+def test_computed_torque_with_the_exact_model_tracks_to_round_off():
+    """RK4 on the exact-model loop: M^-1 (u - C dq - G) is the commanded acceleration,
+    and the error stays at round-off while the robot moves."""
+    r = simulate("rprr", "circle-2", "computed-torque", friction="none", integrator="rk4",
+                 dt=1e-4, t_end=0.2)
+    assert np.abs(r.q[-1] - r.q[0]).max() > 0.01
+    assert np.abs(r.e).max() < 1e-11
+    robot = sp.load_robot("rprr")
+    g = r.info.gains
+    for i in (50, 1000, 1999):
+        ddq = sp.forward_dynamics(robot, r.q[i], r.dq[i], r.u[i])
+        ddq_ref = make_reference(robot, "circle-2", warn=False).evaluate([r.t[i]])[2][0]
+        cmd = ddq_ref + np.array(g["kp"]) * r.e[i] + np.array(g["kd"]) * (r.dq_ref[i] - r.dq[i])
+        np.testing.assert_allclose(ddq, cmd, atol=1e-8)
+
+
+@pytest.mark.parametrize("controller", ["pd-gravity", "computed-torque"])
+def test_model_based_controllers_agree_with_radau(controller):
+    fric = Friction("dissipative", smooth_eps=0.5)
+    kw = dict(friction=fric, t_end=0.3)
+    radau = simulate("rrpr", "circle-2", controller, integrator="scipy", dt=1e-3,
+                     scipy_options=dict(rtol=1e-9, atol=1e-11), **kw)
+    ros2 = simulate("rrpr", "circle-2", controller, dt=1e-4, **kw)
+    np.testing.assert_allclose(ros2.q[::10], radau.q, rtol=0, atol=1e-7)

@@ -24,13 +24,14 @@ def test_point_to_polyline_equals_brute_force():
     np.testing.assert_allclose(d, [brute_distance(p, poly) for p in pts], atol=1e-15)
 
 
-def fake_result(n=101):
+def fake_result(n=101, u=None):
     t = np.linspace(0, 1, n)
     q = np.zeros((n, 4))
     qd = np.zeros((n, 4))
     qd[:, 1] = 0.01 * np.sin(2 * np.pi * t)
-    u = np.column_stack([-np.ones(n), np.linspace(0, 2, n), np.sin(t), np.zeros(n)])
-    u[0] = 0.0
+    if u is None:
+        u = np.column_stack([-np.ones(n), np.linspace(0, 2, n), np.sin(t), np.zeros(n)])
+        u[0] = 0.0
     p_ref = np.column_stack([t, np.zeros(n), np.zeros(n)])
     p = p_ref + np.array([0.0, 0.002, 0.0])
     info = RunInfo(robot="rprr", joint_names=("j1", "j2", "j3", "j4"),
@@ -54,6 +55,22 @@ def test_metrics_by_hand():
     tq = torque(r)
     assert tq["max"][0] == 0.0 and tq["peak_abs"][0] == 1.0  # u(0) = 0, then u = -1
     assert tq["max"][1] == pytest.approx(2.0)
-    np.testing.assert_allclose(chattering(r)[[0, 1]], [1.0, 2.0])  # TV / T
     c = contour_error(r)
     assert c["mean"] == pytest.approx(0.002) and c["max"] == pytest.approx(0.002)
+
+
+def test_chattering_is_the_variation_of_bin_means_per_second():
+    """One period of sin: total variation close to 4 (the bin means of a hand count); a +-1 oscillation at the step scale averages out in every 5 ms bin, so it
+    adds nothing, where the raw samples' variation would be 2 per sample."""
+    n = 4001  # 0.25 ms samples over 1 s
+    t = np.linspace(0, 1, n)
+    fast = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
+    u = np.column_stack([np.sin(2 * np.pi * t), fast, np.linspace(0, 2, n), np.zeros(n)])
+    c = chattering(fake_result(n, u))
+    # by hand: 20 samples per 5 ms bin, the sample at t = 1 s alone in the last bin
+    means = np.r_[u[:4000, 0].reshape(200, 20).mean(axis=1), u[4000, 0]]
+    assert c[0] == pytest.approx(np.abs(np.diff(means)).sum(), rel=1e-12)
+    assert c[0] == pytest.approx(4.0, rel=0.01)
+    assert c[1] < 0.01 * 2 * (n - 1)  # the raw variation would be 8000 per second
+    assert c[2] == pytest.approx(2.0, rel=1e-2)
+    assert c[3] == 0.0

@@ -47,7 +47,7 @@ def test_every_section_and_file(quick_report):
         assert (out / "figures" / f"{fig}.png").stat().st_size > 10_000, fig
     for name in ("parameters", "equations_rprr_code", "structure", "gravity", "workspace",
                  "singularities", "inverse_dynamics", "study_linear_1_joint_errors",
-                 "study_circle_2_torques", "study_step_check", "physical_vs_published",
+                 "study_circle_2_torques", "study_step_study", "physical_vs_published",
                  "standard_vs_variant_published", "contour_chattering", "closed_form_plant",
                  "robustness", "robustness_spread", "sampled_data"):
         assert (out / "tables" / f"{name}.csv").is_file(), name
@@ -66,14 +66,16 @@ def test_study_tables_agree_with_direct_library_calls(quick_report):
     rows = {row["controller"]: row for row in table(quick_report, "study_circle_2_joint_errors")
             ["rows"]}
     je = joint_error(r)
-    np.testing.assert_allclose([rows["apd-smc"][f"mean e{j}"] for j in range(1, 5)],
-                               je["mean"], rtol=1e-9)
-    np.testing.assert_allclose([rows["apd-smc"][f"SD e{j}"] for j in range(1, 5)],
-                               je["sd"], rtol=1e-9)
+    units = ("rad", "m", "rad", "rad")
+    np.testing.assert_allclose([rows["apd-smc"][f"mean e{j} [{units[j - 1]}]"]
+                                for j in range(1, 5)], je["mean"], rtol=1e-9)
+    np.testing.assert_allclose([rows["apd-smc"][f"SD e{j} [{units[j - 1]}]"]
+                                for j in range(1, 5)], je["sd"], rtol=1e-9)
     rows = {row["controller"]: row for row in table(quick_report, "study_circle_2_torques")
             ["rows"]}
-    np.testing.assert_allclose([rows["apd-smc"][f"max u{j}"] for j in range(1, 5)],
-                               torque(r)["max"], rtol=1e-9)
+    forces = ("N m", "N", "N m", "N m")
+    np.testing.assert_allclose([rows["apd-smc"][f"max u{j} [{forces[j - 1]}]"]
+                                for j in range(1, 5)], torque(r)["max"], rtol=1e-9)
 
 
 def test_equation_table_agrees_with_compare(quick_report):
@@ -135,3 +137,34 @@ def test_sections_are_scripts_that_run_alone(tmp_path):
     assert "1. Models" in (out / "report.md").read_text()
     assert set(SECTIONS) == {"models", "equations", "dynamics_comparison", "study", "beyond",
                              "robustness"}
+
+
+def _u4_e2(dt):
+    r = simulate("rprr", "linear-1", "pd-smc", conventions="published", dt=dt, t_end=0.5,
+                 warn=False)
+    return [float(r.u[:, 3].mean()), float(joint_error(r)["mean"][1])]
+
+
+def test_convergence_marks_a_value_that_does_not_converge(tmp_path):
+    """Under the held reference, h/2 is one step too few: joint 4's mean torque moves by
+    tens of N m against h/8 (marked); the slider's mean error agrees (not marked)."""
+    h = 2 / 1999
+    ctx = ReportContext(tmp_path, quick=True)
+    t = ctx.table("check", ["case", "mean u4 [N m]", "mean e2 [m]"],
+                  [["h/2", *_u4_e2(h / 2)]], units=[None, "N m", "m"],
+                  fine=[["h/8", *_u4_e2(h / 8)]], reason="test reason")
+    assert [(i, j) for i, j, _, _ in t.marks] == [(0, 1)]
+    assert "\u2020" in t.markdown() and "test reason" in t.caption
+    saved = json.loads((tmp_path / "tables" / "check.json").read_text())
+    assert saved["not_converged"][0]["column"] == "mean u4 [N m]"
+    assert saved["units"]["mean e2 [m]"] == "m"
+
+
+def test_convergence_passes_a_value_that_converges(tmp_path):
+    h = 2 / 1999
+    ctx = ReportContext(tmp_path, quick=True)
+    t = ctx.table("check", ["case", "mean u4 [N m]", "mean e2 [m]"],
+                  [["h/4", *_u4_e2(h / 4)]], units=[None, "N m", "m"],
+                  fine=[["h/16", *_u4_e2(h / 16)]])
+    assert t.marks == [] and "\u2020" not in t.markdown()
+    assert "Every value agrees with the run at dt/4" in t.caption

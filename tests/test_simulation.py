@@ -85,8 +85,8 @@ def test_result_records_its_run_and_round_trips(tmp_path, study_runs):
     s = r.info
     assert (s.friction, s.reference, s.gravity, s.task_frame) == \
         ("published", "published", 9.8, "published")
-    assert s.integrator == "ros2" and s.dt == pytest.approx(1 / 1999)
-    assert s.steps == 3998 and s.store_every == 2
+    assert s.integrator == "ros2" and s.dt == pytest.approx(0.5 / 1999)
+    assert s.steps == 7996 and s.store_every == 4
     path = r.save(tmp_path / "run.npz")
     back = SimulationResult.load(path)
     for k in SimulationResult.ARRAYS:

@@ -105,6 +105,7 @@ class Engine:
         self.S = np.zeros(K.workspace_size(n))
         self.views = {k: self.S[sl] for k, sl in K.layout(n).items()}
         self._fill_parameters(rates)
+        self.model_term = _ModelTerm(controller, self.views) if controller.model_based else None
         right, left = table.right, table.left
         nt = right[0].shape[0]
         self.X_table = np.concatenate(([float(nt)], np.stack([np.stack(right, 1),
@@ -114,7 +115,7 @@ class Engine:
         S, v, n = self.S, self.views, self.n
         ctrl, g = self.controller, self.controller.gains
         S[K.N] = n
-        S[K.SMC] = ctrl.kind != "pd"
+        S[K.SMC] = ctrl.kind in ("pd-smc", "apd-smc")
         S[K.ADAPT] = ctrl.adaptive
         S[K.RATES] = rates
         S[K.INV_PHI] = 1.0 / g.phi
@@ -124,6 +125,7 @@ class Engine:
         v["ks_phi"][:] = g.ks / g.phi
         S[K.HAS_LIMIT] = ctrl.torque_limit is not None
         v["lim"][:] = np.inf if ctrl.torque_limit is None else ctrl.torque_limit
+        S[K.MODEL] = {"pd-gravity": 1.0, "computed-torque": 2.0}.get(ctrl.kind, 0.0)
         fr, p = self.friction, self.friction.params
         S[K.FRICTION] = fr.model != "none"
         S[K.KC] = p.factor * (-1.0 if fr.model == "published" else 1.0)
@@ -180,7 +182,11 @@ class Engine:
         u_log = None
         bad = -1
         k = 0
-        if control_every is not None:
+        mt = self.model_term
+        if mt is not None and control_every is None:
+            bad, k = self._run_model_based(mt, X, Y, h, n_steps, integrator, substeps,
+                                           store_every, progress, report)
+        elif control_every is not None:
             if integrator != "ros2" or substeps != 1:
                 raise ScaraPinError("sampled-data control runs with integrator 'ros2'")
             n_samples = -(-n_steps // control_every)
@@ -190,6 +196,9 @@ class Engine:
             sample = K.control_sample
             for k in range(n_steps):
                 if k % control_every == 0:
+                    if mt is not None:  # the model term at the measured state
+                        K.model_input(S, X, 0, 0, k, k // control_every)
+                        mt.value()
                     sample(S, X, k, k // control_every, Tc, u_log, k // control_every)
                 begin(S, X, k, 0)
                 deriv(q, v, tau)
@@ -248,6 +257,81 @@ class Engine:
         T = (np.arange(n_out) * store_every) * h  # as k h, bit for bit
         held = None if u_log is None else u_log.reshape(-1, n)
         return Integration(T, Y.reshape(n_out, ny), held, n_steps)
+
+
+    def _run_model_based(self, mt, X, Y, h, n_steps, integrator, substeps, store_every,
+                         progress, report):
+        """The loop of pd-gravity and computed torque: a third Pinocchio call per stage
+        (``computeRNEADerivatives`` at stage 1 of ROS2, ``rnea`` otherwise) gives the
+        model term, copied into S, before the stage's torque."""
+        S, b, n = self.S, self.buffers, self.n
+        v = self.views
+        q, dq, q1, v1 = v["y"][:n], v["y"][n:2 * n], v["y1"][:n], v["y1"][n:2 * n]
+        tau, tau2 = v["tau"], v["tau2"]
+        A, B, Mi, ddq = b.A, b.B, b.Mi, b.ddq
+        deriv, aba = b.derivatives, b.aba
+        inp, torque = K.model_input, K.stage_torque
+        bad, k = -1, 0
+        if integrator == "ros2":
+            for k in range(n_steps):
+                inp(S, X, 0, 0, k, k)
+                mt.partials()
+                torque(S, X, 0, 0, k, k, 0, True)
+                deriv(q, dq, tau)
+                if not K.ros2_stage(S, X, A, B, Mi, ddq, k, k):
+                    raise ScaraPinError(f"ROS2 iteration matrix is singular at t = {k * h:.6g} s")
+                inp(S, X, 1, 1, k + 1, k)
+                mt.value()
+                torque(S, X, 1, 1, k + 1, k, 1, False)
+                aba(q1, v1, tau2)
+                row = (k + 1) // store_every if (k + 1) % store_every == 0 else -1
+                bad = K.ros2_finish(S, X, A, B, Mi, ddq, Y, k, k, row, -1, 0)
+                if bad >= 0:
+                    break
+                if progress is not None and (k + 1) % report == 0:
+                    progress((k + 1) / n_steps)
+            return bad, k
+        for k in range(n_steps):
+            for j in range(substeps):
+                m = k * substeps + j
+                i = 2 * m
+                for stage, (sel, side, iref) in enumerate(((0, 0, i), (1, 0, i + 1),
+                                                           (1, 0, i + 1), (1, 1, i + 2))):
+                    inp(S, X, sel, side, iref, m)
+                    mt.value()
+                    torque(S, X, sel, side, iref, m, 0, False)
+                    aba(q if sel == 0 else q1, dq if sel == 0 else v1, tau)
+                    K.rk4_stage(S, X, ddq, stage, i, m, Y, -1)
+            row = (k + 1) // store_every if (k + 1) % store_every == 0 else -1
+            bad = K.check_store(S, Y, row)
+            if bad >= 0:
+                break
+            if progress is not None and (k + 1) % report == 0:
+                progress((k + 1) / n_steps)
+        return bad, k
+
+
+class _ModelTerm:
+    """The nominal model's term of a model-based controller, by Pinocchio, into S."""
+
+    def __init__(self, controller: Controller, views: dict) -> None:
+        model = controller.model
+        self.model, self.data = model, model.createData()
+        self.qm, self.vm, self.am = views["qm"], views["vm"], views["am"]
+        self.tm, self.dtq, self.dtv, self.cm = (views["tm"], views["dtq"], views["dtv"],
+                                                views["cm"])
+        self._rnea = functools.partial(pin.rnea, model, self.data)
+        self._rnead = functools.partial(pin.computeRNEADerivatives, model, self.data)
+
+    def value(self) -> None:
+        self.tm[:] = self._rnea(self.qm, self.vm, self.am)
+
+    def partials(self) -> None:
+        dq, dv, M = self._rnead(self.qm, self.vm, self.am)
+        self.tm[:] = self.data.tau
+        self.dtq[:] = dq.reshape(-1)
+        self.dtv[:] = dv.reshape(-1)
+        self.cm[:] = np.asarray(M).reshape(-1)  # symmetric, so either order
 
 
 def _advice(integrator: str, control_every: int | None) -> str:

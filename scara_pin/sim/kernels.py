@@ -16,7 +16,11 @@ which write into their own buffers; the kernels here do the rest in place:
 - :func:`ros2_finish`: k2, y+ = y + h (1.5 k1 + 0.5 k2), the divergence check, the
   store, and stage 1 of the next step;
 - :func:`rk4_stage`: one RK4 stage and the torque of the next;
-- :func:`control_sample`: a sampled-data control instant (zero-order hold).
+- :func:`control_sample`: a sampled-data control instant (zero-order hold);
+- :func:`model_input` and :func:`stage_torque`: the model-based controllers
+  (``pd-gravity``: u = Kp e + Kd de + G(q); ``computed-torque``: u = rnea(q, dq,
+  ddq_ref + Kp e + Kd de)), whose model term and its partials come from a third
+  Pinocchio call (``computeRNEADerivatives`` or ``rnea``) per stage, copied into S.
 
 ROS2 (Verwer et al., SIAM J. Sci. Comput. 20, 1999), gamma = 1 + 1/sqrt(2), c = gamma h:
 W = I - c J,  W k1 = f(t, y) + c f_t,  W k2 = f(t + h, y + h k1) - 2 k1 - c f_t.
@@ -45,12 +49,18 @@ import numpy as np
 # scalar slots
 N, SMC, ADAPT, HAS_LIMIT, FRICTION, SMOOTH, HELD, RATES = range(8)
 INV_PHI, SIGMA, KC, FC, FS, FT, KB, EPS, NOISY, LIMIT, NOISE_OFF, NT, BAD, C, H = range(8, 23)
+#: MODEL: 0 none, 1 PD + G(q) (pd-gravity), 2 computed torque (rnea of the nominal model)
+MODEL = 23
 HEADER = 32
 # vector slots, in units of n from HEADER: name -> (index, length in n)
 _VECTORS = (("kp", 1), ("kd", 1), ("ks", 1), ("lam", 1), ("ks_lam_phi", 1), ("ks_phi", 1),
             ("lim", 1), ("y", 3), ("y1", 3), ("tau", 1), ("tau2", 1), ("k1", 3), ("cft", 3),
             ("acc", 3), ("kst", 3), ("du_de", 1), ("du_dde", 1), ("du_dth", 1), ("df", 1),
-            ("u_held", 1), ("rhs", 1), ("piv", 1), ("tmp", 1))
+            ("u_held", 1), ("rhs", 1), ("piv", 1), ("tmp", 1), ("qm", 1), ("vm", 1),
+            ("am", 1), ("tm", 1), ("free", 1))
+#: n x n matrices after the vectors: the LU, the model term's partials (from Pinocchio's
+#: RNEA derivatives: dtau/dq, dtau/dv, M) and the closed-loop blocks Aq, Av
+MATRICES = ("lu", "dtq", "dtv", "cm", "aq", "av")
 SLOTS: dict[str, tuple[int, int]] = {}
 _at = 0
 for _name, _len in _VECTORS:
@@ -63,13 +73,14 @@ def layout(n: int) -> dict[str, slice]:
     """Slices of the workspace S for ``n`` joints (Python side: views, sizes)."""
     out = {name: slice(HEADER + at * n, HEADER + (at + ln) * n)
            for name, (at, ln) in SLOTS.items()}
-    lu0 = HEADER + VECTOR_UNITS * n
-    out["lu"] = slice(lu0, lu0 + n * n)
+    for k, name in enumerate(MATRICES):
+        m0 = HEADER + VECTOR_UNITS * n + k * n * n
+        out[name] = slice(m0, m0 + n * n)
     return out
 
 
 def workspace_size(n: int) -> int:
-    return HEADER + VECTOR_UNITS * n + n * n
+    return HEADER + VECTOR_UNITS * n + len(MATRICES) * n * n
 
 
 _O = {name: at for name, (at, _) in SLOTS.items()}
@@ -79,7 +90,7 @@ _Y, _Y1, _TAU, _TAU2, _K1, _CFT = (_O[k] for k in ("y", "y1", "tau", "tau2", "k1
 _ACC, _KST, _DUE, _DUDE, _DUTH, _DF = (_O[k] for k in ("acc", "kst", "du_de", "du_dde",
                                                        "du_dth", "df"))
 _UH, _RHS, _PIV, _TMP = (_O[k] for k in ("u_held", "rhs", "piv", "tmp"))
-_LU = VECTOR_UNITS
+_QM, _VM, _AM, _TM, _FREE = (_O[k] for k in ("qm", "vm", "am", "tm", "free"))
 
 jit = numba.njit(cache=True, nogil=True)
 
@@ -87,6 +98,12 @@ jit = numba.njit(cache=True, nogil=True)
 @jit
 def _o(n, unit):
     return HEADER + unit * n
+
+
+@jit
+def _mat(n, k):
+    """Offset of the k-th n x n matrix (0 LU, 1 dtau/dq, 2 dtau/dv, 3 M, 4 Aq, 5 Av)."""
+    return HEADER + VECTOR_UNITS * n + k * n * n
 
 
 @jit
@@ -142,14 +159,23 @@ def _torque(S, X, ys, side, i, k, out, partials, friction=True):
             due = 0.0
             dude = 0.0
             duth = 0.0
+            if partials:
+                S[_o(n, _FREE) + j] = 0.0
         else:
             e = (_ref(X, side, i, 0, j, n) - q) - _noise(S, X, k, 0, j, n)
             de = (_ref(X, side, i, 1, j, n) - v) - _noise(S, X, k, 1, j, n)
             kp = S[_o(n, _KP) + j]
             kd = S[_o(n, _KD) + j]
-            u = kp * e + kd * de
-            due = kp
-            dude = kd
+            if S[MODEL] == 2.0:  # computed torque: the PD acts through M, in tm
+                u = S[_o(n, _TM) + j]
+                due = 0.0
+                dude = 0.0
+            else:
+                u = kp * e + kd * de
+                due = kp
+                dude = kd
+                if S[MODEL] == 1.0:  # PD + G(q)
+                    u += S[_o(n, _TM) + j]
             if S[SMC] != 0.0:
                 z = (de + S[_o(n, _LAM) + j] * e) * S[INV_PHI]
                 sat = min(max(z, -1.0), 1.0)
@@ -161,6 +187,7 @@ def _torque(S, X, ys, side, i, k, out, partials, friction=True):
             if S[ADAPT] != 0.0:
                 u += S[ys + 2 * n + j]
                 duth = 1.0
+            free = 1.0
             if S[HAS_LIMIT] != 0.0:
                 lim = S[_o(n, _LIM) + j]
                 free = 1.0 if abs(u) < lim else 0.0
@@ -168,6 +195,8 @@ def _torque(S, X, ys, side, i, k, out, partials, friction=True):
                 due *= free
                 dude *= free
                 duth *= free
+            if partials:
+                S[_o(n, _FREE) + j] = free
         S[out + j] = u - f if friction else u
         if partials:
             S[_o(n, _DUE) + j] = due
@@ -195,9 +224,38 @@ def begin_step(S, X, i, k):
 
 
 @jit
+def model_input(S, X, sel, side, i, k):
+    """The nominal model's input at the state y (sel 0) or y1 (sel 1), as measured (with
+    the noise of step k): q_m = q + n_q, and for computed torque v_m = dq + n_dq and
+    a_m = ddq_ref + Kp e + Kd de (reference index i, side); v_m = a_m = 0 for PD + G."""
+    n = int(S[N])
+    ys = _o(n, _Y) if sel == 0 else _o(n, _Y1)
+    for j in range(n):
+        S[_o(n, _QM) + j] = S[ys + j] + _noise(S, X, k, 0, j, n)
+        if S[MODEL] == 2.0:
+            S[_o(n, _VM) + j] = S[ys + n + j] + _noise(S, X, k, 1, j, n)
+            e = (_ref(X, side, i, 0, j, n) - S[ys + j]) - _noise(S, X, k, 0, j, n)
+            de = (_ref(X, side, i, 1, j, n) - S[ys + n + j]) - _noise(S, X, k, 1, j, n)
+            S[_o(n, _AM) + j] = (_ref(X, side, i, 3, j, n) + S[_o(n, _KP) + j] * e
+                                 + S[_o(n, _KD) + j] * de)
+        else:
+            S[_o(n, _VM) + j] = 0.0
+            S[_o(n, _AM) + j] = 0.0
+
+
+@jit
+def stage_torque(S, X, sel, side, i, k, out, partials):
+    """tau = u - f at y (sel 0) or y1 (sel 1) into tau (out 0) or tau2 (out 1): the
+    torque of a stage of a model-based controller, after its model term is in tm."""
+    n = int(S[N])
+    ys = _o(n, _Y) if sel == 0 else _o(n, _Y1)
+    _torque(S, X, ys, side, i, k, _o(n, _TAU) if out == 0 else _o(n, _TAU2), partials)
+
+
+@jit
 def _lu_solve(S, n, b):
     """Solve (LU from _factor) x = S[b:b+n] in place."""
-    lu = _o(n, _LU)
+    lu = _mat(n, 0)
     piv = _o(n, _PIV)
     for r in range(n):
         p = int(S[piv + r])
@@ -220,7 +278,7 @@ def _lu_solve(S, n, b):
 @jit
 def _factor(S, n):
     """LU with partial pivoting of S[lu] (n x n, row-major) in place; False if singular."""
-    lu = _o(n, _LU)
+    lu = _mat(n, 0)
     piv = _o(n, _PIV)
     for c in range(n):
         p = c
@@ -254,11 +312,11 @@ def _reduced_solve(S, A, B, Mi, n, c, sigma, rq0, rv0, rt0, out):
     rhs = _o(n, _RHS)
     lam = _o(n, _LAM)
     adaptive = S[ADAPT] != 0.0 and S[HELD] == 0.0
+    aqs = _mat(n, 4)
     for r in range(n):
         acc = S[rv0 + r]
         for m in range(n):
-            aq = A[r * n + m] - Mi[r * n + m] * S[_o(n, _DUE) + m]
-            acc += c * aq * S[rq0 + m]
+            acc += c * S[aqs + r * n + m] * S[rq0 + m]
             if adaptive:
                 ath = Mi[r * n + m] * S[_o(n, _DUTH) + m]
                 acc += c * ath * (S[rt0 + m] - c * sigma * S[lam + m] * S[rq0 + m])
@@ -284,13 +342,28 @@ def ros2_stage(S, X, A, B, Mi, ddq, i, k):
     h = S[H]
     sigma = S[SIGMA]
     adaptive = S[ADAPT] != 0.0 and S[HELD] == 0.0
-    lu = _o(n, _LU)
+    lu = _mat(n, 0)
     lam = _o(n, _LAM)
     y = _o(n, _Y)
+    model = S[MODEL]
+    dtq, dtv, cm, aqs, avs = _mat(n, 1), _mat(n, 2), _mat(n, 3), _mat(n, 4), _mat(n, 5)
+    free = _o(n, _FREE)
     for r in range(n):
         for m in range(n):
             aq = A[r * n + m] - Mi[r * n + m] * S[_o(n, _DUE) + m]
             av = B[r * n + m] - Mi[r * n + m] * (S[_o(n, _DUDE) + m] + S[_o(n, _DF) + m])
+            if model != 0.0:  # d(model term)/dq and /d dq, full: M^-1 diag(free) P
+                for m2 in range(n):
+                    pq = S[dtq + m2 * n + m]
+                    pv = S[dtv + m2 * n + m]
+                    if model == 2.0:
+                        pq -= S[cm + m2 * n + m] * S[_o(n, _KP) + m]
+                        pv -= S[cm + m2 * n + m] * S[_o(n, _KD) + m]
+                    w_ = Mi[r * n + m2] * S[free + m2]
+                    aq += w_ * pq
+                    av += w_ * pv
+            S[aqs + r * n + m] = aq
+            S[avs + r * n + m] = av
             w = -c * av - c * c * aq
             if adaptive:
                 ath = Mi[r * n + m] * S[_o(n, _DUTH) + m]
@@ -311,6 +384,13 @@ def ros2_stage(S, X, A, B, Mi, ddq, i, k):
             for m in range(n):
                 ftv += Mi[j * n + m] * (S[_o(n, _DUE) + m] * _ref(X, 0, i, 2, m, n)
                                         + S[_o(n, _DUDE) + m] * _ref(X, 0, i, 3, m, n))
+                if model == 2.0:  # the PD of computed torque acts through M
+                    acc_m = 0.0
+                    for m2 in range(n):
+                        acc_m += S[cm + m * n + m2] * (
+                            S[_o(n, _KP) + m2] * _ref(X, 0, i, 2, m2, n)
+                            + S[_o(n, _KD) + m2] * _ref(X, 0, i, 3, m2, n))
+                    ftv += Mi[j * n + m] * S[free + m] * acc_m
             S[cft + n + j] = c * ftv
             if adaptive:
                 S[cft + 2 * n + j] = c * (sigma * (_ref(X, 0, i, 3, j, n)
@@ -329,7 +409,8 @@ def ros2_stage(S, X, A, B, Mi, ddq, i, k):
     y1 = _o(n, _Y1)
     for j in range(3 * n):
         S[y1 + j] = S[y + j] + h * S[k1 + j]
-    _torque(S, X, y1, 1, i + 1, k, _o(n, _TAU2), False)
+    if model == 0.0 or S[HELD] != 0.0:  # a model-based torque needs Pinocchio first
+        _torque(S, X, y1, 1, i + 1, k, _o(n, _TAU2), False)
     return True
 
 
@@ -376,7 +457,7 @@ def ros2_finish(S, X, A, B, Mi, ddq2, Y, i, k, row, next_i, next_k):
     bad = _check_store(S, Y, row)
     if bad >= 0:
         return bad
-    if next_i >= 0:
+    if next_i >= 0 and S[MODEL] == 0.0:
         _torque(S, X, y, 0, next_i, next_k, _o(n, _TAU), True)
     return -1
 
@@ -414,7 +495,8 @@ def rk4_stage(S, X, ddq, stage, i, k, Y, row):
     for j in range(3 * n):
         S[y1 + j] = S[y + j] + scale * S[ks + j]
     nxt = i + 1 if stage < 2 else i + 2
-    _torque(S, X, y1, 1 if stage == 2 else 0, nxt, k, _o(n, _TAU), False)
+    if S[MODEL] == 0.0:  # a model-based torque needs Pinocchio first (stage_torque)
+        _torque(S, X, y1, 1 if stage == 2 else 0, nxt, k, _o(n, _TAU), False)
     return -1
 
 
@@ -463,4 +545,6 @@ def warm_up() -> None:
     rk4_begin(S, X, 0, 0)
     rk4_stage(S, X, np.zeros(n), 0, 0, 0, Y, 0)
     check_store(S, Y, 0)
+    model_input(S, X, 0, 0, 0, 0)
+    stage_torque(S, X, 0, 0, 0, 0, 0, True)
     control_sample(S, X, 0, 0, 0.1, np.zeros(n), 0)

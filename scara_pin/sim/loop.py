@@ -100,14 +100,24 @@ class ClosedLoop:
         n = self.n
         return y[:n], y[n:2 * n], (y[2 * n:3 * n] if self.adaptive else None)
 
+    def _model(self, q, dq, e, de, ddq_ref, partials=False):
+        """The model term of a model-based controller at the measured state (or None)."""
+        ctrl = self.controller
+        if not ctrl.model_based:
+            return None
+        nq = 0.0 if self.noise_q is None else self.noise_q
+        ndq = 0.0 if self.noise_dq is None else self.noise_dq
+        args = ctrl.model_input(q + nq, dq + ndq, e, de, ddq_ref)
+        return ctrl.model_partials(*args) if partials else ctrl.model_term(*args)
+
     def rhs(self, t: float, y: np.ndarray, side: int = 1) -> np.ndarray:
         """dy/dt at (t, y); ``side = -1`` takes the reference's left limit at t."""
         q, dq, tau_hat = self._split(y)
-        qd, dqd, _, _ = self.reference(t, side)
+        qd, dqd, _, ddqd = self.reference(t, side)
         e, de = qd - q, dqd - dq
         if self.noise_q is not None:
             e, de = e - self.noise_q, de - self.noise_dq
-        u = self.controller.torque(e, de, tau_hat)
+        u = self.controller.torque(e, de, tau_hat, self._model(q, dq, e, de, ddqd))
         ddq = self.plant.aba(q, dq, u - self.friction.torque(dq))
         if self.adaptive:
             return np.concatenate((dq, ddq, self.controller.adaptation(e, de)))
@@ -126,11 +136,21 @@ class ClosedLoop:
         if self.noise_q is not None:
             e, de = e - self.noise_q, de - self.noise_dq
         ctrl = self.controller
-        u, du_de, du_dde, du_dth = ctrl.torque_and_partials(e, de, tau_hat)
+        model = self._model(q, dq, e, de, rate_v, partials=True)
+        u, du_de, du_dde, du_dth = ctrl.torque_and_partials(
+            e, de, tau_hat, None if model is None else model[0])
         f, df = self.friction.torque_and_derivative(dq)
         ddq, A, B, minv = self.plant.aba_derivatives(q, dq, u - f)
         Aq = A - minv * du_de                  # d ddq / dq
         Av = B - minv * (du_dde + df)          # d ddq / d dq
+        if model is not None:  # the model term's full partials, M^-1 diag(free) P
+            _, Pq, Pv, M = model
+            if ctrl.kind == "computed-torque":
+                Pq, Pv = Pq - M * ctrl.gains.kp, Pv - M * ctrl.gains.kd
+            free = np.ones(self.n) if ctrl.torque_limit is None else \
+                (np.abs(u) < ctrl.torque_limit).astype(float)
+            Aq = Aq + minv @ (free[:, None] * Pq)
+            Av = Av + minv @ (free[:, None] * Pv)
         if self.adaptive:  # d ddq / d tau_hat (M^-1 itself unless u is clipped)
             Ath = minv if ctrl.torque_limit is None else minv * du_dth
             ds = ctrl.adaptation(e, de)
@@ -139,6 +159,11 @@ class ClosedLoop:
         if self._held:
             return dq, ddq, ds, Aq, Av, Ath, None, None
         ft_v = minv @ (du_de * rate_q + du_dde * rate_v)
+        if model is not None and ctrl.kind == "computed-torque":
+            g = ctrl.gains
+            free = np.ones(self.n) if ctrl.torque_limit is None else \
+                (np.abs(u) < ctrl.torque_limit).astype(float)
+            ft_v = ft_v + minv @ (free * (model[3] @ (g.kp * rate_q + g.kd * rate_v)))
         ft_t = ctrl.adaptation(rate_q, rate_v) if self.adaptive else None
         return dq, ddq, ds, Aq, Av, Ath, ft_v, ft_t
 
@@ -174,6 +199,12 @@ class ClosedLoop:
         qd, dqd = table.many(t) if hasattr(table, "many") else reference.evaluate(t)[:2]
         q, dq = Y[:, :n], Y[:, n:2 * n]
         tau_hat = Y[:, 2 * n:3 * n] if self.adaptive else np.zeros_like(q)
-        u = self.controller.torque(qd - q - noise_q, dqd - dq - noise_dq,
-                                   tau_hat if self.adaptive else None)
+        ctrl = self.controller
+        e, de = qd - q - noise_q, dqd - dq - noise_dq
+        model = None
+        if ctrl.model_based:
+            ddqd = reference.evaluate(t)[2] if reference.mode != "published" else \
+                np.zeros_like(q)
+            model = ctrl.model_term(*ctrl.model_input(q + noise_q, dq + noise_dq, e, de, ddqd))
+        u = ctrl.torque(e, de, tau_hat if self.adaptive else None, model)
         return qd, dqd, u, tau_hat, self.friction.torque(dq)

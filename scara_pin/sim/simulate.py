@@ -29,7 +29,7 @@ from .engine import Engine
 from .integrators import StepCheck, integrate_scipy, rk4_substeps
 from .loop import ClosedLoop, ReferenceTable
 from .result import SimulationResult
-from .spec import CONVENTIONS, DEFAULT_DT, RunInfo, RunSpec
+from .spec import CONVENTIONS, DEFAULT_DT, MIN_STEPS_PER_SAMPLE, RunInfo, RunSpec
 
 #: Default bound on the fixed steps of one run (each stores at most 3n floats);
 #: ``max_steps`` overrides it.
@@ -37,6 +37,10 @@ MAX_STEPS = 20_000_000
 #: Default bound on the memory of one run's arrays [bytes].
 MAX_BYTES = 4 * 2**30
 _D = RunSpec  # the defaults of simulate's keywords are the spec's
+
+
+class StepWarning(UserWarning):
+    """A step that gives numbers which do not converge (e.g. against a held reference)."""
 
 
 def _robot(spec: RunSpec, gravity: float) -> Robot:
@@ -118,7 +122,7 @@ def run(spec: RunSpec, *, progress=None, warn: bool = True, scipy_options: dict 
     gains = spec.gains_or_default(robot)
     if gains.n != n:
         raise ScaraPinError(f"the gains are for {gains.n} joints, {robot.name} has {n}")
-    ctrl = Controller(spec.controller, gains, spec.torque_limit)
+    ctrl = Controller(spec.controller, gains, spec.torque_limit, model=robot.model)
     fric = _friction(spec, conv, robot)
     ref_mode = spec.reference or conv["reference"]
     ref = make_reference(robot, spec.trajectory, ref_mode, elbow=spec.elbow, warn=warn)
@@ -155,8 +159,19 @@ def run(spec: RunSpec, *, progress=None, warn: bool = True, scipy_options: dict 
             store_every = int(round(ratio))
     elif ref_mode == "published":
         ratio = (ref.samples_t[1] - ref.samples_t[0]) / dt
-        if ratio >= 1 and abs(ratio - round(ratio)) < 1e-6 and n_steps % round(ratio) == 0:
+        aligned = ratio >= 1 and abs(ratio - round(ratio)) < 1e-6
+        if aligned:  # store at the sample times; end on the first one at or after t_end
             store_every = int(round(ratio))
+            n_steps = -(-n_steps // store_every) * store_every
+        if warn and integrator != "scipy" and (not aligned or round(ratio) < MIN_STEPS_PER_SAMPLE):
+            why = ("does not divide" if not aligned else
+                   f"gives only {round(ratio)} step(s) per sample of")
+            warnings.warn(StepWarning(
+                f"dt = {dt:.4g} s {why} the held reference's spacing "
+                f"h = {ref.samples_t[1] - ref.samples_t[0]:.6g} s: each jump of the "
+                "reference kicks the stiff loop inside a step, and torques do not converge; "
+                f"use dt = h/k with k >= {MIN_STEPS_PER_SAMPLE} (the default is h/4)"),
+                stacklevel=3)
     y0 = np.zeros(3 * n)
     qd0, dqd0, _ = ref.evaluate([0.0])
     y0[:n], y0[n:2 * n] = qd0[0], dqd0[0]
@@ -325,9 +340,11 @@ def simulate(
     integrator : "ros2" (L-stable, default), "rk4" (checked for stability first;
         ``rk4_max_substeps`` > 1 lets it substep instead of failing) or "scipy"
         (solve_ivp, variable step, for verification; dt then sets only the outputs)
-    dt : step [s]; default: 1/1999 s, half the published sample spacing 2/1999 s, under
-        the published conventions (the held reference's jumps fall on step
-        boundaries), 0.5 ms under the physical ones
+    dt : step [s]; default: 0.5/1999 s, a quarter of the published sample spacing
+        h = 2/1999 s, under the published conventions (the held reference's jumps fall
+        on step boundaries, 4 steps per sample), 0.5 ms under the physical ones. With a
+        held reference a step that does not divide h, or fewer than 4 steps per
+        sample, gives torques that do not converge: a StepWarning says so
     t_end : final time [s]; default: the trajectory's duration (the reference holds
         its end point after it)
     rk4_max_substeps : most RK4 substeps per dt
@@ -382,6 +399,7 @@ def simulate(
     if not warn:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", SingularPathWarning)
+            warnings.simplefilter("ignore", StepWarning)
             return run(spec, progress=progress, warn=False, scipy_options=scipy_options,
                        max_steps=max_steps)
     return run(spec, progress=progress, warn=True, scipy_options=scipy_options,

@@ -32,9 +32,13 @@ CONVENTIONS: dict[str, dict[str, Any]] = {
 }
 #: The published reference's sample spacing, T / (N - 1) with N = 2000, T = 2 s.
 PUBLISHED_SAMPLE_DT = 2.0 / 1999.0
-#: Default steps [s]. ``published``: half the sample spacing, so that the held
-#: reference's jumps fall on step boundaries; 0.5 ms otherwise.
-DEFAULT_DT = {"published": PUBLISHED_SAMPLE_DT / 2.0, "physical": 5e-4}
+#: Default steps [s]. ``published``: a quarter of the sample spacing h, so that the held
+#: reference's jumps fall on step boundaries and each jump is followed by 4 steps (with 1
+#: or 2 the stiff joint-4 mode's answer to a jump is damped wrongly and the torques do not
+#: converge; h/4 agrees with h/16, see the report's step study); 0.5 ms otherwise.
+DEFAULT_DT = {"published": PUBLISHED_SAMPLE_DT / 4.0, "physical": 5e-4}
+#: Fewest steps per sample of a held reference that give converged torques.
+MIN_STEPS_PER_SAMPLE = 4
 #: Fixed-step schemes of the engine, and ``scipy`` (solve_ivp, for verification).
 INTEGRATORS = ("ros2", "rk4", "scipy")
 #: Largest payload, horizon and control rate a spec accepts.
@@ -301,11 +305,14 @@ class RunSpec:
 
     def gains_or_default(self, robot):
         """The gains of this run: ``gains``, else the study's (SCARAs) or
-        ``Gains.for_robot``; then ``gain_scale`` applied."""
+        ``Gains.for_robot`` (computed torque: ``Gains.for_computed_torque``); then
+        ``gain_scale`` applied."""
         from ..controllers import THESIS_GAINS, Gains
 
         g = self.gains
-        if g is None:
+        if g is None and self.controller == "computed-torque":
+            g = Gains.for_computed_torque(robot.nv)
+        elif g is None:
             g = THESIS_GAINS if robot.is_scara else Gains.for_robot(robot)
         scale = dict(self.gain_scale)
         if scale:
