@@ -140,7 +140,7 @@ def test_sections_are_scripts_that_run_alone(tmp_path):
 
 
 def _u4_e2(dt):
-    r = simulate("rprr", "linear-1", "pd-smc", conventions="published", dt=dt, t_end=0.5,
+    r = simulate("rprr", "linear-1", "pd-smc", conventions="published", dt=dt,
                  warn=False)
     return [float(r.u[:, 3].mean()), float(joint_error(r)["mean"][1])]
 
