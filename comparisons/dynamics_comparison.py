@@ -118,8 +118,9 @@ def build(ctx) -> Section:
                      eig[:, -1].max(), (eig[:, -1] / eig[:, 0]).min(),
                      (eig[:, -1] / eig[:, 0]).max(), M[0, r.prismatic_index, r.prismatic_index],
                      np.nanmax(s.manipulability)])
-    ws = ctx.table("workspace", ["robot", "M11 min", "M11 max", "max eig(M_rev) min",
-                                 "max eig(M_rev) max", "cond(M_rev) min", "cond(M_rev) max",
+    ws = ctx.table("workspace", ["robot", "M11 min [kg m^2]", "M11 max [kg m^2]",
+                                 "max eig(M_rev) min [kg m^2]", "max eig(M_rev) max [kg m^2]",
+                                 "cond(M_rev) min", "cond(M_rev) max",
                                  "M of the prismatic joint [kg]", "max manipulability [m^2]"],
                    rows, f"ranges over the reachable workspace ({n} x {n} grid at z = d0, elbow "
                    "+1); M_rev is the 3x3 block of the revolute joints (the prismatic joint is "
@@ -203,15 +204,19 @@ def build(ctx) -> Section:
     w_s = sum(by[(t, "rrpr")][-1] for t in STUDY_TRAJECTORIES)
     peak1 = {n: max(by[(t, n)][2] for t in STUDY_TRAJECTORIES) for n in ROBOTS}
     m11 = {r[0]: r[2] for r in ws.rows}
+    m11_min = {r[0]: r[1] for r in ws.rows}
+    paths_v = sum(by[(t, "rprr")][2] > by[(t, "rrpr")][2] for t in STUDY_TRAJECTORIES)
 
     def more(a, b):
         return "more" if a > b else "less"
 
     ctx.finding(f"The variant's slider lifts {g_v / 9.81:.0f} kg ({g_v:.1f} N), twice the "
-                f"standard SCARA's {g_s / 9.81:.0f} kg; in exchange its planar inertia is "
-                f"lower (largest M11 {m11['rprr']:.3f} against {m11['rrpr']:.3f} kg m^2). "
-                f"Along the four study paths it needs {w_v:.0f} J of |work| against "
-                f"{w_s:.0f} J.")
+                f"standard SCARA's {g_s / 9.81:.0f} kg. Its planar inertia has a lower "
+                f"maximum (M11 up to {m11['rprr']:.3f} against {m11['rrpr']:.3f} kg m^2) but "
+                f"a higher minimum ({m11_min['rprr']:.3f} against {m11_min['rrpr']:.3f} "
+                f"kg m^2), and it needs the larger joint-1 torque peak on {paths_v} of "
+                f"{len(STUDY_TRAJECTORIES)} study paths; along them it needs {w_v:.0f} J of "
+                f"|work| against {w_s:.0f} J.")
     sec.add(Text(
         "In words. The two robots share the planar kinematics: the same singular set "
         "(elbow = 0, +-pi), the same determinant L1 L3 |sin(elbow)| and identical "
@@ -221,7 +226,9 @@ def build(ctx) -> Section:
         "prismatic joint is dynamically decoupled (a lone constant diagonal entry of M, a "
         "zero row and column of C). In the plane, the standard SCARA carries the slider at "
         "the forearm tip, the variant at the elbow: the largest M11 over the workspace is "
-        f"{m11['rrpr']:.3f} kg m^2 for rrpr against {m11['rprr']:.3f} for rprr, and the "
+        f"{m11['rrpr']:.3f} kg m^2 for rrpr against {m11['rprr']:.3f} for rprr, but the "
+        f"smallest is {m11_min['rrpr']:.3f} against {m11_min['rprr']:.3f} (the variant "
+        "always carries the slider's mass at the elbow), and the "
         f"revolute block's largest eigenvalue {planar_max['rrpr']:.3f} against "
         f"{planar_max['rprr']:.3f}. Along the study trajectories the largest joint-1 torque "
         f"is {peak1['rprr']:.2f} N m for the variant and {peak1['rrpr']:.2f} N m for the "

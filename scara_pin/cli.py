@@ -136,6 +136,11 @@ def _cmd_simulate(args) -> int:
     for target in (args.save, args.csv):
         if target is not None:
             check_file_target(target, overwrite=args.force)
+    gains = None
+    if args.gains is not None:
+        from .controllers import Gains
+
+        gains = Gains.load(args.gains)
     progress = Progress(f"simulate {args.robot} {args.trajectory} {args.controller}",
                         enabled=not args.quiet)
     friction = args.friction
@@ -153,7 +158,8 @@ def _cmd_simulate(args) -> int:
                           friction=friction, reference=args.reference, t_end=args.t_end,
                           control_rate=args.control_rate, noise_q=args.noise_q,
                           noise_dq=args.noise_dq, torque_limit=args.torque_limit,
-                          seed=args.seed, max_steps=args.max_steps, progress=progress)
+                          seed=args.seed, max_steps=args.max_steps, progress=progress,
+                          gains=gains)
     for w in caught:
         if issubclass(w.category, SingularPathWarning):
             print(f"scara-pin simulate: warning: {w.message}", file=sys.stderr)
@@ -281,12 +287,41 @@ def _cmd_sweep(args) -> int:
     return 0
 
 
+#: Rule of the base gains of ``tune --base for-robot``: bandwidth = rate / 100 [Hz]
+#: (omega h = 2 pi / 100, well inside the zero-order hold's stability limit), else 5 Hz.
+DIGITAL_BANDWIDTH_FRACTION = 0.01
+
+
+def base_gains(kind: str, robot, controller: str, control_rate: float | None):
+    """The gains ``tune`` scales: the study's, or ``Gains.for_robot`` at the bandwidth
+    rule above (``Gains.for_computed_torque`` for computed torque)."""
+    from .controllers import THESIS_GAINS, Gains
+
+    if kind == "thesis":
+        return THESIS_GAINS
+    bw = 5.0 if control_rate is None else DIGITAL_BANDWIDTH_FRACTION * control_rate
+    if controller == "computed-torque":
+        return Gains.for_computed_torque(robot.nv, bandwidth_hz=bw)
+    return Gains.for_robot(robot, bandwidth_hz=bw)
+
+
 def _cmd_tune(args) -> int:
+    from .io import check_file_target
+    from .model import load_robot
     from .sim.spec import RunSpec
     from .tuning import tune
 
-    base = [RunSpec(r, t, args.controller, args.conventions, t_end=args.t_end)
-            for r in args.robot for t in args.trajectory]
+    if args.save is not None:
+        if len(args.robot) != 1:
+            raise ScaraPinError("--save writes the gains of one robot: give one --robot")
+        check_file_target(args.save, overwrite=args.force)
+    kind = args.base or ("for-robot" if args.control_rate is not None else "thesis")
+    base = []
+    for r in args.robot:
+        gains = base_gains(kind, load_robot(r), args.controller, args.control_rate)
+        base += [RunSpec(r, t, args.controller, args.conventions, t_end=args.t_end,
+                         gains=gains, control_rate=args.control_rate,
+                         torque_limit=args.torque_limit) for t in args.trajectory]
     t0 = time.perf_counter()
     result = tune(args.controller, base, parameters=args.param or ["kp", "kd"],
                   bounds=(args.low, args.high), max_peak_torque=args.max_peak_torque,
@@ -294,28 +329,48 @@ def _cmd_tune(args) -> int:
                   workers=args.workers,
                   progress=None if args.json else lambda m: print(m, file=sys.stderr))
     best, thesis = result.best, result.thesis
+    finite = lambda x: x if np.isfinite(x) else None  # noqa: E731 - JSON has no inf
     out = {"controller": result.controller, "parameters": list(result.parameters),
            "objective": "mean RMS task-space position error [m]",
+           "base_gains": kind, "control_rate_hz": args.control_rate,
            "constraint_max_peak_torque": result.max_peak_torque,
-           "thesis": {"scales": thesis.scales, "objective": thesis.objective,
-                      "peak_torque": thesis.peak_torque},
-           "best": {"scales": best.scales, "objective": best.objective,
-                    "peak_torque": best.peak_torque, "gains": result.best_gains().as_dict()},
+           "units": {"objective": "m", "peak_torque": "N m or N (5 ms means)"},
+           "base": {"scales": thesis.scales, "objective": finite(thesis.objective),
+                    "peak_torque": finite(thesis.peak_torque)},
+           "best": {"scales": best.scales, "objective": finite(best.objective),
+                    "peak_torque": finite(best.peak_torque),
+                    "gains": result.best_gains().as_dict()},
+           "on_bound": result.on_bound, "feasible": result.feasible,
            "evaluations": len(result.evaluated), "wall_time_s": time.perf_counter() - t0}
+    if result.on_bound:
+        print(f"scara-pin tune: warning: the best {', '.join(result.on_bound)} lies on the "
+              f"search bound [{args.low:g}, {args.high:g}]: widen --low/--high",
+              file=sys.stderr)
+    if not result.feasible:
+        raise ScaraPinError("no candidate was feasible (all diverged or broke the torque "
+                            "limit); widen the bounds, lower the gains or raise the limit")
+    if args.save is not None:
+        result.best_gains().save(args.save, overwrite=args.force,
+                                 tuned_for={"robot": args.robot[0],
+                                            "controller": args.controller,
+                                            "control_rate_hz": args.control_rate,
+                                            "trajectories": args.trajectory})
     if args.json:
-        print(json.dumps(out))
+        print(json.dumps(out, allow_nan=False))
         return 0
-    print(f"tuned {', '.join(result.parameters)} of {result.controller} over "
+    print(f"tuned {', '.join(result.parameters)} of {result.controller} ({kind} gains) over "
           f"{len(base)} run(s), {len(result.evaluated)} evaluations "
-          f"({out['wall_time_s']:.1f} s); objective: mean RMS task error")
+          f"({out['wall_time_s']:.1f} s); objective: mean RMS task error [m]")
     limit = "" if result.max_peak_torque is None else f", peak |u| <= {result.max_peak_torque}"
     print(f"  constraint: no divergence{limit}")
-    print(f"  study gains: {thesis.objective:.4e} m, peak |u| {thesis.peak_torque:.4g}")
+    print(f"  base gains:  {thesis.objective:.4e} m, peak |u| {thesis.peak_torque:.4g}")
     scales = ", ".join(f"{k} x{v:.3g}" for k, v in best.scales.items())
     print(f"  best:        {best.objective:.4e} m, peak |u| {best.peak_torque:.4g} ({scales})")
     g = result.best_gains()
     print(f"  best gains: Kp {g.kp.tolist()}, Kd {g.kd.tolist()}, Ks {g.ks.tolist()}, "
           f"lambda {g.lam.tolist()}, phi {g.phi}, sigma {g.sigma}")
+    if args.save is not None:
+        print(f"  saved to {args.save}")
     return 0
 
 
@@ -373,6 +428,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=2.0,
                    help="duration of --trajectory joint [s] (default 2)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
+    p.add_argument("--gains", metavar="GAINS.json",
+                   help="gains from a file (scara-pin tune --save); default: the study's "
+                   "for rprr and rrpr, Gains.for_robot otherwise")
     p.add_argument("--max-steps", type=_positive_int, default=20_000_000,
                    help="refuse a run of more steps (default 2e7)")
     p.add_argument("--controller", required=True, choices=CONTROLLERS)
@@ -453,6 +511,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-evals", type=_positive_int, default=40,
                    help="Nelder-Mead evaluations")
     p.add_argument("--t-end", type=float, default=None, help="shorter horizon [s]")
+    p.add_argument("--control-rate", type=float, default=None, metavar="HZ",
+                   help="tune for sampled-data control at this rate [Hz] (zero-order hold)")
+    p.add_argument("--torque-limit", type=float, default=None,
+                   help="|u| limit of every joint during tuning [N m, N]")
+    p.add_argument("--base", choices=("thesis", "for-robot"), default=None,
+                   help="gains the scales multiply: the study's, or Gains.for_robot at "
+                   "bandwidth rate/100 (default: for-robot with --control-rate, else thesis)")
+    p.add_argument("--save", metavar="GAINS.json", help="write the best gains (JSON, units)")
+    p.add_argument("--force", action="store_true", help="overwrite --save")
     p.add_argument("--workers", type=_positive_int, default=None)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_tune)

@@ -126,6 +126,45 @@ class Gains:
 
         return dataclasses.replace(self, **changes)
 
+    #: Units of the gains in files (per revolute joint; per metre and N for a slider).
+    UNITS = {"kp": "N m/rad", "kd": "N m s/rad", "ks": "N m", "lambda": "1/s",
+             "phi": "rad/s", "sigma": "N m/rad"}
+
+    def to_json(self, **extra) -> str:
+        """The gains as a JSON document with their units (``save`` writes it)."""
+        import json
+
+        return json.dumps({"scara_pin_gains": 1, "units": self.UNITS, **self.as_dict(),
+                           **extra}, indent=1, allow_nan=False)
+
+    def save(self, path, *, overwrite: bool = False, **extra):
+        """Write the gains to ``path`` as JSON (whole or not at all)."""
+        from .io import text_writer, write_file
+
+        return write_file(path, text_writer(self.to_json(**extra)), overwrite=overwrite,
+                          option="overwrite=True (CLI: --force)")
+
+    @classmethod
+    def load(cls, path) -> Gains:
+        """Gains from a JSON file written by :meth:`save` (or ``scara-pin tune --save``)."""
+        import json
+        from pathlib import Path
+
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ScaraPinError(f"no gains file {str(path)!r}") from None
+        except (OSError, UnicodeDecodeError, ValueError) as exc:
+            raise ScaraPinError(f"{str(path)!r} is not a gains file: {exc}") from None
+        if not isinstance(data, dict) or "kp" not in data:
+            raise ScaraPinError(f"{str(path)!r} is not a gains file (no 'kp')")
+        try:
+            return cls(kp=data["kp"], kd=data["kd"], ks=data["ks"], lam=data["lambda"],
+                       phi=data["phi"], sigma=data["sigma"], name=str(data.get("name", path)))
+        except KeyError as exc:
+            raise ScaraPinError(f"{str(path)!r} lacks the gain {exc}") from None
+
 
 #: The appendix code's gains (Table 5.3 is garbled in print):
 #: kp = [6,10,5,3]*250, kd = [6,10,5,7]*175, K = [20 15 10 10]*5, l = 10*10, phi 0.2, sigma 2000.

@@ -1,11 +1,13 @@
 """Gain tuning: search scale factors of a controller's gains over a scenario.
 
 Objective: the mean, over the scenario's runs, of the RMS task-space position
-error sqrt(mean ||FK(qd) - FK(q)||^2) [m] (one unit for every axis).
-Constraint (optional): the peak |u| of every joint stays at or below
-``max_peak_torque`` [N m, N]; a run that violates it, diverges or fails makes the
-candidate infeasible (objective = inf). The search is a log-spaced grid over the
-chosen gains' scale factors (default) or Nelder-Mead on their logarithms.
+error sqrt(mean ||FK(q_ref) - FK(q)||^2) [m] (one unit for every axis).
+Constraint (optional): the peak of |u| averaged over 5 ms bins (a peak that converges
+with the step, unlike the raw one) stays at or below ``max_peak_torque`` [N m, N] on
+every joint; a run that violates it, diverges or fails makes the candidate infeasible
+(objective = inf). The search is a log-spaced grid over the chosen gains' scale
+factors (default) or Nelder-Mead on their logarithms; each point is evaluated once,
+and a best point on the search bound is flagged (``on_bound``).
 """
 
 from __future__ import annotations
@@ -38,16 +40,44 @@ class TuningResult:
     controller: str
     parameters: tuple[str, ...]
     max_peak_torque: float | None
-    thesis: Candidate
+    thesis: Candidate  #: the base gains (all scales 1), as evaluated
     best: Candidate
     evaluated: list[Candidate]
+    base_gains: object = None  #: the Gains the scales multiply
+    bounds: tuple[float, float] = (0.1, 10.0)
+
+    @property
+    def on_bound(self) -> list[str]:
+        """The tuned gains whose best scale lies on the search bound (search wider)."""
+        lo, hi = self.bounds
+        return [k for k, v in self.best.scales.items()
+                if math.isclose(v, lo, rel_tol=1e-9) or math.isclose(v, hi, rel_tol=1e-9)]
+
+    @property
+    def feasible(self) -> bool:
+        return math.isfinite(self.best.objective)
 
     def best_gains(self):
-        from .controllers import THESIS_GAINS
+        g = self.base_gains
+        if g is None:
+            from .controllers import THESIS_GAINS
 
-        g = THESIS_GAINS
+            g = THESIS_GAINS
         scaled = {k: getattr(g, k) * f for k, f in self.best.scales.items()}
-        return g.replace(name="tuned", **scaled)
+        return g.replace(name=f"tuned from {g.name}", **scaled)
+
+
+def binned_peak(result, rate_hz: float = 200.0) -> np.ndarray:
+    """Peak |u| per joint of u averaged over bins of 1/rate_hz s [N m, N]: converges with
+    the step, where the raw peak of a stiff loop depends on it."""
+    t, u = result.t, result.u
+    edges = t[0] + np.arange(int(np.floor((t[-1] - t[0]) * rate_hz)) + 1) / rate_hz
+    idx = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, len(edges) - 1)
+    counts = np.bincount(idx, minlength=len(edges))
+    keep = counts > 0
+    means = np.column_stack([np.bincount(idx, weights=u[:, j], minlength=len(edges))[keep]
+                             for j in range(u.shape[1])]) / counts[keep, None]
+    return np.abs(means).max(axis=0)
 
 
 def _task_rms(result) -> float:
@@ -63,7 +93,7 @@ def evaluate(scales: dict, base: Sequence[RunSpec], *, max_peak_torque: float | 
         results = run_many(specs, workers=workers)
     except ScaraPinError as exc:  # a diverging candidate
         return Candidate(dict(scales), math.inf, math.inf, str(exc).split(";")[0])
-    peak = max(float(np.abs(r.u).max()) for r in results)
+    peak = max(float(binned_peak(r).max()) for r in results)
     obj = float(np.mean([_task_rms(r) for r in results]))
     if max_peak_torque is not None and peak > max_peak_torque:
         return Candidate(dict(scales), math.inf, peak, f"peak |u| {peak:.3g} > limit")
@@ -92,10 +122,24 @@ def tune(controller: str, base: Sequence[RunSpec], *, parameters: Sequence[str] 
     base = [dataclasses.replace(s, controller=controller) for s in base]
     if not base:
         raise ScaraPinError("the scenario has no runs")
+    for name, v in (("max_peak_torque", max_peak_torque),):
+        if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ScaraPinError(f"{name} must be a finite number > 0, got {v!r}")
+    if isinstance(points, bool) or not isinstance(points, int) or not 1 <= points <= 100:
+        raise ScaraPinError(f"points must be an integer from 1 to 100, got {points!r}")
+    if points ** len(parameters) > 10_000:
+        raise ScaraPinError(f"a grid of {points} points on {len(parameters)} gains has "
+                            f"{points ** len(parameters)} candidates (limit 10,000): use fewer "
+                            "points or Nelder-Mead")
     evaluated: list[Candidate] = []
+    seen: dict[tuple, Candidate] = {}
 
     def run(scales: dict) -> Candidate:
+        key = tuple(sorted((k, round(v, 12)) for k, v in scales.items()))
+        if key in seen:
+            return seen[key]
         c = evaluate(scales, base, max_peak_torque=max_peak_torque, workers=workers)
+        seen[key] = c
         evaluated.append(c)
         note(f"  {len(evaluated):3d}: {', '.join(f'{k} x{v:.3g}' for k, v in scales.items())}"
              f" -> {c.objective:.4e} m, peak |u| {c.peak_torque:.3g} {c.note}")
@@ -118,4 +162,9 @@ def tune(controller: str, base: Sequence[RunSpec], *, parameters: Sequence[str] 
         minimize(f, np.zeros(len(parameters)), method="Nelder-Mead",
                  options={"maxfev": max_evals, "xatol": 0.05, "fatol": 1e-9})
     best = min(evaluated, key=lambda c: c.objective)
-    return TuningResult(controller, tuple(parameters), max_peak_torque, thesis, best, evaluated)
+    from .model import Robot, load_robot
+
+    first = base[0]
+    robot = first.robot if isinstance(first.robot, Robot) else load_robot(first.robot)
+    return TuningResult(controller, tuple(parameters), max_peak_torque, thesis, best,
+                        evaluated, first.gains_or_default(robot), (lo, hi))
