@@ -175,8 +175,8 @@ def build(ctx) -> Section:
         f"Reproducing the study's setup, APD-SMC's mean slider error is smaller than PD's "
         f"by {1e3 * min(gap.values()):.1f}-{1e3 * max(gap.values()):.1f} mm on every "
         "trajectory; most of that is PD sagging under the 78.5 N weight of what the slider "
-        "lifts, since the study's PD has no gravity compensation (section 5.1 adds "
-        "PD + G).")
+        "lifts, since the study's PD has no gravity compensation (section 7 adds "
+        "PD + G(q) and computed torque).")
     sec.add(Text(
         "Observations. On every trajectory the sliding-mode controllers reduce the slider's "
         f"mean error: APD-SMC's is smaller than PD's by {1e3 * min(gap.values()):.1f} to "

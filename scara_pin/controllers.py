@@ -34,7 +34,7 @@ CONTROLLERS = ("pd", "pd-smc", "apd-smc", "pd-gravity", "computed-torque")
 MODEL_BASED = ("pd-gravity", "computed-torque")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Gains:
     """Controller gains, one per joint (n joints, any n); phi and sigma scalars.
 
@@ -64,6 +64,16 @@ class Gains:
     def n(self) -> int:
         """Number of joints."""
         return len(self.kp)
+
+    def _key(self) -> tuple:
+        return (tuple(self.kp.tolist()), tuple(self.kd.tolist()), tuple(self.ks.tolist()),
+                tuple(self.lam.tolist()), self.phi, self.sigma, self.name)
+
+    def __eq__(self, other) -> bool:  # by value (the arrays' elements), so specs compare
+        return isinstance(other, Gains) and self._key() == other._key()
+
+    def __hash__(self) -> int:
+        return hash(self._key())
 
     @classmethod
     def for_robot(cls, robot, *, bandwidth_hz: float = 5.0, damping: float = 1.0,

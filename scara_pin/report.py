@@ -28,7 +28,8 @@ from .io import check_folder_target, os_errors, write_folder
 from .params import ScaraPinError
 
 #: The sections of the default report, in order (files in comparisons/).
-SECTIONS = ("models", "equations", "dynamics_comparison", "study", "beyond", "robustness")
+SECTIONS = ("models", "equations", "dynamics_comparison", "study", "beyond", "robustness",
+            "fair", "digital", "conclusions")
 COMPARISONS_DIR = Path(__file__).resolve().parent.parent / "comparisons"
 
 
@@ -192,6 +193,8 @@ class ReportContext:
         self._runs: dict = {}
         self.tables: list[Table] = []
         self.findings: list[str] = []
+        #: what a section computed for later ones (the conclusions read it)
+        self.shared: dict[str, Any] = {}
 
     def finding(self, text: str) -> None:
         """A one-sentence key finding, listed at the top of the report."""
@@ -237,14 +240,15 @@ class ReportContext:
         both = self.runs([*specs, *fine])
         return both[:len(specs)], both[len(specs):]
 
-    def runs(self, specs) -> list:
-        """Simulate ``specs`` (cached by value), on the context's process pool."""
+    def runs(self, specs, *, failures: str = "raise") -> list:
+        """Simulate ``specs`` (cached by value), on the context's process pool; with
+        ``failures="record"`` a failed run is a :class:`~scara_pin.experiments.Failure`."""
         from .experiments import run_many
 
         todo = [s for s in dict.fromkeys(specs) if s not in self._runs]
         if todo:
             t0 = time.perf_counter()
-            results = run_many(todo, workers=self.workers)
+            results = run_many(todo, workers=self.workers, failures=failures)
             self._runs.update(zip(todo, results, strict=True))
             self.note(f"  {len(todo)} simulations in {time.perf_counter() - t0:.1f} s")
         return [self._runs[s] for s in specs]

@@ -138,9 +138,39 @@ def test_tune_json(capsys):
                                    "2", "--t-end", "0.2", "--workers", "1", "--json"])
     assert code == 0, err
     data = json.loads(out)
-    assert data["parameters"] == ["kp"] and data["evaluations"] == 3  # thesis + 2 points
-    assert data["best"]["objective"] <= data["thesis"]["objective"]
+    # the study's gains (scale 1) and the 2 grid points (0.1 and 10), each evaluated once
+    assert data["parameters"] == ["kp"] and data["evaluations"] == 3
+    assert data["best"]["objective"] <= data["base"]["objective"]
     assert len(data["best"]["gains"]["kp"]) == 4
+    assert data["on_bound"] == ["kp"] and "lies on the search bound" in err
+
+
+def test_tune_for_a_control_rate_saves_gains_that_simulate_runs(capsys, tmp_path):
+    gains = tmp_path / "g.json"
+    code, out, err = _run(capsys, ["tune", "--controller", "pd-smc", "--control-rate", "1000",
+                                   "--points", "2", "--t-end", "0.3", "--workers", "1",
+                                   "--save", str(gains)])
+    assert code == 0, err
+    saved = json.loads(gains.read_text())
+    assert saved["units"]["kp"] == "N m/rad" and saved["tuned_for"]["control_rate_hz"] == 1000
+    from scara_pin.controllers import Gains
+
+    g = Gains.load(gains)
+    assert Gains.load(gains) == g and len(g.kp) == 4  # the saved gains round trip
+    code, out, err = _run(capsys, ["simulate", "--robot", "rprr", "--trajectory", "linear-1",
+                                   "--controller", "pd-smc", "--control-rate", "1000",
+                                   "--gains", str(gains), "--json", "--quiet"])
+    assert code == 0, err
+    assert json.loads(out)["joint_error"]["mean"]
+
+
+@pytest.mark.parametrize("controller", ["pd-gravity", "computed-torque"])
+def test_simulate_the_baselines(capsys, controller):
+    code, out, err = _run(capsys, ["simulate", "--robot", "rrpr", "--trajectory", "circle-2",
+                                   "--controller", controller, "--t-end", "0.3", "--json",
+                                   "--quiet"])
+    assert code == 0, err
+    assert json.loads(out)["controller"] == controller
 
 
 def test_sweep_unreachable_dask_scheduler(capsys, tmp_path):

@@ -60,7 +60,8 @@ def test_metrics_by_hand():
 
 
 def test_chattering_is_the_variation_of_bin_means_per_second():
-    """One period of sin: total variation close to 4 (the bin means of a hand count); a +-1 oscillation at the step scale averages out in every 5 ms bin, so it
+    """One period of sin: total variation close to 4 (the bin means of a hand count); a
+    +-1 oscillation at the step scale averages out in every 5 ms bin, so it
     adds nothing, where the raw samples' variation would be 2 per sample."""
     n = 4001  # 0.25 ms samples over 1 s
     t = np.linspace(0, 1, n)

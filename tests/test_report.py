@@ -37,7 +37,9 @@ def test_every_section_and_file(quick_report):
                   "5. Beyond the study", "5.1 The same matrix", "5.2 The standard SCARA",
                   "5.3 Contour error", "5.4 The adaptive estimate",
                   "5.5 The published closed-form model", "5.6 Animations",
-                  "6. Robustness to payload and friction"):
+                  "6. Robustness to payload and friction",
+                  "7. Variant versus standard, with gains designed by one rule",
+                  "8. Gains a digital controller can run", "9. Conclusions"):
         assert title in md, title
     html = (out / "report.html").read_text()
     assert html.count("data:image/png;base64,") == len(list((out / "figures").glob("*.png")))
@@ -49,7 +51,8 @@ def test_every_section_and_file(quick_report):
                  "singularities", "inverse_dynamics", "study_linear_1_joint_errors",
                  "study_circle_2_torques", "study_step_study", "physical_vs_published",
                  "standard_vs_variant_published", "contour_chattering", "closed_form_plant",
-                 "robustness", "robustness_spread", "sampled_data"):
+                 "robustness", "robustness_spread", "sampled_data", "fair_gains",
+                 "fair_tracking", "fair_payload", "digital", "digital_continuous"):
         assert (out / "tables" / f"{name}.csv").is_file(), name
         assert table(out, name)["rows"], name
     for t in ("linear-1", "circle-2"):
@@ -136,7 +139,7 @@ def test_sections_are_scripts_that_run_alone(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "1. Models" in (out / "report.md").read_text()
     assert set(SECTIONS) == {"models", "equations", "dynamics_comparison", "study", "beyond",
-                             "robustness"}
+                             "robustness", "fair", "digital", "conclusions"}
 
 
 def _u4_e2(dt):

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 
 #: Colours of the controllers, the same in every figure.
 CONTROLLER_COLORS = {"pd": "tab:red", "pd-smc": "tab:blue", "apd-smc": "tab:green",
-                     "pd-g": "tab:purple", "computed-torque": "tab:orange"}
+                     "pd-gravity": "tab:purple", "computed-torque": "tab:orange"}
 #: Font sizes of panel titles, axis labels and ticks [pt].
 TITLE_PT, LABEL_PT, TICK_PT = 10, 9, 8
 
