@@ -58,22 +58,30 @@ def build(ctx) -> Section:
                                    summary_rows, "summary of the check"))
 
     def draw(fig):
-        for k, model in enumerate(MODELS):
+        rels = {}
+        for model in MODELS:
             c = compare(model, n_samples=min(n, 200), seed=1)
             rel = np.zeros((4, 4))
             for e in c.entries:
                 if e.matrix == "M":
                     rel[e.index[0] - 1, e.index[1] - 1] = e.max_abs / max(e.pinocchio_max_abs,
                                                                           1e-12)
+            rels[model] = rel
+        top = max(float(r.max()) for r in rels.values()) or 1.0  # one scale for all panels
+        for k, model in enumerate(MODELS):
+            rel = rels[model]
             ax = fig.add_subplot(1, 3, k + 1)
-            im = ax.imshow(rel, cmap="magma_r", vmin=0, vmax=max(1.0, rel.max()))
+            im = ax.imshow(rel, cmap="magma_r", vmin=0, vmax=top)
             for (i, j), v in np.ndenumerate(rel):
-                ax.text(j, i, f"{v:.2f}", ha="center", va="center", fontsize=8,
-                        color="w" if v > 0.5 * max(1.0, rel.max()) else "k")
-            ax.set_title(f"M, {model}")
+                ax.text(j, i, f"{v:.2f}", ha="center", va="center", fontsize=9,
+                        color="w" if v > 0.5 * top else "k")
+            ax.set_title(f"M, {model}", fontsize=10)
             ax.set_xticks(range(4), [str(i + 1) for i in range(4)])
             ax.set_yticks(range(4), [str(i + 1) for i in range(4)])
-        fig.colorbar(im, ax=fig.axes, shrink=0.7, label="max |error| / max |M_ij|")
+            ax.set_xlabel("column j", fontsize=9)
+            ax.set_ylabel("row i", fontsize=9)
+        fig.colorbar(im, ax=fig.axes, shrink=0.7,
+                     label=f"max |error| / max |M_ij| (0 to {top:.2f}, all panels)")
 
     sec.add(ctx.figure("equations_mass_matrix_error", draw,
                        "relative error of each published mass-matrix entry against Pinocchio",

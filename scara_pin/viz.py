@@ -2,11 +2,12 @@
 
 The robots' visual geometry (boxes and cylinders of the generated URDF) is read
 with Pinocchio (``buildGeomFromUrdfString``) and posed by
-``updateGeometryPlacements``; the reference path and the actual tool path are
-drawn as lines. ``write_html`` starts a local meshcat server, records the scene
-and its animation, asks the server for the standalone page (three.js inlined),
-writes it atomically and stops the server: the file opens in a browser with no
-server running. meshcat is imported here only.
+``updateGeometryPlacements``; the reference path is drawn as a blue line with dots
+(visible where the red line of the actual path covers it), each robot is labelled
+with its name and controller, and the animation loops. ``write_html`` starts a local
+meshcat server, records the scene and its animation, asks the server for the
+standalone page (three.js inlined), writes it atomically and stops the server: the
+file opens in a browser with no server running. meshcat is imported here only.
 """
 
 from __future__ import annotations
@@ -112,6 +113,29 @@ def _line(vis, name: str, points: np.ndarray, color: int, offset) -> None:
     vis[name].set_object(mg.Line(mg.PointsGeometry(pts), mg.LineBasicMaterial(color=color)))
 
 
+def _dots(vis, name: str, points: np.ndarray, color: int, offset, *, every: int = 20,
+          size: float = 0.008) -> None:
+    """The reference path as dots (every ``every``-th sample), visible beside the line of
+    the actual path even where the two overlap."""
+    _, mg, _ = _meshcat()
+    pts = (np.asarray(points)[::every] + np.asarray(offset)).T.astype(np.float32)
+    vis[name].set_object(mg.Points(mg.PointsGeometry(pts),
+                                   mg.PointsMaterial(size=size, color=color)))
+
+
+def _label(vis, name: str, text: str, position) -> None:
+    """A text label floating in the scene (meshcat's canvas text texture on a thin plate)."""
+    _, mg, _ = _meshcat()
+    texture = mg.GenericTexture({"type": "_text", "text": text, "font_size": 64,
+                                 "font_face": "sans-serif"})
+    plate = mg.Mesh(mg.Box([0.25, 1e-4, 0.25]),
+                    mg.MeshBasicMaterial(map=texture, transparent=True, color=0xFFFFFF))
+    vis[name].set_object(plate)
+    T = np.eye(4)
+    T[:3, 3] = position
+    vis[name].set_transform(T)
+
+
 def build_scene(vis, items: Sequence[ViewItem], *, fps: float = 30.0):
     """Put the robots and their paths into ``vis`` and attach an animation at ``fps``
     (real time). Returns the number of animation frames."""
@@ -124,7 +148,12 @@ def build_scene(vis, items: Sequence[ViewItem], *, fps: float = 30.0):
         p.pose(vis, item.result.q[0])
         _line(vis, f"paths/{item.prefix}/reference", item.result.p_ref, REFERENCE_COLOR,
               item.offset)
+        _dots(vis, f"paths/{item.prefix}/reference_dots", item.result.p_ref, REFERENCE_COLOR,
+              item.offset)
         _line(vis, f"paths/{item.prefix}/actual", item.result.p, ACTUAL_COLOR, item.offset)
+        info = item.result.info
+        _label(vis, f"labels/{item.prefix}", f"{info.robot} {info.controller}",
+               np.asarray(item.offset) + np.array([0.0, 0.0, 0.75]))
         posed.append(p)
     duration = max(float(i.result.t[-1]) for i in items)
     n_frames = int(round(duration * fps)) + 1
@@ -136,7 +165,7 @@ def build_scene(vis, items: Sequence[ViewItem], *, fps: float = 30.0):
                 r = p.item.result
                 i = min(int(np.searchsorted(r.t, t)), len(r.t) - 1)
                 p.pose(frame, r.q[i])
-    vis.set_animation(anim, play=True, repetitions=0)
+    vis.set_animation(anim, play=True, repetitions=float("inf"))  # loops until paused
     # a camera close enough to see 0.5 m robots (meshcat's camera frame is y-up)
     vis["/Cameras/default/rotated/<object>"].set_property("position", [0.9, 0.8, 1.3])
     return n_frames

@@ -114,3 +114,13 @@ def test_headless_chromium_shows_the_robot(html_file, tmp_path):
     r, g, b = img[..., 0], img[..., 1], img[..., 2]
     orange = (r > 180) & (g > 80) & (g < 200) & (b < 90)
     assert orange.sum() > 50, "no robot-coloured pixels in the screenshot"
+
+
+def test_animation_loops_and_the_scene_is_labelled(html_file):
+    cmds = html_commands(html_file.read_text())
+    anim = next(c for c in cmds if c["type"] == "set_animation")
+    assert anim["options"]["repetitions"] == float("inf")
+    objects = {c["path"] for c in cmds if c["type"] == "set_object"}
+    for robot in ("rprr", "rrpr"):
+        assert f"/meshcat/labels/{robot}" in objects
+        assert f"/meshcat/paths/{robot}/reference_dots" in objects
