@@ -53,6 +53,9 @@ def _values(values: list[float] | None, n: int, name: str, default: float | None
     a = np.array(values, dtype=float)
     if not np.isfinite(a).all():
         raise ScaraPinError(f"{name} must be finite numbers, got {values}")
+    if np.any(np.abs(a) > 1e6):
+        raise ScaraPinError(f"{name} holds values beyond 1e6 (got {values}); joint positions "
+                            "are in rad or m and rates in rad/s or m/s")
     return a
 
 
@@ -79,7 +82,7 @@ def _cmd_dynamics(args) -> int:
         out = {"robot": robot.name, "preset": args.preset if scara else None,
                "q": q.tolist(), "dq": dq.tolist(),
                "M": M.tolist(), "C": C.tolist(), "G": G.tolist(), "C_dq": Cdq.tolist()}
-        print(json.dumps(out))
+        print(json.dumps(out, allow_nan=False))
         return 0
     names = _JOINT_NAMES.get(robot.name)
     origin = f" (preset {args.preset})" if scara else ""
@@ -112,7 +115,7 @@ def _cmd_kinematics(args) -> int:
            "yaw": float(pose[3]), "det_J": float(jacobian_det(robot, q)),
            "manipulability": float(manipulability(robot, q))}
     if args.json:
-        print(json.dumps(out))
+        print(json.dumps(out, allow_nan=False))
         return 0
     names = _JOINT_NAMES[robot.name]
     print(f"robot {robot.name}, task frame '{args.frame}'")
@@ -170,7 +173,7 @@ def _cmd_simulate(args) -> int:
     write_files(outputs, overwrite=args.force)  # all of them or none
     out = summary(result)
     if args.json:
-        print(json.dumps(out))
+        print(json.dumps(out, allow_nan=False))
         return 0
     _print_summary(out)
     return 0

@@ -114,6 +114,12 @@ def ik(robot: Robot, p, *, elbow: int = +1, theta4=0.0) -> np.ndarray:
     if elbow not in (1, -1):
         raise ScaraPinError(f"elbow must be +1 or -1, got {elbow!r}")
     p = as_state(p, 3, "p")
+    th4 = np.asarray(theta4, dtype=float)
+    if not np.all(np.isfinite(th4)):
+        raise ScaraPinError(f"theta4 must be finite, got {theta4!r}")
+    if np.any(np.abs(p) > 1e3):
+        raise ScaraPinError(f"the point {np.atleast_2d(p)[0].tolist()} m is far outside any "
+                            "SCARA's reach (|coordinate| > 1 km)")
     par = robot.params
     if par is None:
         raise ScaraPinError("analytic IK is defined for 'rprr' and 'rrpr' only")

@@ -67,6 +67,8 @@ class ScenarioError(ScaraPinError):
 #: the fields of :class:`~scara_pin.sim.spec.RunSpec`, with dotted scale keys.
 PARAMETERS = SWEEP_PARAMETERS
 REQUIRED = ("robot", "trajectory", "controller")
+#: Fewest runs per group for which the summary figure draws a box plot (else points).
+MIN_BOX_RUNS = 8
 
 
 @dataclass(frozen=True)
@@ -248,8 +250,21 @@ METRIC_COLUMNS: list[str] = (
     [f"e{j}_{s}" for s in ("mean", "sd", "rms") for j in range(1, 5)]
     + [f"task_{a}_{s}" for s in ("mean", "sd") for a in "xyz"]
     + [f"u{j}_max" for j in range(1, 5)] + [f"u{j}_peak" for j in range(1, 5)]
-    + ["contour_mean", "contour_max", "chattering"]
+    + ["contour_mean", "contour_max"] + [f"u{j}_chattering" for j in range(1, 5)]
 )
+
+
+def metric_units(result) -> dict[str, str]:
+    """The unit of each metric of one run (joint metrics in that joint's unit)."""
+    units = {}
+    for j, u in enumerate(result.info.joint_units, start=1):
+        force = "N" if u == "m" else "N m"
+        units.update({f"e{j}_mean": u, f"e{j}_sd": u, f"e{j}_rms": u, f"u{j}_max": force,
+                      f"u{j}_peak": force, f"u{j}_chattering": f"{force}/s"})
+    for a in "xyz":
+        units.update({f"task_{a}_mean": "m", f"task_{a}_sd": "m"})
+    units.update({"contour_mean": "m", "contour_max": "m", "wall_time_s": "s"})
+    return units
 
 
 def _record(params: dict, result, wall: float) -> dict:
@@ -277,8 +292,9 @@ def _record(params: dict, result, wall: float) -> dict:
             m[f"u{j + 1}_max"] = float(tq["max"][j])
             m[f"u{j + 1}_peak"] = float(tq["peak_abs"][j])
         m["contour_mean"], m["contour_max"] = c["mean"], c["max"]
-        m["chattering"] = float(chattering(result).sum())
-        record.update(status="ok", metrics=m, error="")
+        for j, v in enumerate(chattering(result), start=1):  # per joint: never summed
+            m[f"u{j}_chattering"] = float(v)
+        record.update(status="ok", metrics=m, error="", units=metric_units(result))
     record["wall_time_s"] = wall
     return record
 
@@ -330,6 +346,45 @@ def read_records(path: Path, *, note: Callable[[str], None] | None = None
     return records
 
 
+#: How long to wait for a Dask scheduler to answer, and for its first worker [s].
+DASK_CONNECT_S = 10.0
+DASK_WORKERS_S = 60.0
+
+
+def _connect(Client, address: str):
+    """A Dask client, with a hard timeout (an address that answers with something else,
+    an HTTP server say, would otherwise hang) and a wait for at least one worker."""
+    import concurrent.futures as cf
+
+    pool = cf.ThreadPoolExecutor(1)
+    future = pool.submit(Client, address, timeout=f"{DASK_CONNECT_S:g}s")
+    try:
+        client = future.result(timeout=DASK_CONNECT_S + 5)
+    except cf.TimeoutError:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise ScaraPinError(f"the address {address!r} did not answer as a Dask scheduler "
+                            f"within {DASK_CONNECT_S + 5:g} s; is it a scheduler "
+                            "(tcp://host:8786)?") from None
+    except Exception as exc:  # noqa: BLE001 - any connection failure
+        pool.shutdown(wait=False)
+        raise ScaraPinError(f"cannot reach the Dask scheduler at {address!r}: {exc}") from None
+    pool.shutdown(wait=False)
+    if not client.scheduler_info().get("workers"):
+        import sys
+
+        print(f"sweep: waiting up to {DASK_WORKERS_S:g} s for a worker of {address}",
+              file=sys.stderr, flush=True)
+        try:
+            client.wait_for_workers(1, timeout=DASK_WORKERS_S)
+        except Exception:  # noqa: BLE001 - TimeoutError in several flavours
+            with contextlib.suppress(Exception):
+                client.close(timeout=5)
+            raise ScaraPinError(f"the Dask scheduler at {address!r} has no workers (waited "
+                                f"{DASK_WORKERS_S:g} s); start some with `dask worker "
+                                f"{address}`") from None
+    return client
+
+
 def _executor(workers: int | None, dask: str | None):
     """A function mapping sweep points to an iterator of records (as they complete), on
     a local process pool or a Dask cluster."""
@@ -339,18 +394,22 @@ def _executor(workers: int | None, dask: str | None):
         except ImportError:
             raise ScaraPinError("--dask needs the 'distributed' package: pip install "
                                 "'scara-pin[dask]'") from None
-        try:
-            client = Client(dask, timeout="5s")
-        except Exception as exc:  # noqa: BLE001 - any connection failure
-            raise ScaraPinError(f"cannot reach the Dask scheduler at {dask!r}: {exc}") from None
+        client = _connect(Client, dask)
 
         def run(tasks):
             futures = client.map(sweep_task, tasks, pure=False)
             try:
                 for fut in as_completed(futures):
-                    yield fut.result()
+                    try:
+                        yield fut.result()
+                    except Exception as exc:  # noqa: BLE001 - the cluster, not a run
+                        raise ScaraPinError(
+                            f"the Dask cluster at {dask!r} failed mid-sweep "
+                            f"({type(exc).__name__}: {exc}); the finished runs are kept, "
+                            "run the sweep again to resume") from None
             finally:
-                client.close()
+                with contextlib.suppress(Exception):
+                    client.close(timeout=5)
         return run
     from concurrent.futures import as_completed as done
 
@@ -410,7 +469,7 @@ def run_sweep(scenario: Scenario, out: str | Path, *, workers: int | None = None
         with os_errors(jsonl), open(jsonl, "a") as fh, \
                 contextlib.closing(executor(todo)) as results:
             for rec in results:
-                fh.write(json.dumps(rec) + "\n")
+                fh.write(json.dumps(rec, allow_nan=False) + "\n")
                 fh.flush()
                 os.fsync(fh.fileno())
                 finished += 1
@@ -463,8 +522,14 @@ def write_results(scenario: Scenario, out: Path, records: dict[str, dict], *,
     w.writerow(cols)
     w.writerows([["" if v is None else v for v in r] for r in rows])  # CSV: empty
     write_text(out / "results.csv", buf.getvalue())
+    units: dict[str, str] = {}
+    for rec in records.values():
+        for k, u in rec.get("units", {}).items():
+            units[k] = u if units.get(k, u) == u else "the joint's unit (differs by robot)"
     write_text(out / "results.json",
-               json.dumps([dict(zip(cols, r, strict=True)) for r in rows], indent=1))
+               json.dumps({"units": units, "rows": [dict(zip(cols, r, strict=True))
+                                                     for r in rows]}, indent=1,
+                          allow_nan=False))
     write_text(out / "summary.md", summary_markdown(scenario, cols, rows))
     if figures:
         summary_figures(out, cols, rows)
@@ -526,32 +591,44 @@ def summary_figures(out: Path, cols, rows) -> None:
         return
     (out / "figures").mkdir(exist_ok=True)
     controllers = sorted({r[idx["controller"]] for r in ok})
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    for ax, metric, label in ((axes[0], "e2_rms", "RMS error of joint 2"),
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    for ax, metric, label in ((axes[0], "e2_rms", "RMS error of joint 2 [rad or m]"),
                               (axes[1], "contour_mean", "mean contour error [m]")):
         data = [[float(r[idx[metric]]) for r in ok if r[idx["controller"]] == c]
                 for c in controllers]
-        ax.boxplot(data, tick_labels=controllers)
+        for k, values in enumerate(data):
+            if len(values) >= MIN_BOX_RUNS:  # a distribution only where there are enough
+                ax.boxplot([values], positions=[k], widths=0.5)
+            ax.plot(np.full(len(values), k) + np.linspace(-0.15, 0.15, len(values)), values,
+                    "o", ms=4, alpha=0.6, color="tab:blue")
+        ax.set_xticks(range(len(controllers)), controllers, fontsize=9)
+        ax.set_xlabel("controller", fontsize=9)
         ax.set_yscale("log")
-        ax.set_title(label, fontsize=9)
-    fig.suptitle("error distributions per controller", fontsize=10)
+        ax.set_ylabel(label, fontsize=9)
+        ax.grid(axis="y", alpha=0.3)
+    fig.suptitle(f"runs per controller (box plots where there are >= {MIN_BOX_RUNS} runs)",
+                 fontsize=10)
+    fig.tight_layout()
     _save(fig, out / "figures" / "distributions.png")
     # the worst cases: the runs with the largest RMS error of joint 2, and what they were
     inputs = [c for c in cols[2:idx["status"]]
               if len({str(r[idx[c]]) for r in ok}) > 1]  # the inputs that vary
     worst = sorted(ok, key=lambda r: -float(r[idx["e2_rms"]]))[:10]
-    fig, ax = plt.subplots(figsize=(10, 0.45 * len(worst) + 1.2))
+    fig, ax = plt.subplots(figsize=(11, 0.6 * len(worst) + 1.5))
     def show(v):
         return f"{v:.3g}" if isinstance(v, float) else str(v)
 
-    labels = [", ".join(f"{c}={show(r[idx[c]])}" for c in inputs) or f"run {r[0]}"
-              for r in worst]
+    import textwrap
+
+    labels = ["\n".join(textwrap.wrap(", ".join(f"{c}={show(r[idx[c]])}" for c in inputs)
+                                      or f"run {r[0]}", 60)) for r in worst]
     ax.barh(range(len(worst)), [float(r[idx["e2_rms"]]) for r in worst], color="tab:red")
-    ax.set_yticks(range(len(worst)), labels, fontsize=7)
+    ax.set_yticks(range(len(worst)), labels, fontsize=8)
     ax.invert_yaxis()
     ax.set_xscale("log")
-    ax.set_xlabel("RMS error of joint 2", fontsize=8)
+    ax.set_xlabel("RMS error of joint 2 [rad or m, the joint's unit]", fontsize=9)
     ax.set_title(f"the {len(worst)} worst runs", fontsize=10)
+    fig.tight_layout()
     _save(fig, out / "figures" / "worst_cases.png")
 
 

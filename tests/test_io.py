@@ -288,3 +288,41 @@ def _umask():
     m = os.umask(0)
     os.umask(m)
     return m
+
+
+def test_a_truncated_or_foreign_npz_is_a_clear_error(tmp_path):
+    from scara_pin.sim.result import SimulationResult
+    from scara_pin.sim.simulate import simulate
+
+    path = simulate("rprr", "linear-1", "pd", t_end=0.05).save(tmp_path / "run.npz")
+    data = path.read_bytes()
+    (tmp_path / "cut.npz").write_bytes(data[: len(data) // 2])
+    with pytest.raises(OutputError.__mro__[1], match="damaged or of another kind"):
+        SimulationResult.load(tmp_path / "cut.npz")
+    import numpy as np
+
+    np.savez(tmp_path / "other.npz", t=np.zeros(3))
+    with pytest.raises(OutputError.__mro__[1], match="not a scara-pin simulation file"):
+        SimulationResult.load(tmp_path / "other.npz")
+
+
+def test_physically_invalid_urdfs_are_refused(tmp_path):
+    from scara_pin.model import load_robot
+    from scara_pin.params import ScaraPinError
+
+    def urdf(mass, ixx, iyy, izz):
+        return f"""<robot name="bad"><link name="base"/>
+<link name="arm"><inertial><mass value="{mass}"/><origin xyz="0 0 0"/>
+<inertia ixx="{ixx}" iyy="{iyy}" izz="{izz}" ixy="0" ixz="0" iyz="0"/></inertial></link>
+<joint name="j1" type="revolute"><parent link="base"/><child link="arm"/>
+<axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint></robot>"""
+
+    for (m, a, b, c), message in (((-1, 1, 1, 1), "mass -1"), ((0, 1, 1, 1), "mass 0"),
+                                  ((1, 1, 1, -1), "not positive definite"),
+                                  ((1, 0.1, 0.1, 1), "triangle inequality")):
+        path = tmp_path / "bad.urdf"
+        path.write_text(urdf(m, a, b, c))
+        with pytest.raises(ScaraPinError, match=message):
+            load_robot(path)
+    with pytest.raises(TypeError, match="name must be a robot name or a URDF path"):
+        load_robot(123)

@@ -240,3 +240,49 @@ def test_shipped_scenarios_parse():
     root = Path(__file__).resolve().parent.parent / "scenarios"
     for path in root.glob("*.toml"):
         assert load_scenario(path).runs()
+
+
+def test_an_address_that_is_not_a_dask_scheduler_is_a_clear_error(monkeypatch):
+    import socket
+    import threading
+
+    from distributed import Client
+
+    import scara_pin.sweep as sw
+
+    monkeypatch.setattr(sw, "DASK_CONNECT_S", 1.0)
+    server = socket.create_server(("127.0.0.1", 0))
+    held = []
+
+    def http_like():  # answers like a web server, then keeps the connection open
+        while True:
+            conn, _ = server.accept()
+            conn.sendall(b"HTTP/1.1 200 OK\r\nContent-Length: 100000\r\n\r\n")
+            held.append(conn)
+
+    threading.Thread(target=http_like, daemon=True).start()
+    t0 = time.monotonic()
+    with pytest.raises(ScaraPinError, match="did not answer as a Dask scheduler|cannot reach"):
+        sw._connect(Client, f"tcp://127.0.0.1:{server.getsockname()[1]}")
+    assert time.monotonic() - t0 < 20
+
+
+def test_a_scheduler_without_workers_is_a_clear_error(monkeypatch, capsys):
+    from distributed import Client, LocalCluster
+
+    import scara_pin.sweep as sw
+
+    monkeypatch.setattr(sw, "DASK_WORKERS_S", 1.0)
+    with LocalCluster(n_workers=0, dashboard_address=None) as cluster:
+        with pytest.raises(ScaraPinError, match="has no workers"):
+            sw._connect(Client, cluster.scheduler_address)
+    assert "waiting up to 1 s for a worker" in capsys.readouterr().err
+
+
+def test_results_json_carries_units_and_nulls(tmp_path):
+    scenario = load_scenario(write(tmp_path, SMALL))
+    out = tmp_path / "o"
+    run_sweep(scenario, out, workers=1, figures=False)
+    data = json.loads((out / "results.json").read_text())
+    assert data["units"]["e2_mean"] == "m" and data["units"]["u1_chattering"] == "N m/s"
+    assert data["rows"][0]["error"] is None  # missing numbers and texts are null
