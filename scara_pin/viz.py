@@ -124,14 +124,24 @@ def _dots(vis, name: str, points: np.ndarray, color: int, offset, *, every: int 
 
 
 def _label(vis, name: str, text: str, position) -> None:
-    """A text label floating in the scene (meshcat's canvas text texture on a thin plate)."""
+    """A text label floating in the scene: meshcat's canvas text texture on a plane that
+    faces the default camera (front side only, so it never shows mirrored)."""
     _, mg, _ = _meshcat()
-    texture = mg.GenericTexture({"type": "_text", "text": text, "font_size": 64,
+
+    class Plane(mg.Geometry):
+        def lower(self, object_data):
+            return {"uuid": self.uuid, "type": "PlaneGeometry", "width": 0.3, "height": 0.3}
+
+    texture = mg.GenericTexture({"type": "_text", "text": text, "font_size": 48,
                                  "font_face": "sans-serif"})
-    plate = mg.Mesh(mg.Box([0.25, 1e-4, 0.25]),
-                    mg.MeshBasicMaterial(map=texture, transparent=True, color=0xFFFFFF))
-    vis[name].set_object(plate)
+    vis[name].set_object(mg.Mesh(Plane(), mg.MeshBasicMaterial(map=texture, transparent=True,
+                                                              side=0)))
+    # normal +z -> -y (rotate +90 deg about x), then toward the camera at +x (35 deg about z)
+    a, b = np.pi / 2, np.radians(35)
+    Rx = np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
+    Rz = np.array([[np.cos(b), -np.sin(b), 0], [np.sin(b), np.cos(b), 0], [0, 0, 1]])
     T = np.eye(4)
+    T[:3, :3] = Rz @ Rx
     T[:3, 3] = position
     vis[name].set_transform(T)
 
@@ -153,7 +163,7 @@ def build_scene(vis, items: Sequence[ViewItem], *, fps: float = 30.0):
         _line(vis, f"paths/{item.prefix}/actual", item.result.p, ACTUAL_COLOR, item.offset)
         info = item.result.info
         _label(vis, f"labels/{item.prefix}", f"{info.robot} {info.controller}",
-               np.asarray(item.offset) + np.array([0.0, 0.0, 0.75]))
+               np.asarray(item.offset) + np.array([0.0, 0.0, 0.62]))
         posed.append(p)
     duration = max(float(i.result.t[-1]) for i in items)
     n_frames = int(round(duration * fps)) + 1
