@@ -1,7 +1,8 @@
-"""The ``scara-pin`` command line: a thin layer over the library.
+"""scara-pin: model, simulate and compare SCARA robots on Pinocchio.
 
-Every user error (bad numbers, unknown names, unreachable points, existing
-output folders) ends in one line on stderr and exit status 2.
+The command line is a thin layer over the library. Every user error (bad numbers,
+unknown names, unreachable points, existing output folders) ends in one line on
+stderr and exit status 2.
 """
 
 from __future__ import annotations
@@ -28,6 +29,10 @@ _JOINT_NAMES = {
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        super().__init__(*args, **kwargs)
+
     def error(self, message: str):  # one line, exit 2 (argparse's own convention)
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
@@ -378,8 +383,13 @@ def _cmd_tune(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="scara-pin", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    from . import __version__
+
+    parser = _Parser(prog="scara-pin", description=__doc__.splitlines()[0],
+                     epilog="Run 'scara-pin COMMAND --help' for a command's options.")
+    parser.add_argument("--version", action="version", version=f"scara-pin {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser,
+                                metavar="COMMAND")
 
     def robot_args(p, *, any_urdf=False):
         if any_urdf:
@@ -405,13 +415,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("kinematics", help="forward (--q) or inverse (--xyz) kinematics")
     robot_args(p)
-    p.add_argument("--q", type=float, nargs="+", metavar="Q")
+    p.add_argument("--q", type=float, nargs="+", metavar="Q",
+                   help="joint positions for forward kinematics [rad or m], one per joint")
     p.add_argument("--xyz", type=float, nargs="+", metavar="X", help="tool point [m]")
     p.add_argument("--frame", choices=("urdf", "published"), default="urdf",
                    help="task frame of --xyz and the output (published = the thesis code's)")
-    p.add_argument("--elbow", type=int, choices=(1, -1), default=1)
-    p.add_argument("--theta4", type=float, default=0.0)
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--elbow", type=int, choices=(1, -1), default=1,
+                   help="IK branch: +1 (sin(elbow) >= 0, the published one) or -1")
+    p.add_argument("--theta4", type=float, default=0.0, help="tool angle for IK [rad]")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_kinematics)
 
     from .controllers import CONTROLLERS
@@ -436,9 +448,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "for rprr and rrpr, Gains.for_robot otherwise")
     p.add_argument("--max-steps", type=_positive_int, default=20_000_000,
                    help="refuse a run of more steps (default 2e7)")
-    p.add_argument("--controller", required=True, choices=CONTROLLERS)
+    p.add_argument("--controller", required=True, choices=CONTROLLERS,
+                   help="the study's pd, pd-smc, apd-smc, or the baselines pd-gravity "
+                   "(PD + G(q)) and computed-torque")
     p.add_argument("--conventions", choices=list(CONVENTIONS), default="physical",
-                   help="published = the study's setup; physical (default) = dissipative "
+                   help="published = the study's setup; physical = dissipative "
                    "friction, analytic reference, g = 9.81")
     p.add_argument("--integrator", choices=INTEGRATORS, default="ros2",
                    help="ros2 (L-stable, default), rk4 (stability-checked) or scipy "
@@ -452,10 +466,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--torque-limit", type=float, default=None, help="|u| limit [N m, N]")
     p.add_argument("--rk4-max-substeps", type=_positive_int, default=1,
                    help="let RK4 split each step into up to this many substeps")
-    p.add_argument("--friction", choices=FRICTION_MODELS, default=None)
+    p.add_argument("--friction", choices=FRICTION_MODELS, default=None,
+                   help="friction model (default: the conventions'; none on other robots)")
     p.add_argument("--smooth-friction", type=float, default=None, metavar="EPS",
                    help="tanh(dq/EPS) instead of sign(dq) in the friction [rad/s]")
-    p.add_argument("--reference", choices=REFERENCE_MODES, default=None)
+    p.add_argument("--reference", choices=REFERENCE_MODES, default=None,
+                   help="joint reference (default: the conventions')")
     p.add_argument("--payload", type=float, default=None, help="point mass on the tool [kg]")
     p.add_argument("--save", metavar="RUN.npz", help="save the run (.npz)")
     p.add_argument("--csv", metavar="RUN.csv", help="export the time series as CSV")
@@ -465,10 +481,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_simulate)
 
     p = sub.add_parser("view", help="animate robots in Meshcat (server or HTML file)")
-    p.add_argument("--robot", required=True, choices=(*ROBOT_NAMES, "both"))
-    p.add_argument("--trajectory", choices=list(STUDY_TRAJECTORIES))
-    p.add_argument("--controller", choices=CONTROLLERS)
-    p.add_argument("--conventions", choices=list(CONVENTIONS), default="physical")
+    p.add_argument("--robot", required=True, choices=(*ROBOT_NAMES, "both"),
+                   help="the robot to show, or both side by side")
+    p.add_argument("--trajectory", choices=list(STUDY_TRAJECTORIES),
+                   help="simulate this trajectory (or give --run)")
+    p.add_argument("--controller", choices=CONTROLLERS, help="controller of the simulation")
+    p.add_argument("--conventions", choices=list(CONVENTIONS), default="physical",
+                   help="conventions of the simulation")
     p.add_argument("--run", metavar="RUN.npz", help="replay a run saved by simulate --save")
     p.add_argument("--html", metavar="FILE", help="write a self-contained HTML animation")
     p.add_argument("--force", action="store_true", help="overwrite --html")
@@ -487,29 +506,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_report)
 
     p = sub.add_parser("sweep", help="run a parameter sweep from a scenario file (resumable)")
-    p.add_argument("scenario", metavar="SCENARIO.toml")
+    p.add_argument("scenario", metavar="SCENARIO.toml", help="the scenario file (TOML)")
     p.add_argument("--out", default=None, help="output folder (default: sweeps/<name>); "
                    "a folder of the same scenario resumes")
     p.add_argument("--workers", type=_positive_int, default=None,
                    help="local processes (default: all)")
     p.add_argument("--dask", metavar="ADDRESS", default=None,
                    help="run on an existing Dask cluster (scheduler address)")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=_cmd_sweep)
 
     p = sub.add_parser("tune", help="search gain scale factors for one controller")
-    p.add_argument("--controller", required=True, choices=CONTROLLERS)
-    p.add_argument("--robot", nargs="+", default=["rprr"], choices=ROBOT_NAMES)
+    p.add_argument("--controller", required=True, choices=CONTROLLERS,
+                   help="the controller whose gains to tune")
+    p.add_argument("--robot", nargs="+", default=["rprr"], choices=ROBOT_NAMES,
+                   help="robots of the scenario")
     p.add_argument("--trajectory", nargs="+", default=["linear-1"],
-                   choices=list(STUDY_TRAJECTORIES))
-    p.add_argument("--conventions", choices=list(CONVENTIONS), default="physical")
+                   choices=list(STUDY_TRAJECTORIES), help="trajectories of the scenario")
+    p.add_argument("--conventions", choices=list(CONVENTIONS), default="physical",
+                   help="conventions of the runs")
     p.add_argument("--param", action="append", choices=("kp", "kd", "ks", "lam", "phi",
                                                         "sigma"),
                    help="a gain to scale (repeat; default kp and kd)")
     p.add_argument("--low", type=float, default=0.1, help="lowest scale factor")
     p.add_argument("--high", type=float, default=10.0, help="highest scale factor")
     p.add_argument("--max-peak-torque", type=float, default=None, help="[N m, N]")
-    p.add_argument("--method", choices=("grid", "nelder-mead"), default="grid")
+    p.add_argument("--method", choices=("grid", "nelder-mead"), default="grid",
+                   help="log-spaced grid or Nelder-Mead on the log scales")
     p.add_argument("--points", type=_positive_int, default=5, help="grid points per gain")
     p.add_argument("--max-evals", type=_positive_int, default=40,
                    help="Nelder-Mead evaluations")
@@ -523,8 +546,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "bandwidth rate/100 (default: for-robot with --control-rate, else thesis)")
     p.add_argument("--save", metavar="GAINS.json", help="write the best gains (JSON, units)")
     p.add_argument("--force", action="store_true", help="overwrite --save")
-    p.add_argument("--workers", type=_positive_int, default=None)
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--workers", type=_positive_int, default=None,
+                   help="simulation processes (default: all cores)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_tune)
     return parser
 

@@ -1,4 +1,8 @@
-"""Progress display on stderr for long runs (a carriage-return line, ended cleanly)."""
+"""Progress display on stderr for long runs.
+
+On a terminal it redraws one line (``label [#####.....] 42% 1.3 s``); in a log (stderr
+not a terminal) it writes a few plain lines instead, at 25 %, 50 %, 75 % and the end.
+"""
 
 from __future__ import annotations
 
@@ -23,10 +27,23 @@ class Progress:
         self.width = width
         self.t0 = time.perf_counter()
         self._last = -1.0
+        isatty = getattr(self.stream, "isatty", None)
+        self.tty = bool(isatty and isatty())
+        self._next_quarter = 0.25
 
     def __call__(self, fraction: float) -> None:
         now = time.perf_counter()
-        if not self.enabled or (now - self._last < self.interval and fraction < 1.0):
+        if not self.enabled:
+            return
+        if not self.tty:  # a log: a plain line at every quarter
+            if fraction >= self._next_quarter and fraction < 1.0:
+                self.stream.write(f"{self.label}: {100 * fraction:.0f}% "
+                                  f"({now - self.t0:.1f} s)\n")
+                self.stream.flush()
+                while self._next_quarter <= fraction:
+                    self._next_quarter += 0.25
+            return
+        if now - self._last < self.interval and fraction < 1.0:
             return
         self._last = now
         n = int(round(self.width * min(max(fraction, 0.0), 1.0)))
@@ -36,7 +53,12 @@ class Progress:
         self.stream.flush()
 
     def done(self, message: str = "") -> None:
-        if self.enabled:
+        if not self.enabled:
+            return
+        if not self.tty:
+            self.stream.write(f"{self.label}: done in {time.perf_counter() - self.t0:.1f} s"
+                              + (f", {message}" if message else "") + "\n")
+        else:
             self(1.0)
             self.stream.write(f" {message}\n" if message else "\n")
-            self.stream.flush()
+        self.stream.flush()
