@@ -84,9 +84,15 @@ def _cmd_dynamics(args) -> int:
     M, C, G = mass_matrix(robot, q), coriolis_matrix(robot, q, dq), gravity(robot, q)
     Cdq = C @ dq
     if args.json:
+        units = ["m" if k == "prismatic" else "rad" for k in robot.joint_kinds]
         out = {"robot": robot.name, "preset": args.preset if scara else None,
                "q": q.tolist(), "dq": dq.tolist(),
-               "M": M.tolist(), "C": C.tolist(), "G": G.tolist(), "C_dq": Cdq.tolist()}
+               "M": M.tolist(), "C": C.tolist(), "G": G.tolist(), "C_dq": Cdq.tolist(),
+               "units": {"joints": units, "q": "rad or m per joint",
+                         "dq": "rad/s or m/s per joint",
+                         "M": "kg m^2 (revolute-revolute), kg m (mixed), kg (prismatic)",
+                         "C": "M's units per second", "G": "N m (revolute) or N (prismatic)",
+                         "C_dq": "as G"}}
         print(json.dumps(out, allow_nan=False))
         return 0
     names = _JOINT_NAMES.get(robot.name)
@@ -118,7 +124,9 @@ def _cmd_kinematics(args) -> int:
     xyz = pose[:3] if args.frame == "urdf" else from_published_frame(pose[:3])
     out = {"robot": robot.name, "frame": args.frame, "q": q.tolist(), "xyz": xyz.tolist(),
            "yaw": float(pose[3]), "det_J": float(jacobian_det(robot, q)),
-           "manipulability": float(manipulability(robot, q))}
+           "manipulability": float(manipulability(robot, q)),
+           "units": {"q": "rad or m per joint", "xyz": "m", "yaw": "rad", "det_J": "m^2",
+                     "manipulability": "m^2"}}
     if args.json:
         print(json.dumps(out, allow_nan=False))
         return 0

@@ -141,4 +141,9 @@ def summary(result: SimulationResult) -> dict:
         "wall_time_s": info.wall_time_s,
         "friction": info.friction,
         "reference": info.reference,
+        "units": {"joint_error": "per joint: joint_units", "task_error": "m",
+                  "max_torque": "per joint: N m (revolute) or N (prismatic)",
+                  "peak_abs_torque": "as max_torque", "mean_abs_torque": "as max_torque",
+                  "rms_torque": "as max_torque", "contour_error": "m",
+                  "chattering": "per joint: N m/s or N/s", "dt": "s", "wall_time_s": "s"},
     }
