@@ -41,14 +41,19 @@ def imports(path: Path) -> list[tuple[str, list[str]]]:
 MODULES = {module_name(p): p for p in PACKAGE.rglob("*.py")}
 
 
+def private(name: str) -> bool:
+    """_x is private; dunders (__version__, __init__) are not."""
+    return name.startswith("_") and not (name.startswith("__") and name.endswith("__"))
+
+
 def test_no_module_imports_a_private_name_from_another():
     bad = []
     for name, path in MODULES.items():
         for target, names in imports(path):
-            if any(part.startswith("_") and part != "__init__" for part in target.split(".")):
+            if any(private(part) for part in target.split(".")):
                 bad.append(f"{name} imports private module {target}")
             bad += [f"{name} imports {target}.{n}" for n in names
-                    if n.startswith("_") and target != name]
+                    if private(n) and target != name]
     assert not bad, "\n".join(bad)
 
 
