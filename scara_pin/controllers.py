@@ -40,6 +40,7 @@ class Gains:
 
     kp [N m/rad], kd [N m s/rad], ks [N m], lam [1/s], phi [rad/s], sigma [N m/(rad)]
     (per metre and N for a prismatic joint).
+    name : a label of the gain set
     """
 
     kp: np.ndarray
@@ -193,6 +194,8 @@ THESIS_GAINS = Gains(
 class Controller:
     """One of :data:`CONTROLLERS` with its gains, an optional torque limit [N m, N] and,
     for ``pd-gravity`` and ``computed-torque``, the nominal model (a ``pinocchio.Model``).
+    kind : one of :data:`CONTROLLERS`
+    torque_limit : |u| limit per joint (one number or n) [N m, N], or None
     """
 
     kind: str

@@ -52,6 +52,7 @@ def _stack(fn, arrays: list[np.ndarray], shape: tuple[int, ...]) -> np.ndarray:
 def mass_matrix(robot: Robot, q, *, check: bool = True) -> np.ndarray:
     """Joint-space inertia matrix M(q) by CRBA.
 
+    robot : Robot from :func:`~scara_pin.model.load_robot`
     q : (n,) or (N, n) -> M : (n, n) or (N, n, n) [kg, kg m, kg m^2]
     check : False skips the input check of a single state (inner loops)
     """
@@ -71,6 +72,7 @@ def mass_matrix(robot: Robot, q, *, check: bool = True) -> np.ndarray:
 def coriolis_matrix(robot: Robot, q, dq, *, check: bool = True) -> np.ndarray:
     """Coriolis/centrifugal matrix C(q, dq) (Pinocchio's, with dM/dt - 2C skew).
 
+    robot : Robot from :func:`~scara_pin.model.load_robot`
     q, dq : (n,) or (N, n) -> C : (n, n) or (N, n, n) [kg m^2/s and mixed]
     check : False skips the input check of a single state (inner loops)
     """
@@ -92,6 +94,7 @@ def coriolis_matrix(robot: Robot, q, dq, *, check: bool = True) -> np.ndarray:
 def gravity(robot: Robot, q, *, check: bool = True) -> np.ndarray:
     """Generalised gravity G(q) = rnea(q, 0, 0).
 
+    robot : Robot from :func:`~scara_pin.model.load_robot`
     q : (n,) or (N, n) -> G : (n,) or (N, n) [N m, N]
     check : False skips the input check of a single state (inner loops)
     """
@@ -110,6 +113,7 @@ def gravity(robot: Robot, q, *, check: bool = True) -> np.ndarray:
 def nonlinear_effects(robot: Robot, q, dq) -> np.ndarray:
     """C(q, dq) dq + G(q) = rnea(q, dq, 0).
 
+    robot : Robot from :func:`~scara_pin.model.load_robot`
     q, dq : (n,) or (N, n) -> h : (n,) or (N, n) [N m, N]
     """
     q, dq = _states(robot, q=q, dq=dq)
@@ -122,6 +126,7 @@ def nonlinear_effects(robot: Robot, q, dq) -> np.ndarray:
 def inverse_dynamics(robot: Robot, q, dq, ddq) -> np.ndarray:
     """tau = M ddq + C dq + G by RNEA.
 
+    robot : Robot from :func:`~scara_pin.model.load_robot`
     q, dq, ddq : (n,) or (N, n) -> tau : (n,) or (N, n) [N m, N]
     """
     q, dq, ddq = _states(robot, q=q, dq=dq, ddq=ddq)
@@ -134,6 +139,7 @@ def inverse_dynamics(robot: Robot, q, dq, ddq) -> np.ndarray:
 def forward_dynamics(robot: Robot, q, dq, tau) -> np.ndarray:
     """ddq = M^-1 (tau - C dq - G) by ABA.
 
+    robot : Robot from :func:`~scara_pin.model.load_robot`
     q, dq, tau : (n,) or (N, n) -> ddq : (n,) or (N, n) [rad/s^2, m/s^2]
     """
     q, dq, tau = _states(robot, q=q, dq=dq, tau=tau)
@@ -149,6 +155,8 @@ def aba_derivatives(robot: Robot, q, dq, tau) -> tuple[np.ndarray, np.ndarray, n
     From Pinocchio's ``computeABADerivatives`` (Carpentier & Mansard, RSS 2018), which
     returns views into ``robot.data``; these are copies, so the next call leaves them
     alone. Pinocchio 4.1 fills M^-1 whole (symmetric). Single state only.
+    robot : Robot from :func:`~scara_pin.model.load_robot`
+    q, dq, tau : (n,) state and joint torques [rad or m, rad/s or m/s, N m or N]
     """
     q, dq, tau = _states(robot, q=q, dq=dq, tau=tau)
     if q.ndim != 1:
@@ -160,6 +168,7 @@ def aba_derivatives(robot: Robot, q, dq, tau) -> tuple[np.ndarray, np.ndarray, n
 def mcg(robot: Robot, q, dq) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """M, C and G together, for one state or a batch (workspace scans).
 
+    robot : Robot from :func:`~scara_pin.model.load_robot`
     q, dq : (N, n) -> M : (N, n, n), C : (N, n, n), G : (N, n)
     """
     q, dq = _states(robot, q=q, dq=dq)

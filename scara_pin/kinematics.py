@@ -46,7 +46,10 @@ class UnreachableError(ScaraPinError):
 
 # ----------------------------------------------------------------- frame mapping
 def to_published_frame(p) -> np.ndarray:
-    """Map points (..., 3) from the URDF frame to the published code's frame (swap x, y)."""
+    """Map points (..., 3) from the URDF frame to the published code's frame (swap x, y).
+
+    p : (..., 3) points or vectors in the URDF frame [m]
+    """
     p = np.array(p, dtype=float)
     p[..., [0, 1]] = p[..., [1, 0]]
     return p
@@ -56,6 +59,7 @@ def from_published_frame(p) -> np.ndarray:
     """Map points (..., 3) from the published code's frame to the URDF frame (swap x, y).
 
     The reflection is its own inverse.
+    p : (..., 3) points or vectors in the code's frame [m]
     """
     return to_published_frame(p)
 
@@ -65,6 +69,7 @@ def fk(robot: Robot, q) -> np.ndarray:
     """End-effector pose [x, y, z, yaw] from Pinocchio's forward kinematics.
 
     q : (n,) or (N, n) -> (4,) or (N, 4) [m, m, m, rad]; yaw in (-pi, pi].
+    robot : Robot from :func:`~scara_pin.model.load_robot` (any robot)
     """
     q = as_state(q, robot.nq, "q")
     m, d, fid = robot.model, robot.data, robot.ee_frame_id
@@ -85,6 +90,7 @@ def analytic_fk(robot: Robot, q) -> np.ndarray:
 
     Derived from the joint tree: the tool axis is at L1 e(t1) + L3 e(t1 + t_e) in
     the plane, the height is d0 + d. q : (n,) or (N, 4) -> (4,) or (N, 4).
+    robot : Robot from :func:`~scara_pin.model.load_robot` (rprr or rrpr)
     """
     q = as_state(q, robot.nq, "q")
     p = robot.params
@@ -110,6 +116,7 @@ def ik(robot: Robot, p, *, elbow: int = +1, theta4=0.0) -> np.ndarray:
     theta4 : float or (N,), tool angle [rad] (Eq. 3.9 sets 0).
 
     Returns q : (4,) or (N, 4). Raises UnreachableError naming the first bad point.
+    robot : Robot from :func:`~scara_pin.model.load_robot` (rprr or rrpr)
     """
     if elbow not in (1, -1):
         raise ScaraPinError(f"elbow must be +1 or -1, got {elbow!r}")
@@ -160,7 +167,9 @@ def ik(robot: Robot, p, *, elbow: int = +1, theta4=0.0) -> np.ndarray:
 # ----------------------------------------------------------------- Jacobians
 def task_jacobian(robot: Robot, q) -> np.ndarray:
     """4x4 task Jacobian d[x, y, z, yaw]/dq of the end-effector frame (Pinocchio,
-    LOCAL_WORLD_ALIGNED rows vx, vy, vz, wz). q : (n,) or (N, n) -> (4, n) or (N, 4, n)."""
+    LOCAL_WORLD_ALIGNED rows vx, vy, vz, wz). q : (n,) or (N, n) -> (4, n) or (N, 4, n).
+    robot : Robot from :func:`~scara_pin.model.load_robot` (rprr or rrpr)
+    """
     q = as_state(q, robot.nq, "q")
     m, d, fid = robot.model, robot.data, robot.ee_frame_id
     rows = list(TASK_ROWS)
@@ -218,12 +227,19 @@ def position_bias(robot: Robot, q, dq) -> np.ndarray:
 
 def jacobian_det(robot: Robot, q) -> np.ndarray:
     """det of the 4x4 task Jacobian. For rrpr it equals L1 L3 sin t2 (Eq. 3.10); for
-    rprr the column order [t1, d2, t3, t4] gives -L1 L3 sin t3 (same zero set)."""
+    rprr the column order [t1, d2, t3, t4] gives -L1 L3 sin t3 (same zero set).
+    robot : Robot from :func:`~scara_pin.model.load_robot` (rprr or rrpr)
+    q : (n,) or (N, n) joint positions [rad or m per joint]
+    """
     return np.linalg.det(task_jacobian(robot, q))
 
 
 def manipulability(robot: Robot, q) -> np.ndarray:
-    """Yoshikawa manipulability sqrt(det(J J^T)) of the task Jacobian."""
+    """Yoshikawa manipulability sqrt(det(J J^T)) of the task Jacobian.
+
+    robot : Robot from :func:`~scara_pin.model.load_robot` (rprr or rrpr)
+    q : (n,) or (N, n) joint positions [rad or m per joint]
+    """
     J = task_jacobian(robot, q)
     return np.sqrt(np.abs(np.linalg.det(J @ np.swapaxes(J, -1, -2))))
 

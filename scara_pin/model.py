@@ -32,6 +32,7 @@ class Robot:
     ee_frame_id : int, index of the end-effector frame in ``model.frames``.
     joint_kinds : tuple of "revolute" | "prismatic", one per velocity DOF.
     params : RobotParams or None (generic URDF).
+    urdf_xml : the URDF text the model was built from (for the viewer)
     """
 
     name: str

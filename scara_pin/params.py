@@ -156,7 +156,10 @@ PUBLISHED_GRAVITY = 9.8
 
 
 def get_preset(name: str) -> RobotParams:
-    """Return the named parameter preset (``thesis`` or ``table-5.1``)."""
+    """Return the named parameter preset (``thesis`` or ``table-5.1``).
+
+    name : "thesis" or "table-5.1"
+    """
     try:
         return PRESETS[name]
     except KeyError:

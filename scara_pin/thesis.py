@@ -293,6 +293,9 @@ def compare(model: str, *, params: RobotParams | None = None, n_samples: int = 5
     Returns, per entry of M, C and G, the largest difference and the ladder steps
     responsible. ``derived_residual`` is the largest difference of the last rung
     (the corrected closed form) from Pinocchio: round-off when every error is found.
+    params : RobotParams (default: the "thesis" preset)
+    n_samples : random states to compare at; seed : their seed
+    tol : absolute tolerance below which an entry agrees
     """
     choice(model, MODELS, "published model")
     params = params or get_preset("thesis")

@@ -112,6 +112,7 @@ class Trajectory:
     frame : "published" (coordinates in the thesis code's frame, as Tables 5.2 and
         5.10) or "urdf".
     tool_turns : revolutions of theta4 over the motion (theta4 = 2 pi turns s).
+    name : a label; path : LinearPath or CircularPath
     """
 
     name: str
@@ -153,14 +154,26 @@ def get_trajectory(name: str) -> Trajectory:
 
 def linear(start, end, *, duration: float = 2.0, frame: str = "urdf",
            name: str = "linear") -> Trajectory:
-    """A user-defined straight-line trajectory (points [m] in ``frame``)."""
+    """A user-defined straight-line trajectory (points [m] in ``frame``).
+
+    start, end : (3,) end points [m] in ``frame``
+    duration : time of the motion [s] (quintic timing, Eq. 5.1)
+    frame : "urdf" or "published" (the thesis code's)
+    name : a label
+    """
     return Trajectory(name, LinearPath(tuple(as_vector(start, 3, "start")),
                                        tuple(as_vector(end, 3, "end"))), duration, frame)
 
 
 def circle(center, radius: float, *, plane: str = "yz", duration: float = 2.0,
            frame: str = "urdf", name: str = "circle") -> Trajectory:
-    """A user-defined circular trajectory (centre [m] in ``frame``)."""
+    """A user-defined circular trajectory (centre [m] in ``frame``).
+
+    center : (3,) centre [m] in ``frame``; radius : [m]
+    plane : "yz" (vertical, the reading of the study cases), "xz", "xy"
+    duration : time of the motion [s] (quintic timing, Eq. 5.1)
+    frame : "urdf" or "published"; name : a label
+    """
     return Trajectory(name, CircularPath(tuple(as_vector(center, 3, "center")), radius, plane),
                       duration, frame)
 
@@ -168,7 +181,9 @@ def circle(center, radius: float, *, plane: str = "yz", duration: float = 2.0,
 @dataclass(frozen=True)
 class JointTrajectory:
     """A joint-space quintic from ``q_start`` to ``q_end`` in ``duration`` seconds:
-    q(t) = q0 + s(t) (q1 - q0) with the time scaling of Eq. 5.1 (any robot)."""
+    q(t) = q0 + s(t) (q1 - q0) with the time scaling of Eq. 5.1 (any robot).
+    name : a label
+    """
 
     q_start: tuple[float, ...]
     q_end: tuple[float, ...]
@@ -195,7 +210,10 @@ class JointTrajectory:
 
 def joint_trajectory(q_start, q_end, duration: float = 2.0, *,
                      name: str = "joint") -> JointTrajectory:
-    """A joint-space quintic from ``q_start`` to ``q_end`` [rad, m] in ``duration`` [s]."""
+    """A joint-space quintic from ``q_start`` to ``q_end`` [rad, m] in ``duration`` [s].
+
+    name : a label (default "joint")
+    """
     q0 = np.atleast_1d(np.asarray(q_start, dtype=float))
     q1 = np.atleast_1d(np.asarray(q_end, dtype=float))
     if q0.shape != q1.shape or q0.ndim != 1:

@@ -200,10 +200,12 @@ class RunSpec:
     trajectory: Any = field(default="linear-1", metadata=_rule(
         _choice("trajectory", objects=("Trajectory", "JointTrajectory")),
         help="a study trajectory"))
-    controller: str = field(default="apd-smc", metadata=_rule(_choice("controller")))
+    controller: str = field(default="apd-smc", metadata=_rule(
+        _choice("controller"), help="pd, pd-smc, apd-smc, pd-gravity or computed-torque"))
     conventions: str = field(default="physical", metadata=_rule(
         _choice("conventions"), help="published = the study's setup"))
-    preset: str = field(default="thesis", metadata=_rule(_choice("preset")))
+    preset: str = field(default="thesis", metadata=_rule(
+        _choice("preset"), help="thesis (the appendix code's parameters) or table-5.1"))
     payload: float = field(default=0.0, metadata=_rule(
         _num(low=0.0, high=MAX_PAYLOAD_KG), help="point mass on the tool [kg]"))
     mass_scale: tuple = field(default=(), metadata=_rule(
@@ -226,14 +228,16 @@ class RunSpec:
     reference: str | None = field(default=None, metadata=_rule(
         _choice("reference", optional=True), help="None = the conventions' reference"))
     plant: Any = field(default="pinocchio", metadata=_rule(
-        _choice("plant", objects=("ClosedFormPlant", "PinocchioPlant"))))
-    integrator: str = field(default="ros2", metadata=_rule(_choice("integrator")))
+        _choice("plant", objects=("ClosedFormPlant", "PinocchioPlant")),
+        help="pinocchio, a published closed-form model, or a plant object"))
+    integrator: str = field(default="ros2", metadata=_rule(
+        _choice("integrator"), help="ros2 (L-stable), rk4 (stability-checked) or scipy"))
     dt: float | None = field(default=None, metadata=_rule(
         _num(positive=True, optional=True), help="step [s]; None = the conventions'"))
     t_end: float | None = field(default=None, metadata=_rule(
         _num(positive=True, high=MAX_T_END_S, optional=True), help="horizon [s]"))
     rk4_max_substeps: int = field(default=1, metadata=_rule(
-        _num(low=1, integer=True, high=10**6), sweep=False))
+        _num(low=1, integer=True, high=10**6), sweep=False, help="most RK4 substeps per dt"))
     control_rate: float | None = field(default=None, metadata=_rule(
         _num(positive=True, high=MAX_RATE_HZ, optional=True),
         help="sampled-data control rate [Hz]"))
@@ -241,8 +245,10 @@ class RunSpec:
         _joint_values(), help="sensor noise SD on q [rad, m]"))
     noise_dq: Any = field(default=0.0, metadata=_rule(
         _joint_values(), help="sensor noise SD on dq [rad/s, m/s]"))
-    seed: int = field(default=0, metadata=_rule(_num(low=0, integer=True)))
-    elbow: int = field(default=1, metadata=_rule(_choice("elbow"), sweep=False))
+    seed: int = field(default=0, metadata=_rule(_num(low=0, integer=True),
+                                                help="seed of the sensor noise"))
+    elbow: int = field(default=1, metadata=_rule(_choice("elbow"), sweep=False,
+                                                 help="IK branch of the reference, +1 or -1"))
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -321,6 +327,11 @@ class RunSpec:
         return g
 
 
+RunSpec.__doc__ += "\n    Fields (default):\n\n" + "".join(  # derived from the fields, not restated
+    f"    {f.name} ({f.default!r}): {f.metadata['help'] or f.name}\n"
+    for f in dataclasses.fields(RunSpec))
+
+
 def _sweep_parameters() -> dict[str, Callable]:
     """Scenario parameter -> check(value) -> value, derived from RunSpec's fields."""
     out: dict[str, Callable] = {}
@@ -347,8 +358,19 @@ SWEEP_PARAMETERS = _sweep_parameters()
 class RunInfo:
     """What a run resolved and did (typed; JSON through :meth:`as_dict`).
 
-    Units: gravity [m/s^2], payload [kg], dt and wall time [s], control rate [Hz],
-    noise SDs [rad, m, rad/s, m/s].
+    robot, trajectory, controller, conventions, preset : names of what ran
+    joint_names, joint_units : the robot's joints and their units ("rad" or "m")
+    payload_kg [kg], gravity [m/s^2]: the model's payload and g
+    gains, torque_limit : the controller's gains (dict) and |u| limits [N m, N]
+    friction, friction_params : the friction model and its parameters
+    reference, task_frame : the joint reference and the frame of task errors
+    integrator, plant : the scheme and the plant's name
+    dt [s], substeps, store_every, steps : the step taken, RK4 substeps per step,
+        steps per stored sample, and steps in all
+    control_rate [Hz], noise_q, noise_dq [rad, m, rad/s, m/s], seed : sampling and noise
+    wall_time_s [s] : time of the integration
+    closest_sin_elbow : the path's closest approach to the elbow singularity
+    step_check : RK4's stability figures (fastest eigenvalue, largest stable step)
     """
 
     robot: str
