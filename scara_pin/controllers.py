@@ -1,6 +1,6 @@
 """The study's three controllers and two baselines behind one interface (thesis Ch. 4).
 
-With e = q_ref - q, de = dq_ref - dq, s = de + lambda e and sat(x) = clip(x, -1, 1):
+With e = q_ref - q, de = dq_ref - dq, s = de + lambda e and sat(x) = clip(x, -1, 1)::
 
     pd               u = Kp e + Kd de                              (Eq. 4.5)
     pd-smc           u = Kp e + Kd de + Ks sat(s / phi)            (Eq. 4.8)

@@ -171,6 +171,11 @@ def load_robot(
 ) -> Robot:
     """Load a SCARA topology or any URDF into Pinocchio.
 
+    Also takes the robots of example-robot-data by name (:data:`EXAMPLE_ROBOTS`:
+    "ur5", "double_pendulum", ...). A URDF whose bodies are physically invalid
+    (mass <= 0, inertia not positive definite or breaking the triangle inequality)
+    is refused, naming the link.
+
     Parameters
     ----------
     name : "rprr" (the variant), "rrpr" (the standard SCARA), or a path to a URDF.
@@ -180,11 +185,6 @@ def load_robot(
     gravity : float, m/s^2, optional magnitude of gravity along -z (overrides params).
     ee_frame : str, frame name of the end effector for a generic URDF
         (default: the last frame of the model).
-
-    Also takes the robots of example-robot-data by name (:data:`EXAMPLE_ROBOTS`:
-    "ur5", "double_pendulum", ...). A URDF whose bodies are physically invalid
-    (mass <= 0, inertia not positive definite or breaking the triangle inequality)
-    is refused, naming the link.
     """
     if not isinstance(name, (str, Path)):
         raise TypeError(f"load_robot: name must be a robot name or a URDF path, "

@@ -109,10 +109,12 @@ class CircularPath:
 class Trajectory:
     """A task-space path traversed with quintic timing in ``duration`` seconds.
 
+    Parameters
+    ----------
     frame : "published" (coordinates in the thesis code's frame, as Tables 5.2 and
         5.10) or "urdf".
     tool_turns : revolutions of theta4 over the motion (theta4 = 2 pi turns s).
-    name : a label; path : LinearPath or CircularPath
+    name : a label; path : LinearPath or CircularPath.
     """
 
     name: str

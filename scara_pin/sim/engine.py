@@ -147,10 +147,13 @@ class Engine:
             progress: Callable[[float], None] | None = None) -> Integration:
         """Integrate ``n_steps`` steps of ``h`` [s] from ``y0`` (3n).
 
+        Parameters
+        ----------
         integrator : "ros2" or "rk4" (each step split into ``substeps``; the table's
             spacing is h/substeps for ROS2 and half that for RK4)
         noise : (steps or control samples, 2, n) measurement noise on q and dq, or None
         control_every : sampled-data control every this many steps (ROS2 only)
+
         Raises DivergenceError naming the time and the state component.
         """
         n, S, b = self.n, self.S, self.buffers

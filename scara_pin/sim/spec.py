@@ -365,8 +365,8 @@ class RunInfo:
     friction, friction_params : the friction model and its parameters
     reference, task_frame : the joint reference and the frame of task errors
     integrator, plant : the scheme and the plant's name
-    dt [s], substeps, store_every, steps : the step taken, RK4 substeps per step,
-        steps per stored sample, and steps in all
+    dt [s], substeps, store_every, steps : the step taken, RK4 substeps per step, steps per
+    stored sample, and steps in all
     control_rate [Hz], noise_q, noise_dq [rad, m, rad/s, m/s], seed : sampling and noise
     wall_time_s [s] : time of the integration
     closest_sin_elbow : the path's closest approach to the elbow singularity
