@@ -133,7 +133,8 @@ def test_physical_conventions_differ_only_where_they_should():
     (dict(noise_q=-0.1), "noise_q must be >= 0"),
     (dict(torque_limit=[1, 2]), "torque_limit must be one number or 4"),
     (dict(scipy_options={"method": "bogus"}, integrator="scipy"), "unknown solve_ivp method"),
-    (dict(t_end=1e6, dt=1e-3), "t_end must be <= 10000"),
+    (dict(t_end=1e6, dt=1e-3), r"needs 1e\+09 steps .* raise max_steps"),
+    (dict(t_end=1e308), "t_end must be <= 1e\\+07"),
     (dict(dt=1e-12), "needs 2e\\+12 steps"),
     (dict(control_rate=1e308), "control_rate must be <= 1e\\+09"),
 ])

@@ -43,7 +43,7 @@ MIN_STEPS_PER_SAMPLE = 4
 INTEGRATORS = ("ros2", "rk4", "scipy")
 #: Largest payload, horizon and control rate a spec accepts.
 MAX_PAYLOAD_KG = 1e3
-MAX_T_END_S = 1e4
+MAX_T_END_S = 1e7
 MAX_RATE_HZ = 1e9
 PARTS = ("arm", "slider", "forearm", "tool")
 GAIN_NAMES = ("kp", "kd", "ks", "lam", "phi", "sigma")
