@@ -131,14 +131,19 @@ def build(ctx) -> Section:
         fields = [("cond_rev", "cond(M_rev)", "viridis", True),
                   ("manipulability", "manipulability [m^2]", "cividis", False),
                   ("eig_rev", "max eig(M_rev) [kg m^2]", "plasma", False)]
+        fig.set_layout_engine("constrained")  # no colour bar over a neighbour's label
+        scales = {}
+        for key, _, _, log in fields:  # compared panels share one colour scale
+            both = [np.log10(maps[n][key]) if log else maps[n][key] for n in ROBOTS]
+            scales[key] = (min(np.nanmin(b) for b in both), max(np.nanmax(b) for b in both))
         for i, name in enumerate(ROBOTS):
             s = scans[name]
             for j, (key, label, cmap, log) in enumerate(fields):
                 ax = fig.add_subplot(2, 3, 3 * i + j + 1)
                 data = maps[name][key]
                 data = np.log10(data) if log else data
-                im = ax.imshow(data, origin="lower", cmap=cmap,
-                               extent=[s.x[0], s.x[-1], s.y[0], s.y[-1]])
+                im = ax.imshow(data, origin="lower", cmap=cmap, vmin=scales[key][0],
+                               vmax=scales[key][1], extent=[s.x[0], s.x[-1], s.y[0], s.y[-1]])
                 ax.set_title(f"{name}: {'log10 ' if log else ''}{label}", fontsize=9)
                 ax.set_xlabel("x [m]", fontsize=8)
                 ax.set_ylabel("y [m]", fontsize=8)
@@ -183,6 +188,7 @@ def build(ctx) -> Section:
     sec.add(idt)
 
     def draw_torques(fig):
+        fig.set_layout_engine("constrained")  # axis labels clear of the next row's titles
         for i, traj in enumerate(("linear-1", "circle-1")):
             for j, name in enumerate(ROBOTS):
                 ax = fig.add_subplot(2, 2, 2 * i + j + 1)
