@@ -27,14 +27,23 @@ def main(argv=None) -> None:
     ap.add_argument("--runs", type=int, default=24)
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args(argv)
-    scenario = parse_scenario({
-        "name": "bench",
-        "base": {"robot": "rprr", "trajectory": "linear-1", "controller": "apd-smc",
-                 "conventions": "published"},
-        "grid": {"payload": [float(x) for x in np.linspace(0.0, 2.0, args.runs)]},
-    })
     print(f"{args.runs} study runs per sweep, {os.cpu_count()} cores; median of "
           f"{args.repeats} sweeps")
+    for label, dt in (("dt = h/2 = 1/1999 s (4000 steps, the step the goal was set at)",
+                       1 / 1999), ("dt = h/4, the default now (8000 steps)", None)):
+        base_params = {"robot": "rprr", "trajectory": "linear-1", "controller": "apd-smc",
+                       "conventions": "published"}
+        if dt is not None:
+            base_params["dt"] = dt
+        scenario = parse_scenario({
+            "name": "bench", "base": base_params,
+            "grid": {"payload": [float(x) for x in np.linspace(0.0, 2.0, args.runs)]},
+        })
+        print(f" {label}:")
+        measure(scenario, args)
+
+
+def measure(scenario, args) -> None:
     base = None
     for workers in (1, 2):
         times = []

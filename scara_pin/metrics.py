@@ -14,6 +14,7 @@ reference path), and chattering as the total variation per second of u averaged 
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from .sim.result import SimulationResult
@@ -97,12 +98,38 @@ def point_to_polyline(points: np.ndarray, polyline: np.ndarray, *, k: int = 8) -
         return np.linalg.norm(points - polyline[0], axis=1)
     _, idx = cKDTree(polyline).query(points, k=min(k, m))
     idx = np.atleast_2d(idx.T).T if idx.ndim == 1 else idx
-    seg = np.concatenate([np.clip(idx - 1, 0, m - 2), np.clip(idx, 0, m - 2)], axis=1)
-    a, b = polyline[seg], polyline[seg + 1]
-    ab = b - a
-    p = points[:, None, :]
-    w = np.clip(((p - a) * ab).sum(axis=2) / np.maximum((ab**2).sum(axis=2), 1e-300), 0, 1)
-    return np.sqrt(((a + w[..., None] * ab - p) ** 2).sum(axis=2).min(axis=1))
+    return _nearest_segments(np.ascontiguousarray(points, dtype=float),
+                             np.ascontiguousarray(polyline, dtype=float),
+                             np.ascontiguousarray(idx, dtype=np.int64))
+
+
+@numba.njit(cache=True)
+def _nearest_segments(points, polyline, idx):
+    """min over the segments incident to each point's candidate vertices of the
+    point-to-segment distance (compiled: the numpy form cost 6 ms a run)."""
+    n, k = idx.shape
+    m = polyline.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        best = np.inf
+        for c in range(k):
+            v = idx[i, c]
+            for a in (v - 1, v):
+                a = min(max(a, 0), m - 2)
+                d2 = 0.0
+                ab2 = 0.0
+                dot = 0.0
+                for x in range(3):
+                    ab = polyline[a + 1, x] - polyline[a, x]
+                    ab2 += ab * ab
+                    dot += (points[i, x] - polyline[a, x]) * ab
+                w = min(max(dot / max(ab2, 1e-300), 0.0), 1.0)
+                for x in range(3):
+                    diff = polyline[a, x] + w * (polyline[a + 1, x] - polyline[a, x]) - points[i, x]
+                    d2 += diff * diff
+                best = min(best, d2)
+        out[i] = np.sqrt(best)
+    return out
 
 
 def contour_error(result: SimulationResult) -> dict[str, float]:

@@ -209,7 +209,7 @@ class Engine:
                     raise ScaraPinError(f"ROS2 iteration matrix is singular at t = {k * h:.6g} s")
                 aba(q1, v1, tau2)
                 row = (k + 1) // store_every if (k + 1) % store_every == 0 else -1
-                bad = finish(S, X, A, B, Mi, ddq, Y, k, 0, row, -1, 0)
+                bad = finish(S, X, Mi, ddq, Y, k, 0, row, -1, 0)
                 if bad >= 0:
                     break
                 if progress is not None and (k + 1) % report == 0:
@@ -225,7 +225,7 @@ class Engine:
                     raise ScaraPinError(f"ROS2 iteration matrix is singular at t = {k * h:.6g} s")
                 aba(q1, v1, tau2)
                 row = (k + 1) // store_every if (k + 1) % store_every == 0 else -1
-                bad = finish(S, X, A, B, Mi, ddq, Y, k, k, row, k + 1, k + 1)
+                bad = finish(S, X, Mi, ddq, Y, k, k, row, k + 1, k + 1)
                 if bad >= 0:
                     break
                 if progress is not None and (k + 1) % report == 0:
@@ -288,7 +288,7 @@ class Engine:
                 torque(S, X, 1, 1, k + 1, k, 1, False)
                 aba(q1, v1, tau2)
                 row = (k + 1) // store_every if (k + 1) % store_every == 0 else -1
-                bad = K.ros2_finish(S, X, A, B, Mi, ddq, Y, k, k, row, -1, 0)
+                bad = K.ros2_finish(S, X, Mi, ddq, Y, k, k, row, -1, 0)
                 if bad >= 0:
                     break
                 if progress is not None and (k + 1) % report == 0:

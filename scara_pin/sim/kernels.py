@@ -306,7 +306,7 @@ def _factor(S, n):
 
 
 @jit
-def _reduced_solve(S, A, B, Mi, n, c, sigma, rq0, rv0, rt0, out):
+def _reduced_solve(S, Mi, n, c, sigma, rq0, rv0, rt0, out):
     """Solve W k = r for the 3n-vector r at S[rq0], S[rv0], S[rt0] (see module doc),
     with the factorised reduced matrix; k into S[out:out+3n]."""
     rhs = _o(n, _RHS)
@@ -405,7 +405,7 @@ def ros2_stage(S, X, A, B, Mi, ddq, i, k):
         S[acc + n + j] = ddq[j] + S[cft + n + j]
         S[acc + 2 * n + j] = _adaptation(S, X, y, 0, i, k, j, n) + S[cft + 2 * n + j]
     k1 = _o(n, _K1)
-    _reduced_solve(S, A, B, Mi, n, c, sigma, acc, acc + n, acc + 2 * n, k1)
+    _reduced_solve(S, Mi, n, c, sigma, acc, acc + n, acc + 2 * n, k1)
     y1 = _o(n, _Y1)
     for j in range(3 * n):
         S[y1 + j] = S[y + j] + h * S[k1 + j]
@@ -433,7 +433,7 @@ def _check_store(S, Y, row):
 
 
 @jit
-def ros2_finish(S, X, A, B, Mi, ddq2, Y, i, k, row, next_i, next_k):
+def ros2_finish(S, X, Mi, ddq2, Y, i, k, row, next_i, next_k):
     """After ``aba`` at stage 2: k2, the new state, the divergence check, the store
     (row >= 0) and stage 1 of the next step (next_i >= 0). Returns -1, or the index of
     the state component that diverged."""
@@ -451,7 +451,7 @@ def ros2_finish(S, X, A, B, Mi, ddq2, Y, i, k, row, next_i, next_k):
         S[acc + 2 * n + j] = (_adaptation(S, X, y1, 1, i + 1, k, j, n)
                               - 2.0 * S[k1 + 2 * n + j] - S[cft + 2 * n + j])
     kst = _o(n, _KST)
-    _reduced_solve(S, A, B, Mi, n, c, S[SIGMA], acc, acc + n, acc + 2 * n, kst)
+    _reduced_solve(S, Mi, n, c, S[SIGMA], acc, acc + n, acc + 2 * n, kst)
     for j in range(3 * n):
         S[y + j] = S[y + j] + h * (1.5 * S[k1 + j] + 0.5 * S[kst + j])
     bad = _check_store(S, Y, row)
@@ -541,7 +541,7 @@ def warm_up() -> None:
     Y = np.zeros(6 * n)
     begin_step(S, X, 0, 0)
     ros2_stage(S, X, M, M, M, np.zeros(n), 0, 0)
-    ros2_finish(S, X, M, M, M, np.zeros(n), Y, 0, 0, 0, 0, 0)
+    ros2_finish(S, X, M, np.zeros(n), Y, 0, 0, 0, 0, 0)
     rk4_begin(S, X, 0, 0)
     rk4_stage(S, X, np.zeros(n), 0, 0, 0, Y, 0)
     check_store(S, Y, 0)
