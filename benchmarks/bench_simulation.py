@@ -30,6 +30,7 @@ import scara_pin as sp
 from scara_pin.experiments import run_many
 from scara_pin.metrics import joint_error
 from scara_pin.params import ScaraPinError
+from scara_pin.sim.simulate import StepWarning
 from scara_pin.sim.spec import RunSpec
 from scara_pin.trajectory import STUDY_TRAJECTORIES, SingularPathWarning
 
@@ -61,6 +62,7 @@ def main(argv=None) -> None:
     ap.add_argument("--skip-scipy", action="store_true", help="leave out solve_ivp")
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore", SingularPathWarning)
+    warnings.simplefilter("ignore", StepWarning)  # 0.5 ms on the held reference, as the goal
     sp.simulate(*CASE, t_end=0.01)  # compile or load the kernels first
 
     base = median_time(lambda: raw_aba(16000), args.repeats)
@@ -76,11 +78,13 @@ def main(argv=None) -> None:
 
     keys = [(rb, tr, c) for rb in ("rprr", "rrpr") for tr in STUDY_TRAJECTORIES
             for c in ("pd", "pd-smc", "apd-smc")]
-    for conv in ("published", "physical"):
-        specs = [RunSpec(*k, conv) for k in keys]
+    for conv, dt, label in (("published", 1 / 1999, "h/2, the step of the goal"),
+                            ("published", None, "h/4, the default now"),
+                            ("physical", None, "0.5 ms, the default")):
+        specs = [RunSpec(*k, conv, dt=dt) for k in keys]
         t = median_time(lambda s=specs: run_many(s, workers=1), max(3, args.repeats // 2))
-        print(f"  24-run matrix ({conv:9s}, default steps), 1 process: {t:.2f} s = "
-              f"{t / base:.1f}x baseline (goal <= 60)")
+        print(f"  24-run matrix ({conv:9s}, {label}), 1 process: {t:.2f} s = "
+              f"{t / base:.1f}x baseline (goal <= 60 at the goal's step)")
         t2 = median_time(lambda s=specs: run_many(s, workers=2), 3)
         print(f"  24-run matrix ({conv:9s}), 2 worker processes: {t2:.2f} s "
               f"({t / t2:.2f}x the single process)")
