@@ -171,3 +171,22 @@ def test_convergence_passes_a_value_that_converges(tmp_path):
                   fine=[["h/16", *_u4_e2(h / 16)]])
     assert t.marks == [] and "\u2020" not in t.markdown()
     assert "Every value agrees with the run at dt/4" in t.caption
+
+
+def test_the_sections_ship_in_the_wheel(tmp_path):
+    """The report builds from an installed wheel: its sections are package modules."""
+    import subprocess
+    import sys
+    import zipfile
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    proc = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w",
+                           str(tmp_path), str(root)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    wheel = next(tmp_path.glob("scara_pin-*.whl"))
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for key in SECTIONS:
+        assert f"scara_pin/output/sections/{key}.py" in names, key
+    assert load_section("study").__name__ == "scara_pin.output.sections.study"

@@ -1,0 +1,117 @@
+"""Gains a digital controller can run: zero-order hold at 1 and 4 kHz, two robots, 5 controllers."""
+
+from __future__ import annotations
+
+from scara_pin.controllers import CONTROLLERS, THESIS_GAINS, Gains
+from scara_pin.metrics import torque
+from scara_pin.model import load_robot
+from scara_pin.output.document import Section, Text
+from scara_pin.sim.spec import RunSpec
+
+ROBOTS = ("rprr", "rrpr")
+RATES_HZ = (1000.0, 4000.0)
+#: The design rule: closed-loop bandwidth a hundredth of the control rate (w h = 2 pi/100),
+#: critically damped, from Gains.for_robot (computed torque: the same poles).
+BANDWIDTH_FRACTION = 0.01
+#: Stated torque limits per joint role [N m for revolute joints, N for the slider].
+LIMITS = {"revolute": 30.0, "tool": 10.0, "slider": 200.0}
+FMT = "{:.4g}"
+
+
+def limits(robot_name: str) -> list[float]:
+    robot = load_robot(robot_name)
+    out = []
+    for j, kind in enumerate(robot.joint_kinds):
+        out.append(LIMITS["slider"] if kind == "prismatic" else
+                   LIMITS["tool"] if j == 3 else LIMITS["revolute"])
+    return out
+
+
+def digital_gains(robot_name: str, controller: str, rate: float) -> Gains:
+    robot = load_robot(robot_name)
+    bw = BANDWIDTH_FRACTION * rate
+    if controller == "computed-torque":
+        return Gains.for_computed_torque(robot.nv, bandwidth_hz=bw)
+    return Gains.for_robot(robot, bandwidth_hz=bw)
+
+
+def build(ctx) -> Section:
+    from scara_pin.output.sections.fair import task_rms
+    sec = Section("digital", "8. Gains a digital controller can run")
+    traj = "linear-1"
+    t_end = 1.0 if ctx.quick else None
+    sec.add(Text(
+        "The study's gains are continuous-time gains: under a zero-order hold at rate 1/h "
+        "a joint with inertia I and derivative gain Kd needs Kd h / I < 2, and joint 4 "
+        "(I = 2e-4 kg m^2, Kd = 1225 N m s/rad) would need h < 0.33 us. Here the gains are "
+        f"designed for the rate: `Gains.for_robot` at a bandwidth of {BANDWIDTH_FRACTION:g} "
+        "times the control rate (w h = 2 pi / 100), critically damped (computed torque: "
+        "the same poles as acceleration gains), with torque limits of "
+        f"{LIMITS['revolute']:g} N m (base and elbow), {LIMITS['tool']:g} N m (tool) and "
+        f"{LIMITS['slider']:g} N (slider). Sampled-data control (the plant integrated by "
+        f"ROS2 between samples), physical conventions, {traj}, both robots, all five "
+        "controllers; every number checked against dt/4. `scara-pin tune --control-rate "
+        "1000 --save gains.json` searches scale factors of these gains, and `scara-pin "
+        "simulate --control-rate 1000 --gains gains.json` runs them."))
+    specs = [RunSpec(r, traj, c, "physical", t_end=t_end, control_rate=rate,
+                     gains=digital_gains(r, c, rate), torque_limit=tuple(limits(r)))
+             for r in ROBOTS for rate in RATES_HZ for c in CONTROLLERS]
+    from scara_pin.experiments import Failure
+
+    results = ctx.runs(specs, failures="record")
+    fine = ctx.runs([s.replace(dt=5e-4 / 4) for s in specs], failures="record")
+
+    def rows_of(res):
+        out = []
+        for s, r in zip(specs, res, strict=True):
+            if isinstance(r, Failure):
+                out.append([s.robot, s.control_rate, s.controller, "diverged", None, None,
+                            None])
+                continue
+            slider = r.info.joint_units.index("m")
+            rev = [j for j, u in enumerate(r.info.joint_units) if u == "rad"]
+            out.append([s.robot, s.control_rate, s.controller, "ok", task_rms(r),
+                        float(torque(r)["peak_abs"][rev].max()),
+                        float(torque(r)["peak_abs"][slider])])
+        return out
+
+    rows = rows_of(results)
+    table = ctx.table("digital", ["robot", "control rate [Hz]", "controller", "status",
+                                  "RMS task error [m]", "peak |u| revolute [N m]",
+                                  "peak |u| slider [N]"], rows,
+                      "zero-order-hold control with rate-designed gains and torque limits",
+                      fmt=FMT, units=[None, None, None, None, "m", "N m", "N"],
+                      fine=rows_of(fine))
+    sec.add(table)
+    # the study's continuous-time result beside it: the study's gains, continuous control
+    cont = ctx.runs([RunSpec(r, traj, c, "physical", t_end=t_end, gains=THESIS_GAINS
+                             if c != "computed-torque" else None)
+                     for r in ROBOTS for c in CONTROLLERS])
+    crow = [[r.info.robot, r.info.controller, task_rms(r)] for r in cont]
+    sec.add(ctx.table("digital_continuous", ["robot", "controller",
+                                             "RMS task error, continuous [m]"], crow,
+                      "beside it: continuous-time control with the study's gains (computed "
+                      "torque with its 5 Hz default), which no digital controller can run",
+                      fmt=FMT, units=[None, None, "m"]))
+    ok = [r for r in rows if r[3] == "ok"]
+    best = {(rb, rate): min((r for r in ok if r[0] == rb and r[1] == rate),
+                            key=lambda r: r[4], default=None)
+            for rb in ROBOTS for rate in RATES_HZ}
+    ctx.shared["digital"] = {"rows": rows, "best": best, "continuous": crow}
+    diverged = [f"{r[2]} on {r[0]} at {r[1]:g} Hz" for r in rows if r[3] != "ok"]
+    words = "; ".join(f"{rb} at {rate:g} Hz: {b[2]}, {b[4]:.3g} m" for (rb, rate), b in
+                      best.items() if b is not None)
+    sec.add(Text(
+        "In words. With gains designed for the rate, "
+        + (f"{len(ok)} of {len(rows)} runs stay stable" if diverged else
+           "every controller stays stable on both robots at both rates")
+        + ". The best RMS task error per robot and rate: " + words + ". "
+        + (f"Diverged: {', '.join(diverged)}. " if diverged else "")
+        + "The tool joint dominates what remains: its 2e-4 kg m^2 against the study's 6 N m "
+        "Coulomb friction leaves it a stiffness I w^2 far below what would hold the friction "
+        "within milliradians, so its error is friction-limited at these rates."))
+    ctx.finding(
+        "The study's gains diverge under any digital controller (joint 4 needs h < 0.33 us); "
+        f"gains designed for the rate (bandwidth = rate/100, torque-limited) run at 1 and "
+        f"4 kHz: {words} (section 8).")
+    return sec

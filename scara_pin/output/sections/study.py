@@ -1,0 +1,193 @@
+"""The study's experiment, reproduced: variant, 3 controllers x 4 trajectories, published setup."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scara_pin.experiments import (
+    CONTROLLER_ORDER,
+    joint_error_rows,
+    task_error_rows,
+    torque_rows,
+)
+from scara_pin.friction import Friction
+from scara_pin.metrics import joint_error
+from scara_pin.output.document import Section, Text
+from scara_pin.output.figures import plot_runs
+from scara_pin.sim.spec import DEFAULT_DT, PUBLISHED_SAMPLE_DT, RunSpec
+from scara_pin.trajectory import STUDY_TRAJECTORIES
+
+FMT = "{:.3e}"
+#: Why published-convention numbers may not converge (found in the step study below).
+HELD_REASON = ("Cause: the held reference jumps every 1/999.5 s and each jump kicks the "
+               "stiff joint-4 mode (see the step study); quantities marked here depend on "
+               "how a step resolves that kick.")
+
+
+def trajectories(ctx) -> tuple[str, ...]:
+    return ("linear-1", "circle-2") if ctx.quick else tuple(STUDY_TRAJECTORIES)
+
+
+def horizon(ctx) -> float | None:
+    return 1.0 if ctx.quick else None
+
+
+def specs(ctx, robot="rprr", conventions="published", controllers=CONTROLLER_ORDER,
+          **kw) -> list[RunSpec]:
+    return [RunSpec(robot, t, c, conventions, t_end=horizon(ctx), **kw)
+            for t in trajectories(ctx) for c in controllers]
+
+
+def matrix_tables(ctx, sec: Section, results, fine, *, prefix: str, what: str,
+                  reason: str = "") -> int:
+    """The study's three tables per trajectory (joint errors, torques, task errors), each
+    checked against the runs at dt/4. Returns the number of unconverged values."""
+    by_traj: dict[str, list] = {}
+    fine_by: dict[str, list] = {}
+    for r, f in zip(results, fine, strict=True):
+        by_traj.setdefault(r.info.trajectory, []).append(r)
+        fine_by.setdefault(r.info.trajectory, []).append(f)
+    marks = 0
+    for traj, runs in by_traj.items():
+        s = runs[0].info
+        setup = (f"{what}; {s.robot}, {traj}; friction {s.friction}, reference "
+                 f"{s.reference}, g = {s.gravity}; {s.integrator}, dt = {s.dt:.4g} s, "
+                 f"t_end = {runs[0].t[-1]:.3g} s.")
+        sub = Section(f"{prefix}-{traj}", f"{traj}")
+        for kind, fn in (("joint_errors", joint_error_rows), ("torques", torque_rows),
+                         ("task_errors", task_error_rows)):
+            cols, rows, units = fn(runs)
+            _, fine_rows, _ = fn(fine_by[traj])
+            frame = f" ({s.task_frame} frame)" if kind == "task_errors" else ""
+            t = ctx.table(f"{prefix}_{traj}_{kind}".replace("-", "_"), cols, rows,
+                          f"{kind.replace('_', ' ')}{frame}: {setup}", fmt=FMT, units=units,
+                          fine=fine_rows, reason=reason)
+            marks += len(t.marks)
+            sub.add(t)
+        sec.subsections.append(sub)
+    return marks
+
+
+def step_study(ctx, sec: Section) -> dict:
+    """Why published-convention torques change with the step: a step study at h/2, h/4
+    and h/16 (h the held reference's spacing), with a smooth friction sign, and the
+    physical conventions for contrast. Returns the figures the text quotes."""
+    h = PUBLISHED_SAMPLE_DT
+    sub = Section("study-steps", "4.1 Why some published-convention numbers depend on the step")
+    t_end = horizon(ctx)
+    base = RunSpec("rprr", "linear-1", "pd-smc", "published", t_end=t_end)
+    cases = [("published, dt = h/2", base.replace(dt=h / 2)),
+             ("published, dt = h/4 (default)", base.replace(dt=h / 4)),
+             ("published, dt = h/16", base.replace(dt=h / 16)),
+             ("published, dt = 0.5 ms (does not divide h)", base.replace(dt=5e-4)),
+             ("published with tanh sign (eps 0.01 rad/s), dt = h/2",
+              base.replace(dt=h / 2, friction=Friction("published", smooth_eps=0.01))),
+             ("published with tanh sign (eps 0.01 rad/s), dt = h/16",
+              base.replace(dt=h / 16, friction=Friction("published", smooth_eps=0.01))),
+             ("analytic reference, published friction, dt = 0.5 ms",
+              base.replace(dt=5e-4, reference="analytic")),
+             ("analytic reference, published friction, dt = 0.125 ms",
+              base.replace(dt=1.25e-4, reference="analytic")),
+             ("physical conventions, dt = 0.5 ms", base.replace(conventions="physical",
+                                                                 dt=5e-4)),
+             ("physical conventions, dt = 0.125 ms", base.replace(conventions="physical",
+                                                                   dt=1.25e-4))]
+    runs = ctx.runs([c for _, c in cases])
+    rows = []
+    for (label, _), r in zip(cases, runs, strict=True):
+        u4 = r.u[:, 3]
+        crossings = int(np.count_nonzero(np.diff(np.sign(r.dq[:, 3])) != 0))
+        rows.append([label, float(u4.mean()), float(np.abs(u4).max()),
+                     float(joint_error(r)["mean"][1]), float(np.abs(r.dq[:, 3]).min()),
+                     crossings])
+    cols = ["run", "mean u4 [N m]", "peak |u4| [N m]", "mean e2 [m]", "min |dq4| [rad/s]",
+            "sign changes of dq4"]
+    sub.add(ctx.table("study_step_study", cols, rows,
+                      "variant, linear-1, PD-SMC, published setup unless stated; "
+                      "h = 2/1999 s is the held reference's sample spacing", fmt="{:.4g}",
+                      units=[None, "N m", "N m", "m", "rad/s", None]))
+    figures = {label: row for (label, _), row in zip(cases, rows, strict=True)}
+    half, quarter, sixteenth = (figures[k] for k in (
+        "published, dt = h/2", "published, dt = h/4 (default)", "published, dt = h/16"))
+    tanh_half, tanh_fine = (figures[k] for k in (
+        "published with tanh sign (eps 0.01 rad/s), dt = h/2",
+        "published with tanh sign (eps 0.01 rad/s), dt = h/16"))
+    ana_a, ana_b = (figures[k] for k in ("analytic reference, published friction, dt = 0.5 ms",
+                                         "analytic reference, published friction, "
+                                         "dt = 0.125 ms"))
+    sub.add(Text(
+        "A first guess was that the published friction sign, whose Coulomb jump at dq = 0 "
+        "pushes along the velocity, makes the solution non-unique near zero velocity. The "
+        f"table refutes it: joint 4 changes direction {half[5]} times (it starts from rest "
+        "and turns one way), so its friction jump is met only at the start. A smooth tanh "
+        f"sign gives the same numbers (mean u4 {tanh_half[1]:.3g} N m at h/2 and "
+        f"{tanh_fine[1]:.3g} N m at h/16, as with sign()). What does converge is the same "
+        f"friction with the analytic (smooth) reference: mean u4 {ana_a[1]:.4g} and "
+        f"{ana_b[1]:.4g} N m at 0.5 and 0.125 ms. The cause is the held reference: it jumps "
+        "every sample, each jump kicks joint 4's fast mode (Izz 2e-4 kg m^2, Kd 1225 N m s, "
+        "a pole near -6e6 1/s), and one L-stable step per jump damps the kick wrongly. With "
+        f"a step of h/2 the mean u4 is {half[1]:.4g} N m; at h/4 it is {quarter[1]:.4g} and "
+        f"at h/16 {sixteenth[1]:.4g} N m, and a step that does not divide h (0.5 ms) puts "
+        "the jumps inside steps. Hence the default step of the published setup is h/4, "
+        "every table below is checked against h/16, and `simulate` warns about a step "
+        "that does not divide h or gives fewer than 4 steps per sample. Tracking errors "
+        f"hardly depend on this (mean e2 {half[3]:.5g} m at h/2, {sixteenth[3]:.5g} m at "
+        "h/16); the torques of joint 4 and near-zero means do."))
+    sec.subsections.append(sub)
+    return {"u4_half": half[1], "u4_quarter": quarter[1], "u4_sixteenth": sixteenth[1]}
+
+
+def build(ctx) -> Section:
+    sec = Section("study", "4. The study's experiment, reproduced")
+    dt = DEFAULT_DT["published"]
+    sec.add(Text(
+        "Conventions `published`: the variant (rprr) with the appendix code's parameters, "
+        "friction with the published sign (Eq. 4.11, factor 2: its Coulomb/Stribeck part "
+        "pushes along the velocity), the published reference (2000 samples on [0, 2] s, "
+        "forward differences, sample j = int32(t/dt + 1) held), g = 9.8, start on the "
+        "reference with tau_hat(0) = 0, the code's gains (Kp = [1500, 2500, 1250, 750], "
+        "Kd = [1050, 1750, 875, 1225], Ks = [100, 75, 50, 50], lambda = 100, phi = 0.2, "
+        "sigma = 2000) on every trajectory. The study's PD has no gravity compensation: "
+        "its slider sags by about G/Kp = 78.5 N / 2500 N/m = 31 mm at rest. Task errors are "
+        "in the code's frame (x = L3 sin(t1 + t3) + L1 sin t1), so their signs match the "
+        f"published ones. Integrator: ROS2 (L-stable, 2nd order) at dt = {dt:.6g} s, a "
+        "quarter of the reference's sample spacing (section 4.1); errors are taken at the "
+        "2000 sample times, like the code's err = Qd - x. Errors are e = q_ref - q; 'max u' "
+        "is the signed maximum over time (u(0) = 0, so a joint whose torque stays negative "
+        "shows 0, as published), 'peak |u|' beside it. Every number is checked against "
+        f"the same run at dt/4 and marked \u2020 where it changes by more than 1 % and more "
+        "than its unit's floor (1e-5 rad, 1e-6 m, 0.05 N m)."))
+    steps = step_study(ctx, sec)
+    runs, fine = ctx.checked_runs(specs(ctx))
+    marks = matrix_tables(ctx, sec, runs, fine, prefix="study", what="published conventions",
+                          reason=HELD_REASON)
+    for traj in trajectories(ctx):
+        group = [r for r in runs if r.info.trajectory == traj]
+        sec.add(ctx.figure(f"study_{traj}", lambda fig, g=group, t=traj: plot_runs(
+            fig, g, title=f"rprr, {t}, published conventions"),
+            f"{traj}: joint errors, control torques, task-space errors and tool paths of "
+            "the three controllers (variant, published conventions)", size=(14, 9)))
+    apd = {r.info.trajectory: r for r in runs if r.info.controller == "apd-smc"}
+    pd = {r.info.trajectory: r for r in runs if r.info.controller == "pd"}
+    gap = {t: abs(joint_error(pd[t])["mean"][1]) - abs(joint_error(apd[t])["mean"][1])
+           for t in apd}
+    ctx.finding(
+        f"Reproducing the study's setup, APD-SMC's mean slider error is smaller than PD's "
+        f"by {1e3 * min(gap.values()):.1f}-{1e3 * max(gap.values()):.1f} mm on every "
+        "trajectory; most of that is PD sagging under the 78.5 N weight of what the slider "
+        "lifts, since the study's PD has no gravity compensation (section 7 adds "
+        "PD + G(q) and computed torque).")
+    sec.add(Text(
+        "Observations. On every trajectory the sliding-mode controllers reduce the slider's "
+        f"mean error: APD-SMC's is smaller than PD's by {1e3 * min(gap.values()):.1f} to "
+        f"{1e3 * max(gap.values()):.1f} mm. PD's slider error is mostly sag: PD has no "
+        "gravity term, and the slider carries 8 kg. The study's tables are withheld from "
+        "this copy of the thesis, so these numbers reproduce its setup; they are not a "
+        f"match to its values. {marks} values of the tables above are marked as not "
+        f"converged at dt = {dt:.4g} s against dt/4; at h/2 (the step a naive port would "
+        f"use) joint 4's mean torque would read {steps['u4_half']:.3g} N m instead of "
+        f"{steps['u4_sixteenth']:.3g}. Note from the appendix: in the APD-SMC function "
+        "torque.td3(j,:) is assigned u and then overwritten with the friction f in the "
+        "same call; if the published APD-SMC torques were read from td3, they are "
+        "friction torques."))
+    return sec
