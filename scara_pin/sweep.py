@@ -137,24 +137,41 @@ DASK_CONNECT_S = 10.0
 DASK_WORKERS_S = 60.0
 
 
-def _connect(Client, address: str):
-    """A Dask client, with a hard timeout (an address that answers with something else,
-    an HTTP server say, would otherwise hang) and a wait for at least one worker."""
-    import concurrent.futures as cf
+def _probe(address: str, timeout: float) -> None:
+    """Check that ``address`` speaks Dask's protocol (its comm handshake) within
+    ``timeout`` seconds; raises on anything else. No Client is made, so a failed probe
+    leaves no half-made client whose clean-up could hang the process later."""
+    import asyncio
 
-    pool = cf.ThreadPoolExecutor(1)
-    future = pool.submit(Client, address, timeout=f"{DASK_CONNECT_S:g}s")
+    from distributed.comm import connect
+
+    async def handshake() -> None:
+        comm = await asyncio.wait_for(connect(address, timeout=f"{timeout:g}s"), timeout)
+        await comm.close()
+
     try:
-        client = future.result(timeout=DASK_CONNECT_S + 5)
-    except cf.TimeoutError:
-        pool.shutdown(wait=False, cancel_futures=True)
+        asyncio.get_running_loop()
+    except RuntimeError:  # no loop running here (the CLI, a script): probe
+        asyncio.run(handshake())
+
+
+def _connect(Client, address: str):
+    """A Dask client, after a protocol probe with a hard timeout (an address that answers
+    with something else, an HTTP server say, would otherwise hang), and a wait for at
+    least one worker."""
+    try:
+        _probe(address, DASK_CONNECT_S)
+    except (TimeoutError, OSError) as exc:
         raise ScaraPinError(f"the address {address!r} did not answer as a Dask scheduler "
-                            f"within {DASK_CONNECT_S + 5:g} s; is it a scheduler "
-                            "(tcp://host:8786)?") from None
+                            f"within {DASK_CONNECT_S:g} s ({type(exc).__name__}: {exc}); "
+                            "is it a scheduler (tcp://host:8786)?") from None
+    except Exception as exc:  # noqa: BLE001 - a bad address, a protocol error
+        raise ScaraPinError(f"cannot reach the Dask scheduler at {address!r}: "
+                            f"{type(exc).__name__}: {exc}") from None
+    try:
+        client = Client(address, timeout=f"{DASK_CONNECT_S:g}s")
     except Exception as exc:  # noqa: BLE001 - any connection failure
-        pool.shutdown(wait=False)
         raise ScaraPinError(f"cannot reach the Dask scheduler at {address!r}: {exc}") from None
-    pool.shutdown(wait=False)
     if not client.scheduler_info().get("workers"):
         import sys
 

@@ -286,3 +286,23 @@ def test_results_json_carries_units_and_nulls(tmp_path):
     data = json.loads((out / "results.json").read_text())
     assert data["units"]["e2_mean"] == "m" and data["units"]["u1_chattering"] == "N m/s"
     assert data["rows"][0]["error"] is None  # missing numbers and texts are null
+
+
+def test_a_web_server_is_not_taken_for_a_dask_scheduler(monkeypatch):
+    import http.server
+    import socketserver
+    import threading
+
+    from distributed import Client
+
+    import scara_pin.sweep as sw
+
+    monkeypatch.setattr(sw, "DASK_CONNECT_S", 1.0)
+    srv = socketserver.ThreadingTCPServer(("127.0.0.1", 0),
+                                          http.server.SimpleHTTPRequestHandler)
+    srv.daemon_threads = True
+    threading.Thread(target=srv.serve_forever, daemon=True).start()
+    t0 = time.monotonic()
+    with pytest.raises(ScaraPinError, match="did not answer as a Dask scheduler within 1 s"):
+        sw._connect(Client, f"tcp://127.0.0.1:{srv.server_address[1]}")
+    assert time.monotonic() - t0 < 10
