@@ -161,10 +161,11 @@ def _connect(Client, address: str):
     least one worker."""
     try:
         _probe(address, DASK_CONNECT_S)
-    except (TimeoutError, OSError) as exc:
-        raise ScaraPinError(f"the address {address!r} did not answer as a Dask scheduler "
-                            f"within {DASK_CONNECT_S:g} s ({type(exc).__name__}: {exc}); "
-                            "is it a scheduler (tcp://host:8786)?") from None
+    except (TimeoutError, OSError):
+        raise ScaraPinError(f"cannot reach the Dask scheduler at {address!r}: no Dask "
+                            f"handshake within {DASK_CONNECT_S:g} s (nothing listens there, or "
+                            "it is not a scheduler, a web server say); give the scheduler's "
+                            "address, tcp://host:8786") from None
     except Exception as exc:  # noqa: BLE001 - a bad address, a protocol error
         raise ScaraPinError(f"cannot reach the Dask scheduler at {address!r}: "
                             f"{type(exc).__name__}: {exc}") from None

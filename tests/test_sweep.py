@@ -262,7 +262,7 @@ def test_an_address_that_is_not_a_dask_scheduler_is_a_clear_error(monkeypatch):
 
     threading.Thread(target=http_like, daemon=True).start()
     t0 = time.monotonic()
-    with pytest.raises(ScaraPinError, match="did not answer as a Dask scheduler|cannot reach"):
+    with pytest.raises(ScaraPinError, match="cannot reach the Dask scheduler"):
         sw._connect(Client, f"tcp://127.0.0.1:{server.getsockname()[1]}")
     assert time.monotonic() - t0 < 20
 
@@ -303,6 +303,6 @@ def test_a_web_server_is_not_taken_for_a_dask_scheduler(monkeypatch):
     srv.daemon_threads = True
     threading.Thread(target=srv.serve_forever, daemon=True).start()
     t0 = time.monotonic()
-    with pytest.raises(ScaraPinError, match="did not answer as a Dask scheduler within 1 s"):
+    with pytest.raises(ScaraPinError, match="no Dask handshake within 1 s"):
         sw._connect(Client, f"tcp://127.0.0.1:{srv.server_address[1]}")
     assert time.monotonic() - t0 < 10
