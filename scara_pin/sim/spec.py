@@ -137,24 +137,23 @@ def _choice(kind: str, *, optional: bool = False, objects: tuple[str, ...] = ())
     return check
 
 
-def _num(**kw):
+def _optional(parse: Callable, **kw):
+    """A field check ``parse(value, name, **kw)`` that lets None through if ``optional``."""
     optional = kw.pop("optional", False)
 
     def check(value, name):
         if value is None and optional:
             return None
-        return _number(value, name, **kw)
+        return parse(value, name, **kw)
     return check
+
+
+def _num(**kw):
+    return _optional(_number, **kw)
 
 
 def _joint_values(**kw):
-    optional = kw.pop("optional", False)
-
-    def check(value, name):
-        if value is None and optional:
-            return None
-        return _per_joint(value, name, **kw)
-    return check
+    return _optional(_per_joint, **kw)
 
 
 def _scales(keys: tuple[str, ...], *, allow_zero: bool):
