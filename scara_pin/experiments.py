@@ -14,8 +14,6 @@ import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-import numpy as np
-
 from .processes import worker_pool
 from .sim.result import SimulationResult
 from .sim.simulate import run
@@ -141,7 +139,7 @@ def task_error_rows(results: Sequence[SimulationResult]):
 def extra_rows(results: Sequence[SimulationResult]):
     """Per run: contour error [m], RMS task error [m], and per joint the mean |u| and the
     chattering (total variation per second of u in 5 ms bin means) in the joint's units."""
-    from .metrics import chattering, contour_error, task_error, torque
+    from .metrics import chattering, contour_error, task_rms, torque
 
     first = results[0]
     tu = torque_units(first)
@@ -154,7 +152,7 @@ def extra_rows(results: Sequence[SimulationResult]):
     rows = []
     for r in results:
         c = contour_error(r)
-        rms = float(np.sqrt((task_error(r)["rms"] ** 2).sum()))
+        rms = task_rms(r)
         rows.append([r.info.robot, r.info.trajectory, r.info.controller, c["mean"], c["max"],
                      rms, *map(float, torque(r)["mean_abs"]), *map(float, chattering(r))])
     return cols, rows, units

@@ -70,16 +70,30 @@ def chattering(result: SimulationResult, *, rate_hz: float = CHATTERING_RATE_HZ)
     T = t[-1] - t[0]
     if T <= 0:
         return np.zeros(u.shape[1])
-    edges = t[0] + np.arange(int(np.floor(T * rate_hz)) + 1) / rate_hz
-    idx = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, len(edges) - 1)
-    counts = np.bincount(idx, minlength=len(edges))
+    ubar, counts, edges = bin_means(t, u, rate_hz)
     if np.any(counts == 0):  # sparser samples than bins: interpolate on the bin centres
         centres = np.minimum(edges + 0.5 / rate_hz, t[-1])
         ubar = np.column_stack([np.interp(centres, t, u[:, j]) for j in range(u.shape[1])])
-    else:
-        ubar = np.column_stack([np.bincount(idx, weights=u[:, j], minlength=len(edges))
-                                for j in range(u.shape[1])]) / counts[:, None]
     return np.abs(np.diff(ubar, axis=0)).sum(axis=0) / T
+
+
+def bin_means(t: np.ndarray, u: np.ndarray, rate_hz: float):
+    """Means of u (N, n) over bins of 1/rate_hz seconds from t[0]: (means (B, n), samples
+    per bin (B,), bin starts (B,)); an empty bin's mean is NaN."""
+    edges = t[0] + np.arange(int(np.floor((t[-1] - t[0]) * rate_hz)) + 1) / rate_hz
+    idx = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, len(edges) - 1)
+    counts = np.bincount(idx, minlength=len(edges))
+    sums = np.column_stack([np.bincount(idx, weights=u[:, j], minlength=len(edges))
+                            for j in range(u.shape[1])])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return sums / counts[:, None], counts, edges
+
+
+def task_rms(result: SimulationResult) -> float:
+    """RMS task-space position error sqrt(mean ||FK(q_ref) - FK(q)||^2) [m], one number
+    for all axes (the same in either task frame)."""
+    p, p_ref = result.task_positions("urdf")
+    return float(np.sqrt(((p_ref - p) ** 2).sum(axis=1).mean()))
 
 
 def point_to_polyline(points: np.ndarray, polyline: np.ndarray, *, k: int = 8) -> np.ndarray:

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .experiments import run_many
+from .metrics import bin_means, task_rms
 from .params import ScaraPinError
 from .sim.spec import RunSpec
 
@@ -70,19 +71,8 @@ class TuningResult:
 def binned_peak(result, rate_hz: float = 200.0) -> np.ndarray:
     """Peak |u| per joint of u averaged over bins of 1/rate_hz s [N m, N]: converges with
     the step, where the raw peak of a stiff loop depends on it."""
-    t, u = result.t, result.u
-    edges = t[0] + np.arange(int(np.floor((t[-1] - t[0]) * rate_hz)) + 1) / rate_hz
-    idx = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, len(edges) - 1)
-    counts = np.bincount(idx, minlength=len(edges))
-    keep = counts > 0
-    means = np.column_stack([np.bincount(idx, weights=u[:, j], minlength=len(edges))[keep]
-                             for j in range(u.shape[1])]) / counts[keep, None]
-    return np.abs(means).max(axis=0)
-
-
-def _task_rms(result) -> float:
-    p, p_ref = result.task_positions("urdf")
-    return float(np.sqrt(((p_ref - p) ** 2).sum(axis=1).mean()))
+    means, counts, _ = bin_means(result.t, result.u, rate_hz)
+    return np.abs(means[counts > 0]).max(axis=0)
 
 
 def evaluate(scales: dict, base: Sequence[RunSpec], *, max_peak_torque: float | None,
@@ -94,7 +84,7 @@ def evaluate(scales: dict, base: Sequence[RunSpec], *, max_peak_torque: float | 
     except ScaraPinError as exc:  # a diverging candidate
         return Candidate(dict(scales), math.inf, math.inf, str(exc).split(";")[0])
     peak = max(float(binned_peak(r).max()) for r in results)
-    obj = float(np.mean([_task_rms(r) for r in results]))
+    obj = float(np.mean([task_rms(r) for r in results]))
     if max_peak_torque is not None and peak > max_peak_torque:
         return Candidate(dict(scales), math.inf, peak, f"peak |u| {peak:.3g} > limit")
     return Candidate(dict(scales), obj, peak)

@@ -7,16 +7,11 @@ import numpy as np
 
 from scara_pin.experiments import CONTROLLER_ORDER, extra_rows
 from scara_pin.friction import Friction
-from scara_pin.metrics import joint_error, torque
+from scara_pin.metrics import joint_error, task_rms, torque
 from scara_pin.model import load_robot
 from scara_pin.output.document import Link, Section, Text
 from scara_pin.output.figures import CONTROLLER_COLORS
 from scara_pin.trajectory import make_reference
-
-
-def _task_rms(r) -> float:
-    p, p_ref = r.task_positions("urdf")
-    return float(np.sqrt(((p_ref - p) ** 2).sum(axis=1).mean()))
 
 
 def _revolute_peak(r) -> float:
@@ -35,7 +30,7 @@ def _compare_rows(left, right, left_name, right_name):
     rows = []
     for a, b in zip(left, right, strict=True):
         pair = []
-        for f in (lambda r: joint_error(r)["mean"][_slider(r)], _task_rms, _revolute_peak,
+        for f in (lambda r: joint_error(r)["mean"][_slider(r)], task_rms, _revolute_peak,
                   lambda r: torque(r)["peak_abs"][_slider(r)]):
             pair += [float(f(a)), float(f(b))]
         rows.append([a.info.trajectory, a.info.controller, *pair])

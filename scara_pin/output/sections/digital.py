@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from scara_pin.controllers import CONTROLLERS, THESIS_GAINS, Gains
-from scara_pin.metrics import torque
+from scara_pin.metrics import task_rms, torque
 from scara_pin.model import load_robot
 from scara_pin.output.document import Section, Text
 from scara_pin.sim.spec import RunSpec
@@ -36,7 +36,6 @@ def digital_gains(robot_name: str, controller: str, rate: float) -> Gains:
 
 
 def build(ctx) -> Section:
-    from scara_pin.output.sections.fair import task_rms
     sec = Section("digital", "8. Gains a digital controller can run")
     traj = "linear-1"
     t_end = 1.0 if ctx.quick else None

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from scara_pin.controllers import CONTROLLERS, Gains
-from scara_pin.metrics import contour_error, torque
+from scara_pin.metrics import contour_error, task_rms, torque
 from scara_pin.model import load_robot
 from scara_pin.output.document import Section, Text
 from scara_pin.output.figures import CONTROLLER_COLORS
@@ -26,11 +26,6 @@ def gains(robot_name: str, controller: str) -> Gains:
     if controller == "computed-torque":
         return Gains.for_computed_torque(robot.nv, bandwidth_hz=BANDWIDTH_HZ, damping=DAMPING)
     return Gains.for_robot(robot, bandwidth_hz=BANDWIDTH_HZ, damping=DAMPING)
-
-
-def task_rms(r) -> float:
-    p, p_ref = r.task_positions("urdf")
-    return float(np.sqrt(((p_ref - p) ** 2).sum(axis=1).mean()))
 
 
 def energy(r) -> float:

@@ -2,20 +2,13 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from scara_pin.experiments import CONTROLLER_ORDER
-from scara_pin.metrics import joint_error, torque
+from scara_pin.metrics import joint_error, task_rms, torque
 from scara_pin.output.document import Section, Text
 from scara_pin.output.figures import CONTROLLER_COLORS
 from scara_pin.sim.spec import RunSpec
 
 ROBOTS = ("rprr", "rrpr")
-
-
-def _task_rms(r) -> float:
-    p, p_ref = r.task_positions("urdf")
-    return float(np.sqrt(((p_ref - p) ** 2).sum(axis=1).mean()))
 
 
 def build(ctx) -> Section:
@@ -43,7 +36,7 @@ def build(ctx) -> Section:
         results = ctx.runs(specs)
         for s, r in zip(specs, results, strict=True):
             value = getattr(s, what)
-            err = _task_rms(r)
+            err = task_rms(r)
             data[(what, s.robot, s.controller, value)] = err
             slider = r.info.joint_units.index("m")
             revolute = [j for j, u in enumerate(r.info.joint_units) if u == "rad"]
