@@ -303,22 +303,15 @@ def _cmd_sweep(args) -> int:
     return 0
 
 
-#: Rule of the base gains of ``tune --base for-robot``: bandwidth = rate / 100 [Hz]
-#: (omega h = 2 pi / 100, well inside the zero-order hold's stability limit), else 5 Hz.
-DIGITAL_BANDWIDTH_FRACTION = 0.01
-
-
 def base_gains(kind: str, robot, controller: str, control_rate: float | None):
-    """The gains ``tune`` scales: the study's, or ``Gains.for_robot`` at the bandwidth
-    rule above (``Gains.for_computed_torque`` for computed torque)."""
-    from .controllers import THESIS_GAINS, Gains
+    """The gains ``tune`` scales: the study's, or ``Gains.by_rule`` at 5 Hz, or at
+    DIGITAL_BANDWIDTH_FRACTION of the control rate."""
+    from .controllers import DIGITAL_BANDWIDTH_FRACTION, THESIS_GAINS, Gains
 
     if kind == "thesis":
         return THESIS_GAINS
     bw = 5.0 if control_rate is None else DIGITAL_BANDWIDTH_FRACTION * control_rate
-    if controller == "computed-torque":
-        return Gains.for_computed_torque(robot.nv, bandwidth_hz=bw)
-    return Gains.for_robot(robot, bandwidth_hz=bw)
+    return Gains.by_rule(robot, controller, bandwidth_hz=bw)
 
 
 def _cmd_tune(args) -> int:

@@ -30,6 +30,9 @@ from .params import ScaraPinError
 from .validation import as_vector, choice, positive
 
 CONTROLLERS = ("pd", "pd-smc", "apd-smc", "pd-gravity", "computed-torque")
+#: Gains for a digital controller at rate f [Hz] are placed at a bandwidth of this times f
+#: (omega h = 2 pi / 100, well inside the zero-order hold's stability limit).
+DIGITAL_BANDWIDTH_FRACTION = 0.01
 #: The controllers that use the nominal rigid-body model.
 MODEL_BASED = ("pd-gravity", "computed-torque")
 
@@ -126,6 +129,15 @@ class Gains:
         return cls(kp=np.full(n, w**2), kd=np.full(n, 2 * damping * w), ks=z, lam=z,
                    phi=1.0, sigma=0.0,
                    name=f"computed torque ({bandwidth_hz:g} Hz, zeta {damping:g})")
+
+    @classmethod
+    def by_rule(cls, robot, controller: str, *, bandwidth_hz: float = 5.0,
+                damping: float = 1.0) -> Gains:
+        """The rule's gains for ``controller`` on ``robot``: :meth:`for_computed_torque`
+        (acceleration gains) for computed torque, :meth:`for_robot` for the others."""
+        if controller == "computed-torque":
+            return cls.for_computed_torque(robot.nv, bandwidth_hz=bandwidth_hz, damping=damping)
+        return cls.for_robot(robot, bandwidth_hz=bandwidth_hz, damping=damping)
 
     def as_dict(self) -> dict:
         return {"name": self.name, "kp": self.kp.tolist(), "kd": self.kd.tolist(),

@@ -315,10 +315,9 @@ class RunSpec:
         from ..controllers import THESIS_GAINS, Gains
 
         g = self.gains
-        if g is None and self.controller == "computed-torque":
-            g = Gains.for_computed_torque(robot.nv)
-        elif g is None:
-            g = THESIS_GAINS if robot.is_scara else Gains.for_robot(robot)
+        if g is None:
+            g = THESIS_GAINS if robot.is_scara and self.controller != "computed-torque" \
+                else Gains.by_rule(robot, self.controller)
         scale = dict(self.gain_scale)
         if scale:
             g = g.replace(name=f"{g.name} scaled", **{k: getattr(g, k) * f

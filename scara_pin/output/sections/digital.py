@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
-from scara_pin.controllers import CONTROLLERS, THESIS_GAINS, Gains
+from scara_pin.controllers import (
+    CONTROLLERS,
+    DIGITAL_BANDWIDTH_FRACTION,
+    THESIS_GAINS,
+    Gains,
+)
 from scara_pin.metrics import task_rms, torque
 from scara_pin.model import load_robot
 from scara_pin.output.document import Section, Text
@@ -10,9 +15,6 @@ from scara_pin.sim.spec import RunSpec
 
 ROBOTS = ("rprr", "rrpr")
 RATES_HZ = (1000.0, 4000.0)
-#: The design rule: closed-loop bandwidth a hundredth of the control rate (w h = 2 pi/100),
-#: critically damped, from Gains.for_robot (computed torque: the same poles).
-BANDWIDTH_FRACTION = 0.01
 #: Stated torque limits per joint role [N m for revolute joints, N for the slider].
 LIMITS = {"revolute": 30.0, "tool": 10.0, "slider": 200.0}
 FMT = "{:.4g}"
@@ -28,11 +30,8 @@ def limits(robot_name: str) -> list[float]:
 
 
 def digital_gains(robot_name: str, controller: str, rate: float) -> Gains:
-    robot = load_robot(robot_name)
-    bw = BANDWIDTH_FRACTION * rate
-    if controller == "computed-torque":
-        return Gains.for_computed_torque(robot.nv, bandwidth_hz=bw)
-    return Gains.for_robot(robot, bandwidth_hz=bw)
+    return Gains.by_rule(load_robot(robot_name), controller,
+                         bandwidth_hz=DIGITAL_BANDWIDTH_FRACTION * rate)
 
 
 def build(ctx) -> Section:
@@ -43,9 +42,10 @@ def build(ctx) -> Section:
         "The study's gains are continuous-time gains: under a zero-order hold at rate 1/h "
         "a joint with inertia I and derivative gain Kd needs Kd h / I < 2, and joint 4 "
         "(I = 2e-4 kg m^2, Kd = 1225 N m s/rad) would need h < 0.33 us. Here the gains are "
-        f"designed for the rate: `Gains.for_robot` at a bandwidth of {BANDWIDTH_FRACTION:g} "
-        "times the control rate (w h = 2 pi / 100), critically damped (computed torque: "
-        "the same poles as acceleration gains), with torque limits of "
+        "designed for the rate: `Gains.for_robot` at a bandwidth of "
+        f"{DIGITAL_BANDWIDTH_FRACTION:g} times the control rate (w h = 2 pi / 100), "
+        "critically damped (computed torque: the same poles as acceleration gains), "
+        "with torque limits of "
         f"{LIMITS['revolute']:g} N m (base and elbow), {LIMITS['tool']:g} N m (tool) and "
         f"{LIMITS['slider']:g} N (slider). Sampled-data control (the plant integrated by "
         f"ROS2 between samples), physical conventions, {traj}, both robots, all five "

@@ -22,10 +22,8 @@ FMT = "{:.4g}"
 
 def gains(robot_name: str, controller: str) -> Gains:
     """The rule's gains for one robot and controller."""
-    robot = load_robot(robot_name)
-    if controller == "computed-torque":
-        return Gains.for_computed_torque(robot.nv, bandwidth_hz=BANDWIDTH_HZ, damping=DAMPING)
-    return Gains.for_robot(robot, bandwidth_hz=BANDWIDTH_HZ, damping=DAMPING)
+    return Gains.by_rule(load_robot(robot_name), controller, bandwidth_hz=BANDWIDTH_HZ,
+                         damping=DAMPING)
 
 
 def energy(r) -> float:
