@@ -9,7 +9,9 @@ import pytest
 import scara_pin as sp
 
 PUBLIC = [getattr(sp, name) for name in sp.__all__
-          if inspect.isfunction(getattr(sp, name)) or inspect.isclass(getattr(sp, name))]
+          if inspect.isfunction(getattr(sp, name)) or (
+              inspect.isclass(getattr(sp, name))
+              and not issubclass(getattr(sp, name), BaseException))]  # errors take a message
 
 
 def documented(obj, name: str) -> bool:
@@ -22,10 +24,7 @@ def test_every_parameter_is_documented(obj):
     target = obj.__init__ if inspect.isclass(obj) and "__init__" in vars(obj) else obj
     if inspect.isclass(obj) and "__init__" not in vars(obj):
         target = obj  # dataclasses: their fields are the parameters
-    try:
-        sig = inspect.signature(target)
-    except (TypeError, ValueError):
-        pytest.skip("no signature")
+    sig = inspect.signature(target)
     params = [p for p in sig.parameters.values()
               if p.name not in ("self", "cls") and p.kind not in (p.VAR_POSITIONAL,
                                                                   p.VAR_KEYWORD)
