@@ -78,9 +78,16 @@ def build(ctx) -> Section:
         f"a digital controller (table digital) the best per robot and rate are: {dig}; "
         "the study's gains run on none of them (table sampled_data).")
     if fair["marks"]:
+        changes = ", ".join(f"{c} by up to {100 * v:.1f} %"
+                            for c, v in fair["max_change"].items())
+        same = fair["better_fine"] == fair["better"]
         lines.append(f"{fair['marks']} values of table fair_tracking are marked as not "
-                     "converged (sign friction sticking near zero velocity); the rankings "
-                     "above use RMS task errors, which change far less.")
+                     f"converged (sign friction sticking near zero velocity): {changes} "
+                     "between dt and dt/4. The numbers quoted above are at dt; the verdict "
+                     "(which robot tracks better on each path and controller) is "
+                     + ("the same at dt/4." if same else "different at dt/4: "
+                        + ", ".join(f"{fair['better_fine'][c]}/{n} under {c}"
+                                    for c in CONTROLLERS) + "."))
     for line in lines:
         sec.add(Text(line))
     ctx.finding(verdict.replace("So, on", "On") + " (section 9)")

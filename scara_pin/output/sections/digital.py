@@ -98,8 +98,14 @@ def build(ctx) -> Section:
             for rb in ROBOTS for rate in RATES_HZ}
     ctx.shared["digital"] = {"rows": rows, "best": best, "continuous": crow}
     diverged = [f"{r[2]} on {r[0]} at {r[1]:g} Hz" for r in rows if r[3] != "ok"]
+    rms_col = 4
+    rms_marks = [(v, w) for i, j, v, w in table.marks if j == rms_col]
     words = "; ".join(f"{rb} at {rate:g} Hz: {b[2]}, {b[4]:.3g} m" for (rb, rate), b in
                       best.items() if b is not None)
+    if rms_marks:
+        words += (f" ({len(rms_marks)} of the {len(ok)} RMS errors change by more than 1 % "
+                  f"at dt/4, by up to {100 * max(abs(v - w) / abs(w) for v, w in rms_marks):.1f}"
+                  " %: marked in table digital)")
     sec.add(Text(
         "In words. With gains designed for the rate, "
         + (f"{len(ok)} of {len(rows)} runs stay stable" if diverged else

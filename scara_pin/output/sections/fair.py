@@ -153,9 +153,16 @@ def build(ctx) -> Section:
     slider_s = max(by[("rrpr", t, c)][7] for t in trajs for c in CONTROLLERS)
     best = {name: min(CONTROLLERS, key=lambda c, n=name: np.mean(
         [by[(n, t, c)][3] for t in trajs])) for name in ROBOTS}
-    summary = {"better": better, "energy": (e_v, e_s), "slider": (slider_v, slider_s),
+    fine_by = {(r[0], r[1], r[2]): r for r in fine_rows}
+    better_fine = {c: sum(fine_by[("rprr", t, c)][3] < fine_by[("rrpr", t, c)][3]
+                          for t in trajs) for c in CONTROLLERS}
+    summary = {"better": better, "better_fine": better_fine,
+               "energy": (e_v, e_s), "slider": (slider_v, slider_s),
                "best": best, "rows": by, "trajs": trajs, "payload": prow,
-               "marks": len(table.marks)}
+               "marks": len(table.marks),
+               "max_change": {cols[j]: max(abs(v - w) / abs(w) for i, jj, v, w in table.marks
+                                           if jj == j)
+                              for j in sorted({jj for _, jj, _, _ in table.marks})}}
     ctx.shared["fair"] = summary
     n = len(trajs)
     sec.add(Text(
