@@ -7,6 +7,11 @@ at the default step) repeated over a payload grid, through ``run_sweep`` (the
 same path as ``scara-pin sweep``: runs.jsonl written per run, tables at the end).
 Median of ``repeats`` sweeps on 1 and 2 workers, one run per task. Goals: 2 workers
 faster than 1, and >= 40 study runs per second on 2 workers.
+
+Measured in the same run, as the baseline: the two Pinocchio calls of each ROS2 step
+alone (``computeABADerivatives`` and ``aba`` from Python), which bound any Python
+engine. Their cost varies between machines and runs, so the ratio of a sweep's rate to
+that bound says more than the rate alone.
 """
 
 from __future__ import annotations
@@ -18,8 +23,12 @@ import tempfile
 import time
 
 import numpy as np
+import pinocchio as pin
 
+from scara_pin import load_robot
 from scara_pin.sweep import parse_scenario, run_sweep
+
+T_END = 2.0  # s, the study's runs
 
 
 def main(argv=None) -> None:
@@ -29,21 +38,42 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     print(f"{args.runs} study runs per sweep, {os.cpu_count()} cores; median of "
           f"{args.repeats} sweeps")
-    for label, dt in (("dt = h/2 = 1/1999 s (4000 steps, the step the goal was set at)",
-                       1 / 1999), ("dt = h/4, the default now (8000 steps)", None)):
+    for label, dt in (("dt = h/2 = 1/1999 s, the step the goal was set at", 1 / 1999),
+                      ("dt = h/4 = 1/3998 s, the default now", None)):
         base_params = {"robot": "rprr", "trajectory": "linear-1", "controller": "apd-smc",
                        "conventions": "published"}
         if dt is not None:
             base_params["dt"] = dt
+        n_steps = round(T_END * (1999 if dt is not None else 3998))
         scenario = parse_scenario({
             "name": "bench", "base": base_params,
             "grid": {"payload": [float(x) for x in np.linspace(0.0, 2.0, args.runs)]},
         })
-        print(f" {label}:")
-        measure(scenario, args)
+        print(f" {label} ({n_steps} steps):")
+        measure(scenario, n_steps, args)
 
 
-def measure(scenario, args) -> None:
+def pinocchio_floor(n_steps: int, repeats: int = 7) -> float:
+    """Seconds per study run of the two Pinocchio calls of each ROS2 step alone, median
+    of ``repeats``: no engine that calls Pinocchio from Python runs faster."""
+    robot = load_robot("rprr")
+    model, data = robot.model, robot.data
+    q, v, tau = np.full(4, 0.3), np.full(4, 0.1), np.full(4, 0.2)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(n_steps):
+            pin.computeABADerivatives(model, data, q, v, tau)
+            pin.aba(model, data, q, v, tau)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def measure(scenario, n_steps: int, args) -> None:
+    floor = pinocchio_floor(n_steps)
+    print(f"  baseline: the Pinocchio calls alone take {floor * 1e3:.1f} ms a run "
+          f"({floor / n_steps * 1e6:.2f} us a step), so 2 workers run at most "
+          f"{2 / floor:.0f} runs/s")
     base = None
     for workers in (1, 2):
         times = []
@@ -54,8 +84,10 @@ def measure(scenario, args) -> None:
                 times.append(time.perf_counter() - t0)
         t = statistics.median(times)
         base = base or t
-        print(f"  {workers} worker(s): {t:.2f} s, {args.runs / t:.1f} runs/s "
-              f"({base / t:.2f}x 1 worker; goal on 2: >= 40 runs/s and faster than 1)")
+        rate = args.runs / t
+        print(f"  {workers} worker(s): {t:.2f} s, {rate:.1f} runs/s ({base / t:.2f}x 1 "
+              f"worker; {rate / (workers / floor):.0%} of the Pinocchio bound; goal on 2: "
+              ">= 40 runs/s and faster than 1)")
 
 
 if __name__ == "__main__":

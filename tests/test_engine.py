@@ -284,3 +284,17 @@ def test_model_based_controllers_agree_with_radau(controller):
                      scipy_options=dict(rtol=1e-9, atol=1e-11), **kw)
     ros2 = simulate("rrpr", "circle-2", controller, dt=1e-4, **kw)
     np.testing.assert_allclose(ros2.q[::10], radau.q, rtol=0, atol=1e-7)
+
+
+@pytest.mark.parametrize("kw", [dict(integrator="ros2"),
+                                dict(integrator="rk4", dt=5e-4, rk4_max_substeps=8, gains=None)])
+def test_progress_rises_to_one_without_skipping_the_run(kw):
+    """The engine reports progress in chunks; the fractions rise and the last is 1."""
+    seen = []
+    kw = dict(kw)
+    if "gains" in kw:  # RK4 needs soft gains to be stable at this step
+        kw["gains"] = Gains.for_robot(sp.load_robot("rprr"), bandwidth_hz=2.0)
+        kw["controller"] = "pd"
+    r = simulate(robot="rprr", trajectory="linear-1", t_end=0.2, progress=seen.append, **kw)
+    assert len(seen) >= 10 and seen == sorted(seen) and seen[-1] == pytest.approx(1.0)
+    assert r.t[-1] == pytest.approx(0.2)

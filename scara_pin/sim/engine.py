@@ -217,18 +217,24 @@ class Engine:
         elif integrator == "ros2":
             if substeps != 1:
                 raise ScaraPinError("ROS2 takes one step per dt (substeps are for RK4)")
-            stage, finish = K.ros2_stage, K.ros2_finish
+            stage, finish = K.ros2_stage_packed, K.ros2_finish_packed
+            # X, A, B, Mi, ddq and Y stay referenced (and unmoved) while P is used
+            P = K.pointer_table(store_every, {"X": X, "A": A, "B": B, "Mi": Mi,
+                                              "ddq": ddq, "Y": Y})
             K.begin_step(S, X, 0, 0)
-            for k in range(n_steps):
-                deriv(q, v, tau)
-                if not stage(S, X, A, B, Mi, ddq, k, k):
-                    raise ScaraPinError(f"ROS2 iteration matrix is singular at t = {k * h:.6g} s")
-                aba(q1, v1, tau2)
-                row = (k + 1) // store_every if (k + 1) % store_every == 0 else -1
-                bad = finish(S, X, Mi, ddq, Y, k, k, row, k + 1, k + 1)
+            for start in range(0, n_steps, report):
+                for k in range(start, min(start + report, n_steps)):
+                    deriv(q, v, tau)
+                    if not stage(S, P, k):
+                        raise ScaraPinError("ROS2 iteration matrix is singular at "
+                                            f"t = {k * h:.6g} s")
+                    aba(q1, v1, tau2)
+                    bad = finish(S, P, k)
+                    if bad >= 0:
+                        break
                 if bad >= 0:
                     break
-                if progress is not None and (k + 1) % report == 0:
+                if progress is not None:
                     progress((k + 1) / n_steps)
         elif integrator == "rk4":
             rstage, begin, check = K.rk4_stage, K.rk4_begin, K.check_store

@@ -15,6 +15,8 @@ which write into their own buffers; the kernels here do the rest in place:
   and solved for k1; then the stage-2 state y + h k1 and its torque;
 - :func:`ros2_finish`: k2, y+ = y + h (1.5 k1 + 0.5 k2), the divergence check, the
   store, and stage 1 of the next step;
+- :func:`ros2_stage_packed`, :func:`ros2_finish_packed`: the same two, for the plain
+  loop, with their arrays passed once as a table of addresses (cheaper calls);
 - :func:`rk4_stage`: one RK4 stage and the torque of the next;
 - :func:`control_sample`: a sampled-data control instant (zero-order hold);
 - :func:`model_input` and :func:`stage_torque`: the model-based controllers
@@ -44,6 +46,9 @@ import math
 
 import numba
 import numpy as np
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 # ------------------------------------------------------------------ layout of S
 # scalar slots
@@ -462,6 +467,58 @@ def ros2_finish(S, X, Mi, ddq2, Y, i, k, row, next_i, next_k):
     return -1
 
 
+# ------------------------------------------------ the plain ROS2 loop, packed
+# A numba call costs about 0.15 us per array argument to type and unbox. The plain
+# continuous-control ROS2 loop, the hot path of every study run and sweep, passes its six
+# arrays once, as addresses in an int64 table P, and each step makes two calls with three
+# arguments. P = [store_every, 0, then (address, length) of X, A, B, Mi, ddq, Y]: the
+# caller keeps those arrays alive and unmoved while P is used (see :func:`pointer_table`).
+PACKED_ARRAYS = ("X", "A", "B", "Mi", "ddq", "Y")
+
+
+@intrinsic
+def _void_pointer(typingctx, address):
+    """An int64 address as a void pointer (for numba.carray)."""
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], cgutils.voidptr_t)
+    return types.voidptr(address), codegen
+
+
+@jit
+def _packed(P, j):
+    """The j-th array of the table P (in the order of PACKED_ARRAYS), as a float64 view."""
+    return numba.carray(_void_pointer(P[2 + 2 * j]), (P[3 + 2 * j],), dtype=np.float64)
+
+
+def pointer_table(store_every: int, arrays: dict[str, np.ndarray]) -> np.ndarray:
+    """The table P of :func:`ros2_stage_packed`: C-contiguous float64 arrays only."""
+    P = np.zeros(2 + 2 * len(PACKED_ARRAYS), dtype=np.int64)
+    P[0] = store_every
+    for j, name in enumerate(PACKED_ARRAYS):
+        a = arrays[name]
+        if a.dtype != np.float64 or a.ndim != 1 or not a.flags.c_contiguous:
+            raise TypeError(f"{name} must be a 1-D C-contiguous float64 array")
+        P[2 + 2 * j], P[3 + 2 * j] = a.ctypes.data, a.size
+    return P
+
+
+@jit
+def ros2_stage_packed(S, P, k):
+    """:func:`ros2_stage` of step k of the plain loop (reference index k)."""
+    return ros2_stage(S, _packed(P, 0), _packed(P, 1), _packed(P, 2), _packed(P, 3),
+                      _packed(P, 4), k, k)
+
+
+@jit
+def ros2_finish_packed(S, P, k):
+    """:func:`ros2_finish` of step k of the plain loop: stores every P[0]-th state, and
+    begins step k + 1."""
+    every = P[0]
+    row = (k + 1) // every if (k + 1) % every == 0 else -1
+    return ros2_finish(S, _packed(P, 0), _packed(P, 3), _packed(P, 4), _packed(P, 5), k, k,
+                       row, k + 1, k + 1)
+
+
 @jit
 def rk4_stage(S, X, ddq, stage, i, k, Y, row):
     """After ``aba`` at RK4 stage ``stage`` (0-3) of the substep whose reference index is
@@ -542,6 +599,10 @@ def warm_up() -> None:
     begin_step(S, X, 0, 0)
     ros2_stage(S, X, M, M, M, np.zeros(n), 0, 0)
     ros2_finish(S, X, M, np.zeros(n), Y, 0, 0, 0, 0, 0)
+    ddq = np.zeros(n)
+    P = pointer_table(1, {"X": X, "A": M, "B": M, "Mi": M, "ddq": ddq, "Y": Y})
+    ros2_stage_packed(S, P, 0)
+    ros2_finish_packed(S, P, 0)
     rk4_begin(S, X, 0, 0)
     rk4_stage(S, X, np.zeros(n), 0, 0, 0, Y, 0)
     check_store(S, Y, 0)
