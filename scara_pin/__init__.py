@@ -23,16 +23,15 @@ from .dynamics import (
     mcg,
     nonlinear_effects,
 )
+from .frames import from_published_frame, to_published_frame
 from .friction import Friction, FrictionParams
 from .kinematics import (
     analytic_fk,
     fk,
-    from_published_frame,
     ik,
     jacobian_det,
     manipulability,
     task_jacobian,
-    to_published_frame,
 )
 from .model import Robot, load_robot
 from .params import PRESETS, RobotParams, ScaraPinError, get_preset

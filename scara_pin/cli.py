@@ -19,13 +19,25 @@ from pathlib import Path
 
 import numpy as np
 
+from . import __version__
+from .controllers import CONTROLLERS, DIGITAL_BANDWIDTH_FRACTION, THESIS_GAINS, Gains
+from .dynamics import coriolis_matrix, gravity, mass_matrix
+from .frames import from_published_frame
+from .friction import MODELS as FRICTION_MODELS
+from .friction import Friction
 from .io import check_distinct, check_file_target, write_files
+from .kinematics import fk, ik, jacobian_det, manipulability
+from .metrics import summary
+from .model import load_robot
 from .params import PRESETS, ROBOT_NAMES, ScaraPinError
-
-_JOINT_NAMES = {
-    "rprr": ("theta1 [rad]", "d2 [m]", "theta3 [rad]", "theta4 [rad]"),
-    "rrpr": ("theta1 [rad]", "theta2 [rad]", "d3 [m]", "theta4 [rad]"),
-}
+from .progress import Progress
+from .report import write_report
+from .sim.result import SimulationResult
+from .sim.simulate import simulate
+from .sim.spec import CONVENTIONS, INTEGRATORS, RunSpec
+from .sweep import load_scenario, run_sweep
+from .trajectory import REFERENCE_MODES, STUDY_TRAJECTORIES, SingularPathWarning, joint_trajectory
+from .tuning import tune
 
 
 class _Parser(argparse.ArgumentParser):
@@ -71,9 +83,6 @@ def _format_matrix(name: str, A: np.ndarray) -> str:
 
 
 def _cmd_dynamics(args) -> int:
-    from .dynamics import coriolis_matrix, gravity, mass_matrix
-    from .model import load_robot
-
     scara = args.robot in ROBOT_NAMES
     if not scara and args.payload is not None:
         raise ScaraPinError("--payload applies to rprr and rrpr only")
@@ -95,11 +104,9 @@ def _cmd_dynamics(args) -> int:
                          "C_dq": "as G"}}
         print(json.dumps(out, allow_nan=False))
         return 0
-    names = _JOINT_NAMES.get(robot.name)
     origin = f" (preset {args.preset})" if scara else ""
     print(f"robot {robot.name}{origin}, q = {q.tolist()}, dq = {dq.tolist()}")
-    if names:
-        print("joints: " + ", ".join(names))
+    print("joints: " + ", ".join(robot.joint_labels))
     print(_format_matrix("M(q) [kg, kg m, kg m^2]", M))
     print(_format_matrix("C(q, dq)", C))
     print(_format_matrix("G(q) [N m, N]", G[None, :]))
@@ -108,9 +115,6 @@ def _cmd_dynamics(args) -> int:
 
 
 def _cmd_kinematics(args) -> int:
-    from .kinematics import fk, from_published_frame, ik, jacobian_det, manipulability
-    from .model import load_robot
-
     robot = load_robot(args.robot, preset=args.preset)
     if (args.q is None) == (args.xyz is None):
         raise ScaraPinError("give exactly one of --q (forward kinematics) or --xyz (inverse)")
@@ -130,7 +134,7 @@ def _cmd_kinematics(args) -> int:
     if args.json:
         print(json.dumps(out, allow_nan=False))
         return 0
-    names = _JOINT_NAMES[robot.name]
+    names = robot.joint_labels
     print(f"robot {robot.name}, task frame '{args.frame}'")
     for name, v in zip(names, q, strict=True):
         print(f"  {name:14s} {v: .6f}")
@@ -141,11 +145,6 @@ def _cmd_kinematics(args) -> int:
 
 
 def _cmd_simulate(args) -> int:
-    from .metrics import summary
-    from .progress import Progress
-    from .sim.simulate import simulate
-    from .trajectory import SingularPathWarning
-
     if args.save is not None and not str(args.save).endswith(".npz"):
         raise ScaraPinError(f"--save takes a .npz path, got {args.save!r}")
     check_distinct([args.save, args.csv])
@@ -154,15 +153,11 @@ def _cmd_simulate(args) -> int:
             check_file_target(target, overwrite=args.force)
     gains = None
     if args.gains is not None:
-        from .controllers import Gains
-
         gains = Gains.load(args.gains)
     progress = Progress(f"simulate {args.robot} {args.trajectory} {args.controller}",
                         enabled=not args.quiet)
     friction = args.friction
     if args.smooth_friction is not None:
-        from .friction import Friction
-
         conv_friction = "published" if args.conventions == "published" else "dissipative"
         friction = Friction(args.friction or conv_friction, smooth_eps=args.smooth_friction)
     with warnings.catch_warnings(record=True) as caught:
@@ -195,8 +190,6 @@ def _cmd_simulate(args) -> int:
 def _trajectory(args):
     """The study trajectory named by --trajectory, or the joint quintic of --q-start,
     --q-end and --duration (``--trajectory joint``)."""
-    from .trajectory import joint_trajectory
-
     if args.trajectory != "joint":
         if args.q_start is not None or args.q_end is not None:
             raise ScaraPinError("--q-start and --q-end go with --trajectory joint")
@@ -230,10 +223,7 @@ def _print_summary(out: dict) -> None:
 
 
 def _cmd_view(args) -> int:
-    from .model import load_robot
-    from .sim.result import SimulationResult
-    from .sim.simulate import simulate
-    from .trajectory import SingularPathWarning
+    # the viewer stack (meshcat, tornado, zmq) costs 0.4 s to import: only `view` pays it
     from .viz import ViewItem, serve, write_html
     from .viz_server import LOOPBACK
 
@@ -272,8 +262,6 @@ def _cmd_view(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    from .report import write_report
-
     t0 = time.perf_counter()
 
     def note(message: str) -> None:
@@ -287,8 +275,6 @@ def _cmd_report(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from .sweep import load_scenario, run_sweep
-
     scenario = load_scenario(args.scenario)
     out = Path(args.out) if args.out else Path("sweeps") / scenario.name
     t0 = time.perf_counter()
@@ -306,8 +292,6 @@ def _cmd_sweep(args) -> int:
 def base_gains(kind: str, robot, controller: str, control_rate: float | None):
     """The gains ``tune`` scales: the study's, or ``Gains.by_rule`` at 5 Hz, or at
     DIGITAL_BANDWIDTH_FRACTION of the control rate."""
-    from .controllers import DIGITAL_BANDWIDTH_FRACTION, THESIS_GAINS, Gains
-
     if kind == "thesis":
         return THESIS_GAINS
     bw = 5.0 if control_rate is None else DIGITAL_BANDWIDTH_FRACTION * control_rate
@@ -315,11 +299,6 @@ def base_gains(kind: str, robot, controller: str, control_rate: float | None):
 
 
 def _cmd_tune(args) -> int:
-    from .io import check_file_target
-    from .model import load_robot
-    from .sim.spec import RunSpec
-    from .tuning import tune
-
     if args.save is not None:
         if len(args.robot) != 1:
             raise ScaraPinError("--save writes the gains of one robot: give one --robot")
@@ -384,8 +363,6 @@ def _cmd_tune(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
-
     parser = _Parser(prog="scara-pin", description=__doc__.splitlines()[0],
                      epilog="Run 'scara-pin COMMAND --help' for a command's options.")
     parser.add_argument("--version", action="version", version=f"scara-pin {__version__}")
@@ -426,11 +403,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--theta4", type=float, default=0.0, help="tool angle for IK [rad]")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_kinematics)
-
-    from .controllers import CONTROLLERS
-    from .friction import MODELS as FRICTION_MODELS
-    from .sim.spec import CONVENTIONS, INTEGRATORS
-    from .trajectory import REFERENCE_MODES, STUDY_TRAJECTORIES
 
     p = sub.add_parser("simulate", help="simulate one robot, trajectory and controller")
     robot_args(p, any_urdf=True)

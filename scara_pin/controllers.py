@@ -22,10 +22,17 @@ tau_hat is part of the integrated state.
 
 from __future__ import annotations
 
+import dataclasses
+import json
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
+from .dynamics import mass_matrix
+from .io import text_writer, write_file
+from .model import joint_range
 from .params import ScaraPinError
 from .validation import as_vector, choice, positive
 
@@ -98,9 +105,6 @@ class Gains:
         lambda Kd / 2 to the stiffness), and sigma = min_j Kp_j / 10 (tau_hat acts as
         an integral term sigma lambda e with time constant about 10 / w).
         """
-        from .dynamics import mass_matrix
-        from .model import joint_range
-
         positive(bandwidth_hz, "bandwidth_hz")
         positive(damping, "damping")
         lo, hi = joint_range(robot.model)
@@ -145,8 +149,6 @@ class Gains:
                 "sigma": self.sigma}
 
     def replace(self, **changes) -> Gains:
-        import dataclasses
-
         return dataclasses.replace(self, **changes)
 
     #: Units of the gains in files (per revolute joint; per metre and N for a slider).
@@ -155,24 +157,17 @@ class Gains:
 
     def to_json(self, **extra) -> str:
         """The gains as a JSON document with their units (``save`` writes it)."""
-        import json
-
         return json.dumps({"scara_pin_gains": 1, "units": self.UNITS, **self.as_dict(),
                            **extra}, indent=1, allow_nan=False)
 
     def save(self, path, *, overwrite: bool = False, **extra):
         """Write the gains to ``path`` as JSON (whole or not at all)."""
-        from .io import text_writer, write_file
-
         return write_file(path, text_writer(self.to_json(**extra)), overwrite=overwrite,
                           option="overwrite=True (CLI: --force)")
 
     @classmethod
     def load(cls, path) -> Gains:
         """Gains from a JSON file written by :meth:`save` (or ``scara-pin tune --save``)."""
-        import json
-        from pathlib import Path
-
         path = Path(path)
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
@@ -259,8 +254,6 @@ class Controller:
 
     def model_term(self, q, v, a) -> np.ndarray:
         """rnea(q, v, a) of the nominal model, for one state (n,) or a batch (N, n)."""
-        import pinocchio as pin
-
         data = self._data()
         if np.ndim(q) == 1:
             return pin.rnea(self.model, data, q, v, a)
@@ -268,8 +261,6 @@ class Controller:
 
     def model_partials(self, q, v, a):
         """(rnea, d rnea/dq, d rnea/dv, M) of the nominal model at one state."""
-        import pinocchio as pin
-
         data = self._data()
         dq, dv, M = pin.computeRNEADerivatives(self.model, data, q, v, a)
         return data.tau.copy(), dq.copy(), dv.copy(), np.array(M)

@@ -14,6 +14,8 @@ import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from .metrics import chattering, contour_error, joint_error, task_error, task_rms, torque
+from .params import ScaraPinError
 from .processes import worker_pool
 from .sim.result import SimulationResult
 from .sim.simulate import run
@@ -40,8 +42,6 @@ def run_spec(spec: RunSpec) -> SimulationResult:
 
 
 def _run_recorded(spec: RunSpec) -> SimulationResult | Failure:
-    from .params import ScaraPinError
-
     try:
         return run_spec(spec)
     except ScaraPinError as exc:
@@ -57,8 +57,6 @@ def run_many(specs: Sequence[RunSpec], *, workers: int | None = None,
     failures : "raise" (the first failed run raises its ScaraPinError) or "record"
         (a failed run is a :class:`Failure` in the list)
     """
-    from .params import ScaraPinError
-
     if failures not in ("raise", "record"):
         raise ScaraPinError(f"failures must be 'raise' or 'record', got {failures!r}")
     specs = list(specs)
@@ -112,8 +110,6 @@ def _controller_rows(results, metric, stats: tuple[str, str], names: list[str],
 
 def joint_error_rows(results: Sequence[SimulationResult]):
     """The study's layout: per run, mean and SD of e per joint [rad or m]."""
-    from .metrics import joint_error
-
     n, u = results[0].n_joints, list(joint_units(results[0]))
     names = [f"mean e{j}" for j in range(1, n + 1)] + [f"SD e{j}" for j in range(1, n + 1)]
     return _controller_rows(results, joint_error, ("mean", "sd"), names, u + u)
@@ -121,8 +117,6 @@ def joint_error_rows(results: Sequence[SimulationResult]):
 
 def torque_rows(results: Sequence[SimulationResult]):
     """Per run: signed max of u (as published) and peak |u| per joint [N m or N]."""
-    from .metrics import torque
-
     n, u = results[0].n_joints, list(torque_units(results[0]))
     names = [f"max u{j}" for j in range(1, n + 1)] + [f"peak |u{j}|" for j in range(1, n + 1)]
     return _controller_rows(results, torque, ("max", "peak_abs"), names, u + u)
@@ -130,8 +124,6 @@ def torque_rows(results: Sequence[SimulationResult]):
 
 def task_error_rows(results: Sequence[SimulationResult]):
     """Per run: mean and SD of FK(q_ref) - FK(q) per axis, in the run's task frame [m]."""
-    from .metrics import task_error
-
     names = [f"mean e{a}" for a in AXES] + [f"SD e{a}" for a in AXES]
     return _controller_rows(results, task_error, ("mean", "sd"), names, ["m"] * 6)
 
@@ -139,8 +131,6 @@ def task_error_rows(results: Sequence[SimulationResult]):
 def extra_rows(results: Sequence[SimulationResult]):
     """Per run: contour error [m], RMS task error [m], and per joint the mean |u| and the
     chattering (total variation per second of u in 5 ms bin means) in the joint's units."""
-    from .metrics import chattering, contour_error, task_rms, torque
-
     first = results[0]
     tu = torque_units(first)
     n = first.n_joints

@@ -29,6 +29,7 @@ import os
 import shutil
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
+from importlib.metadata import version
 from pathlib import Path
 from typing import BinaryIO
 
@@ -217,8 +218,6 @@ def marker_kind(folder: Path) -> str | None:
 
 def mark_folder(folder: Path, kind: str, **extra) -> None:
     """Write the marker that makes ``folder`` a scara-pin ``kind`` folder."""
-    from importlib.metadata import version
-
     if kind not in FOLDER_KINDS:
         raise ValueError(f"unknown folder kind {kind!r}")
     write_text(folder / MARKER, json.dumps({"tool": "scara-pin", "kind": kind,

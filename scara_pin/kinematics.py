@@ -1,5 +1,5 @@
-"""Kinematics: FK (Pinocchio and closed form), analytic IK, task Jacobian,
-singularity and conditioning scans, and the published code's frame mapping.
+"""Kinematics: FK (Pinocchio and closed form), analytic IK, the task Jacobian and its
+singular elbow angles (the scans over the workspace are in :mod:`scara_pin.analysis`).
 
 Frames. The URDF frame has +z joint axes and links along +x at q = 0, so for
 ``rprr`` (Eq. 3.5 as printed):
@@ -9,20 +9,17 @@ Frames. The URDF frame has +z joint axes and links along +x at q = 0, so for
 (``rrpr``: t2 in place of t3, d3 in place of d2). The published MATLAB code uses
 x = L3 sin(t1 + t3) + L1 sin t1, y = L3 cos(t1 + t3) + L1 cos t1 (theta1 from
 +y, IK with ``atan2(x, y)``). The two frames differ by the reflection that swaps
-x and y; :func:`to_published_frame` / :func:`from_published_frame` are that one
-mapping (DESIGN section 2). Joint angles are the same in both frames, so
-trajectory points given in the published frame map to the published joint
-references exactly, with the published signs.
+x and y; :func:`~scara_pin.frames.to_published_frame` and
+:func:`~scara_pin.frames.from_published_frame` are that one mapping.
 
 Task coordinates are [x, y, z, yaw] with yaw = t1 + t_elbow + t4 about +z.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pinocchio as pin
+from scipy.optimize import brentq
 
 from .model import Robot
 from .params import ScaraPinError
@@ -45,25 +42,6 @@ class UnreachableError(ScaraPinError):
 
 
 # ----------------------------------------------------------------- frame mapping
-def to_published_frame(p) -> np.ndarray:
-    """Map points (..., 3) from the URDF frame to the published code's frame (swap x, y).
-
-    p : (..., 3) points or vectors in the URDF frame [m]
-    """
-    p = np.array(p, dtype=float)
-    p[..., [0, 1]] = p[..., [1, 0]]
-    return p
-
-
-def from_published_frame(p) -> np.ndarray:
-    """Map points (..., 3) from the published code's frame to the URDF frame (swap x, y).
-
-    The reflection is its own inverse.
-    p : (..., 3) points or vectors in the code's frame [m]
-    """
-    return to_published_frame(p)
-
-
 # ----------------------------------------------------------------- forward kinematics
 def fk(robot: Robot, q) -> np.ndarray:
     """End-effector pose [x, y, z, yaw] from Pinocchio's forward kinematics.
@@ -252,38 +230,8 @@ def jacobian_condition(robot: Robot, q) -> np.ndarray:
 
 
 # ----------------------------------------------------------------- scans
-@dataclass(frozen=True)
-class JointScan:
-    """Conditioning over a (theta1, theta_elbow) grid; arrays of shape (n1, ne)."""
-
-    theta1: np.ndarray
-    theta_elbow: np.ndarray
-    det: np.ndarray
-    manipulability: np.ndarray
-    condition: np.ndarray
-    singular_elbow_angles: np.ndarray  #: roots of det along theta_elbow in [-pi, pi] [rad]
-
-
-@dataclass(frozen=True)
-class WorkspaceScan:
-    """Conditioning over an (x, y) grid at height z; arrays of shape (ny, nx).
-
-    ``reachable`` marks the grid points inside the annulus; the maps hold NaN elsewhere.
-    """
-
-    x: np.ndarray
-    y: np.ndarray
-    z: float
-    elbow: int
-    reachable: np.ndarray
-    det: np.ndarray
-    manipulability: np.ndarray
-    condition: np.ndarray
-    mass_eigenvalues: np.ndarray  #: (ny, nx, n) eigenvalues of M, ascending
-    mass_condition: np.ndarray
-
-
-def _elbow_config(robot: Robot, theta1, theta_elbow) -> np.ndarray:
+def elbow_config(robot: Robot, theta1, theta_elbow) -> np.ndarray:
+    """Configurations (N, nq) with theta1 and the elbow angle set [rad], the rest 0."""
     q = np.zeros((np.size(theta1), robot.nq))
     q[:, 0] = np.ravel(theta1)
     q[:, robot.elbow_index] = np.ravel(theta_elbow)
@@ -293,64 +241,11 @@ def _elbow_config(robot: Robot, theta1, theta_elbow) -> np.ndarray:
 def singular_elbow_angles(robot: Robot, *, samples: int = 721) -> np.ndarray:
     """The elbow angles in [-pi, pi] where det J = 0, found numerically (sign changes of
     det along the elbow angle, refined by Brent's method). Expected: -pi, 0, pi (Eq. 3.11)."""
-    from scipy.optimize import brentq
-
     grid = np.linspace(-np.pi, np.pi, samples)
-    det = jacobian_det(robot, _elbow_config(robot, np.zeros_like(grid), grid))
+    det = jacobian_det(robot, elbow_config(robot, np.zeros_like(grid), grid))
     scale = np.max(np.abs(det))
     roots = list(grid[np.abs(det) < 1e-12 * scale])  # grid points that are exact roots
     for i in np.flatnonzero(np.sign(det[:-1]) * np.sign(det[1:]) < 0):
-        f = lambda t: float(jacobian_det(robot, _elbow_config(robot, [0.0], [t]))[0])  # noqa: E731
+        f = lambda t: float(jacobian_det(robot, elbow_config(robot, [0.0], [t]))[0])  # noqa: E731
         roots.append(brentq(f, grid[i], grid[i + 1], xtol=1e-13))
     return np.array(sorted(roots))
-
-
-def joint_space_scan(robot: Robot, *, n_theta1: int = 37, n_elbow: int = 73) -> JointScan:
-    """det, manipulability and condition of J over theta1 x theta_elbow in [-pi, pi]^2."""
-    t1 = np.linspace(-np.pi, np.pi, n_theta1)
-    te = np.linspace(-np.pi, np.pi, n_elbow)
-    T1, TE = np.meshgrid(t1, te, indexing="ij")
-    q = _elbow_config(robot, T1, TE)
-    shape = T1.shape
-    return JointScan(
-        theta1=t1,
-        theta_elbow=te,
-        det=jacobian_det(robot, q).reshape(shape),
-        manipulability=manipulability(robot, q).reshape(shape),
-        condition=jacobian_condition(robot, q).reshape(shape),
-        singular_elbow_angles=singular_elbow_angles(robot),
-    )
-
-
-def workspace_scan(robot: Robot, *, n: int = 61, z: float | None = None,
-                   elbow: int = +1) -> WorkspaceScan:
-    """J and M conditioning over a square (x, y) grid covering the reach L1 + L3."""
-    from .dynamics import mass_matrix
-
-    par = robot.params
-    reach = par.L1 + par.L3
-    z = par.d0 if z is None else float(z)
-    xs = np.linspace(-reach, reach, n)
-    X, Y = np.meshgrid(xs, xs)
-    r = np.hypot(X, Y)
-    reachable = (r <= reach) & (r >= abs(par.L1 - par.L3)) & (r > 1e-9)
-    pts = np.column_stack([X[reachable], Y[reachable], np.full(reachable.sum(), z)])
-    q = ik(robot, pts, elbow=elbow)
-    nan = np.full(X.shape, np.nan)
-
-    def field(values):
-        out = nan.copy()
-        out[reachable] = values
-        return out
-
-    eig = np.linalg.eigvalsh(mass_matrix(robot, q))
-    eig_map = np.full((*X.shape, robot.nv), np.nan)
-    eig_map[reachable] = eig
-    return WorkspaceScan(
-        x=xs, y=xs, z=z, elbow=elbow, reachable=reachable,
-        det=field(jacobian_det(robot, q)),
-        manipulability=field(manipulability(robot, q)),
-        condition=field(jacobian_condition(robot, q)),
-        mass_eigenvalues=eig_map,
-        mass_condition=field(eig[:, -1] / eig[:, 0]),
-    )

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+from scipy.spatial import cKDTree
 
 from .sim.result import SimulationResult
 
@@ -104,8 +105,6 @@ def point_to_polyline(points: np.ndarray, polyline: np.ndarray, *, k: int = 8) -
     segment touches one of them, which holds for a polyline sampled finely
     relative to its curvature (the reference paths here: thousands of samples).
     """
-    from scipy.spatial import cKDTree
-
     polyline = np.asarray(polyline, dtype=float)
     m = len(polyline)
     if m == 1:

@@ -7,6 +7,9 @@ the indices of the elbow and prismatic joints.
 
 from __future__ import annotations
 
+import site
+import sysconfig
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -78,16 +81,53 @@ class Robot:
             raise ScaraPinError(f"{what} is defined only for the SCARA robots rprr and rrpr, "
                                 f"not for {self.name!r}")
 
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The URDF names of the joints, in the order of q."""
+        return tuple(self.model.names[1:])
+
+    @property
+    def joint_units(self) -> tuple[str, ...]:
+        """The unit of each joint coordinate: "rad" (revolute) or "m" (prismatic)."""
+        return tuple(joint_unit(k) for k in self.joint_kinds)
+
+    @property
+    def joint_symbols(self) -> tuple[str, ...]:
+        """The symbol of each joint coordinate (:func:`joint_symbols`)."""
+        return joint_symbols(self.name, self.joint_names, self.joint_units)
+
+    @property
+    def joint_labels(self) -> list[str]:
+        """'theta1 [rad]', 'd2 [m]', ... (:func:`joint_labels`)."""
+        return joint_labels(self.name, self.joint_names, self.joint_units)
+
     def fresh_data(self) -> pin.Data:
         """A new Pinocchio Data for this model (for use in another thread)."""
         return self.model.createData()
 
 
+def joint_unit(kind: str) -> str:
+    """The unit of a joint coordinate: "m" for a prismatic joint, else "rad"."""
+    return "m" if kind == "prismatic" else "rad"
+
+
+def joint_symbols(robot: str, names: Sequence[str], units: Sequence[str]) -> tuple[str, ...]:
+    """The symbols of the joint coordinates: the study's theta_j and d_j (theta1, d2,
+    theta3, theta4 for rprr) for the SCARAs, the URDF joint names for any other robot."""
+    if robot in ROBOT_NAMES:
+        return tuple(f"{'d' if u == 'm' else 'theta'}{j}"
+                     for j, u in enumerate(units, start=1))
+    return tuple(names)
+
+
+def joint_labels(robot: str, names: Sequence[str], units: Sequence[str]) -> list[str]:
+    """'theta1 [rad]', 'd2 [m]', ... (``elbow [rad]`` for a URDF joint named elbow)."""
+    return [f"{s} [{u}]" for s, u in zip(joint_symbols(robot, names, units), units,
+                                         strict=True)]
+
+
 def example_robot_data_dir() -> Path:
     """The ``robots`` folder of the installed example-robot-data wheel (data only, no module)."""
-    import site
-    import sysconfig
-
     roots = [sysconfig.get_paths()["purelib"], *site.getsitepackages()]
     for root in roots:
         candidate = Path(root) / "cmeel.prefix" / "share" / "example-robot-data" / "robots"

@@ -13,6 +13,9 @@ import numpy as np
 import pinocchio as pin
 
 from .model import Robot
+from .params import get_preset
+from .thesis import MODELS, ladder, link_arrays, standard_mcg, variant_mcg
+from .validation import choice
 
 
 class PinocchioPlant:
@@ -49,10 +52,6 @@ class ClosedFormPlant:
 
     def __init__(self, model: str = "rprr-code", params=None, *, form=None,
                  h: float = 1e-6) -> None:
-        from .params import get_preset
-        from .thesis import MODELS, ladder, link_arrays, standard_mcg, variant_mcg
-        from .validation import choice
-
         choice(model, MODELS, "published model")
         self.name = f"closed-form {model}"
         params = params or get_preset("thesis")

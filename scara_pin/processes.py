@@ -9,20 +9,20 @@ watchdog thread exits it once the parent PID changes.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
 import signal
 import sys
 import threading
 import time
 from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
 
 
 def die_with_parent(parent: int | None = None, *, poll_s: float = 0.5) -> None:
     """Exit this process when ``parent`` (default: the current parent) exits."""
     parent = os.getppid() if parent is None else parent
     if sys.platform.startswith("linux"):
-        import ctypes
-
         try:
             libc = ctypes.CDLL(None, use_errno=True)
             libc.prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
@@ -66,8 +66,6 @@ def terminate_pool(pool) -> None:
 def worker_pool(workers: int) -> Iterator:
     """A process pool whose workers die with this process; on an error or a signal
     (SIGINT, SIGTERM) the workers are killed at once instead of being waited for."""
-    from concurrent.futures import ProcessPoolExecutor
-
     pool = ProcessPoolExecutor(max_workers=workers, initializer=worker_init)
     try:
         yield pool

@@ -12,22 +12,19 @@ matplotlib is imported here only (Agg backend).
 
 from __future__ import annotations
 
+import argparse
 import base64
 import html
+import importlib
+import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from .experiments import run_many
 from .io import check_folder_target, os_errors, write_folder
-from .params import ScaraPinError
-
-#: The sections of the default report, in order (files in comparisons/).
-SECTIONS = ("models", "equations", "dynamics_comparison", "study", "beyond", "robustness",
-            "fair", "digital", "conclusions")
-
-
-from .output.document import (  # noqa: E402,F401 - the document model, re-exported
+from .output.document import (  # noqa: F401 - the document model, re-exported
     CONVERGENCE_FLOORS,
     CONVERGENCE_RTOL,
     MARK,
@@ -38,6 +35,12 @@ from .output.document import (  # noqa: E402,F401 - the document model, re-expor
     Text,
     converged,
 )
+from .params import ScaraPinError
+from .sim.spec import DEFAULT_DT
+
+#: The sections of the default report, in order (files in comparisons/).
+SECTIONS = ("models", "equations", "dynamics_comparison", "study", "beyond", "robustness",
+            "fair", "digital", "conclusions")
 
 
 # ------------------------------------------------------------------ context
@@ -94,8 +97,6 @@ class ReportContext:
 
     def checked_runs(self, specs) -> tuple[list, list]:
         """(runs at the specs' steps, the same runs at a quarter of the step)."""
-        from .sim.spec import DEFAULT_DT
-
         fine = [s.replace(dt=(s.dt or DEFAULT_DT[s.conventions]) / 4) for s in specs]
         both = self.runs([*specs, *fine])
         return both[:len(specs)], both[len(specs):]
@@ -103,8 +104,6 @@ class ReportContext:
     def runs(self, specs, *, failures: str = "raise") -> list:
         """Simulate ``specs`` (cached by value), on the context's process pool; with
         ``failures="record"`` a failed run is a :class:`~scara_pin.experiments.Failure`."""
-        from .experiments import run_many
-
         todo = [s for s in dict.fromkeys(specs) if s not in self._runs]
         if todo:
             t0 = time.perf_counter()
@@ -195,8 +194,6 @@ def render(sections: Sequence[Section], root: Path, title: str, preamble: str,
 def load_section(key: str):
     """The section module ``scara_pin.output.sections.<key>`` (in the package, so that
     the report builds from an installed wheel)."""
-    import importlib
-
     if key not in SECTIONS:
         raise ScaraPinError(f"unknown report section {key!r}: expected one of "
                             f"{', '.join(SECTIONS)}")
@@ -235,9 +232,6 @@ def write_report(out: str | Path, *, sections: Sequence[str] = SECTIONS, quick: 
 
 def section_main(key: str, argv=None) -> int:
     """Command line of one comparison script: ``python comparisons/<key>.py --out DIR``."""
-    import argparse
-    import sys
-
     ap = argparse.ArgumentParser(description=f"Build the '{key}' section of the report alone.")
     ap.add_argument("--out", required=True, help="output folder (must not exist)")
     ap.add_argument("--quick", action="store_true", help="reduced set")

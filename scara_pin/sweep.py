@@ -11,18 +11,24 @@ At the end :mod:`scara_pin.output.sweep_summary` writes ``results.csv``,
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import json
 import os
+import sys
 import time
 import warnings
 from collections.abc import Callable
+from concurrent.futures import as_completed as done
 from pathlib import Path
 from typing import Any
 
+from .experiments import run_spec
 from .io import FolderLock, check_folder_target, mark_folder, os_errors, write_text
+from .metrics import chattering, contour_error, joint_error, task_error, torque
 from .output.sweep_summary import write_results
 from .params import ScaraPinError
+from .processes import worker_pool
 from .scenario import (  # noqa: F401 - the scenario API, also reachable from here
     PARAMETERS,
     REQUIRED,
@@ -32,6 +38,7 @@ from .scenario import (  # noqa: F401 - the scenario API, also reachable from he
     parse_scenario,
     run_id,
 )
+from .sim.integrators import DivergenceError
 from .sim.spec import RunSpec
 
 
@@ -55,9 +62,6 @@ def metric_units(result) -> dict[str, str]:
 
 def _record(params: dict, result, wall: float) -> dict:
     """The runs.jsonl record of one run: its inputs, status, metrics and error."""
-    from .metrics import chattering, contour_error, joint_error, task_error, torque
-    from .sim.integrators import DivergenceError
-
     record: dict[str, Any] = {"id": run_id(params), "inputs": params}
     if isinstance(result, DivergenceError):
         record.update(status="diverged", metrics={}, error=str(result))
@@ -88,8 +92,6 @@ def _record(params: dict, result, wall: float) -> dict:
 def sweep_task(params: dict) -> dict:
     """Run one sweep point; never raises: a failure comes back as a record with its
     error (a spec that cannot be built, a divergence, any other error)."""
-    from .experiments import run_spec
-
     t0 = time.perf_counter()
     try:
         result = run_spec(spec_of(params))
@@ -141,9 +143,7 @@ def _probe(address: str, timeout: float) -> None:
     """Check that ``address`` speaks Dask's protocol (its comm handshake) within
     ``timeout`` seconds; raises on anything else. No Client is made, so a failed probe
     leaves no half-made client whose clean-up could hang the process later."""
-    import asyncio
-
-    from distributed.comm import connect
+    from distributed.comm import connect  # distributed: the optional [dask] extra
 
     async def handshake() -> None:
         comm = await asyncio.wait_for(connect(address, timeout=f"{timeout:g}s"), timeout)
@@ -174,8 +174,6 @@ def _connect(Client, address: str):
     except Exception as exc:  # noqa: BLE001 - any connection failure
         raise ScaraPinError(f"cannot reach the Dask scheduler at {address!r}: {exc}") from None
     if not client.scheduler_info().get("workers"):
-        import sys
-
         print(f"sweep: waiting up to {DASK_WORKERS_S:g} s for a worker of {address}",
               file=sys.stderr, flush=True)
         try:
@@ -215,10 +213,6 @@ def _executor(workers: int | None, dask: str | None):
                 with contextlib.suppress(Exception):
                     client.close(timeout=5)
         return run
-    from concurrent.futures import as_completed as done
-
-    from .processes import worker_pool
-
     n = (os.cpu_count() or 1) if workers is None else workers
 
     def run(tasks):

@@ -24,14 +24,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .frames import from_published_frame
 from .kinematics import (
     UnreachableError,
-    from_published_frame,
     ik,
     position_bias,
     position_jacobian,
 )
-from .model import Robot
+from .model import Robot, joint_range
 from .params import ScaraPinError
 from .validation import as_vector, choice, positive
 
@@ -310,8 +310,6 @@ def _joint_reference(robot: Robot, traj: JointTrajectory, mode: str, n_samples: 
     if traj.n != robot.nq:
         raise ScaraPinError(f"the joint trajectory has {traj.n} joints, {robot.name} has "
                             f"{robot.nq}")
-    from .model import joint_range
-
     lo, hi = joint_range(robot.model)
     unset = ~(robot.model.lowerPositionLimit < robot.model.upperPositionLimit)
     lo, hi = np.where(unset, -np.inf, lo), np.where(unset, np.inf, hi)

@@ -19,9 +19,12 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import minimize
 
+from .controllers import THESIS_GAINS
 from .experiments import run_many
 from .metrics import bin_means, task_rms
+from .model import Robot, load_robot
 from .params import ScaraPinError
 from .sim.spec import RunSpec
 
@@ -61,8 +64,6 @@ class TuningResult:
     def best_gains(self):
         g = self.base_gains
         if g is None:
-            from .controllers import THESIS_GAINS
-
             g = THESIS_GAINS
         scaled = {k: getattr(g, k) * f for k, f in self.best.scales.items()}
         return g.replace(name=f"tuned from {g.name}", **scaled)
@@ -141,8 +142,6 @@ def tune(controller: str, base: Sequence[RunSpec], *, parameters: Sequence[str] 
         for combo in itertools.product(values, repeat=len(parameters)):
             run(dict(zip(parameters, map(float, combo), strict=True)))
     else:
-        from scipy.optimize import minimize
-
         def f(x):
             scales = {p: float(np.clip(math.exp(v), lo, hi))
                       for p, v in zip(parameters, x, strict=True)}
@@ -152,8 +151,6 @@ def tune(controller: str, base: Sequence[RunSpec], *, parameters: Sequence[str] 
         minimize(f, np.zeros(len(parameters)), method="Nelder-Mead",
                  options={"maxfev": max_evals, "xatol": 0.05, "fatol": 1e-9})
     best = min(evaluated, key=lambda c: c.objective)
-    from .model import Robot, load_robot
-
     first = base[0]
     robot = first.robot if isinstance(first.robot, Robot) else load_robot(first.robot)
     return TuningResult(controller, tuple(parameters), max_peak_torque, thesis, best,

@@ -12,13 +12,24 @@ file opens in a browser with no server running. meshcat is imported here only.
 
 from __future__ import annotations
 
+import base64
+import contextlib
+import io
+import os
+import re
+import subprocess
+import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import meshcat
+import meshcat.geometry as mg
 import numpy as np
 import pinocchio as pin
+import umsgpack
+from meshcat.animation import Animation
 
 from .io import check_file_target, text_writer, write_file
 from .model import Robot
@@ -42,15 +53,6 @@ class ViewItem:
     def prefix(self) -> str:
         return self.robot.name
 
-
-def _meshcat():
-    try:
-        import meshcat
-        import meshcat.geometry as mg
-        from meshcat.animation import Animation
-    except ImportError as exc:  # pragma: no cover - meshcat is a dependency
-        raise ScaraPinError(f"meshcat is not installed: {exc}") from None
-    return meshcat, mg, Animation
 
 
 def visual_model(robot: Robot) -> pin.GeometryModel:
@@ -78,7 +80,6 @@ class _Posed:
     """A robot's geometry in a meshcat scene, posable by q."""
 
     def __init__(self, vis, item: ViewItem) -> None:
-        _, mg, _ = _meshcat()
         self.item = item
         self.model = item.robot.model
         self.data = self.model.createData()
@@ -108,7 +109,6 @@ class _Posed:
 
 
 def _line(vis, name: str, points: np.ndarray, color: int, offset) -> None:
-    _, mg, _ = _meshcat()
     pts = (np.asarray(points) + np.asarray(offset)).T.astype(np.float32)
     vis[name].set_object(mg.Line(mg.PointsGeometry(pts), mg.LineBasicMaterial(color=color)))
 
@@ -117,7 +117,6 @@ def _dots(vis, name: str, points: np.ndarray, color: int, offset, *, every: int 
           size: float = 0.008) -> None:
     """The reference path as dots (every ``every``-th sample), visible beside the line of
     the actual path even where the two overlap."""
-    _, mg, _ = _meshcat()
     pts = (np.asarray(points)[::every] + np.asarray(offset)).T.astype(np.float32)
     vis[name].set_object(mg.Points(mg.PointsGeometry(pts),
                                    mg.PointsMaterial(size=size, color=color)))
@@ -126,7 +125,6 @@ def _dots(vis, name: str, points: np.ndarray, color: int, offset, *, every: int 
 def _label(vis, name: str, text: str, position) -> None:
     """A text label floating in the scene: meshcat's canvas text texture on a plane that
     faces the default camera (front side only, so it never shows mirrored)."""
-    _, mg, _ = _meshcat()
 
     class Plane(mg.Geometry):
         def lower(self, object_data):
@@ -149,7 +147,6 @@ def _label(vis, name: str, text: str, position) -> None:
 def build_scene(vis, items: Sequence[ViewItem], *, fps: float = 30.0):
     """Put the robots and their paths into ``vis`` and attach an animation at ``fps``
     (real time). Returns the number of animation frames."""
-    _, _, Animation = _meshcat()
     if not items:
         raise ScaraPinError("nothing to show: give at least one robot and run")
     posed = []
@@ -188,13 +185,6 @@ def start_viewer(*, host: str = "127.0.0.1"):
     port on 127.0.0.1, and it exits with this process, even after SIGKILL.
     meshcat's own banner is swallowed (callers print the URL where they want it).
     """
-    import contextlib
-    import io
-    import os
-    import subprocess
-    import sys
-
-    meshcat, _, _ = _meshcat()
     cmd = [sys.executable, "-u", "-m", "scara_pin.viz_server", "--host", host,
            "--parent", str(os.getpid())]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
@@ -240,11 +230,6 @@ def stop_viewer(vis) -> None:
 
 def html_commands(html: str) -> list[dict]:
     """Decode the scene commands embedded in a meshcat static HTML page (for checks)."""
-    import base64
-    import re
-
-    import umsgpack
-
     blobs = re.findall(r'data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"', html)
     return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
 

@@ -21,6 +21,9 @@ import argparse
 import sys
 from urllib.parse import urlparse
 
+import tornado.web
+from meshcat.servers import zmqserver as zs
+
 from .processes import die_with_parent
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
@@ -28,9 +31,6 @@ LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
 def make_bridge(host: str):
     """A meshcat ZMQWebSocketBridge whose web server listens on ``host`` only."""
-    import tornado.web
-    from meshcat.servers import zmqserver as zs
-
     class OriginCheckedHandler(zs.WebSocketHandler):
         def check_origin(self, origin: str) -> bool:
             netloc = urlparse(origin).netloc.lower()

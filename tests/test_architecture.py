@@ -4,6 +4,8 @@ private name from another, and there is no import cycle (lazy imports included).
 import ast
 from pathlib import Path
 
+import pytest
+
 PACKAGE = Path(__file__).resolve().parent.parent / "scara_pin"
 
 
@@ -96,3 +98,49 @@ def test_one_ros2_step_and_one_rk4_step_in_the_package():
     ros2 = [n for n, t in text.items() if "def ros2_stage(" in t or "def ros2_step(" in t]
     rk4 = [n for n, t in text.items() if "def rk4_stage(" in t or "def rk4_step(" in t]
     assert ros2 == ["scara_pin.sim.kernels"] and rk4 == ["scara_pin.sim.kernels"]
+
+
+#: The imports a function may make late, and why: each costs import time that most uses
+#: of the package never need, or is an optional extra.
+LAZY = {
+    "matplotlib": "figures only: matplotlib is imported where a figure is drawn",
+    "distributed": "the optional [dask] extra",
+    "scara_pin.viz": "the viewer stack (meshcat, tornado, zmq) costs 0.4 s to import",
+    "scara_pin.viz_server": "as scara_pin.viz",
+}
+
+
+def _local_imports(path: Path):
+    """(line, imported module) of every import made inside a function of a module."""
+    me = module_name(path)
+    package = me if path.name == "__init__.py" else me.rsplit(".", 1)[0]
+    tree = ast.parse(path.read_text())
+    for fn in ast.walk(tree):
+        if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            continue
+        for node in ast.walk(fn):
+            if isinstance(node, ast.ImportFrom):
+                base = package.split(".")[: len(package.split(".")) - max(node.level - 1, 0)]
+                target = (".".join(base + ([node.module] if node.module else []))
+                          if node.level else node.module)
+                yield node.lineno, target
+            elif isinstance(node, ast.Import):
+                for a in node.names:
+                    yield node.lineno, a.name
+
+
+def test_imports_are_at_module_level_except_the_lazy_stacks():
+    late = [f"{name}:{line} imports {target} inside a function"
+            for name, path in MODULES.items() for line, target in _local_imports(path)
+            if not any(target == k or target.startswith(k + ".") for k in LAZY)]
+    assert not late, "\n".join(late) + "\n(move them to the top, or name a reason in LAZY)"
+
+
+@pytest.mark.parametrize("module, forbidden", [
+    ("scara_pin.sim.result", "scara_pin.kinematics"),  # a result holds data; frames only
+    ("scara_pin.kinematics", "scara_pin.dynamics"),  # scans that need M: scara_pin.analysis
+    ("scara_pin.sim.integrators", "scara_pin.sim.simulate"),  # the error carries the data
+])
+def test_dependency_direction(module, forbidden):
+    targets = {_resolve(t) for t, _ in imports(MODULES[module])}
+    assert forbidden not in targets

@@ -7,12 +7,8 @@ import pytest
 import yourdfpy
 
 import scara_pin as sp
-from scara_pin.kinematics import (
-    UnreachableError,
-    joint_space_scan,
-    singular_elbow_angles,
-    workspace_scan,
-)
+from scara_pin.analysis import joint_space_scan, workspace_scan
+from scara_pin.kinematics import UnreachableError, singular_elbow_angles
 from scara_pin.urdf import URDF_DIR
 
 from .conftest import random_states

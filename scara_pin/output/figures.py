@@ -7,7 +7,10 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
+
+from ..model import joint_labels
 
 #: Colours of the controllers, the same in every figure.
 CONTROLLER_COLORS = {"pd": "tab:red", "pd-smc": "tab:blue", "apd-smc": "tab:green",
@@ -21,8 +24,6 @@ def pyplot():
     import matplotlib
 
     if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
-        import os
-
         if not os.environ.get("DISPLAY") and not os.environ.get("MPLBACKEND"):
             matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -30,15 +31,10 @@ def pyplot():
     return plt
 
 
-def joint_labels(result) -> list[str]:
-    """'theta1 [rad]', 'd2 [m]', ... for the joints of a run."""
+def result_joint_labels(result) -> list[str]:
+    """'theta1 [rad]', 'd2 [m]', ... for the joints of a run (:func:`model.joint_labels`)."""
     info = result.info
-    out = []
-    for j, (name, unit) in enumerate(zip(info.joint_names, info.joint_units, strict=True)):
-        sym = "d" if unit == "m" else "theta"
-        out.append(f"{sym}{j + 1} [{unit}]" if info.robot in ("rprr", "rrpr")
-                   else f"{name} [{unit}]")
-    return out
+    return joint_labels(info.robot, info.joint_names, info.joint_units)
 
 
 def plot_runs(fig, results: Sequence, *, title: str = "") -> None:
@@ -48,7 +44,7 @@ def plot_runs(fig, results: Sequence, *, title: str = "") -> None:
     n = results[0].n_joints
     cols = max(n, 4)
     axes = fig.subplots(3, cols, squeeze=False)
-    labels = joint_labels(results[0])
+    labels = result_joint_labels(results[0])
     units = results[0].info.joint_units
     for r in results:
         c = r.info.controller

@@ -3,8 +3,10 @@ Markdown summary and its figures (matplotlib, imported here only)."""
 
 from __future__ import annotations
 
+import csv
 import io
 import json
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -45,8 +47,6 @@ def results_table(scenario: Scenario, records: dict[str, dict]) -> tuple[list[st
 def write_results(scenario: Scenario, out: Path, records: dict[str, dict], *,
                   figures: bool = True) -> Path:
     """results.csv, results.json, summary.md (and figures), each written whole."""
-    import csv
-
     cols, rows = results_table(scenario, records)
     buf = io.StringIO()
     w = csv.writer(buf)
@@ -148,8 +148,6 @@ def summary_figures(out: Path, cols, rows) -> None:
     fig, ax = plt.subplots(figsize=(11, 0.6 * len(worst) + 1.5))
     def show(v):
         return f"{v:.3g}" if isinstance(v, float) else str(v)
-
-    import textwrap
 
     labels = ["\n".join(textwrap.wrap(", ".join(f"{c}={show(r[idx[c]])}" for c in inputs)
                                       or f"run {r[0]}", 60)) for r in worst]

@@ -19,6 +19,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.integrate import solve_ivp
 
 from ..params import ScaraPinError
 
@@ -112,8 +113,6 @@ def integrate_scipy(loop, y0: np.ndarray, t_out: np.ndarray, *,
     differences f). For verification on smooth cases: raises ScaraPinError when it
     fails or runs longer than ``max_wall_s``.
     """
-    from scipy.integrate import solve_ivp
-
     methods = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
     if method not in methods:
         raise ScaraPinError(f"unknown solve_ivp method {method!r}: expected one of "

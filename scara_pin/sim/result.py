@@ -11,8 +11,11 @@ from typing import BinaryIO
 
 import numpy as np
 
+from ..frames import to_published_frame
 from ..io import write_file
+from ..output.figures import plot_result
 from ..params import ScaraPinError
+from ..thesis import MODELS
 from ..validation import choice
 from .spec import RunInfo, RunSpec
 
@@ -62,8 +65,6 @@ class SimulationResult:
 
     def task_positions(self, frame: str | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(p, p_ref) in ``frame`` ("urdf" | "published"; default: the run's task frame)."""
-        from ..kinematics import to_published_frame
-
         frame = frame or self.info.task_frame
         choice(frame, ("urdf", "published"), "task frame")
         if frame == "published":
@@ -75,8 +76,6 @@ class SimulationResult:
 
         matplotlib is imported here only (the Agg backend when no display is set).
         """
-        from ..output.figures import plot_result
-
         return plot_result(self, frame=frame)
 
     def npz_writer(self) -> Callable[[BinaryIO], None]:
@@ -186,6 +185,4 @@ def _spec_from_dict(data) -> RunSpec | None:
 
 
 def _plant_names() -> tuple[str, ...]:
-    from ..thesis import MODELS
-
     return tuple(MODELS)

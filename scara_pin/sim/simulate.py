@@ -22,7 +22,7 @@ from ..controllers import Controller
 from ..friction import Friction, FrictionParams
 from ..kinematics import analytic_fk, fk
 from ..model import Robot, load_robot
-from ..params import ScaraPinError, get_preset
+from ..params import ROBOT_NAMES, ScaraPinError, get_preset
 from ..plant import ClosedFormPlant, PinocchioPlant
 from ..trajectory import SingularPathWarning, make_reference
 from .engine import Engine
@@ -50,8 +50,6 @@ def _robot(spec: RunSpec, gravity: float) -> Robot:
                                 "load the Robot with them instead")
         return spec.robot
     name = str(spec.robot)
-    from ..params import ROBOT_NAMES
-
     if name in ROBOT_NAMES:
         params = get_preset(spec.preset).scaled(mass=dict(spec.mass_scale),
                                                 inertia=dict(spec.inertia_scale))
@@ -224,11 +222,10 @@ def run(spec: RunSpec, *, progress=None, warn: bool = True, scipy_options: dict 
         instants = (np.arange(len(u_held)) * control_every) * h  # as k h, bit for bit
         idx = np.minimum(np.searchsorted(instants, t, side="right") - 1, len(u_held) - 1)
         u = u_held[np.maximum(idx, 0)]
-    kinds = robot.joint_kinds
     info = RunInfo(
         robot=robot.name,
-        joint_names=tuple(robot.model.names[1:]),
-        joint_units=tuple("m" if k == "prismatic" else "rad" for k in kinds),
+        joint_names=robot.joint_names,
+        joint_units=robot.joint_units,
         preset=robot.params.preset if robot.params else None,
         payload_kg=robot.params.payload if robot.params else 0.0,
         gravity=float(-robot.model.gravity.linear[2]),

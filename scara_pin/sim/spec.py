@@ -21,7 +21,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..params import PUBLISHED_GRAVITY, ScaraPinError
+from ..controllers import CONTROLLERS, THESIS_GAINS, Gains
+from ..friction import MODELS as FRICTION_MODELS
+from ..model import EXAMPLE_ROBOTS
+from ..params import PRESETS, PUBLISHED_GRAVITY, ROBOT_NAMES, ScaraPinError
+from ..thesis import MODELS as PUBLISHED_MODELS
+from ..trajectory import REFERENCE_MODES, STUDY_TRAJECTORIES
 
 #: The conventions switch: ``published`` reproduces the study's setup.
 CONVENTIONS: dict[str, dict[str, Any]] = {
@@ -83,35 +88,20 @@ def _per_joint(value, name: str, *, low: float = 0.0, positive: bool = False):
 
 
 def _names(kind: str) -> tuple[str, ...]:
-    """The allowed names of a choice field (imported late: no import cycle)."""
+    """The allowed names of a choice field."""
     if kind == "robot":
-        from ..model import EXAMPLE_ROBOTS
-        from ..params import ROBOT_NAMES
-
         return (*ROBOT_NAMES, *EXAMPLE_ROBOTS)
     if kind == "trajectory":
-        from ..trajectory import STUDY_TRAJECTORIES
-
         return tuple(STUDY_TRAJECTORIES)
     if kind == "controller":
-        from ..controllers import CONTROLLERS
-
         return CONTROLLERS
     if kind == "friction":
-        from ..friction import MODELS
-
-        return MODELS
+        return FRICTION_MODELS
     if kind == "plant":
-        from ..thesis import MODELS
-
-        return ("pinocchio", *MODELS)
+        return ("pinocchio", *PUBLISHED_MODELS)
     if kind == "preset":
-        from ..params import PRESETS
-
         return tuple(PRESETS)
     if kind == "reference":
-        from ..trajectory import REFERENCE_MODES
-
         return REFERENCE_MODES
     return {"conventions": tuple(CONVENTIONS), "integrator": INTEGRATORS,
             "elbow": (1, -1)}[kind]
@@ -312,8 +302,6 @@ class RunSpec:
         """The gains of this run: ``gains``, else the study's (SCARAs) or
         ``Gains.for_robot`` (computed torque: ``Gains.for_computed_torque``); then
         ``gain_scale`` applied."""
-        from ..controllers import THESIS_GAINS, Gains
-
         g = self.gains
         if g is None:
             g = THESIS_GAINS if robot.is_scara and self.controller != "computed-torque" \

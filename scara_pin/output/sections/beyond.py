@@ -5,13 +5,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from scara_pin.dynamics import inverse_dynamics
 from scara_pin.experiments import CONTROLLER_ORDER, extra_rows
 from scara_pin.friction import Friction
 from scara_pin.metrics import joint_error, task_rms, torque
 from scara_pin.model import load_robot
 from scara_pin.output.document import Link, Section, Text
 from scara_pin.output.figures import CONTROLLER_COLORS
+from scara_pin.output.sections import study
 from scara_pin.trajectory import make_reference
+from scara_pin.viz import ViewItem, write_html
 
 
 def _revolute_peak(r) -> float:
@@ -43,8 +46,6 @@ def _compare_rows(left, right, left_name, right_name):
 
 
 def build(ctx) -> Section:
-    from scara_pin.output.sections import study
-
     sec = Section("beyond", "5. Beyond the study")
     published, published_fine = ctx.checked_runs(study.specs(ctx))
 
@@ -152,8 +153,6 @@ def build(ctx) -> Section:
             ref = make_reference(robot, traj, "analytic", warn=False)
             q, dq, ddq = ref.evaluate(r.t)
             fric = Friction(r.info.friction)
-            from scara_pin.dynamics import inverse_dynamics
-
             needed = inverse_dynamics(robot, q, dq, ddq) + fric.torque(dq)
             for j in range(4):
                 ax = axes[i, j]
@@ -213,8 +212,6 @@ def build(ctx) -> Section:
 
     # 5.6 animations
     sub = Section("beyond-animations", "5.6 Animations (Meshcat)")
-    from scara_pin.viz import ViewItem, write_html
-
     anim_dir = ctx.out / "animations"
     anim_dir.mkdir(exist_ok=True)
     by = {(r.info.robot, r.info.trajectory, r.info.controller): r

@@ -8,6 +8,7 @@ from scara_pin.controllers import (
     THESIS_GAINS,
     Gains,
 )
+from scara_pin.experiments import Failure
 from scara_pin.metrics import task_rms, torque
 from scara_pin.model import load_robot
 from scara_pin.output.document import Section, Text
@@ -55,8 +56,6 @@ def build(ctx) -> Section:
     specs = [RunSpec(r, traj, c, "physical", t_end=t_end, control_rate=rate,
                      gains=digital_gains(r, c, rate), torque_limit=tuple(limits(r)))
              for r in ROBOTS for rate in RATES_HZ for c in CONTROLLERS]
-    from scara_pin.experiments import Failure
-
     results = ctx.runs(specs, failures="record")
     fine = ctx.runs([s.replace(dt=5e-4 / 4) for s in specs], failures="record")
 

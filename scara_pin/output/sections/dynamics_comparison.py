@@ -2,18 +2,25 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
+from scara_pin.analysis import workspace_scan
 from scara_pin.dynamics import inverse_dynamics, mcg
-from scara_pin.kinematics import ik, singular_elbow_angles, workspace_scan
+from scara_pin.kinematics import ik, singular_elbow_angles
 from scara_pin.model import load_robot
 from scara_pin.output.document import Section, Text
 from scara_pin.thesis import sample_states
 from scara_pin.trajectory import STUDY_TRAJECTORIES, make_reference
 
 ROBOTS = ("rprr", "rrpr")
-JOINTS = {"rprr": ("theta1", "d2", "theta3", "theta4"),
-          "rrpr": ("theta1", "theta2", "d3", "theta4")}
+
+
+@functools.cache
+def symbols(name: str) -> tuple[str, ...]:
+    """theta1, d2, theta3, theta4 (rprr) or theta1, theta2, d3, theta4 (rrpr)."""
+    return load_robot(name).joint_symbols
 
 
 def dependence(robot, n=40, seed=0):
@@ -42,10 +49,10 @@ def dependence(robot, n=40, seed=0):
             if np.abs(vals).max() < 1e-12:
                 label = "0"
             else:
-                qs = [JOINTS[robot.name][k] for k in range(4) if deps[idx][k]]
+                qs = [symbols(robot.name)[k] for k in range(4) if deps[idx][k]]
                 label = "f(" + ", ".join(qs) + ")" if qs else f"{vals[0]:.4g}"
                 if name == "C":
-                    vs = ["d" + JOINTS[robot.name][k] for k in range(4) if vel[idx][k]]
+                    vs = ["d" + symbols(robot.name)[k] for k in range(4) if vel[idx][k]]
                     label = ("f(" + ", ".join(qs + vs) + ")") if qs or vs else label
             out[(name, idx)] = label
     return out
@@ -87,7 +94,7 @@ def build(ctx) -> Section:
             r = load_robot(name, preset=preset)
             G = mcg(r, np.zeros(4), np.zeros(4))[2]
             k = r.prismatic_index
-            rows.append([preset, name, JOINTS[name][k], G[k] / 9.81, G[k],
+            rows.append([preset, name, symbols(name)[k], G[k] / 9.81, G[k],
                          float(np.abs(np.delete(G, k)).max())])
     grav = ctx.table("gravity", ["preset", "robot", "prismatic joint", "lifted mass [kg]",
                                  "G on it [N]", "max |G| on the others"], rows,
@@ -159,7 +166,7 @@ def build(ctx) -> Section:
     rows = []
     for name, r in robots.items():
         roots = singular_elbow_angles(r)
-        rows.append([name, JOINTS[name][r.elbow_index],
+        rows.append([name, symbols(name)[r.elbow_index],
                      ", ".join(f"{x:+.6f}" for x in roots),
                      "r = L1 + L3 = 0.5 m (outer boundary) and r = |L1 - L3| = 0 (base axis)"])
     sec.add(ctx.table("singularities", ["robot", "elbow joint", "det J = 0 at [rad]",
@@ -194,7 +201,7 @@ def build(ctx) -> Section:
                 ax = fig.add_subplot(2, 2, 2 * i + j + 1)
                 t, tau = profiles[(traj, name)]
                 for k in range(4):
-                    ax.plot(t, tau[:, k], label=JOINTS[name][k])
+                    ax.plot(t, tau[:, k], label=symbols(name)[k])
                 ax.set_title(f"{name}, {traj}", fontsize=9)
                 ax.set_xlabel("t [s]", fontsize=8)
                 ax.set_ylabel("tau [N m, N]", fontsize=8)

@@ -7,6 +7,7 @@ from scara_pin.metrics import joint_error, task_rms, torque
 from scara_pin.output.document import Section, Text
 from scara_pin.output.figures import CONTROLLER_COLORS
 from scara_pin.sim.spec import RunSpec
+from scara_pin.sweep import sweep_task
 
 ROBOTS = ("rprr", "rrpr")
 
@@ -85,8 +86,6 @@ def build(ctx) -> Section:
     apd_vs_pd = max(data[(w, r, "apd-smc", v)] / data[(w, r, "pd", v)]
                     for (w, r, c, v) in data if c == "apd-smc")
     # sampled-data control: do the study's gains survive a digital controller?
-    from scara_pin.sweep import sweep_task
-
     rates = (1e3, 1e4, 1e5)
     stab_rows, stable = [], {}
     for c in CONTROLLER_ORDER:
