@@ -20,5 +20,11 @@ scenario = parse_scenario({
 out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(tempfile.mkdtemp()) / "sweep"
 if __name__ == "__main__":
     with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster:
-        table = run_sweep(scenario, out, dask=cluster.scheduler_address, figures=False)
-    print(table.read_text())
+        results = run_sweep(scenario, out, dask=cluster.scheduler_address, figures=False)
+    print(results)
+    for rec in results.ok_rows():
+        print(f"  {rec['controller']:10s} payload {rec['payload']:.1f} kg: "
+              f"e2 RMS {rec['e2_rms']:.3e} {results.unit('e2_rms')}, "
+              f"mean contour error {rec['contour_mean']:.3e} m")
+    results.plot().savefig(out / "distributions.png")
+    print(out / "distributions.png")

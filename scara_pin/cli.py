@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .controllers import CONTROLLERS, DIGITAL_BANDWIDTH_FRACTION, THESIS_GAINS, Gains
+from .controllers import CONTROLLERS, DIGITAL_BANDWIDTH_FRACTION, GAIN_NAMES, THESIS_GAINS, Gains
 from .dynamics import coriolis_matrix, gravity, mass_matrix
 from .frames import from_published_frame
 from .friction import MODELS as FRICTION_MODELS
@@ -283,8 +283,8 @@ def _cmd_sweep(args) -> int:
         if not args.quiet:
             print(f"[{time.perf_counter() - t0:6.1f} s] {message}", file=sys.stderr, flush=True)
 
-    table = run_sweep(scenario, out, workers=args.workers, dask=args.dask, progress=note)
-    print(table)
+    results = run_sweep(scenario, out, workers=args.workers, dask=args.dask, progress=note)
+    print(results.csv_path)
     print(out / "summary.md")
     return 0
 
@@ -498,8 +498,7 @@ def build_parser() -> argparse.ArgumentParser:
                    choices=list(STUDY_TRAJECTORIES), help="trajectories of the scenario")
     p.add_argument("--conventions", choices=list(CONVENTIONS), default="physical",
                    help="conventions of the runs")
-    p.add_argument("--param", action="append", choices=("kp", "kd", "ks", "lam", "phi",
-                                                        "sigma"),
+    p.add_argument("--param", action="append", choices=GAIN_NAMES,
                    help="a gain to scale (repeat; default kp and kd)")
     p.add_argument("--low", type=float, default=0.1, help="lowest scale factor")
     p.add_argument("--high", type=float, default=10.0, help="highest scale factor")

@@ -184,6 +184,14 @@ class Gains:
             raise ScaraPinError(f"{str(path)!r} lacks the gain {exc}") from None
 
 
+#: The names of the gains, as the fields of :class:`Gains` (gain_scale keys, tune's
+#: parameters).
+GAIN_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(Gains)
+                                    if f.name != "name")
+#: The study's three controllers (Ch. 4), in the order of its tables.
+STUDY_CONTROLLERS = CONTROLLERS[:3]
+
+
 #: The appendix code's gains (Table 5.3 is garbled in print):
 #: kp = [6,10,5,3]*250, kd = [6,10,5,7]*175, K = [20 15 10 10]*5, l = 10*10, phi 0.2, sigma 2000.
 THESIS_GAINS = Gains(

@@ -22,8 +22,6 @@ from .sim.simulate import run
 from .sim.spec import RunSpec
 from .trajectory import SingularPathWarning
 
-CONTROLLER_ORDER = ("pd", "pd-smc", "apd-smc")
-
 
 @dataclass(frozen=True)
 class Failure:

@@ -7,7 +7,7 @@ target, writes ``report.md``, ``report.html`` (figures embedded), ``figures/*.pn
 and every table as ``tables/*.csv`` and ``tables/*.json``, then moves the folder
 into place in one rename (:func:`scara_pin.io.write_folder`): an interrupted or
 failed run leaves nothing behind, and ``force`` replaces only a report folder.
-matplotlib is imported here only (Agg backend).
+Figures are drawn by :mod:`scara_pin.output.figures`.
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ from .output.document import (  # noqa: F401 - the document model, re-exported
     Text,
     converged,
 )
+from .output.figures import render_png
 from .params import ScaraPinError
 from .sim.spec import DEFAULT_DT
 
@@ -78,21 +79,7 @@ class ReportContext:
 
     def figure(self, name: str, draw: Callable, caption: str, *, size=(8, 5)) -> Figure:
         """Render ``draw(fig)`` to ``figures/<name>.png``; names the figure on failure."""
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        path = self.out / "figures" / f"{name}.png"
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fig = plt.figure(figsize=size)
-        try:
-            draw(fig)
-            fig.savefig(path, dpi=110, bbox_inches="tight")
-        except Exception as exc:
-            raise ScaraPinError(f"figure {name!r} failed to render: {exc}") from exc
-        finally:
-            plt.close(fig)
+        render_png(self.out / "figures" / f"{name}.png", draw, size=size)
         return Figure(f"figures/{name}.png", caption)
 
     def checked_runs(self, specs) -> tuple[list, list]:

@@ -26,7 +26,11 @@ from typing import Any
 from .experiments import run_spec
 from .io import FolderLock, check_folder_target, mark_folder, os_errors, write_text
 from .metrics import chattering, contour_error, joint_error, task_error, torque
-from .output.sweep_summary import write_results
+from .output.sweep_summary import (  # noqa: F401 - read_results: the sweep's API
+    SweepResults,
+    read_results,
+    write_results,
+)
 from .params import ScaraPinError
 from .processes import worker_pool
 from .scenario import (  # noqa: F401 - the scenario API, also reachable from here
@@ -228,8 +232,9 @@ def _executor(workers: int | None, dask: str | None):
 
 def run_sweep(scenario: Scenario, out: str | Path, *, workers: int | None = None,
               dask: str | None = None, progress: Callable[[str], None] | None = None,
-              figures: bool = True) -> Path:
-    """Run (or resume) a sweep into ``out``; returns the results table path.
+              figures: bool = True) -> SweepResults:
+    """Run (or resume) a sweep into ``out``; returns its results (``.plot()``,
+    ``.records()``, ``.csv_path``), as :func:`read_results` loads them later.
 
     Each run is one task (on the local pool or Dask); its record is written to
     ``runs.jsonl`` as it completes. The folder is locked while the sweep runs.

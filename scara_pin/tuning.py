@@ -21,14 +21,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
-from .controllers import THESIS_GAINS
+from .controllers import GAIN_NAMES, THESIS_GAINS
 from .experiments import run_many
 from .metrics import bin_means, task_rms
 from .model import Robot, load_robot
 from .params import ScaraPinError
 from .sim.spec import RunSpec
-
-GAINS = ("kp", "kd", "ks", "lam", "phi", "sigma")
 
 
 @dataclass(frozen=True)
@@ -103,8 +101,8 @@ def tune(controller: str, base: Sequence[RunSpec], *, parameters: Sequence[str] 
     """
     note = progress or (lambda m: None)
     for p in parameters:
-        if p not in GAINS:
-            raise ScaraPinError(f"unknown gain {p!r}: expected one of {', '.join(GAINS)}")
+        if p not in GAIN_NAMES:
+            raise ScaraPinError(f"unknown gain {p!r}: expected one of {', '.join(GAIN_NAMES)}")
     lo, hi = bounds
     if not (0 < lo < hi and math.isfinite(hi)):
         raise ScaraPinError(f"bounds must satisfy 0 < low < high, got {bounds}")

@@ -20,6 +20,7 @@ import re
 import subprocess
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +31,7 @@ import numpy as np
 import pinocchio as pin
 import umsgpack
 from meshcat.animation import Animation
+from pinocchio.visualize.meshcat_visualizer import loadPrimitive
 
 from .io import check_file_target, text_writer, write_file
 from .model import Robot
@@ -62,18 +64,17 @@ def visual_model(robot: Robot) -> pin.GeometryModel:
     return pin.buildGeomFromUrdfString(robot.model, robot.urdf_xml, pin.GeometryType.VISUAL)
 
 
-def _shape(geometry, mg):
-    """meshcat geometry and a fixed correction transform for a coal primitive."""
-    kind = type(geometry).__name__
-    if kind == "Box":
-        return mg.Box((2 * np.asarray(geometry.halfSide)).tolist()), np.eye(4)
-    if kind == "Cylinder":
-        # coal cylinders lie along z, meshcat's along y
-        fix = np.array([[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1.0]])
-        return mg.Cylinder(2 * geometry.halfLength, geometry.radius), fix
-    if kind == "Sphere":
-        return mg.Sphere(geometry.radius), np.eye(4)
-    raise ScaraPinError(f"visual geometry {kind} is not supported (boxes, cylinders, spheres)")
+def _shape(geometry_object):
+    """The meshcat geometry of a visual primitive, by Pinocchio's own ``loadPrimitive``
+    (which also turns coal's z-axis cylinders into meshcat's y-axis ones)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        shape = loadPrimitive(geometry_object)
+    if shape is None:
+        kind = type(geometry_object.geometry).__name__
+        raise ScaraPinError(f"visual geometry {kind} of {geometry_object.name!r} is not "
+                            "supported (boxes, cylinders, spheres, capsules, cones)")
+    return shape
 
 
 class _Posed:
@@ -87,21 +88,19 @@ class _Posed:
         self.gdata = pin.GeometryData(self.geom)
         self.offset = np.eye(4)
         self.offset[:3, 3] = item.offset
-        self.names, self.fixes = [], []
+        self.names = []
         for go in self.geom.geometryObjects:
-            shape, fix = _shape(go.geometry, mg)
+            shape = _shape(go)
             color = go.meshColor
             rgb = int(255 * color[0]) << 16 | int(255 * color[1]) << 8 | int(255 * color[2])
             name = f"{item.prefix}/{go.name}"
             vis[name].set_object(shape, mg.MeshLambertMaterial(color=rgb, opacity=float(color[3])))
             self.names.append(name)
-            self.fixes.append(fix)
 
     def transforms(self, q: np.ndarray) -> list[np.ndarray]:
         pin.forwardKinematics(self.model, self.data, q)
         pin.updateGeometryPlacements(self.model, self.data, self.geom, self.gdata)
-        return [self.offset @ m.homogeneous @ fix
-                for m, fix in zip(self.gdata.oMg, self.fixes, strict=True)]
+        return [self.offset @ m.homogeneous for m in self.gdata.oMg]
 
     def pose(self, target, q: np.ndarray) -> None:
         for name, T in zip(self.names, self.transforms(q), strict=True):

@@ -15,7 +15,14 @@ import pytest
 from scara_pin.controllers import THESIS_GAINS
 from scara_pin.params import ScaraPinError
 from scara_pin.sim.simulate import simulate
-from scara_pin.sweep import ScenarioError, load_scenario, parse_scenario, run_id, run_sweep
+from scara_pin.sweep import (
+    ScenarioError,
+    load_scenario,
+    parse_scenario,
+    read_results,
+    run_id,
+    run_sweep,
+)
 
 SMALL = """
 name = "small"
@@ -37,9 +44,10 @@ def write(tmp_path, text, name="s.toml"):
 
 
 def rows_of(out):
+    """results.csv as dicts keyed by column name (the header's units stripped)."""
     with open(out / "results.csv") as fh:
         rows = list(csv.DictReader(fh))
-    return rows
+    return [{k.split(" [")[0]: v for k, v in r.items()} for r in rows]
 
 
 def test_grid_on_a_pool_and_on_dask_give_identical_tables(tmp_path):
@@ -154,7 +162,7 @@ normal = { "mass_scale.tool" = [1.0, 0.1] }
                    figures=False)
     rb = run_sweep(load_scenario(write(tmp_path, text, "b.toml")), tmp_path / "rb", workers=1,
                    figures=False)
-    assert rows_of(ra.parent) == rows_of(rb.parent)
+    assert rows_of(ra.folder) == rows_of(rb.folder)
 
 
 def test_a_failed_run_is_recorded_and_the_rest_go_on(tmp_path):
@@ -286,6 +294,29 @@ def test_results_json_carries_units_and_nulls(tmp_path):
     data = json.loads((out / "results.json").read_text())
     assert data["units"]["e2_mean"] == "m" and data["units"]["u1_chattering"] == "N m/s"
     assert data["rows"][0]["error"] is None  # missing numbers and texts are null
+    header = (out / "results.csv").read_text().splitlines()[0].split(",")
+    assert {"payload [kg]", "e2_mean [m]", "e1_rms [rad]", "u2_peak [N]",
+            "u1_chattering [N m/s]", "contour_mean [m]", "status"} <= set(header)
+
+
+def test_sweep_results_load_again_and_plot(tmp_path):
+    from matplotlib.figure import Figure
+
+    scenario = load_scenario(write(tmp_path, SMALL))
+    res = run_sweep(scenario, tmp_path / "o", workers=1, figures=False)
+    again = read_results(tmp_path / "o")
+    assert again.columns == res.columns and again.rows == res.rows
+    assert again.units == res.units and res.unit("e2_rms") == "m"
+    assert res.column("payload") == [r["payload"] for r in res.records()]
+    assert "4 runs, 4 ok" in repr(res)
+    fig = res.plot()
+    assert isinstance(fig, Figure) and len(fig.axes) == 2
+    counts = [sum(len(line.get_xdata()) for line in ax.lines) for ax in fig.axes]
+    assert counts == [4, 4]  # every run is a point in each panel
+    with pytest.raises(ScaraPinError, match="no column 'nope'"):
+        res.column("nope")
+    with pytest.raises(ScaraPinError, match="holds no sweep results"):
+        read_results(tmp_path)
 
 
 def test_a_web_server_is_not_taken_for_a_dask_scheduler(monkeypatch):

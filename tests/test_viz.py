@@ -124,3 +124,15 @@ def test_animation_loops_and_the_scene_is_labelled(html_file):
     for robot in ("rprr", "rrpr"):
         assert f"/meshcat/labels/{robot}" in objects
         assert f"/meshcat/paths/{robot}/reference_dots" in objects
+
+
+def test_cylinders_stand_along_their_joint_axis(html_file):
+    """coal cylinders lie along z, meshcat's along y: each cylinder object carries a
+    rotation that maps y onto the z axis (either sense: a cylinder is symmetric)."""
+    cmds = html_commands(html_file.read_text())
+    cylinders = [c for c in cmds if c["type"] == "set_object"
+                 and c["object"]["geometries"][0]["type"] == "CylinderGeometry"]
+    assert cylinders
+    for c in cylinders:
+        m = np.array(c["object"]["object"]["matrix"]).reshape(4, 4).T  # column-major
+        np.testing.assert_allclose(np.abs(m[:3, :3] @ [0, 1, 0]), [0, 0, 1], atol=1e-12)

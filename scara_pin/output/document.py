@@ -118,7 +118,9 @@ class Table:
 
         with open(folder / f"{self.name}.csv", "w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(self.columns)
+            units = self.units or [None] * len(self.columns)
+            w.writerow([f"{c} [{u}]" if u and "[" not in c else c  # e.g. "e2 [m]"
+                        for c, u in zip(self.columns, units, strict=True)])
             for row in self.rows:
                 w.writerow(["" if plain(v) is None else plain(v) for v in row])
         records = [{c: plain(v) for c, v in zip(self.columns, row, strict=True)}

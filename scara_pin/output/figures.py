@@ -2,19 +2,30 @@
 
 - :func:`plot_runs`: runs of one robot and trajectory under several controllers,
   on one figure: joint errors, torques, task errors and the 3-D tool paths;
-- :func:`plot_result`: one run as a new Figure (``SimulationResult.plot()``).
+- :func:`plot_result`: one run as a new Figure (``SimulationResult.plot()``);
+- :func:`plot_sweep` and :func:`plot_worst_runs`: a sweep's metrics per controller, and
+  its worst runs (``SweepResults.plot()``, the sweep's ``figures/``);
+- :func:`save_png` and :func:`render_png`: a figure written whole to a PNG file.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+import textwrap
+from collections.abc import Callable, Sequence
+from pathlib import Path
 
+import numpy as np
+
+from ..io import write_file
 from ..model import joint_labels
+from ..params import ScaraPinError
 
 #: Colours of the controllers, the same in every figure.
 CONTROLLER_COLORS = {"pd": "tab:red", "pd-smc": "tab:blue", "apd-smc": "tab:green",
                      "pd-gravity": "tab:purple", "computed-torque": "tab:orange"}
+#: Fewest runs per group for which a sweep figure draws a box plot (else only points).
+MIN_BOX_RUNS = 8
 #: Font sizes of panel titles, axis labels and ticks [pt].
 TITLE_PT, LABEL_PT, TICK_PT = 10, 9, 8
 
@@ -98,4 +109,80 @@ def plot_result(result, *, frame: str | None = None):
     fig = plt.figure(figsize=(3.2 * max(n, 4), 8.5))
     plot_runs(fig, [result], title=f"{result.info.robot} / {result.info.trajectory} / "
               f"{result.info.controller} ({result.info.conventions} conventions)")
+    return fig
+
+
+def save_png(fig, path: Path, *, dpi: int = 100) -> None:
+    """Write ``fig`` to ``path`` as PNG, whole or not at all, and close it."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    try:
+        write_file(path, lambda fh: fig.savefig(fh, format="png", dpi=dpi,
+                                                bbox_inches="tight"), overwrite=True)
+    finally:
+        pyplot().close(fig)
+
+
+def render_png(path: Path, draw: Callable, *, size=(8, 5), dpi: int = 110) -> None:
+    """Draw ``draw(fig)`` on a new figure of ``size`` [in] and save it to ``path``; a
+    failure to draw is a ScaraPinError that names the file."""
+    fig = pyplot().figure(figsize=size)
+    try:
+        draw(fig)
+    except Exception as exc:
+        pyplot().close(fig)
+        raise ScaraPinError(f"figure {Path(path).stem!r} failed to render: {exc}") from exc
+    save_png(fig, path, dpi=dpi)
+
+
+def plot_sweep(sweep, *, metrics=(("e2_rms", "RMS error of joint 2"),
+                                  ("contour_mean", "mean contour error"))):
+    """A new Figure of a sweep's metrics, one panel a metric, one column a controller:
+    every run as a point, with a box plot where a controller has >= MIN_BOX_RUNS runs.
+
+    ``sweep`` is a :class:`~scara_pin.output.sweep_summary.SweepResults`.
+    """
+    ok = sweep.ok_rows()
+    controllers = sorted({r["controller"] for r in ok})
+    fig, axes = pyplot().subplots(1, len(metrics), figsize=(5.5 * len(metrics), 4.5),
+                                  squeeze=False)
+    for ax, (metric, label) in zip(axes[0], metrics, strict=True):
+        data = [[float(r[metric]) for r in ok if r["controller"] == c and r[metric] is not None]
+                for c in controllers]
+        for k, values in enumerate(data):
+            if len(values) >= MIN_BOX_RUNS:  # a distribution only where there are enough
+                ax.boxplot([values], positions=[k], widths=0.5)
+            ax.plot(np.full(len(values), k) + np.linspace(-0.15, 0.15, len(values)), values,
+                    "o", ms=4, alpha=0.6, color="tab:blue")
+        ax.set_xticks(range(len(controllers)), controllers, fontsize=LABEL_PT)
+        ax.set_xlabel("controller", fontsize=LABEL_PT)
+        if all(v > 0 for vs in data for v in vs) and any(data):
+            ax.set_yscale("log")
+        ax.set_ylabel(f"{label} [{sweep.unit(metric)}]", fontsize=LABEL_PT)
+        ax.grid(axis="y", alpha=0.3)
+    fig.suptitle(f"sweep '{sweep.name}': {len(ok)} runs that finished (box plots where a "
+                 f"controller has >= {MIN_BOX_RUNS})", fontsize=TITLE_PT)
+    fig.tight_layout()
+    return fig
+
+
+def plot_worst_runs(sweep, *, metric: str = "e2_rms", count: int = 10):
+    """A new Figure: the ``count`` runs with the largest ``metric``, labelled by the
+    inputs that vary across the sweep."""
+    ok = [r for r in sweep.ok_rows() if r[metric] is not None]
+    inputs = [c for c in sweep.inputs if len({str(r[c]) for r in ok}) > 1]
+    worst = sorted(ok, key=lambda r: -float(r[metric]))[:count]
+    fig, ax = pyplot().subplots(figsize=(11, 0.6 * len(worst) + 1.5))
+
+    def show(v):
+        return f"{v:.3g}" if isinstance(v, float) else str(v)
+
+    labels = ["\n".join(textwrap.wrap(", ".join(f"{c}={show(r[c])}" for c in inputs)
+                                      or f"run {r['index']}", 60)) for r in worst]
+    ax.barh(range(len(worst)), [float(r[metric]) for r in worst], color="tab:red")
+    ax.set_yticks(range(len(worst)), labels, fontsize=TICK_PT)
+    ax.invert_yaxis()
+    ax.set_xscale("log")
+    ax.set_xlabel(f"{metric} [{sweep.unit(metric)}]", fontsize=LABEL_PT)
+    ax.set_title(f"the {len(worst)} worst runs by {metric}", fontsize=TITLE_PT)
+    fig.tight_layout()
     return fig

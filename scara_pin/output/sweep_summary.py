@@ -1,18 +1,25 @@
-"""A sweep's summary outputs: the results table (CSV and JSON with units), the
-Markdown summary and its figures (matplotlib, imported here only)."""
+"""A sweep's results and their outputs: the results table (CSV with units in its
+header, JSON with a units map), the Markdown summary and the figures
+(:mod:`scara_pin.output.figures`).
+
+:class:`SweepResults` is what :func:`scara_pin.sweep.run_sweep` returns and what
+:func:`read_results` loads from a sweep folder: one row per run (inputs, status,
+metrics, error), the units, and ``plot()``.
+"""
 
 from __future__ import annotations
 
 import csv
 import io
 import json
-import textwrap
+from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
-from ..io import write_file, write_text
+from ..io import write_text
+from ..params import ScaraPinError
 from ..scenario import Scenario, run_id
+from ..sim.spec import PARAMETER_UNITS
+from .figures import plot_sweep, plot_worst_runs, save_png
 
 #: Metric columns of a SCARA sweep (robots with more joints add theirs after these).
 METRIC_COLUMNS: list[str] = (
@@ -21,73 +28,158 @@ METRIC_COLUMNS: list[str] = (
     + [f"u{j}_max" for j in range(1, 5)] + [f"u{j}_peak" for j in range(1, 5)]
     + ["contour_mean", "contour_max"] + [f"u{j}_chattering" for j in range(1, 5)]
 )
-#: Fewest runs per group for which the summary figure draws a box plot (else points).
-MIN_BOX_RUNS = 8
+#: The unit written for a joint metric whose joint is revolute in one robot and
+#: prismatic in another (joint 2 of rprr is d2 [m], of rrpr theta2 [rad]).
+MIXED_UNIT = "the joint's unit (differs by robot)"
 
 
-def results_table(scenario: Scenario, records: dict[str, dict]) -> tuple[list[str], list[list]]:
-    """One row per run in scenario order: its inputs, status, metrics and error."""
+@dataclass(frozen=True)
+class SweepResults:
+    """The results of a sweep: one row per run in scenario order.
+
+    Attributes
+    ----------
+    name : the scenario's name
+    folder : the sweep folder (``results.csv``, ``results.json``, ``summary.md``)
+    columns : index, id, the inputs, status, the metrics, error
+    rows : one tuple per run, in the order of ``columns``; missing values are None
+    units : column -> unit, for the inputs and metrics that have one
+    """
+
+    name: str
+    folder: Path
+    columns: tuple[str, ...]
+    rows: tuple[tuple, ...]
+    units: dict[str, str]
+
+    @property
+    def csv_path(self) -> Path:
+        return self.folder / "results.csv"
+
+    @property
+    def inputs(self) -> list[str]:
+        """The input columns (between id and status)."""
+        return list(self.columns[2:self.columns.index("status")])
+
+    def records(self) -> list[dict]:
+        """The rows as dicts, column -> value."""
+        return [dict(zip(self.columns, r, strict=True)) for r in self.rows]
+
+    def ok_rows(self) -> list[dict]:
+        """The records of the runs that finished."""
+        return [r for r in self.records() if r["status"] == "ok"]
+
+    def column(self, name: str) -> list:
+        """The values of one column, run by run."""
+        if name not in self.columns:
+            raise ScaraPinError(f"no column {name!r}; the columns are "
+                                f"{', '.join(self.columns)}")
+        k = self.columns.index(name)
+        return [r[k] for r in self.rows]
+
+    def unit(self, column: str) -> str:
+        """The unit of a column ("" if it has none)."""
+        return self.units.get(column, "")
+
+    def header(self) -> list[str]:
+        """The CSV header: ``e1_rms [rad]``, ``payload [kg]``, ``status``."""
+        return [f"{c} [{self.units[c]}]" if c in self.units else c for c in self.columns]
+
+    def plot(self, *, metrics=(("e2_rms", "RMS error of joint 2"),
+                               ("contour_mean", "mean contour error"))):
+        """A matplotlib Figure: each metric per controller, every run a point."""
+        if not self.ok_rows():
+            raise ScaraPinError(f"sweep {self.name!r} has no finished run to plot")
+        return plot_sweep(self, metrics=metrics)
+
+    def __repr__(self) -> str:
+        status = [r["status"] for r in self.records()]
+        return (f"SweepResults({self.name!r}: {len(self.rows)} runs, "
+                f"{status.count('ok')} ok, {status.count('diverged')} diverged, "
+                f"{status.count('failed')} failed; {self.folder})")
+
+
+def results_table(scenario: Scenario, records: dict[str, dict], folder: Path) -> SweepResults:
+    """One row per finished record, in scenario order: inputs, status, metrics, error."""
     runs = scenario.runs()
     inputs = sorted({k for r in runs for k in r})
     metrics = list(METRIC_COLUMNS)
     for rec in records.values():  # robots with more joints add columns
         metrics += [k for k in rec.get("metrics", {}) if k not in metrics]
-    cols = ["index", "id", *inputs, "status", *metrics, "error"]
+    cols = ("index", "id", *inputs, "status", *metrics, "error")
     rows = []
     for i, params in enumerate(runs):
         rec = records.get(run_id(params))
         if rec is None:
             continue
         m = rec.get("metrics", {})
-        rows.append([i, rec["id"], *(params.get(k) for k in inputs), rec["status"],
-                     *(m.get(c) for c in metrics), rec.get("error") or None])
-    return cols, rows
+        rows.append((i, rec["id"], *(params.get(k) for k in inputs), rec["status"],
+                     *(m.get(c) for c in metrics), rec.get("error") or None))
+    units = {k: PARAMETER_UNITS[k] for k in inputs if k in PARAMETER_UNITS}
+    for rec in records.values():
+        for k, u in rec.get("units", {}).items():
+            if k in metrics:
+                units[k] = u if units.get(k, u) == u else MIXED_UNIT
+    return SweepResults(scenario.name, Path(folder), cols, tuple(rows), units)
 
 
 def write_results(scenario: Scenario, out: Path, records: dict[str, dict], *,
-                  figures: bool = True) -> Path:
+                  figures: bool = True) -> SweepResults:
     """results.csv, results.json, summary.md (and figures), each written whole."""
-    cols, rows = results_table(scenario, records)
+    res = results_table(scenario, records, out)
     buf = io.StringIO()
     w = csv.writer(buf)
-    w.writerow(cols)
-    w.writerows([["" if v is None else v for v in r] for r in rows])  # CSV: empty
+    w.writerow(res.header())
+    w.writerows([["" if v is None else v for v in r] for r in res.rows])  # CSV: empty
     write_text(out / "results.csv", buf.getvalue())
-    units: dict[str, str] = {}
-    for rec in records.values():
-        for k, u in rec.get("units", {}).items():
-            units[k] = u if units.get(k, u) == u else "the joint's unit (differs by robot)"
     write_text(out / "results.json",
-               json.dumps({"units": units, "rows": [dict(zip(cols, r, strict=True))
-                                                     for r in rows]}, indent=1,
-                          allow_nan=False))
-    write_text(out / "summary.md", summary_markdown(scenario, cols, rows))
-    if figures:
-        summary_figures(out, cols, rows)
-    return out / "results.csv"
+               json.dumps({"name": res.name, "units": res.units, "rows": res.records()},
+                          indent=1, allow_nan=False))
+    write_text(out / "summary.md", summary_markdown(res))
+    if figures and res.ok_rows():
+        save_png(res.plot(), out / "figures" / "distributions.png")
+        save_png(plot_worst_runs(res), out / "figures" / "worst_cases.png")
+    return res
 
 
-def _stability(cols, rows) -> tuple[list[list], list[str]]:
+def read_results(folder: str | Path) -> SweepResults:
+    """The results of the sweep in ``folder`` (its ``results.json``)."""
+    folder = Path(folder)
+    path = folder / "results.json"
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        rows = data["rows"]
+        columns = tuple(rows[0]) if rows else ("index", "id", "status", "error")
+        return SweepResults(data.get("name", folder.name), folder, columns,
+                            tuple(tuple(r[c] for c in columns) for r in rows),
+                            dict(data["units"]))
+    except FileNotFoundError:
+        raise ScaraPinError(f"{folder} holds no sweep results ({path.name} is missing); "
+                            "run the sweep first") from None
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ScaraPinError(f"{path} is not a sweep's results file ({exc})") from None
+
+
+def _stability(res: SweepResults) -> tuple[list[list], list[str]]:
     """(controller, rate, gain scales..., stable runs, runs) per group, and the gain columns."""
-    idx = {c: i for i, c in enumerate(cols)}
     groups: dict[tuple, list] = {}
-    gain_cols = [c for c in cols if c.startswith("gain_scale.")]
-    for r in rows:
-        key = (r[idx["controller"]], r[idx["control_rate"]] if "control_rate" in idx else "",
-               *(r[idx[c]] for c in gain_cols))
-        groups.setdefault(key, []).append(r[idx["status"]])
+    gain_cols = [c for c in res.columns if c.startswith("gain_scale.")]
+    for r in res.records():
+        key = (r["controller"], r.get("control_rate", ""), *(r[c] for c in gain_cols))
+        groups.setdefault(key, []).append(r["status"])
     return [[*k, sum(s == "ok" for s in v), len(v)] for k, v in groups.items()], gain_cols
 
 
-def summary_markdown(scenario: Scenario, cols, rows) -> str:
-    idx = {c: i for i, c in enumerate(cols)}
-    ok = [r for r in rows if r[idx["status"]] == "ok"]
-    lines = [f"# Sweep '{scenario.name}'", "", f"{len(rows)} runs: {len(ok)} ok, "
-             f"{sum(r[idx['status']] == 'diverged' for r in rows)} diverged, "
-             f"{sum(r[idx['status']] == 'failed' for r in rows)} failed.", "",
+def summary_markdown(res: SweepResults) -> str:
+    """The sweep's summary: counts, stability per group, worst cases, failures."""
+    records = res.records()
+    ok = res.ok_rows()
+    status = [r["status"] for r in records]
+    lines = [f"# Sweep '{res.name}'", "", f"{len(records)} runs: {len(ok)} ok, "
+             f"{status.count('diverged')} diverged, {status.count('failed')} failed.", "",
              "## Stability (runs that completed without diverging)", "",
              "| controller | control rate [Hz] | gain scales | stable runs |", "|---|---|---|---|"]
-    stab, gain_cols = _stability(cols, rows)
+    stab, gain_cols = _stability(res)
     for s in stab:
         gains = ", ".join(f"{c.split('.')[1]} x{v}" for c, v in zip(gain_cols, s[2:-2],
                                                                      strict=True)) or "thesis"
@@ -95,77 +187,21 @@ def summary_markdown(scenario: Scenario, cols, rows) -> str:
         verdict = "stable" if s[-2] == s[-1] else ("unstable" if s[-2] == 0 else "partly")
         lines.append(f"| {s[0]} | {rate} | {gains} | {s[-2]}/{s[-1]} ({verdict}) |")
     lines += ["", "## Worst cases (largest RMS error of joint 2)", ""]
-    worst = sorted(ok, key=lambda r: -float(r[idx["e2_rms"]]))[:5]
-    inputs = [c for c in cols[2:idx["status"]]]
-    lines.append("| " + " | ".join(inputs) + " | e2 RMS | peak u |")
-    lines.append("|" + "---|" * (len(inputs) + 2))
+    worst = sorted((r for r in ok if r["e2_rms"] is not None),
+                   key=lambda r: -float(r["e2_rms"]))[:5]
+    peaks = [c for c in res.columns if c.endswith("_peak") and c.startswith("u")]
+    inputs = [f"{c} [{res.unit(c)}]" if res.unit(c) else c for c in res.inputs]
+    # per joint, each in its own unit: N m and N are never compared or summed
+    lines.append("| " + " | ".join(inputs) + f" | e2 RMS [{res.unit('e2_rms')}] | "
+                 + " | ".join(f"peak abs {c[:-5]} [{res.unit(c)}]" for c in peaks) + " |")
+    lines.append("|" + "---|" * (len(inputs) + 1 + len(peaks)))
     for r in worst:
-        peak = max(float(r[idx[f"u{j}_peak"]]) for j in range(1, 5))
-        lines.append("| " + " | ".join(str(r[idx[c]]) for c in inputs)
-                     + f" | {float(r[idx['e2_rms']]):.3e} | {peak:.3g} |")
-    failed = [r for r in rows if r[idx["status"]] != "ok"]
+        lines.append("| " + " | ".join(str(r[c]) for c in res.inputs)
+                     + f" | {float(r['e2_rms']):.3e} | "
+                     + " | ".join("" if r[c] is None else f"{float(r[c]):.3g}" for c in peaks)
+                     + " |")
+    failed = [r for r in records if r["status"] != "ok"]
     if failed:
         lines += ["", "## Runs that did not finish", ""]
-        lines += [f"- run {r[0]} ({r[idx['status']]}): {r[idx['error']]}" for r in failed[:20]]
+        lines += [f"- run {r['index']} ({r['status']}): {r['error']}" for r in failed[:20]]
     return "\n".join(lines) + "\n"
-
-
-def summary_figures(out: Path, cols, rows) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    idx = {c: i for i, c in enumerate(cols)}
-    ok = [r for r in rows if r[idx["status"]] == "ok"]
-    if not ok:
-        return
-    (out / "figures").mkdir(exist_ok=True)
-    controllers = sorted({r[idx["controller"]] for r in ok})
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
-    for ax, metric, label in ((axes[0], "e2_rms", "RMS error of joint 2 [rad or m]"),
-                              (axes[1], "contour_mean", "mean contour error [m]")):
-        data = [[float(r[idx[metric]]) for r in ok if r[idx["controller"]] == c]
-                for c in controllers]
-        for k, values in enumerate(data):
-            if len(values) >= MIN_BOX_RUNS:  # a distribution only where there are enough
-                ax.boxplot([values], positions=[k], widths=0.5)
-            ax.plot(np.full(len(values), k) + np.linspace(-0.15, 0.15, len(values)), values,
-                    "o", ms=4, alpha=0.6, color="tab:blue")
-        ax.set_xticks(range(len(controllers)), controllers, fontsize=9)
-        ax.set_xlabel("controller", fontsize=9)
-        ax.set_yscale("log")
-        ax.set_ylabel(label, fontsize=9)
-        ax.grid(axis="y", alpha=0.3)
-    fig.suptitle(f"runs per controller (box plots where there are >= {MIN_BOX_RUNS} runs)",
-                 fontsize=10)
-    fig.tight_layout()
-    _save(fig, out / "figures" / "distributions.png")
-    # the worst cases: the runs with the largest RMS error of joint 2, and what they were
-    inputs = [c for c in cols[2:idx["status"]]
-              if len({str(r[idx[c]]) for r in ok}) > 1]  # the inputs that vary
-    worst = sorted(ok, key=lambda r: -float(r[idx["e2_rms"]]))[:10]
-    fig, ax = plt.subplots(figsize=(11, 0.6 * len(worst) + 1.5))
-    def show(v):
-        return f"{v:.3g}" if isinstance(v, float) else str(v)
-
-    labels = ["\n".join(textwrap.wrap(", ".join(f"{c}={show(r[idx[c]])}" for c in inputs)
-                                      or f"run {r[0]}", 60)) for r in worst]
-    ax.barh(range(len(worst)), [float(r[idx["e2_rms"]]) for r in worst], color="tab:red")
-    ax.set_yticks(range(len(worst)), labels, fontsize=8)
-    ax.invert_yaxis()
-    ax.set_xscale("log")
-    ax.set_xlabel("RMS error of joint 2 [rad or m, the joint's unit]", fontsize=9)
-    ax.set_title(f"the {len(worst)} worst runs", fontsize=10)
-    fig.tight_layout()
-    _save(fig, out / "figures" / "worst_cases.png")
-
-
-def _save(fig, path: Path) -> None:
-    import matplotlib.pyplot as plt
-
-    try:
-        write_file(path, lambda fh: fig.savefig(fh, format="png", dpi=100, bbox_inches="tight"),
-                   overwrite=True)
-    finally:
-        plt.close(fig)

@@ -17,11 +17,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..controllers import CONTROLLERS, THESIS_GAINS, Gains
+from ..controllers import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
 from ..friction import MODELS as FRICTION_MODELS
 from ..model import EXAMPLE_ROBOTS
 from ..params import PRESETS, PUBLISHED_GRAVITY, ROBOT_NAMES, ScaraPinError
@@ -51,7 +52,6 @@ MAX_PAYLOAD_KG = 1e3
 MAX_T_END_S = 1e7
 MAX_RATE_HZ = 1e9
 PARTS = ("arm", "slider", "forearm", "tool")
-GAIN_NAMES = ("kp", "kd", "ks", "lam", "phi", "sigma")
 
 
 # ------------------------------------------------------------------ field rules
@@ -337,6 +337,10 @@ def _sweep_parameters() -> dict[str, Callable]:
 
 #: Sweep scenario parameters: name -> check(value) (derived from :class:`RunSpec`).
 SWEEP_PARAMETERS = _sweep_parameters()
+#: The unit of each RunSpec field that has one, as its help text states it ("[kg]").
+PARAMETER_UNITS: dict[str, str] = {
+    f.name: m.group(1) for f in dataclasses.fields(RunSpec)
+    if (m := re.search(r"\[([^\]]+)\]", f.metadata["help"]))}
 
 
 # ------------------------------------------------------------------ what a run did

@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from scara_pin.controllers import STUDY_CONTROLLERS
 from scara_pin.dynamics import inverse_dynamics
-from scara_pin.experiments import CONTROLLER_ORDER, extra_rows
+from scara_pin.experiments import extra_rows
 from scara_pin.friction import Friction
 from scara_pin.metrics import joint_error, task_rms, torque
 from scara_pin.model import load_robot
@@ -119,7 +120,7 @@ def build(ctx) -> Section:
         trajs = sorted({r[1] for r in rows})
         width = 0.27
         x = np.arange(len(trajs))
-        for k, c in enumerate(CONTROLLER_ORDER):
+        for k, c in enumerate(STUDY_CONTROLLERS):
             cont = [next(r[3] for r in rows if r[1] == t and r[2] == c) for t in trajs]
             chat = [next(r[6 + variant[0].n_joints + revolute[0]] for r in rows
                          if r[1] == t and r[2] == c) for t in trajs]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from scara_pin.experiments import CONTROLLER_ORDER
+from scara_pin.controllers import STUDY_CONTROLLERS
 from scara_pin.metrics import joint_error, task_rms, torque
 from scara_pin.output.document import Section, Text
 from scara_pin.output.figures import CONTROLLER_COLORS
@@ -27,10 +27,10 @@ def build(ctx) -> Section:
         "sqrt(mean ||FK(qd) - FK(q)||^2) [m], one number for all axes. The same study as a "
         "resumable sweep: `scara-pin sweep scenarios/payload_friction.toml`."))
     studies = {"payload": [RunSpec(r, traj, c, "published", payload=p, t_end=t_end) for r in ROBOTS
-                           for c in CONTROLLER_ORDER for p in payloads],
+                           for c in STUDY_CONTROLLERS for p in payloads],
                "friction_scale": [RunSpec(r, traj, c, "published", friction_scale=f,
                                           t_end=t_end)
-                                  for r in ROBOTS for c in CONTROLLER_ORDER for f in frictions]}
+                                  for r in ROBOTS for c in STUDY_CONTROLLERS for f in frictions]}
     data = {}
     rows = []
     for what, specs in studies.items():
@@ -59,7 +59,7 @@ def build(ctx) -> Section:
                                                     "friction scale"))):
             for j, robot in enumerate(ROBOTS):
                 ax = axes[i, j]
-                for c in CONTROLLER_ORDER:
+                for c in STUDY_CONTROLLERS:
                     ax.plot(values, [data[(what, robot, c, v)] for v in values], "o-",
                             color=CONTROLLER_COLORS[c], label=c)
                 ax.set_yscale("log")
@@ -75,7 +75,7 @@ def build(ctx) -> Section:
     growth = []
     for what, values in (("payload", payloads), ("friction_scale", frictions)):
         for robot in ROBOTS:
-            for c in CONTROLLER_ORDER:
+            for c in STUDY_CONTROLLERS:
                 errs = [data[(what, robot, c, v)] for v in values]
                 growth.append([what, robot, c, min(errs), max(errs), max(errs) / min(errs)])
     sec.add(ctx.table("robustness_spread", ["perturbation", "robot", "controller",
@@ -88,7 +88,7 @@ def build(ctx) -> Section:
     # sampled-data control: do the study's gains survive a digital controller?
     rates = (1e3, 1e4, 1e5)
     stab_rows, stable = [], {}
-    for c in CONTROLLER_ORDER:
+    for c in STUDY_CONTROLLERS:
         for rate in rates:
             rec = sweep_task({"robot": "rprr", "trajectory": traj, "controller": c,
                               "conventions": "physical", "t_end": 0.05,

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from scara_pin.controllers import STUDY_CONTROLLERS
 from scara_pin.experiments import (
-    CONTROLLER_ORDER,
     joint_error_rows,
     task_error_rows,
     torque_rows,
@@ -32,7 +32,7 @@ def horizon(ctx) -> float | None:
     return 1.0 if ctx.quick else None
 
 
-def specs(ctx, robot="rprr", conventions="published", controllers=CONTROLLER_ORDER,
+def specs(ctx, robot="rprr", conventions="published", controllers=STUDY_CONTROLLERS,
           **kw) -> list[RunSpec]:
     return [RunSpec(robot, t, c, conventions, t_end=horizon(ctx), **kw)
             for t in trajectories(ctx) for c in controllers]
