@@ -158,8 +158,8 @@ def _cmd_simulate(args) -> int:
                         enabled=not args.quiet)
     friction = args.friction
     if args.smooth_friction is not None:
-        conv_friction = "published" if args.conventions == "published" else "dissipative"
-        friction = Friction(args.friction or conv_friction, smooth_eps=args.smooth_friction)
+        friction = Friction(args.friction or CONVENTIONS[args.conventions]["friction"],
+                            smooth_eps=args.smooth_friction)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", SingularPathWarning)
         result = simulate(args.robot, _trajectory(args), args.controller,

@@ -24,15 +24,10 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+from .errors import ScaraPinError
+from .validation import positive
+
 ROBOT_NAMES = ("rprr", "rrpr")
-
-
-class ScaraPinError(ValueError):
-    """A user-facing error: bad input, an unreachable target, a diverging run.
-
-    The message says what was wrong and what to do instead. The CLI prints it
-    on one line and exits with status 2.
-    """
 
 
 @dataclass(frozen=True)
@@ -81,21 +76,14 @@ class RobotParams:
     def __post_init__(self) -> None:
         for part in self.parts:
             for field in ("mass", "length", "izz"):
-                value = getattr(part, field)
-                if not (value == value) or value <= 0 or value == float("inf"):
-                    raise ScaraPinError(
-                        f"part {part.name!r}: {field} must be a positive finite number, "
-                        f"got {value!r}"
-                    )
+                positive(getattr(part, field), f"part {part.name!r}: {field}")
             if not (0.0 <= part.com <= part.length):
                 raise ScaraPinError(
                     f"part {part.name!r}: com must lie in [0, length={part.length}], "
                     f"got {part.com!r}"
                 )
         for field in ("d0", "gravity", "payload"):
-            value = getattr(self, field)
-            if not (value == value) or value < 0 or value == float("inf"):
-                raise ScaraPinError(f"{field} must be a finite number >= 0, got {value!r}")
+            positive(getattr(self, field), field, allow_zero=True)
 
     @property
     def parts(self) -> tuple[Part, Part, Part, Part]:

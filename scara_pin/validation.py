@@ -1,7 +1,7 @@
 """Input checks shared by the public API: shapes, finiteness, names.
 
 Every public function that takes arrays passes them through here, so a wrong
-shape or a NaN gives one clear :class:`~scara_pin.params.ScaraPinError` at the
+shape or a NaN gives one clear :class:`~scara_pin.errors.ScaraPinError` at the
 boundary instead of a traceback from inside Pinocchio or a silent NaN result.
 """
 
@@ -12,7 +12,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from .params import ScaraPinError
+from .errors import ScaraPinError
 
 #: The dtype object of float64 (compared with ``is`` on fast paths).
 FLOAT64 = np.dtype(np.float64)
