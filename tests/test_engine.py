@@ -298,3 +298,41 @@ def test_progress_rises_to_one_without_skipping_the_run(kw):
     r = simulate(robot="rprr", trajectory="linear-1", t_end=0.2, progress=seen.append, **kw)
     assert len(seen) >= 10 and seen == sorted(seen) and seen[-1] == pytest.approx(1.0)
     assert r.t[-1] == pytest.approx(0.2)
+
+
+def _digital_gains():
+    from scara_pin.controllers import DIGITAL_BANDWIDTH_FRACTION
+
+    return Gains.by_rule(sp.load_robot("rprr"), "apd-smc",
+                         bandwidth_hz=DIGITAL_BANDWIDTH_FRACTION * 1000.0)
+
+
+def test_sampled_data_adaptation_steps_by_tc_sigma_s_at_each_instant():
+    """Under sampled-data control tau_hat[k+1] = tau_hat[k] + Tc sigma s[k], with
+    s = de + lambda e at the instant (the digital form of Eq. 4.10)."""
+    g = _digital_gains()
+    r = simulate("rprr", "linear-1", "apd-smc", gains=g, control_rate=1000.0, t_end=0.2,
+                 dt=5e-4)
+    every = 2  # Tc = 1 ms = 2 steps; samples are stored every step
+    assert r.t[every] == pytest.approx(1e-3)
+    s = (r.dq_ref - r.dq) + g.lam * (r.q_ref - r.q)
+    k = np.arange(0, len(r.t) - 1, every)
+    jump = r.tau_hat[k + 1] - r.tau_hat[k]
+    np.testing.assert_allclose(jump, 1e-3 * g.sigma * s[k], rtol=1e-9, atol=1e-15)
+    assert np.abs(jump).max() > 1e-6  # the adaptation acts
+    between = r.tau_hat[k[1:]] - r.tau_hat[k[1:] - 1]  # held between the instants
+    assert np.all(between == 0.0)
+
+
+def test_sampled_data_control_sees_the_sensor_noise():
+    """At t = 0 the tracking error is zero, so the first held torque is the controller's
+    response to the first noise draw alone (APD-SMC, tau_hat = 0)."""
+    g = _digital_gains()
+    sq, sdq = 1e-3, 1e-2
+    r = simulate("rprr", "linear-1", "apd-smc", gains=g, control_rate=1000.0, t_end=0.01,
+                 dt=5e-4, noise_q=sq, noise_dq=sdq, seed=5)
+    draw = np.random.default_rng(5).normal(0.0, 1.0, (10, 2, 4))[0]
+    e, de = -sq * draw[0], -sdq * draw[1]
+    u0 = g.kp * e + g.kd * de + g.ks * np.clip((de + g.lam * e) / g.phi, -1.0, 1.0)
+    np.testing.assert_allclose(r.u[0], u0, rtol=1e-12)
+    assert np.abs(u0).min() > 1e-6
