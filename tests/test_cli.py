@@ -140,8 +140,11 @@ def test_tune_json(capsys):
     data = json.loads(out)
     # the study's gains (scale 1) and the 2 grid points (0.1 and 10), each evaluated once
     assert data["parameters"] == ["kp"] and data["evaluations"] == 3
-    assert data["best"]["objective"] <= data["base"]["objective"]
-    assert len(data["best"]["gains"]["kp"]) == 4
+    # PD's error falls as Kp grows, so the stiffest grid point wins, and is clearly lower
+    assert data["best"]["scales"] == {"kp": pytest.approx(10.0)}
+    assert data["best"]["objective"] < 0.9 * data["base"]["objective"]
+    kp = np.array(data["best"]["gains"]["kp"])
+    np.testing.assert_allclose(kp, 10.0 * sp.THESIS_GAINS.kp)  # the gains the scale gives
     assert data["on_bound"] == ["kp"] and "lies on the search bound" in err
 
 

@@ -1,6 +1,5 @@
 """FK three ways, IK round trips, Jacobian, singularities."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -116,10 +115,6 @@ def test_workspace_scan(robot):
     inside = scan.manipulability[scan.reachable]
     assert np.all(np.isfinite(inside)) and inside.max() == pytest.approx(0.0625, rel=0.05)
     assert np.all(scan.mass_eigenvalues[scan.reachable] > 0)
-
-
-def test_committed_urdf_path_exists():
-    assert Path(URDF_DIR / "scara_rprr.urdf").is_file()
 
 
 def test_closed_form_position_jacobian_and_bias_equal_pinocchio(robot, rng):

@@ -138,8 +138,14 @@ def test_sections_are_scripts_that_run_alone(tmp_path):
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert "1. Models" in (out / "report.md").read_text()
-    assert set(SECTIONS) == {"models", "equations", "dynamics_comparison", "study", "beyond",
-                             "robustness", "fair", "digital", "conclusions"}
+    # one runnable script per section, and a section module in the package for each
+    root = Path(__file__).resolve().parent.parent
+    scripts = {p.stem for p in (root / "comparisons").glob("*.py")}
+    modules = {p.stem for p in (root / "scara_pin" / "output" / "sections").glob("*.py")
+               if p.stem != "__init__"}
+    assert scripts == set(SECTIONS) == modules
+    for key in SECTIONS:
+        assert f'section_main("{key}")' in (root / "comparisons" / f"{key}.py").read_text()
 
 
 def _u4_e2(dt):

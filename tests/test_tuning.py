@@ -2,9 +2,11 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from scara_pin.params import ScaraPinError
+from scara_pin.sim.simulate import simulate
 from scara_pin.sim.spec import RunSpec
 from scara_pin.tuning import tune
 
@@ -17,8 +19,17 @@ def test_grid_tuning_of_pd_prefers_stiffer_proportional_gains():
     # PD's tracking error falls as Kp grows (the gravity offset m g / Kp shrinks)
     assert by_kp[0.1] > by_kp[1.0] > by_kp[10.0]
     assert res.best.scales["kp"] == pytest.approx(10.0)
-    assert res.best.objective <= res.thesis.objective
     assert res.best_gains().kp[1] == pytest.approx(25000.0)
+    # the best candidate's objective is the RMS task error of a run with best_gains(),
+    # computed here from the tool positions, independent of tuning's own path
+    best_run = simulate(spec=BASE[0].replace(gains=res.best_gains()))
+    assert res.best.objective == pytest.approx(_task_rms(best_run), rel=1e-12)
+    assert res.thesis.objective == pytest.approx(_task_rms(simulate(spec=BASE[0])), rel=1e-12)
+
+
+def _task_rms(run) -> float:
+    """sqrt(mean ||p_ref - p||^2) over the samples [m]."""
+    return float(np.sqrt(np.mean(np.sum((run.p_ref - run.p) ** 2, axis=1))))
 
 
 def test_torque_constraint_makes_candidates_infeasible():
