@@ -33,6 +33,13 @@ from .integrators import GAMMA, DivergenceError
 DIVERGENCE_LIMIT = 1e8
 
 
+@functools.cache
+def packed_kernels():
+    """The packed ROS2 kernels of the plain loop, called without type dispatch (their
+    arguments are always S float64, P int64, k int); compiled or loaded on first use."""
+    return K.compiled(K.ros2_stage_packed), K.compiled(K.ros2_finish_packed)
+
+
 def state_names(n: int) -> list[str]:
     """Names of the 3n state components, for error messages."""
     return [f"{k}[{j + 1}]" for k in ("q", "dq", "tau_hat") for j in range(n)]
@@ -217,7 +224,7 @@ class Engine:
         elif integrator == "ros2":
             if substeps != 1:
                 raise ScaraPinError("ROS2 takes one step per dt (substeps are for RK4)")
-            stage, finish = K.ros2_stage_packed, K.ros2_finish_packed
+            stage, finish = packed_kernels()
             # X, A, B, Mi, ddq and Y stay referenced (and unmoved) while P is used
             P = K.pointer_table(store_every, {"X": X, "A": A, "B": B, "Mi": Mi,
                                               "ddq": ddq, "Y": Y})

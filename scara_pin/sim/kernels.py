@@ -502,6 +502,19 @@ def pointer_table(store_every: int, arrays: dict[str, np.ndarray]) -> np.ndarray
     return P
 
 
+#: The argument types of the packed kernels: S, P, k.
+PACKED_SIGNATURE = (types.float64[::1], types.int64[::1], types.int64)
+
+
+def compiled(kernel):
+    """The compiled function of a packed kernel for :data:`PACKED_SIGNATURE`, called
+    without numba's per-call type dispatch (about 0.25 us a call); the dispatcher itself
+    if numba offers no such entry point. Only for arguments of exactly those types."""
+    kernel.compile(PACKED_SIGNATURE)
+    overload = getattr(kernel, "overloads", {}).get(PACKED_SIGNATURE)
+    return getattr(overload, "entry_point", None) or kernel
+
+
 @jit
 def ros2_stage_packed(S, P, k):
     """:func:`ros2_stage` of step k of the plain loop (reference index k)."""
