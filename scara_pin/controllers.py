@@ -151,6 +151,18 @@ class Gains:
     def replace(self, **changes) -> Gains:
         return dataclasses.replace(self, **changes)
 
+    def scaled(self, factors: dict[str, float], *, name: str | None = None) -> Gains:
+        """These gains with some multiplied by factors, e.g. ``{"kp": 2.0}`` (the
+        ``gain_scale`` of a run, the scales that ``tune`` searches)."""
+        unknown = set(factors) - set(GAIN_NAMES)
+        if unknown:
+            raise ScaraPinError(f"unknown gain(s) {', '.join(sorted(map(str, unknown)))}: "
+                                f"expected one of {', '.join(GAIN_NAMES)}")
+        if not factors:
+            return self
+        return self.replace(name=name or f"{self.name} scaled",
+                            **{k: getattr(self, k) * f for k, f in factors.items()})
+
     #: Units of the gains in files (per revolute joint; per metre and N for a slider).
     UNITS = {"kp": "N m/rad", "kd": "N m s/rad", "ks": "N m", "lambda": "1/s",
              "phi": "rad/s", "sigma": "N m/rad"}

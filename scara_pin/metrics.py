@@ -1,6 +1,6 @@
 """Tracking metrics, pure functions of a :class:`~scara_pin.sim.result.SimulationResult`.
 
-As the thesis reports them (DESIGN section 8), over the stored samples:
+As the thesis reports them (its tables of Ch. 5), over the stored samples:
 
 - per joint: mean and SD of e = q_ref - q (SD with N - 1, as MATLAB's ``std``);
 - per task axis: mean and SD of FK(q_ref) - FK(q), in the run's task frame;
@@ -154,6 +154,44 @@ def contour_error(result: SimulationResult) -> dict[str, float]:
     d = point_to_polyline(result.p, result.p_ref)
     return {"mean": float(d.mean()), "rms": float(np.sqrt((d**2).mean())),
             "max": float(d.max())}
+
+
+def flat_metric_names(n: int) -> list[str]:
+    """The names of :func:`flat_metrics` for ``n`` joints, in their order: e{j}_mean,
+    e{j}_sd, e{j}_rms, task_{x,y,z}_{mean,sd}, u{j}_max, u{j}_peak, contour_mean,
+    contour_max, u{j}_chattering."""
+    joints = range(1, n + 1)
+    return ([f"e{j}_{s}" for s in ("mean", "sd", "rms") for j in joints]
+            + [f"task_{a}_{s}" for s in ("mean", "sd") for a in "xyz"]
+            + [f"u{j}_max" for j in joints] + [f"u{j}_peak" for j in joints]
+            + ["contour_mean", "contour_max"] + [f"u{j}_chattering" for j in joints])
+
+
+def flat_metrics(result: SimulationResult) -> tuple[dict[str, float], dict[str, str]]:
+    """The metrics of one run as flat name -> value and name -> unit (a sweep's row).
+
+    Joint metrics are per joint, each in that joint's unit (rad or m; N m or N), and
+    never summed over joints.
+    """
+    je, te, tq = joint_error(result), task_error(result), torque(result)
+    c = contour_error(result)
+    chat = chattering(result)
+    values: dict[str, float] = {}
+    units: dict[str, str] = {}
+    for j, u in enumerate(result.info.joint_units, start=1):
+        force = "N" if u == "m" else "N m"
+        for s in ("mean", "sd", "rms"):
+            values[f"e{j}_{s}"], units[f"e{j}_{s}"] = float(je[s][j - 1]), u
+        values[f"u{j}_max"], units[f"u{j}_max"] = float(tq["max"][j - 1]), force
+        values[f"u{j}_peak"], units[f"u{j}_peak"] = float(tq["peak_abs"][j - 1]), force
+        values[f"u{j}_chattering"], units[f"u{j}_chattering"] = float(chat[j - 1]), f"{force}/s"
+    for k, a in enumerate("xyz"):
+        for s in ("mean", "sd"):
+            values[f"task_{a}_{s}"], units[f"task_{a}_{s}"] = float(te[s][k]), "m"
+    for s in ("mean", "max"):
+        values[f"contour_{s}"], units[f"contour_{s}"] = c[s], "m"
+    order = flat_metric_names(result.n_joints)
+    return {k: values[k] for k in order}, {k: units[k] for k in order}
 
 
 def summary(result: SimulationResult) -> dict:

@@ -1,6 +1,6 @@
 """Physical parameters of the four SCARA parts, the named presets, and errors.
 
-One parameter source feeds both topologies (DESIGN section 1). The same four
+One parameter source feeds both topologies. The same four
 parts are connected as R-P-R-R (``rprr``, the variant) or R-R-P-R (``rrpr``, the
 standard SCARA):
 

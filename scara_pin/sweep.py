@@ -25,7 +25,7 @@ from typing import Any
 
 from .experiments import run_spec
 from .io import FolderLock, check_folder_target, mark_folder, os_errors, write_text
-from .metrics import chattering, contour_error, joint_error, task_error, torque
+from .metrics import flat_metrics
 from .output.sweep_summary import (  # noqa: F401 - read_results: the sweep's API
     SweepResults,
     read_results,
@@ -51,19 +51,6 @@ def spec_of(params: dict) -> RunSpec:
     return RunSpec.from_params(params)
 
 
-def metric_units(result) -> dict[str, str]:
-    """The unit of each metric of one run (joint metrics in that joint's unit)."""
-    units = {}
-    for j, u in enumerate(result.info.joint_units, start=1):
-        force = "N" if u == "m" else "N m"
-        units.update({f"e{j}_mean": u, f"e{j}_sd": u, f"e{j}_rms": u, f"u{j}_max": force,
-                      f"u{j}_peak": force, f"u{j}_chattering": f"{force}/s"})
-    for a in "xyz":
-        units.update({f"task_{a}_mean": "m", f"task_{a}_sd": "m"})
-    units.update({"contour_mean": "m", "contour_max": "m", "wall_time_s": "s"})
-    return units
-
-
 def _record(params: dict, result, wall: float) -> dict:
     """The runs.jsonl record of one run: its inputs, status, metrics and error."""
     record: dict[str, Any] = {"id": run_id(params), "inputs": params}
@@ -72,23 +59,8 @@ def _record(params: dict, result, wall: float) -> dict:
     elif isinstance(result, Exception):
         record.update(status="failed", metrics={}, error=f"{type(result).__name__}: {result}")
     else:
-        je, te, tq = joint_error(result), task_error(result), torque(result)
-        c = contour_error(result)
-        n = result.n_joints
-        m = {}
-        for s in ("mean", "sd", "rms"):
-            for j in range(n):
-                m[f"e{j + 1}_{s}"] = float(je[s][j])
-        for s in ("mean", "sd"):
-            for k, a in enumerate("xyz"):
-                m[f"task_{a}_{s}"] = float(te[s][k])
-        for j in range(n):
-            m[f"u{j + 1}_max"] = float(tq["max"][j])
-            m[f"u{j + 1}_peak"] = float(tq["peak_abs"][j])
-        m["contour_mean"], m["contour_max"] = c["mean"], c["max"]
-        for j, v in enumerate(chattering(result), start=1):  # per joint: never summed
-            m[f"u{j}_chattering"] = float(v)
-        record.update(status="ok", metrics=m, error="", units=metric_units(result))
+        values, units = flat_metrics(result)
+        record.update(status="ok", metrics=values, error="", units={**units, "wall_time_s": "s"})
     record["wall_time_s"] = wall
     return record
 

@@ -63,8 +63,7 @@ class TuningResult:
         g = self.base_gains
         if g is None:
             g = THESIS_GAINS
-        scaled = {k: getattr(g, k) * f for k, f in self.best.scales.items()}
-        return g.replace(name=f"tuned from {g.name}", **scaled)
+        return g.scaled(self.best.scales, name=f"tuned from {g.name}")
 
 
 def binned_peak(result, rate_hz: float = 200.0) -> np.ndarray:

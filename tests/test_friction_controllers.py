@@ -84,3 +84,13 @@ def test_bad_gains_are_refused():
         THESIS_GAINS.replace(phi=0.0)
     with pytest.raises(ScaraPinError, match="unknown controller"):
         Controller("pid")
+
+
+def test_scaled_gains_multiply_only_the_named_gains():
+    g = THESIS_GAINS.scaled({"kp": 2.0, "sigma": 0.5})
+    np.testing.assert_array_equal(g.kp, 2.0 * THESIS_GAINS.kp)
+    np.testing.assert_array_equal(g.kd, THESIS_GAINS.kd)
+    assert g.sigma == 0.5 * THESIS_GAINS.sigma and g.phi == THESIS_GAINS.phi
+    assert THESIS_GAINS.scaled({}) is THESIS_GAINS
+    with pytest.raises(ScaraPinError, match="unknown gain.*name"):
+        THESIS_GAINS.scaled({"name": 2.0})

@@ -16,18 +16,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..io import write_text
+from ..metrics import flat_metric_names
 from ..params import ScaraPinError
 from ..scenario import Scenario, run_id
 from ..sim.spec import PARAMETER_UNITS
 from .figures import plot_sweep, plot_worst_runs, save_png
 
 #: Metric columns of a SCARA sweep (robots with more joints add theirs after these).
-METRIC_COLUMNS: list[str] = (
-    [f"e{j}_{s}" for s in ("mean", "sd", "rms") for j in range(1, 5)]
-    + [f"task_{a}_{s}" for s in ("mean", "sd") for a in "xyz"]
-    + [f"u{j}_max" for j in range(1, 5)] + [f"u{j}_peak" for j in range(1, 5)]
-    + ["contour_mean", "contour_max"] + [f"u{j}_chattering" for j in range(1, 5)]
-)
+METRIC_COLUMNS: list[str] = flat_metric_names(4)
 #: The unit written for a joint metric whose joint is revolute in one robot and
 #: prismatic in another (joint 2 of rprr is d2 [m], of rrpr theta2 [rad]).
 MIXED_UNIT = "the joint's unit (differs by robot)"

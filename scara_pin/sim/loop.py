@@ -12,7 +12,7 @@ State y = [q (n), dq (n), tau_hat (n; 0 without adaptation)], and
 with u the controller torque and f the friction torque (``M ddq = u - f - C dq - G``).
 The closed-loop Jacobian used by the implicit scheme is assembled from
 Pinocchio's ABA derivatives (A = d ddq/dq, B = d ddq/d dq, M^-1) and the
-controller's and friction's own partials (DESIGN section 7):
+controller's and friction's own partials:
 
     d ddq/dq = A - M^-1 diag(du/de),   d ddq/d dq = B - M^-1 diag(du/d de + df/d dq),
     d ddq/d tau_hat = M^-1,   d(sigma s)/dq = -sigma lambda,  d(sigma s)/d dq = -sigma.

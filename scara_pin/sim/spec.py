@@ -306,11 +306,7 @@ class RunSpec:
         if g is None:
             g = THESIS_GAINS if robot.is_scara and self.controller != "computed-torque" \
                 else Gains.by_rule(robot, self.controller)
-        scale = dict(self.gain_scale)
-        if scale:
-            g = g.replace(name=f"{g.name} scaled", **{k: getattr(g, k) * f
-                                                       for k, f in scale.items()})
-        return g
+        return g.scaled(dict(self.gain_scale))
 
 
 RunSpec.__doc__ += "\n    Fields (default):\n\n" + "".join(  # derived from the fields, not restated
