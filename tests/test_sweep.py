@@ -337,3 +337,24 @@ def test_a_web_server_is_not_taken_for_a_dask_scheduler(monkeypatch):
     with pytest.raises(ScaraPinError, match="no Dask handshake within 1 s"):
         sw._connect(Client, f"tcp://127.0.0.1:{srv.server_address[1]}")
     assert time.monotonic() - t0 < 10
+
+
+def test_a_sweep_over_both_robots_never_puts_m_and_rad_on_one_axis(tmp_path):
+    """Joint 2 is d2 [m] on rprr and theta2 [rad] on rrpr: its metrics are ranked, tabled
+    and drawn per robot, each in its own unit."""
+    text = SMALL.replace('payload = [0.0, 1.5]', 'robot = ["rprr", "rrpr"]')
+    res = run_sweep(load_scenario(write(tmp_path, text)), tmp_path / "o", workers=1)
+    assert res.unit("e2_rms") == "the joint's unit (differs by robot)"
+    assert (res.unit("e2_rms", "rprr"), res.unit("e2_rms", "rrpr")) == ("m", "rad")
+    assert res.unit("contour_mean") == "m" and list(res.groups("contour_mean")) == [None]
+    groups = res.groups("e2_rms")
+    assert {k: {r["robot"] for r in v} for k, v in groups.items()} == \
+        {"rprr": {"rprr"}, "rrpr": {"rrpr"}}
+    fig = res.plot()
+    labels = [ax.get_ylabel() for ax in fig.axes]
+    assert labels == ["RMS error of joint 2 [m]", "RMS error of joint 2 [rad]",
+                      "mean contour error [m]"]
+    summary = (tmp_path / "o" / "summary.md").read_text()
+    assert "Worst cases of rprr" in summary and "e2 RMS [m]" in summary
+    assert "Worst cases of rrpr" in summary and "e2 RMS [rad]" in summary
+    assert read_results(tmp_path / "o").robot_units == res.robot_units

@@ -136,18 +136,19 @@ def render_png(path: Path, draw: Callable, *, size=(8, 5), dpi: int = 110) -> No
 
 def plot_sweep(sweep, *, metrics=(("e2_rms", "RMS error of joint 2"),
                                   ("contour_mean", "mean contour error"))):
-    """A new Figure of a sweep's metrics, one panel a metric, one column a controller:
-    every run as a point, with a box plot where a controller has >= MIN_BOX_RUNS runs.
+    """A new Figure of a sweep's metrics, one panel a metric (and a robot, where the
+    metric's unit differs between robots), one column a controller: every run as a
+    point, with a box plot where a controller has >= MIN_BOX_RUNS runs.
 
     ``sweep`` is a :class:`~scara_pin.output.sweep_summary.SweepResults`.
     """
-    ok = sweep.ok_rows()
-    controllers = sorted({r["controller"] for r in ok})
-    fig, axes = pyplot().subplots(1, len(metrics), figsize=(5.5 * len(metrics), 4.5),
+    panels = [(metric, label, robot, rows) for metric, label in metrics
+              for robot, rows in sweep.groups(metric).items()]
+    fig, axes = pyplot().subplots(1, len(panels), figsize=(5.5 * len(panels), 4.5),
                                   squeeze=False)
-    for ax, (metric, label) in zip(axes[0], metrics, strict=True):
-        data = [[float(r[metric]) for r in ok if r["controller"] == c and r[metric] is not None]
-                for c in controllers]
+    for ax, (metric, label, robot, rows) in zip(axes[0], panels, strict=True):
+        controllers = sorted({r["controller"] for r in rows})
+        data = [[float(r[metric]) for r in rows if r["controller"] == c] for c in controllers]
         for k, values in enumerate(data):
             if len(values) >= MIN_BOX_RUNS:  # a distribution only where there are enough
                 ax.boxplot([values], positions=[k], widths=0.5)
@@ -155,34 +156,41 @@ def plot_sweep(sweep, *, metrics=(("e2_rms", "RMS error of joint 2"),
                     "o", ms=4, alpha=0.6, color="tab:blue")
         ax.set_xticks(range(len(controllers)), controllers, fontsize=LABEL_PT)
         ax.set_xlabel("controller", fontsize=LABEL_PT)
-        if all(v > 0 for vs in data for v in vs) and any(data):
+        if any(data) and all(v > 0 for vs in data for v in vs):
             ax.set_yscale("log")
-        ax.set_ylabel(f"{label} [{sweep.unit(metric)}]", fontsize=LABEL_PT)
+        ax.set_ylabel(f"{label} [{sweep.unit(metric, robot)}]", fontsize=LABEL_PT)
+        if robot is not None:
+            ax.set_title(robot, fontsize=TITLE_PT)
         ax.grid(axis="y", alpha=0.3)
-    fig.suptitle(f"sweep '{sweep.name}': {len(ok)} runs that finished (box plots where a "
-                 f"controller has >= {MIN_BOX_RUNS})", fontsize=TITLE_PT)
+    fig.suptitle(f"sweep '{sweep.name}': {len(sweep.ok_rows())} runs that finished (box "
+                 f"plots where a controller has >= {MIN_BOX_RUNS})", fontsize=TITLE_PT)
     fig.tight_layout()
     return fig
 
 
 def plot_worst_runs(sweep, *, metric: str = "e2_rms", count: int = 10):
-    """A new Figure: the ``count`` runs with the largest ``metric``, labelled by the
-    inputs that vary across the sweep."""
-    ok = [r for r in sweep.ok_rows() if r[metric] is not None]
-    inputs = [c for c in sweep.inputs if len({str(r[c]) for r in ok}) > 1]
-    worst = sorted(ok, key=lambda r: -float(r[metric]))[:count]
-    fig, ax = pyplot().subplots(figsize=(11, 0.6 * len(worst) + 1.5))
+    """A new Figure: the ``count`` runs with the largest ``metric`` (per robot where its
+    unit differs between robots), labelled by the inputs that vary across the sweep."""
+    groups = sweep.groups(metric)
+    worst = {robot: sorted(rows, key=lambda r: -float(r[metric]))[:count]
+             for robot, rows in groups.items()}
+    height = sum(0.6 * len(w) + 1.5 for w in worst.values())
+    fig, axes = pyplot().subplots(len(worst), 1, figsize=(11, height), squeeze=False)
 
     def show(v):
         return f"{v:.3g}" if isinstance(v, float) else str(v)
 
-    labels = ["\n".join(textwrap.wrap(", ".join(f"{c}={show(r[c])}" for c in inputs)
-                                      or f"run {r['index']}", 60)) for r in worst]
-    ax.barh(range(len(worst)), [float(r[metric]) for r in worst], color="tab:red")
-    ax.set_yticks(range(len(worst)), labels, fontsize=TICK_PT)
-    ax.invert_yaxis()
-    ax.set_xscale("log")
-    ax.set_xlabel(f"{metric} [{sweep.unit(metric)}]", fontsize=LABEL_PT)
-    ax.set_title(f"the {len(worst)} worst runs by {metric}", fontsize=TITLE_PT)
+    for ax, (robot, rows) in zip(axes[:, 0], worst.items(), strict=True):
+        inputs = [c for c in sweep.inputs if len({str(r[c]) for r in groups[robot]}) > 1]
+        labels = ["\n".join(textwrap.wrap(", ".join(f"{c}={show(r[c])}" for c in inputs)
+                                          or f"run {r['index']}", 60)) for r in rows]
+        ax.barh(range(len(rows)), [float(r[metric]) for r in rows], color="tab:red")
+        ax.set_yticks(range(len(rows)), labels, fontsize=TICK_PT)
+        ax.invert_yaxis()
+        if all(float(r[metric]) > 0 for r in rows):
+            ax.set_xscale("log")
+        ax.set_xlabel(f"{metric} [{sweep.unit(metric, robot)}]", fontsize=LABEL_PT)
+        where = f" of {robot}" if robot is not None else ""
+        ax.set_title(f"the {len(rows)} worst runs{where} by {metric}", fontsize=TITLE_PT)
     fig.tight_layout()
     return fig

@@ -12,7 +12,7 @@ from __future__ import annotations
 import csv
 import io
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..io import write_text
@@ -39,7 +39,9 @@ class SweepResults:
     folder : the sweep folder (``results.csv``, ``results.json``, ``summary.md``)
     columns : index, id, the inputs, status, the metrics, error
     rows : one tuple per run, in the order of ``columns``; missing values are None
-    units : column -> unit, for the inputs and metrics that have one
+    units : column -> unit, for the inputs and metrics that have one (MIXED_UNIT for a
+        joint metric whose unit differs between the sweep's robots)
+    robot_units : robot -> column -> unit, the units of each robot's metrics
     """
 
     name: str
@@ -47,6 +49,7 @@ class SweepResults:
     columns: tuple[str, ...]
     rows: tuple[tuple, ...]
     units: dict[str, str]
+    robot_units: dict[str, dict[str, str]] = field(default_factory=dict)
 
     @property
     def csv_path(self) -> Path:
@@ -73,9 +76,23 @@ class SweepResults:
         k = self.columns.index(name)
         return [r[k] for r in self.rows]
 
-    def unit(self, column: str) -> str:
-        """The unit of a column ("" if it has none)."""
+    def unit(self, column: str, robot: str | None = None) -> str:
+        """The unit of a column ("" if it has none), for one robot's runs if given."""
+        if robot is not None and column in self.robot_units.get(robot, {}):
+            return self.robot_units[robot][column]
         return self.units.get(column, "")
+
+    def groups(self, column: str) -> dict[str | None, list[dict]]:
+        """The finished runs in groups of one unit for ``column``: all together (key None)
+        when the unit is the same throughout, else one group per robot. Values of
+        different units are never compared, ranked or drawn on one axis."""
+        ok = [r for r in self.ok_rows() if r.get(column) is not None]
+        if self.units.get(column) != MIXED_UNIT:
+            return {None: ok}
+        out: dict[str | None, list[dict]] = {}
+        for r in ok:
+            out.setdefault(r["robot"], []).append(r)
+        return out
 
     def header(self) -> list[str]:
         """The CSV header: ``e1_rms [rad]``, ``payload [kg]``, ``status``."""
@@ -112,11 +129,14 @@ def results_table(scenario: Scenario, records: dict[str, dict], folder: Path) ->
         rows.append((i, rec["id"], *(params.get(k) for k in inputs), rec["status"],
                      *(m.get(c) for c in metrics), rec.get("error") or None))
     units = {k: PARAMETER_UNITS[k] for k in inputs if k in PARAMETER_UNITS}
+    robot_units: dict[str, dict[str, str]] = {}
     for rec in records.values():
+        robot = str(rec["inputs"].get("robot"))
         for k, u in rec.get("units", {}).items():
             if k in metrics:
                 units[k] = u if units.get(k, u) == u else MIXED_UNIT
-    return SweepResults(scenario.name, Path(folder), cols, tuple(rows), units)
+                robot_units.setdefault(robot, {})[k] = u
+    return SweepResults(scenario.name, Path(folder), cols, tuple(rows), units, robot_units)
 
 
 def write_results(scenario: Scenario, out: Path, records: dict[str, dict], *,
@@ -129,7 +149,8 @@ def write_results(scenario: Scenario, out: Path, records: dict[str, dict], *,
     w.writerows([["" if v is None else v for v in r] for r in res.rows])  # CSV: empty
     write_text(out / "results.csv", buf.getvalue())
     write_text(out / "results.json",
-               json.dumps({"name": res.name, "units": res.units, "rows": res.records()},
+               json.dumps({"name": res.name, "units": res.units,
+                           "units_by_robot": res.robot_units, "rows": res.records()},
                           indent=1, allow_nan=False))
     write_text(out / "summary.md", summary_markdown(res))
     if figures and res.ok_rows():
@@ -148,7 +169,7 @@ def read_results(folder: str | Path) -> SweepResults:
         columns = tuple(rows[0]) if rows else ("index", "id", "status", "error")
         return SweepResults(data.get("name", folder.name), folder, columns,
                             tuple(tuple(r[c] for c in columns) for r in rows),
-                            dict(data["units"]))
+                            dict(data["units"]), dict(data.get("units_by_robot", {})))
     except FileNotFoundError:
         raise ScaraPinError(f"{folder} holds no sweep results ({path.name} is missing); "
                             "run the sweep first") from None
@@ -182,20 +203,22 @@ def summary_markdown(res: SweepResults) -> str:
         rate = s[1] if s[1] not in ("", None) else "continuous"
         verdict = "stable" if s[-2] == s[-1] else ("unstable" if s[-2] == 0 else "partly")
         lines.append(f"| {s[0]} | {rate} | {gains} | {s[-2]}/{s[-1]} ({verdict}) |")
-    lines += ["", "## Worst cases (largest RMS error of joint 2)", ""]
-    worst = sorted((r for r in ok if r["e2_rms"] is not None),
-                   key=lambda r: -float(r["e2_rms"]))[:5]
-    peaks = [c for c in res.columns if c.endswith("_peak") and c.startswith("u")]
-    inputs = [f"{c} [{res.unit(c)}]" if res.unit(c) else c for c in res.inputs]
-    # per joint, each in its own unit: N m and N are never compared or summed
-    lines.append("| " + " | ".join(inputs) + f" | e2 RMS [{res.unit('e2_rms')}] | "
-                 + " | ".join(f"peak abs {c[:-5]} [{res.unit(c)}]" for c in peaks) + " |")
-    lines.append("|" + "---|" * (len(inputs) + 1 + len(peaks)))
-    for r in worst:
-        lines.append("| " + " | ".join(str(r[c]) for c in res.inputs)
-                     + f" | {float(r['e2_rms']):.3e} | "
-                     + " | ".join("" if r[c] is None else f"{float(r[c]):.3g}" for c in peaks)
+    for robot, group in res.groups("e2_rms").items():
+        where = f" of {robot}" if robot is not None else ""
+        lines += ["", f"## Worst cases{where} (largest RMS error of joint 2)", ""]
+        worst = sorted(group, key=lambda r: -float(r["e2_rms"]))[:5]
+        peaks = [c for c in res.columns if c.endswith("_peak") and c.startswith("u")]
+        inputs = [f"{c} [{res.unit(c)}]" if res.unit(c) else c for c in res.inputs]
+        # per joint, each in its own unit: N m and N are never compared or summed
+        lines.append("| " + " | ".join(inputs) + f" | e2 RMS [{res.unit('e2_rms', robot)}] | "
+                     + " | ".join(f"peak abs {c[:-5]} [{res.unit(c, robot)}]" for c in peaks)
                      + " |")
+        lines.append("|" + "---|" * (len(inputs) + 1 + len(peaks)))
+        for r in worst:
+            lines.append("| " + " | ".join(str(r[c]) for c in res.inputs)
+                         + f" | {float(r['e2_rms']):.3e} | "
+                         + " | ".join("" if r[c] is None else f"{float(r[c]):.3g}"
+                                      for c in peaks) + " |")
     failed = [r for r in records if r["status"] != "ok"]
     if failed:
         lines += ["", "## Runs that did not finish", ""]
