@@ -113,10 +113,13 @@ class Engine:
         self.views = {k: self.S[sl] for k, sl in K.layout(n).items()}
         self._fill_parameters(rates)
         self.model_term = _ModelTerm(controller, self.views) if controller.model_based else None
-        right, left = table.right, table.left
-        nt = right[0].shape[0]
-        self.X_table = np.concatenate(([float(nt)], np.stack([np.stack(right, 1),
-                                                              np.stack(left, 1)]).ravel()))
+        nt = table.right[0].shape[0]
+        self.X_table = np.empty(1 + 2 * nt * 4 * n)  # [nt, then (side, i, signal, joint)]
+        self.X_table[0] = nt
+        view = self.X_table[1:].reshape(2, nt, 4, n)
+        for side, signals in enumerate((table.right, table.left)):
+            for signal, values in enumerate(signals):
+                view[side, :, signal, :] = values
 
     def _fill_parameters(self, rates: bool) -> None:
         S, v, n = self.S, self.views, self.n
