@@ -1,6 +1,6 @@
 """Sweep throughput: study runs per second on 1 and 2 local worker processes.
 
-Run:  python benchmarks/bench_sweep.py [--runs 24] [--repeats 3]
+Run:  python benchmarks/bench_sweep.py [--runs 24] [--repeats 5]
 
 The study's stiff case (variant, linear-1, APD-SMC, published conventions, ROS2
 at the default step) repeated over a payload grid, through ``run_sweep`` (the
@@ -34,7 +34,7 @@ T_END = 2.0  # s, the study's runs
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=24)
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args(argv)
     print(f"{args.runs} study runs per sweep, {os.cpu_count()} cores; median of "
           f"{args.repeats} sweeps")
