@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 
 import scara_pin as sp
-from scara_pin.controllers import THESIS_GAINS, Controller, Gains
+from scara_pin.controllers import DIGITAL_BANDWIDTH_FRACTION, THESIS_GAINS, Controller, Gains
 from scara_pin.friction import Friction, FrictionParams
 from scara_pin.plant import PinocchioPlant
 from scara_pin.sim.engine import Engine
@@ -286,23 +286,21 @@ def test_model_based_controllers_agree_with_radau(controller):
     np.testing.assert_allclose(ros2.q[::10], radau.q, rtol=0, atol=1e-7)
 
 
-@pytest.mark.parametrize("kw", [dict(integrator="ros2"),
-                                dict(integrator="rk4", dt=5e-4, rk4_max_substeps=8, gains=None)])
-def test_progress_rises_to_one_without_skipping_the_run(kw):
+@pytest.mark.parametrize("integrator", ["ros2", "rk4"])
+def test_progress_rises_to_one_without_skipping_the_run(integrator):
     """The engine reports progress in chunks; the fractions rise and the last is 1."""
+    kw = {}
+    if integrator == "rk4":  # RK4 needs soft gains (and substeps) to be stable at 0.5 ms
+        kw = dict(controller="pd", dt=5e-4, rk4_max_substeps=8,
+                  gains=Gains.for_robot(sp.load_robot("rprr"), bandwidth_hz=2.0))
     seen = []
-    kw = dict(kw)
-    if "gains" in kw:  # RK4 needs soft gains to be stable at this step
-        kw["gains"] = Gains.for_robot(sp.load_robot("rprr"), bandwidth_hz=2.0)
-        kw["controller"] = "pd"
-    r = simulate(robot="rprr", trajectory="linear-1", t_end=0.2, progress=seen.append, **kw)
+    r = simulate(robot="rprr", trajectory="linear-1", t_end=0.2, integrator=integrator,
+                 progress=seen.append, **kw)
     assert len(seen) >= 10 and seen == sorted(seen) and seen[-1] == pytest.approx(1.0)
     assert r.t[-1] == pytest.approx(0.2)
 
 
 def _digital_gains():
-    from scara_pin.controllers import DIGITAL_BANDWIDTH_FRACTION
-
     return Gains.by_rule(sp.load_robot("rprr"), "apd-smc",
                          bandwidth_hz=DIGITAL_BANDWIDTH_FRACTION * 1000.0)
 

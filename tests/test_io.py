@@ -23,6 +23,7 @@ from scara_pin.io import (
     write_files,
     write_folder,
 )
+from scara_pin.output.figures import pyplot, save_png
 from scara_pin.report import write_report
 
 
@@ -326,3 +327,10 @@ def test_physically_invalid_urdfs_are_refused(tmp_path):
             load_robot(path)
     with pytest.raises(TypeError, match="name must be a robot name or a URDF path"):
         load_robot(123)
+
+
+def test_a_figure_under_a_file_is_one_output_error(tmp_path):
+    (tmp_path / "f").write_text("keep")
+    with pytest.raises(OutputError, match="cannot write .*f/sub: Not a directory"):
+        save_png(pyplot().figure(), tmp_path / "f" / "sub" / "x.png")
+    assert (tmp_path / "f").read_text() == "keep"

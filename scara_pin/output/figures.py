@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io import write_file
+from ..io import os_errors, write_file
 from ..model import joint_labels
 from ..params import ScaraPinError
 
@@ -114,7 +114,8 @@ def plot_result(result, *, frame: str | None = None):
 
 def save_png(fig, path: Path, *, dpi: int = 100) -> None:
     """Write ``fig`` to ``path`` as PNG, whole or not at all, and close it."""
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    with os_errors(Path(path).parent):
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
     try:
         write_file(path, lambda fh: fig.savefig(fh, format="png", dpi=dpi,
                                                 bbox_inches="tight"), overwrite=True)

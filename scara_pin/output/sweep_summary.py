@@ -203,12 +203,12 @@ def summary_markdown(res: SweepResults) -> str:
         rate = s[1] if s[1] not in ("", None) else "continuous"
         verdict = "stable" if s[-2] == s[-1] else ("unstable" if s[-2] == 0 else "partly")
         lines.append(f"| {s[0]} | {rate} | {gains} | {s[-2]}/{s[-1]} ({verdict}) |")
+    peaks = [c for c in res.columns if c.endswith("_peak") and c.startswith("u")]
+    inputs = [f"{c} [{res.unit(c)}]" if res.unit(c) else c for c in res.inputs]
     for robot, group in res.groups("e2_rms").items():
         where = f" of {robot}" if robot is not None else ""
         lines += ["", f"## Worst cases{where} (largest RMS error of joint 2)", ""]
         worst = sorted(group, key=lambda r: -float(r["e2_rms"]))[:5]
-        peaks = [c for c in res.columns if c.endswith("_peak") and c.startswith("u")]
-        inputs = [f"{c} [{res.unit(c)}]" if res.unit(c) else c for c in res.inputs]
         # per joint, each in its own unit: N m and N are never compared or summed
         lines.append("| " + " | ".join(inputs) + f" | e2 RMS [{res.unit('e2_rms', robot)}] | "
                      + " | ".join(f"peak abs {c[:-5]} [{res.unit(c, robot)}]" for c in peaks)

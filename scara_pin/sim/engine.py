@@ -97,7 +97,7 @@ class Integration:
 class Engine:
     """The closed loop of one robot, controller, friction model and reference table.
 
-    ``table`` is a :class:`~scara_pin.closed_loop.ReferenceTable`-like object with
+    ``table`` is a :class:`~scara_pin.sim.loop.ReferenceTable`-like object with
     ``right``/``left`` = (qd, dqd, d qd/dt, d dqd/dt), each (n_t, n), at spacing ``h``.
     """
 
