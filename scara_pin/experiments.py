@@ -86,16 +86,6 @@ def run_many(specs: Sequence[RunSpec], *, workers: int | None = None,
 AXES = ("x", "y", "z")
 
 
-def joint_units(result: SimulationResult) -> tuple[str, ...]:
-    """'rad' or 'm' per joint of a run."""
-    return tuple(result.info.joint_units)
-
-
-def torque_units(result: SimulationResult) -> tuple[str, ...]:
-    """'N m' or 'N' per joint of a run."""
-    return tuple("N" if u == "m" else "N m" for u in result.info.joint_units)
-
-
 def _controller_rows(results, metric, stats: tuple[str, str], names: list[str],
                      units: list[str]):
     """One row per run: its controller, then ``metric(run)[stat]`` for both ``stats``;
@@ -108,14 +98,14 @@ def _controller_rows(results, metric, stats: tuple[str, str], names: list[str],
 
 def joint_error_rows(results: Sequence[SimulationResult]):
     """The study's layout: per run, mean and SD of e per joint [rad or m]."""
-    n, u = results[0].n_joints, list(joint_units(results[0]))
+    n, u = results[0].n_joints, list(results[0].info.joint_units)
     names = [f"mean e{j}" for j in range(1, n + 1)] + [f"SD e{j}" for j in range(1, n + 1)]
     return _controller_rows(results, joint_error, ("mean", "sd"), names, u + u)
 
 
 def torque_rows(results: Sequence[SimulationResult]):
     """Per run: signed max of u (as published) and peak |u| per joint [N m or N]."""
-    n, u = results[0].n_joints, list(torque_units(results[0]))
+    n, u = results[0].n_joints, list(results[0].info.torque_units)
     names = [f"max u{j}" for j in range(1, n + 1)] + [f"peak |u{j}|" for j in range(1, n + 1)]
     return _controller_rows(results, torque, ("max", "peak_abs"), names, u + u)
 
@@ -130,7 +120,7 @@ def extra_rows(results: Sequence[SimulationResult]):
     """Per run: contour error [m], RMS task error [m], and per joint the mean |u| and the
     chattering (total variation per second of u in 5 ms bin means) in the joint's units."""
     first = results[0]
-    tu = torque_units(first)
+    tu = first.info.torque_units
     n = first.n_joints
     cols = ["robot", "trajectory", "controller", "contour mean [m]", "contour max [m]",
             "RMS task error [m]",

@@ -178,8 +178,8 @@ def flat_metrics(result: SimulationResult) -> tuple[dict[str, float], dict[str, 
     chat = chattering(result)
     values: dict[str, float] = {}
     units: dict[str, str] = {}
-    for j, u in enumerate(result.info.joint_units, start=1):
-        force = "N" if u == "m" else "N m"
+    for j, (u, force) in enumerate(zip(result.info.joint_units, result.info.torque_units,
+                                       strict=True), start=1):
         for s in ("mean", "sd", "rms"):
             values[f"e{j}_{s}"], units[f"e{j}_{s}"] = float(je[s][j - 1]), u
         values[f"u{j}_max"], units[f"u{j}_max"] = float(tq["max"][j - 1]), force

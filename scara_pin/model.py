@@ -111,6 +111,12 @@ def joint_unit(kind: str) -> str:
     return "m" if kind == "prismatic" else "rad"
 
 
+def force_unit(unit: str) -> str:
+    """The unit of the generalized force of a joint whose coordinate is in ``unit``:
+    "N" for a joint in m (prismatic), else "N m"."""
+    return "N" if unit == "m" else "N m"
+
+
 def joint_symbols(robot: str, names: Sequence[str], units: Sequence[str]) -> tuple[str, ...]:
     """The symbols of the joint coordinates: the study's theta_j and d_j (theta1, d2,
     theta3, theta4 for rprr) for the SCARAs, the URDF joint names for any other robot."""

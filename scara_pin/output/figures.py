@@ -56,7 +56,7 @@ def plot_runs(fig, results: Sequence, *, title: str = "") -> None:
     cols = max(n, 4)
     axes = fig.subplots(3, cols, squeeze=False)
     labels = result_joint_labels(results[0])
-    units = results[0].info.joint_units
+    forces = results[0].info.torque_units
     for r in results:
         c = r.info.controller
         color = CONTROLLER_COLORS.get(c)
@@ -69,7 +69,7 @@ def plot_runs(fig, results: Sequence, *, title: str = "") -> None:
             axes[2, k].plot(r.t, p_ref[:, k] - p[:, k], color=color, lw=0.9, label=c)
     for j in range(n):
         axes[0, j].set_title(f"error e{j + 1} = ref - q, {labels[j]}", fontsize=TITLE_PT)
-        axes[1, j].set_title(f"torque u{j + 1} [{'N' if units[j] == 'm' else 'N m'}]",
+        axes[1, j].set_title(f"torque u{j + 1} [{forces[j]}]",
                              fontsize=TITLE_PT)
     for j in range(n, cols):
         axes[0, j].remove()

@@ -142,12 +142,11 @@ class SimulationResult:
         """A writer of the time series as CSV, for :func:`scara_pin.io.write_files`."""
         header, blocks = ["t [s]"], [self.t[:, None]]
         units = self.info.joint_units
-        rate = {"rad": "rad/s", "m": "m/s"}
-        force = {"rad": "N m", "m": "N"}
-        for name, unit in (("q", None), ("q_ref", None), ("dq", rate), ("dq_ref", rate),
-                           ("u", force), ("tau_hat", force), ("friction", force)):
-            header += [f"{name}{j + 1} [{unit[units[j]] if unit else units[j]}]"
-                       for j in range(self.n_joints)]
+        rates = tuple(f"{u}/s" for u in units)
+        forces = self.info.torque_units
+        for name, unit in (("q", units), ("q_ref", units), ("dq", rates), ("dq_ref", rates),
+                           ("u", forces), ("tau_hat", forces), ("friction", forces)):
+            header += [f"{name}{j + 1} [{unit[j]}]" for j in range(self.n_joints)]
             blocks.append(getattr(self, name))
         for name in ("p", "p_ref"):
             header += [f"{name}_{a} [m]" for a in "xyz"]

@@ -24,7 +24,7 @@ from typing import Any
 
 from ..controllers import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
 from ..friction import MODELS as FRICTION_MODELS
-from ..model import EXAMPLE_ROBOTS
+from ..model import EXAMPLE_ROBOTS, force_unit
 from ..params import PRESETS, PUBLISHED_GRAVITY, ROBOT_NAMES, ScaraPinError
 from ..thesis import MODELS as PUBLISHED_MODELS
 from ..trajectory import REFERENCE_MODES, STUDY_TRAJECTORIES
@@ -391,6 +391,11 @@ class RunInfo:
     @property
     def n_joints(self) -> int:
         return len(self.joint_names)
+
+    @property
+    def torque_units(self) -> tuple[str, ...]:
+        """'N m' or 'N' per joint (of u, tau_hat, friction)."""
+        return tuple(force_unit(u) for u in self.joint_units)
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)

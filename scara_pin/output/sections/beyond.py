@@ -157,7 +157,7 @@ def build(ctx) -> Section:
             needed = inverse_dynamics(robot, q, dq, ddq) + fric.torque(dq)
             for j in range(4):
                 ax = axes[i, j]
-                unit = "N" if r.info.joint_units[j] == "m" else "N m"
+                unit = r.info.torque_units[j]
                 ax.plot(r.t, r.u[:, j], color="tab:gray", lw=0.5, alpha=0.6, label="u")
                 ax.plot(r.t, r.tau_hat[:, j], color="tab:green", lw=1.0, label="tau_hat")
                 ax.plot(r.t, needed[:, j], "k--", lw=1.0, label="needed: rnea(ref) + f(dq_ref)")
