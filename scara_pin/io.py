@@ -9,9 +9,12 @@ What is promised:
   ``link(2)``, which fails if it exists, so two writers racing for one new path
   cannot overwrite each other: one wins, the other gets a clear error.
 - **Marked folders.** Report and sweep folders hold a marker file
-  (:data:`MARKER`). ``--force`` replaces a folder only if it holds the marker of
-  the same kind; anything else (``.``, ``~``, a folder of user files, a symbolic
-  link) is refused. Replacing never follows a symbolic link.
+  (:data:`MARKER`) with a manifest of the files scara-pin wrote there (a report's
+  with their SHA-256). ``--force`` replaces, and a sweep resumes, a folder only if
+  it holds the marker of the same kind and nothing else than its manifest lists,
+  unchanged; any other file is named in the refusal. The current folder, the home
+  folder, ``/`` and any folder above them are refused whatever they hold, as is a
+  symbolic link. Replacing never follows a symbolic link.
 - **Locks.** :class:`FolderLock` takes an exclusive ``flock`` on a folder; a
   second holder gets an error naming the first one's PID.
 - **One-line errors.** Every ``OSError`` (missing folder, read-only mount,
@@ -24,6 +27,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import fcntl
+import hashlib
 import json
 import os
 import shutil
@@ -203,8 +207,11 @@ def write_text(path: str | Path, text: str, *, overwrite: bool = True) -> Path:
 
 
 # ------------------------------------------------------------------ marked folders
-def marker_kind(folder: Path) -> str | None:
-    """The kind ("report", "sweep") a scara-pin folder's marker names, else None."""
+#: Entries of a marked folder that its manifest need not list.
+_BOOKKEEPING = (MARKER, ".lock")
+
+
+def _read_marker(folder: Path) -> dict | None:
     m = folder / MARKER
     if folder.is_symlink() or not m.is_file() or m.is_symlink():
         return None
@@ -212,50 +219,156 @@ def marker_kind(folder: Path) -> str | None:
         data = json.loads(m.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
-    kind = data.get("kind") if isinstance(data, dict) else None
-    return kind if kind in FOLDER_KINDS else None
+    if not isinstance(data, dict) or data.get("kind") not in FOLDER_KINDS:
+        return None
+    return data
 
 
-def mark_folder(folder: Path, kind: str, **extra) -> None:
-    """Write the marker that makes ``folder`` a scara-pin ``kind`` folder."""
+def marker_kind(folder: Path) -> str | None:
+    """The kind ("report", "sweep") a scara-pin folder's marker names, else None."""
+    data = _read_marker(folder)
+    return None if data is None else data["kind"]
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def folder_manifest(folder: Path) -> dict[str, str]:
+    """Every regular file under ``folder`` (but the marker and the lock) by its
+    relative POSIX path, with its SHA-256: what :func:`write_folder` records."""
+    files = {}
+    for root, dirs, names in os.walk(folder):
+        dirs.sort()
+        for name in sorted(names):
+            path = Path(root, name)
+            rel = path.relative_to(folder).as_posix()
+            if rel not in _BOOKKEEPING and path.is_file() and not path.is_symlink():
+                files[rel] = _sha256(path)
+    return files
+
+
+def mark_folder(folder: Path, kind: str, *, files: dict[str, str | None],
+                **extra) -> None:
+    """Write the marker that makes ``folder`` a scara-pin ``kind`` folder.
+
+    ``files`` is its manifest: each file scara-pin writes there, by relative path,
+    with its SHA-256, or None for a file that changes as the folder is used (a
+    sweep's ``runs.jsonl``). Only these may be in the folder when it is replaced or
+    resumed (:func:`check_folder_target`).
+    """
     if kind not in FOLDER_KINDS:
         raise ValueError(f"unknown folder kind {kind!r}")
     write_text(folder / MARKER, json.dumps({"tool": "scara-pin", "kind": kind,
-                                            "version": version("scara-pin"), **extra}))
+                                            "version": version("scara-pin"),
+                                            "files": files, **extra}, indent=1))
+
+
+def _is_staged_copy(rel: str, listed: dict) -> bool:
+    """Whether ``rel`` is the hidden temporary of a listed file (``.NAME.XXXX.part``,
+    left by a kill between staging and renaming)."""
+    parent, _, name = rel.rpartition("/")
+    if not (name.startswith(".") and name.endswith(".part")):
+        return False
+    return any(f.rpartition("/")[0] == parent and name.startswith(f".{f.rpartition('/')[2]}.")
+               for f in listed)
+
+
+def foreign_entries(folder: Path) -> list[str]:
+    """What ``folder`` holds that its marker's manifest does not list, or lists with
+    another SHA-256 (each as ``path`` or ``path (changed)``); empty if the folder
+    holds only what scara-pin wrote there."""
+    data = _read_marker(folder) or {}
+    listed = data.get("files")
+    if not isinstance(listed, dict):
+        return ["its marker has no manifest (written by an older scara-pin)"]
+    listed_dirs = {"/".join(f.split("/")[:i]) for f in listed for i in range(1, f.count("/") + 1)}
+    found = []
+    for root, dirs, names in os.walk(folder):
+        dirs.sort()
+        for name in [*dirs, *sorted(names)]:
+            path = Path(root, name)
+            rel = path.relative_to(folder).as_posix()
+            if rel in _BOOKKEEPING and Path(root) == folder:
+                continue
+            if path.is_dir() and not path.is_symlink():
+                if rel not in listed_dirs:
+                    found.append(rel + "/")
+                    dirs.remove(name)  # named once, not file by file
+            elif rel in listed and path.is_file() and not path.is_symlink():
+                if listed[rel] is not None and _sha256(path) != listed[rel]:
+                    found.append(f"{rel} (changed)")
+            elif not _is_staged_copy(rel, listed):
+                found.append(rel)
+    return found
+
+
+def _protected(out: Path) -> str | None:
+    """Why ``out`` may never be replaced, or None: it is ``/``, the current folder,
+    the home folder, or a folder above either."""
+    real = Path(os.path.realpath(out))
+    if real == Path(real.anchor):
+        return "the root folder"
+    for name, where in (("the current folder", Path.cwd), ("the home folder", Path.home)):
+        try:
+            here = Path(os.path.realpath(where()))
+        except (OSError, RuntimeError, KeyError):
+            continue
+        if real == here:
+            return name
+        if real in here.parents:
+            return f"a folder above {name} ({here})"
+    return None
 
 
 def check_folder_target(out: str | Path, *, kind: str, force: bool,
                         resume: bool = False) -> Path:
     """Check an output folder before a long run.
 
-    The parent must exist and be writable. ``out`` must not be a symbolic link. If it
-    exists, it must be a folder of this ``kind`` (its marker) when ``force`` or
-    ``resume`` is set, and it is refused otherwise. An empty folder is accepted.
+    The parent must exist and be writable. ``out`` must not be a symbolic link, nor
+    the current or home folder, ``/`` or a folder above them. If it exists, it must
+    be a folder of this ``kind`` (its marker) that holds only what its manifest lists
+    when ``force`` or ``resume`` is set, and it is refused otherwise. An empty folder
+    is accepted.
     """
+    shown = out
     out = Path(os.path.abspath(out))
-    if out.is_symlink():
-        raise OutputError(f"{out} is a symbolic link; scara-pin does not write through links, "
-                          "give the real folder")
-    check_folder_writable(out.parent, what="the folder above --out,")
-    if not out.exists():
-        return out
-    if not out.is_dir():
-        raise OutputError(f"{out} exists and is not a folder; choose another --out")
-    with os_errors(out, "read"):
+    with os_errors(out, "check"):
+        if out.is_symlink():
+            raise OutputError(f"{out} is a symbolic link; scara-pin does not write through "
+                              "links, give the real folder")
+        why = _protected(out)
+        if why is not None:
+            raise OutputError(f"--out {shown} is {why}; scara-pin replaces its output folder "
+                              "whole, so give a new folder inside it, --out report say")
+        check_folder_writable(out.parent, what="the folder above --out,")
+        if not out.exists():
+            return out
+        if not out.is_dir():
+            raise OutputError(f"{out} exists and is not a folder; choose another --out")
         empty = not any(out.iterdir())
-    if empty:
-        return out
-    found = marker_kind(out)
-    if found == kind and (force or resume):
-        return out
-    if found is None:
-        raise OutputError(f"{out} exists and was not written by scara-pin (no {MARKER}); "
-                          "scara-pin replaces only its own folders, choose another --out")
-    if found != kind:
-        raise OutputError(f"{out} is a scara-pin {found} folder, not a {kind} folder; "
-                          "choose another --out")
-    raise OutputError(f"output folder {out} exists; pass --force to replace it, or choose "
-                      "another --out")
+        if empty:
+            return out
+        found = marker_kind(out)
+        if found is None:
+            raise OutputError(f"{out} exists and was not written by scara-pin (no {MARKER}); "
+                              "scara-pin replaces only its own folders, choose another --out")
+        if found != kind:
+            raise OutputError(f"{out} is a scara-pin {found} folder, not a {kind} folder; "
+                              "choose another --out")
+        if not (force or resume):
+            raise OutputError(f"output folder {out} exists; pass --force to replace it, or "
+                              "choose another --out")
+        foreign = foreign_entries(out)
+        if foreign:
+            more = f" and {len(foreign) - 1} more" if len(foreign) > 1 else ""
+            raise OutputError(f"{out} holds what scara-pin did not write there: "
+                              f"{foreign[0]}{more}; move it out, or choose another --out")
+    return out
 
 
 def _pid_alive(pid: int) -> bool:
@@ -303,18 +416,25 @@ def write_folder(out: str | Path, build: Callable[[Path], None], *, kind: str,
         tmp.chmod(0o777 & ~_umask())
     try:
         with os_errors(tmp):
-            mark_folder(tmp, kind)
+            mark_folder(tmp, kind, files={})
         build(tmp)
+        with os_errors(tmp):
+            mark_folder(tmp, kind, files=folder_manifest(tmp))
         out = check_folder_target(out, kind=kind, force=force)  # again: it may have changed
         with os_errors(out):
             if out.exists():
                 old = Path(tempfile.mkdtemp(prefix=f".{out.name}.part-{os.getpid()}-old-",
                                             dir=out.parent))
-                os.rename(out, old / "previous")
+                try:
+                    os.rename(out, old / "previous")
+                except BaseException:
+                    old.rmdir()  # a mount point, say: nothing was moved
+                    raise
                 try:
                     os.rename(tmp, out)
                 except BaseException:
                     os.rename(old / "previous", out)
+                    old.rmdir()
                     raise
                 shutil.rmtree(old, ignore_errors=True)
             else:

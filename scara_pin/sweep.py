@@ -27,6 +27,7 @@ from .experiments import run_spec
 from .io import FolderLock, check_folder_target, mark_folder, os_errors, write_text
 from .metrics import flat_metrics
 from .output.sweep_summary import (  # noqa: F401 - read_results: the sweep's API
+    RESULT_FILES,
     SweepResults,
     read_results,
     write_results,
@@ -44,6 +45,9 @@ from .scenario import (  # noqa: F401 - the scenario API, also reachable from he
 )
 from .sim.integrators import DivergenceError
 from .sim.spec import RunSpec
+
+#: Every file a sweep writes into its folder (its manifest; they change as it resumes).
+SWEEP_FILES = ("scenario.json", "runs.jsonl", *RESULT_FILES)
 
 
 def spec_of(params: dict) -> RunSpec:
@@ -224,7 +228,7 @@ def run_sweep(scenario: Scenario, out: str | Path, *, workers: int | None = None
     with os_errors(out):
         out.mkdir(exist_ok=True)
     with FolderLock(out):
-        mark_folder(out, "sweep")
+        mark_folder(out, "sweep", files=dict.fromkeys(SWEEP_FILES))
         with os_errors(meta):
             write_text(meta, json.dumps({"name": scenario.name, "fingerprint": fingerprint,
                                          "source": scenario.source, "runs": len(runs)},

@@ -6,8 +6,11 @@ parent. This one is meshcat's ``ZMQWebSocketBridge`` with three changes:
 
 - the HTTP/websocket server listens on ``--host`` only (default 127.0.0.1), and
   the ZeroMQ command socket always on 127.0.0.1;
-- a websocket is accepted only when its ``Origin`` (if any) names the host that
-  was connected to, so that a web page from elsewhere cannot read the scene;
+- a websocket is accepted only when its ``Host`` header and its ``Origin`` (if
+  any, with the ``http`` scheme) name an address the server listens on
+  (:func:`allowed_netlocs`): the loopback names with the port for a loopback or
+  wildcard ``--host``, else that host alone. A DNS-rebinding page
+  (``Host: evil.example``) or another scheme cannot read the scene;
 - the process exits when its parent dies (``PR_SET_PDEATHSIG`` on Linux, and a
   watchdog on the parent PID everywhere).
 
@@ -27,14 +30,48 @@ from meshcat.servers import zmqserver as zs
 from .processes import die_with_parent
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
+WILDCARD = ("0.0.0.0", "::", "")
+
+
+def _netloc(host: str, port: int) -> str:
+    return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+
+
+def allowed_netlocs(host: str, port: int) -> frozenset[str]:
+    """The ``host:port`` values a websocket's Host and Origin may name: the loopback
+    names for a loopback or wildcard ``host``, else ``host`` alone (lower case)."""
+    names = LOOPBACK if host in LOOPBACK or host in WILDCARD else (host,)
+    return frozenset(_netloc(h.lower(), port) for h in names)
+
+
+def origin_allowed(origin: str | None, host_header: str, allowed: frozenset[str]) -> bool:
+    """Whether a websocket request may read the scene: its Host header is allowed, and
+    its Origin, if it has one, is ``http://`` and an allowed ``host:port``."""
+    if host_header.lower() not in allowed:
+        return False
+    if origin is None:
+        return True  # not a browser: a browser always sends Origin on a websocket
+    parsed = urlparse(origin)
+    return parsed.scheme == "http" and parsed.netloc.lower() in allowed
 
 
 def make_bridge(host: str):
     """A meshcat ZMQWebSocketBridge whose web server listens on ``host`` only."""
+    allowed: set[str] = set()
+
     class OriginCheckedHandler(zs.WebSocketHandler):
+        def prepare(self):
+            # here, not only in check_origin: tornado skips check_origin when the
+            # browser says Sec-Fetch-Site: same-origin (true of a rebinding page) or
+            # when Origin's host equals Host, whatever the scheme
+            headers = self.request.headers
+            if not origin_allowed(headers.get("Origin"), headers.get("Host", ""),
+                                  frozenset(allowed)):
+                raise tornado.web.HTTPError(403)
+
         def check_origin(self, origin: str) -> bool:
-            netloc = urlparse(origin).netloc.lower()
-            return netloc == self.request.headers.get("Host", "").lower()
+            return origin_allowed(origin, self.request.headers.get("Host", ""),
+                                  frozenset(allowed))
 
     class Bridge(zs.ZMQWebSocketBridge):
         def make_app(self):
@@ -52,7 +89,8 @@ def make_bridge(host: str):
             return app
 
     bridge = Bridge(host="127.0.0.1")  # the ZeroMQ socket
-    shown = host if host not in ("0.0.0.0", "::", "") else "127.0.0.1"
+    allowed.update(allowed_netlocs(host, bridge.fileserver_port))
+    shown = host if host not in WILDCARD else "127.0.0.1"
     if ":" in shown:
         shown = f"[{shown}]"
     bridge.web_url = f"http://{shown}:{bridge.fileserver_port}/static/"

@@ -53,14 +53,88 @@ def test_force_refuses_the_current_folder(tmp_path, monkeypatch, capsys):
     user = _user_folder(tmp_path / "cwd")
     monkeypatch.chdir(user)
     assert main(["report", "--quick", "--out", ".", "--force"]) == 2
-    assert "not written by scara-pin" in capsys.readouterr().err
+    assert "is the current folder" in capsys.readouterr().err
     assert _files(user) == ["sub", "thesis.tex"]
+
+
+def _cli(args, cwd, env=None):
+    """The real command line, in a fresh process."""
+    return subprocess.run([sys.executable, "-m", "scara_pin.cli", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=300,
+                          env={**os.environ, **(env or {})})
+
+
+def test_cli_never_replaces_the_current_folder_even_its_own_report(tmp_path):
+    rep = tmp_path / "rep"
+    write_report(rep, sections=["models"], quick=True)
+    (rep / "my_notes.txt").write_text("notes")
+    done = _cli(["report", "--quick", "--out", ".", "--force"], rep)
+    assert done.returncode == 2, done.stderr
+    assert "is the current folder" in done.stderr and done.stderr.count("\n") == 1
+    assert (rep / "my_notes.txt").read_text() == "notes"
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    done = _cli(["report", "--quick", "--out", "."], empty)
+    assert done.returncode == 2 and "is the current folder" in done.stderr
+    assert _files(empty) == [] and sorted(p.name for p in tmp_path.iterdir()) == ["empty", "rep"]
+    done = _cli(["report", "--quick", "--out", "..", "--force"], rep)
+    assert done.returncode == 2 and "a folder above the current folder" in done.stderr
+
+
+def test_cli_refuses_home_with_a_copied_marker(tmp_path):
+    rep = tmp_path / "rep"
+    write_report(rep, sections=["models"], quick=True)
+    home = _user_folder(tmp_path / "h")
+    (home / MARKER).write_bytes((rep / MARKER).read_bytes())  # a copied marker
+    work = tmp_path / "work"
+    work.mkdir()
+    done = _cli(["report", "--quick", "--out", str(home), "--force"],
+                work, env={"HOME": str(home)})
+    assert done.returncode == 2 and "is the home folder" in done.stderr, done.stderr
+    assert (home / "thesis.tex").read_text() == "years of work"
+
+
+def test_force_refuses_a_marked_folder_holding_user_files(tmp_path):
+    """A marker proves nothing alone: only the files of its manifest, unchanged, may be
+    replaced; anything else is named."""
+    out = tmp_path / "rep"
+    write_report(out, sections=["models"], quick=True)
+    copy = _user_folder(tmp_path / "mine")
+    (copy / MARKER).write_bytes((out / MARKER).read_bytes())
+    with pytest.raises(OutputError, match="did not write there: sub/ and 1 more"):
+        write_report(copy, sections=["models"], quick=True, force=True)
+    assert (copy / "thesis.tex").read_text() == "years of work"
+    (out / "my_notes.txt").write_text("notes")
+    with pytest.raises(OutputError, match="did not write there: my_notes.txt;"):
+        write_report(out, sections=["models"], quick=True, force=True)
+    (out / "my_notes.txt").unlink()
+    (out / "report.md").write_text("edited by hand")
+    with pytest.raises(OutputError, match=r"report.md \(changed\)"):
+        write_report(out, sections=["models"], quick=True, force=True)
+    assert (out / "report.md").read_text() == "edited by hand"
+    old = json.loads((out / MARKER).read_text())
+    del old["files"]
+    (out / MARKER).write_text(json.dumps(old))
+    with pytest.raises(OutputError, match="no manifest"):
+        write_report(out, sections=["models"], quick=True, force=True)
+
+
+def test_a_resumed_sweep_refuses_a_marked_folder_of_user_files(tmp_path):
+    from scara_pin.sweep import parse_scenario, run_sweep
+
+    folder = _user_folder(tmp_path / "sw")
+    mark_folder(folder, "sweep", files={"runs.jsonl": None})
+    scenario = parse_scenario({"name": "t", "base": {"robot": "rprr", "trajectory": "linear-1",
+                                                      "controller": "pd", "t_end": 0.01}})
+    with pytest.raises(OutputError, match="did not write there: sub/"):
+        run_sweep(scenario, folder, workers=1)
+    assert _files(folder) == [MARKER, "sub", "thesis.tex"]
 
 
 def test_force_refuses_a_folder_of_another_kind(tmp_path, capsys):
     sweep = tmp_path / "sweep"
     sweep.mkdir()
-    mark_folder(sweep, "sweep")
+    mark_folder(sweep, "sweep", files={"runs.jsonl": None})
     (sweep / "runs.jsonl").write_text("")
     assert main(["report", "--quick", "--out", str(sweep), "--force"]) == 2
     assert "a scara-pin sweep folder, not a report folder" in capsys.readouterr().err
@@ -69,7 +143,7 @@ def test_force_refuses_a_folder_of_another_kind(tmp_path, capsys):
 
 def test_force_never_follows_a_symlink(tmp_path, capsys):
     target = _user_folder(tmp_path / "elsewhere")
-    mark_folder(target, "report")  # even a marked folder behind a link is refused
+    mark_folder(target, "report", files={})  # even a marked folder behind a link is refused
     link = tmp_path / "rep"
     link.symlink_to(target)
     assert main(["report", "--quick", "--out", str(link), "--force"]) == 2
@@ -85,8 +159,12 @@ def test_force_replaces_its_own_report_folder(tmp_path):
     (out / "report.md").write_text("old")
     with pytest.raises(OutputError, match="--force"):
         write_report(out, sections=["models"], quick=True)
+    with pytest.raises(OutputError, match=r"report.md \(changed\)"):
+        write_report(out, sections=["models"], quick=True, force=True)
+    (out / "report.md").unlink()  # what is listed may be missing
     write_report(out, sections=["models"], quick=True, force=True)
     assert "1. Models" in (out / "report.md").read_text()
+    write_report(out, sections=["models"], quick=True, force=True)  # its own, unchanged
     assert _files(tmp_path) == ["rep"]  # no temporary or old folder left
 
 
@@ -95,7 +173,7 @@ def test_a_killed_runs_temporary_folder_is_swept_up(tmp_path):
     dead.wait()
     stale = tmp_path / f".rep.part-{dead.pid}-abc123"
     stale.mkdir()
-    mark_folder(stale, "report")
+    mark_folder(stale, "report", files={})
     (stale / "report.md").write_text("half")
     unmarked = tmp_path / f".rep.part-{dead.pid}-user"  # not ours: kept
     unmarked.mkdir()

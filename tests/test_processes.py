@@ -72,9 +72,9 @@ def wait_gone(pids: set[int], timeout: float = 10.0) -> set[int]:
     return {p for p in pids if _alive(p)}
 
 
-def _start_sweep(tmp_path, out, workers="2"):
+def _start_sweep(tmp_path, out, workers="2", t_end=0.5):
     scenario = tmp_path / "slow.toml"
-    scenario.write_text(SWEEP)
+    scenario.write_text(SWEEP.replace("t_end = 0.5", f"t_end = {t_end}"))
     return subprocess.Popen([sys.executable, "-m", "scara_pin.cli", "sweep", str(scenario),
                              "--out", str(out), "--workers", workers],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -115,7 +115,7 @@ def test_a_signal_stops_a_sweep_and_leaves_no_worker(tmp_path, sig):
 
 def test_two_sweeps_on_one_folder(tmp_path):
     out = tmp_path / "out"
-    first = _start_sweep(tmp_path, out, workers="1")
+    first = _start_sweep(tmp_path, out, workers="1", t_end=20.0)  # cannot end meanwhile
     try:
         _wait_for_records(out, 1)
         second = subprocess.run(

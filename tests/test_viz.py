@@ -136,3 +136,66 @@ def test_cylinders_stand_along_their_joint_axis(html_file):
     for c in cylinders:
         m = np.array(c["object"]["object"]["matrix"]).reshape(4, 4).T  # column-major
         np.testing.assert_allclose(np.abs(m[:3, :3] @ [0, 1, 0]), [0, 0, 1], atol=1e-12)
+
+
+def _ws_status(port: int, host_header: str, origin: str | None, *,
+               same_origin: bool = False) -> int:
+    """Open a real websocket to the viewer on 127.0.0.1:port with the given headers;
+    101 if it was accepted, else the HTTP status the server refused it with."""
+    import asyncio
+
+    from tornado.httpclient import HTTPClientError, HTTPRequest
+    from tornado.websocket import websocket_connect
+
+    headers = {"Host": host_header}
+    if origin is not None:
+        headers["Origin"] = origin
+    if same_origin:  # what a browser sends from the rebinding page itself
+        headers["Sec-Fetch-Site"] = "same-origin"
+
+    async def connect() -> int:
+        request = HTTPRequest(f"ws://127.0.0.1:{port}/", headers=headers, request_timeout=10)
+        try:
+            ws = await websocket_connect(request)
+        except HTTPClientError as exc:
+            return exc.code
+        ws.close()
+        return 101
+
+    return asyncio.run(connect())
+
+
+def test_viewer_refuses_dns_rebinding_and_other_schemes():
+    from urllib.parse import urlparse
+
+    from scara_pin.viz import _stop_process, start_viewer
+
+    vis = start_viewer()
+    try:
+        port = urlparse(vis.window.web_url).port
+        local = f"127.0.0.1:{port}"
+        assert _ws_status(port, local, f"http://{local}") == 101
+        assert _ws_status(port, local, f"http://localhost:{port}") == 101
+        assert _ws_status(port, f"localhost:{port}", None) == 101  # no Origin: not a browser
+        # a DNS-rebinding page: its Host and Origin agree, and name another host
+        evil = f"evil.example:{port}"
+        assert _ws_status(port, evil, f"http://{evil}") == 403
+        assert _ws_status(port, evil, None) == 403
+        assert _ws_status(port, local, f"https://{local}") == 403  # another scheme
+        assert _ws_status(port, local, f"http://127.0.0.1:{port + 1}") == 403  # another port
+        assert _ws_status(port, local, "null") == 403
+        assert _ws_status(port, evil, f"http://{evil}", same_origin=True) == 403
+    finally:
+        _stop_process(vis.window.server_proc)
+
+
+def test_a_named_host_allows_that_host_only():
+    from scara_pin.viz_server import allowed_netlocs, origin_allowed
+
+    named = allowed_netlocs("192.0.2.5", 7000)
+    assert named == {"192.0.2.5:7000"}
+    assert origin_allowed("http://192.0.2.5:7000", "192.0.2.5:7000", named)
+    assert not origin_allowed("http://127.0.0.1:7000", "192.0.2.5:7000", named)
+    assert allowed_netlocs("::1", 7000) == allowed_netlocs("0.0.0.0", 7000) == {
+        "127.0.0.1:7000", "localhost:7000", "[::1]:7000"}
+    assert allowed_netlocs("::", 80) >= {"[::1]:80"}

@@ -139,6 +139,11 @@ def results_table(scenario: Scenario, records: dict[str, dict], folder: Path) ->
     return SweepResults(scenario.name, Path(folder), cols, tuple(rows), units, robot_units)
 
 
+#: The files :func:`write_results` writes into a sweep folder (its manifest's part).
+RESULT_FILES = ("results.csv", "results.json", "summary.md", "figures/distributions.png",
+                "figures/worst_cases.png")
+
+
 def write_results(scenario: Scenario, out: Path, records: dict[str, dict], *,
                   figures: bool = True) -> SweepResults:
     """results.csv, results.json, summary.md (and figures), each written whole."""
@@ -147,15 +152,16 @@ def write_results(scenario: Scenario, out: Path, records: dict[str, dict], *,
     w = csv.writer(buf)
     w.writerow(res.header())
     w.writerows([["" if v is None else v for v in r] for r in res.rows])  # CSV: empty
-    write_text(out / "results.csv", buf.getvalue())
-    write_text(out / "results.json",
+    csv_name, json_name, md_name, dist_name, worst_name = RESULT_FILES
+    write_text(out / csv_name, buf.getvalue())
+    write_text(out / json_name,
                json.dumps({"name": res.name, "units": res.units,
                            "units_by_robot": res.robot_units, "rows": res.records()},
                           indent=1, allow_nan=False))
-    write_text(out / "summary.md", summary_markdown(res))
+    write_text(out / md_name, summary_markdown(res))
     if figures and res.ok_rows():
-        save_png(res.plot(), out / "figures" / "distributions.png")
-        save_png(plot_worst_runs(res), out / "figures" / "worst_cases.png")
+        save_png(res.plot(), out / dist_name)
+        save_png(plot_worst_runs(res), out / worst_name)
     return res
 
 
