@@ -25,7 +25,7 @@ from .dynamics import coriolis_matrix, gravity, mass_matrix
 from .frames import from_published_frame
 from .friction import MODELS as FRICTION_MODELS
 from .friction import Friction
-from .io import check_distinct, check_file_target, write_files
+from .io import check_distinct, check_file_target, describe, write_files
 from .kinematics import fk, ik, jacobian_det, manipulability
 from .metrics import summary
 from .model import load_robot
@@ -34,10 +34,11 @@ from .progress import Progress
 from .report import write_report
 from .sim.result import SimulationResult
 from .sim.simulate import simulate
-from .sim.spec import CONVENTIONS, INTEGRATORS, RunSpec
+from .sim.spec import CONVENTIONS, INTEGRATORS, MAX_RATE_HZ, RunSpec
 from .sweep import load_scenario, run_sweep
 from .trajectory import REFERENCE_MODES, STUDY_TRAJECTORIES, SingularPathWarning, joint_trajectory
 from .tuning import tune
+from .validation import positive
 
 
 class _Parser(argparse.ArgumentParser):
@@ -76,6 +77,33 @@ def _values(values: list[float] | None, n: int, name: str, default: float | None
     return a
 
 
+def _first_non_finite(value, where: str = "") -> str | None:
+    """The JSON path of the first NaN or inf in ``value`` (nested dicts and lists)."""
+    if isinstance(value, float):
+        return None if np.isfinite(value) else f"{where or 'the value'} = {value}"
+    if isinstance(value, dict):
+        items = value.items()
+    elif isinstance(value, (list, tuple)):
+        items = enumerate(value)
+    else:
+        return None
+    for k, v in items:
+        found = _first_non_finite(v, f"{where}[{k!r}]" if where else repr(k))
+        if found:
+            return found
+    return None
+
+
+def _print_json(out: dict) -> None:
+    """Print ``out`` as one JSON object; a non-finite number is refused with its key
+    (JSON has no NaN or inf), never printed nor a traceback."""
+    bad = _first_non_finite(out)
+    if bad is not None:
+        raise ScaraPinError(f"the result holds a non-finite number ({bad}): the inputs are "
+                            "beyond what double precision holds; use smaller values")
+    print(json.dumps(out, allow_nan=False))
+
+
 def _format_matrix(name: str, A: np.ndarray) -> str:
     rows = np.atleast_2d(A)
     body = "\n".join("  [" + "  ".join(f"{v: .6g}".rjust(12) for v in row) + " ]" for row in rows)
@@ -92,6 +120,9 @@ def _cmd_dynamics(args) -> int:
     dq = _values(args.dq, robot.nv, "--dq", default=0.0)
     M, C, G = mass_matrix(robot, q), coriolis_matrix(robot, q, dq), gravity(robot, q)
     Cdq = C @ dq
+    if not all(np.isfinite(a).all() for a in (M, C, G, Cdq)):
+        raise ScaraPinError("M, C or G holds a non-finite number: the robot's masses or the "
+                            "inputs are beyond what double precision holds")
     if args.json:
         units = ["m" if k == "prismatic" else "rad" for k in robot.joint_kinds]
         out = {"robot": robot.name, "preset": args.preset if scara else None,
@@ -102,7 +133,7 @@ def _cmd_dynamics(args) -> int:
                          "M": "kg m^2 (revolute-revolute), kg m (mixed), kg (prismatic)",
                          "C": "M's units per second", "G": "N m (revolute) or N (prismatic)",
                          "C_dq": "as G"}}
-        print(json.dumps(out, allow_nan=False))
+        _print_json(out)
         return 0
     origin = f" (preset {args.preset})" if scara else ""
     print(f"robot {robot.name}{origin}, q = {q.tolist()}, dq = {dq.tolist()}")
@@ -132,7 +163,7 @@ def _cmd_kinematics(args) -> int:
            "units": {"q": "rad or m per joint", "xyz": "m", "yaw": "rad", "det_J": "m^2",
                      "manipulability": "m^2"}}
     if args.json:
-        print(json.dumps(out, allow_nan=False))
+        _print_json(out)
         return 0
     names = robot.joint_labels
     print(f"robot {robot.name}, task frame '{args.frame}'")
@@ -145,15 +176,17 @@ def _cmd_kinematics(args) -> int:
 
 
 def _cmd_simulate(args) -> int:
-    if args.save is not None and not str(args.save).endswith(".npz"):
-        raise ScaraPinError(f"--save takes a .npz path, got {args.save!r}")
+    if args.save is not None and (not str(args.save).endswith(".npz")
+                                  or Path(args.save).name == ".npz"):
+        raise ScaraPinError(f"--save takes a .npz path with a file name, run.npz say, got "
+                            f"{args.save!r}")
     check_distinct([args.save, args.csv])
     for target in (args.save, args.csv):
         if target is not None:
             check_file_target(target, overwrite=args.force)
     gains = None
     if args.gains is not None:
-        gains = Gains.load(args.gains)
+        gains = Gains.load(args.gains, joint_units=load_robot(args.robot).joint_units)
     progress = Progress(f"simulate {args.robot} {args.trajectory} {args.controller}",
                         enabled=not args.quiet)
     friction = args.friction
@@ -181,7 +214,7 @@ def _cmd_simulate(args) -> int:
     write_files(outputs, overwrite=args.force)  # all of them or none
     out = summary(result)
     if args.json:
-        print(json.dumps(out, allow_nan=False))
+        _print_json(out)
         return 0
     _print_summary(out)
     return 0
@@ -237,9 +270,11 @@ def _cmd_view(args) -> int:
         if args.robot == "both":
             raise ScaraPinError("--run replays one saved run: give --robot rprr or rrpr")
         run = SimulationResult.load(args.run)
-        if run.info.robot != args.robot:
-            raise ScaraPinError(f"{args.run} is a run of {run.info.robot!r}, "
-                                f"not {args.robot!r}")
+        source = run.info.robot_source or run.info.robot
+        if source != args.robot or run.info.n_joints != load_robot(args.robot).nv:
+            raise ScaraPinError(f"{args.run} is a run of {source!r} with "
+                                f"{run.info.n_joints} joints, not of {args.robot!r}; "
+                                "view replays runs of the SCARA it names")
         runs = [run]
     else:
         if args.trajectory is None or args.controller is None:
@@ -303,6 +338,8 @@ def _cmd_tune(args) -> int:
         if len(args.robot) != 1:
             raise ScaraPinError("--save writes the gains of one robot: give one --robot")
         check_file_target(args.save, overwrite=args.force)
+    if args.control_rate is not None:
+        positive(args.control_rate, "--control-rate [Hz]", high=MAX_RATE_HZ)
     kind = args.base or ("for-robot" if args.control_rate is not None else "thesis")
     base = []
     for r in args.robot:
@@ -339,12 +376,13 @@ def _cmd_tune(args) -> int:
                             "limit); widen the bounds, lower the gains or raise the limit")
     if args.save is not None:
         result.best_gains().save(args.save, overwrite=args.force,
+                                 joint_units=load_robot(args.robot[0]).joint_units,
                                  tuned_for={"robot": args.robot[0],
                                             "controller": args.controller,
                                             "control_rate_hz": args.control_rate,
                                             "trajectories": args.trajectory})
     if args.json:
-        print(json.dumps(out, allow_nan=False))
+        _print_json(out)
         return 0
     print(f"tuned {', '.join(result.parameters)} of {result.controller} ({kind} gains) over "
           f"{len(base)} run(s), {len(result.evaluated)} evaluations "
@@ -533,14 +571,32 @@ def _terminate(signum, frame):
     raise Terminated
 
 
+#: Longest error message printed [characters]; a longer one is cut, saying so.
+MAX_MESSAGE = 600
+
+
+def _cut(message: str) -> str:
+    if len(message) <= MAX_MESSAGE:
+        return message
+    return f"{message[:MAX_MESSAGE]}... ({len(message) - MAX_MESSAGE} more characters)"
+
+
+def _drop_stdout() -> None:
+    """Point stdout at /dev/null, so that the interpreter's last flush stays quiet."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
-        return args.func(args)
+        status = args.func(args)
+        sys.stdout.flush()  # a full disk or a closed pipe shows here, not at exit
+        return status
     except ScaraPinError as exc:
-        print(f"scara-pin {args.command}: error: {exc}", file=sys.stderr)
+        print(f"scara-pin {args.command}: error: {_cut(str(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"scara-pin {args.command}: interrupted", file=sys.stderr)
@@ -550,9 +606,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 143
     except BrokenPipeError:
         # the reader went away (``| head``): stop quietly, as Unix tools do
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
+        _drop_stdout()
         return 141
+    except OSError as exc:  # writing stdout (``> /dev/full``); files go through io
+        _drop_stdout()
+        print(f"scara-pin {args.command}: error: cannot write the output: {describe(exc)}",
+              file=sys.stderr)
+        return 2
     finally:
         signal.signal(signal.SIGTERM, previous)
 

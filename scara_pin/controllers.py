@@ -31,7 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from .dynamics import mass_matrix
-from .io import text_writer, write_file
+from .io import read_input, text_writer, write_file
 from .model import joint_range
 from .params import ScaraPinError
 from .validation import as_vector, choice, positive
@@ -167,33 +167,97 @@ class Gains:
     UNITS = {"kp": "N m/rad", "kd": "N m s/rad", "ks": "N m", "lambda": "1/s",
              "phi": "rad/s", "sigma": "N m/rad"}
 
-    def to_json(self, **extra) -> str:
-        """The gains as a JSON document with their units (``save`` writes it)."""
-        return json.dumps({"scara_pin_gains": 1, "units": self.UNITS, **self.as_dict(),
+    def to_json(self, *, joint_units: tuple[str, ...] | None = None, **extra) -> str:
+        """The gains as a JSON document with their units (``save`` writes it): per
+        joint when ``joint_units`` ("rad" or "m" each) is given, else the revolute
+        units."""
+        units: dict = dict(self.UNITS)
+        if joint_units is not None:
+            units = {g: [self.unit_of(g, u) for u in joint_units] for g in PER_JOINT_GAINS}
+            units.update({g: self.UNITS[g] for g in ("phi", "sigma")})
+        return json.dumps({"scara_pin_gains": 1, "units": units, **self.as_dict(),
                            **extra}, indent=1, allow_nan=False)
 
-    def save(self, path, *, overwrite: bool = False, **extra):
+    def save(self, path, *, overwrite: bool = False,
+             joint_units: tuple[str, ...] | None = None, **extra):
         """Write the gains to ``path`` as JSON (whole or not at all)."""
-        return write_file(path, text_writer(self.to_json(**extra)), overwrite=overwrite,
-                          option="overwrite=True (CLI: --force)")
+        return write_file(path, text_writer(self.to_json(joint_units=joint_units, **extra)),
+                          overwrite=overwrite, option="overwrite=True (CLI: --force)")
 
     @classmethod
-    def load(cls, path) -> Gains:
-        """Gains from a JSON file written by :meth:`save` (or ``scara-pin tune --save``)."""
+    def load(cls, path, *, joint_units: tuple[str, ...] | None = None) -> Gains:
+        """Gains from a JSON file written by :meth:`save` (or ``scara-pin tune --save``).
+
+        The file is a regular file of at most 1 MiB. kp, kd, ks and lambda are lists of
+        numbers, phi and sigma numbers. Its ``units``, if present, must be the SI units
+        :meth:`unit_of` gives (for a prismatic joint: N/m, N s/m, N, 1/s, m/s, N/m);
+        other units (N mm/rad, 1/ms, deg/s) are refused, not converted. With
+        ``joint_units`` ("rad" or "m" per joint) each joint's units are checked.
+        """
         path = Path(path)
+        raw = read_input(path, what="gains", max_bytes=GAINS_FILE_MAX_BYTES)
         try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ScaraPinError(f"no gains file {str(path)!r}") from None
-        except (OSError, UnicodeDecodeError, ValueError) as exc:
+            data = json.loads(raw.decode("utf-8"))
+        except RecursionError:
+            raise ScaraPinError(f"{str(path)!r} is nested too deeply to be a gains file") from None
+        except (UnicodeDecodeError, ValueError) as exc:
             raise ScaraPinError(f"{str(path)!r} is not a gains file: {exc}") from None
         if not isinstance(data, dict) or "kp" not in data:
             raise ScaraPinError(f"{str(path)!r} is not a gains file (no 'kp')")
-        try:
-            return cls(kp=data["kp"], kd=data["kd"], ks=data["ks"], lam=data["lambda"],
-                       phi=data["phi"], sigma=data["sigma"], name=str(data.get("name", path)))
-        except KeyError as exc:
-            raise ScaraPinError(f"{str(path)!r} lacks the gain {exc}") from None
+        missing = [k for k in (*PER_JOINT_GAINS, "phi", "sigma") if k not in data]
+        if missing:
+            raise ScaraPinError(f"{str(path)!r} lacks the gain '{missing[0]}'")
+        for k in PER_JOINT_GAINS:
+            v = data[k]
+            if not isinstance(v, list) or not v or not all(
+                    isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+                raise ScaraPinError(f"{str(path)!r}: gain {k!r} must be a list of numbers, "
+                                    f"got {json.dumps(v)[:80]}")
+        for k in ("phi", "sigma"):
+            if isinstance(data[k], bool) or not isinstance(data[k], (int, float)):
+                raise ScaraPinError(f"{str(path)!r}: gain {k!r} must be a number, got "
+                                    f"{json.dumps(data[k])[:80]}")
+        n = len(data["kp"])
+        units = data.get("units")
+        if units is not None:
+            _check_units(units, joint_units or (None,) * n, str(path))
+        return cls(kp=data["kp"], kd=data["kd"], ks=data["ks"], lam=data["lambda"],
+                   phi=data["phi"], sigma=data["sigma"], name=str(data.get("name", path)))
+
+    @classmethod
+    def unit_of(cls, gain: str, joint_unit: str = "rad") -> str:
+        """The SI unit of ``gain`` (a file's key: kp, kd, ks, lambda, phi, sigma) on a
+        joint whose coordinate is in ``joint_unit`` ("rad" or "m")."""
+        return cls.UNITS[gain] if joint_unit == "rad" else PRISMATIC_UNITS[gain]
+
+
+def _check_units(units, joint_units: tuple[str | None, ...], where: str) -> None:
+    """Refuse a gains file's units unless each is the SI unit of its gain and joint."""
+    if not isinstance(units, dict):
+        raise ScaraPinError(f"{where}: 'units' must be an object of gain: unit")
+    for gain, unit in units.items():
+        if gain not in Gains.UNITS:
+            raise ScaraPinError(f"{where}: unknown gain {gain!r} in 'units'")
+        listed = unit if isinstance(unit, list) else [unit] * len(joint_units)
+        if gain in ("phi", "sigma") and isinstance(unit, str):
+            listed = [unit]  # one value: the revolute joints' unit or a list per joint
+        for j, u in enumerate(listed):
+            ju = joint_units[j] if j < len(joint_units) else None
+            allowed = {Gains.unit_of(gain, k) for k in ((ju,) if ju else ("rad", "m"))}
+            if u not in allowed:
+                raise ScaraPinError(f"{where}: gain {gain!r} is given in {u!r}"
+                                    f"{f' on joint {j + 1}' if isinstance(unit, list) else ''}; "
+                                    f"scara-pin reads SI units only ({' or '.join(sorted(allowed))}"
+                                    "): convert the values and write that unit")
+
+
+#: Largest gains file read [bytes].
+GAINS_FILE_MAX_BYTES = 2**20
+#: The gains that hold one value per joint, as a file names them.
+PER_JOINT_GAINS = ("kp", "kd", "ks", "lambda")
+#: Units of the gains on a prismatic joint (coordinate in m, force in N).
+PRISMATIC_UNITS = {"kp": "N/m", "kd": "N s/m", "ks": "N", "lambda": "1/s", "phi": "m/s",
+                   "sigma": "N/m"}
 
 
 #: The names of the gains, as the fields of :class:`Gains` (gain_scale keys, tune's

@@ -31,6 +31,7 @@ import hashlib
 import json
 import os
 import shutil
+import stat
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from importlib.metadata import version
@@ -204,6 +205,36 @@ def text_writer(text: str) -> Callable[[BinaryIO], None]:
 def write_text(path: str | Path, text: str, *, overwrite: bool = True) -> Path:
     """Write UTF-8 text whole or not at all (replacing by default: internal files)."""
     return write_file(path, text_writer(text), overwrite=overwrite)
+
+
+# ------------------------------------------------------------------ inputs
+def read_input(path: str | Path, *, what: str, max_bytes: int) -> bytes:
+    """The bytes of an input file (a gains file, a URDF, a scenario): a regular file
+    (not a FIFO, a device or /dev/zero behind a link) of at most ``max_bytes``."""
+    path = Path(path)
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise ScaraPinError(f"no {what} file {str(path)!r}") from None
+    except OSError as exc:
+        raise ScaraPinError(f"cannot read {what} file {str(path)!r}: {describe(exc)}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise ScaraPinError(f"{what} file {str(path)!r} is not a regular file (a folder, a "
+                            "FIFO or a device); give the path of a file")
+    if st.st_size > max_bytes:
+        raise ScaraPinError(f"{what} file {str(path)!r} holds {st.st_size} bytes, more than "
+                            f"the {max_bytes} a {what} file may hold")
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+        with os.fdopen(fd, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):  # swapped meanwhile
+                raise ScaraPinError(f"{what} file {str(path)!r} is not a regular file")
+            data = fh.read(max_bytes + 1)
+    except OSError as exc:
+        raise ScaraPinError(f"cannot read {what} file {str(path)!r}: {describe(exc)}") from None
+    if len(data) > max_bytes:
+        raise ScaraPinError(f"{what} file {str(path)!r} holds more than {max_bytes} bytes")
+    return data
 
 
 # ------------------------------------------------------------------ marked folders

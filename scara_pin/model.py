@@ -7,6 +7,7 @@ the indices of the elbow and prismatic joints.
 
 from __future__ import annotations
 
+import os
 import site
 import sysconfig
 from collections.abc import Sequence
@@ -16,8 +17,19 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .params import ROBOT_NAMES, RobotParams, ScaraPinError, get_preset
+from .params import (
+    MAX_GRAVITY,
+    MAX_INERTIA,
+    MAX_MASS_KG,
+    MAX_PAYLOAD_KG,
+    ROBOT_NAMES,
+    RobotParams,
+    ScaraPinError,
+    get_preset,
+)
 from .urdf import urdf_string
+from .urdf_check import captured_stderr, check_urdf_file
+from .validation import positive
 
 #: Index in q of the elbow angle and of the prismatic joint, per topology.
 ELBOW_INDEX = {"rprr": 2, "rrpr": 1}
@@ -36,6 +48,7 @@ class Robot:
     joint_kinds : tuple of "revolute" | "prismatic", one per velocity DOF.
     params : RobotParams or None (generic URDF).
     urdf_xml : the URDF text the model was built from (for the viewer)
+    source : where it came from: "rprr", "rrpr", or the URDF's absolute path
     """
 
     name: str
@@ -46,6 +59,8 @@ class Robot:
     params: RobotParams | None = None
     #: the URDF text the model was built from (for visual geometry)
     urdf_xml: str = field(default="", repr=False)
+    #: "rprr", "rrpr", or the absolute path of the URDF file
+    source: str = ""
     #: (nv,), cached for the validation fast path of the dynamics calls
     vector_shape: tuple[int] = field(init=False, repr=False)
 
@@ -171,21 +186,26 @@ def joint_range(model: pin.Model) -> tuple[np.ndarray, np.ndarray]:
 
 
 def check_inertias(model: pin.Model) -> None:
-    """Refuse physically invalid bodies: mass <= 0 (on a moving body), an inertia that is
-    not positive definite, or one that breaks the triangle inequality
-    (I_xx + I_yy >= I_zz and its permutations), naming the link."""
+    """Refuse physically invalid bodies: mass <= 0 (on a moving body) or above
+    MAX_MASS_KG, an inertia that is not positive definite or above MAX_INERTIA, or one
+    that breaks the triangle inequality (I_xx + I_yy >= I_zz and its permutations),
+    naming the link."""
+    if model.nv == 0:
+        raise ScaraPinError("the URDF has no moving joint (nv = 0); scara-pin simulates "
+                            "robots with at least one revolute or prismatic joint")
     for j in range(1, model.njoints):
         inertia = model.inertias[j]
         name = model.names[j]
         m = float(inertia.mass)
-        if not np.isfinite(m) or m <= 0:
+        if not np.isfinite(m) or m <= 0 or m > MAX_MASS_KG:
             raise ScaraPinError(f"the body moved by joint {name!r} has mass {m:g} kg; "
-                                "a mass must be > 0")
+                                f"a mass must be > 0 and at most {MAX_MASS_KG:g} kg")
         Ic = np.asarray(inertia.inertia)
         eig = np.linalg.eigvalsh(0.5 * (Ic + Ic.T)) if np.isfinite(Ic).all() else [np.nan]
-        if not np.all(np.isfinite(eig)) or min(eig) <= 0:
-            raise ScaraPinError(f"the body moved by joint {name!r} has an inertia tensor that is "
-                                f"not positive definite (principal moments {np.round(eig, 9)})")
+        if not np.all(np.isfinite(eig)) or min(eig) <= 0 or max(eig) > MAX_INERTIA:
+            raise ScaraPinError(f"the body moved by joint {name!r} has an inertia tensor that "
+                                f"is not positive definite and at most {MAX_INERTIA:g} kg m^2 "
+                                f"(principal moments {np.round(eig, 9)})")
         a, b, c = sorted(eig)
         if a + b < c * (1 - 1e-9):
             raise ScaraPinError(f"the body moved by joint {name!r} has principal moments "
@@ -237,18 +257,23 @@ def load_robot(
                         f"got {type(name).__name__}")
     if str(name) in EXAMPLE_ROBOTS:
         name = example_robot_urdf(str(name))
+    if payload is not None:
+        payload = positive(payload, "payload [kg]", allow_zero=True, high=MAX_PAYLOAD_KG)
+    if gravity is not None:
+        gravity = positive(gravity, "gravity [m/s^2]", allow_zero=True, high=MAX_GRAVITY)
     if str(name) in ROBOT_NAMES:
         topology = str(name)
         p = params if params is not None else get_preset(preset)
         if payload is not None:
-            p = p.replace(payload=float(payload))
+            p = p.replace(payload=payload)
         if gravity is not None:
-            p = p.replace(gravity=float(gravity))
+            p = p.replace(gravity=gravity)
         xml = urdf_string(topology, p)
         model = pin.buildModelFromXML(xml)
         model.gravity.linear = np.array([0.0, 0.0, -p.gravity])
         frame_name = "ee"
         params_out: RobotParams | None = p
+        source = topology
     else:
         path = Path(name)
         if path.suffix.lower() != ".urdf" or not path.is_file():
@@ -259,14 +284,18 @@ def load_robot(
             )
         if params is not None or payload is not None:
             raise ScaraPinError("params and payload apply to 'rprr' and 'rrpr' only")
+        xml = check_urdf_file(path)
         try:
-            xml = path.read_text()
-            model = pin.buildModelFromUrdf(str(path))
+            with captured_stderr():  # urdfdom's own lines: ours is the one message
+                model = pin.buildModelFromXML(xml)
         except Exception as exc:  # pinocchio raises plain RuntimeError/ValueError
-            raise ScaraPinError(f"could not load URDF {str(path)!r}: {exc}") from None
+            raise ScaraPinError(f"could not load URDF {str(path)!r}: "
+                                f"{str(exc).strip().splitlines()[0] if str(exc) else exc!r}"
+                                ) from None
         check_inertias(model)
         if gravity is not None:
-            model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
+            model.gravity.linear = np.array([0.0, 0.0, -gravity])
+        source = os.path.abspath(path)
         topology = path.stem
         frame_name = ee_frame or model.frames[len(model.frames) - 1].name
         params_out = None
@@ -281,4 +310,5 @@ def load_robot(
         joint_kinds=_joint_kinds(model),
         params=params_out,
         urdf_xml=xml,
+        source=source,
     )

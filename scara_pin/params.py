@@ -28,6 +28,15 @@ from .errors import ScaraPinError
 from .validation import positive
 
 ROBOT_NAMES = ("rprr", "rrpr")
+#: Largest payload [kg], gravity [m/s^2] and length [m] a robot accepts (beyond them the
+#: dynamics overflow or describe no machine).
+MAX_PAYLOAD_KG = 1e3
+MAX_GRAVITY = 1e3
+MAX_LENGTH_M = 1e3
+#: Largest mass [kg] of a body and largest principal moment of inertia [kg m^2] accepted.
+MAX_MASS_KG = 1e6
+MAX_INERTIA = 1e6
+PART_BOUNDS = {"mass": MAX_MASS_KG, "length": MAX_LENGTH_M, "izz": MAX_INERTIA}
 
 
 @dataclass(frozen=True)
@@ -76,14 +85,16 @@ class RobotParams:
     def __post_init__(self) -> None:
         for part in self.parts:
             for field in ("mass", "length", "izz"):
-                positive(getattr(part, field), f"part {part.name!r}: {field}")
+                positive(getattr(part, field), f"part {part.name!r}: {field}",
+                         high=PART_BOUNDS[field])
             if not (0.0 <= part.com <= part.length):
                 raise ScaraPinError(
                     f"part {part.name!r}: com must lie in [0, length={part.length}], "
                     f"got {part.com!r}"
                 )
-        for field in ("d0", "gravity", "payload"):
-            positive(getattr(self, field), field, allow_zero=True)
+        for field, high in (("d0", MAX_LENGTH_M), ("gravity", MAX_GRAVITY),
+                            ("payload", MAX_PAYLOAD_KG)):
+            positive(getattr(self, field), field, allow_zero=True, high=high)
 
     @property
     def parts(self) -> tuple[Part, Part, Part, Part]:

@@ -36,6 +36,12 @@ from .params import ScaraPinError
 from .validation import as_vector, choice, positive
 
 REFERENCE_MODES = ("analytic", "published")
+#: Peak of the quintic's s''(t) times T^2 (at tau = 1/2 -+ sqrt(3)/6): 10/sqrt(3).
+QUINTIC_PEAK_ACCELERATION = 10.0 / np.sqrt(3.0)
+#: Longest joint-trajectory duration [s], and the largest peak joint acceleration
+#: [rad/s^2 or m/s^2] one may ask for (beyond it the reference overflows or means nothing).
+MAX_DURATION_S = 1e7
+MAX_JOINT_ACCELERATION = 1e9
 #: Elbow conditioning below which a path is said to pass near a singularity.
 NEAR_SINGULAR_SIN = 0.5
 #: Elbow conditioning below which a path is refused (joint rates become unbounded).
@@ -196,7 +202,14 @@ class JointTrajectory:
         n = len(np.atleast_1d(self.q_start))
         object.__setattr__(self, "q_start", tuple(as_vector(self.q_start, n, "q_start")))
         object.__setattr__(self, "q_end", tuple(as_vector(self.q_end, n, "q_end")))
-        object.__setattr__(self, "duration", positive(self.duration, "duration"))
+        T = positive(self.duration, "duration [s]", high=MAX_DURATION_S)
+        object.__setattr__(self, "duration", T)
+        with np.errstate(over="ignore", divide="ignore"):
+            peak = QUINTIC_PEAK_ACCELERATION * np.abs(np.subtract(self.q_end, self.q_start)) / T**2
+        if not np.isfinite(peak).all() or peak.max(initial=0.0) > MAX_JOINT_ACCELERATION:
+            raise ScaraPinError(f"a duration of {T:g} s asks for joint accelerations of "
+                                f"{peak.max():.3g} (rad or m)/s^2, beyond "
+                                f"{MAX_JOINT_ACCELERATION:g}; give a longer duration")
 
     @property
     def n(self) -> int:

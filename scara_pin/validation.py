@@ -12,10 +12,28 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from .errors import ScaraPinError
+from .errors import ScaraPinError, ScaraPinTypeError
 
 #: The dtype object of float64 (compared with ``is`` on fast paths).
 FLOAT64 = np.dtype(np.float64)
+
+
+def _as_float_array(x, name: str) -> np.ndarray:
+    """``x`` as a float array; complex numbers, strings and objects are refused."""
+    if isinstance(x, (str, bytes, dict, set)) or x is None:
+        raise ScaraPinTypeError(f"{name} must be an array of numbers, got {type(x).__name__}")
+    try:
+        raw = np.asarray(x)
+    except (TypeError, ValueError) as exc:  # ragged lists
+        raise ScaraPinError(f"{name} must be an array of numbers: {exc}") from None
+    if raw.dtype.kind == "c":
+        raise ScaraPinError(f"{name} must be real; got complex values {raw.tolist()}")
+    if raw.dtype.kind not in "fiub":
+        raise ScaraPinTypeError(f"{name} must be an array of numbers, got elements of type "
+                        f"{raw.dtype} ({np.ravel(raw)[:3].tolist()})")
+    if raw.dtype.kind == "b":
+        raise ScaraPinTypeError(f"{name} must be an array of numbers, got booleans")
+    return raw.astype(float, copy=False)
 
 
 def as_state(x, n: int, name: str) -> np.ndarray:
@@ -23,7 +41,7 @@ def as_state(x, n: int, name: str) -> np.ndarray:
 
     The single-vector path is kept cheap (it sits in front of every dynamics call).
     """
-    a = x if type(x) is np.ndarray and x.dtype is FLOAT64 else np.asarray(x, dtype=float)
+    a = x if type(x) is np.ndarray and x.dtype is FLOAT64 else _as_float_array(x, name)
     shape = a.shape
     if shape == (n,):
         if not math.isfinite(sum(a.tolist())):
@@ -52,15 +70,28 @@ def same_batch(name_a: str, a: np.ndarray, name_b: str, b: np.ndarray) -> None:
                             f"got {a.shape} and {b.shape}")
 
 
-def positive(value: float, name: str, *, allow_zero: bool = False) -> float:
-    """``value`` as a finite float > 0 (or >= 0)."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ScaraPinError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+def number(value, name: str) -> float:
+    """``value`` as a finite float: an int, a float or a numpy real scalar (not a
+    string, a bool or a complex number)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+            value, (int, float, np.integer, np.floating)):
+        raise ScaraPinTypeError(f"{name} must be a number, got {type(value).__name__} "
+                                f"{value!r:.60}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ScaraPinError(f"{name} must be a finite number, got {v!r}")
+    return v
+
+
+def positive(value: float, name: str, *, allow_zero: bool = False,
+             high: float | None = None) -> float:
+    """``value`` as a finite float > 0 (or >= 0), and at most ``high`` if given."""
+    v = number(value, name)
+    if v < 0 or (v == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
-        raise ScaraPinError(f"{name} must be a finite number {bound}, got {value!r}")
+        raise ScaraPinError(f"{name} must be a number {bound}, got {v!r}")
+    if high is not None and v > high:
+        raise ScaraPinError(f"{name} must be at most {high:g}, got {v:g}")
     return v
 
 

@@ -155,7 +155,8 @@ def test_tune_for_a_control_rate_saves_gains_that_simulate_runs(capsys, tmp_path
                                    "--save", str(gains)])
     assert code == 0, err
     saved = json.loads(gains.read_text())
-    assert saved["units"]["kp"] == "N m/rad" and saved["tuned_for"]["control_rate_hz"] == 1000
+    assert saved["units"]["kp"] == ["N m/rad", "N/m", "N m/rad", "N m/rad"]  # rprr: d2 in m
+    assert saved["tuned_for"]["control_rate_hz"] == 1000
     from scara_pin.controllers import Gains
 
     g = Gains.load(gains)

@@ -148,6 +148,9 @@ def run(spec: RunSpec, *, progress=None, warn: bool = True, scipy_options: dict 
         _check_work(int(min(steps_f, 1e300)), int(min(steps_f, 1e300)), 0, n,
                     max_steps=max_steps, what=f"t_end {T:g} s at dt {h:g} s")
     n_steps = int(math.ceil(steps_f - 1e-9))
+    if n_steps < 1:
+        raise ScaraPinError(f"t_end {T:g} s is shorter than one step ({h:g} s): the run would "
+                            "take no step; give t_end >= dt, or a smaller dt")
 
     # Store at the published reference's sample times when the step divides them.
     store_every = 1
@@ -224,6 +227,7 @@ def run(spec: RunSpec, *, progress=None, warn: bool = True, scipy_options: dict 
         u = u_held[np.maximum(idx, 0)]
     info = RunInfo(
         robot=robot.name,
+        robot_source=robot.source,
         joint_names=robot.joint_names,
         joint_units=robot.joint_units,
         preset=robot.params.preset if robot.params else None,

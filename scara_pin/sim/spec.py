@@ -20,12 +20,16 @@ import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..controllers import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
+from ..errors import ScaraPinTypeError
 from ..friction import MODELS as FRICTION_MODELS
 from ..model import EXAMPLE_ROBOTS, force_unit
-from ..params import PRESETS, PUBLISHED_GRAVITY, ROBOT_NAMES, ScaraPinError
+from ..params import MAX_PAYLOAD_KG, PRESETS, PUBLISHED_GRAVITY, ROBOT_NAMES, ScaraPinError
 from ..thesis import MODELS as PUBLISHED_MODELS
 from ..trajectory import REFERENCE_MODES, STUDY_TRAJECTORIES
 
@@ -48,7 +52,6 @@ MIN_STEPS_PER_SAMPLE = 4
 #: Fixed-step schemes of the engine, and ``scipy`` (solve_ivp, for verification).
 INTEGRATORS = ("ros2", "rk4", "scipy")
 #: Largest payload, horizon and control rate a spec accepts.
-MAX_PAYLOAD_KG = 1e3
 MAX_T_END_S = 1e7
 MAX_RATE_HZ = 1e9
 PARTS = ("arm", "slider", "forearm", "tool")
@@ -57,9 +60,13 @@ PARTS = ("arm", "slider", "forearm", "tool")
 # ------------------------------------------------------------------ field rules
 def _number(value, name: str, *, low: float | None = None, positive: bool = False,
             high: float | None = None, integer: bool = False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScaraPinError(f"{name} must be a number, got {value!r}")
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+            value, (int, float, np.integer, np.floating)):
+        raise ScaraPinTypeError(f"{name} must be a number, got {type(value).__name__} "
+                                f"{value!r:.60}")
     if integer:
+        if isinstance(value, np.integer):
+            value = int(value)
         if isinstance(value, float) and not value.is_integer():
             raise ScaraPinError(f"{name} must be an integer, got {value!r}")
         value = int(value)
@@ -118,6 +125,9 @@ def _choice(kind: str, *, optional: bool = False, objects: tuple[str, ...] = ())
                 return value
             raise ScaraPinError(f"{name} must be a name, got {type(value).__name__}")
         if kind == "robot" and isinstance(value, str) and value.lower().endswith(".urdf"):
+            if not Path(value).is_file():
+                raise ScaraPinError(f"{name}: no URDF file {value!r}; give the path of an "
+                                    "existing .urdf file")
             return value
         options = _names(kind)
         if value not in options:
@@ -163,8 +173,11 @@ def _scales(keys: tuple[str, ...], *, allow_zero: bool):
     return check
 
 
-def _any(value, name):
-    return value
+def _gains(value, name):
+    if value is None or isinstance(value, Gains):
+        return value
+    raise ScaraPinTypeError(f"{name} must be a Gains (sp.Gains(...), Gains.load(path)) or "
+                            f"None, got {type(value).__name__} {value!r:.60}")
 
 
 def _rule(check: Callable, *, sweep: bool = True, help: str = "") -> dict:
@@ -202,7 +215,7 @@ class RunSpec:
     inertia_scale: tuple = field(default=(), metadata=_rule(
         _scales(PARTS, allow_zero=False), sweep=False, help="(part, factor) on Izz"))
     gains: Any = field(default=None, metadata=_rule(
-        _any, sweep=False, help="Gains; None = the study's (SCARAs) or Gains.for_robot"))
+        _gains, sweep=False, help="Gains; None = the study's (SCARAs) or Gains.for_robot"))
     gain_scale: tuple = field(default=(), metadata=_rule(
         _scales(GAIN_NAMES, allow_zero=True), sweep=False, help="(gain, factor)"))
     torque_limit: Any = field(default=None, metadata=_rule(
@@ -357,6 +370,7 @@ class RunInfo:
     wall_time_s [s] : time of the integration
     closest_sin_elbow : the path's closest approach to the elbow singularity
     step_check : RK4's stability figures (fastest eigenvalue, largest stable step)
+    robot_source : "rprr", "rrpr" or the absolute path of the URDF that ran
     """
 
     robot: str
@@ -387,6 +401,7 @@ class RunInfo:
     wall_time_s: float
     closest_sin_elbow: float | None
     step_check: dict | None = None
+    robot_source: str = ""
 
     @property
     def n_joints(self) -> int:
