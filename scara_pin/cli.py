@@ -32,6 +32,7 @@ from .model import load_robot
 from .params import PRESETS, ROBOT_NAMES, ScaraPinError
 from .progress import Progress
 from .report import write_report
+from .scenario import MAX_RUNS
 from .sim.result import SimulationResult
 from .sim.simulate import simulate
 from .sim.spec import CONVENTIONS, INTEGRATORS, MAX_RATE_HZ, RunSpec
@@ -257,14 +258,11 @@ def _print_summary(out: dict) -> None:
 
 def _cmd_view(args) -> int:
     # the viewer stack (meshcat, tornado, zmq) costs 0.4 s to import: only `view` pays it
-    from .viz import ViewItem, serve, write_html
+    from .viz import ViewItem, animation_rate, serve, write_html
     from .viz_server import LOOPBACK
 
     if args.html is not None:
         check_file_target(args.html, overwrite=args.force)
-    if args.host not in LOOPBACK:
-        print(f"scara-pin view: warning: the viewer listens on {args.host}, not only on this "
-              "machine: anyone who can reach that address sees the scene", file=sys.stderr)
     names = ["rprr", "rrpr"] if args.robot == "both" else [args.robot]
     if args.run is not None:
         if args.robot == "both":
@@ -287,12 +285,23 @@ def _cmd_view(args) -> int:
     items = [ViewItem(load_robot(n, gravity=r.info.gravity), r,
                       (0.0, spacing * (i - (len(names) - 1) / 2), 0.0))
              for i, (n, r) in enumerate(zip(names, runs, strict=True))]
+    duration = max(float(r.t[-1]) for r in runs)
+    if animation_rate(duration) < 30.0:
+        print(f"scara-pin view: note: the {duration:g} s run is animated at "
+              f"{animation_rate(duration):.3g} frames/s (real time), not 30, to hold the "
+              "animation's size", file=sys.stderr)
     if args.html is not None:
         path = write_html(args.html, items, overwrite=args.force)
         print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB); open it in a browser")
         return 0
-    serve(items, host=args.host, stop_after=args.serve_seconds,
-          announce=lambda url: print(f"meshcat viewer: {url}  (Ctrl-C to stop)", flush=True))
+    def announce(url: str) -> None:  # after the server has bound its address
+        print(f"meshcat viewer: {url}  (Ctrl-C to stop)", flush=True)
+        if args.host not in LOOPBACK:
+            print(f"scara-pin view: warning: the viewer listens on {args.host}, not only on "
+                  "this machine: anyone who can reach that address sees the scene",
+                  file=sys.stderr)
+
+    serve(items, host=args.host, stop_after=args.serve_seconds, announce=announce)
     return 0
 
 
@@ -310,7 +319,7 @@ def _cmd_report(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario(args.scenario, max_runs=args.max_runs)
     out = Path(args.out) if args.out else Path("sweeps") / scenario.name
     t0 = time.perf_counter()
 
@@ -525,6 +534,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dask", metavar="ADDRESS", default=None,
                    help="run on an existing Dask cluster (scheduler address)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument("--max-runs", type=_positive_int, default=MAX_RUNS,
+                   help="refuse a scenario of more runs than this")
     p.set_defaults(func=_cmd_sweep)
 
     p = sub.add_parser("tune", help="search gain scale factors for one controller")

@@ -501,8 +501,13 @@ class FolderLock:
             raise OutputError(f"{self.path.parent} is in use by another scara-pin process "
                               f"(PID {holder}); wait for it to finish or choose another "
                               "--out") from None
-        os.ftruncate(fd, 0)
-        os.write(fd, f"{os.getpid()}\n".encode())
+        try:
+            with os_errors(self.path, "lock"):  # a full disk: one line, the lock let go
+                os.ftruncate(fd, 0)
+                os.write(fd, f"{os.getpid()}\n".encode())
+        except BaseException:
+            os.close(fd)
+            raise
         self._fd = fd
         return self
 

@@ -23,7 +23,7 @@ from scipy.optimize import brentq
 
 from .model import Robot
 from .params import ScaraPinError
-from .validation import as_state
+from .validation import as_float_array, as_state
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: Rows of the 6-D frame Jacobian kept in the 4x4 task Jacobian: vx, vy, vz, wz.
@@ -99,7 +99,7 @@ def ik(robot: Robot, p, *, elbow: int = +1, theta4=0.0) -> np.ndarray:
     if elbow not in (1, -1):
         raise ScaraPinError(f"elbow must be +1 or -1, got {elbow!r}")
     p = as_state(p, 3, "p")
-    th4 = np.asarray(theta4, dtype=float)
+    th4 = as_float_array(theta4, "theta4")
     if not np.all(np.isfinite(th4)):
         raise ScaraPinError(f"theta4 must be finite, got {theta4!r}")
     if np.any(np.abs(p) > 1e3):
@@ -138,7 +138,7 @@ def ik(robot: Robot, p, *, elbow: int = +1, theta4=0.0) -> np.ndarray:
     q[:, 0] = t1
     q[:, robot.elbow_index] = te
     q[:, k] = d
-    q[:, 3] = np.broadcast_to(np.asarray(theta4, dtype=float), (len(pts),))
+    q[:, 3] = np.broadcast_to(th4, (len(pts),))
     return q[0] if p.ndim == 1 else q
 
 

@@ -39,8 +39,11 @@ def die_with_parent(parent: int | None = None, *, poll_s: float = 0.5) -> None:
 
 
 def worker_init() -> None:
-    """Initializer of pool workers: die with the parent; let the parent handle Ctrl-C."""
+    """Initializer of pool workers: die with the parent; let the parent handle Ctrl-C;
+    SIGTERM ends a worker at once, without the parent's handler that a fork copies
+    (which would raise inside the worker and print its traceback)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     die_with_parent()
 
 

@@ -24,17 +24,20 @@ Parameters: see :data:`PARAMETERS`. ``scale`` parameters use dotted names
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import json
 import math
 import re
 import tomllib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .io import read_input
 from .params import ScaraPinError
 from .sim.spec import SWEEP_PARAMETERS
 
@@ -47,6 +50,10 @@ class ScenarioError(ScaraPinError):
 #: the fields of :class:`~scara_pin.sim.spec.RunSpec`, with dotted scale keys.
 PARAMETERS = SWEEP_PARAMETERS
 REQUIRED = ("robot", "trajectory", "controller")
+#: Most runs a scenario may hold, unless ``max_runs`` (CLI ``--max-runs``) says more.
+MAX_RUNS = 100_000
+#: Largest scenario file read [bytes].
+MAX_SCENARIO_BYTES = 2**20
 
 
 @dataclass(frozen=True)
@@ -66,28 +73,28 @@ class Scenario:
     monte_carlo: MonteCarlo | None
     source: str = ""
 
-    def runs(self) -> list[dict]:
-        """Every run's parameters, in a fixed order (grid points x draws)."""
+    def count(self) -> int:
+        """The number of runs (grid points x draws), without building them."""
+        points = math.prod(len(v) for v in self.grid.values())
+        return points * (self.monte_carlo.n if self.monte_carlo is not None else 1)
+
+    def iter_runs(self) -> Iterator[dict]:
+        """Every run's parameters, one at a time, in a fixed order (grid points x
+        draws); the draws of one grid point repeat for every point (one seed)."""
         keys = list(self.grid)
-        points = [dict(zip(keys, combo, strict=True))
-                  for combo in itertools.product(*(self.grid[k] for k in keys))] or [{}]
-        draws: list[dict] = [{}]
         mc = self.monte_carlo
-        if mc is not None:
-            rng = np.random.default_rng(mc.seed)
-            draws = []
-            for _ in range(mc.n):
-                d = {}
-                for k, (lo, hi) in mc.uniform.items():
-                    d[k] = float(rng.uniform(lo, hi))
-                for k, (mu, sd) in mc.normal.items():
-                    d[k] = float(rng.normal(mu, sd))
-                for k, options in mc.choice.items():
-                    d[k] = options[int(rng.integers(len(options)))]
-                draws.append(d)
-        out = []
-        for point in points:
-            for draw in draws:
+        for combo in itertools.product(*(self.grid[k] for k in keys)):
+            point = dict(zip(keys, combo, strict=True))
+            rng = np.random.default_rng(mc.seed) if mc is not None else None
+            for _ in range(mc.n if mc is not None else 1):
+                draw = {}
+                if mc is not None:
+                    for k, (lo, hi) in mc.uniform.items():
+                        draw[k] = float(rng.uniform(lo, hi))
+                    for k, (mu, sd) in mc.normal.items():
+                        draw[k] = float(rng.normal(mu, sd))
+                    for k, options in mc.choice.items():
+                        draw[k] = options[int(rng.integers(len(options)))]
                 run = {**self.base, **point, **draw}
                 for k, v in run.items():
                     try:
@@ -95,11 +102,18 @@ class Scenario:
                     except ValueError as exc:  # ScaraPinError is a ValueError
                         raise ScenarioError(f"{self.source}: parameter '{k}' drawn or set to "
                                             f"{v!r}: {exc}") from None
-                out.append(run)
-        return out
+                yield run
+
+    def runs(self) -> list[dict]:
+        """Every run's parameters, in a fixed order (:meth:`iter_runs`)."""
+        return list(self.iter_runs())
 
     def fingerprint(self) -> str:
-        return hashlib.sha1(json.dumps(self.runs(), sort_keys=True).encode()).hexdigest()[:16]
+        """A hash of what the scenario asks for (base, grid, draws), not of its name."""
+        mc = self.monte_carlo
+        definition = {"base": self.base, "grid": self.grid,
+                      "monte_carlo": None if mc is None else dataclasses.asdict(mc)}
+        return hashlib.sha1(json.dumps(definition, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def _check_params(table: dict, where: str, *, lists: bool) -> dict:
@@ -111,11 +125,16 @@ def _check_params(table: dict, where: str, *, lists: bool) -> dict:
         values = value if lists else [value]
         if lists and (not isinstance(value, list) or not value):
             raise ScenarioError(f"{where}: parameter '{key}' must be a non-empty list")
+        seen = []
         for v in values:
             try:
-                PARAMETERS[key](v)
+                checked = PARAMETERS[key](v)
             except ValueError as exc:
                 raise ScenarioError(f"{where}: parameter '{key}': {exc}") from None
+            if lists and checked in seen:
+                raise ScenarioError(f"{where}: parameter '{key}' lists {v!r} twice; give "
+                                    "each value once")
+            seen.append(checked)
         out[key] = value
     return out
 
@@ -135,24 +154,34 @@ def _flatten(table: dict, prefix: str = "") -> dict:
 _PLAIN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file; errors name the field."""
+def load_scenario(path: str | Path, *, max_runs: int = MAX_RUNS) -> Scenario:
+    """Read and validate a scenario file (a regular file of at most 1 MiB); errors
+    name the field. A scenario of more than ``max_runs`` runs is refused."""
     path = Path(path)
-    if not path.is_file():
-        raise ScenarioError(f"no scenario file {str(path)!r}")
     try:
-        data = tomllib.loads(path.read_bytes().decode("utf-8"))
+        raw = read_input(path, what="scenario", max_bytes=MAX_SCENARIO_BYTES)
+    except ScenarioError:
+        raise
+    except ScaraPinError as exc:
+        raise ScenarioError(str(exc)) from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") \
             from None
-    except OSError as exc:
-        raise ScenarioError(f"cannot read {path}: {exc.strerror or exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: nested too deeply to be a scenario") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
-    return parse_scenario(data, source=str(path))
+    return parse_scenario(data, source=str(path), max_runs=max_runs)
 
 
-def parse_scenario(data: dict, *, source: str = "scenario") -> Scenario:
+def parse_scenario(data: dict, *, source: str = "scenario",
+                   max_runs: int = MAX_RUNS) -> Scenario:
+    """A scenario from its parsed TOML (see the module docstring); refused, naming the
+    field, when malformed or when it holds more than ``max_runs`` runs."""
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{source}: a scenario is a table, got {type(data).__name__}")
     known = {"name", "base", "grid", "monte_carlo"}
     for key in data:
         if key not in known:
@@ -204,12 +233,19 @@ def parse_scenario(data: dict, *, source: str = "scenario") -> Scenario:
     if not grid and mc is None and not base:
         raise ScenarioError(f"{source}: needs a [grid], a [monte_carlo] or at least a [base]")
     scenario = Scenario(name, base, grid, mc, source)
-    runs = scenario.runs()
-    for run in runs:
-        missing = [k for k in REQUIRED if k not in run]
-        if missing:
-            raise ScenarioError(f"{source}: every run needs {', '.join(REQUIRED)}; "
-                                f"'{missing[0]}' is set in neither [base] nor [grid]")
+    given = set(base) | set(grid) | (set() if mc is None else
+                                     {*mc.uniform, *mc.normal, *mc.choice})
+    missing = [k for k in REQUIRED if k not in given]
+    if missing:
+        raise ScenarioError(f"{source}: every run needs {', '.join(REQUIRED)}; "
+                            f"'{missing[0]}' is set in neither [base] nor [grid]")
+    count = scenario.count()
+    if count > max_runs:
+        raise ScenarioError(f"{source}: holds {count:.4g} runs, more than the limit of "
+                            f"{max_runs:,}; shrink the grid or monte_carlo.n, or raise the "
+                            "limit (CLI --max-runs, load_scenario(max_runs=...))")
+    for _ in scenario.iter_runs():  # every drawn value checked now, one run at a time
+        pass
     return scenario
 
 

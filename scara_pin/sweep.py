@@ -14,7 +14,10 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import logging
+import math
 import os
+import shutil
 import sys
 import time
 import warnings
@@ -64,9 +67,41 @@ def _record(params: dict, result, wall: float) -> dict:
         record.update(status="failed", metrics={}, error=f"{type(result).__name__}: {result}")
     else:
         values, units = flat_metrics(result)
-        record.update(status="ok", metrics=values, error="", units={**units, "wall_time_s": "s"})
+        bad = [k for k, v in values.items() if isinstance(v, float) and not math.isfinite(v)]
+        if bad:  # JSON holds no NaN: such a run is a failure, named
+            record.update(status="failed", metrics={}, error=f"non-finite metric {bad[0]} = "
+                          f"{values[bad[0]]} (and {len(bad) - 1} more)")
+        else:
+            record.update(status="ok", metrics=values, error="",
+                          units={**units, "wall_time_s": "s"})
     record["wall_time_s"] = wall
     return record
+
+
+#: The statuses of a runs.jsonl record.
+STATUSES = ("ok", "diverged", "failed")
+
+
+def record_problem(rec) -> str | None:
+    """What is wrong with a runs.jsonl record's shape, or None if it is whole: an id,
+    inputs, a known status, metrics (non-empty when ok, with their units) and an error."""
+    if not isinstance(rec, dict):
+        return "not an object"
+    for key, kind in (("id", str), ("inputs", dict), ("status", str), ("metrics", dict),
+                      ("error", str)):
+        if not isinstance(rec.get(key), kind):
+            return f"no {key} ({kind.__name__})"
+    if rec["status"] not in STATUSES:
+        return f"unknown status {rec['status']!r}"
+    if rec["id"] != run_id(rec["inputs"]):
+        return "its id does not match its inputs"
+    if rec["status"] == "ok":
+        if not rec["metrics"] or not isinstance(rec.get("units"), dict):
+            return "a finished run without metrics or units"
+        if not all(isinstance(v, (int, float, str)) or v is None
+                   for v in rec["metrics"].values()):
+            return "a metric that is not a number"
+    return None
 
 
 def sweep_task(params: dict) -> dict:
@@ -84,9 +119,9 @@ def read_records(path: Path, *, note: Callable[[str], None] | None = None
                  ) -> dict[str, dict]:
     """Finished records of a runs.jsonl by id.
 
-    A damaged line (a kill mid-write, binary garbage, a bad line in the middle) is
-    skipped with a warning naming its line number, and the file is rewritten without
-    it; those runs are run again.
+    A damaged line (a kill mid-write, binary garbage, a bad line in the middle, a
+    record of the wrong shape: :func:`record_problem`) is skipped with a warning naming
+    its line number, and the file is rewritten without it; those runs are run again.
     """
     if not path.is_file():
         return {}
@@ -96,12 +131,13 @@ def read_records(path: Path, *, note: Callable[[str], None] | None = None
     for number, line in enumerate(text.splitlines(), start=1):
         try:
             rec = json.loads(line)
-            if not isinstance(rec, dict) or not isinstance(rec.get("id"), str):
-                raise TypeError
-            records[rec["id"]] = rec
-            good.append(line)
-        except (json.JSONDecodeError, KeyError, TypeError):
+        except (json.JSONDecodeError, RecursionError):
+            rec = None
+        if rec is None or record_problem(rec) is not None:
             bad.append(number)
+            continue
+        records[rec["id"]] = rec
+        good.append(line)
     if bad:
         shown = ", ".join(map(str, bad[:10])) + (" ..." if len(bad) > 10 else "")
         message = (f"{path}: skipped {len(bad)} damaged line(s) (line {shown}); "
@@ -180,6 +216,9 @@ def _executor(workers: int | None, dask: str | None):
 
         def run(tasks):
             futures = client.map(sweep_task, tasks, pure=False)
+            quiet = logging.getLogger("distributed")  # a lost scheduler: our line, not its
+            level = quiet.level
+            quiet.setLevel(logging.CRITICAL)
             try:
                 for fut in as_completed(futures):
                     try:
@@ -192,6 +231,7 @@ def _executor(workers: int | None, dask: str | None):
             finally:
                 with contextlib.suppress(Exception):
                     client.close(timeout=5)
+                quiet.setLevel(level)
         return run
     n = (os.cpu_count() or 1) if workers is None else workers
 
@@ -221,41 +261,54 @@ def run_sweep(scenario: Scenario, out: str | Path, *, workers: int | None = None
     out = check_folder_target(out, kind="sweep", force=False, resume=True)
     meta = out / "scenario.json"
     if out.is_dir() and any(out.iterdir()):
-        if _fingerprint_of(meta) != fingerprint:
+        found = _fingerprint_of(meta)
+        if found is None:
+            raise ScaraPinError(f"{out} is a sweep folder whose scenario.json is missing or "
+                                "damaged, so what it holds cannot be matched to this "
+                                "scenario; choose another --out")
+        if found != fingerprint:
             raise ScaraPinError(f"{out} holds the sweep of another scenario; choose another "
                                 "--out (a folder of this scenario resumes)")
     executor = _executor(workers, dask)  # contacts the scheduler before any folder exists
+    created = not out.exists()
     with os_errors(out):
         out.mkdir(exist_ok=True)
-    with FolderLock(out):
-        mark_folder(out, "sweep", files=dict.fromkeys(SWEEP_FILES))
-        with os_errors(meta):
-            write_text(meta, json.dumps({"name": scenario.name, "fingerprint": fingerprint,
-                                         "source": scenario.source, "runs": len(runs)},
-                                        indent=1))
-        jsonl = out / "runs.jsonl"
-        done = read_records(jsonl, note=note)
-        todo, seen = [], set(done)
-        for params in runs:
-            rid = run_id(params)
-            if rid not in seen:
-                todo.append(params)
-                seen.add(rid)
-        note(f"sweep '{scenario.name}': {len(runs)} runs, {len(runs) - len(todo)} already "
-             f"done, {len(todo)} to run")
-        t0 = time.perf_counter()
-        finished = 0
-        with os_errors(jsonl), open(jsonl, "a") as fh, \
-                contextlib.closing(executor(todo)) as results:
-            for rec in results:
-                fh.write(json.dumps(rec, allow_nan=False) + "\n")
-                fh.flush()
-                os.fsync(fh.fileno())
-                finished += 1
-                done[rec["id"]] = rec
-                note(f"  [{finished}/{len(todo)}] {rec['status']:8s} "
-                     f"{_short(rec['inputs'])} ({time.perf_counter() - t0:.1f} s)")
-        return write_results(scenario, out, done, figures=figures)
+    wrote_records = False
+    try:
+        with FolderLock(out):
+            mark_folder(out, "sweep", files=dict.fromkeys(SWEEP_FILES))
+            with os_errors(meta):
+                write_text(meta, json.dumps({"name": scenario.name, "fingerprint": fingerprint,
+                                             "source": scenario.source, "runs": len(runs)},
+                                            indent=1))
+            jsonl = out / "runs.jsonl"
+            done = read_records(jsonl, note=note)
+            todo, seen = [], set(done)
+            for params in runs:
+                rid = run_id(params)
+                if rid not in seen:
+                    todo.append(params)
+                    seen.add(rid)
+            note(f"sweep '{scenario.name}': {len(runs)} runs, {len(runs) - len(todo)} already "
+                 f"done, {len(todo)} to run")
+            t0 = time.perf_counter()
+            finished = 0
+            with os_errors(jsonl), open(jsonl, "a") as fh, \
+                    contextlib.closing(executor(todo)) as results:
+                for rec in results:
+                    fh.write(json.dumps(rec, allow_nan=False) + "\n")
+                    fh.flush()
+                    os.fsync(fh.fileno())
+                    wrote_records = True
+                    finished += 1
+                    done[rec["id"]] = rec
+                    note(f"  [{finished}/{len(todo)}] {rec['status']:8s} "
+                         f"{_short(rec['inputs'])} ({time.perf_counter() - t0:.1f} s)")
+            return write_results(scenario, out, done, figures=figures)
+    except BaseException:
+        if created and not wrote_records:  # a new folder that holds no run: leave nothing
+            shutil.rmtree(out, ignore_errors=True)
+        raise
 
 
 def _fingerprint_of(meta: Path) -> str | None:

@@ -18,8 +18,9 @@ from .errors import ScaraPinError, ScaraPinTypeError
 FLOAT64 = np.dtype(np.float64)
 
 
-def _as_float_array(x, name: str) -> np.ndarray:
-    """``x`` as a float array; complex numbers, strings and objects are refused."""
+def as_float_array(x, name: str) -> np.ndarray:
+    """``x`` as a float array of any shape; complex numbers, strings, booleans and
+    objects are refused, naming ``name``."""
     if isinstance(x, (str, bytes, dict, set)) or x is None:
         raise ScaraPinTypeError(f"{name} must be an array of numbers, got {type(x).__name__}")
     try:
@@ -41,7 +42,7 @@ def as_state(x, n: int, name: str) -> np.ndarray:
 
     The single-vector path is kept cheap (it sits in front of every dynamics call).
     """
-    a = x if type(x) is np.ndarray and x.dtype is FLOAT64 else _as_float_array(x, name)
+    a = x if type(x) is np.ndarray and x.dtype is FLOAT64 else as_float_array(x, name)
     shape = a.shape
     if shape == (n,):
         if not math.isfinite(sum(a.tolist())):

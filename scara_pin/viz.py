@@ -143,26 +143,45 @@ def _label(vis, name: str, text: str, position) -> None:
     vis[name].set_transform(T)
 
 
+#: Most animation frames a scene holds (10 minutes at 30 frames/s), and most points of
+#: a drawn path: a longer run is shown at a lower frame rate, its paths thinned.
+MAX_FRAMES = 18_000
+MAX_PATH_POINTS = 20_000
+
+
+def animation_rate(duration: float, fps: float = 30.0) -> float:
+    """The frame rate [1/s] a run of ``duration`` [s] is animated at: ``fps``, or less,
+    so that the animation holds at most :data:`MAX_FRAMES` frames (still real time)."""
+    return min(fps, (MAX_FRAMES - 1) / duration) if duration > 0 else fps
+
+
+def _thinned(points: np.ndarray) -> np.ndarray:
+    step = max(1, -(-len(points) // MAX_PATH_POINTS))
+    return points if step == 1 else np.vstack([points[::step], points[-1:]])
+
+
 def build_scene(vis, items: Sequence[ViewItem], *, fps: float = 30.0):
     """Put the robots and their paths into ``vis`` and attach an animation at ``fps``
-    (real time). Returns the number of animation frames."""
+    (real time; fewer frames per second for a run so long that it would need more than
+    :data:`MAX_FRAMES`, :func:`animation_rate`). Returns the number of animation
+    frames."""
     if not items:
         raise ScaraPinError("nothing to show: give at least one robot and run")
     posed = []
     for item in items:
         p = _Posed(vis, item)
         p.pose(vis, item.result.q[0])
-        _line(vis, f"paths/{item.prefix}/reference", item.result.p_ref, REFERENCE_COLOR,
-              item.offset)
-        _dots(vis, f"paths/{item.prefix}/reference_dots", item.result.p_ref, REFERENCE_COLOR,
-              item.offset)
-        _line(vis, f"paths/{item.prefix}/actual", item.result.p, ACTUAL_COLOR, item.offset)
+        p_ref, p_act = _thinned(item.result.p_ref), _thinned(item.result.p)
+        _line(vis, f"paths/{item.prefix}/reference", p_ref, REFERENCE_COLOR, item.offset)
+        _dots(vis, f"paths/{item.prefix}/reference_dots", p_ref, REFERENCE_COLOR, item.offset)
+        _line(vis, f"paths/{item.prefix}/actual", p_act, ACTUAL_COLOR, item.offset)
         info = item.result.info
         _label(vis, f"labels/{item.prefix}", f"{info.robot} {info.controller}",
                np.asarray(item.offset) + np.array([0.0, 0.0, 0.62]))
         posed.append(p)
     duration = max(float(i.result.t[-1]) for i in items)
-    n_frames = int(round(duration * fps)) + 1
+    fps = animation_rate(duration, fps)
+    n_frames = min(int(round(duration * fps)) + 1, MAX_FRAMES)
     anim = Animation(default_framerate=fps)
     for k in range(n_frames):
         t = k / fps

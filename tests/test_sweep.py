@@ -127,7 +127,7 @@ def test_a_damaged_scenario_json_is_a_clear_error(tmp_path):
     out = tmp_path / "o"
     run_sweep(scenario, out, workers=1, figures=False)
     (out / "scenario.json").write_bytes(b"{not json")
-    with pytest.raises(ScaraPinError, match="another scenario"):
+    with pytest.raises(ScaraPinError, match="scenario.json is missing or damaged"):
         run_sweep(scenario, out, workers=1, figures=False)
 
 

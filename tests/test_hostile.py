@@ -1,0 +1,445 @@
+"""Hostile input (issue 18): each case ends in one clear line and exit 2, or a typed
+error from the library, and loses nothing. Driven through the real CLI where a user
+meets it."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import scara_pin as sp
+from scara_pin.cli import main
+from scara_pin.errors import ScaraPinTypeError
+from scara_pin.io import MARKER, OutputError, write_folder
+from scara_pin.scenario import ScenarioError, parse_scenario
+from scara_pin.sweep import read_records, run_sweep, sweep_task
+
+Q = ["0.1", "0.05", "0.7", "0.2"]
+URDF_HEAD = '<?xml version="1.0"?>\n<robot name="r">\n'
+LINK = ('<link name="{n}"><inertial><mass value="{m}"/><inertia ixx="0.01" iyy="0.01" '
+        'izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>\n')
+
+
+def _run(capsys, argv):
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _one_line_error(capsys, argv, *needles):
+    code, out, err = _run(capsys, argv)
+    assert code == 2, (out, err)
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    for n in needles:
+        assert n in err, err
+    return err
+
+
+def _urdf(tmp_path, body: str, name: str = "r.urdf") -> Path:
+    path = tmp_path / name
+    path.write_text(URDF_HEAD + body + "</robot>\n")
+    return path
+
+
+def _joint(name, parent, child, kind="revolute", extra=""):
+    limit = '<limit lower="-1" upper="1" effort="10" velocity="1"/>' if kind != "fixed" else ""
+    return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/>'
+            f'<child link="{child}"/><axis xyz="0 0 1"/>{limit}{extra}</joint>\n')
+
+
+def _chain(*masses) -> str:
+    links = "".join(LINK.format(n=f"l{i}", m=m) for i, m in enumerate(masses))
+    joints = "".join(_joint(f"j{i}", f"l{i - 1}", f"l{i}") for i in range(1, len(masses)))
+    return links + joints
+
+
+# ------------------------------------------------------------------ JSON never holds NaN
+@pytest.mark.parametrize("argv, needle", [
+    (["dynamics", "--robot", "rprr", "--q", *Q, "--payload", "1e308", "--json"],
+     "payload [kg] must be at most 1000"),
+    (["simulate", "--robot", "rprr", "--trajectory", "linear-1", "--controller", "pd",
+      "--dt", "1e308", "--json"], "shorter than one step"),
+    (["simulate", "--robot", "rprr", "--trajectory", "linear-1", "--controller", "pd",
+      "--t-end", "1e-13", "--json"], "shorter than one step"),
+    (["simulate", "--robot", "rprr", "--trajectory", "joint", "--q-start", "0", "0", "0", "0",
+      "--q-end", "1", "0.1", "1", "1", "--duration", "1e-300", "--controller", "pd", "--json"],
+     "give a longer duration"),
+])
+def test_overflowing_inputs_are_refused_up_front(capsys, argv, needle):
+    _one_line_error(capsys, argv, needle)
+
+
+def test_a_huge_mass_urdf_is_refused_naming_the_link(tmp_path, capsys):
+    path = _urdf(tmp_path, _chain(1.0, 1e300))
+    _one_line_error(capsys, ["dynamics", "--robot", str(path), "--q", "0.1", "--json"],
+                    "link 'l1' has mass 1e+300 kg")
+
+
+def test_json_output_refuses_a_non_finite_number_by_key(capsys):
+    from scara_pin.cli import _print_json
+
+    with pytest.raises(sp.ScaraPinError, match=r"'M'\[1\] = inf"):
+        _print_json({"M": [1.0, float("inf")]})
+
+
+def test_a_run_with_non_finite_metrics_is_a_failed_record(monkeypatch):
+    import scara_pin.sweep as sw
+
+    monkeypatch.setattr(sw, "flat_metrics", lambda r: ({"e1_rms": float("nan")}, {}))
+    monkeypatch.setattr(sw, "run_spec", lambda spec: object())
+    rec = sweep_task({"robot": "rprr", "trajectory": "linear-1", "controller": "pd"})
+    assert rec["status"] == "failed" and "non-finite metric e1_rms" in rec["error"]
+    json.dumps(rec, allow_nan=False)  # a sweep can always write it
+
+
+def test_writing_json_to_a_full_device_is_one_line():
+    if not Path("/dev/full").exists():
+        pytest.skip("no /dev/full")
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([sys.executable, "-m", "scara_pin.cli", "dynamics", "--robot",
+                               "rprr", "--q", *Q, "--json"], stdout=full, stderr=subprocess.PIPE,
+                              text=True, timeout=120)
+    assert done.returncode == 2
+    assert done.stderr.strip().endswith("cannot write the output: No space left on device")
+    assert done.stderr.count("\n") == 1, done.stderr
+
+
+# ------------------------------------------------------------------ damaged sweep records
+def test_records_of_the_wrong_shape_are_skipped_and_run_again(tmp_path):
+    scenario = parse_scenario({"name": "d", "base": {"robot": "rprr", "trajectory": "linear-1",
+                                                     "t_end": 0.05},
+                               "grid": {"controller": ["pd", "pd-smc"]}})
+    out = tmp_path / "sw"
+    run_sweep(scenario, out, workers=1, figures=False)
+    jsonl = out / "runs.jsonl"
+    lines = jsonl.read_text().splitlines()
+    first = json.loads(lines[0])
+    hollow = {**first, "metrics": {}}  # "ok" with no metrics: not done
+    jsonl.write_text(json.dumps(hollow) + "\n" + lines[1] + "\n" + '{"id":"zzz"}\n')
+    with pytest.warns(UserWarning, match=r"skipped 2 damaged line\(s\) \(line 1, 3\)"):
+        done = read_records(jsonl)
+    assert list(done) == [json.loads(lines[1])["id"]]
+    with pytest.warns(UserWarning):
+        jsonl.write_text(json.dumps(hollow) + "\n" + lines[1] + "\n" + '{"id":"zzz"}\n')
+        res = run_sweep(scenario, out, workers=1, figures=False)
+    assert [r["status"] for r in res.records()] == ["ok", "ok"]
+
+
+# ------------------------------------------------------------------ OS errors, leftovers
+def test_an_unreadable_folder_above_the_output_is_one_line(tmp_path, monkeypatch, capsys):
+    real = Path.is_symlink
+
+    def denied(self):
+        if "locked" in str(self):
+            raise PermissionError(13, "Permission denied")
+        return real(self)
+
+    monkeypatch.setattr(Path, "is_symlink", denied)
+    _one_line_error(capsys, ["report", "--quick", "--out", str(tmp_path / "locked" / "rep")],
+                    "Permission denied")
+
+
+def test_a_sweep_on_a_full_disk_leaves_no_folder(tmp_path, monkeypatch):
+    import errno
+
+    import scara_pin.io as sio
+
+    real_write = os.write
+
+    def full(fd, data):
+        if data.endswith(b"\n") and data.strip().isdigit():  # the lock file's PID
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real_write(fd, data)
+
+    monkeypatch.setattr(sio.os, "write", full)
+    scenario = parse_scenario({"name": "f", "base": {"robot": "rprr", "trajectory": "linear-1",
+                                                     "controller": "pd", "t_end": 0.05}})
+    with pytest.raises(OutputError, match="cannot lock .*No space left on device"):
+        run_sweep(scenario, tmp_path / "sw", workers=1, figures=False)
+    assert not (tmp_path / "sw").exists()
+
+
+def test_a_folder_that_cannot_be_moved_aside_leaves_no_old_folder(tmp_path, monkeypatch):
+    import errno
+
+    import scara_pin.io as sio
+
+    out = tmp_path / "rep"
+    write_folder(out, lambda t: (t / "a.txt").write_text("a"), kind="report")
+    real = os.rename
+
+    def busy(src, dst):
+        if Path(src) == out:  # a mount point: EBUSY
+            raise OSError(errno.EBUSY, "Device or resource busy")
+        return real(src, dst)
+
+    monkeypatch.setattr(sio.os, "rename", busy)
+    with pytest.raises(OutputError, match="busy"):
+        write_folder(out, lambda t: (t / "a.txt").write_text("b"), kind="report", force=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]
+    assert (out / "a.txt").read_text() == "a"
+
+
+# ------------------------------------------------------------------ bounds before work
+def test_a_huge_scenario_is_refused_at_once_with_an_override(tmp_path, capsys):
+    big = tmp_path / "big.toml"
+    big.write_text('name = "big"\n[base]\nrobot = "rprr"\ntrajectory = "linear-1"\n'
+                   'controller = "pd"\n[monte_carlo]\nn = 9223372036854775807\n'
+                   'uniform = { payload = [0.0, 1.0] }\n')
+    t0 = time.perf_counter()
+    _one_line_error(capsys, ["sweep", str(big), "--out", str(tmp_path / "o")],
+                    "9.223e+18 runs", "--max-runs")
+    grid = {"payload": [float(i) for i in range(1000)], "friction_scale": [0.5, 1.0, 2.0]}
+    data = {"name": "g", "base": {"robot": "rprr", "trajectory": "linear-1",
+                                  "controller": "pd"}, "grid": grid}
+    with pytest.raises(ScenarioError, match="3000 runs, more than the limit of 100"):
+        parse_scenario(data, max_runs=100)
+    assert parse_scenario(data, max_runs=3000).count() == 3000
+    assert time.perf_counter() - t0 < 20
+    assert not (tmp_path / "o").exists()
+
+
+def test_duplicate_grid_values_are_refused():
+    with pytest.raises(ScenarioError, match="'payload' lists 1.0 twice"):
+        parse_scenario({"name": "d", "base": {"robot": "rprr", "trajectory": "linear-1",
+                                              "controller": "pd"},
+                        "grid": {"payload": [1.0, 0.5, 1.0]}})
+
+
+def test_tune_refuses_an_absurd_control_rate_before_any_work(capsys):
+    _one_line_error(capsys, ["tune", "--controller", "pd", "--control-rate", "1e308"],
+                    "--control-rate [Hz] must be at most 1e+09")
+
+
+def test_a_long_run_is_animated_at_a_bounded_frame_rate():
+    from scara_pin.viz import MAX_FRAMES, animation_rate
+
+    assert animation_rate(2.0) == 30.0
+    assert animation_rate(2e6) * 2e6 <= MAX_FRAMES
+
+
+# ------------------------------------------------------------------ inputs that crash or hang
+def test_deeply_nested_scenario_and_gains_files(tmp_path, capsys):
+    toml = tmp_path / "deep.toml"
+    toml.write_text("x = " + "[" * 100_000 + "]" * 100_000 + "\n")
+    _one_line_error(capsys, ["sweep", str(toml)], "nested too deeply")
+    gains = tmp_path / "deep.json"
+    gains.write_text('{"kp": ' + "[" * 100_000 + "]" * 100_000 + "}")
+    _one_line_error(capsys, ["simulate", "--robot", "rprr", "--trajectory", "linear-1",
+                             "--controller", "pd", "--gains", str(gains)], "nested too deeply")
+
+
+def test_a_fifo_or_a_device_as_gains_file_is_refused_at_once(tmp_path, capsys):
+    fifo = tmp_path / "g.json"
+    os.mkfifo(fifo)
+    zero = tmp_path / "zero.json"
+    zero.symlink_to("/dev/zero")
+    for path in (fifo, zero):
+        done = subprocess.run([sys.executable, "-m", "scara_pin.cli", "simulate", "--robot",
+                               "rprr", "--trajectory", "linear-1", "--controller", "pd",
+                               "--gains", str(path)], capture_output=True, text=True,
+                              timeout=60)  # a hang fails here
+        assert done.returncode == 2 and "is not a regular file" in done.stderr, done.stderr
+
+
+def _gains_doc(**changes):
+    doc = sp.THESIS_GAINS.as_dict()
+    doc.update(changes)
+    return doc
+
+
+@pytest.mark.parametrize("changes, needle", [
+    ({"kp": {"a": 1}}, "gain 'kp' must be a list of numbers"),
+    ({"kp": ["1500", "2500", "1250", "750"]}, "gain 'kp' must be a list of numbers"),
+    ({"kp": [True, True, True, True]}, "gain 'kp' must be a list of numbers"),
+    ({"phi": "0.2"}, "gain 'phi' must be a number"),
+    ({"units": {"kp": "N mm/rad"}}, "'kp' is given in 'N mm/rad'"),
+    ({"units": {"lambda": "1/ms"}}, "'lambda' is given in '1/ms'"),
+    ({"units": {"phi": "deg/s"}}, "'phi' is given in 'deg/s'"),
+    ({"units": {"kp": ["N m/rad", "N m/rad", "N m/rad", "N m/rad"]}},
+     "'kp' is given in 'N m/rad' on joint 2"),  # rprr's joint 2 is the slider: N/m
+])
+def test_gains_files_of_wrong_types_or_units_are_refused(tmp_path, capsys, changes, needle):
+    path = tmp_path / "g.json"
+    path.write_text(json.dumps(_gains_doc(**changes)))
+    _one_line_error(capsys, ["simulate", "--robot", "rprr", "--trajectory", "linear-1",
+                             "--controller", "pd", "--t-end", "0.01", "--gains", str(path)],
+                    needle)
+
+
+def test_saved_gains_carry_per_joint_units_and_load_back(tmp_path):
+    robot = sp.load_robot("rrpr")
+    path = tmp_path / "g.json"
+    sp.THESIS_GAINS.save(path, joint_units=robot.joint_units)
+    units = json.loads(path.read_text())["units"]
+    assert units["kp"] == ["N m/rad", "N m/rad", "N/m", "N m/rad"]
+    assert units["kd"][2] == "N s/m" and units["ks"][2] == "N"
+    assert sp.Gains.load(path, joint_units=robot.joint_units) == sp.THESIS_GAINS
+    with pytest.raises(sp.ScaraPinError, match="on joint 2"):  # rprr's slider is joint 2
+        sp.Gains.load(path, joint_units=sp.load_robot("rprr").joint_units)
+
+
+def test_a_zero_joint_urdf_is_refused(tmp_path, capsys):
+    path = _urdf(tmp_path, LINK.format(n="only", m=1.0))
+    _one_line_error(capsys, ["dynamics", "--robot", str(path), "--q", "0"], "no moving joint")
+
+
+def test_a_replay_checks_the_robot_that_ran(tmp_path, capsys):
+    """A 6-joint URDF named rprr.urdf is recorded by its path and joint count, and
+    `view --robot rprr --run` refuses it instead of crashing in Pinocchio."""
+    from scara_pin.model import example_robot_urdf
+
+    fake = tmp_path / "rprr.urdf"
+    fake.write_text(example_robot_urdf("ur5").read_text())
+    traj = sp.joint_trajectory(np.zeros(6), np.full(6, 0.1), duration=0.05)
+    run = sp.simulate(str(fake), traj, "pd")
+    assert run.info.robot_source == str(fake) and run.info.n_joints == 6
+    saved = tmp_path / "run.npz"
+    run.save(saved)
+    assert sp.SimulationResult.load(saved).info.robot_source == str(fake)
+    _one_line_error(capsys, ["view", "--robot", "rprr", "--run", str(saved), "--html",
+                             str(tmp_path / "v.html")], "with 6 joints, not of 'rprr'")
+
+
+# ------------------------------------------------------------------ clean stops
+def _sweep_proc(tmp_path, t_end=20.0):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(f'name = "s"\n[base]\nrobot = "rprr"\ntrajectory = "linear-1"\n'
+                        f't_end = {t_end}\n[grid]\ncontroller = ["pd", "pd-smc", "apd-smc"]\n')
+    return subprocess.Popen([sys.executable, "-m", "scara_pin.cli", "sweep", str(scenario),
+                             "--out", str(tmp_path / "o"), "--workers", "2"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_sigterm_to_a_sweep_prints_no_worker_traceback(tmp_path):
+    proc = _sweep_proc(tmp_path)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (tmp_path / "o" / "runs.jsonl").exists():
+        time.sleep(0.05)
+    time.sleep(1.0)  # the workers are computing
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 143
+    assert "Traceback" not in err and "ForkProcess" not in err, err
+
+
+# ------------------------------------------------------------------ URDFs as another robot
+@pytest.mark.parametrize("body, needle", [
+    (_chain(1.0, 1.0) + _joint("loop", "l1", "l0"), "a cycle"),
+    (LINK.format(n="a", m=1) + _joint("self", "a", "a"), "joins link 'a' to itself"),
+    (LINK.format(n="a", m=1) + LINK.format(n="b", m=1) + LINK.format(n="c", m=1)
+     + _joint("j1", "a", "b") + _joint("j2", "b", "c") + _joint("j3", "a", "c"),
+     "child of two joints"),
+    (_chain(1.0, 1.0, 1.0).replace('<child link="l2"/>',
+                                   '<child link="l2"/><mimic joint="j1"/>'), "mimics joint"),
+    (_chain(1.0, 1.0).replace('lower="-1" upper="1"', 'lower="0" upper="-2"'),
+     "lower limit 0 above its upper limit -2"),
+    (_chain(1.0, 1.0) + LINK.format(n="extra", m=-1.5)
+     + _joint("weld", "l1", "extra", kind="fixed"), "link 'extra' has mass -1.5 kg"),
+    (_chain(-10.0, 1.0), "link 'l0' has mass -10 kg"),
+    (_chain(1.0, "nan"), "link 'l1' has mass nan kg"),
+    ('<link name="a"><visual><geometry><mesh filename="/etc/passwd"/></geometry></visual>'
+     '</link>' + LINK.format(n="b", m=1) + _joint("j", "a", "b"), "outside the URDF's package"),
+    ('<link name="a"><visual><geometry><mesh filename="package://../../x.stl"/></geometry>'
+     '</visual></link>' + LINK.format(n="b", m=1) + _joint("j", "a", "b"), "leaves its package"),
+])
+def test_urdfs_that_pinocchio_would_load_as_another_robot(tmp_path, capsys, body, needle):
+    path = _urdf(tmp_path, body)
+    _one_line_error(capsys, ["dynamics", "--robot", str(path), "--q", "0.1"], needle)
+
+
+@pytest.mark.parametrize("text, needle", [
+    ("", "not well-formed XML"),
+    ("\x00\x01garbage", "not well-formed XML"),
+    ("<html><body>404</body></html>", "its root element is <html>"),
+    ('<?xml version="1.0"?><robot name="r"><link name="a">', "not well-formed XML"),
+    ('<?xml version="1.0"?><!DOCTYPE r [<!ENTITY x SYSTEM "file:///etc/passwd">]>'
+     '<robot name="r">&x;</robot>', "declares a DTD"),
+])
+def test_broken_urdf_files_give_exactly_one_stderr_line(tmp_path, text, needle):
+    path = tmp_path / "bad.urdf"
+    path.write_text(text)
+    done = subprocess.run([sys.executable, "-m", "scara_pin.cli", "dynamics", "--robot",
+                           str(path), "--q", "0"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert done.stderr.count("\n") == 1 and needle in done.stderr, done.stderr
+
+
+# ------------------------------------------------------------------ bounds everywhere
+@pytest.mark.parametrize("gravity", [float("inf"), -9.81, 1e308, "9.81"])
+def test_load_robot_checks_gravity_for_any_urdf(gravity):
+    with pytest.raises(sp.ScaraPinError, match="gravity"):
+        sp.load_robot("ur5", gravity=gravity)
+    with pytest.raises(sp.ScaraPinError, match="gravity"):
+        sp.load_robot("rprr", gravity=gravity)
+
+
+def test_dynamics_payload_bound_applies_outside_runspec(capsys):
+    _one_line_error(capsys, ["dynamics", "--robot", "rprr", "--q", *Q, "--payload", "1e200"],
+                    "payload [kg] must be at most 1000")
+
+
+def test_runspec_checks_gains_at_construction():
+    for bad in (123, "thesis", {"kp": 1}):
+        with pytest.raises(ScaraPinTypeError, match="gains must be a Gains"):
+            sp.RunSpec(gains=bad)
+    with pytest.raises(TypeError, match="gains must be a Gains"):
+        sp.RunSpec.from_params({"robot": "rprr", "trajectory": "linear-1",
+                                "controller": "pd", "gains": 5})
+
+
+def test_library_calls_name_the_argument_and_take_numpy_scalars():
+    robot = sp.load_robot("rprr")
+    with pytest.raises(sp.ScaraPinError, match="must be real"):
+        sp.mass_matrix(robot, [1j, 0, 0, 0])
+    with pytest.raises(TypeError, match="q"):
+        sp.mass_matrix(robot, ["a", "b", "c", "d"])
+    with pytest.raises(TypeError, match="theta4"):
+        sp.ik(robot, [0.3, 0.1, 0.3], theta4="abc")
+    with pytest.raises(TypeError, match="payload"):
+        sp.load_robot("rprr", payload="abc")
+    spec = sp.RunSpec(payload=np.float32(1.0), seed=np.int64(3))
+    assert spec.payload == 1.0 and spec.seed == 3 and type(spec.seed) is int
+    assert sp.load_robot("rprr", payload=np.float32(1.0)).params.payload == 1.0
+    with pytest.raises(sp.ScaraPinError, match="at most 1000, got 1e\\+308"):
+        sp.load_robot("rprr", payload=1e308)  # finite, and said so
+
+
+def test_a_hidden_npz_name_is_refused(tmp_path, capsys):
+    _one_line_error(capsys, ["simulate", "--robot", "rprr", "--trajectory", "linear-1",
+                             "--controller", "pd", "--save", str(tmp_path / ".npz")],
+                    "with a file name")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_missing_urdf_in_a_scenario_is_refused_at_parse():
+    with pytest.raises(ScenarioError, match="no URDF file 'nowhere/robot.urdf'"):
+        parse_scenario({"name": "u", "base": {"robot": "nowhere/robot.urdf",
+                                              "trajectory": "linear-1", "controller": "pd"}})
+
+
+def test_long_messages_are_cut(capsys):
+    key = "k" * 1_000_000
+    err = _run(capsys, ["sweep", "/nonexistent/" + key + ".toml"])[2]
+    assert len(err) < 1000 and "more characters" in err
+
+
+def test_the_viewer_warning_comes_after_the_bind(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "scara_pin.cli", "view", "--robot", "rprr",
+                           "--trajectory", "linear-1", "--controller", "pd", "--host",
+                           "192.0.2.77"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert "listens on" not in done.stderr and done.stderr.count("\n") == 1, done.stderr
+
+
+def test_a_marker_copied_into_a_folder_of_user_files_is_refused_for_resume(tmp_path):
+    rep = tmp_path / "rep"
+    write_folder(rep, lambda t: (t / "a.txt").write_text("a"), kind="report")
+    assert json.loads((rep / MARKER).read_text())["files"] == {
+        "a.txt": "ca978112ca1bbdcafac231b39a23dc4da786eff8147c4e72b9807785afee48bb"}
