@@ -12,6 +12,7 @@ import json
 import os
 import signal
 import sys
+import threading
 import time
 import warnings
 from collections.abc import Sequence
@@ -578,7 +579,21 @@ class Terminated(BaseException):
     """SIGTERM, raised in the main thread so that every ``finally`` cleans up."""
 
 
+#: Modules inside which a signal is not raised: numba's compiler calls back into Python
+#: from C (llvmlite's object cache), where an exception is printed and lost, and the
+#: compile goes on. The signal is sent again shortly, until it lands elsewhere.
+_DEFER_IN = ("numba", "llvmlite")
+#: Delay before a deferred signal is sent again [s].
+_DEFER_S = 0.05
+
+
 def _terminate(signum, frame):
+    f = frame
+    while f is not None:
+        if f.f_globals.get("__name__", "").startswith(_DEFER_IN):
+            threading.Timer(_DEFER_S, os.kill, (os.getpid(), signum)).start()
+            return
+        f = f.f_back
     raise Terminated
 
 

@@ -216,9 +216,13 @@ def _executor(workers: int | None, dask: str | None):
 
         def run(tasks):
             futures = client.map(sweep_task, tasks, pure=False)
-            quiet = logging.getLogger("distributed")  # a lost scheduler: our line, not its
-            level = quiet.level
-            quiet.setLevel(logging.CRITICAL)
+            # a lost scheduler: our one line, not distributed's ERROR lines
+            quiet = [logging.getLogger(name) for name in
+                     ["distributed", *logging.root.manager.loggerDict]
+                     if name.startswith("distributed")]
+            levels = [q.level for q in quiet]
+            for q in quiet:
+                q.setLevel(logging.CRITICAL + 1)
             try:
                 for fut in as_completed(futures):
                     try:
@@ -226,12 +230,14 @@ def _executor(workers: int | None, dask: str | None):
                     except Exception as exc:  # noqa: BLE001 - the cluster, not a run
                         raise ScaraPinError(
                             f"the Dask cluster at {dask!r} failed mid-sweep "
-                            f"({type(exc).__name__}: {exc}); the finished runs are kept, "
+                            f"({type(exc).__name__}: {' '.join(str(exc).split())}); the "
+                            "finished runs are kept, "
                             "run the sweep again to resume") from None
             finally:
                 with contextlib.suppress(Exception):
                     client.close(timeout=5)
-                quiet.setLevel(level)
+                for q, level in zip(quiet, levels, strict=True):
+                    q.setLevel(level)
         return run
     n = (os.cpu_count() or 1) if workers is None else workers
 

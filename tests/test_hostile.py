@@ -443,3 +443,65 @@ def test_a_marker_copied_into_a_folder_of_user_files_is_refused_for_resume(tmp_p
     write_folder(rep, lambda t: (t / "a.txt").write_text("a"), kind="report")
     assert json.loads((rep / MARKER).read_text())["files"] == {
         "a.txt": "ca978112ca1bbdcafac231b39a23dc4da786eff8147c4e72b9807785afee48bb"}
+
+
+def test_sigterm_inside_numbas_compiler_is_deferred_not_lost(monkeypatch):
+    """A SIGTERM that lands inside llvmlite's C callback (a cold-cache compile) would be
+    printed as an ignored traceback and lost; it is sent again until it lands in code
+    that can stop."""
+    import types
+
+    import scara_pin.cli as cli
+
+    sent = []
+    monkeypatch.setattr(cli.os, "kill", lambda pid, sig: sent.append(sig))
+    monkeypatch.setattr(cli, "_DEFER_S", 0.0)
+    inner = types.SimpleNamespace(f_globals={"__name__": "llvmlite.binding.executionengine"},
+                                  f_back=types.SimpleNamespace(
+                                      f_globals={"__name__": "scara_pin.sim.engine"},
+                                      f_back=None))
+    cli._terminate(signal.SIGTERM, inner)  # deferred: no raise
+    deadline = time.monotonic() + 5
+    while not sent and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert sent == [signal.SIGTERM]
+    with pytest.raises(cli.Terminated):
+        cli._terminate(signal.SIGTERM, inner.f_back)
+
+
+def test_a_killed_dask_scheduler_gives_our_one_line_only(tmp_path):
+    """Dask's own ERROR lines stay out of the sweep's stderr; ours says what happened."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    sched = subprocess.Popen([*dask, "--host", "127.0.0.1", "--port", str(port),
+                              "--no-dashboard"], stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address,
+                               "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        scenario = tmp_path / "s.toml"
+        scenario.write_text('name = "s"\n[base]\nrobot = "rprr"\ntrajectory = "linear-1"\n'
+                            't_end = 20.0\n[grid]\ncontroller = ["pd", "pd-smc", "apd-smc"]\n')
+        sweep = subprocess.Popen([sys.executable, "-m", "scara_pin.cli", "sweep", str(scenario),
+                                  "--out", str(tmp_path / "o"), "--dask", address],
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline and not (tmp_path / "o" / "scenario.json").exists():
+            time.sleep(0.1)
+        time.sleep(2.0)  # the tasks are on the worker
+        sched.kill()
+        _, err = sweep.communicate(timeout=120)
+    finally:
+        for p in (sched, worker):
+            p.kill()
+            p.wait()
+    assert sweep.returncode == 2, err
+    lines = [x for x in err.splitlines() if "error" in x.lower()]
+    assert len(lines) == 1 and lines[0].startswith("scara-pin sweep: error:"), err
+    assert "Traceback" not in err and "distributed." not in err, err
