@@ -77,7 +77,15 @@ def _start_sweep(tmp_path, out, workers="2", t_end=0.5):
     scenario.write_text(SWEEP.replace("t_end = 0.5", f"t_end = {t_end}"))
     return subprocess.Popen([sys.executable, "-m", "scara_pin.cli", "sweep", str(scenario),
                              "--out", str(out), "--workers", workers],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)
+
+
+def _default_sigint() -> None:
+    """A suite started with SIGINT ignored (``trap '' INT``) passes that on to its
+    children, and Python then installs no Ctrl-C handler: the sweep under test gets
+    the default, as from a terminal."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _wait_for_records(out: Path, n: int, timeout: float = 120.0) -> None:

@@ -2,7 +2,7 @@
 
 A step is two Pinocchio calls from Python (``computeABADerivatives`` and ``aba``
 for ROS2, four ``aba`` for RK4), which write into Pinocchio's own ``Data``
-buffers, and compiled kernels (:mod:`scara_pin.kernels`) for everything else. No
+buffers, and compiled kernels (:mod:`scara_pin.sim.kernels`) for everything else. No
 array is allocated per step. The same loop serves continuous control, sensor
 noise (drawn up front from the seeded generator, one draw per step) and
 sampled-data control (zero-order hold; the plant is integrated by ROS2 between
@@ -362,9 +362,4 @@ def _advice(integrator: str, control_every: int | None) -> str:
     return "use a smaller step or the implicit 'ros2' scheme"
 
 
-def warm_up() -> None:
-    """Compile or load the kernels now (the first run otherwise pays for it)."""
-    K.warm_up()
-
-
-__all__ = ["DIVERGENCE_LIMIT", "Engine", "Integration", "state_names", "warm_up"]
+__all__ = ["DIVERGENCE_LIMIT", "Engine", "Integration", "state_names"]

@@ -24,7 +24,6 @@ from scipy.integrate import solve_ivp
 from ..params import ScaraPinError
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
-METHODS = ("ros2", "rk4")
 
 
 class DivergenceError(ScaraPinError):

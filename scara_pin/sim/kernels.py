@@ -1,6 +1,6 @@
 """The compiled (numba) parts of the closed-loop step: everything but Pinocchio.
 
-The closed loop (see :mod:`scara_pin.engine`) has the state y = [q, dq, tau_hat]
+The closed loop (see :mod:`scara_pin.sim.engine`) has the state y = [q, dq, tau_hat]
 (3n; tau_hat stays 0 without adaptation) and
 
     dy/dt = [dq;  ABA(q, dq, u - f(dq));  sigma s],   s = de + lambda e,
@@ -597,28 +597,3 @@ def control_sample(S, X, i, k, Tc, log, row):
         for j in range(n):
             S[y + 2 * n + j] += Tc * _adaptation(S, X, y, 0, i, k, j, n)
     S[HELD] = 1.0
-
-
-def warm_up() -> None:
-    """Compile (or load from the cache) every kernel with the types the engine uses."""
-    n = 1
-    S = np.zeros(workspace_size(n))
-    S[N], S[INV_PHI], S[FT], S[EPS], S[LIMIT], S[C], S[H] = n, 1.0, 1.0, 1.0, 1e8, 0.1, 0.1
-    X = np.zeros(1 + 2 * 2 * 4 * n + 2 * n)
-    X[0] = 2
-    S[NOISE_OFF] = 1 + 2 * 2 * 4 * n
-    M = np.ones(n * n)
-    Y = np.zeros(6 * n)
-    begin_step(S, X, 0, 0)
-    ros2_stage(S, X, M, M, M, np.zeros(n), 0, 0)
-    ros2_finish(S, X, M, np.zeros(n), Y, 0, 0, 0, 0, 0)
-    ddq = np.zeros(n)
-    P = pointer_table(1, {"X": X, "A": M, "B": M, "Mi": M, "ddq": ddq, "Y": Y})
-    ros2_stage_packed(S, P, 0)
-    ros2_finish_packed(S, P, 0)
-    rk4_begin(S, X, 0, 0)
-    rk4_stage(S, X, np.zeros(n), 0, 0, 0, Y, 0)
-    check_store(S, Y, 0)
-    model_input(S, X, 0, 0, 0, 0)
-    stage_torque(S, X, 0, 0, 0, 0, 0, True)
-    control_sample(S, X, 0, 0, 0.1, np.zeros(n), 0)

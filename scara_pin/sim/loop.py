@@ -167,14 +167,6 @@ class ClosedLoop:
         ft_t = ctrl.adaptation(rate_q, rate_v) if self.adaptive else None
         return dq, ddq, ds, Aq, Av, Ath, ft_v, ft_t
 
-    def dfdt(self, t: float, y: np.ndarray) -> np.ndarray:
-        """The explicit time derivative of f (through the reference), (ny,)."""
-        _, _, _, _, _, _, ft_v, ft_t = self._linearise(t, y)
-        if ft_v is None:  # a held reference
-            return np.zeros(self.ny)
-        return np.concatenate((np.zeros(self.n), ft_v,
-                               ft_t if self.adaptive else np.zeros(self.n)))
-
     def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
         """The dense closed-loop Jacobian d f / d y (ny, ny)."""
         n = self.n
