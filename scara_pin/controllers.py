@@ -34,7 +34,7 @@ from .dynamics import mass_matrix
 from .io import read_input, text_writer, write_file
 from .model import joint_range
 from .params import ScaraPinError
-from .validation import as_vector, choice, positive
+from .validation import as_vector, choice, is_number, positive
 
 CONTROLLERS = ("pd", "pd-smc", "apd-smc", "pd-gravity", "computed-torque")
 #: Gains for a digital controller at rate f [Hz] are placed at a bandwidth of this times f
@@ -174,7 +174,7 @@ class Gains:
         units: dict = dict(self.UNITS)
         if joint_units is not None:
             units = {g: [self.unit_of(g, u) for u in joint_units] for g in PER_JOINT_GAINS}
-            units.update({g: self.UNITS[g] for g in ("phi", "sigma")})
+            units.update({g: self.UNITS[g] for g in SCALAR_GAINS})
         return json.dumps({"scara_pin_gains": 1, "units": units, **self.as_dict(),
                            **extra}, indent=1, allow_nan=False)
 
@@ -204,17 +204,16 @@ class Gains:
             raise ScaraPinError(f"{str(path)!r} is not a gains file: {exc}") from None
         if not isinstance(data, dict) or "kp" not in data:
             raise ScaraPinError(f"{str(path)!r} is not a gains file (no 'kp')")
-        missing = [k for k in (*PER_JOINT_GAINS, "phi", "sigma") if k not in data]
+        missing = [k for k in (*PER_JOINT_GAINS, *SCALAR_GAINS) if k not in data]
         if missing:
             raise ScaraPinError(f"{str(path)!r} lacks the gain '{missing[0]}'")
         for k in PER_JOINT_GAINS:
             v = data[k]
-            if not isinstance(v, list) or not v or not all(
-                    isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+            if not isinstance(v, list) or not v or not all(map(is_number, v)):
                 raise ScaraPinError(f"{str(path)!r}: gain {k!r} must be a list of numbers, "
                                     f"got {json.dumps(v)[:80]}")
-        for k in ("phi", "sigma"):
-            if isinstance(data[k], bool) or not isinstance(data[k], (int, float)):
+        for k in SCALAR_GAINS:
+            if not is_number(data[k]):
                 raise ScaraPinError(f"{str(path)!r}: gain {k!r} must be a number, got "
                                     f"{json.dumps(data[k])[:80]}")
         n = len(data["kp"])
@@ -232,29 +231,39 @@ class Gains:
 
 
 def _check_units(units, joint_units: tuple[str | None, ...], where: str) -> None:
-    """Refuse a gains file's units unless each is the SI unit of its gain and joint."""
+    """Refuse a gains file's units unless each is the SI unit of its gain and joint
+    (``None`` in ``joint_units``: either kind). A per-joint gain's unit is one string
+    for every joint or a list of one per joint; phi and sigma, one value for all
+    joints, may be either kind's unit."""
     if not isinstance(units, dict):
         raise ScaraPinError(f"{where}: 'units' must be an object of gain: unit")
     for gain, unit in units.items():
         if gain not in Gains.UNITS:
             raise ScaraPinError(f"{where}: unknown gain {gain!r} in 'units'")
-        listed = unit if isinstance(unit, list) else [unit] * len(joint_units)
-        if gain in ("phi", "sigma") and isinstance(unit, str):
-            listed = [unit]  # one value: the revolute joints' unit or a list per joint
-        for j, u in enumerate(listed):
-            ju = joint_units[j] if j < len(joint_units) else None
+        per_joint = isinstance(unit, list)
+        if gain in SCALAR_GAINS:
+            pairs = [(unit, None)]
+        elif per_joint:
+            if len(unit) != len(joint_units):
+                raise ScaraPinError(f"{where}: 'units' of {gain!r} lists {len(unit)} units "
+                                    f"for {len(joint_units)} joints")
+            pairs = list(zip(unit, joint_units, strict=True))
+        else:
+            pairs = [(unit, ju) for ju in joint_units]
+        for j, (u, ju) in enumerate(pairs):
             allowed = {Gains.unit_of(gain, k) for k in ((ju,) if ju else ("rad", "m"))}
             if u not in allowed:
                 raise ScaraPinError(f"{where}: gain {gain!r} is given in {u!r}"
-                                    f"{f' on joint {j + 1}' if isinstance(unit, list) else ''}; "
+                                    f"{f' on joint {j + 1}' if per_joint else ''}; "
                                     f"scara-pin reads SI units only ({' or '.join(sorted(allowed))}"
                                     "): convert the values and write that unit")
 
 
 #: Largest gains file read [bytes].
 GAINS_FILE_MAX_BYTES = 2**20
-#: The gains that hold one value per joint, as a file names them.
+#: The gains that hold one value per joint, as a file names them, and the scalar ones.
 PER_JOINT_GAINS = ("kp", "kd", "ks", "lambda")
+SCALAR_GAINS = ("phi", "sigma")
 #: Units of the gains on a prismatic joint (coordinate in m, force in N).
 PRISMATIC_UNITS = {"kp": "N/m", "kd": "N s/m", "ks": "N", "lambda": "1/s", "phi": "m/s",
                    "sigma": "N/m"}

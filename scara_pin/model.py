@@ -28,7 +28,7 @@ from .params import (
     get_preset,
 )
 from .urdf import urdf_string
-from .urdf_check import captured_stderr, check_urdf_file
+from .urdf_check import check_urdf_file, silenced_stderr
 from .validation import positive
 
 #: Index in q of the elbow angle and of the prismatic joint, per topology.
@@ -286,7 +286,7 @@ def load_robot(
             raise ScaraPinError("params and payload apply to 'rprr' and 'rrpr' only")
         xml = check_urdf_file(path)
         try:
-            with captured_stderr():  # urdfdom's own lines: ours is the one message
+            with silenced_stderr():  # urdfdom's own lines: ours is the one message
                 model = pin.buildModelFromXML(xml)
         except Exception as exc:  # pinocchio raises plain RuntimeError/ValueError
             raise ScaraPinError(f"could not load URDF {str(path)!r}: "

@@ -218,8 +218,8 @@ def _executor(workers: int | None, dask: str | None):
             futures = client.map(sweep_task, tasks, pure=False)
             # a lost scheduler: our one line, not distributed's ERROR lines
             quiet = [logging.getLogger(name) for name in
-                     ["distributed", *logging.root.manager.loggerDict]
-                     if name.startswith("distributed")]
+                     {"distributed", *logging.root.manager.loggerDict}
+                     if name.split(".", 1)[0] == "distributed"]
             levels = [q.level for q in quiet]
             for q in quiet:
                 q.setLevel(logging.CRITICAL + 1)
@@ -279,7 +279,7 @@ def run_sweep(scenario: Scenario, out: str | Path, *, workers: int | None = None
     created = not out.exists()
     with os_errors(out):
         out.mkdir(exist_ok=True)
-    wrote_records = False
+    finished = 0  # records written by this call
     try:
         with FolderLock(out):
             mark_folder(out, "sweep", files=dict.fromkeys(SWEEP_FILES))
@@ -298,21 +298,19 @@ def run_sweep(scenario: Scenario, out: str | Path, *, workers: int | None = None
             note(f"sweep '{scenario.name}': {len(runs)} runs, {len(runs) - len(todo)} already "
                  f"done, {len(todo)} to run")
             t0 = time.perf_counter()
-            finished = 0
             with os_errors(jsonl), open(jsonl, "a") as fh, \
                     contextlib.closing(executor(todo)) as results:
                 for rec in results:
                     fh.write(json.dumps(rec, allow_nan=False) + "\n")
                     fh.flush()
                     os.fsync(fh.fileno())
-                    wrote_records = True
                     finished += 1
                     done[rec["id"]] = rec
                     note(f"  [{finished}/{len(todo)}] {rec['status']:8s} "
                          f"{_short(rec['inputs'])} ({time.perf_counter() - t0:.1f} s)")
             return write_results(scenario, out, done, figures=figures)
     except BaseException:
-        if created and not wrote_records:  # a new folder that holds no run: leave nothing
+        if created and not finished:  # a new folder that holds no run: leave nothing
             shutil.rmtree(out, ignore_errors=True)
         raise
 

@@ -22,7 +22,6 @@ from __future__ import annotations
 import contextlib
 import math
 import os
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -90,7 +89,7 @@ def check_urdf_file(path: str | Path) -> str:
                                     f"be finite, >= 0 and at most {MAX_MASS_KG:g} kg")
         for mesh in link.iter("mesh"):
             _check_mesh(mesh.get("filename", ""), path, f"{where}: link {name!r}")
-    parent_of: dict[str, str] = {}
+    parent_of: dict[str, tuple[str, str]] = {}  # child link -> (joint, parent link)
     for joint in root.findall("joint"):
         name = joint.get("name", "?")
         parent = joint.find("parent")
@@ -105,8 +104,8 @@ def check_urdf_file(path: str | Path) -> str:
             raise ScaraPinError(f"{where}: joint {name!r} joins link {p!r} to itself")
         if c in parent_of:
             raise ScaraPinError(f"{where}: link {c!r} is the child of two joints "
-                                f"({parent_of[c]!r} and {name!r}); a URDF is a tree")
-        parent_of[c] = name
+                                f"({parent_of[c][0]!r} and {name!r}); a URDF is a tree")
+        parent_of[c] = (name, p)
         if joint.find("mimic") is not None:
             raise ScaraPinError(f"{where}: joint {name!r} mimics joint "
                                 f"{joint.find('mimic').get('joint')!r}; scara-pin does not "
@@ -123,41 +122,31 @@ def check_urdf_file(path: str | Path) -> str:
     if len(roots) != 1:
         raise ScaraPinError(f"{where}: the joints form {'a cycle' if not roots else 'a forest'}"
                             f" (root links: {roots or 'none'}); a URDF is one tree")
-    _check_reachable(links, parent_of, root, roots[0], where)
-    return data.decode("utf-8", errors="replace")
-
-
-def _check_reachable(links: dict, parent_of: dict[str, str], root, base: str,
-                     where: str) -> None:
-    """Every link hangs below ``base`` (else the joints hold a cycle away from it)."""
-    parent_link = {j.find("child").get("link"): j.find("parent").get("link")
-                   for j in root.findall("joint")}
-    for link in links:
+    for link in links:  # every link hangs below the root (else a cycle away from it)
         seen, cur = set(), link
-        while cur != base:
+        while cur != roots[0]:
             if cur in seen:
                 raise ScaraPinError(f"{where}: the joints through link {cur!r} form a cycle; "
                                     "a URDF is a tree")
             seen.add(cur)
-            cur = parent_link[cur]
+            cur = parent_of[cur][1]
+    return data.decode("utf-8", errors="replace")
 
 
 @contextlib.contextmanager
-def captured_stderr() -> Iterator[list[str]]:
-    """Capture what C++ code writes to file descriptor 2 inside the block (urdfdom's
-    own lines); the text is in the yielded list afterwards."""
-    out: list[str] = []
+def silenced_stderr() -> Iterator[None]:
+    """Send what C++ code writes to file descriptor 2 inside the block (urdfdom's own
+    lines) to /dev/null; scara-pin's message is the one line."""
     try:
         saved = os.dup(2)
-    except OSError:  # no stderr at all: nothing to capture
-        yield out
+    except OSError:  # no stderr at all: nothing to silence
+        yield
         return
-    with tempfile.TemporaryFile() as tmp:
-        os.dup2(tmp.fileno(), 2)
-        try:
-            yield out
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
-            tmp.seek(0)
-            out.append(tmp.read().decode("utf-8", errors="replace"))
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 2)
+    os.close(devnull)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)

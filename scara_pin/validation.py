@@ -29,11 +29,9 @@ def as_float_array(x, name: str) -> np.ndarray:
         raise ScaraPinError(f"{name} must be an array of numbers: {exc}") from None
     if raw.dtype.kind == "c":
         raise ScaraPinError(f"{name} must be real; got complex values {raw.tolist()}")
-    if raw.dtype.kind not in "fiub":
+    if raw.dtype.kind not in "fiu":  # b: booleans, U/S: strings, O: objects
         raise ScaraPinTypeError(f"{name} must be an array of numbers, got elements of type "
-                        f"{raw.dtype} ({np.ravel(raw)[:3].tolist()})")
-    if raw.dtype.kind == "b":
-        raise ScaraPinTypeError(f"{name} must be an array of numbers, got booleans")
+                                f"{raw.dtype} ({np.ravel(raw)[:3].tolist()})")
     return raw.astype(float, copy=False)
 
 
@@ -71,11 +69,16 @@ def same_batch(name_a: str, a: np.ndarray, name_b: str, b: np.ndarray) -> None:
                             f"got {a.shape} and {b.shape}")
 
 
+def is_number(value) -> bool:
+    """Whether ``value`` is a real number: an int, a float or a numpy real scalar (not
+    a string, a bool or a complex number)."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_))
+
+
 def number(value, name: str) -> float:
-    """``value`` as a finite float: an int, a float or a numpy real scalar (not a
-    string, a bool or a complex number)."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(
-            value, (int, float, np.integer, np.floating)):
+    """``value`` as a finite float (:func:`is_number`)."""
+    if not is_number(value):
         raise ScaraPinTypeError(f"{name} must be a number, got {type(value).__name__} "
                                 f"{value!r:.60}")
     v = float(value)

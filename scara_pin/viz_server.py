@@ -57,21 +57,17 @@ def origin_allowed(origin: str | None, host_header: str, allowed: frozenset[str]
 
 def make_bridge(host: str):
     """A meshcat ZMQWebSocketBridge whose web server listens on ``host`` only."""
-    allowed: set[str] = set()
-
     class OriginCheckedHandler(zs.WebSocketHandler):
         def prepare(self):
             # here, not only in check_origin: tornado skips check_origin when the
             # browser says Sec-Fetch-Site: same-origin (true of a rebinding page) or
             # when Origin's host equals Host, whatever the scheme
-            headers = self.request.headers
-            if not origin_allowed(headers.get("Origin"), headers.get("Host", ""),
-                                  frozenset(allowed)):
+            if not self.check_origin(self.request.headers.get("Origin")):
                 raise tornado.web.HTTPError(403)
 
-        def check_origin(self, origin: str) -> bool:
+        def check_origin(self, origin: str | None) -> bool:
             return origin_allowed(origin, self.request.headers.get("Host", ""),
-                                  frozenset(allowed))
+                                  self.bridge.allowed_netlocs)
 
     class Bridge(zs.ZMQWebSocketBridge):
         def make_app(self):
@@ -89,7 +85,7 @@ def make_bridge(host: str):
             return app
 
     bridge = Bridge(host="127.0.0.1")  # the ZeroMQ socket
-    allowed.update(allowed_netlocs(host, bridge.fileserver_port))
+    bridge.allowed_netlocs = allowed_netlocs(host, bridge.fileserver_port)
     shown = host if host not in WILDCARD else "127.0.0.1"
     if ":" in shown:
         shown = f"[{shown}]"

@@ -505,3 +505,18 @@ def test_a_killed_dask_scheduler_gives_our_one_line_only(tmp_path):
     lines = [x for x in err.splitlines() if "error" in x.lower()]
     assert len(lines) == 1 and lines[0].startswith("scara-pin sweep: error:"), err
     assert "Traceback" not in err and "distributed." not in err, err
+
+
+def test_gains_saved_for_a_slider_first_robot_load_back(tmp_path):
+    """phi and sigma are one value for all joints: the unit save writes for them is read
+    back whatever the first joint's kind; a unit list of the wrong length is refused."""
+    gains = sp.Gains(kp=[10.0, 20.0], kd=[1.0, 2.0], ks=[0.0, 0.0], lam=[5.0, 5.0],
+                     phi=0.2, sigma=1.0, name="two")
+    path = tmp_path / "g.json"
+    gains.save(path, joint_units=("m", "rad"))
+    assert sp.Gains.load(path, joint_units=("m", "rad")) == gains
+    doc = json.loads(path.read_text())
+    doc["units"]["kp"] = ["N/m"]
+    path.write_text(json.dumps(doc))
+    with pytest.raises(sp.ScaraPinError, match="lists 1 units for 2 joints"):
+        sp.Gains.load(path, joint_units=("m", "rad"))

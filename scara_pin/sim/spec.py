@@ -32,6 +32,7 @@ from ..model import EXAMPLE_ROBOTS, force_unit
 from ..params import MAX_PAYLOAD_KG, PRESETS, PUBLISHED_GRAVITY, ROBOT_NAMES, ScaraPinError
 from ..thesis import MODELS as PUBLISHED_MODELS
 from ..trajectory import REFERENCE_MODES, STUDY_TRAJECTORIES
+from ..validation import is_number
 
 #: The conventions switch: ``published`` reproduces the study's setup.
 CONVENTIONS: dict[str, dict[str, Any]] = {
@@ -60,8 +61,7 @@ PARTS = ("arm", "slider", "forearm", "tool")
 # ------------------------------------------------------------------ field rules
 def _number(value, name: str, *, low: float | None = None, positive: bool = False,
             high: float | None = None, integer: bool = False):
-    if isinstance(value, (bool, np.bool_)) or not isinstance(
-            value, (int, float, np.integer, np.floating)):
+    if not is_number(value):
         raise ScaraPinTypeError(f"{name} must be a number, got {type(value).__name__} "
                                 f"{value!r:.60}")
     if integer:
