@@ -438,11 +438,26 @@ def test_the_viewer_warning_comes_after_the_bind(tmp_path):
     assert "listens on" not in done.stderr and done.stderr.count("\n") == 1, done.stderr
 
 
-def test_a_marker_copied_into_a_folder_of_user_files_is_refused_for_resume(tmp_path):
+def test_a_report_folders_manifest_lists_its_files_with_their_sha256(tmp_path):
     rep = tmp_path / "rep"
     write_folder(rep, lambda t: (t / "a.txt").write_text("a"), kind="report")
-    assert json.loads((rep / MARKER).read_text())["files"] == {
+    assert json.loads((rep / MARKER).read_text())["files"] == {  # SHA-256 of "a"
         "a.txt": "ca978112ca1bbdcafac231b39a23dc4da786eff8147c4e72b9807785afee48bb"}
+
+
+def test_the_joint_quintics_acceleration_bound_is_its_true_peak():
+    """QUINTIC_PEAK_ACCELERATION against the sampled quintic (Eq. 5.1), and the bound
+    it sets: a duration just longer than the limit's is accepted, just shorter refused."""
+    from scara_pin.trajectory import MAX_JOINT_ACCELERATION, QUINTIC_PEAK_ACCELERATION
+
+    dq, T = np.array([0.5, -2.0]), 1.7
+    _, _, ddq = sp.joint_trajectory(np.zeros(2), dq, T).joint(np.linspace(0, T, 200_001))
+    np.testing.assert_allclose(np.abs(ddq).max(axis=0) * T**2 / np.abs(dq),
+                               QUINTIC_PEAK_ACCELERATION, rtol=1e-8)
+    limit = np.sqrt(QUINTIC_PEAK_ACCELERATION * 2.0 / MAX_JOINT_ACCELERATION)
+    sp.joint_trajectory([0.0], [2.0], limit * 1.001)
+    with pytest.raises(sp.ScaraPinError, match="give a longer duration"):
+        sp.joint_trajectory([0.0], [2.0], limit * 0.999)
 
 
 def test_sigterm_inside_numbas_compiler_is_deferred_not_lost(monkeypatch):
