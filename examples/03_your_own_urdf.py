@@ -15,8 +15,7 @@ n = robot.nv
 q_end = np.linspace(0.4, -0.3, n)
 traj = sp.joint_trajectory(np.zeros(n), q_end, duration=1.0)
 for controller in sp.CONTROLLERS:
-    gains = (sp.Gains.for_computed_torque(n, bandwidth_hz=8.0) if controller == "computed-torque"
-             else sp.Gains.for_robot(robot, bandwidth_hz=8.0))
+    gains = sp.default_gains(robot, controller, bandwidth_hz=8.0)  # each controller's rule
     run = sp.simulate(robot, traj, controller, gains=gains, t_end=1.5)
     print(f"{controller:16s} final |e| max {np.abs(run.e[-1]).max():.2e} rad, "
           f"peak |u| {np.abs(run.u).max():.1f} N m, {run.info.steps} steps in "

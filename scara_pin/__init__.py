@@ -12,7 +12,7 @@ Library entry points::
 
 from importlib.metadata import PackageNotFoundError, version
 
-from .controllers import CONTROLLERS, THESIS_GAINS, Controller, Gains
+from .controllers import CONTROLLERS, THESIS_GAINS, Controller, Gains, default_gains
 from .dynamics import (
     aba_derivatives,
     coriolis_matrix,
@@ -42,7 +42,7 @@ from .thesis import compare
 from .trajectory import JointTrajectory, Trajectory, circle, joint_trajectory, linear
 
 __all__ = [
-    "CONTROLLERS", "PRESETS", "THESIS_GAINS", "Controller", "Friction", "FrictionParams",
+    "CONTROLLERS", "PRESETS", "THESIS_GAINS", "Controller", "default_gains", "Friction", "FrictionParams",
     "Gains", "JointTrajectory", "Robot", "RobotParams", "RunInfo", "RunSpec", "ScaraPinError",
     "SimulationResult", "Trajectory", "aba_derivatives", "analytic_fk", "circle", "compare",
     "coriolis_matrix", "fk", "forward_dynamics", "from_published_frame", "get_preset",

@@ -21,7 +21,14 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .controllers import CONTROLLERS, DIGITAL_BANDWIDTH_FRACTION, GAIN_NAMES, THESIS_GAINS, Gains
+from .controllers import (
+    CONTROLLERS,
+    DIGITAL_BANDWIDTH_FRACTION,
+    GAIN_NAMES,
+    THESIS_GAINS,
+    Gains,
+    default_gains,
+)
 from .dynamics import coriolis_matrix, gravity, mass_matrix
 from .frames import from_published_frame
 from .friction import MODELS as FRICTION_MODELS
@@ -335,12 +342,12 @@ def _cmd_sweep(args) -> int:
 
 
 def base_gains(kind: str, robot, controller: str, control_rate: float | None):
-    """The gains ``tune`` scales: the study's, or ``Gains.by_rule`` at 5 Hz, or at
+    """The gains ``tune`` scales: the study's, or the controller's rule at 5 Hz, or at
     DIGITAL_BANDWIDTH_FRACTION of the control rate."""
     if kind == "thesis":
         return THESIS_GAINS
     bw = 5.0 if control_rate is None else DIGITAL_BANDWIDTH_FRACTION * control_rate
-    return Gains.by_rule(robot, controller, bandwidth_hz=bw)
+    return default_gains(robot, controller, bandwidth_hz=bw)
 
 
 def _cmd_tune(args) -> int:

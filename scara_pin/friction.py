@@ -15,8 +15,10 @@ studies. ``sign`` may be the discontinuous ``sign`` (as published) or a smooth
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from .validation import choice, positive
@@ -68,37 +70,57 @@ class Friction:
         if self.smooth_eps is not None:
             positive(self.smooth_eps, "smooth_eps")
 
+    def coefficients(self) -> np.ndarray:
+        """The model as the numbers :func:`stribeck` takes, (active, k c, fc, fs, ft, k b,
+        smooth, eps) with c = -1 (published) or +1 (dissipative): the one place where the
+        sign and the factor k are applied (the engine copies these into its workspace)."""
+        p = self.params
+        kc = p.factor * (-1.0 if self.model == "published" else 1.0)
+        return np.array([float(self.model != "none"), kc, p.fc, p.fs, p.ft, p.factor * p.b,
+                         float(self.smooth_eps is not None), self.smooth_eps or 1.0])
+
     def torque(self, dq: np.ndarray) -> np.ndarray:
         """Friction torque f(dq) [N m, N], same shape as dq."""
-        return self.torque_and_derivative(dq, derivative=False)[0]
+        return self.torque_and_derivative(dq)[0]
 
     def derivative(self, dq: np.ndarray) -> np.ndarray:
         """Diagonal of df/d(dq) (sign: the a.e. derivative, 0 at the jump)."""
         return self.torque_and_derivative(dq)[1]
 
-    def torque_and_derivative(self, dq: np.ndarray, *, derivative: bool = True):
-        """(f(dq), df/d(dq) or None), elementwise.
-
-        g = fc + (fs - fc) exp(-(dq/ft)^2), f = k (c g sigma(dq) + b dq), c = -1 (published)
-        or +1 (dissipative); df/d dq = k (c (g' sigma + g sigma') + b).
-        """
-        if self.model == "none":
-            return np.zeros_like(dq), (np.zeros_like(dq) if derivative else None)
-        p = self.params
-        kc = p.factor * (-1.0 if self.model == "published" else 1.0)
-        x = dq * (1.0 / p.ft)
-        ex = np.exp(-(x * x))
-        kcg = kc * p.fc + (kc * (p.fs - p.fc)) * ex  # k c g
-        if self.smooth_eps is None:
-            sig = np.sign(dq)
-        else:
-            sig = np.tanh(dq * (1.0 / self.smooth_eps))
-        kb = p.factor * p.b
-        f = kcg * sig + kb * dq
-        if not derivative:
-            return f, None
-        # k c g' sigma = k c (fs - fc) (-2 x / ft) exp(-x^2) sigma
-        df = ((kc * (p.fs - p.fc) * -2.0 / p.ft) * x * ex) * sig + kb
-        if self.smooth_eps is not None:
-            df += kcg * (1.0 - sig * sig) * (1.0 / self.smooth_eps)
+    def torque_and_derivative(self, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(f(dq), df/d(dq)), elementwise, by the engine's own :func:`stribeck`."""
+        v = np.asarray(dq, dtype=float)
+        f, df = np.empty_like(v), np.empty_like(v)
+        _stribeck_many(v.reshape(-1), self.coefficients(), f.reshape(-1), df.reshape(-1))
         return f, df
+
+
+@numba.njit(cache=True, nogil=True)
+def stribeck(v, kc, fc, fs, ft, kb, smooth, eps):
+    """(f, df/dv) of one joint at velocity v (Eq. 4.11; ``kc`` = k c carries the sign).
+
+    g = fc + (fs - fc) exp(-(v/ft)^2), f = kc g sigma(v) + kb v, sigma = sign(v) or
+    tanh(v / eps) when ``smooth`` != 0; df/dv = kc (g' sigma + g sigma') + kb.
+    """
+    x = v * (1.0 / ft)
+    ex = math.exp(-(x * x))
+    kcg = kc * fc + (kc * (fs - fc)) * ex
+    if smooth == 0.0:
+        sig = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+    else:
+        sig = math.tanh(v * (1.0 / eps))
+    f = kcg * sig + kb * v
+    # kc g' sigma = kc (fs - fc) (-2 x / ft) exp(-x^2) sigma
+    df = ((kc * (fs - fc) * -2.0 / ft) * x * ex) * sig + kb
+    if smooth != 0.0:
+        df += kcg * (1.0 - sig * sig) * (1.0 / eps)
+    return f, df
+
+
+@numba.njit(cache=True, nogil=True)
+def _stribeck_many(v, c, f, df):
+    for i in range(v.size):
+        if c[0] == 0.0:
+            f[i], df[i] = 0.0, 0.0
+        else:
+            f[i], df[i] = stribeck(v[i], c[1], c[2], c[3], c[4], c[5], c[6], c[7])

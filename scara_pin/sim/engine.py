@@ -86,19 +86,29 @@ class _CopiedBuffers:
 @dataclass(frozen=True)
 class Integration:
     """What :meth:`Engine.run` returns: stored times (N,) [s] and states (N, 3n), the
-    held torques of sampled-data control (N, n) or None, and the steps taken."""
+    control torque u and friction torque f the kernels computed at each stored sample
+    (N, n) [N m, N], the held torques of sampled-data control (samples, n) or None, and
+    the steps taken."""
 
     t: np.ndarray
     Y: np.ndarray
+    u: np.ndarray
+    f: np.ndarray
     u_held: np.ndarray | None
     steps: int
+
+
+def _row(k: int, store_every: int) -> int:
+    """The store row after step k (0-based), or -1 when step k + 1 is not stored."""
+    return (k + 1) // store_every if (k + 1) % store_every == 0 else -1
 
 
 class Engine:
     """The closed loop of one robot, controller, friction model and reference table.
 
     ``table`` is a :class:`~scara_pin.sim.loop.ReferenceTable`-like object with
-    ``right``/``left`` = (qd, dqd, d qd/dt, d dqd/dt), each (n_t, n), at spacing ``h``.
+    ``right``/``left`` = (qd, dqd, d qd/dt, d dqd/dt), each (n_t, n), at spacing ``h``
+    (and, for :meth:`rhs` and :meth:`jacobian` at any t, ``table(t, side)``).
     """
 
     def __init__(self, plant, controller: Controller, friction: Friction, table, *,
@@ -109,9 +119,10 @@ class Engine:
         self.table = table
         pinocchio = getattr(plant, "name", "") == "pinocchio" and hasattr(plant, "data")
         self.buffers = _PinocchioBuffers(plant) if pinocchio else _CopiedBuffers(plant, n)
-        self.S = np.zeros(K.workspace_size(n))
-        self.views = {k: self.S[sl] for k, sl in K.layout(n).items()}
-        self._fill_parameters(rates)
+        G = controller.parameters()
+        self.S = np.zeros(K.workspace_size(n, G.size))
+        self.views = {k: self.S[sl] for k, sl in K.layout(n, G.size).items()}
+        self._fill_parameters(G, rates)
         self.model_term = _ModelTerm(controller, self.views) if controller.model_based else None
         nt = table.right[0].shape[0]
         self.X_table = np.empty(1 + 2 * nt * 4 * n)  # [nt, then (side, i, signal, joint)]
@@ -120,28 +131,26 @@ class Engine:
         for side, signals in enumerate((table.right, table.left)):
             for signal, values in enumerate(signals):
                 view[side, :, signal, :] = values
+        self._X_point = np.zeros(1 + 2 * 4 * n)
+        self._X_point[0] = 1
 
-    def _fill_parameters(self, rates: bool) -> None:
+    def _fill_parameters(self, G: np.ndarray, rates: bool) -> None:
         S, v, n = self.S, self.views, self.n
-        ctrl, g = self.controller, self.controller.gains
+        ctrl, law = self.controller, self.controller.law
         S[K.N] = n
-        S[K.SMC] = ctrl.kind in ("pd-smc", "apd-smc")
-        S[K.ADAPT] = ctrl.adaptive
+        S[K.STATEFUL] = law.stateful
         S[K.RATES] = rates
-        S[K.INV_PHI] = 1.0 / g.phi
-        S[K.SIGMA] = g.sigma
-        v["kp"][:], v["kd"][:], v["ks"][:], v["lam"][:] = g.kp, g.kd, g.ks, g.lam
-        v["ks_lam_phi"][:] = g.ks * g.lam / g.phi
-        v["ks_phi"][:] = g.ks / g.phi
+        S[K.MODEL] = law.model_code
+        # a user-space address (< 2^47) is exact in a float64
+        S[K.LAW] = float(law.address)
+        if int(S[K.LAW]) != law.address:
+            raise ScaraPinError("the law's address does not fit the workspace")
+        S[K.GAINS_AT] = K.layout(n, G.size)["gains"].start
+        v["gains"][:] = G
         S[K.HAS_LIMIT] = ctrl.torque_limit is not None
         v["lim"][:] = np.inf if ctrl.torque_limit is None else ctrl.torque_limit
-        S[K.MODEL] = {"pd-gravity": 1.0, "computed-torque": 2.0}.get(ctrl.kind, 0.0)
-        fr, p = self.friction, self.friction.params
-        S[K.FRICTION] = fr.model != "none"
-        S[K.KC] = p.factor * (-1.0 if fr.model == "published" else 1.0)
-        S[K.FC], S[K.FS], S[K.FT], S[K.KB] = p.fc, p.fs, p.ft, p.factor * p.b
-        S[K.SMOOTH] = fr.smooth_eps is not None
-        S[K.EPS] = fr.smooth_eps or 1.0
+        (S[K.FRICTION], S[K.KC], S[K.FC], S[K.FS], S[K.FT], S[K.KB], S[K.SMOOTH],
+         S[K.EPS]) = self.friction.coefficients()
         S[K.LIMIT] = DIVERGENCE_LIMIT
 
     def _inputs(self, noise: np.ndarray | None) -> np.ndarray:
@@ -149,6 +158,7 @@ class Engine:
         self.S[K.NOISE_OFF] = len(self.X_table)
         if noise is None:
             return self.X_table
+        self.S[K.NOISE_LAST] = len(noise) - 1
         return np.concatenate((self.X_table, np.ascontiguousarray(noise, float).ravel()))
 
     def run(self, y0: np.ndarray, h: float, n_steps: int, *, integrator: str = "ros2",
@@ -164,15 +174,22 @@ class Engine:
         noise : (steps or control samples, 2, n) measurement noise on q and dq, or None
         control_every : sampled-data control every this many steps (ROS2 only)
 
-        Raises DivergenceError naming the time and the state component.
+        The stored u and f at a sample are those of the stage that starts there (the
+        noise of that step; the last draw at the end). Raises DivergenceError naming the
+        time and the state component.
         """
-        n, S, b = self.n, self.S, self.buffers
-        ny = 3 * n
+        n, S = self.n, self.S
         per_step = substeps * (2 if integrator == "rk4" else 1)
         need = n_steps * per_step + 2
         if int(self.X_table[0]) < need:
             raise ScaraPinError(f"the reference table has {int(self.X_table[0])} samples; "
                                 f"{n_steps} steps need {need}")
+        if integrator not in ("ros2", "rk4"):
+            raise ScaraPinError(f"unknown integrator {integrator!r}: expected ros2 or rk4")
+        if control_every is not None and (integrator != "ros2" or substeps != 1):
+            raise ScaraPinError("sampled-data control runs with integrator 'ros2'")
+        if integrator == "ros2" and substeps != 1:
+            raise ScaraPinError("ROS2 takes one step per dt (substeps are for RK4)")
         if noise is not None:
             draws = -(-n_steps // control_every) if control_every else n_steps * substeps
             if noise.shape != (draws, 2, n):
@@ -180,154 +197,265 @@ class Engine:
                                     f"got {noise.shape}")
         X = self._inputs(noise)
         n_out = n_steps // store_every + 1
-        Y = np.empty(n_out * ny)
-        y, y1 = self.views["y"], self.views["y1"]
-        y[:] = y0
-        Y[:ny] = y
-        q, v, q1, v1 = y[:n], y[n:2 * n], y1[:n], y1[n:2 * n]
-        tau, tau2 = self.views["tau"], self.views["tau2"]
+        Y = np.empty(n_out * 5 * n)
+        self.views["y"][:] = y0
         hs = h / substeps
         S[K.H], S[K.C] = hs, GAMMA * hs
         S[K.HELD] = 0.0
         report = max(1, n_steps // 50)
-        A, B, Mi, ddq = b.A, b.B, b.Mi, b.ddq
-        deriv, aba = b.derivatives, b.aba
         u_log = None
-        bad = -1
-        k = 0
-        mt = self.model_term
-        if mt is not None and control_every is None:
-            bad, k = self._run_model_based(mt, X, Y, h, n_steps, integrator, substeps,
+        if control_every is not None:
+            u_log = np.empty(-(-n_steps // control_every) * n)
+            bad, k = self._run_sampled(X, Y, h, n_steps, store_every, control_every, u_log,
+                                       progress, report)
+        elif self.model_term is not None:
+            bad, k = self._run_model_based(X, Y, h, n_steps, integrator, substeps,
                                            store_every, progress, report)
-        elif control_every is not None:
-            if integrator != "ros2" or substeps != 1:
-                raise ScaraPinError("sampled-data control runs with integrator 'ros2'")
-            n_samples = -(-n_steps // control_every)
-            u_log = np.empty(n_samples * n)
-            Tc = control_every * h
-            stage, finish, begin = K.ros2_stage, K.ros2_finish, K.begin_step
-            sample = K.control_sample
-            for k in range(n_steps):
-                if k % control_every == 0:
-                    if mt is not None:  # the model term at the measured state
-                        K.model_input(S, X, 0, 0, k, k // control_every)
-                        mt.value()
-                    sample(S, X, k, k // control_every, Tc, u_log, k // control_every)
-                begin(S, X, k, 0)
-                deriv(q, v, tau)
-                if not stage(S, X, A, B, Mi, ddq, k, 0):
-                    raise ScaraPinError(f"ROS2 iteration matrix is singular at t = {k * h:.6g} s")
-                aba(q1, v1, tau2)
-                row = (k + 1) // store_every if (k + 1) % store_every == 0 else -1
-                bad = finish(S, X, Mi, ddq, Y, k, 0, row, -1, 0)
-                if bad >= 0:
-                    break
-                if progress is not None and (k + 1) % report == 0:
-                    progress((k + 1) / n_steps)
         elif integrator == "ros2":
-            if substeps != 1:
-                raise ScaraPinError("ROS2 takes one step per dt (substeps are for RK4)")
-            stage, finish = packed_kernels()
-            # X, A, B, Mi, ddq and Y stay referenced (and unmoved) while P is used
-            P = K.pointer_table(store_every, {"X": X, "A": A, "B": B, "Mi": Mi,
-                                              "ddq": ddq, "Y": Y})
-            K.begin_step(S, X, 0, 0)
-            for start in range(0, n_steps, report):
-                for k in range(start, min(start + report, n_steps)):
-                    deriv(q, v, tau)
-                    if not stage(S, P, k):
-                        raise ScaraPinError("ROS2 iteration matrix is singular at "
-                                            f"t = {k * h:.6g} s")
-                    aba(q1, v1, tau2)
-                    bad = finish(S, P, k)
-                    if bad >= 0:
-                        break
-                if bad >= 0:
-                    break
-                if progress is not None:
-                    progress((k + 1) / n_steps)
-        elif integrator == "rk4":
-            rstage, begin, check = K.rk4_stage, K.rk4_begin, K.check_store
-            for k in range(n_steps):
-                for j in range(substeps):
-                    m = k * substeps + j
-                    begin(S, X, 2 * m, m)
-                    aba(q, v, tau)
-                    rstage(S, X, ddq, 0, 2 * m, m, Y, -1)
-                    aba(q1, v1, tau)
-                    rstage(S, X, ddq, 1, 2 * m, m, Y, -1)
-                    aba(q1, v1, tau)
-                    rstage(S, X, ddq, 2, 2 * m, m, Y, -1)
-                    aba(q1, v1, tau)
-                    rstage(S, X, ddq, 3, 2 * m, m, Y, -1)
-                row = (k + 1) // store_every if (k + 1) % store_every == 0 else -1
-                bad = check(S, Y, row)
-                if bad >= 0:
-                    break
-                if progress is not None and (k + 1) % report == 0:
-                    progress((k + 1) / n_steps)
+            bad, k = self._run_ros2(X, Y, h, n_steps, store_every, progress, report)
         else:
-            raise ScaraPinError(f"unknown integrator {integrator!r}: expected ros2 or rk4")
+            bad, k = self._run_rk4(X, Y, n_steps, substeps, store_every, progress, report)
         if bad >= 0:
             raise DivergenceError(
                 f"integration diverged at t = {(k + 1) * h:.6g} s: {state_names(n)[bad]} = "
-                f"{y[bad]:.3g} ({label or integrator}, step {h:.3g} s); "
+                f"{self.views['y'][bad]:.3g} ({label or integrator}, step {h:.3g} s); "
                 + _advice(integrator, control_every))
         T = (np.arange(n_out) * store_every) * h  # as k h, bit for bit
+        Y = Y.reshape(n_out, 5 * n)
         held = None if u_log is None else u_log.reshape(-1, n)
-        return Integration(T, Y.reshape(n_out, ny), held, n_steps)
+        return Integration(T, Y[:, :3 * n], Y[:, 3 * n:4 * n], Y[:, 4 * n:], held, n_steps)
 
+    def _singular(self, k: int, h: float):
+        return ScaraPinError(f"ROS2 iteration matrix is singular at t = {k * h:.6g} s")
 
-    def _run_model_based(self, mt, X, Y, h, n_steps, integrator, substeps, store_every,
+    def _run_ros2(self, X, Y, h, n_steps, store_every, progress, report):
+        """The plain continuous-control ROS2 loop: two Pinocchio calls and two packed
+        kernel calls a step."""
+        S, b, n = self.S, self.buffers, self.n
+        y, y1 = self.views["y"], self.views["y1"]
+        q, v, q1, v1 = y[:n], y[n:2 * n], y1[:n], y1[n:2 * n]
+        tau, tau2 = self.views["tau"], self.views["tau2"]
+        deriv, aba = b.derivatives, b.aba
+        stage, finish = packed_kernels()
+        # X, A, B, Mi, ddq and Y stay referenced (and unmoved) while P is used
+        P = K.pointer_table(store_every, {"X": X, "A": b.A, "B": b.B, "Mi": b.Mi,
+                                          "ddq": b.ddq, "Y": Y})
+        K.begin_step(S, X, 0, 0)
+        K.store(S, Y, 0)
+        bad, k = -1, 0
+        for start in range(0, n_steps, report):
+            for k in range(start, min(start + report, n_steps)):
+                deriv(q, v, tau)
+                if not stage(S, P, k):
+                    raise self._singular(k, h)
+                aba(q1, v1, tau2)
+                bad = finish(S, P, k)
+                if bad >= 0:
+                    return bad, k
+            if progress is not None:
+                progress((k + 1) / n_steps)
+        return bad, k
+
+    def _run_rk4(self, X, Y, n_steps, substeps, store_every, progress, report):
+        """Classical RK4, ``substeps`` per step, four ``aba`` a substep."""
+        S, aba, n = self.S, self.buffers.aba, self.n
+        y, y1 = self.views["y"], self.views["y1"]
+        q, v, q1, v1 = y[:n], y[n:2 * n], y1[:n], y1[n:2 * n]
+        tau, ddq = self.views["tau"], self.buffers.ddq
+        rstage, begin = K.rk4_stage, K.rk4_begin
+        pending, bad, k = 0, -1, 0
+        for k in range(n_steps):
+            for j in range(substeps):
+                m = k * substeps + j
+                begin(S, X, 2 * m, m)
+                if pending >= 0:
+                    K.store(S, Y, pending)
+                    pending = -1
+                aba(q, v, tau)
+                rstage(S, X, ddq, 0, 2 * m, m, Y, -1)
+                aba(q1, v1, tau)
+                rstage(S, X, ddq, 1, 2 * m, m, Y, -1)
+                aba(q1, v1, tau)
+                rstage(S, X, ddq, 2, 2 * m, m, Y, -1)
+                aba(q1, v1, tau)
+                rstage(S, X, ddq, 3, 2 * m, m, Y, -1)
+            bad = K.check(S)
+            if bad >= 0:
+                return bad, k
+            pending = _row(k, store_every)
+            if progress is not None and (k + 1) % report == 0:
+                progress((k + 1) / n_steps)
+        if pending >= 0:  # the outputs at the end: the torque a next substep would start
+            m = n_steps * substeps
+            begin(S, X, 2 * m, m)
+            K.store(S, Y, pending)
+        return bad, k
+
+    def _run_sampled(self, X, Y, h, n_steps, store_every, control_every, u_log, progress,
+                     report):
+        """Sampled-data control: a control instant every ``control_every`` steps (the
+        law at the measured state, held), ROS2 on the plant in between."""
+        S, b, n, mt = self.S, self.buffers, self.n, self.model_term
+        y, y1 = self.views["y"], self.views["y1"]
+        q, v, q1, v1 = y[:n], y[n:2 * n], y1[:n], y1[n:2 * n]
+        tau, tau2 = self.views["tau"], self.views["tau2"]
+        A, B, Mi, ddq = b.A, b.B, b.Mi, b.ddq
+        deriv, aba = b.derivatives, b.aba
+        Tc = control_every * h
+        pending, bad, k = 0, -1, 0
+        for k in range(n_steps):
+            if pending >= 0:  # the state before the instant's update of x
+                K.store_state(S, Y, pending)
+            if k % control_every == 0:
+                if mt is not None:  # the model term at the measured state
+                    K.model_input(S, X, 0, 0, k, k // control_every)
+                    mt.value()
+                K.control_sample(S, X, k, k // control_every, Tc, u_log, k // control_every)
+            K.begin_step(S, X, k, 0)
+            if pending >= 0:  # the torque held from this instant on
+                K.store_outputs(S, Y, pending)
+                pending = -1
+            deriv(q, v, tau)
+            if not K.ros2_stage(S, X, A, B, Mi, ddq, k, 0):
+                raise self._singular(k, h)
+            aba(q1, v1, tau2)
+            bad = K.ros2_finish(S, X, Mi, ddq, Y, k, 0, -1, -1, 0)
+            if bad >= 0:
+                return bad, k
+            pending = _row(k, store_every)
+            if progress is not None and (k + 1) % report == 0:
+                progress((k + 1) / n_steps)
+        if pending >= 0:  # the held torque at the end
+            K.begin_step(S, X, n_steps, 0)
+            K.store(S, Y, pending)
+        return bad, k
+
+    def _run_model_based(self, X, Y, h, n_steps, integrator, substeps, store_every,
                          progress, report):
-        """The loop of pd-gravity and computed torque: a third Pinocchio call per stage
+        """The loop of a model-based law: a third Pinocchio call per stage
         (``computeRNEADerivatives`` at stage 1 of ROS2, ``rnea`` otherwise) gives the
         model term, copied into S, before the stage's torque."""
-        S, b, n = self.S, self.buffers, self.n
+        S, b, n, mt = self.S, self.buffers, self.n, self.model_term
         v = self.views
         q, dq, q1, v1 = v["y"][:n], v["y"][n:2 * n], v["y1"][:n], v["y1"][n:2 * n]
         tau, tau2 = v["tau"], v["tau2"]
         A, B, Mi, ddq = b.A, b.B, b.Mi, b.ddq
         deriv, aba = b.derivatives, b.aba
         inp, torque = K.model_input, K.stage_torque
-        bad, k = -1, 0
+        pending, bad, k = 0, -1, 0
         if integrator == "ros2":
             for k in range(n_steps):
                 inp(S, X, 0, 0, k, k)
                 mt.partials()
-                torque(S, X, 0, 0, k, k, 0, True)
+                torque(S, X, 0, 0, k, k, 0, True, True)
+                if pending >= 0:
+                    K.store(S, Y, pending)
+                    pending = -1
                 deriv(q, dq, tau)
                 if not K.ros2_stage(S, X, A, B, Mi, ddq, k, k):
-                    raise ScaraPinError(f"ROS2 iteration matrix is singular at t = {k * h:.6g} s")
+                    raise self._singular(k, h)
                 inp(S, X, 1, 1, k + 1, k)
                 mt.value()
                 torque(S, X, 1, 1, k + 1, k, 1, False)
                 aba(q1, v1, tau2)
-                row = (k + 1) // store_every if (k + 1) % store_every == 0 else -1
-                bad = K.ros2_finish(S, X, Mi, ddq, Y, k, k, row, -1, 0)
+                bad = K.ros2_finish(S, X, Mi, ddq, Y, k, k, -1, -1, 0)
                 if bad >= 0:
-                    break
+                    return bad, k
+                pending = _row(k, store_every)
                 if progress is not None and (k + 1) % report == 0:
                     progress((k + 1) / n_steps)
-            return bad, k
-        for k in range(n_steps):
-            for j in range(substeps):
-                m = k * substeps + j
-                i = 2 * m
-                for stage, (sel, side, iref) in enumerate(((0, 0, i), (1, 0, i + 1),
-                                                           (1, 0, i + 1), (1, 1, i + 2))):
-                    inp(S, X, sel, side, iref, m)
-                    mt.value()
-                    torque(S, X, sel, side, iref, m, 0, False)
-                    aba(q if sel == 0 else q1, dq if sel == 0 else v1, tau)
-                    K.rk4_stage(S, X, ddq, stage, i, m, Y, -1)
-            row = (k + 1) // store_every if (k + 1) % store_every == 0 else -1
-            bad = K.check_store(S, Y, row)
-            if bad >= 0:
-                break
-            if progress is not None and (k + 1) % report == 0:
-                progress((k + 1) / n_steps)
+            end = n_steps, n_steps
+        else:
+            for k in range(n_steps):
+                for j in range(substeps):
+                    m = k * substeps + j
+                    i = 2 * m
+                    for stage, (sel, side, iref) in enumerate(_RK4_STAGES):
+                        inp(S, X, sel, side, i + iref, m)
+                        mt.value()
+                        torque(S, X, sel, side, i + iref, m, 0, False, stage == 0)
+                        if pending >= 0:
+                            K.store(S, Y, pending)
+                            pending = -1
+                        aba(q if sel == 0 else q1, dq if sel == 0 else v1, tau)
+                        K.rk4_stage(S, X, ddq, stage, i, m, Y, -1)
+                bad = K.check(S)
+                if bad >= 0:
+                    return bad, k
+                pending = _row(k, store_every)
+                if progress is not None and (k + 1) % report == 0:
+                    progress((k + 1) / n_steps)
+            end = 2 * n_steps * substeps, n_steps * substeps
+        if pending >= 0:  # the outputs at the end: the torque a next step would start
+            inp(S, X, 0, 0, *end)
+            mt.value()
+            torque(S, X, 0, 0, *end, 0, False, True)
+            K.store(S, Y, pending)
         return bad, k
+
+    # ------------------------------------------------ one point: scipy, RK4's check
+    def _at(self, t: float, y: np.ndarray, side: int = 1) -> np.ndarray:
+        """Put the reference at t (``side`` -1: its left limit) and the state y in
+        place; the one-sample input table."""
+        n = self.n
+        X = self._X_point
+        signals = np.asarray(self.table(t, side), dtype=float)  # (4, n)
+        X[1:1 + 4 * n] = signals.reshape(-1)
+        X[1 + 4 * n:] = signals.reshape(-1)
+        self.S[K.NOISY] = 0.0
+        self.S[K.HELD] = 0.0
+        self.views["y"][:] = y
+        return X
+
+    def rhs(self, t: float, y: np.ndarray, side: int = 1) -> np.ndarray:
+        """dy/dt at (t, y), by the kernels and Pinocchio's ``aba`` (scipy's right-hand
+        side); ``side = -1`` takes the reference's left limit at t."""
+        n, S = self.n, self.S
+        X = self._at(t, y, side)
+        if self.model_term is not None:
+            K.model_input(S, X, 0, 0, 0, 0)
+            self.model_term.value()
+        K.point_rhs(S, X, 0, False)
+        v = self.views
+        ddq = self.buffers.aba(v["y"][:n], v["y"][n:2 * n], v["tau"])
+        rate = v["kst"][2 * n:] if self.controller.adaptive else np.zeros(n)
+        return np.concatenate((y[n:2 * n], np.array(ddq, dtype=float), rate))
+
+    def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The dense closed-loop Jacobian d f / d y (3n, 3n): Pinocchio's ABA derivatives
+        and the law's partials, assembled by the kernel the ROS2 step uses."""
+        n, S, b, v = self.n, self.S, self.buffers, self.views
+        X = self._at(t, y)
+        if self.model_term is not None:
+            K.model_input(S, X, 0, 0, 0, 0)
+            self.model_term.partials()
+        K.point_rhs(S, X, 0, True)
+        b.derivatives(v["y"][:n], v["y"][n:2 * n], v["tau"])
+        K.assemble(S, b.A, b.B, b.Mi)
+        J = np.zeros((3 * n, 3 * n))
+        J[:n, n:2 * n] = np.eye(n)
+        J[n:2 * n, :n] = v["aq"].reshape(n, n)
+        J[n:2 * n, n:2 * n] = v["av"].reshape(n, n)
+        if self.controller.adaptive:
+            J[n:2 * n, 2 * n:] = b.Mi.reshape(n, n) * v["du_dth"]
+            J[2 * n:, :n] = np.diag(-v["dr_de"])
+            J[2 * n:, n:2 * n] = np.diag(-v["dr_dde"])
+        return J
+
+    def outputs(self, t: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(u, f) at the states Y (N, 3n) at times t (N,), by the kernels (for the
+        variable-step scipy run, whose steps are not the engine's)."""
+        n = self.n
+        u, f = np.empty((len(t), n)), np.empty((len(t), n))
+        for r, (tr, yr) in enumerate(zip(t, Y, strict=True)):
+            self.rhs(tr, yr)
+            u[r], f[r] = self.views["u_rec"], self.views["f_rec"]
+        return u, f
+
+
+#: The RK4 stages as (state: 0 y, 1 y1; reference side: 0 right, 1 left; reference
+#: index after the substep's first): the midpoints at +1, the end (left limit) at +2.
+_RK4_STAGES = ((0, 0, 0), (1, 0, 1), (1, 0, 1), (1, 1, 2))
 
 
 class _ModelTerm:

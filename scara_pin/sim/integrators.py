@@ -79,7 +79,7 @@ class StepCheck:
 def rk4_substeps(loop, y0: np.ndarray, dt: float, max_substeps: int) -> StepCheck:
     """Substeps per dt that make RK4 stable for the closed-loop spectrum at t = 0.
 
-    ``loop`` is a :class:`~scara_pin.sim.loop.ClosedLoop`. Raises ScaraPinError naming
+    ``loop`` is a :class:`~scara_pin.sim.engine.Engine` (its ``jacobian``). Raises ScaraPinError naming
     the step the problem needs when more than ``max_substeps`` would be required.
     """
     eig = np.linalg.eigvals(loop.jacobian(0.0, y0))
@@ -107,7 +107,8 @@ def integrate_scipy(loop, y0: np.ndarray, t_out: np.ndarray, *,
                     use_jacobian: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Variable-step reference with ``scipy.integrate.solve_ivp``, sampled at ``t_out``.
 
-    ``loop`` is a :class:`~scara_pin.sim.loop.ClosedLoop`. The implicit methods get the
+    ``loop`` is a :class:`~scara_pin.sim.engine.Engine` (its ``rhs`` and
+    ``jacobian``). The implicit methods get the
     analytic closed-loop Jacobian unless ``use_jacobian`` is False (then scipy
     differences f). For verification on smooth cases: raises ScaraPinError when it
     fails or runs longer than ``max_wall_s``.

@@ -1,42 +1,46 @@
 """The compiled (numba) parts of the closed-loop step: everything but Pinocchio.
 
-The closed loop (see :mod:`scara_pin.sim.engine`) has the state y = [q, dq, tau_hat]
-(3n; tau_hat stays 0 without adaptation) and
+The closed loop (see :mod:`scara_pin.sim.engine`) has the state y = [q, dq, x]
+(3n; x is the controller's state, tau_hat of APD-SMC, and stays 0 for a law without
+one) and
 
-    dy/dt = [dq;  ABA(q, dq, u - f(dq));  sigma s],   s = de + lambda e,
+    dy/dt = [dq;  ABA(q, dq, u - f(dq));  r(e, de)],
 
-with the controller torque u (Eqs. 4.5-4.10) and the friction torque f (Eq. 4.11).
-One step calls Pinocchio twice from Python (``computeABADerivatives``, ``aba``),
-which write into their own buffers; the kernels here do the rest in place:
+with the controller's torque u and state rate r from its registered law
+(:mod:`scara_pin.control`, called through its address: one compiled kernel for every
+controller) and the friction torque f (:func:`scara_pin.friction.stribeck`). One step
+calls Pinocchio twice from Python (``computeABADerivatives``, ``aba``), which write
+into their own buffers; the kernels here do the rest in place:
 
 - :func:`begin_step`: u and its partials, f and df/d(dq), tau = u - f at stage 1;
 - :func:`ros2_stage`: the ROS2 iteration matrix from Pinocchio's A = d ddq/dq,
-  B = d ddq/d dq and M^-1, reduced to n x n, factorised (LU with partial pivoting)
-  and solved for k1; then the stage-2 state y + h k1 and its torque;
-- :func:`ros2_finish`: k2, y+ = y + h (1.5 k1 + 0.5 k2), the divergence check, the
-  store, and stage 1 of the next step;
+  B = d ddq/d dq and M^-1 (:func:`assemble`), reduced to n x n, factorised (LU with
+  partial pivoting) and solved for k1; then the stage-2 state y + h k1 and its torque;
+- :func:`ros2_finish`: k2, y+ = y + h (1.5 k1 + 0.5 k2), the divergence check, stage 1
+  of the next step and the store (state, and the u and f of that stage);
 - :func:`ros2_stage_packed`, :func:`ros2_finish_packed`: the same two, for the plain
   loop, with their arrays passed once as a table of addresses (cheaper calls);
 - :func:`rk4_stage`: one RK4 stage and the torque of the next;
 - :func:`control_sample`: a sampled-data control instant (zero-order hold);
-- :func:`model_input` and :func:`stage_torque`: the model-based controllers
-  (``pd-gravity``: u = Kp e + Kd de + G(q); ``computed-torque``: u = rnea(q, dq,
-  ddq_ref + Kp e + Kd de)), whose model term and its partials come from a third
-  Pinocchio call (``computeRNEADerivatives`` or ``rnea``) per stage, copied into S.
+- :func:`model_input` and :func:`stage_torque`: the model-based laws (``gravity``:
+  u = law + G(q); ``inverse-dynamics``: u = rnea(q, dq, ddq_ref + a), a from the law),
+  whose model term and its partials come from a third Pinocchio call
+  (``computeRNEADerivatives`` or ``rnea``) per stage, copied into S;
+- :func:`point_rhs`, :func:`assemble`: f(t, y) and the Jacobian's blocks at one point
+  (scipy's right-hand side and Jacobian, RK4's stability check).
 
 ROS2 (Verwer et al., SIAM J. Sci. Comput. 20, 1999), gamma = 1 + 1/sqrt(2), c = gamma h:
 W = I - c J,  W k1 = f(t, y) + c f_t,  W k2 = f(t + h, y + h k1) - 2 k1 - c f_t.
-With J = [[0, I, 0], [Aq, Av, Ath], [-sigma Lambda, -sigma I, 0]] the system in
-k = [kq, kv, kt] reduces to one n x n solve:
+With J = [[0, I, 0], [Aq, Av, Ax], [-Dq, -Dv, 0]] (Ax = M^-1 du/dx, Dq = dr/de and
+Dv = dr/d(de), diagonal) the system in k = [kq, kv, kx] reduces to one n x n solve:
 
-    (I - c Av - c^2 Aq + c^2 sigma Ath (I + c Lambda)) kv
-        = rv + c Aq rq + c Ath (rt - c sigma Lambda rq),
-    kq = rq + c kv,   kt = rt - c sigma (Lambda rq + (I + c Lambda) kv).
+    (I - c Av - c^2 Aq + c^2 Ax (c Dq + Dv)) kv = rv + c Aq rq + c Ax (rx - c Dq rq),
+    kq = rq + c kv,   kx = rx - c (Dq rq + (c Dq + Dv) kv).
 
-All arrays are 1-D: the workspace ``S`` (scalars, gains and buffers at the offsets of
-:func:`layout`), the inputs ``X`` (reference table and noise), Pinocchio's row-major
-matrices (``Data`` holds them as RowMatrixXs: A[i n + j]) and the output ``Y``
-(time-first, 3n per row).
+All arrays are 1-D: the workspace ``S`` (scalars, buffers and the law's parameters at
+the offsets of :func:`layout`), the inputs ``X`` (reference table and noise),
+Pinocchio's row-major matrices (``Data`` holds them as RowMatrixXs: A[i n + j]) and
+the output ``Y`` (time-first, 5n per row: q, dq, x, u, f).
 Compiled once and cached on disk (``cache=True``).
 """
 
@@ -46,25 +50,33 @@ import math
 
 import numba
 import numpy as np
+from llvmlite import ir
 from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from ..control.law import LAW_OUTPUTS
+from ..friction import stribeck
+
 # ------------------------------------------------------------------ layout of S
 # scalar slots
-N, SMC, ADAPT, HAS_LIMIT, FRICTION, SMOOTH, HELD, RATES = range(8)
-INV_PHI, SIGMA, KC, FC, FS, FT, KB, EPS, NOISY, LIMIT, NOISE_OFF, NT, BAD, C, H = range(8, 23)
-#: MODEL: 0 none, 1 PD + G(q) (pd-gravity), 2 computed torque (rnea of the nominal model)
-MODEL = 23
-HEADER = 32
+N, STATEFUL, HAS_LIMIT, FRICTION, SMOOTH, HELD, RATES = range(7)
+KC, FC, FS, FT, KB, EPS, NOISY, LIMIT, NOISE_OFF, NOISE_LAST, BAD, C, H = range(7, 20)
+#: MODEL: the law's model term, 0 none, 1 gravity (u + G(q)), 2 inverse dynamics
+#: (u = rnea(q, dq, ddq_ref + a)); LAW: the law's address; GAINS_AT: offset of its G
+MODEL, LAW, GAINS_AT = 20, 21, 22
+#: the law's outputs (out[0:7] of :mod:`scara_pin.control.law`)
+OUT = 24
+HEADER = OUT + LAW_OUTPUTS + 1
 # vector slots, in units of n from HEADER: name -> (index, length in n)
-_VECTORS = (("kp", 1), ("kd", 1), ("ks", 1), ("lam", 1), ("ks_lam_phi", 1), ("ks_phi", 1),
-            ("lim", 1), ("y", 3), ("y1", 3), ("tau", 1), ("tau2", 1), ("k1", 3), ("cft", 3),
-            ("acc", 3), ("kst", 3), ("du_de", 1), ("du_dde", 1), ("du_dth", 1), ("df", 1),
-            ("u_held", 1), ("rhs", 1), ("piv", 1), ("tmp", 1), ("qm", 1), ("vm", 1),
-            ("am", 1), ("tm", 1), ("free", 1))
+_VECTORS = (("lim", 1), ("y", 3), ("y1", 3), ("tau", 1), ("tau2", 1), ("k1", 3),
+            ("cft", 3), ("acc", 3), ("kst", 3), ("du_de", 1), ("du_dde", 1), ("du_dth", 1),
+            ("df", 1), ("da_de", 1), ("da_dde", 1), ("dr_de", 1), ("dr_dde", 1),
+            ("u_held", 1), ("u_rec", 1), ("f_rec", 1), ("rhs", 1), ("piv", 1), ("qm", 1),
+            ("vm", 1), ("am", 1), ("tm", 1), ("free", 1))
 #: n x n matrices after the vectors: the LU, the model term's partials (from Pinocchio's
-#: RNEA derivatives: dtau/dq, dtau/dv, M) and the closed-loop blocks Aq, Av
+#: RNEA derivatives: dtau/dq, dtau/dv, M) and the closed-loop blocks Aq, Av; then the
+#: law's parameters G
 MATRICES = ("lu", "dtq", "dtv", "cm", "aq", "av")
 SLOTS: dict[str, tuple[int, int]] = {}
 _at = 0
@@ -74,30 +86,60 @@ for _name, _len in _VECTORS:
 VECTOR_UNITS = _at  # then the n x n LU
 
 
-def layout(n: int) -> dict[str, slice]:
-    """Slices of the workspace S for ``n`` joints (Python side: views, sizes)."""
+def layout(n: int, n_params: int = 0) -> dict[str, slice]:
+    """Slices of the workspace S for ``n`` joints and a law of ``n_params``
+    parameters (Python side: views, sizes)."""
     out = {name: slice(HEADER + at * n, HEADER + (at + ln) * n)
            for name, (at, ln) in SLOTS.items()}
     for k, name in enumerate(MATRICES):
         m0 = HEADER + VECTOR_UNITS * n + k * n * n
         out[name] = slice(m0, m0 + n * n)
+    g0 = HEADER + VECTOR_UNITS * n + len(MATRICES) * n * n
+    out["gains"] = slice(g0, g0 + n_params)
     return out
 
 
-def workspace_size(n: int) -> int:
-    return HEADER + VECTOR_UNITS * n + len(MATRICES) * n * n
+def workspace_size(n: int, n_params: int = 0) -> int:
+    return HEADER + VECTOR_UNITS * n + len(MATRICES) * n * n + n_params
 
 
 _O = {name: at for name, (at, _) in SLOTS.items()}
-_KP, _KD, _KS, _LAM, _KLP, _KSP, _LIM = (_O[k] for k in ("kp", "kd", "ks", "lam", "ks_lam_phi",
-                                                          "ks_phi", "lim"))
-_Y, _Y1, _TAU, _TAU2, _K1, _CFT = (_O[k] for k in ("y", "y1", "tau", "tau2", "k1", "cft"))
+_LIM, _Y, _Y1, _TAU, _TAU2, _K1, _CFT = (_O[k] for k in ("lim", "y", "y1", "tau", "tau2",
+                                                         "k1", "cft"))
 _ACC, _KST, _DUE, _DUDE, _DUTH, _DF = (_O[k] for k in ("acc", "kst", "du_de", "du_dde",
                                                        "du_dth", "df"))
-_UH, _RHS, _PIV, _TMP = (_O[k] for k in ("u_held", "rhs", "piv", "tmp"))
+_DAE, _DADE, _DRE, _DRDE = (_O[k] for k in ("da_de", "da_dde", "dr_de", "dr_dde"))
+_UH, _UREC, _FREC, _RHS, _PIV = (_O[k] for k in ("u_held", "u_rec", "f_rec", "rhs", "piv"))
 _QM, _VM, _AM, _TM, _FREE = (_O[k] for k in ("qm", "vm", "am", "tm", "free"))
 
 jit = numba.njit(cache=True, nogil=True)
+
+
+@intrinsic
+def _call_law(typingctx, address, gains, n, j, e, de, x, vd, out):
+    """Call the law at ``address`` (a cfunc of LAW_SIGNATURE) with the parameters and
+    outputs at the addresses ``gains`` and ``out``."""
+    sig = types.void(types.int64, types.int64, types.int64, types.int64, types.float64,
+                     types.float64, types.float64, types.float64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        dbl, i64 = ir.DoubleType(), ir.IntType(64)
+        fnty = ir.FunctionType(ir.VoidType(), [dbl.as_pointer(), i64, i64, dbl, dbl, dbl,
+                                               dbl, dbl.as_pointer()])
+        a_, g_, n_, j_, e_, de_, x_, vd_, o_ = args
+        fn = builder.inttoptr(a_, fnty.as_pointer())
+        builder.call(fn, [builder.inttoptr(g_, dbl.as_pointer()), n_, j_, e_, de_, x_, vd_,
+                          builder.inttoptr(o_, dbl.as_pointer())])
+        return context.get_dummy_value()
+    return sig, codegen
+
+
+@jit
+def _law(S, j, e, de, x, vd):
+    """The registered law of joint j into S[OUT:OUT+7] (see :mod:`scara_pin.control.law`)."""
+    base = S.ctypes.data
+    _call_law(int(S[LAW]), base + 8 * int(S[GAINS_AT]), int(S[N]), j, e, de, x, vd,
+              base + 8 * OUT)
 
 
 @jit
@@ -120,43 +162,43 @@ def _ref(X, side, i, signal, j, n):
 
 @jit
 def _noise(S, X, k, which, j, n):
+    """Noise draw k (the last one past the end) on q (which 0) or dq (1) of joint j."""
     if S[NOISY] == 0.0:
         return 0.0
+    k = min(k, int(S[NOISE_LAST]))
     return X[int(S[NOISE_OFF]) + (k * 2 + which) * n + j]
 
 
 @jit
-def _friction(S, v):
-    """(f, df/dv) of one joint (Eq. 4.11; published or dissipative sign)."""
-    if S[FRICTION] == 0.0:
-        return 0.0, 0.0
-    kc, fc, fs, ft, kb = S[KC], S[FC], S[FS], S[FT], S[KB]
-    x = v * (1.0 / ft)
-    ex = math.exp(-(x * x))
-    kcg = kc * fc + (kc * (fs - fc)) * ex
-    if S[SMOOTH] == 0.0:
-        sig = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
-    else:
-        sig = math.tanh(v * (1.0 / S[EPS]))
-    f = kcg * sig + kb * v
-    df = ((kc * (fs - fc) * -2.0 / ft) * x * ex) * sig + kb
-    if S[SMOOTH] != 0.0:
-        df += kcg * (1.0 - sig * sig) * (1.0 / S[EPS])
-    return f, df
+def _errors(S, X, ys, side, i, k, j, n):
+    """(e, de) of joint j at the state S[ys:], as measured (reference minus state minus
+    the noise of draw k)."""
+    e = (_ref(X, side, i, 0, j, n) - S[ys + j]) - _noise(S, X, k, 0, j, n)
+    de = (_ref(X, side, i, 1, j, n) - S[ys + n + j]) - _noise(S, X, k, 1, j, n)
+    return e, de
 
 
 @jit
-def _torque(S, X, ys, side, i, k, out, partials, friction=True):
-    """tau = u - f at the state S[ys:ys+3n] and reference (side, i); noise of step k
+def _friction(S, v):
+    """(f, df/dv) of one joint (Eq. 4.11, with the sign and factor of S)."""
+    if S[FRICTION] == 0.0:
+        return 0.0, 0.0
+    return stribeck(v, S[KC], S[FC], S[FS], S[FT], S[KB], S[SMOOTH], S[EPS])
+
+
+@jit
+def _torque(S, X, ys, side, i, k, out, partials, friction=True, record=False):
+    """tau = u - f at the state S[ys:ys+3n] and reference (side, i); noise of draw k
     (u alone without ``friction``), into S[out:out+n].
 
-    With ``partials`` also stores du/de, du/d(de), du/d(tau_hat) and df/d(dq).
-    Under sampled-data control (HELD) u is the held torque and its partials are 0.
+    With ``partials`` also stores du/de, du/d(de), du/dx, df/d(dq) and the state rate's
+    partials; with ``record``, u and f (the outputs of a stored sample). Under
+    sampled-data control (HELD) u is the held torque and its partials are 0.
     """
     n = int(S[N])
     held = S[HELD] != 0.0
+    model = S[MODEL]
     for j in range(n):
-        q = S[ys + j]
         v = S[ys + n + j]
         f, df = _friction(S, v)
         if held:
@@ -167,31 +209,23 @@ def _torque(S, X, ys, side, i, k, out, partials, friction=True):
             if partials:
                 S[_o(n, _FREE) + j] = 0.0
         else:
-            e = (_ref(X, side, i, 0, j, n) - q) - _noise(S, X, k, 0, j, n)
-            de = (_ref(X, side, i, 1, j, n) - v) - _noise(S, X, k, 1, j, n)
-            kp = S[_o(n, _KP) + j]
-            kd = S[_o(n, _KD) + j]
-            if S[MODEL] == 2.0:  # computed torque: the PD acts through M, in tm
+            if model == 2.0:  # inverse dynamics: the law acts through M, in tm
                 u = S[_o(n, _TM) + j]
                 due = 0.0
                 dude = 0.0
+                duth = 0.0
             else:
-                u = kp * e + kd * de
-                due = kp
-                dude = kd
-                if S[MODEL] == 1.0:  # PD + G(q)
+                e, de = _errors(S, X, ys, side, i, k, j, n)
+                _law(S, j, e, de, S[ys + 2 * n + j], _ref(X, side, i, 1, j, n))
+                u = S[OUT]
+                due = S[OUT + 1]
+                dude = S[OUT + 2]
+                duth = S[OUT + 3]
+                if partials:
+                    S[_o(n, _DRE) + j] = S[OUT + 5]
+                    S[_o(n, _DRDE) + j] = S[OUT + 6]
+                if model == 1.0:  # + G(q)
                     u += S[_o(n, _TM) + j]
-            if S[SMC] != 0.0:
-                z = (de + S[_o(n, _LAM) + j] * e) * S[INV_PHI]
-                sat = min(max(z, -1.0), 1.0)
-                u += S[_o(n, _KS) + j] * sat
-                if sat == z:
-                    due = due + S[_o(n, _KLP) + j]
-                    dude = dude + S[_o(n, _KSP) + j]
-            duth = 0.0
-            if S[ADAPT] != 0.0:
-                u += S[ys + 2 * n + j]
-                duth = 1.0
             free = 1.0
             if S[HAS_LIMIT] != 0.0:
                 lim = S[_o(n, _LIM) + j]
@@ -208,53 +242,58 @@ def _torque(S, X, ys, side, i, k, out, partials, friction=True):
             S[_o(n, _DUDE) + j] = dude
             S[_o(n, _DUTH) + j] = duth
             S[_o(n, _DF) + j] = df
+        if record:
+            S[_o(n, _UREC) + j] = u
+            S[_o(n, _FREC) + j] = f
 
 
 @jit
-def _adaptation(S, X, ys, side, i, k, j, n):
-    """sigma s of joint j at the state S[ys:] (0 without adaptation or when held)."""
-    if S[ADAPT] == 0.0 or S[HELD] != 0.0:
+def _rate(S, X, ys, side, i, k, j, n):
+    """dx_j/dt of the law at the state S[ys:] (0 for a law without state, or when held)."""
+    if S[STATEFUL] == 0.0 or S[HELD] != 0.0:
         return 0.0
-    e = (_ref(X, side, i, 0, j, n) - S[ys + j]) - _noise(S, X, k, 0, j, n)
-    de = (_ref(X, side, i, 1, j, n) - S[ys + n + j]) - _noise(S, X, k, 1, j, n)
-    return S[SIGMA] * (de + S[_o(n, _LAM) + j] * e)
+    e, de = _errors(S, X, ys, side, i, k, j, n)
+    _law(S, j, e, de, S[ys + 2 * n + j], _ref(X, side, i, 1, j, n))
+    return S[OUT + 4]
 
 
 @jit
 def begin_step(S, X, i, k):
-    """Stage 1 of a step at reference index i (right limit), noise index k: tau and the
-    partials, from the state y."""
+    """Stage 1 of a step at reference index i (right limit), noise draw k: tau and the
+    partials, from the state y (u and f recorded)."""
     n = int(S[N])
-    _torque(S, X, _o(n, _Y), 0, i, k, _o(n, _TAU), True)
+    _torque(S, X, _o(n, _Y), 0, i, k, _o(n, _TAU), True, True, True)
 
 
 @jit
 def model_input(S, X, sel, side, i, k):
     """The nominal model's input at the state y (sel 0) or y1 (sel 1), as measured (with
-    the noise of step k): q_m = q + n_q, and for computed torque v_m = dq + n_dq and
-    a_m = ddq_ref + Kp e + Kd de (reference index i, side); v_m = a_m = 0 for PD + G."""
+    the noise of draw k): q_m = q + n_q, and for an inverse-dynamics law v_m = dq + n_dq
+    and a_m = ddq_ref + a (a from the law, its partials kept); v_m = a_m = 0 for G(q)."""
     n = int(S[N])
     ys = _o(n, _Y) if sel == 0 else _o(n, _Y1)
     for j in range(n):
         S[_o(n, _QM) + j] = S[ys + j] + _noise(S, X, k, 0, j, n)
         if S[MODEL] == 2.0:
             S[_o(n, _VM) + j] = S[ys + n + j] + _noise(S, X, k, 1, j, n)
-            e = (_ref(X, side, i, 0, j, n) - S[ys + j]) - _noise(S, X, k, 0, j, n)
-            de = (_ref(X, side, i, 1, j, n) - S[ys + n + j]) - _noise(S, X, k, 1, j, n)
-            S[_o(n, _AM) + j] = (_ref(X, side, i, 3, j, n) + S[_o(n, _KP) + j] * e
-                                 + S[_o(n, _KD) + j] * de)
+            e, de = _errors(S, X, ys, side, i, k, j, n)
+            _law(S, j, e, de, S[ys + 2 * n + j], _ref(X, side, i, 1, j, n))
+            S[_o(n, _AM) + j] = _ref(X, side, i, 3, j, n) + S[OUT]
+            S[_o(n, _DAE) + j] = S[OUT + 1]
+            S[_o(n, _DADE) + j] = S[OUT + 2]
         else:
             S[_o(n, _VM) + j] = 0.0
             S[_o(n, _AM) + j] = 0.0
 
 
 @jit
-def stage_torque(S, X, sel, side, i, k, out, partials):
+def stage_torque(S, X, sel, side, i, k, out, partials, record=False):
     """tau = u - f at y (sel 0) or y1 (sel 1) into tau (out 0) or tau2 (out 1): the
-    torque of a stage of a model-based controller, after its model term is in tm."""
+    torque of a stage of a model-based law, after its model term is in tm."""
     n = int(S[N])
     ys = _o(n, _Y) if sel == 0 else _o(n, _Y1)
-    _torque(S, X, ys, side, i, k, _o(n, _TAU) if out == 0 else _o(n, _TAU2), partials)
+    _torque(S, X, ys, side, i, k, _o(n, _TAU) if out == 0 else _o(n, _TAU2), partials,
+            True, record)
 
 
 @jit
@@ -311,45 +350,47 @@ def _factor(S, n):
 
 
 @jit
-def _reduced_solve(S, Mi, n, c, sigma, rq0, rv0, rt0, out):
+def _integrates_state(S):
+    return S[STATEFUL] != 0.0 and S[HELD] == 0.0
+
+
+@jit
+def _reduced_solve(S, Mi, n, c, rq0, rv0, rt0, out):
     """Solve W k = r for the 3n-vector r at S[rq0], S[rv0], S[rt0] (see module doc),
     with the factorised reduced matrix; k into S[out:out+3n]."""
     rhs = _o(n, _RHS)
-    lam = _o(n, _LAM)
-    adaptive = S[ADAPT] != 0.0 and S[HELD] == 0.0
+    dre, drde = _o(n, _DRE), _o(n, _DRDE)
+    stateful = _integrates_state(S)
     aqs = _mat(n, 4)
     for r in range(n):
         acc = S[rv0 + r]
         for m in range(n):
             acc += c * S[aqs + r * n + m] * S[rq0 + m]
-            if adaptive:
-                ath = Mi[r * n + m] * S[_o(n, _DUTH) + m]
-                acc += c * ath * (S[rt0 + m] - c * sigma * S[lam + m] * S[rq0 + m])
+            if stateful:
+                ax = Mi[r * n + m] * S[_o(n, _DUTH) + m]
+                acc += c * ax * (S[rt0 + m] - c * S[dre + m] * S[rq0 + m])
         S[rhs + r] = acc
     _lu_solve(S, n, rhs)
     for j in range(n):
         kv = S[rhs + j]
         S[out + n + j] = kv
         S[out + j] = S[rq0 + j] + c * kv
-        if adaptive:
-            lj = S[lam + j]
-            S[out + 2 * n + j] = S[rt0 + j] - c * sigma * (lj * S[rq0 + j] + (1.0 + c * lj) * kv)
+        if stateful:
+            dq = S[dre + j]
+            S[out + 2 * n + j] = S[rt0 + j] - c * (dq * S[rq0 + j]
+                                                   + (c * dq + S[drde + j]) * kv)
         else:
             S[out + 2 * n + j] = 0.0
 
 
 @jit
-def ros2_stage(S, X, A, B, Mi, ddq, i, k):
-    """After ``computeABADerivatives`` at stage 1: factorise, k1, the stage-2 state and
-    its torque (reference index i + 1, left limit). False if W is singular."""
+def assemble(S, A, B, Mi):
+    """The closed loop's blocks Aq = d ddq/dq and Av = d ddq/d(dq) into S, from
+    Pinocchio's A, B, M^-1 and the partials of the last torque with ``partials``:
+    Aq = A - M^-1 diag(du/de), Av = B - M^-1 diag(du/d de + df/d dq), plus, for a
+    model-based law, M^-1 diag(free) times the model term's partials (for inverse
+    dynamics, d rnea/dq - M diag(da/de) and d rnea/d dq - M diag(da/d de))."""
     n = int(S[N])
-    c = S[C]
-    h = S[H]
-    sigma = S[SIGMA]
-    adaptive = S[ADAPT] != 0.0 and S[HELD] == 0.0
-    lu = _mat(n, 0)
-    lam = _o(n, _LAM)
-    y = _o(n, _Y)
     model = S[MODEL]
     dtq, dtv, cm, aqs, avs = _mat(n, 1), _mat(n, 2), _mat(n, 3), _mat(n, 4), _mat(n, 5)
     free = _o(n, _FREE)
@@ -362,23 +403,42 @@ def ros2_stage(S, X, A, B, Mi, ddq, i, k):
                     pq = S[dtq + m2 * n + m]
                     pv = S[dtv + m2 * n + m]
                     if model == 2.0:
-                        pq -= S[cm + m2 * n + m] * S[_o(n, _KP) + m]
-                        pv -= S[cm + m2 * n + m] * S[_o(n, _KD) + m]
+                        pq -= S[cm + m2 * n + m] * S[_o(n, _DAE) + m]
+                        pv -= S[cm + m2 * n + m] * S[_o(n, _DADE) + m]
                     w_ = Mi[r * n + m2] * S[free + m2]
                     aq += w_ * pq
                     av += w_ * pv
             S[aqs + r * n + m] = aq
             S[avs + r * n + m] = av
-            w = -c * av - c * c * aq
-            if adaptive:
-                ath = Mi[r * n + m] * S[_o(n, _DUTH) + m]
-                w += c * c * sigma * ath * (1.0 + c * S[lam + m])
+
+
+@jit
+def ros2_stage(S, X, A, B, Mi, ddq, i, k):
+    """After ``computeABADerivatives`` at stage 1: factorise, k1, the stage-2 state and
+    its torque (reference index i + 1, left limit). False if W is singular."""
+    n = int(S[N])
+    c = S[C]
+    h = S[H]
+    stateful = _integrates_state(S)
+    lu = _mat(n, 0)
+    y = _o(n, _Y)
+    model = S[MODEL]
+    cm, aqs, avs = _mat(n, 3), _mat(n, 4), _mat(n, 5)
+    dre, drde = _o(n, _DRE), _o(n, _DRDE)
+    free = _o(n, _FREE)
+    assemble(S, A, B, Mi)
+    for r in range(n):
+        for m in range(n):
+            w = -c * S[avs + r * n + m] - c * c * S[aqs + r * n + m]
+            if stateful:
+                ax = Mi[r * n + m] * S[_o(n, _DUTH) + m]
+                w += c * c * ax * (c * S[dre + m] + S[drde + m])
             if r == m:
                 w += 1.0
             S[lu + r * n + m] = w
     if not _factor(S, n):
         return False
-    # r1 = f(t, y) + c f_t  into acc (q, v, t blocks)
+    # r1 = f(t, y) + c f_t  into acc (q, v, x blocks)
     acc = _o(n, _ACC)
     cft = _o(n, _CFT)
     rates = S[RATES] != 0.0 and S[HELD] == 0.0
@@ -389,17 +449,17 @@ def ros2_stage(S, X, A, B, Mi, ddq, i, k):
             for m in range(n):
                 ftv += Mi[j * n + m] * (S[_o(n, _DUE) + m] * _ref(X, 0, i, 2, m, n)
                                         + S[_o(n, _DUDE) + m] * _ref(X, 0, i, 3, m, n))
-                if model == 2.0:  # the PD of computed torque acts through M
+                if model == 2.0:  # an inverse-dynamics law acts through M
                     acc_m = 0.0
                     for m2 in range(n):
                         acc_m += S[cm + m * n + m2] * (
-                            S[_o(n, _KP) + m2] * _ref(X, 0, i, 2, m2, n)
-                            + S[_o(n, _KD) + m2] * _ref(X, 0, i, 3, m2, n))
+                            S[_o(n, _DAE) + m2] * _ref(X, 0, i, 2, m2, n)
+                            + S[_o(n, _DADE) + m2] * _ref(X, 0, i, 3, m2, n))
                     ftv += Mi[j * n + m] * S[free + m] * acc_m
             S[cft + n + j] = c * ftv
-            if adaptive:
-                S[cft + 2 * n + j] = c * (sigma * (_ref(X, 0, i, 3, j, n)
-                                                   + S[lam + j] * _ref(X, 0, i, 2, j, n)))
+            if stateful:
+                S[cft + 2 * n + j] = c * (S[dre + j] * _ref(X, 0, i, 2, j, n)
+                                          + S[drde + j] * _ref(X, 0, i, 3, j, n))
             else:
                 S[cft + 2 * n + j] = 0.0
         else:
@@ -408,9 +468,9 @@ def ros2_stage(S, X, A, B, Mi, ddq, i, k):
     for j in range(n):
         S[acc + j] = S[y + n + j]
         S[acc + n + j] = ddq[j] + S[cft + n + j]
-        S[acc + 2 * n + j] = _adaptation(S, X, y, 0, i, k, j, n) + S[cft + 2 * n + j]
+        S[acc + 2 * n + j] = _rate(S, X, y, 0, i, k, j, n) + S[cft + 2 * n + j]
     k1 = _o(n, _K1)
-    _reduced_solve(S, Mi, n, c, sigma, acc, acc + n, acc + 2 * n, k1)
+    _reduced_solve(S, Mi, n, c, acc, acc + n, acc + 2 * n, k1)
     y1 = _o(n, _Y1)
     for j in range(3 * n):
         S[y1 + j] = S[y + j] + h * S[k1 + j]
@@ -420,28 +480,50 @@ def ros2_stage(S, X, A, B, Mi, ddq, i, k):
 
 
 @jit
-def _check_store(S, Y, row):
-    """Divergence check of y (returns the bad component or -1) and the store."""
+def _check(S):
+    """Divergence check of y: the index of the first component that is not finite or
+    beyond LIMIT, or -1."""
     n = int(S[N])
     y = _o(n, _Y)
     limit = S[LIMIT]
-    ny = 3 * n
-    for j in range(ny):
+    for j in range(3 * n):
         v = S[y + j]
         if not math.isfinite(v) or abs(v) > limit:
             S[BAD] = j
             return j
-    if row >= 0:
-        for j in range(ny):
-            Y[row * ny + j] = S[y + j]
     return -1
 
 
 @jit
+def store_state(S, Y, row):
+    """The state y into row ``row`` of Y (5n wide: q, dq, x, u, f)."""
+    n = int(S[N])
+    y = _o(n, _Y)
+    for j in range(3 * n):
+        Y[row * 5 * n + j] = S[y + j]
+
+
+@jit
+def store_outputs(S, Y, row):
+    """The recorded u and f into row ``row`` of Y."""
+    n = int(S[N])
+    for j in range(n):
+        Y[row * 5 * n + 3 * n + j] = S[_o(n, _UREC) + j]
+        Y[row * 5 * n + 4 * n + j] = S[_o(n, _FREC) + j]
+
+
+@jit
+def store(S, Y, row):
+    """Row ``row`` of Y: the state y and the recorded u and f."""
+    store_state(S, Y, row)
+    store_outputs(S, Y, row)
+
+
+@jit
 def ros2_finish(S, X, Mi, ddq2, Y, i, k, row, next_i, next_k):
-    """After ``aba`` at stage 2: k2, the new state, the divergence check, the store
-    (row >= 0) and stage 1 of the next step (next_i >= 0). Returns -1, or the index of
-    the state component that diverged."""
+    """After ``aba`` at stage 2: k2, the new state, the divergence check and, with
+    ``next_i`` >= 0 (a law without a model term), stage 1 of the next step and the store
+    at ``row`` >= 0. Returns -1, or the index of the state component that diverged."""
     n = int(S[N])
     c = S[C]
     h = S[H]
@@ -453,17 +535,19 @@ def ros2_finish(S, X, Mi, ddq2, Y, i, k, row, next_i, next_k):
     for j in range(n):  # r2 = f(t + h, y1) - 2 k1 - c f_t
         S[acc + j] = S[y1 + n + j] - 2.0 * S[k1 + j] - S[cft + j]
         S[acc + n + j] = ddq2[j] - 2.0 * S[k1 + n + j] - S[cft + n + j]
-        S[acc + 2 * n + j] = (_adaptation(S, X, y1, 1, i + 1, k, j, n)
+        S[acc + 2 * n + j] = (_rate(S, X, y1, 1, i + 1, k, j, n)
                               - 2.0 * S[k1 + 2 * n + j] - S[cft + 2 * n + j])
     kst = _o(n, _KST)
-    _reduced_solve(S, Mi, n, c, S[SIGMA], acc, acc + n, acc + 2 * n, kst)
+    _reduced_solve(S, Mi, n, c, acc, acc + n, acc + 2 * n, kst)
     for j in range(3 * n):
         S[y + j] = S[y + j] + h * (1.5 * S[k1 + j] + 0.5 * S[kst + j])
-    bad = _check_store(S, Y, row)
+    bad = _check(S)
     if bad >= 0:
         return bad
     if next_i >= 0 and S[MODEL] == 0.0:
-        _torque(S, X, y, 0, next_i, next_k, _o(n, _TAU), True)
+        _torque(S, X, y, 0, next_i, next_k, _o(n, _TAU), True, True, True)
+        if row >= 0:
+            store(S, Y, row)
     return -1
 
 
@@ -550,7 +634,7 @@ def rk4_stage(S, X, ddq, stage, i, k, Y, row):
     for j in range(n):
         S[ks + j] = S[ys + n + j]
         S[ks + n + j] = ddq[j]
-        S[ks + 2 * n + j] = _adaptation(S, X, ys, side, iref, k, j, n)
+        S[ks + 2 * n + j] = _rate(S, X, ys, side, iref, k, j, n)
     if stage == 0:
         for j in range(3 * n):
             S[acc + j] = S[ks + j]
@@ -572,28 +656,42 @@ def rk4_stage(S, X, ddq, stage, i, k, Y, row):
 
 @jit
 def rk4_begin(S, X, i, k):
-    """Torque of RK4 stage 0 at the state y (reference index i, right limit)."""
+    """Torque of RK4 stage 0 at the state y (reference index i, right limit; u and f
+    recorded)."""
     n = int(S[N])
-    _torque(S, X, _o(n, _Y), 0, i, k, _o(n, _TAU), False)
+    _torque(S, X, _o(n, _Y), 0, i, k, _o(n, _TAU), False, True, True)
 
 
 @jit
-def check_store(S, Y, row):
-    """Divergence check and store after a full step (RK4); -1 or the bad component."""
-    return _check_store(S, Y, row)
+def check(S):
+    """Divergence check after a full step: -1 or the index of the bad component."""
+    return _check(S)
 
 
 @jit
 def control_sample(S, X, i, k, Tc, log, row):
-    """A sampled-data control instant at reference index i with noise sample k: the
-    held torque u (logged at ``log[row]``) and tau_hat += Tc sigma s (forward Euler)."""
+    """A sampled-data control instant at reference index i with noise draw k: the held
+    torque u (logged at ``log[row]``) and x += Tc r (forward Euler: tau_hat[k+1] =
+    tau_hat[k] + Tc sigma s[k] for APD-SMC)."""
     n = int(S[N])
     y = _o(n, _Y)
     S[HELD] = 0.0
     _torque(S, X, y, 0, i, k, _o(n, _UH), False, False)
     for j in range(n):
         log[row * n + j] = S[_o(n, _UH) + j]
-    if S[ADAPT] != 0.0:
+    if S[STATEFUL] != 0.0:
         for j in range(n):
-            S[y + 2 * n + j] += Tc * _adaptation(S, X, y, 0, i, k, j, n)
+            S[y + 2 * n + j] += Tc * _rate(S, X, y, 0, i, k, j, n)
     S[HELD] = 1.0
+
+
+@jit
+def point_rhs(S, X, side, partials):
+    """At one point (reference index 0 of X, ``side``; no noise): tau = u - f into tau
+    (its partials with ``partials``; u and f recorded) and the state rate into the last
+    n entries of kst. The model term, if any, must be in tm."""
+    n = int(S[N])
+    y = _o(n, _Y)
+    _torque(S, X, y, side, 0, 0, _o(n, _TAU), partials, True, True)
+    for j in range(n):
+        S[_o(n, _KST) + 2 * n + j] = _rate(S, X, y, side, 0, 0, j, n)

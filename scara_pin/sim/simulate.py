@@ -27,7 +27,7 @@ from ..plant import ClosedFormPlant, PinocchioPlant
 from ..trajectory import SingularPathWarning, make_reference
 from .engine import Engine
 from .integrators import StepCheck, integrate_scipy, rk4_substeps
-from .loop import ClosedLoop, ReferenceTable
+from .loop import ReferenceTable
 from .result import SimulationResult
 from .spec import CONVENTIONS, DEFAULT_DT, MIN_STEPS_PER_SAMPLE, RunInfo, RunSpec
 
@@ -179,28 +179,29 @@ def run(spec: RunSpec, *, progress=None, warn: bool = True, scipy_options: dict 
 
     step_check: StepCheck | None = None
     substeps = 1
+    rates = ref_mode != "published"
     if integrator == "rk4":
-        probe = ClosedLoop(plant, ctrl, fric, ReferenceTable(ref, dt, dt), n)
+        probe = Engine(plant, ctrl, fric, ReferenceTable(ref, dt, dt), n=n, rates=rates)
         step_check = rk4_substeps(probe, y0, dt, spec.rk4_max_substeps)
         substeps = step_check.substeps
     h_table = h / substeps / (2 if integrator == "rk4" else 1)
     n_out = n_steps // store_every + 1
     _check_work(n_steps * substeps, n_out, int(n_steps * h / h_table) + 2, n,
                 max_steps=max_steps, what=f"t_end {T:g} s at dt {h:g} s")
-    loop = ClosedLoop(plant, ctrl, fric, ReferenceTable(ref, h_table, n_steps * h), n)
+    table = ReferenceTable(ref, h_table, n_steps * h)
+    engine = Engine(plant, ctrl, fric, table, n=n, rates=rates)
 
     t0 = time.perf_counter()
-    noise = None
-    u_held = None
     if integrator == "scipy":
         if noisy or control_every is not None:
             raise ScaraPinError("measurement noise and sampled-data control need the "
                                 "fixed-step integrators (ros2, rk4)")
         t_out = np.arange(0, n_steps + 1, store_every) * dt
-        t, Y = integrate_scipy(loop, y0, t_out, **(scipy_options or {}))
+        t, Y = integrate_scipy(engine, y0, t_out, **(scipy_options or {}))
+        u, f = engine.outputs(t, Y)
     else:
         scale = np.stack([sq, sdq])  # (2, n)
-        engine = Engine(plant, ctrl, fric, loop.reference, n=n, rates=ref_mode != "published")
+        noise = None
         if control_every is not None:
             if noisy:
                 noise = rng.normal(0.0, 1.0, (-(-n_steps // control_every), 2, n)) * scale
@@ -208,23 +209,17 @@ def run(spec: RunSpec, *, progress=None, warn: bool = True, scipy_options: dict 
                              control_every=control_every,
                              label=f"sampled-data control at {spec.control_rate:g} Hz",
                              progress=progress)
-            noise = None  # the result's u is the held torque
-            u_held = out.u_held
         else:
             if noisy:
                 noise = rng.normal(0.0, 1.0, (n_steps * substeps, 2, n)) * scale
             out = engine.run(y0, h, n_steps, integrator=integrator, substeps=substeps,
                              store_every=store_every, noise=noise, label=integrator,
                              progress=progress)
-        t, Y = out.t, out.Y
+        t, Y, u, f = out.t, out.Y, out.u, out.f
     wall = time.perf_counter() - t0
 
-    qd, dqd, u, tau_hat, f = _outputs(loop, ref, t, Y, noise, n_steps * substeps, dt,
-                                      substeps)
-    if u_held is not None:
-        instants = (np.arange(len(u_held)) * control_every) * h  # as k h, bit for bit
-        idx = np.minimum(np.searchsorted(instants, t, side="right") - 1, len(u_held) - 1)
-        u = u_held[np.maximum(idx, 0)]
+    qd, dqd = table.many(t)
+    tau_hat = Y[:, 2 * n:3 * n]
     info = RunInfo(
         robot=robot.name,
         robot_source=robot.source,
@@ -263,15 +258,6 @@ def run(spec: RunSpec, *, progress=None, warn: bool = True, scipy_options: dict 
     return SimulationResult(t=t, q=q, dq=Y[:, n:2 * n], q_ref=qd, dq_ref=dqd, u=u,
                             tau_hat=tau_hat, friction=f, p=position(robot, q)[:, :3],
                             p_ref=position(robot, qd)[:, :3], info=info, spec=spec)
-
-
-def _outputs(loop, ref, t, Y, noise, n_noise, dt, substeps):
-    """Reference, torque, tau_hat and friction at the stored samples; with noise, the
-    noise of the step that starts at each sample."""
-    if noise is None:
-        return loop.outputs(t, Y, ref)
-    k = np.minimum(np.round(t / dt).astype(int) * substeps, n_noise - 1)
-    return loop.outputs(t, Y, ref, noise_q=noise[k, 0], noise_dq=noise[k, 1])
 
 
 def simulate(

@@ -25,7 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from ..controllers import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
+from ..control import get as get_law
+from ..controllers import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains, default_gains
 from ..errors import ScaraPinTypeError
 from ..friction import MODELS as FRICTION_MODELS
 from ..model import EXAMPLE_ROBOTS, force_unit
@@ -312,13 +313,13 @@ class RunSpec:
         return cls(**plain)
 
     def gains_or_default(self, robot):
-        """The gains of this run: ``gains``, else the study's (SCARAs) or
-        ``Gains.for_robot`` (computed torque: ``Gains.for_computed_torque``); then
+        """The gains of this run: ``gains``, else the study's (SCARAs, torque gains) or
+        the controller's rule (:func:`~scara_pin.controllers.default_gains`); then
         ``gain_scale`` applied."""
         g = self.gains
         if g is None:
-            g = THESIS_GAINS if robot.is_scara and self.controller != "computed-torque" \
-                else Gains.by_rule(robot, self.controller)
+            g = THESIS_GAINS if robot.is_scara and not get_law(self.controller).acceleration_gains \
+                else default_gains(robot, self.controller)
         return g.scaled(dict(self.gain_scale))
 
 

@@ -31,7 +31,7 @@ def limits(robot_name: str) -> list[float]:
 
 
 def digital_gains(robot_name: str, controller: str, rate: float) -> Gains:
-    return Gains.by_rule(load_robot(robot_name), controller,
+    return default_gains(load_robot(robot_name), controller,
                          bandwidth_hz=DIGITAL_BANDWIDTH_FRACTION * rate)
 
 

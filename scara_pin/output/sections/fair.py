@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from scara_pin.controllers import CONTROLLERS, Gains
+from scara_pin.controllers import CONTROLLERS, Gains, default_gains
 from scara_pin.metrics import contour_error, task_rms, torque
 from scara_pin.model import load_robot
 from scara_pin.output.document import Section, Text
@@ -22,7 +22,7 @@ FMT = "{:.4g}"
 
 def gains(robot_name: str, controller: str) -> Gains:
     """The rule's gains for one robot and controller."""
-    return Gains.by_rule(load_robot(robot_name), controller, bandwidth_hz=BANDWIDTH_HZ,
+    return default_gains(load_robot(robot_name), controller, bandwidth_hz=BANDWIDTH_HZ,
                          damping=DAMPING)
 
 

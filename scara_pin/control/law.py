@@ -1,0 +1,105 @@
+"""What a controller is to the engine: one compiled law, its parameters, its model term.
+
+A controller module (``scara_pin/control/<name>.py``) defines a :class:`ControllerLaw`:
+its law, written once as a numba ``cfunc`` of :data:`LAW_SIGNATURE`, is the function the
+engine's kernels call at every stage (through its address, so the kernels compile and
+cache once for every controller), and the one that scipy's right-hand side, the
+result's recorded torques and :func:`scara_pin.control.evaluate` call.
+
+The law of joint j, given the errors e = q_ref - q and de = dq_ref - dq as measured, the
+controller's state x (tau_hat for an adaptive law; integrated by the engine) and the
+reference velocity vd, writes into ``out``:
+
+=====  ==========================================================================
+out[0]  u_j: the torque [N m, N] (``model = "inverse-dynamics"``: the feedback
+        acceleration a_j [rad/s^2, m/s^2]; u = rnea(q, dq, ddq_ref + a))
+out[1]  du_j/de_j       out[2]  du_j/d(de_j)       out[3]  du_j/dx_j
+out[4]  dx_j/dt         out[5]  d(dx_j/dt)/de_j    out[6]  d(dx_j/dt)/d(de_j)
+=====  ==========================================================================
+
+Partials are the a.e. ones (0 where a saturation is active). ``model = "gravity"`` adds
+G(q) of the nominal model (at the measured q) to u. A law may carry no state: then
+out[3:7] = 0 and x stays 0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+from numba import types
+
+#: (G, n, j, e, de, x, vd, out): G the law's parameters (:attr:`ControllerLaw.pack`),
+#: n joints, j the joint; out the 7 outputs of the module docstring.
+LAW_SIGNATURE = types.void(types.CPointer(types.float64), types.int64, types.int64,
+                           types.float64, types.float64, types.float64, types.float64,
+                           types.CPointer(types.float64))
+#: Number of outputs a law writes.
+LAW_OUTPUTS = 7
+#: The nominal model term a law asks for, as the engine codes it.
+MODEL_TERMS = {"none": 0, "gravity": 1, "inverse-dynamics": 2}
+
+
+def law(fn):
+    """Compile ``fn`` as a controller law (a cached numba cfunc of LAW_SIGNATURE)."""
+    return numba.cfunc(LAW_SIGNATURE, cache=True, nopython=True)(fn)
+
+
+def pack_gains(gains) -> np.ndarray:
+    """The parameters G of the study's laws, from :class:`~scara_pin.gains.Gains`:
+    G = [kp (n), kd (n), ks (n), lambda (n), Ks lambda/phi (n), Ks/phi (n), 1/phi, sigma]
+    (the constants of the hot path computed once)."""
+    g = gains
+    return np.concatenate((g.kp, g.kd, g.ks, g.lam, g.ks * g.lam / g.phi, g.ks / g.phi,
+                           [1.0 / g.phi, g.sigma]))
+
+
+@dataclass(frozen=True)
+class ControllerLaw:
+    """One controller: its name, law, model term, gains, default-gains rule and looks.
+
+    name : as runs, files and the CLI name it
+    label : for figures and tables
+    colour : a matplotlib colour
+    equation : the law, for docs and reports
+    law : the compiled law (a numba cfunc of LAW_SIGNATURE)
+    model : "none", "gravity" (u + G(q)) or "inverse-dynamics" (u = rnea(q, dq,
+        ddq_ref + a)) of the nominal model
+    stateful : the law carries a state x (its out[4] is integrated)
+    gains_used : the :class:`~scara_pin.gains.Gains` fields the law reads
+    default_gains : (robot, bandwidth_hz, damping) -> Gains, its rule
+    pack : Gains -> G, the law's parameters (default :func:`pack_gains`)
+    acceleration_gains : kp [1/s^2] and kd [1/s] act through M (not torque gains)
+    """
+
+    name: str
+    label: str
+    colour: str
+    equation: str
+    law: object = field(repr=False)
+    default_gains: Callable = field(repr=False)
+    model: str = "none"
+    stateful: bool = False
+    gains_used: tuple[str, ...] = ("kp", "kd")
+    pack: Callable = field(default=pack_gains, repr=False)
+    acceleration_gains: bool = False
+
+    def __post_init__(self) -> None:
+        if self.model not in MODEL_TERMS:
+            raise ValueError(f"{self.name}: model must be one of {', '.join(MODEL_TERMS)}")
+
+    @property
+    def address(self) -> int:
+        """The law's machine address (the kernels call it through this)."""
+        return self.law.address
+
+    @property
+    def model_based(self) -> bool:
+        """The law uses the nominal rigid-body model."""
+        return self.model != "none"
+
+    @property
+    def model_code(self) -> int:
+        return MODEL_TERMS[self.model]

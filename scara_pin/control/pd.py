@@ -1,0 +1,37 @@
+"""PD: u = Kp e + Kd de (thesis Eq. 4.5). No gravity compensation: the vertical joint
+sags by about m g / Kp."""
+
+from __future__ import annotations
+
+import numba
+
+from ..gains import Gains
+from .law import ControllerLaw, law
+
+
+@numba.njit(cache=True, nogil=True)
+def pd_terms(G, n, j, e, de):
+    """(Kp e + Kd de, Kp, Kd) of joint j; G starts with kp (n), kd (n)."""
+    kp = G[j]
+    kd = G[n + j]
+    return kp * e + kd * de, kp, kd
+
+
+@law
+def pd_law(G, n, j, e, de, x, vd, out):
+    u, due, dude = pd_terms(G, n, j, e, de)
+    out[0] = u
+    out[1] = due
+    out[2] = dude
+    for k in range(3, 7):
+        out[k] = 0.0
+
+
+def default_gains(robot, bandwidth_hz: float = 5.0, damping: float = 1.0) -> Gains:
+    """:meth:`Gains.for_robot` (each joint's PD at ``bandwidth_hz``)."""
+    return Gains.for_robot(robot, bandwidth_hz=bandwidth_hz, damping=damping)
+
+
+CONTROLLER = ControllerLaw(
+    name="pd", label="PD", colour="tab:red", equation="Kp e + Kd de",
+    law=pd_law, default_gains=default_gains)

@@ -1,0 +1,39 @@
+"""PD + sliding mode: u = Kp e + Kd de + Ks sat(s / phi), s = de + lambda e
+(thesis Eq. 4.8; sat clips to [-1, 1], the boundary layer of width phi)."""
+
+from __future__ import annotations
+
+import numba
+
+from .law import ControllerLaw, law
+from .pd import default_gains, pd_terms
+
+
+@numba.njit(cache=True, nogil=True)
+def pd_smc_terms(G, n, j, e, de):
+    """(u, du/de, du/d de) of Kp e + Kd de + Ks sat(s / phi); inside the layer
+    du/de = Kp + Ks lambda/phi and du/d de = Kd + Ks/phi (G as :func:`pack_gains`)."""
+    u, due, dude = pd_terms(G, n, j, e, de)
+    z = (de + G[3 * n + j] * e) * G[6 * n]
+    sat = min(max(z, -1.0), 1.0)
+    u += G[2 * n + j] * sat
+    if sat == z:
+        due = due + G[4 * n + j]
+        dude = dude + G[5 * n + j]
+    return u, due, dude
+
+
+@law
+def pd_smc_law(G, n, j, e, de, x, vd, out):
+    u, due, dude = pd_smc_terms(G, n, j, e, de)
+    out[0] = u
+    out[1] = due
+    out[2] = dude
+    for k in range(3, 7):
+        out[k] = 0.0
+
+
+CONTROLLER = ControllerLaw(
+    name="pd-smc", label="PD + SMC", colour="tab:blue",
+    equation="Kp e + Kd de + Ks sat(s / phi)", law=pd_smc_law, default_gains=default_gains,
+    gains_used=("kp", "kd", "ks", "lam", "phi"))

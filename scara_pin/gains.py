@@ -1,0 +1,260 @@
+"""Controller gains: the study's, the rules that place them for any robot, and their
+files (JSON, SI units per joint).
+
+kp [N m/rad], kd [N m s/rad], ks [N m], lam [1/s], phi [rad/s], sigma [N m/rad] on a
+revolute joint; per metre and N on a prismatic one (:data:`PRISMATIC_UNITS`). Which
+gains a controller reads, and its rule for default gains, are in its module
+(:mod:`scara_pin.control`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .dynamics import mass_matrix
+from .io import read_input, text_writer, write_file
+from .model import joint_range
+from .params import ScaraPinError
+from .validation import as_vector, is_number, positive
+
+#: Gains for a digital controller at rate f [Hz] are placed at a bandwidth of this times f
+#: (omega h = 2 pi / 100, well inside the zero-order hold's stability limit).
+DIGITAL_BANDWIDTH_FRACTION = 0.01
+
+
+@dataclass(frozen=True, eq=False)
+class Gains:
+    """Controller gains, one per joint (n joints, any n); phi and sigma scalars.
+
+    kp [N m/rad], kd [N m s/rad], ks [N m], lam [1/s], phi [rad/s], sigma [N m/(rad)]
+    (per metre and N for a prismatic joint).
+    name : a label of the gain set
+    """
+
+    kp: np.ndarray
+    kd: np.ndarray
+    ks: np.ndarray
+    lam: np.ndarray
+    phi: float
+    sigma: float
+    name: str = "custom"
+
+    def __post_init__(self) -> None:
+        n = np.size(self.kp)
+        for k in ("kp", "kd", "ks", "lam"):
+            a = as_vector(getattr(self, k), n, f"gain {k}")
+            if np.any(a < 0):
+                raise ScaraPinError(f"gain {k} must be >= 0, got {a.tolist()}")
+            object.__setattr__(self, k, a)
+        object.__setattr__(self, "phi", positive(self.phi, "gain phi"))
+        object.__setattr__(self, "sigma", positive(self.sigma, "gain sigma", allow_zero=True))
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return len(self.kp)
+
+    def _key(self) -> tuple:
+        return (tuple(self.kp.tolist()), tuple(self.kd.tolist()), tuple(self.ks.tolist()),
+                tuple(self.lam.tolist()), self.phi, self.sigma, self.name)
+
+    def __eq__(self, other) -> bool:  # by value (the arrays' elements), so specs compare
+        return isinstance(other, Gains) and self._key() == other._key()
+
+    def __hash__(self) -> int:
+        return hash(self._key())
+
+    @classmethod
+    def for_robot(cls, robot, *, bandwidth_hz: float = 5.0, damping: float = 1.0,
+                  samples: int = 256, seed: int = 0) -> Gains:
+        """Gains placed for ``robot`` joint by joint, by one stated rule.
+
+        For joint j, I_j is the largest diagonal entry M_jj(q) over ``samples`` seeded
+        configurations drawn uniformly in the joint limits (|theta| <= pi; [-pi, pi]
+        where the URDF sets no limits). With
+        w = 2 pi ``bandwidth_hz`` and zeta = ``damping``, the PD part places the
+        poles of I_j s^2 + Kd s + Kp at the natural frequency w and damping zeta:
+
+            Kp_j = I_j w^2,   Kd_j = 2 zeta I_j w.
+
+        Sliding-mode terms: lambda_j = w (the surface s = de + lambda e has the same
+        bandwidth), phi = 0.2 rad/s (the study's layer), Ks_j = phi Kd_j / 2 (inside
+        the layer the switching term adds half of Kd to the damping and
+        lambda Kd / 2 to the stiffness), and sigma = min_j Kp_j / 10 (tau_hat acts as
+        an integral term sigma lambda e with time constant about 10 / w).
+        """
+        positive(bandwidth_hz, "bandwidth_hz")
+        positive(damping, "damping")
+        lo, hi = joint_range(robot.model)
+        lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
+        q = np.random.default_rng(seed).uniform(lo, hi, size=(samples, robot.nq))
+        inertia = np.diagonal(mass_matrix(robot, q), axis1=1, axis2=2).max(axis=0)
+        w = 2 * np.pi * bandwidth_hz
+        kp = inertia * w**2
+        kd = 2 * damping * inertia * w
+        phi = 0.2
+        return cls(kp=kp, kd=kd, ks=phi * kd / 2, lam=np.full(robot.nv, w), phi=phi,
+                   sigma=float(kp.min() / 10), name=f"for_robot({bandwidth_hz:g} Hz, "
+                   f"zeta {damping:g})")
+
+    @classmethod
+    def for_computed_torque(cls, n: int, *, bandwidth_hz: float = 5.0,
+                            damping: float = 1.0) -> Gains:
+        """Acceleration gains for ``computed-torque``, whose PD acts through M: with
+        w = 2 pi ``bandwidth_hz`` each joint's error obeys e'' + Kd e' + Kp e = 0 with
+        Kp = w^2 [1/s^2] and Kd = 2 zeta w [1/s] (the same poles as :meth:`for_robot`);
+        the sliding-mode terms are unused."""
+        positive(bandwidth_hz, "bandwidth_hz")
+        positive(damping, "damping")
+        w = 2 * np.pi * bandwidth_hz
+        z = np.zeros(n)
+        return cls(kp=np.full(n, w**2), kd=np.full(n, 2 * damping * w), ks=z, lam=z,
+                   phi=1.0, sigma=0.0,
+                   name=f"computed torque ({bandwidth_hz:g} Hz, zeta {damping:g})")
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "kp": self.kp.tolist(), "kd": self.kd.tolist(),
+                "ks": self.ks.tolist(), "lambda": self.lam.tolist(), "phi": self.phi,
+                "sigma": self.sigma}
+
+    def replace(self, **changes) -> Gains:
+        return dataclasses.replace(self, **changes)
+
+    def scaled(self, factors: dict[str, float], *, name: str | None = None) -> Gains:
+        """These gains with some multiplied by factors, e.g. ``{"kp": 2.0}`` (the
+        ``gain_scale`` of a run, the scales that ``tune`` searches)."""
+        unknown = set(factors) - set(GAIN_NAMES)
+        if unknown:
+            raise ScaraPinError(f"unknown gain(s) {', '.join(sorted(map(str, unknown)))}: "
+                                f"expected one of {', '.join(GAIN_NAMES)}")
+        if not factors:
+            return self
+        return self.replace(name=name or f"{self.name} scaled",
+                            **{k: getattr(self, k) * f for k, f in factors.items()})
+
+    #: Units of the gains in files (per revolute joint; per metre and N for a slider).
+    UNITS = {"kp": "N m/rad", "kd": "N m s/rad", "ks": "N m", "lambda": "1/s",
+             "phi": "rad/s", "sigma": "N m/rad"}
+
+    def to_json(self, *, joint_units: tuple[str, ...] | None = None, **extra) -> str:
+        """The gains as a JSON document with their units (``save`` writes it): per
+        joint when ``joint_units`` ("rad" or "m" each) is given, else the revolute
+        units."""
+        units: dict = dict(self.UNITS)
+        if joint_units is not None:
+            units = {g: [self.unit_of(g, u) for u in joint_units] for g in PER_JOINT_GAINS}
+            units.update({g: self.UNITS[g] for g in SCALAR_GAINS})
+        return json.dumps({"scara_pin_gains": 1, "units": units, **self.as_dict(),
+                           **extra}, indent=1, allow_nan=False)
+
+    def save(self, path, *, overwrite: bool = False,
+             joint_units: tuple[str, ...] | None = None, **extra):
+        """Write the gains to ``path`` as JSON (whole or not at all)."""
+        return write_file(path, text_writer(self.to_json(joint_units=joint_units, **extra)),
+                          overwrite=overwrite, option="overwrite=True (CLI: --force)")
+
+    @classmethod
+    def load(cls, path, *, joint_units: tuple[str, ...] | None = None) -> Gains:
+        """Gains from a JSON file written by :meth:`save` (or ``scara-pin tune --save``).
+
+        The file is a regular file of at most 1 MiB. kp, kd, ks and lambda are lists of
+        numbers, phi and sigma numbers. Its ``units``, if present, must be the SI units
+        :meth:`unit_of` gives (for a prismatic joint: N/m, N s/m, N, 1/s, m/s, N/m);
+        other units (N mm/rad, 1/ms, deg/s) are refused, not converted. With
+        ``joint_units`` ("rad" or "m" per joint) each joint's units are checked.
+        """
+        path = Path(path)
+        raw = read_input(path, what="gains", max_bytes=GAINS_FILE_MAX_BYTES)
+        try:
+            data = json.loads(raw.decode("utf-8"))
+        except RecursionError:
+            raise ScaraPinError(f"{str(path)!r} is nested too deeply to be a gains file") from None
+        except (UnicodeDecodeError, ValueError) as exc:
+            raise ScaraPinError(f"{str(path)!r} is not a gains file: {exc}") from None
+        if not isinstance(data, dict) or "kp" not in data:
+            raise ScaraPinError(f"{str(path)!r} is not a gains file (no 'kp')")
+        missing = [k for k in (*PER_JOINT_GAINS, *SCALAR_GAINS) if k not in data]
+        if missing:
+            raise ScaraPinError(f"{str(path)!r} lacks the gain '{missing[0]}'")
+        for k in PER_JOINT_GAINS:
+            v = data[k]
+            if not isinstance(v, list) or not v or not all(map(is_number, v)):
+                raise ScaraPinError(f"{str(path)!r}: gain {k!r} must be a list of numbers, "
+                                    f"got {json.dumps(v)[:80]}")
+        for k in SCALAR_GAINS:
+            if not is_number(data[k]):
+                raise ScaraPinError(f"{str(path)!r}: gain {k!r} must be a number, got "
+                                    f"{json.dumps(data[k])[:80]}")
+        n = len(data["kp"])
+        units = data.get("units")
+        if units is not None:
+            _check_units(units, joint_units or (None,) * n, str(path))
+        return cls(kp=data["kp"], kd=data["kd"], ks=data["ks"], lam=data["lambda"],
+                   phi=data["phi"], sigma=data["sigma"], name=str(data.get("name", path)))
+
+    @classmethod
+    def unit_of(cls, gain: str, joint_unit: str = "rad") -> str:
+        """The SI unit of ``gain`` (a file's key: kp, kd, ks, lambda, phi, sigma) on a
+        joint whose coordinate is in ``joint_unit`` ("rad" or "m")."""
+        return cls.UNITS[gain] if joint_unit == "rad" else PRISMATIC_UNITS[gain]
+
+
+def _check_units(units, joint_units: tuple[str | None, ...], where: str) -> None:
+    """Refuse a gains file's units unless each is the SI unit of its gain and joint
+    (``None`` in ``joint_units``: either kind). A per-joint gain's unit is one string
+    for every joint or a list of one per joint; phi and sigma, one value for all
+    joints, may be either kind's unit."""
+    if not isinstance(units, dict):
+        raise ScaraPinError(f"{where}: 'units' must be an object of gain: unit")
+    for gain, unit in units.items():
+        if gain not in Gains.UNITS:
+            raise ScaraPinError(f"{where}: unknown gain {gain!r} in 'units'")
+        per_joint = isinstance(unit, list)
+        if gain in SCALAR_GAINS:
+            pairs = [(unit, None)]
+        elif per_joint:
+            if len(unit) != len(joint_units):
+                raise ScaraPinError(f"{where}: 'units' of {gain!r} lists {len(unit)} units "
+                                    f"for {len(joint_units)} joints")
+            pairs = list(zip(unit, joint_units, strict=True))
+        else:
+            pairs = [(unit, ju) for ju in joint_units]
+        for j, (u, ju) in enumerate(pairs):
+            allowed = {Gains.unit_of(gain, k) for k in ((ju,) if ju else ("rad", "m"))}
+            if u not in allowed:
+                raise ScaraPinError(f"{where}: gain {gain!r} is given in {u!r}"
+                                    f"{f' on joint {j + 1}' if per_joint else ''}; "
+                                    f"scara-pin reads SI units only ({' or '.join(sorted(allowed))}"
+                                    "): convert the values and write that unit")
+
+
+#: Largest gains file read [bytes].
+GAINS_FILE_MAX_BYTES = 2**20
+#: The gains that hold one value per joint, as a file names them, and the scalar ones.
+PER_JOINT_GAINS = ("kp", "kd", "ks", "lambda")
+SCALAR_GAINS = ("phi", "sigma")
+#: Units of the gains on a prismatic joint (coordinate in m, force in N).
+PRISMATIC_UNITS = {"kp": "N/m", "kd": "N s/m", "ks": "N", "lambda": "1/s", "phi": "m/s",
+                   "sigma": "N/m"}
+
+
+#: The names of the gains, as the fields of :class:`Gains` (gain_scale keys, tune's
+#: parameters).
+GAIN_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(Gains)
+                                    if f.name != "name")
+#: The appendix code's gains (Table 5.3 is garbled in print):
+#: kp = [6,10,5,3]*250, kd = [6,10,5,7]*175, K = [20 15 10 10]*5, l = 10*10, phi 0.2, sigma 2000.
+THESIS_GAINS = Gains(
+    kp=np.array([1500.0, 2500.0, 1250.0, 750.0]),
+    kd=np.array([1050.0, 1750.0, 875.0, 1225.0]),
+    ks=np.array([100.0, 75.0, 50.0, 50.0]),
+    lam=np.array([100.0, 100.0, 100.0, 100.0]),
+    phi=0.2,
+    sigma=2000.0,
+    name="thesis",
+)
