@@ -42,9 +42,10 @@ from .thesis import compare
 from .trajectory import JointTrajectory, Trajectory, circle, joint_trajectory, linear
 
 __all__ = [
-    "CONTROLLERS", "PRESETS", "THESIS_GAINS", "Controller", "default_gains", "Friction", "FrictionParams",
+    "CONTROLLERS", "PRESETS", "THESIS_GAINS", "Controller", "Friction", "FrictionParams",
     "Gains", "JointTrajectory", "Robot", "RobotParams", "RunInfo", "RunSpec", "ScaraPinError",
     "SimulationResult", "Trajectory", "aba_derivatives", "analytic_fk", "circle", "compare",
+    "default_gains",
     "coriolis_matrix", "fk", "forward_dynamics", "from_published_frame", "get_preset",
     "gravity", "ik", "inverse_dynamics", "jacobian_det", "joint_trajectory", "linear",
     "load_robot", "manipulability", "mass_matrix", "mcg", "nonlinear_effects", "simulate",

@@ -301,7 +301,7 @@ def test_progress_rises_to_one_without_skipping_the_run(integrator):
 
 
 def _digital_gains():
-    return Gains.by_rule(sp.load_robot("rprr"), "apd-smc",
+    return sp.default_gains(sp.load_robot("rprr"), "apd-smc",
                          bandwidth_hz=DIGITAL_BANDWIDTH_FRACTION * 1000.0)
 
 
@@ -334,3 +334,52 @@ def test_sampled_data_control_sees_the_sensor_noise():
     u0 = g.kp * e + g.kd * de + g.ks * np.clip((de + g.lam * e) / g.phi, -1.0, 1.0)
     np.testing.assert_allclose(r.u[0], u0, rtol=1e-12)
     assert np.abs(u0).min() > 1e-6
+
+
+# ------------------------------------------------------------------ recorded outputs
+def _independent_torque(robot, r, controller):
+    """u at the stored samples, from the result's own arrays and Pinocchio: the closed
+    form of each law, computed here (not by the engine's law)."""
+    g = r.info.gains
+    kp, kd, ks, lam = (np.array(g[k]) for k in ("kp", "kd", "ks", "lambda"))
+    e, de = r.q_ref - r.q, r.dq_ref - r.dq
+    if controller == "computed-torque":
+        ddq_ref = r.spec.trajectory.evaluate(r.t)[2] if hasattr(r.spec.trajectory, "evaluate") \
+            else make_reference(robot, r.spec.trajectory, "analytic").evaluate(r.t)[2]
+        d = robot.model.createData()
+        return np.array([pin.rnea(robot.model, d, q, v, a) for q, v, a in
+                         zip(r.q, r.dq, ddq_ref + kp * e + kd * de, strict=True)])
+    u = kp * e + kd * de
+    if controller in ("pd-smc", "apd-smc"):
+        u = u + ks * np.clip((de + lam * e) / g["phi"], -1, 1)
+    if controller == "apd-smc":
+        u = u + r.tau_hat
+    if controller == "pd-gravity":
+        d = robot.model.createData()
+        u = u + np.array([pin.computeGeneralizedGravity(robot.model, d, q) for q in r.q])
+    return u
+
+
+@pytest.mark.parametrize("controller", ["pd", "pd-smc", "apd-smc", "pd-gravity",
+                                        "computed-torque"])
+@pytest.mark.parametrize("integrator", ["ros2", "rk4"])
+def test_the_recorded_torque_is_each_law_s_closed_form_at_the_stored_state(
+        rprr, controller, integrator):
+    """The result's u is what the kernels integrated; here it is checked against each
+    law's closed form evaluated at the stored states, and f against the friction model."""
+    gains = sp.default_gains(rprr, controller)
+    kw = dict(dt=1e-4, rk4_max_substeps=50) if integrator == "rk4" else {}
+    r = simulate(rprr, "linear-1", controller, gains=gains, t_end=0.05, warn=False,
+                 integrator=integrator, **kw)
+    u = _independent_torque(rprr, r, controller)
+    np.testing.assert_allclose(r.u, u, rtol=1e-9, atol=1e-9 * np.abs(u).max())
+    np.testing.assert_allclose(r.friction, Friction("dissipative").torque(r.dq), rtol=1e-12,
+                               atol=1e-12)
+    assert np.abs(r.u).max() > 1e-3
+
+
+def test_the_recorded_torque_is_clipped_at_the_limit(rrpr):
+    r = simulate(rrpr, "linear-2", "pd", torque_limit=5.0, t_end=0.3, warn=False)
+    u = _independent_torque(rrpr, r, "pd")
+    np.testing.assert_allclose(r.u, np.clip(u, -5.0, 5.0), rtol=1e-9, atol=1e-9)
+    assert np.abs(u).max() > 5.0 and np.abs(r.u).max() == 5.0

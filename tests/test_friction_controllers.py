@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+import scara_pin as sp
+from scara_pin import control
 from scara_pin.controllers import THESIS_GAINS, Controller, Gains
 from scara_pin.friction import Friction, FrictionParams
 from scara_pin.params import ScaraPinError
@@ -39,40 +41,53 @@ def test_unknown_friction_model():
         Friction("coulomb")
 
 
-@pytest.mark.parametrize("kind", ["pd", "pd-smc", "apd-smc"])
-def test_controller_partials_against_finite_differences(kind):
-    ctrl = Controller(kind, THESIS_GAINS, torque_limit=None)
+LAW_KEYS = ("u", "du_de", "du_dde", "du_dx", "dx_dt", "dxdot_de", "dxdot_dde")
+
+
+@pytest.mark.parametrize("kind", sp.CONTROLLERS)
+def test_every_law_s_partials_against_finite_differences(kind):
+    """The compiled law of every registered controller: its partials against central
+    differences of its own u and state rate."""
     rng = np.random.default_rng(3)
     e, de = rng.normal(0, 1e-3, 4), rng.normal(0, 1e-3, 4)
-    th = rng.normal(0, 1, 4) if ctrl.adaptive else None
-    u, du_e, du_de, du_th = ctrl.torque_and_partials(e, de, th)
-    np.testing.assert_allclose(u, ctrl.torque(e, de, th), rtol=1e-15)
-    h = 1e-9
-    for j in range(4):
-        d = np.zeros(4)
-        d[j] = h
-        fe = (ctrl.torque(e + d, de, th) - ctrl.torque(e - d, de, th)) / (2 * h)
-        fde = (ctrl.torque(e, de + d, th) - ctrl.torque(e, de - d, th)) / (2 * h)
-        np.testing.assert_allclose(fe, np.eye(4)[j] * du_e, rtol=1e-6, atol=1e-6)
-        np.testing.assert_allclose(fde, np.eye(4)[j] * du_de, rtol=1e-6, atol=1e-6)
-    assert np.all(du_th == (1.0 if ctrl.adaptive else 0.0))
+    x, vd = rng.normal(0, 1, 4), rng.normal(0, 0.5, 4)
+    g = THESIS_GAINS
+    out = control.evaluate(kind, g, e, de, x, vd)
+    h = 1e-7  # the laws are piecewise linear: central differences are exact off the kinks
+
+    def diff(key, **shift):
+        args = {"e": e, "de": de, "x": x}
+        plus = {k: v + shift.get(k, 0.0) for k, v in args.items()}
+        minus = {k: v - shift.get(k, 0.0) for k, v in args.items()}
+        return (control.evaluate(kind, g, vd=vd, **plus)[key]
+                - control.evaluate(kind, g, vd=vd, **minus)[key]) / (2 * h)
+
+    for var, du, dr in (("e", "du_de", "dxdot_de"), ("de", "du_dde", "dxdot_dde"),
+                        ("x", "du_dx", None)):
+        np.testing.assert_allclose(diff("u", **{var: h}), out[du], rtol=1e-6, atol=1e-6)
+        if dr:
+            np.testing.assert_allclose(diff("dx_dt", **{var: h}), out[dr], rtol=1e-6,
+                                       atol=1e-6)
+    if not control.get(kind).stateful:
+        assert not np.any([out[k] for k in LAW_KEYS[3:]])
 
 
 def test_controller_laws_by_hand():
     e, de = np.array([0.01, 0, 0, 0]), np.array([0.0, 1.0, 0, 0])
     g = THESIS_GAINS
-    np.testing.assert_allclose(Controller("pd").torque(e, de, None), g.kp * e + g.kd * de)
+    np.testing.assert_allclose(control.evaluate("pd", g, e, de)["u"], g.kp * e + g.kd * de)
     # joint 1: s = 100 * 0.01 = 1 > phi -> saturated Ks; joint 2: s = 1 -> Ks
-    smc = Controller("pd-smc").torque(e, de, None)
+    smc = control.evaluate("pd-smc", g, e, de)["u"]
     np.testing.assert_allclose(smc, g.kp * e + g.kd * de + g.ks * np.array([1, 1, 0, 0]))
-    ad = Controller("apd-smc")
-    np.testing.assert_allclose(ad.adaptation(e, de), 2000 * (de + 100 * e))
+    x = np.array([1.0, -2.0, 3.0, 0.5])
+    ad = control.evaluate("apd-smc", g, e, de, x)
+    np.testing.assert_allclose(ad["u"], smc + x)
+    np.testing.assert_allclose(ad["dx_dt"], 2000 * (de + 100 * e))
 
 
-def test_torque_limit_clips_and_zeroes_partials():
-    ctrl = Controller("pd", THESIS_GAINS, torque_limit=5.0)
-    u, du_e, _, _ = ctrl.torque_and_partials(np.array([1.0, 0, 0, 0]), np.zeros(4), None)
-    assert u[0] == 5.0 and du_e[0] == 0.0 and du_e[1] == THESIS_GAINS.kp[1]
+def test_an_unknown_controller_is_named_with_the_known_ones():
+    with pytest.raises(ScaraPinError, match="unknown controller 'pid'.*pd-smc"):
+        control.evaluate("pid", THESIS_GAINS, np.zeros(4), np.zeros(4))
 
 
 def test_bad_gains_are_refused():

@@ -13,28 +13,44 @@ from scara_pin.friction import Friction
 from scara_pin.metrics import contour_error, joint_error, summary, task_error, torque
 from scara_pin.params import ScaraPinError
 from scara_pin.plant import PinocchioPlant
+from scara_pin.sim.engine import Engine
 from scara_pin.sim.integrators import rk4_amplification, rk4_max_stable_step
-from scara_pin.sim.loop import ClosedLoop
 from scara_pin.sim.result import SimulationResult
 from scara_pin.sim.simulate import simulate
 from scara_pin.trajectory import STUDY_TRAJECTORIES, SingularPathWarning
 
 
-def constant_reference(q0):
-    return lambda t, side=1: (q0, np.zeros(4), np.zeros(4), np.zeros(4))
+class ConstantReference:
+    """q_ref held at q0: a one-sample table, and the same at any t."""
+
+    def __init__(self, q0):
+        z = np.zeros((3, 4))
+        self.q0 = np.asarray(q0, float)
+        self.h = 1.0
+        self.right = self.left = (np.tile(self.q0, (3, 1)), z, z, z)
+
+    def __call__(self, t, side=1):
+        z = np.zeros(4)
+        return self.q0, z, z, z
 
 
-def test_closed_loop_jacobian_against_finite_differences(rprr):
+@pytest.mark.parametrize("controller", sp.CONTROLLERS)
+def test_closed_loop_jacobian_against_finite_differences(rprr, controller):
+    """The kernels' Jacobian (the ROS2 step's) against central differences of the kernels'
+    right-hand side, for every registered controller."""
     fric = Friction("dissipative", smooth_eps=0.5)
-    loop = ClosedLoop(PinocchioPlant(rprr), Controller("apd-smc"), fric,
-                      constant_reference(np.array([0.3, 0.1, 1.2, 0.5])), 4)
+    ctrl = Controller(controller, sp.default_gains(rprr, controller), model=rprr.model)
+    loop = Engine(PinocchioPlant(rprr), ctrl, fric,
+                  ConstantReference(np.array([0.3, 0.1, 1.2, 0.5])), n=4, rates=False)
     y = np.array([0.3, 0.1, 1.2, 0.5, 0.2, -0.1, 0.4, 0.3, 1.0, -2.0, 0.5, 0.1])
-    y[:4] += 1e-3  # |s| < phi: inside the boundary layer, where the Jacobian is smooth
+    y[:4] += 1e-3
+    y[4:8] *= 0.01  # |s| < phi: inside the boundary layer, where the Jacobian is smooth
     J = loop.jacobian(0.0, y)
     h = 1e-7
     fd = np.column_stack([(loop.rhs(0.0, y + h * e) - loop.rhs(0.0, y - h * e)) / (2 * h)
                           for e in np.eye(12)])
-    np.testing.assert_allclose(J, fd, rtol=1e-5, atol=1e-3 * np.abs(J).max() * 1e-3)
+    np.testing.assert_allclose(J, fd, rtol=1e-5, atol=1e-6 * np.abs(J).max())
+    assert np.abs(J[4:8, :8]).max() > 0
 
 
 def test_rk4_refuses_an_unstable_step_and_names_the_step_needed():

@@ -79,8 +79,9 @@ class StepCheck:
 def rk4_substeps(loop, y0: np.ndarray, dt: float, max_substeps: int) -> StepCheck:
     """Substeps per dt that make RK4 stable for the closed-loop spectrum at t = 0.
 
-    ``loop`` is a :class:`~scara_pin.sim.engine.Engine` (its ``jacobian``). Raises ScaraPinError naming
-    the step the problem needs when more than ``max_substeps`` would be required.
+    ``loop`` is a :class:`~scara_pin.sim.engine.Engine` (its ``jacobian``). Raises
+    ScaraPinError naming the step the problem needs when more than ``max_substeps``
+    would be required.
     """
     eig = np.linalg.eigvals(loop.jacobian(0.0, y0))
     h_max = 0.9 * rk4_max_stable_step(eig)

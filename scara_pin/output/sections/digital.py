@@ -7,6 +7,7 @@ from scara_pin.controllers import (
     DIGITAL_BANDWIDTH_FRACTION,
     THESIS_GAINS,
     Gains,
+    default_gains,
 )
 from scara_pin.experiments import Failure
 from scara_pin.metrics import task_rms, torque
