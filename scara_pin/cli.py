@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from .control import REGISTRY
 from .controllers import (
     CONTROLLERS,
     DIGITAL_BANDWIDTH_FRACTION,
@@ -477,8 +478,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-steps", type=_positive_int, default=20_000_000,
                    help="refuse a run of more steps (default 2e7)")
     p.add_argument("--controller", required=True, choices=CONTROLLERS,
-                   help="the study's pd, pd-smc, apd-smc, or the baselines pd-gravity "
-                   "(PD + G(q)) and computed-torque")
+                   help="; ".join(f"{c}: {law.equation}" for c, law in REGISTRY.items()))
     p.add_argument("--conventions", choices=list(CONVENTIONS), default="physical",
                    help="published = the study's setup; physical = dissipative "
                    "friction, analytic reference, g = 9.81")

@@ -17,13 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..control import REGISTRY
 from ..io import os_errors, write_file
 from ..model import joint_labels
 from ..params import ScaraPinError
 
 #: Colours of the controllers, the same in every figure.
-CONTROLLER_COLORS = {"pd": "tab:red", "pd-smc": "tab:blue", "apd-smc": "tab:green",
-                     "pd-gravity": "tab:purple", "computed-torque": "tab:orange"}
+CONTROLLER_COLORS = {name: law.colour for name, law in REGISTRY.items()}
 #: Fewest runs per group for which a sweep figure draws a box plot (else only points).
 MIN_BOX_RUNS = 8
 #: Font sizes of panel titles, axis labels and ticks [pt].

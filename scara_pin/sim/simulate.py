@@ -304,7 +304,9 @@ def simulate(
     trajectory : a study case ("linear-1", "linear-2", "circle-1", "circle-2"), a
         Trajectory, or a joint-space ``joint_trajectory(q_start, q_end, duration)``
         (any robot)
-    controller : "pd" | "pd-smc" | "apd-smc"
+    controller : a registered controller, :data:`~scara_pin.controllers.CONTROLLERS`
+        (the study's "pd", "pd-smc", "apd-smc", the baselines "pd-gravity" and
+        "computed-torque", ...)
     spec : RunSpec, optional; then no other run keyword may be given
     conventions : "physical" (default: dissipative friction, analytic reference,
         g = 9.81) or "published" (the study's: published friction sign, held sampled

@@ -204,7 +204,7 @@ class RunSpec:
         _choice("trajectory", objects=("Trajectory", "JointTrajectory")),
         help="a study trajectory"))
     controller: str = field(default="apd-smc", metadata=_rule(
-        _choice("controller"), help="pd, pd-smc, apd-smc, pd-gravity or computed-torque"))
+        _choice("controller"), help=", ".join(CONTROLLERS)))
     conventions: str = field(default="physical", metadata=_rule(
         _choice("conventions"), help="published = the study's setup"))
     preset: str = field(default="thesis", metadata=_rule(

@@ -1,11 +1,11 @@
-"""Gains a digital controller can run: zero-order hold at 1 and 4 kHz, two robots, 5 controllers."""
+"""Gains a digital controller can run: zero-order hold at 1 and 4 kHz, two robots, every
+registered controller."""
 
 from __future__ import annotations
 
 from scara_pin.controllers import (
     CONTROLLERS,
     DIGITAL_BANDWIDTH_FRACTION,
-    THESIS_GAINS,
     Gains,
     default_gains,
 )
@@ -50,10 +50,10 @@ def build(ctx) -> Section:
         "with torque limits of "
         f"{LIMITS['revolute']:g} N m (base and elbow), {LIMITS['tool']:g} N m (tool) and "
         f"{LIMITS['slider']:g} N (slider). Sampled-data control (the plant integrated by "
-        f"ROS2 between samples), physical conventions, {traj}, both robots, all five "
-        "controllers; every number checked against dt/4. `scara-pin tune --control-rate "
-        "1000 --save gains.json` searches scale factors of these gains, and `scara-pin "
-        "simulate --control-rate 1000 --gains gains.json` runs them."))
+        f"ROS2 between samples), physical conventions, {traj}, both robots, all "
+        f"{len(CONTROLLERS)} controllers; every number checked against dt/4. `scara-pin "
+        "tune --control-rate 1000 --save gains.json` searches scale factors of these gains, "
+        "and `scara-pin simulate --control-rate 1000 --gains gains.json` runs them."))
     specs = [RunSpec(r, traj, c, "physical", t_end=t_end, control_rate=rate,
                      gains=digital_gains(r, c, rate), torque_limit=tuple(limits(r)))
              for r in ROBOTS for rate in RATES_HZ for c in CONTROLLERS]
@@ -83,8 +83,7 @@ def build(ctx) -> Section:
                       fine=rows_of(fine))
     sec.add(table)
     # the study's continuous-time result beside it: the study's gains, continuous control
-    cont = ctx.runs([RunSpec(r, traj, c, "physical", t_end=t_end, gains=THESIS_GAINS
-                             if c != "computed-torque" else None)
+    cont = ctx.runs([RunSpec(r, traj, c, "physical", t_end=t_end)  # the study's torque gains
                      for r in ROBOTS for c in CONTROLLERS])
     crow = [[r.info.robot, r.info.controller, task_rms(r)] for r in cont]
     sec.add(ctx.table("digital_continuous", ["robot", "controller",

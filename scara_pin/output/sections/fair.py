@@ -1,9 +1,11 @@
-"""Variant versus standard with gains designed for each robot by one rule, five controllers."""
+"""Variant versus standard with gains designed for each robot by one rule, every
+registered controller."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from scara_pin.control import REGISTRY
 from scara_pin.controllers import CONTROLLERS, Gains, default_gains
 from scara_pin.metrics import contour_error, task_rms, torque
 from scara_pin.model import load_robot
@@ -56,15 +58,16 @@ def build(ctx) -> Section:
         "the rule its docstring states (lambda = w, phi = 0.2, Ks = phi Kd / 2, sigma = "
         "min Kp / 10). Computed torque gets the same poles as acceleration gains (Kp = w^2, "
         "Kd = 2 zeta w). Physical conventions (dissipative friction, analytic reference, "
-        "g = 9.81), both robots on the same paths under all five controllers; `pd` has no "
-        "gravity compensation, `pd-gravity` adds G(q), `computed-torque` inverts the nominal "
-        "model. Every number is checked against dt/4."))
+        f"g = 9.81), both robots on the same paths under all {len(CONTROLLERS)} controllers ("
+        + "; ".join(f"`{c}`: u = {REGISTRY[c].equation}" for c in CONTROLLERS)
+        + "). Every number is checked against dt/4."))
     rows = []
-    for name in ROBOTS:
-        for c in ("pd", "computed-torque"):
+    for name in ROBOTS:  # one row per distinct gain set, naming its controllers
+        sets: dict[tuple, list[str]] = {}
+        for c in CONTROLLERS:
             g = gains(name, c)
-            rows.append([name, c if c == "computed-torque" else "the other four",
-                         *map(float, g.kp), *map(float, g.kd)])
+            sets.setdefault((*map(float, g.kp), *map(float, g.kd)), []).append(c)
+        rows += [[name, ", ".join(cs), *values] for values, cs in sets.items()]
     sec.add(ctx.table("fair_gains", ["robot", "controllers", *(f"Kp{j}" for j in range(1, 5)),
                                      *(f"Kd{j}" for j in range(1, 5))], rows,
                       "the rule's gains, joint order as each robot's q (torque gains in "
@@ -126,11 +129,12 @@ def build(ctx) -> Section:
     def draw(fig):
         axes = fig.subplots(1, 2)
         x = np.arange(len(trajs))
-        width = 0.16
+        width = 0.8 / len(CONTROLLERS)
         for ax, name in zip(axes, ROBOTS, strict=True):
             for k, c in enumerate(CONTROLLERS):
-                ax.bar(x + (k - 2) * width, [by[(name, t, c)][3] for t in trajs], width,
-                       label=c, color=CONTROLLER_COLORS[c])
+                ax.bar(x + (k - (len(CONTROLLERS) - 1) / 2) * width,
+                       [by[(name, t, c)][3] for t in trajs], width, label=c,
+                       color=CONTROLLER_COLORS[c])
             ax.set_yscale("log")
             ax.set_xticks(x, trajs, fontsize=9)
             ax.set_xlabel("trajectory", fontsize=9)
@@ -141,7 +145,8 @@ def build(ctx) -> Section:
         fig.tight_layout()
 
     sec.add(ctx.figure("fair_tracking", draw, "RMS task-space error of both robots under the "
-                       "five controllers with the rule's gains (physical conventions)",
+                       f"{len(CONTROLLERS)} controllers with the rule's gains (physical "
+                       "conventions)",
                        size=(12, 4.5)))
 
     # what the words say, computed from the table
