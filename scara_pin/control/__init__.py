@@ -13,12 +13,12 @@ import ctypes
 import numpy as np
 
 from ..errors import ScaraPinError
-from . import apd_smc, computed_torque, pd, pd_gravity, pd_smc
+from . import apd_smc, computed_torque, pd, pd_gravity, pd_gravity_ff, pd_smc
 from .law import LAW_OUTPUTS, ControllerLaw
 
 #: name -> ControllerLaw, in the order tables list them.
 REGISTRY: dict[str, ControllerLaw] = {m.CONTROLLER.name: m.CONTROLLER for m in (
-    pd, pd_smc, apd_smc, pd_gravity, computed_torque)}
+    pd, pd_smc, apd_smc, pd_gravity, computed_torque, pd_gravity_ff)}
 
 
 def get(name: str) -> ControllerLaw:
