@@ -247,6 +247,10 @@ class Closest:
     sin_elbow: float
 
 
+#: Times within this many sample spacings of a held reference's jump are on the jump.
+JUMP_TOLERANCE = 1e-9
+
+
 @dataclass(frozen=True)
 class JointReference:
     """Joint reference of one robot along one trajectory.
@@ -270,14 +274,21 @@ class JointReference:
     def duration(self) -> float:
         return self.trajectory.duration
 
-    def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def evaluate(self, t, side: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(qd, dqd, ddqd) at times t; ``side = -1`` gives the held reference's left limit
+        at its jumps (the sample before), whatever the spacing of t."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         if self.mode == "published":
             dt = self.samples_t[1] - self.samples_t[0]
-            # MATLAB: j = int32(t/dt + 1), 1-based, round half away from zero. At an exact
-            # tie (t on a jump) the 1e-9 makes the choice deterministic, up as MATLAB does,
-            # instead of leaving it to the last bit of t.
-            j = np.floor(t / dt + 1.0 + 0.5 + 1e-9).astype(int) - 1
+            # MATLAB: j = int32(t/dt + 1), 1-based, round half away from zero. A jump is at
+            # t/dt + 1.5 integer; within JUMP_TOLERANCE samples of one, t is on it: the
+            # right value is the later sample (up, as MATLAB does), the left limit the
+            # earlier one, instead of leaving either to the last bit of t.
+            x = t / dt + 1.5
+            if side > 0:
+                j = np.floor(x + JUMP_TOLERANCE).astype(int) - 1
+            else:
+                j = np.ceil(x - JUMP_TOLERANCE).astype(int) - 2
             j = np.clip(j, 0, len(self.samples_t) - 1)
             ddq = np.zeros_like(self.samples_q[j])
             return self.samples_q[j], self.samples_dq[j], ddq

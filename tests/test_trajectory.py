@@ -7,6 +7,7 @@ import pytest
 
 import scara_pin as sp
 from scara_pin.params import ScaraPinError
+from scara_pin.sim.loop import ReferenceTable
 from scara_pin.trajectory import (
     STUDY_TRAJECTORIES,
     SingularPathWarning,
@@ -115,3 +116,24 @@ def test_user_circle_and_bad_input(rprr):
         make_reference(rprr, "spiral")
     with pytest.raises(ScaraPinError, match="duration"):
         linear([0.3, 0, 0.3], [0.3, 0.1, 0.3], duration=0)
+
+
+@pytest.mark.parametrize("per_sample", [4, 128, 1024])
+def test_the_held_reference_s_left_limit_survives_a_fine_table(rprr, per_sample):
+    """At h_table = h / per_sample (RK4 with many substeps), every jump of the held
+    reference has its left limit (the sample before) and its right value (the one after)
+    in the table; between jumps the two agree."""
+    ref = make_reference(rprr, "linear-1", "published")
+    h = ref.samples_t[1] - ref.samples_t[0]
+    table = ReferenceTable(ref, h / per_sample, 0.05)
+    i = np.arange(len(table.t))
+    on_jump = (i % per_sample) == per_sample // 2  # t = (k - 1/2) h: MATLAB's round-half
+    k = (i + per_sample // 2) // per_sample  # the sample that starts at a jump
+    right, left = table.right[0], table.left[0]
+    np.testing.assert_array_equal(right[on_jump], ref.samples_q[k[on_jump]])
+    np.testing.assert_array_equal(left[on_jump], ref.samples_q[k[on_jump] - 1])
+    np.testing.assert_array_equal(left[~on_jump], right[~on_jump])
+    assert on_jump.sum() >= 20 and np.all(np.any(left[on_jump] != right[on_jump], axis=1))
+    t_jump = table.t[on_jump][3]
+    np.testing.assert_array_equal(table(t_jump, -1)[0], left[on_jump][3])
+    np.testing.assert_array_equal(table(t_jump + 1e-3 * h, -1)[0], right[on_jump][3])

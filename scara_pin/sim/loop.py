@@ -26,14 +26,14 @@ class ReferenceTable:
         self.reference = reference
         self.right = self._signals(self.t)
         if reference.mode == "published":
-            self.left = self._signals(self.t - 1e-7 * h_table)
+            self.left = self._signals(self.t, side=-1)
         else:
             self.left = self.right
 
-    def _signals(self, t: np.ndarray):
+    def _signals(self, t: np.ndarray, side: int = 1):
         """(qd, dqd, d qd/dt, d dqd/dt). A held reference is constant between its
         jumps, so its time rates are zero (its dqd is a sampled signal, not d qd/dt)."""
-        qd, dqd, ddqd = self.reference.evaluate(t)
+        qd, dqd, ddqd = self.reference.evaluate(t, side)
         if self.reference.mode == "published":
             return qd, dqd, np.zeros_like(qd), np.zeros_like(qd)
         return qd, dqd, dqd, ddqd
@@ -53,5 +53,4 @@ class ReferenceTable:
         if i < len(self.t) and abs(self.t[i] - t) <= 1e-9 * self.h:
             table = self.right if side > 0 else self.left
             return table[0][i], table[1][i], table[2][i], table[3][i]
-        eps = 0.0 if side > 0 else 1e-7 * self.h
-        return tuple(x[0] for x in self._signals(np.array([t - eps])))
+        return tuple(x[0] for x in self._signals(np.array([t]), side))
