@@ -2,6 +2,8 @@
 closed forms, energy, scipy's Radau, divergence errors, any robot."""
 
 import json
+import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -383,3 +385,18 @@ def test_the_recorded_torque_is_clipped_at_the_limit(rrpr):
     u = _independent_torque(rrpr, r, "pd")
     np.testing.assert_allclose(r.u, np.clip(u, -5.0, 5.0), rtol=1e-9, atol=1e-9)
     assert np.abs(u).max() > 5.0 and np.abs(r.u).max() == 5.0
+
+
+def test_the_run_time_excludes_compiling_the_kernels(tmp_path):
+    """In a process with an empty kernel cache the first run compiles: RunInfo reports that
+    as compile_s, apart from wall_time_s; the second run compiles nothing."""
+    code = ("import json, scara_pin as sp\n"
+            "a = sp.simulate('rprr', 'linear-1', 'pd', t_end=0.05, warn=False).info\n"
+            "b = sp.simulate('rprr', 'linear-1', 'pd', t_end=0.05, warn=False).info\n"
+            "print(json.dumps([a.compile_s, a.wall_time_s, b.compile_s, b.wall_time_s]))\n")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, timeout=300)
+    assert out.returncode == 0, out.stderr
+    compile_a, wall_a, compile_b, wall_b = json.loads(out.stdout)
+    assert compile_a > 1.0 and wall_a < 0.5 and compile_b < 0.05 and wall_b < 0.5

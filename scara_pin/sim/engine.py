@@ -17,6 +17,7 @@ published closed-form model) has its results copied into buffers.
 from __future__ import annotations
 
 import functools
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -224,6 +225,26 @@ class Engine:
         Y = Y.reshape(n_out, 5 * n)
         held = None if u_log is None else u_log.reshape(-1, n)
         return Integration(T, Y[:, :3 * n], Y[:, 3 * n:4 * n], Y[:, 4 * n:], held, n_steps)
+
+    def compile(self, y0: np.ndarray, h: float, *, integrator: str = "ros2",
+                substeps: int = 1, control_every: int | None = None,
+                noisy: bool = False) -> float:
+        """Compile (or load from the disk cache) every kernel a run with these options
+        calls, by one step from ``y0`` whose result is dropped; returns its time [s]. A
+        warm process pays microseconds. ``integrator="scipy"``: the point kernels."""
+        t0 = time.perf_counter()
+        if integrator == "scipy":
+            self.rhs(0.0, y0)
+            self.jacobian(0.0, y0)
+            return time.perf_counter() - t0
+        draws = 1 if control_every else substeps
+        noise = np.zeros((draws, 2, self.n)) if noisy else None
+        try:
+            self.run(y0, h, 1, integrator=integrator, substeps=substeps, noise=noise,
+                     control_every=control_every)
+        except ScaraPinError:
+            pass  # the run itself reports it
+        return time.perf_counter() - t0
 
     def _singular(self, k: int, h: float):
         return ScaraPinError(f"ROS2 iteration matrix is singular at t = {k * h:.6g} s")

@@ -190,6 +190,8 @@ def run(spec: RunSpec, *, progress=None, warn: bool = True, scipy_options: dict 
                 max_steps=max_steps, what=f"t_end {T:g} s at dt {h:g} s")
     table = ReferenceTable(ref, h_table, n_steps * h)
     engine = Engine(plant, ctrl, fric, table, n=n, rates=rates)
+    compile_s = engine.compile(y0, h, integrator=integrator, substeps=substeps,
+                               control_every=control_every, noisy=noisy)
 
     t0 = time.perf_counter()
     if integrator == "scipy":
@@ -248,6 +250,7 @@ def run(spec: RunSpec, *, progress=None, warn: bool = True, scipy_options: dict 
         noise_dq=sdq.tolist(),
         seed=spec.seed,
         wall_time_s=wall,
+        compile_s=compile_s,
         closest_sin_elbow=None if ref.closest is None else ref.closest.sin_elbow,
         step_check=None if step_check is None else step_check.as_dict(),
     )

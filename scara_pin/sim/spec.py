@@ -368,7 +368,9 @@ class RunInfo:
     dt [s], substeps, store_every, steps : the step taken, RK4 substeps per step, steps per
     stored sample, and steps in all
     control_rate [Hz], noise_q, noise_dq [rad, m, rad/s, m/s], seed : sampling and noise
-    wall_time_s [s] : time of the integration
+    wall_time_s [s] : time of the integration (without compiling the kernels)
+    compile_s [s] : time to compile or load the kernels the run uses (0 when they are
+        loaded already in this process)
     closest_sin_elbow : the path's closest approach to the elbow singularity
     step_check : RK4's stability figures (fastest eigenvalue, largest stable step)
     robot_source : "rprr", "rrpr" or the absolute path of the URDF that ran
@@ -403,6 +405,7 @@ class RunInfo:
     closest_sin_elbow: float | None
     step_check: dict | None = None
     robot_source: str = ""
+    compile_s: float = 0.0
 
     @property
     def n_joints(self) -> int:
