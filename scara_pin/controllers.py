@@ -45,8 +45,13 @@ MODEL_BASED = tuple(c for c, law in control.REGISTRY.items() if law.model_based)
 
 def default_gains(robot, controller: str, *, bandwidth_hz: float = 5.0,
                   damping: float = 1.0) -> Gains:
-    """The default-gains rule of ``controller`` (its module's) for ``robot``, at
-    ``bandwidth_hz`` and ``damping``."""
+    """The default-gains rule of ``controller`` (its module's) for ``robot``.
+
+    robot : Robot
+    controller : one of :data:`CONTROLLERS`
+    bandwidth_hz : the closed loop's bandwidth [Hz]
+    damping : the damping ratio
+    """
     return control.get(controller).default_gains(robot, bandwidth_hz=bandwidth_hz,
                                                  damping=damping)
 
@@ -57,7 +62,9 @@ class Controller:
     for a model-based law, the nominal model (a ``pinocchio.Model``).
 
     kind : one of :data:`CONTROLLERS`
+    gains : :class:`~scara_pin.gains.Gains` (the study's by default)
     torque_limit : |u| limit per joint (one number or n) [N m, N], or None
+    model : the nominal ``pinocchio.Model`` of a model-based law (not the plant)
     """
 
     kind: str

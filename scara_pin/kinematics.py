@@ -67,8 +67,10 @@ def analytic_fk(robot: Robot, q) -> np.ndarray:
     """Closed-form end-effector pose [x, y, z, yaw] of a SCARA topology (Eq. 3.5).
 
     Derived from the joint tree: the tool axis is at L1 e(t1) + L3 e(t1 + t_e) in
-    the plane, the height is d0 + d. q : (n,) or (N, 4) -> (4,) or (N, 4).
+    the plane, the height is d0 + d.
+
     robot : Robot from :func:`~scara_pin.model.load_robot` (rprr or rrpr)
+    q : (n,) or (N, 4) joint positions [rad, m]; the pose is (4,) or (N, 4)
     """
     q = as_state(q, robot.nq, "q")
     p = robot.params
@@ -145,8 +147,10 @@ def ik(robot: Robot, p, *, elbow: int = +1, theta4=0.0) -> np.ndarray:
 # ----------------------------------------------------------------- Jacobians
 def task_jacobian(robot: Robot, q) -> np.ndarray:
     """4x4 task Jacobian d[x, y, z, yaw]/dq of the end-effector frame (Pinocchio,
-    LOCAL_WORLD_ALIGNED rows vx, vy, vz, wz). q : (n,) or (N, n) -> (4, n) or (N, 4, n).
+    LOCAL_WORLD_ALIGNED rows vx, vy, vz, wz).
+
     robot : Robot from :func:`~scara_pin.model.load_robot` (rprr or rrpr)
+    q : (n,) or (N, n) joint positions [rad, m]; J is (4, n) or (N, 4, n)
     """
     q = as_state(q, robot.nq, "q")
     m, d, fid = robot.model, robot.data, robot.ee_frame_id

@@ -293,6 +293,8 @@ def compare(model: str, *, params: RobotParams | None = None, n_samples: int = 5
     Returns, per entry of M, C and G, the largest difference and the ladder steps
     responsible. ``derived_residual`` is the largest difference of the last rung
     (the corrected closed form) from Pinocchio: round-off when every error is found.
+
+    model : the published model, by name (one of :data:`MODELS`)
     params : RobotParams (default: the "thesis" preset)
     n_samples : random states to compare at; seed : their seed
     tol : absolute tolerance below which an entry agrees

@@ -121,6 +121,7 @@ class Trajectory:
         5.10) or "urdf".
     tool_turns : revolutions of theta4 over the motion (theta4 = 2 pi turns s).
     name : a label; path : LinearPath or CircularPath.
+    duration : time of the motion [s] (quintic timing, Eq. 5.1)
     """
 
     name: str
@@ -190,6 +191,9 @@ def circle(center, radius: float, *, plane: str = "yz", duration: float = 2.0,
 class JointTrajectory:
     """A joint-space quintic from ``q_start`` to ``q_end`` in ``duration`` seconds:
     q(t) = q0 + s(t) (q1 - q0) with the time scaling of Eq. 5.1 (any robot).
+
+    q_start, q_end : (n,) joint positions at the start and the end [rad, m]
+    duration : time of the motion [s]
     name : a label
     """
 
@@ -225,8 +229,10 @@ class JointTrajectory:
 
 def joint_trajectory(q_start, q_end, duration: float = 2.0, *,
                      name: str = "joint") -> JointTrajectory:
-    """A joint-space quintic from ``q_start`` to ``q_end`` [rad, m] in ``duration`` [s].
+    """A joint-space quintic from ``q_start`` to ``q_end`` in ``duration``.
 
+    q_start, q_end : (n,) joint positions at the start and the end [rad, m]
+    duration : time of the motion [s]
     name : a label (default "joint")
     """
     q0 = np.atleast_1d(np.asarray(q_start, dtype=float))

@@ -14,9 +14,39 @@ PUBLIC = [getattr(sp, name) for name in sp.__all__
               and not issubclass(getattr(sp, name), BaseException))]  # errors take a message
 
 
+#: One name of an entry's head: ``name``, optionally with its unit ``name [N m]``, its
+#: shape or default ``name (N, n)``, ``name ('rprr')``.
+_NAME = (r"`{0,2}([A-Za-z_][A-Za-z0-9_]*)`{0,2}(?:\s*\[[^\]]*\])?"
+         r"(?:\s*\((?:[^()]|\([^()]*\))*\))?(?:\s*\[[^\]]*\])?")
+#: An entry: a head of one or more names, then " :" (numpy style) or the end of the
+#: segment (a list of names with units, as Gains has). Segments: a line, or its parts
+#: between "; ".
+_ENTRY = re.compile(rf"^{_NAME}(?:\s*,\s*{_NAME})*\s*(?::|$)")
+
+
+def entries(doc: str) -> set[str]:
+    """The names that head an entry of a docstring (not the names it merely mentions)."""
+    names = set()
+    for line in doc.splitlines():
+        for segment in line.strip().split("; "):
+            m = _ENTRY.match(segment)
+            if m:
+                names |= {n for n in re.findall(_NAME, segment[: m.end()]) if n}
+    return names
+
+
 def documented(obj, name: str) -> bool:
-    doc = inspect.getdoc(obj) or ""
-    return re.search(rf"(^|[\s,(`]){re.escape(name)}([\s,:)`]|$)", doc) is not None
+    return name in entries(inspect.getdoc(obj) or "")
+
+
+def test_a_parameter_named_only_in_prose_is_not_documented():
+    def f(alpha, beta, gamma_s):
+        """Uses alpha and beta in prose only.
+
+        gamma_s [s] : a real entry
+        """
+    assert not documented(f, "alpha") and not documented(f, "beta")
+    assert documented(f, "gamma_s")
 
 
 @pytest.mark.parametrize("obj", PUBLIC, ids=[o.__name__ for o in PUBLIC])

@@ -24,12 +24,15 @@ from .spec import RunInfo, RunSpec
 class SimulationResult:
     """One simulation, time-first arrays at the stored samples (n joints).
 
-    t (N,) [s]; q, dq (N, n) and their references q_ref, dq_ref [rad or m, rad/s or
-    m/s]; u, tau_hat, friction (N, n) [N m or N]; p, p_ref (N, 3) tool position
-    FK(q) and FK(q_ref) [m] in the URDF frame; ``info``: what the run resolved and
-    did (:class:`~scara_pin.sim.spec.RunInfo`); ``spec``: the
-    :class:`~scara_pin.sim.spec.RunSpec` it ran (None when loaded from a file whose
-    spec held objects).
+    t (N,) [s] : the stored times
+    q, dq (N, n) [rad or m, rad/s or m/s] : the joint state
+    q_ref, dq_ref (N, n) : its reference
+    u, tau_hat, friction (N, n) [N m or N] : the control torque, the adaptive estimate
+        and the friction torque, as the engine computed them at each stored sample
+    p, p_ref (N, 3) [m] : tool position FK(q) and FK(q_ref) in the URDF frame
+    info : what the run resolved and did (:class:`~scara_pin.sim.spec.RunInfo`)
+    spec : the :class:`~scara_pin.sim.spec.RunSpec` it ran (None when loaded from a
+        file whose spec held objects)
     """
 
     t: np.ndarray
