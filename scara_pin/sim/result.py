@@ -27,12 +27,12 @@ class SimulationResult:
     t (N,) [s] : the stored times
     q, dq (N, n) [rad or m, rad/s or m/s] : the joint state
     q_ref, dq_ref (N, n) : its reference
-    u, tau_hat, friction (N, n) [N m or N] : the control torque, the adaptive estimate
-        and the friction torque, as the engine computed them at each stored sample
+    u, tau_hat, friction (N, n) [N m or N] : control torque, adaptive estimate, friction
     p, p_ref (N, 3) [m] : tool position FK(q) and FK(q_ref) in the URDF frame
     info : what the run resolved and did (:class:`~scara_pin.sim.spec.RunInfo`)
-    spec : the :class:`~scara_pin.sim.spec.RunSpec` it ran (None when loaded from a
-        file whose spec held objects)
+    spec : the :class:`~scara_pin.sim.spec.RunSpec` it ran (None if loaded without one)
+
+    u and friction are what the engine computed at each stored sample, as it stepped.
     """
 
     t: np.ndarray

@@ -369,8 +369,7 @@ class RunInfo:
     stored sample, and steps in all
     control_rate [Hz], noise_q, noise_dq [rad, m, rad/s, m/s], seed : sampling and noise
     wall_time_s [s] : time of the integration (without compiling the kernels)
-    compile_s [s] : time to compile or load the kernels the run uses (0 when they are
-        loaded already in this process)
+    compile_s [s] : time to compile or load the kernels the run uses (about 0 when loaded)
     closest_sin_elbow : the path's closest approach to the elbow singularity
     step_check : RK4's stability figures (fastest eigenvalue, largest stable step)
     robot_source : "rprr", "rrpr" or the absolute path of the URDF that ran
