@@ -10,12 +10,10 @@ The law of joint j, given the errors e = q_ref - q and de = dq_ref - dq as measu
 controller's state x (tau_hat for an adaptive law; integrated by the engine) and the
 reference velocity vd, writes into ``out``:
 
-=====  ==========================================================================
-out[0]  u_j: the torque [N m, N] (``model = "inverse-dynamics"``: the feedback
-        acceleration a_j [rad/s^2, m/s^2]; u = rnea(q, dq, ddq_ref + a))
-out[1]  du_j/de_j       out[2]  du_j/d(de_j)       out[3]  du_j/dx_j
-out[4]  dx_j/dt         out[5]  d(dx_j/dt)/de_j    out[6]  d(dx_j/dt)/d(de_j)
-=====  ==========================================================================
+- out[0]: u_j, the torque [N m, N] (``model = "inverse-dynamics"``: the feedback
+  acceleration a_j [rad/s^2, m/s^2], and u = rnea(q, dq, ddq_ref + a));
+- out[1], out[2], out[3]: du_j/de_j, du_j/d(de_j), du_j/dx_j;
+- out[4], out[5], out[6]: dx_j/dt and its partials in e_j and de_j.
 
 Partials are the a.e. ones (0 where a saturation is active). ``model = "gravity"`` adds
 G(q) of the nominal model (at the measured q) to u. A law may carry no state: then
@@ -65,8 +63,7 @@ class ControllerLaw:
     colour : a matplotlib colour
     equation : the law, for docs and reports
     law : the compiled law (a numba cfunc of LAW_SIGNATURE)
-    model : "none", "gravity" (u + G(q)) or "inverse-dynamics" (u = rnea(q, dq,
-        ddq_ref + a)) of the nominal model
+    model : the nominal model's term: "none", "gravity" (u + G(q)), "inverse-dynamics"
     stateful : the law carries a state x (its out[4] is integrated)
     gains_used : the :class:`~scara_pin.gains.Gains` fields the law reads
     default_gains : (robot, bandwidth_hz, damping) -> Gains, its rule
