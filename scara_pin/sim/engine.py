@@ -391,7 +391,7 @@ class Engine:
                 for j in range(substeps):
                     m = k * substeps + j
                     i = 2 * m
-                    for stage, (sel, side, iref) in enumerate(_RK4_STAGES):
+                    for stage, (sel, side, iref) in enumerate(K.RK4_STAGES):
                         inp(S, X, sel, side, i + iref, m)
                         mt.value()
                         torque(S, X, sel, side, i + iref, m, 0, False, stage == 0)
@@ -472,11 +472,6 @@ class Engine:
             self.rhs(tr, yr)
             u[r], f[r] = self.views["u_rec"], self.views["f_rec"]
         return u, f
-
-
-#: The RK4 stages as (state: 0 y, 1 y1; reference side: 0 right, 1 left; reference
-#: index after the substep's first): the midpoints at +1, the end (left limit) at +2.
-_RK4_STAGES = ((0, 0, 0), (1, 0, 1), (1, 0, 1), (1, 1, 2))
 
 
 class _ModelTerm:

@@ -616,21 +616,26 @@ def ros2_finish_packed(S, P, k):
                        row, k + 1, k + 1)
 
 
+#: The RK4 stages as (state: 0 y, 1 y1; reference side: 0 right, 1 left; reference
+#: index after the substep's first): the midpoints at +1, the end (left limit) at +2.
+RK4_STAGES = ((0, 0, 0), (1, 0, 1), (1, 0, 1), (1, 1, 2))
+
+
 @jit
 def rk4_stage(S, X, ddq, stage, i, k, Y, row):
     """After ``aba`` at RK4 stage ``stage`` (0-3) of the substep whose reference index is
     i (2 per substep: i, i + 1 at the midpoint, i + 2 at the end, left limit): accumulate,
     form the next stage's state in y1 and its torque in tau. After stage 3, y+ (the
-    divergence check and the store at ``row`` >= 0 follow with :func:`rk4_close`)."""
+    divergence check and the store follow with :func:`check` and :func:`store`)."""
     n = int(S[N])
     h = S[H]
     y = _o(n, _Y)
     y1 = _o(n, _Y1)
     acc = _o(n, _ACC)
     ks = _o(n, _KST)
-    ys = y if stage == 0 else y1
-    side = 1 if stage == 3 else 0
-    iref = i if stage == 0 else (i + 1 if stage < 3 else i + 2)
+    sel, side, di = RK4_STAGES[stage]
+    ys = y if sel == 0 else y1
+    iref = i + di
     for j in range(n):
         S[ks + j] = S[ys + n + j]
         S[ks + n + j] = ddq[j]
@@ -648,9 +653,9 @@ def rk4_stage(S, X, ddq, stage, i, k, Y, row):
     scale = 0.5 * h if stage < 2 else h
     for j in range(3 * n):
         S[y1 + j] = S[y + j] + scale * S[ks + j]
-    nxt = i + 1 if stage < 2 else i + 2
+    _, nside, ndi = RK4_STAGES[stage + 1]
     if S[MODEL] == 0.0:  # a model-based torque needs Pinocchio first (stage_torque)
-        _torque(S, X, y1, 1 if stage == 2 else 0, nxt, k, _o(n, _TAU), False)
+        _torque(S, X, y1, nside, i + ndi, k, _o(n, _TAU), False)
     return -1
 
 
