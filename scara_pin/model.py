@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import site
 import sysconfig
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,7 +44,9 @@ class Robot:
     Attributes
     ----------
     name : str, "rprr", "rrpr", or the URDF file stem for a generic robot.
-    model, data : pinocchio.Model, pinocchio.Data
+    model : pinocchio.Model
+    data : pinocchio.Data of the calling thread (each thread gets its own, made from
+        ``model`` on its first use: no Data is shared between threads)
     ee_frame_id : int, index of the end-effector frame in ``model.frames``.
     joint_kinds : tuple of "revolute" | "prismatic", one per velocity DOF.
     params : RobotParams or None (generic URDF).
@@ -53,7 +56,6 @@ class Robot:
 
     name: str
     model: pin.Model
-    data: pin.Data
     ee_frame_id: int
     joint_kinds: tuple[str, ...]
     params: RobotParams | None = None
@@ -63,9 +65,31 @@ class Robot:
     source: str = ""
     #: (nv,), cached for the validation fast path of the dynamics calls
     vector_shape: tuple[int] = field(init=False, repr=False)
+    #: the per-thread pin.Data (see ``data``)
+    _per_thread: threading.local = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "vector_shape", (self.model.nv,))
+        object.__setattr__(self, "_per_thread", threading.local())
+
+    @property
+    def data(self) -> pin.Data:
+        """This thread's pinocchio.Data of ``model`` (made on first use)."""
+        local = self._per_thread
+        try:
+            return local.data
+        except AttributeError:
+            local.data = self.model.createData()
+            return local.data
+
+    def __getstate__(self) -> dict:  # pickling (process pools): the Data is remade
+        state = dict(self.__dict__)
+        state.pop("_per_thread", None)
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        object.__setattr__(self, "_per_thread", threading.local())
 
     @property
     def nq(self) -> int:
@@ -305,7 +329,6 @@ def load_robot(
     return Robot(
         name=topology,
         model=model,
-        data=model.createData(),
         ee_frame_id=model.getFrameId(frame_name),
         joint_kinds=_joint_kinds(model),
         params=params_out,

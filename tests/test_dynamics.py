@@ -1,5 +1,7 @@
 """Dynamics terms checked against each other, finite differences and hand-derived forms."""
 
+import threading
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -221,3 +223,25 @@ def test_bad_input_is_refused(rprr):
         sp.coriolis_matrix(rprr, np.zeros((3, 4)), np.zeros(4))
     with pytest.raises(sp.ScaraPinError, match="unknown robot"):
         sp.load_robot("scara")
+
+
+def test_each_thread_computes_in_its_own_pinocchio_data(rprr):
+    """Robot holds no shared mutable Data: two threads evaluating M at different
+    configurations at once get each their own Data and the serial answers."""
+    rng = np.random.default_rng(0)
+    qs = [rng.uniform(-1, 1, (200, 4)) for _ in range(2)]
+    expected = [[sp.mass_matrix(rprr, q) for q in batch] for batch in qs]
+    got, datas = [None, None], [None, None]
+
+    def work(k):
+        datas[k] = rprr.data
+        got[k] = [sp.mass_matrix(rprr, q) for q in qs[k] for _ in range(5)][::5]
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert datas[0] is not datas[1] and rprr.data is not datas[0]
+    for k in range(2):
+        np.testing.assert_array_equal(np.array(got[k]), np.array(expected[k]))
