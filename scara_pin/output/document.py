@@ -70,6 +70,51 @@ class Table:
             self.caption += (" Every value agrees with the run at dt/4 (within "
                              f"{100 * CONVERGENCE_RTOL:g} % or its unit's floor).")
 
+    # -------------------------------------------------------- reading by column name
+    def index(self, column: str) -> int:
+        """The position of ``column``; a clear error naming the columns otherwise."""
+        try:
+            return self.columns.index(column)
+        except ValueError:
+            raise ScaraPinError(f"table {self.name} has no column {column!r}: it has "
+                                f"{', '.join(self.columns)}") from None
+
+    def unit(self, column: str) -> str | None:
+        """The unit of ``column`` (None for a label)."""
+        return (self.units or [None] * len(self.columns))[self.index(column)]
+
+    def records(self, *, fine: bool = False, **where) -> list[dict[str, Any]]:
+        """The rows as {column: value} whose columns equal ``where`` (a column whose name
+        is no identifier: ``**{"control rate [Hz]": 1000.0}``); ``fine``: the dt/4 rows."""
+        rows = self.fine if fine else self.rows
+        if rows is None:
+            raise ScaraPinError(f"table {self.name} has no dt/4 rows")
+        keys = {self.index(k): v for k, v in where.items()}
+        return [dict(zip(self.columns, row, strict=True)) for row in rows
+                if all(row[j] == v for j, v in keys.items())]
+
+    def value(self, column: str, *, fine: bool = False, **where) -> Any:
+        """The one value of ``column`` in the row that ``where`` picks (see :meth:`records`)."""
+        self.index(column)
+        found = self.records(fine=fine, **where)
+        if len(found) != 1:
+            raise ScaraPinError(f"table {self.name}: {len(found)} rows match {where}, "
+                                "expected 1")
+        return found[0][self.columns[self.index(column)]]
+
+    def column(self, column: str, *, fine: bool = False, **where) -> list[Any]:
+        """The values of ``column`` in the rows that ``where`` picks, in table order."""
+        return [r[self.columns[self.index(column)]]
+                for r in self.records(fine=fine, **where)]
+
+    def largest_changes(self) -> dict[str, float]:
+        """Per column with marks, the largest relative change between dt and dt/4."""
+        out: dict[str, float] = {}
+        for _, j, v, w in self.marks:
+            c = self.columns[j]
+            out[c] = max(out.get(c, 0.0), abs(v - w) / abs(w))
+        return out
+
     @property
     def marked(self) -> set[tuple[int, int]]:
         return {(i, j) for i, j, _, _ in self.marks}

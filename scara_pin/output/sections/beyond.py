@@ -110,10 +110,11 @@ def build(ctx) -> Section:
         "joint's unit: the total variation per second of u averaged over 5 ms bins, a "
         "figure that converges as the step shrinks (the total variation of the raw samples "
         "grows with their number). Variant, physical conventions, checked against dt/4."))
-    sub.add(ctx.table("contour_chattering", cols, rows,
-                      "contour error, RMS task error, mean |u| and chattering per joint",
-                      fmt="{:.3e}", units=units, fine=fine_rows))
-    revolute = [j for j, u in enumerate(variant[0].info.joint_units) if u == "rad"]
+    chatter = sub.add(ctx.table("contour_chattering", cols, rows,
+                                "contour error, RMS task error, mean |u| and chattering per "
+                                "joint", fmt="{:.3e}", units=units, fine=fine_rows))
+    j1 = [j for j, u in enumerate(variant[0].info.joint_units) if u == "rad"][0]
+    chat_u1 = f"chattering u{j1 + 1} [{variant[0].info.torque_units[j1]}/s]"
 
     def draw_bars(fig):
         ax1, ax2 = fig.subplots(1, 2)
@@ -121,9 +122,9 @@ def build(ctx) -> Section:
         width = 0.27
         x = np.arange(len(trajs))
         for k, c in enumerate(STUDY_CONTROLLERS):
-            cont = [next(r[3] for r in rows if r[1] == t and r[2] == c) for t in trajs]
-            chat = [next(r[6 + variant[0].n_joints + revolute[0]] for r in rows
-                         if r[1] == t and r[2] == c) for t in trajs]
+            cont = [chatter.value("contour mean [m]", trajectory=t, controller=c)
+                    for t in trajs]
+            chat = [chatter.value(chat_u1, trajectory=t, controller=c) for t in trajs]
             ax1.bar(x + (k - 1) * width, cont, width, label=c, color=CONTROLLER_COLORS[c])
             ax2.bar(x + (k - 1) * width, chat, width, label=c, color=CONTROLLER_COLORS[c])
         for ax, label in ((ax1, "mean contour error [m]"),

@@ -1,11 +1,43 @@
-"""Conclusions: variant or standard, for what; which controller, at what cost (from the tables)."""
+"""Conclusions: variant or standard, for what; which controller, at what cost (from the
+tables of sections 7 and 8, read by column name through :mod:`scara_pin.output.verdicts`)."""
 
 from __future__ import annotations
 
-import numpy as np
-
-from scara_pin.controllers import CONTROLLERS
+from scara_pin.output import verdicts
 from scara_pin.output.document import Section, Text
+
+#: The columns the conclusions read (fair_tracking, fair_payload, digital).
+RMS, ENERGY, SLIDER, BASE = ("RMS task error [m]", "energy [J]", "peak |u| slider [N]",
+                             "peak |u| base [N m]")
+CHANGE, RATE = "change [m]", "control rate [Hz]"
+VARIANT, STANDARD = "rprr", "rrpr"
+
+
+def robot_verdict(tracking, payload, trajs: list[str], *, fine: bool = False) -> dict:
+    """What the robot comparison says, from fair_tracking and fair_payload: per
+    controller the paths on which the variant tracks better, the total, energy and slider
+    peaks of each robot, and the controllers under which a payload moves the variant's
+    error more."""
+    items = [("trajectory", t) for t in trajs]
+    better = verdicts.wins(tracking, RMS, over="robot", a=VARIANT, b=STANDARD,
+                           per="controller", items=items, fine=fine)
+    return {"better": better, "wins": sum(better.values()),
+            "total": len(trajs) * len(better),
+            "energy": {r: verdicts.total(tracking, ENERGY, robot=r) for r in (VARIANT, STANDARD)},
+            "slider": {r: verdicts.peak(tracking, SLIDER, robot=r) for r in (VARIANT, STANDARD)},
+            "payload_worse": verdicts.larger_change(payload, CHANGE, over="robot",
+                                                    a=VARIANT, b=STANDARD, per="controller")}
+
+
+def controller_costs(tracking, robot: str) -> list[tuple[str, float, float, float]]:
+    """The controllers on ``robot`` ranked by mean RMS task error: (controller, mean RMS
+    [m], mean energy [J], the base joint's largest peak torque [N m])."""
+    out = []
+    for c, rms in verdicts.ranking(tracking, RMS, by="controller", robot=robot):
+        energies = tracking.column(ENERGY, robot=robot, controller=c)
+        out.append((c, rms, sum(energies) / len(energies),
+                    verdicts.peak(tracking, BASE, robot=robot, controller=c)))
+    return out
 
 
 def build(ctx) -> Section:
@@ -16,20 +48,12 @@ def build(ctx) -> Section:
         sec.add(Text("The conclusions read the tables of sections 7 and 8; build the whole "
                      "report (`scara-pin report`) to see them."))
         return sec
-    by, trajs = fair["rows"], fair["trajs"]
+    tracking, trajs = fair["tracking"], fair["trajs"]
     n = len(trajs)
-
-    def mean(robot, c, col):
-        return float(np.mean([by[(robot, t, c)][col] for t in trajs]))
-
-    # 1. variant or standard, for what?
-    better = fair["better"]
-    e_v, e_s = fair["energy"]
-    s_v, s_s = fair["slider"]
-    pay = {(r[0], r[1]): r[4] for r in fair["payload"]}
-    pay_worse = [c for c in CONTROLLERS if abs(pay[("rprr", c)]) > abs(pay[("rrpr", c)])]
-    wins = sum(better.values())
-    total = n * len(CONTROLLERS)
+    v = robot_verdict(tracking, fair["payload"], trajs)
+    better, wins, total = v["better"], v["wins"], v["total"]
+    e_v, e_s = v["energy"][VARIANT], v["energy"][STANDARD]
+    s_v, s_s = v["slider"][VARIANT], v["slider"][STANDARD]
     ws = ctx.shared.get("workspace", {})
     m11 = ws.get("m11_max", {})
     inertia = (f" The variant's one structural advantage is the lower maximum planar inertia "
@@ -48,46 +72,46 @@ def build(ctx) -> Section:
                    "keeps the edge where the vertical load or the energy matter.")
     lines = [
         f"Variant or standard, for what? With gains designed by one rule (table fair_gains), "
-        f"the variant tracks better on {wins} of {n * len(CONTROLLERS)} path-controller "
+        f"the variant tracks better on {wins} of {total} path-controller "
         f"pairs (table fair_tracking, figure fair_tracking): "
-        + ", ".join(f"{better[c]}/{n} under {c}" for c in CONTROLLERS) + ". "
+        + ", ".join(f"{k}/{n} under {c}" for c, k in better.items()) + ". "
         f"On the vertical axis its slider lifts twice the mass and needs up "
         f"to {s_v:.0f} N against {s_s:.0f} N, and it delivers {e_v:.0f} J against "
         f"{e_s:.0f} J over the same runs (table fair_tracking, energy). Its planar inertia "
         "has a lower maximum but a higher minimum (table workspace). A payload moves its RMS "
-        f"task error more than the standard SCARA's under {len(pay_worse)} of "
-        f"{len(CONTROLLERS)} controllers (table fair_payload). " + verdict]
+        f"task error more than the standard SCARA's under {len(v['payload_worse'])} of "
+        f"{len(better)} controllers (table fair_payload). " + verdict]
+
     # 2. which controller, at what cost?
-    rank = {r: sorted(CONTROLLERS, key=lambda c, r=r: mean(r, c, 3)) for r in ("rprr", "rrpr")}
-    cost = {r: {c: (mean(r, c, 3), mean(r, c, 10), max(by[(r, t, c)][5] for t in trajs))
-                for c in CONTROLLERS} for r in ("rprr", "rrpr")}
+    def show(robot):
+        return "; ".join(f"{c} {rms:.2e} m, {e:.1f} J, base peak {base:.1f} N m"
+                         for c, rms, e, base in controller_costs(tracking, robot))
 
-    def show(r):
-        return "; ".join(f"{c} {cost[r][c][0]:.2e} m, {cost[r][c][1]:.1f} J, base peak "
-                         f"{cost[r][c][2]:.1f} N m" for c in rank[r])
-
-    best_dig = digital["best"]
-    dig = "; ".join(f"{rb} at {rate:g} Hz: {b[2]} ({b[4]:.2e} m)"
-                    for (rb, rate), b in best_dig.items() if b is not None)
+    table = digital["table"]
+    bests = []
+    for robot in dict.fromkeys(table.column("robot")):
+        for rate in dict.fromkeys(table.column(RATE, robot=robot)):
+            b = verdicts.best(table, RMS, robot=robot, status="ok", **{RATE: rate})
+            if b is not None:
+                bests.append(f"{robot} at {rate:g} Hz: {b['controller']} ({b[RMS]:.2e} m)")
     lines.append(
         "Which controller, at what cost? Ranked by mean RMS task error, with the energy and "
-        f"the base joint's peak torque (table fair_tracking): variant: {show('rprr')}. "
-        f"Standard: {show('rrpr')}. The model-based baselines, which the study did not "
+        f"the base joint's peak torque (table fair_tracking): variant: {show(VARIANT)}. "
+        f"Standard: {show(STANDARD)}. The model-based baselines, which the study did not "
         "test, are the references a sliding-mode design has to beat: the study's PD "
         "carries no gravity term, so most of its slider error is sag (section 4). Under "
-        f"a digital controller (table digital) the best per robot and rate are: {dig}; "
-        "the study's gains run on none of them (table sampled_data).")
-    if fair["marks"]:
-        changes = ", ".join(f"{c} by up to {100 * v:.1f} %"
-                            for c, v in fair["max_change"].items())
-        same = fair["better_fine"] == fair["better"]
-        lines.append(f"{fair['marks']} values of table fair_tracking are marked as not "
+        f"a digital controller (table digital) the best per robot and rate are: "
+        f"{'; '.join(bests)}; the study's gains run on none of them (table sampled_data).")
+    if tracking.marks:
+        changes = ", ".join(f"{c} by up to {100 * x:.1f} %"
+                            for c, x in tracking.largest_changes().items())
+        fine = robot_verdict(tracking, fair["payload"], trajs, fine=True)["better"]
+        lines.append(f"{len(tracking.marks)} values of table fair_tracking are marked as not "
                      f"converged (sign friction sticking near zero velocity): {changes} "
                      "between dt and dt/4. The numbers quoted above are at dt; the verdict "
                      "(which robot tracks better on each path and controller) is "
-                     + ("the same at dt/4." if same else "different at dt/4: "
-                        + ", ".join(f"{fair['better_fine'][c]}/{n} under {c}"
-                                    for c in CONTROLLERS) + "."))
+                     + ("the same at dt/4." if fine == better else "different at dt/4: "
+                        + ", ".join(f"{k}/{n} under {c}" for c, k in fine.items()) + "."))
     for line in lines:
         sec.add(Text(line))
     ctx.finding(verdict.replace("So, on", "On") + " (section 9)")

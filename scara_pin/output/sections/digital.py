@@ -12,6 +12,7 @@ from scara_pin.controllers import (
 from scara_pin.experiments import Failure
 from scara_pin.metrics import task_rms, torque
 from scara_pin.model import load_robot
+from scara_pin.output import verdicts
 from scara_pin.output.document import Section, Text
 from scara_pin.sim.spec import RunSpec
 
@@ -19,6 +20,8 @@ ROBOTS = ("rprr", "rrpr")
 RATES_HZ = (1000.0, 4000.0)
 #: Stated torque limits per joint role [N m for revolute joints, N for the slider].
 LIMITS = {"revolute": 30.0, "tool": 10.0, "slider": 200.0}
+#: The columns of table digital that other sections read, by name.
+RATE, RMS = "control rate [Hz]", "RMS task error [m]"
 FMT = "{:.4g}"
 
 
@@ -75,8 +78,8 @@ def build(ctx) -> Section:
         return out
 
     rows = rows_of(results)
-    table = ctx.table("digital", ["robot", "control rate [Hz]", "controller", "status",
-                                  "RMS task error [m]", "peak |u| revolute [N m]",
+    table = ctx.table("digital", ["robot", RATE, "controller", "status",
+                                  RMS, "peak |u| revolute [N m]",
                                   "peak |u| slider [N]"], rows,
                       "zero-order-hold control with rate-designed gains and torque limits",
                       fmt=FMT, units=[None, None, None, None, "m", "N m", "N"],
@@ -91,16 +94,15 @@ def build(ctx) -> Section:
                       "beside it: continuous-time control with the study's gains (computed "
                       "torque with its 5 Hz default), which no digital controller can run",
                       fmt=FMT, units=[None, None, "m"]))
-    ok = [r for r in rows if r[3] == "ok"]
-    best = {(rb, rate): min((r for r in ok if r[0] == rb and r[1] == rate),
-                            key=lambda r: r[4], default=None)
+    ctx.shared["digital"] = {"table": table}
+    ok = table.records(status="ok")
+    diverged = [f"{r['controller']} on {r['robot']} at {r[RATE]:g} Hz"
+                for r in table.records() if r["status"] != "ok"]
+    best = {(rb, rate): verdicts.best(table, RMS, robot=rb, status="ok", **{RATE: rate})
             for rb in ROBOTS for rate in RATES_HZ}
-    ctx.shared["digital"] = {"rows": rows, "best": best, "continuous": crow}
-    diverged = [f"{r[2]} on {r[0]} at {r[1]:g} Hz" for r in rows if r[3] != "ok"]
-    rms_col = 4
-    rms_marks = [(v, w) for i, j, v, w in table.marks if j == rms_col]
-    words = "; ".join(f"{rb} at {rate:g} Hz: {b[2]}, {b[4]:.3g} m" for (rb, rate), b in
-                      best.items() if b is not None)
+    words = "; ".join(f"{rb} at {rate:g} Hz: {b['controller']}, {b[RMS]:.3g} m"
+                      for (rb, rate), b in best.items() if b is not None)
+    rms_marks = [(v, w) for i, j, v, w in table.marks if table.columns[j] == RMS]
     if rms_marks:
         words += (f" ({len(rms_marks)} of the {len(ok)} RMS errors change by more than 1 % "
                   f"at dt/4, by up to {100 * max(abs(v - w) / abs(w) for v, w in rms_marks):.1f}"

@@ -9,6 +9,7 @@ from scara_pin.control import REGISTRY
 from scara_pin.controllers import CONTROLLERS, Gains, default_gains
 from scara_pin.metrics import contour_error, task_rms, torque
 from scara_pin.model import load_robot
+from scara_pin.output import verdicts
 from scara_pin.output.document import Section, Text
 from scara_pin.output.figures import CONTROLLER_COLORS
 from scara_pin.sim.spec import RunSpec
@@ -20,6 +21,9 @@ BANDWIDTH_HZ = 8.0
 DAMPING = 1.0
 PAYLOADS = (0.0, 2.0)  # [kg] for the sensitivity
 FMT = "{:.4g}"
+#: The columns of fair_tracking that other sections read, by name.
+RMS, ENERGY, SLIDER, BASE = ("RMS task error [m]", "energy [J]", "peak |u| slider [N]",
+                             "peak |u| base [N m]")
 
 
 def gains(robot_name: str, controller: str) -> Gains:
@@ -89,9 +93,8 @@ def build(ctx) -> Section:
                         float(rms[ro["base"]]), float(rms[ro["slider"]]), energy(r)])
         return out
 
-    cols = ["robot", "trajectory", "controller", "RMS task error [m]", "mean contour [m]",
-            "peak |u| base [N m]", "peak |u| elbow [N m]", "peak |u| slider [N]",
-            "RMS u base [N m]", "RMS u slider [N]", "energy [J]"]
+    cols = ["robot", "trajectory", "controller", RMS, "mean contour [m]", BASE,
+            "peak |u| elbow [N m]", SLIDER, "RMS u base [N m]", "RMS u slider [N]", ENERGY]
     units = [None, None, None, "m", "m", "N m", "N m", "N", "N m", "N", "J"]
     rows, fine_rows = metric_rows(runs), metric_rows(fine)
     table = ctx.table("fair_tracking", cols, rows, "both robots, rule gains, physical "
@@ -100,7 +103,6 @@ def build(ctx) -> Section:
                       reason="Cause: sign() friction under the physical conventions sticks "
                       "and slips near zero velocity, which a fixed step resolves differently.")
     sec.add(table)
-    by = {(r[0], r[1], r[2]): r for r in rows}
 
     # payload sensitivity
     pay_specs = [RunSpec(r, trajs[0], c, "physical", t_end=t_end, gains=gains(r, c),
@@ -118,7 +120,7 @@ def build(ctx) -> Section:
         return out
 
     prow = pay_rows(pay)
-    sec.add(ctx.table("fair_payload", ["robot", "controller",
+    pay_table = sec.add(ctx.table("fair_payload", ["robot", "controller",
                                        f"RMS task error at {PAYLOADS[0]:g} kg [m]",
                                        f"RMS task error at {PAYLOADS[-1]:g} kg [m]",
                                        "change [m]", "change of the slider's peak [N]"],
@@ -132,9 +134,10 @@ def build(ctx) -> Section:
         width = 0.8 / len(CONTROLLERS)
         for ax, name in zip(axes, ROBOTS, strict=True):
             for k, c in enumerate(CONTROLLERS):
-                ax.bar(x + (k - (len(CONTROLLERS) - 1) / 2) * width,
-                       [by[(name, t, c)][3] for t in trajs], width, label=c,
-                       color=CONTROLLER_COLORS[c])
+                heights = [table.value(RMS, robot=name, trajectory=t, controller=c)
+                           for t in trajs]
+                ax.bar(x + (k - (len(CONTROLLERS) - 1) / 2) * width, heights, width,
+                       label=c, color=CONTROLLER_COLORS[c])
             ax.set_yscale("log")
             ax.set_xticks(x, trajs, fontsize=9)
             ax.set_xlabel("trajectory", fontsize=9)
@@ -149,25 +152,15 @@ def build(ctx) -> Section:
                        "conventions)",
                        size=(12, 4.5)))
 
-    # what the words say, computed from the table
-    better = {c: sum(by[("rprr", t, c)][3] < by[("rrpr", t, c)][3] for t in trajs)
-              for c in CONTROLLERS}
-    e_v = sum(by[("rprr", t, c)][10] for t in trajs for c in CONTROLLERS)
-    e_s = sum(by[("rrpr", t, c)][10] for t in trajs for c in CONTROLLERS)
-    slider_v = max(by[("rprr", t, c)][7] for t in trajs for c in CONTROLLERS)
-    slider_s = max(by[("rrpr", t, c)][7] for t in trajs for c in CONTROLLERS)
-    best = {name: min(CONTROLLERS, key=lambda c, n=name: np.mean(
-        [by[(n, t, c)][3] for t in trajs])) for name in ROBOTS}
-    fine_by = {(r[0], r[1], r[2]): r for r in fine_rows}
-    better_fine = {c: sum(fine_by[("rprr", t, c)][3] < fine_by[("rrpr", t, c)][3]
-                          for t in trajs) for c in CONTROLLERS}
-    summary = {"better": better, "better_fine": better_fine,
-               "energy": (e_v, e_s), "slider": (slider_v, slider_s),
-               "best": best, "rows": by, "trajs": trajs, "payload": prow,
-               "marks": len(table.marks),
-               "max_change": {cols[j]: max(abs(v - w) / abs(w) for i, jj, v, w in table.marks
-                                           if jj == j)
-                              for j in sorted({jj for _, jj, _, _ in table.marks})}}
+    # what the words say, computed from the table by column name
+    items = [("trajectory", t) for t in trajs]
+    better = verdicts.wins(table, RMS, over="robot", a="rprr", b="rrpr", per="controller",
+                           items=items)
+    e_v, e_s = (verdicts.total(table, ENERGY, robot=r) for r in ROBOTS)
+    slider_v, slider_s = (verdicts.peak(table, SLIDER, robot=r) for r in ROBOTS)
+    best = {name: verdicts.ranking(table, RMS, by="controller", robot=name)[0][0]
+            for name in ROBOTS}
+    summary = {"tracking": table, "payload": pay_table, "trajs": trajs}
     ctx.shared["fair"] = summary
     n = len(trajs)
     sec.add(Text(
