@@ -46,18 +46,20 @@ def _run_recorded(spec: RunSpec) -> SimulationResult | Failure:
         return Failure(spec, type(exc).__name__, str(exc))
 
 
-def run_many(specs: Sequence[RunSpec], *, workers: int | None = None,
+def run_many(specs: RunSpec | Sequence[RunSpec], *, workers: int | None = None,
              failures: str = "raise",
              progress: Callable[[float], None] | None = None) -> list:
-    """Run ``specs`` on a process pool (``workers`` processes, default: all cores; 1 runs
-    in this process). Results come back in the order of ``specs``.
+    """Run one spec or many, on a process pool (``workers`` processes, default: all
+    cores; 1 runs in this process): the one way the report, tune and the library run
+    1..N simulations. Results come back in the order of ``specs`` (a list of one for a
+    single spec).
 
     failures : "raise" (the first failed run raises its ScaraPinError) or "record"
         (a failed run is a :class:`Failure` in the list)
     """
     if failures not in ("raise", "record"):
         raise ScaraPinError(f"failures must be 'raise' or 'record', got {failures!r}")
-    specs = list(specs)
+    specs = [specs] if isinstance(specs, RunSpec) else list(specs)
     workers = (os.cpu_count() or 1) if workers is None else workers
     out: list = [None] * len(specs)
     done = 0

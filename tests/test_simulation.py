@@ -9,6 +9,7 @@ import pytest
 
 import scara_pin as sp
 from scara_pin.controllers import THESIS_GAINS, Controller
+from scara_pin.experiments import Failure, run_many
 from scara_pin.friction import Friction
 from scara_pin.metrics import contour_error, joint_error, summary, task_error, torque
 from scara_pin.params import ScaraPinError
@@ -16,7 +17,7 @@ from scara_pin.plant import PinocchioPlant
 from scara_pin.sim.engine import Engine
 from scara_pin.sim.integrators import rk4_amplification, rk4_max_stable_step
 from scara_pin.sim.result import SimulationResult
-from scara_pin.sim.simulate import simulate
+from scara_pin.sim.simulate import execute, plan_run, simulate
 from scara_pin.trajectory import STUDY_TRAJECTORIES, SingularPathWarning
 
 
@@ -188,3 +189,29 @@ def test_spec_or_keywords_not_both():
     assert r.spec == spec and r.info.robot == "rrpr"
     with pytest.raises(ScaraPinError, match="either spec or run keywords"):
         simulate(spec=spec, payload=1.0)
+
+
+def test_a_run_is_planned_and_checked_before_any_step():
+    """plan_run resolves the step layout without stepping: the published reference's
+    samples every 4 steps, and a run beyond max_steps is refused with its figures."""
+    spec = sp.RunSpec("rprr", "linear-1", "pd", "published", t_end=0.1)
+    plan = plan_run(spec, warn=False)
+    h_sample = 2 / 1999
+    assert plan.store_every == 4 and plan.n_steps % 4 == 0
+    assert plan.h == pytest.approx(h_sample / 4) and not plan.noisy
+    assert plan.n_steps * plan.h >= 0.1 > (plan.n_steps - 4) * plan.h
+    r = execute(plan)
+    np.testing.assert_array_equal(r.q, simulate(spec=spec, warn=False).q)
+    with pytest.raises(ScaraPinError, match="needs .* steps .*max_steps"):
+        plan_run(spec.replace(t_end=10.0), warn=False, max_steps=1000)
+
+
+def test_run_many_takes_one_spec_or_many_and_records_failures():
+    spec = sp.RunSpec("rprr", "linear-1", "pd", t_end=0.05)
+    one = run_many(spec, workers=1)
+    assert len(one) == 1 and one[0].info.controller == "pd"
+    bad = spec.replace(control_rate=1000.0, gains=THESIS_GAINS, t_end=0.2)  # diverges
+    out = run_many([spec, bad], workers=1, failures="record")
+    assert isinstance(out[1], Failure) and "diverged" in out[1].message
+    with pytest.raises(ScaraPinError, match="diverged"):
+        run_many([spec, bad], workers=1)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -100,15 +100,56 @@ def _check_work(n_steps: int, n_out: int, n_table: int, n: int, *, max_steps: in
             "rate, or raise max_steps")
 
 
+@dataclass(frozen=True)
+class RunPlan:
+    """A run resolved and checked before it starts (:func:`plan_run`): what it simulates
+    (robot, controller, friction, reference, plant), the step layout (step h [s], steps,
+    store_every, RK4 substeps, the control instants' spacing in steps), the initial state,
+    the noise's SDs, the reference table, and RK4's stability check."""
+
+    spec: RunSpec
+    robot: Robot
+    controller: Controller
+    friction: Friction
+    reference: Any
+    reference_mode: str
+    plant: Any
+    conventions: dict
+    dt: float
+    h: float
+    n_steps: int
+    store_every: int
+    substeps: int
+    control_every: int | None
+    y0: np.ndarray
+    noise_sd: np.ndarray
+    table: ReferenceTable
+    step_check: StepCheck | None
+
+    @property
+    def noisy(self) -> bool:
+        return bool(np.any(self.noise_sd))
+
+
 def run(spec: RunSpec, *, progress=None, warn: bool = True, scipy_options: dict | None = None,
         max_steps: int = MAX_STEPS) -> SimulationResult:
-    """Run one :class:`RunSpec` (see :func:`simulate` for the meaning of each field)."""
-    if not isinstance(spec, RunSpec):
-        raise TypeError(f"run: spec must be a RunSpec, got {type(spec).__name__}")
+    """Run one :class:`RunSpec` (see :func:`simulate` for the meaning of each field):
+    :func:`plan_run`, then :func:`execute`."""
     if progress is not None and not callable(progress):
         raise TypeError(f"progress must be a callable(fraction) or None, got {progress!r}")
     if scipy_options is not None and not isinstance(scipy_options, dict):
         raise TypeError(f"scipy_options must be a dict or None, got {scipy_options!r}")
+    return execute(plan_run(spec, warn=warn, max_steps=max_steps), progress=progress,
+                   scipy_options=scipy_options)
+
+
+def plan_run(spec: RunSpec, *, warn: bool = True, max_steps: int = MAX_STEPS) -> RunPlan:
+    """Resolve and check ``spec`` before any step: the robot, controller, friction,
+    reference and plant; the step layout (RK4's stability check, the published
+    reference's aligned samples, sampled-data control); the work against ``max_steps``
+    and the memory bound. Raises ScaraPinError naming what is wrong."""
+    if not isinstance(spec, RunSpec):
+        raise TypeError(f"run: spec must be a RunSpec, got {type(spec).__name__}")
     if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
         raise ScaraPinError(f"max_steps must be an integer >= 1, got {max_steps!r}")
     conv = CONVENTIONS[spec.conventions]
@@ -130,7 +171,6 @@ def run(spec: RunSpec, *, progress=None, warn: bool = True, scipy_options: dict 
     T = ref.duration if spec.t_end is None else spec.t_end
     sq, sdq = _noise_sd(spec.noise_q, n, "noise_q"), _noise_sd(spec.noise_dq, n, "noise_dq")
     noisy = bool(np.any(sq) or np.any(sdq))
-    rng = np.random.default_rng(spec.seed)
 
     control_every = None
     if spec.control_rate is not None:
@@ -188,21 +228,38 @@ def run(spec: RunSpec, *, progress=None, warn: bool = True, scipy_options: dict 
     n_out = n_steps // store_every + 1
     _check_work(n_steps * substeps, n_out, int(n_steps * h / h_table) + 2, n,
                 max_steps=max_steps, what=f"t_end {T:g} s at dt {h:g} s")
-    table = ReferenceTable(ref, h_table, n_steps * h)
-    engine = Engine(plant, ctrl, fric, table, n=n, rates=rates)
+    if integrator == "scipy" and (noisy or control_every is not None):
+        raise ScaraPinError("measurement noise and sampled-data control need the "
+                            "fixed-step integrators (ros2, rk4)")
+    return RunPlan(spec, robot, ctrl, fric, ref, ref_mode, plant, conv, dt, h, n_steps,
+                   store_every, substeps, control_every, y0, np.stack([sq, sdq]),
+                   ReferenceTable(ref, h_table, n_steps * h), step_check)
+
+
+def execute(plan: RunPlan, *, progress=None, scipy_options: dict | None = None
+            ) -> SimulationResult:
+    """Run a :class:`RunPlan`: build the engine, compile its kernels (timed apart), step
+    it (or scipy's solve_ivp on its kernels) and collect the result."""
+    spec, robot, ctrl, fric, plant = plan.spec, plan.robot, plan.controller, plan.friction, \
+        plan.plant
+    ref, ref_mode, conv, table, y0 = plan.reference, plan.reference_mode, plan.conventions, \
+        plan.table, plan.y0
+    dt, h, n_steps, store_every = plan.dt, plan.h, plan.n_steps, plan.store_every
+    substeps, control_every, noisy = plan.substeps, plan.control_every, plan.noisy
+    integrator, step_check, n = spec.integrator, plan.step_check, robot.nv
+    sq, sdq = plan.noise_sd
+    rng = np.random.default_rng(spec.seed)
+    engine = Engine(plant, ctrl, fric, table, n=n, rates=ref_mode != "published")
     compile_s = engine.compile(y0, h, integrator=integrator, substeps=substeps,
                                control_every=control_every, noisy=noisy)
 
     t0 = time.perf_counter()
     if integrator == "scipy":
-        if noisy or control_every is not None:
-            raise ScaraPinError("measurement noise and sampled-data control need the "
-                                "fixed-step integrators (ros2, rk4)")
         t_out = np.arange(0, n_steps + 1, store_every) * dt
         t, Y = integrate_scipy(engine, y0, t_out, **(scipy_options or {}))
         u, f = engine.outputs(t, Y)
     else:
-        scale = np.stack([sq, sdq])  # (2, n)
+        scale = plan.noise_sd  # (2, n)
         noise = None
         if control_every is not None:
             if noisy:
