@@ -1,5 +1,5 @@
-"""Any URDF under the five controllers: example-robot-data's UR5 on a joint-space quintic,
-with gains placed for it by Gains.for_robot.
+"""Any URDF under every registered controller: example-robot-data's UR5 on a joint-space
+quintic, with gains placed for it by each controller's rule (sp.default_gains).
 
 Run: python examples/03_your_own_urdf.py   (or pass the path of your own .urdf)
 """

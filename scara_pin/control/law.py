@@ -45,6 +45,16 @@ def law(fn):
     return numba.cfunc(LAW_SIGNATURE, cache=True, nopython=True)(fn)
 
 
+@numba.njit(cache=True, nogil=True)
+def stateless(out, u, du_de, du_dde):
+    """Write the outputs of a law without state: u and its partials, zeros for the rest."""
+    out[0] = u
+    out[1] = du_de
+    out[2] = du_dde
+    for k in range(3, LAW_OUTPUTS):
+        out[k] = 0.0
+
+
 def pack_gains(gains) -> np.ndarray:
     """The parameters G of the study's laws, from :class:`~scara_pin.gains.Gains`:
     G = [kp (n), kd (n), ks (n), lambda (n), Ks lambda/phi (n), Ks/phi (n), 1/phi, sigma]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numba
 
 from ..gains import Gains
-from .law import ControllerLaw, law
+from .law import ControllerLaw, law, stateless
 
 
 @numba.njit(cache=True, nogil=True)
@@ -19,12 +19,7 @@ def pd_terms(G, n, j, e, de):
 
 @law
 def pd_law(G, n, j, e, de, x, vd, out):
-    u, due, dude = pd_terms(G, n, j, e, de)
-    out[0] = u
-    out[1] = due
-    out[2] = dude
-    for k in range(3, 7):
-        out[k] = 0.0
+    stateless(out, *pd_terms(G, n, j, e, de))
 
 
 def default_gains(robot, bandwidth_hz: float = 5.0, damping: float = 1.0) -> Gains:

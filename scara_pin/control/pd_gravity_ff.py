@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..friction import Friction, stribeck
-from .law import ControllerLaw, law, pack_gains
+from .law import ControllerLaw, law, pack_gains, stateless
 from .pd import default_gains, pd_terms
 
 #: The smoothing of sign(dq_ref) in the feedforward [rad/s, m/s].
@@ -32,11 +32,7 @@ def pd_gravity_ff_law(G, n, j, e, de, x, vd, out):
     u, due, dude = pd_terms(G, n, j, e, de)
     c = 6 * n + 2  # the friction's coefficients after the gains
     f, _ = stribeck(vd, G[c + 1], G[c + 2], G[c + 3], G[c + 4], G[c + 5], G[c + 6], G[c + 7])
-    out[0] = u + f
-    out[1] = due
-    out[2] = dude
-    for k in range(3, 7):
-        out[k] = 0.0
+    stateless(out, u + f, due, dude)
 
 
 CONTROLLER = ControllerLaw(

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numba
 
-from .law import ControllerLaw, law
+from .law import ControllerLaw, law, stateless
 from .pd import default_gains, pd_terms
 
 
@@ -25,12 +25,7 @@ def pd_smc_terms(G, n, j, e, de):
 
 @law
 def pd_smc_law(G, n, j, e, de, x, vd, out):
-    u, due, dude = pd_smc_terms(G, n, j, e, de)
-    out[0] = u
-    out[1] = due
-    out[2] = dude
-    for k in range(3, 7):
-        out[k] = 0.0
+    stateless(out, *pd_smc_terms(G, n, j, e, de))
 
 
 CONTROLLER = ControllerLaw(
