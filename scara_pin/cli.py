@@ -196,7 +196,8 @@ def _cmd_simulate(args) -> int:
             check_file_target(target, overwrite=args.force)
     gains = None
     if args.gains is not None:
-        gains = Gains.load(args.gains, joint_units=load_robot(args.robot).joint_units)
+        gains = Gains.load(args.gains, joint_units=load_robot(args.robot).joint_units,
+                           acceleration=REGISTRY[args.controller].acceleration_gains)
     progress = Progress(f"simulate {args.robot} {args.trajectory} {args.controller}",
                         enabled=not args.quiet)
     friction = args.friction
@@ -358,7 +359,12 @@ def _cmd_tune(args) -> int:
         check_file_target(args.save, overwrite=args.force)
     if args.control_rate is not None:
         positive(args.control_rate, "--control-rate [Hz]", high=MAX_RATE_HZ)
-    kind = args.base or ("for-robot" if args.control_rate is not None else "thesis")
+    acceleration = REGISTRY[args.controller].acceleration_gains
+    if args.base == "thesis" and acceleration:
+        raise ScaraPinError(f"--base thesis: the study's gains are torque gains, and "
+                            f"{args.controller} takes acceleration gains; use --base for-robot")
+    kind = args.base or ("for-robot" if args.control_rate is not None or acceleration
+                         else "thesis")
     base = []
     for r in args.robot:
         gains = base_gains(kind, load_robot(r), args.controller, args.control_rate)
@@ -395,6 +401,7 @@ def _cmd_tune(args) -> int:
     if args.save is not None:
         result.best_gains().save(args.save, overwrite=args.force,
                                  joint_units=load_robot(args.robot[0]).joint_units,
+                                 acceleration=REGISTRY[args.controller].acceleration_gains,
                                  tuned_for={"robot": args.robot[0],
                                             "controller": args.controller,
                                             "control_rate_hz": args.control_rate,
@@ -571,8 +578,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--torque-limit", type=float, default=None,
                    help="|u| limit of every joint during tuning [N m, N]")
     p.add_argument("--base", choices=("thesis", "for-robot"), default=None,
-                   help="gains the scales multiply: the study's, or Gains.for_robot at "
-                   "bandwidth rate/100 (default: for-robot with --control-rate, else thesis)")
+                   help="gains the scales multiply: the study's, or the controller's rule at "
+                   "5 Hz or bandwidth rate/100 (default: for-robot with --control-rate or "
+                   "acceleration gains, else thesis)")
     p.add_argument("--save", metavar="GAINS.json", help="write the best gains (JSON, units)")
     p.add_argument("--force", action="store_true", help="overwrite --save")
     p.add_argument("--workers", type=_positive_int, default=None,

@@ -141,32 +141,42 @@ class Gains:
     UNITS = {"kp": "N m/rad", "kd": "N m s/rad", "ks": "N m", "lambda": "1/s",
              "phi": "rad/s", "sigma": "N m/rad"}
 
-    def to_json(self, *, joint_units: tuple[str, ...] | None = None, **extra) -> str:
+    def to_json(self, *, joint_units: tuple[str, ...] | None = None,
+                acceleration: bool = False, **extra) -> str:
         """The gains as a JSON document with their units (``save`` writes it): per
         joint when ``joint_units`` ("rad" or "m" each) is given, else the revolute
-        units."""
-        units: dict = dict(self.UNITS)
+        units; ``acceleration``: kp, kd are acceleration gains (1/s^2, 1/s), as computed
+        torque's."""
+        units: dict = {g: self.unit_of(g, acceleration=acceleration) for g in self.UNITS}
         if joint_units is not None:
-            units = {g: [self.unit_of(g, u) for u in joint_units] for g in PER_JOINT_GAINS}
+            units = {g: [self.unit_of(g, u, acceleration=acceleration) for u in joint_units]
+                     for g in PER_JOINT_GAINS}
             units.update({g: self.UNITS[g] for g in SCALAR_GAINS})
         return json.dumps({"scara_pin_gains": 1, "units": units, **self.as_dict(),
                            **extra}, indent=1, allow_nan=False)
 
     def save(self, path, *, overwrite: bool = False,
-             joint_units: tuple[str, ...] | None = None, **extra):
-        """Write the gains to ``path`` as JSON (whole or not at all)."""
-        return write_file(path, text_writer(self.to_json(joint_units=joint_units, **extra)),
+             joint_units: tuple[str, ...] | None = None, acceleration: bool = False,
+             **extra):
+        """Write the gains to ``path`` as JSON (whole or not at all); ``joint_units`` and
+        ``acceleration`` as :meth:`to_json`."""
+        return write_file(path, text_writer(self.to_json(joint_units=joint_units,
+                                                         acceleration=acceleration,
+                                                         **extra)),
                           overwrite=overwrite, option="overwrite=True (CLI: --force)")
 
     @classmethod
-    def load(cls, path, *, joint_units: tuple[str, ...] | None = None) -> Gains:
+    def load(cls, path, *, joint_units: tuple[str, ...] | None = None,
+             acceleration: bool = False) -> Gains:
         """Gains from a JSON file written by :meth:`save` (or ``scara-pin tune --save``).
 
         The file is a regular file of at most 1 MiB. kp, kd, ks and lambda are lists of
         numbers, phi and sigma numbers. Its ``units``, if present, must be the SI units
         :meth:`unit_of` gives (for a prismatic joint: N/m, N s/m, N, 1/s, m/s, N/m);
         other units (N mm/rad, 1/ms, deg/s) are refused, not converted. With
-        ``joint_units`` ("rad" or "m" per joint) each joint's units are checked.
+        ``joint_units`` ("rad" or "m" per joint) each joint's units are checked; with
+        ``acceleration`` kp and kd must be acceleration gains (1/s^2, 1/s: computed
+        torque's), and without it torque gains, so neither is run as the other.
         """
         path = Path(path)
         raw = read_input(path, what="gains", max_bytes=GAINS_FILE_MAX_BYTES)
@@ -193,18 +203,22 @@ class Gains:
         n = len(data["kp"])
         units = data.get("units")
         if units is not None:
-            _check_units(units, joint_units or (None,) * n, str(path))
+            _check_units(units, joint_units or (None,) * n, str(path), acceleration)
         return cls(kp=data["kp"], kd=data["kd"], ks=data["ks"], lam=data["lambda"],
                    phi=data["phi"], sigma=data["sigma"], name=str(data.get("name", path)))
 
     @classmethod
-    def unit_of(cls, gain: str, joint_unit: str = "rad") -> str:
+    def unit_of(cls, gain: str, joint_unit: str = "rad", *, acceleration: bool = False) -> str:
         """The SI unit of ``gain`` (a file's key: kp, kd, ks, lambda, phi, sigma) on a
-        joint whose coordinate is in ``joint_unit`` ("rad" or "m")."""
+        joint whose coordinate is in ``joint_unit`` ("rad" or "m"); ``acceleration``:
+        kp and kd of a law that acts through M (1/s^2, 1/s on every joint)."""
+        if acceleration and gain in ACCELERATION_UNITS:
+            return ACCELERATION_UNITS[gain]
         return cls.UNITS[gain] if joint_unit == "rad" else PRISMATIC_UNITS[gain]
 
 
-def _check_units(units, joint_units: tuple[str | None, ...], where: str) -> None:
+def _check_units(units, joint_units: tuple[str | None, ...], where: str,
+                 acceleration: bool = False) -> None:
     """Refuse a gains file's units unless each is the SI unit of its gain and joint
     (``None`` in ``joint_units``: either kind). A per-joint gain's unit is one string
     for every joint or a list of one per joint; phi and sigma, one value for all
@@ -225,7 +239,8 @@ def _check_units(units, joint_units: tuple[str | None, ...], where: str) -> None
         else:
             pairs = [(unit, ju) for ju in joint_units]
         for j, (u, ju) in enumerate(pairs):
-            allowed = {Gains.unit_of(gain, k) for k in ((ju,) if ju else ("rad", "m"))}
+            allowed = {Gains.unit_of(gain, k, acceleration=acceleration)
+                       for k in ((ju,) if ju else ("rad", "m"))}
             if u not in allowed:
                 raise ScaraPinError(f"{where}: gain {gain!r} is given in {u!r}"
                                     f"{f' on joint {j + 1}' if per_joint else ''}; "
@@ -238,6 +253,8 @@ GAINS_FILE_MAX_BYTES = 2**20
 #: The gains that hold one value per joint, as a file names them, and the scalar ones.
 PER_JOINT_GAINS = ("kp", "kd", "ks", "lambda")
 SCALAR_GAINS = ("phi", "sigma")
+#: Units of kp and kd of a law that acts through M (computed torque): acceleration gains.
+ACCELERATION_UNITS = {"kp": "1/s^2", "kd": "1/s"}
 #: Units of the gains on a prismatic joint (coordinate in m, force in N).
 PRISMATIC_UNITS = {"kp": "N/m", "kd": "N s/m", "ks": "N", "lambda": "1/s", "phi": "m/s",
                    "sigma": "N/m"}

@@ -168,6 +168,32 @@ def test_tune_for_a_control_rate_saves_gains_that_simulate_runs(capsys, tmp_path
     assert json.loads(out)["joint_error"]["mean"]
 
 
+def test_computed_torque_gains_are_saved_as_acceleration_gains_and_run_only_as_such(
+        capsys, tmp_path):
+    """tune --save for computed torque writes kp in 1/s^2 and kd in 1/s; simulate runs the
+    file under computed torque and refuses it under a torque law (and the reverse)."""
+    gains = tmp_path / "ct.json"
+    code, out, err = _run(capsys, ["tune", "--controller", "computed-torque", "--points", "2",
+                                   "--t-end", "0.2", "--workers", "1", "--save", str(gains)])
+    assert code == 0, err
+    assert "for_robot" not in saved_name(gains) and "computed torque" in saved_name(gains)
+    saved = json.loads(gains.read_text())
+    assert saved["units"]["kp"] == ["1/s^2"] * 4 and saved["units"]["kd"] == ["1/s"] * 4
+    base = ["simulate", "--robot", "rprr", "--trajectory", "linear-1", "--t-end", "0.1",
+            "--gains", str(gains), "--json", "--quiet"]
+    code, out, err = _run(capsys, [*base, "--controller", "computed-torque"])
+    assert code == 0, err
+    code, out, err = _run(capsys, [*base, "--controller", "pd-gravity"])
+    assert code == 2 and "'1/s^2'" in err and "N m/rad" in err
+    code, out, err = _run(capsys, ["tune", "--controller", "computed-torque", "--base", "thesis",
+                                   "--points", "2", "--t-end", "0.1"])
+    assert code == 2 and "acceleration gains" in err
+
+
+def saved_name(path) -> str:
+    return json.loads(path.read_text())["name"]
+
+
 @pytest.mark.parametrize("controller", ["pd-gravity", "computed-torque"])
 def test_simulate_the_baselines(capsys, controller):
     code, out, err = _run(capsys, ["simulate", "--robot", "rrpr", "--trajectory", "circle-2",
