@@ -39,7 +39,7 @@ import numpy as np
 
 from .io import read_input
 from .params import ScaraPinError
-from .sim.spec import SWEEP_PARAMETERS
+from .sim.spec import SCALE_GROUPS, SWEEP_PARAMETERS
 
 
 class ScenarioError(ScaraPinError):
@@ -144,7 +144,7 @@ def _flatten(table: dict, prefix: str = "") -> dict:
     out = {}
     for k, v in table.items():
         name = f"{prefix}{k}"
-        if isinstance(v, dict) and name in ("mass_scale", "inertia_scale", "gain_scale"):
+        if isinstance(v, dict) and name in SCALE_GROUPS:
             out.update(_flatten(v, name + "."))
         else:
             out[name] = v

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ..control import get as get_law
 from ..controllers import Controller
 from ..friction import Friction, FrictionParams
 from ..kinematics import analytic_fk, fk
@@ -57,6 +58,29 @@ def _robot(spec: RunSpec, gravity: float) -> Robot:
     if spec.payload or spec.mass_scale or spec.inertia_scale:
         raise ScaraPinError("payload and part scales apply to rprr and rrpr only")
     return load_robot(name, gravity=gravity)
+
+
+def _nominal(spec: RunSpec, robot: Robot, gravity: float) -> Robot:
+    """The model a model-based controller uses: ``spec.nominal``, else for rprr and rrpr
+    by name the preset's robot with the nominal payload and mass scales (by default no
+    payload and the nominal parts: a payload is unmodelled unless the spec says so),
+    else the robot itself."""
+    if spec.nominal is not None:
+        if spec.nominal_payload or spec.nominal_mass_scale:
+            raise ScaraPinError("give either nominal (a Robot) or nominal_payload and "
+                                "nominal_mass_scale, not both")
+        if spec.nominal.nv != robot.nv:
+            raise ScaraPinError(f"the nominal model has {spec.nominal.nv} joints, "
+                                f"{robot.name} has {robot.nv}")
+        return spec.nominal
+    if isinstance(spec.robot, str) and spec.robot in ROBOT_NAMES:
+        params = get_preset(spec.preset).scaled(mass=dict(spec.nominal_mass_scale))
+        return load_robot(spec.robot, params=params, gravity=gravity,
+                          payload=spec.nominal_payload)
+    if spec.nominal_payload or spec.nominal_mass_scale:
+        raise ScaraPinError("nominal_payload and nominal_mass_scale apply to rprr and rrpr "
+                            "by name; give nominal=<Robot> instead")
+    return robot
 
 
 def _friction(spec: RunSpec, conv: dict, robot: Robot) -> Friction:
@@ -125,6 +149,7 @@ class RunPlan:
     noise_sd: np.ndarray
     table: ReferenceTable
     step_check: StepCheck | None
+    nominal: Robot | None = None
 
     @property
     def noisy(self) -> bool:
@@ -161,7 +186,10 @@ def plan_run(spec: RunSpec, *, warn: bool = True, max_steps: int = MAX_STEPS) ->
     gains = spec.gains_or_default(robot)
     if gains.n != n:
         raise ScaraPinError(f"the gains are for {gains.n} joints, {robot.name} has {n}")
-    ctrl = Controller(spec.controller, gains, spec.torque_limit, model=robot.model)
+    nominal = _nominal(spec, robot, conv["gravity"]) if get_law(spec.controller).model_based \
+        else None
+    ctrl = Controller(spec.controller, gains, spec.torque_limit,
+                      model=None if nominal is None else nominal.model)
     fric = _friction(spec, conv, robot)
     ref_mode = spec.reference or conv["reference"]
     ref = make_reference(robot, spec.trajectory, ref_mode, elbow=spec.elbow, warn=warn)
@@ -233,7 +261,7 @@ def plan_run(spec: RunSpec, *, warn: bool = True, max_steps: int = MAX_STEPS) ->
                             "fixed-step integrators (ros2, rk4)")
     return RunPlan(spec, robot, ctrl, fric, ref, ref_mode, plant, conv, dt, h, n_steps,
                    store_every, substeps, control_every, y0, np.stack([sq, sdq]),
-                   ReferenceTable(ref, h_table, n_steps * h), step_check)
+                   ReferenceTable(ref, h_table, n_steps * h), step_check, nominal)
 
 
 def execute(plan: RunPlan, *, progress=None, scipy_options: dict | None = None
@@ -308,6 +336,10 @@ def execute(plan: RunPlan, *, progress=None, scipy_options: dict | None = None
         seed=spec.seed,
         wall_time_s=wall,
         compile_s=compile_s,
+        nominal=None if plan.nominal is None else {
+            "source": plan.nominal.source or plan.nominal.name,
+            "payload_kg": plan.nominal.params.payload if plan.nominal.params else 0.0,
+            "mass_scale": dict(spec.nominal_mass_scale)},
         closest_sin_elbow=None if ref.closest is None else ref.closest.sin_elbow,
         step_check=None if step_check is None else step_check.as_dict(),
     )
@@ -331,6 +363,9 @@ def simulate(
     payload: float = _D.payload,
     mass_scale: tuple = _D.mass_scale,
     inertia_scale: tuple = _D.inertia_scale,
+    nominal_payload: float = _D.nominal_payload,
+    nominal_mass_scale: tuple = _D.nominal_mass_scale,
+    nominal=_D.nominal,
     gains=_D.gains,
     gain_scale: tuple = _D.gain_scale,
     torque_limit=_D.torque_limit,
@@ -376,6 +411,12 @@ def simulate(
     payload : point mass on the tool [kg] (rprr, rrpr)
     mass_scale, inertia_scale : ((part, factor), ...) or {part: factor}; factors
         multiply, e.g. {"tool": 2} makes the 2 kg tool 4 kg
+    nominal_payload, nominal_mass_scale : the payload [kg] and mass scales of the model
+        that the model-based controllers (:data:`~scara_pin.controllers.MODEL_BASED`)
+        use, on rprr and rrpr; default: no payload, the nominal parts (the plant's
+        payload and scales are then unmodelled)
+    nominal : that model as a Robot instead (any robot); default: the robot itself for
+        a Robot or URDF given as ``robot``
     gains : Gains; default: the study's for rprr and rrpr, ``Gains.for_robot`` otherwise
     gain_scale : ((gain, factor), ...) on kp, kd, ks, lam, phi, sigma
     torque_limit : |u| limit per joint [N m, N], one number or one per joint
@@ -424,7 +465,9 @@ def simulate(
     """
     fields = dict(robot=robot, trajectory=trajectory, controller=controller,
                   conventions=conventions, preset=preset, payload=payload,
-                  mass_scale=mass_scale, inertia_scale=inertia_scale, gains=gains,
+                  mass_scale=mass_scale, inertia_scale=inertia_scale,
+                  nominal_payload=nominal_payload, nominal_mass_scale=nominal_mass_scale,
+                  nominal=nominal, gains=gains,
                   gain_scale=gain_scale, torque_limit=torque_limit, friction=friction,
                   friction_scale=friction_scale, smooth_eps=smooth_eps, reference=reference,
                   plant=plant, integrator=integrator, dt=dt, t_end=t_end,

@@ -181,6 +181,18 @@ def _gains(value, name):
                             f"None, got {type(value).__name__} {value!r:.60}")
 
 
+def _robot_or_none(value, name):
+    if value is None or type(value).__name__ == "Robot":
+        return value
+    raise ScaraPinTypeError(f"{name} must be a Robot (sp.load_robot(...)) or None, got "
+                            f"{type(value).__name__} {value!r:.60}")
+
+
+#: The RunSpec fields that hold (key, factor) pairs; scenarios write them dotted
+#: (``mass_scale.tool``).
+SCALE_GROUPS = ("mass_scale", "inertia_scale", "nominal_mass_scale", "gain_scale")
+
+
 def _rule(check: Callable, *, sweep: bool = True, help: str = "") -> dict:
     return {"check": check, "sweep": sweep, "help": help}
 
@@ -215,6 +227,15 @@ class RunSpec:
         _scales(PARTS, allow_zero=False), sweep=False, help="(part, factor) on masses"))
     inertia_scale: tuple = field(default=(), metadata=_rule(
         _scales(PARTS, allow_zero=False), sweep=False, help="(part, factor) on Izz"))
+    nominal_payload: float = field(default=0.0, metadata=_rule(
+        _num(low=0.0, high=MAX_PAYLOAD_KG),
+        help="the payload the controller's model assumes [kg]"))
+    nominal_mass_scale: tuple = field(default=(), metadata=_rule(
+        _scales(PARTS, allow_zero=False), sweep=False,
+        help="(part, factor) on the masses of the controller's model"))
+    nominal: Any = field(default=None, metadata=_rule(
+        _robot_or_none, sweep=False,
+        help="the controller's model as a Robot; None = the robot without payload"))
     gains: Any = field(default=None, metadata=_rule(
         _gains, sweep=False, help="Gains; None = the study's (SCARAs) or Gains.for_robot"))
     gain_scale: tuple = field(default=(), metadata=_rule(
@@ -280,8 +301,10 @@ class RunSpec:
         out = {}
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            if f.name in ("mass_scale", "inertia_scale", "gain_scale"):
+            if f.name in SCALE_GROUPS:
                 v = dict(v)
+            elif f.name == "nominal" and v is not None:
+                v = v.source or v.name
             elif f.name == "gains" and v is not None:
                 v = v.as_dict()
             elif f.name == "robot":
@@ -302,7 +325,7 @@ class RunSpec:
         """A spec from flat parameters, with dotted scale keys (``mass_scale.tool``),
         as a sweep scenario writes them."""
         plain = {k: v for k, v in params.items() if "." not in k}
-        for group in ("mass_scale", "inertia_scale", "gain_scale"):
+        for group in SCALE_GROUPS:
             items = tuple(sorted((k.split(".", 1)[1], v) for k, v in params.items()
                                  if k.startswith(group + ".")))
             if items:
@@ -336,7 +359,7 @@ def _sweep_parameters() -> dict[str, Callable]:
         if f.metadata["sweep"]:
             out[f.name] = (lambda c, n: (lambda v: c(v, n)))(check, f.name)
     for group, keys in (("mass_scale", PARTS), ("inertia_scale", PARTS),
-                        ("gain_scale", GAIN_NAMES)):
+                        ("nominal_mass_scale", PARTS), ("gain_scale", GAIN_NAMES)):
         for key in keys:
             name = f"{group}.{key}"
             positive = group != "gain_scale"
@@ -373,6 +396,7 @@ class RunInfo:
     closest_sin_elbow : the path's closest approach to the elbow singularity
     step_check : RK4's stability figures (fastest eigenvalue, largest stable step)
     robot_source : "rprr", "rrpr" or the absolute path of the URDF that ran
+    nominal : the controller's model (source, payload_kg, mass_scale), or None
     """
 
     robot: str
@@ -405,6 +429,7 @@ class RunInfo:
     step_check: dict | None = None
     robot_source: str = ""
     compile_s: float = 0.0
+    nominal: dict | None = None
 
     @property
     def n_joints(self) -> int:
