@@ -47,7 +47,7 @@ from .sim.simulate import simulate
 from .sim.spec import CONVENTIONS, INTEGRATORS, MAX_RATE_HZ, RunSpec
 from .sweep import load_scenario, run_sweep
 from .trajectory import REFERENCE_MODES, STUDY_TRAJECTORIES, SingularPathWarning, joint_trajectory
-from .tuning import tune
+from .tuning import YAW_LENGTH_M, tune
 from .validation import positive
 
 
@@ -264,6 +264,12 @@ def _print_summary(out: dict) -> None:
         print(f"  {name:22s}" + "".join(f"{v:13.4e}" for v in out["task_error"][key]))
     c = out["contour_error"]
     print(f"  contour error [m]: mean {c['mean']:.3e}, max {c['max']:.3e}")
+    y = out["yaw_error"]
+    print(f"  tool yaw error [rad]: mean {y['mean']:.3e}, RMS {y['rms']:.3e}, max "
+          f"{y['max_abs']:.3e}")
+    if out["missed_joints"]:
+        print(f"  warning: joint(s) {', '.join(map(str, out['missed_joints']))} miss their "
+              "reference (max |e| > 0.1 rad or 0.01 m)")
 
 
 def _cmd_view(args) -> int:
@@ -380,13 +386,19 @@ def _cmd_tune(args) -> int:
     best, thesis = result.best, result.thesis
     finite = lambda x: x if np.isfinite(x) else None  # noqa: E731 - JSON has no inf
     out = {"controller": result.controller, "parameters": list(result.parameters),
-           "objective": "mean RMS task-space position error [m]",
+           "objective": f"mean of RMS tool position error + {YAW_LENGTH_M:g} m x RMS tool "
+                        "yaw error [m]",
            "base_gains": kind, "control_rate_hz": args.control_rate,
            "constraint_max_peak_torque": result.max_peak_torque,
-           "units": {"objective": "m", "peak_torque": "N m or N (5 ms means)"},
+           "units": {"objective": "m", "position_rms": "m", "yaw_rms": "rad",
+                     "peak_torque": "N m or N (5 ms means)"},
            "base": {"scales": thesis.scales, "objective": finite(thesis.objective),
+                    "position_rms": finite(thesis.position_rms),
+                    "yaw_rms": finite(thesis.yaw_rms),
                     "peak_torque": finite(thesis.peak_torque)},
            "best": {"scales": best.scales, "objective": finite(best.objective),
+                    "position_rms": finite(best.position_rms),
+                    "yaw_rms": finite(best.yaw_rms),
                     "peak_torque": finite(best.peak_torque),
                     "gains": result.best_gains().as_dict()},
            "on_bound": result.on_bound, "feasible": result.feasible,
@@ -411,12 +423,14 @@ def _cmd_tune(args) -> int:
         return 0
     print(f"tuned {', '.join(result.parameters)} of {result.controller} ({kind} gains) over "
           f"{len(base)} run(s), {len(result.evaluated)} evaluations "
-          f"({out['wall_time_s']:.1f} s); objective: mean RMS task error [m]")
+          f"({out['wall_time_s']:.1f} s); objective: {out['objective']}")
     limit = "" if result.max_peak_torque is None else f", peak |u| <= {result.max_peak_torque}"
     print(f"  constraint: no divergence{limit}")
-    print(f"  base gains:  {thesis.objective:.4e} m, peak |u| {thesis.peak_torque:.4g}")
+    print(f"  base gains:  {thesis.objective:.4e} m (position {thesis.position_rms:.3e} m, "
+          f"yaw {thesis.yaw_rms:.3e} rad), peak |u| {thesis.peak_torque:.4g}")
     scales = ", ".join(f"{k} x{v:.3g}" for k, v in best.scales.items())
-    print(f"  best:        {best.objective:.4e} m, peak |u| {best.peak_torque:.4g} ({scales})")
+    print(f"  best:        {best.objective:.4e} m (position {best.position_rms:.3e} m, yaw "
+          f"{best.yaw_rms:.3e} rad), peak |u| {best.peak_torque:.4g} ({scales})")
     g = result.best_gains()
     print(f"  best gains: Kp {g.kp.tolist()}, Kd {g.kd.tolist()}, Ks {g.ks.tolist()}, "
           f"lambda {g.lam.tolist()}, phi {g.phi}, sigma {g.sigma}")

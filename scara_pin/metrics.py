@@ -32,6 +32,24 @@ def task_error(result: SimulationResult, frame: str | None = None) -> dict[str, 
     return _stats(p_ref - p)
 
 
+def yaw_error(result: SimulationResult) -> dict[str, float]:
+    """mean, sd, rms, max_abs of the tool's yaw error yaw_ref - yaw [rad] (unwrapped:
+    turns count). The pose error is this and :func:`task_error`, never summed."""
+    return {k: float(v[0]) for k, v in _stats((result.yaw_ref - result.yaw)[:, None]).items()}
+
+
+#: A joint misses its reference when max |q_ref - q| exceeds this, by the joint's unit.
+MISS_TOLERANCE = {"rad": 0.1, "m": 0.01}
+
+
+def missed_joints(result: SimulationResult) -> list[int]:
+    """The joints (1-based) whose max |q_ref - q| exceeds :data:`MISS_TOLERANCE` of
+    their unit: the run does not follow its reference there."""
+    worst = np.abs(result.q_ref - result.q).max(axis=0)
+    return [j + 1 for j, (w, u) in enumerate(zip(worst, result.info.joint_units, strict=True))
+            if w > MISS_TOLERANCE[u]]
+
+
 def _stats(err: np.ndarray) -> dict[str, np.ndarray]:
     return {
         "mean": err.mean(axis=0),
@@ -159,12 +177,14 @@ def contour_error(result: SimulationResult) -> dict[str, float]:
 def flat_metric_names(n: int) -> list[str]:
     """The names of :func:`flat_metrics` for ``n`` joints, in their order: e{j}_mean,
     e{j}_sd, e{j}_rms, task_{x,y,z}_{mean,sd}, u{j}_max, u{j}_peak, contour_mean,
-    contour_max, u{j}_chattering."""
+    contour_max, u{j}_chattering, yaw_{mean,rms,max} (the tool's yaw error, rad) and
+    missed_joints (how many joints miss their reference, :func:`missed_joints`)."""
     joints = range(1, n + 1)
     return ([f"e{j}_{s}" for s in ("mean", "sd", "rms") for j in joints]
             + [f"task_{a}_{s}" for s in ("mean", "sd") for a in "xyz"]
             + [f"u{j}_max" for j in joints] + [f"u{j}_peak" for j in joints]
-            + ["contour_mean", "contour_max"] + [f"u{j}_chattering" for j in joints])
+            + ["contour_mean", "contour_max"] + [f"u{j}_chattering" for j in joints]
+            + [f"yaw_{s}" for s in ("mean", "rms", "max")] + ["missed_joints"])
 
 
 def flat_metrics(result: SimulationResult) -> tuple[dict[str, float], dict[str, str]]:
@@ -190,6 +210,10 @@ def flat_metrics(result: SimulationResult) -> tuple[dict[str, float], dict[str, 
             values[f"task_{a}_{s}"], units[f"task_{a}_{s}"] = float(te[s][k]), "m"
     for s in ("mean", "max"):
         values[f"contour_{s}"], units[f"contour_{s}"] = c[s], "m"
+    ye = yaw_error(result)
+    for s, key in (("mean", "mean"), ("rms", "rms"), ("max", "max_abs")):
+        values[f"yaw_{s}"], units[f"yaw_{s}"] = ye[key], "rad"
+    values["missed_joints"], units["missed_joints"] = float(len(missed_joints(result))), "1"
     order = flat_metric_names(result.n_joints)
     return {k: values[k] for k in order}, {k: units[k] for k in order}
 
@@ -207,6 +231,8 @@ def summary(result: SimulationResult) -> dict:
         "joint_units": list(info.joint_units),
         "joint_error": {k: v.tolist() for k, v in je.items()},
         "task_error": {k: v.tolist() for k, v in te.items()},
+        "yaw_error": yaw_error(result),
+        "missed_joints": missed_joints(result),
         "max_torque": tq["max"].tolist(),
         "peak_abs_torque": tq["peak_abs"].tolist(),
         "mean_abs_torque": tq["mean_abs"].tolist(),
@@ -220,6 +246,7 @@ def summary(result: SimulationResult) -> dict:
         "friction": info.friction,
         "reference": info.reference,
         "units": {"joint_error": "per joint: joint_units", "task_error": "m",
+                  "yaw_error": "rad", "missed_joints": "1-based joint numbers",
                   "max_torque": "per joint: N m (revolute) or N (prismatic)",
                   "peak_abs_torque": "as max_torque", "mean_abs_torque": "as max_torque",
                   "rms_torque": "as max_torque", "contour_error": "m",

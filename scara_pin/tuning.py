@@ -1,7 +1,9 @@
 """Gain tuning: search scale factors of a controller's gains over a scenario.
 
-Objective: the mean, over the scenario's runs, of the RMS task-space position
-error sqrt(mean ||FK(q_ref) - FK(q)||^2) [m] (one unit for every axis).
+Objective: the mean, over the scenario's runs, of the pose error as a length [m]: the
+RMS tool position error sqrt(mean ||FK(q_ref) - FK(q)||^2) plus :data:`YAW_LENGTH_M`
+times the RMS yaw error [rad], i.e. the RMS error of a point that far off the tool axis
+(a gripper's finger) from the tool's rotation. Both parts are kept in each candidate.
 Constraint (optional): the peak of |u| averaged over 5 ms bins (a peak that converges
 with the step, unlike the raw one) stays at or below ``max_peak_torque`` [N m, N] on
 every joint; a run that violates it, diverges or fails makes the candidate infeasible
@@ -23,18 +25,24 @@ from scipy.optimize import minimize
 
 from .controllers import GAIN_NAMES, THESIS_GAINS
 from .experiments import run_many
-from .metrics import bin_means, task_rms
+from .metrics import bin_means, task_rms, yaw_error
 from .model import Robot, load_robot
 from .params import ScaraPinError
 from .sim.spec import RunSpec
+
+#: The yaw error's weight in the objective: the distance from the tool axis of a point
+#: whose error it becomes [m] (the objective is position RMS + YAW_LENGTH_M x yaw RMS).
+YAW_LENGTH_M = 0.05
 
 
 @dataclass(frozen=True)
 class Candidate:
     scales: dict
-    objective: float  #: mean RMS task error [m] (inf if infeasible)
+    objective: float  #: mean of RMS position + YAW_LENGTH_M x RMS yaw [m] (inf: infeasible)
     peak_torque: float  #: largest peak |u| over the runs [N m, N]
     note: str = ""
+    position_rms: float = math.inf  #: mean RMS tool position error [m]
+    yaw_rms: float = math.inf  #: mean RMS tool yaw error [rad]
 
 
 @dataclass(frozen=True)
@@ -82,10 +90,12 @@ def evaluate(scales: dict, base: Sequence[RunSpec], *, max_peak_torque: float | 
     except ScaraPinError as exc:  # a diverging candidate
         return Candidate(dict(scales), math.inf, math.inf, str(exc).split(";")[0])
     peak = max(float(binned_peak(r).max()) for r in results)
-    obj = float(np.mean([task_rms(r) for r in results]))
+    position = float(np.mean([task_rms(r) for r in results]))
+    yaw = float(np.mean([yaw_error(r)["rms"] for r in results]))
     if max_peak_torque is not None and peak > max_peak_torque:
-        return Candidate(dict(scales), math.inf, peak, f"peak |u| {peak:.3g} > limit")
-    return Candidate(dict(scales), obj, peak)
+        return Candidate(dict(scales), math.inf, peak, f"peak |u| {peak:.3g} > limit",
+                         position, yaw)
+    return Candidate(dict(scales), position + YAW_LENGTH_M * yaw, peak, "", position, yaw)
 
 
 def tune(controller: str, base: Sequence[RunSpec], *, parameters: Sequence[str] = ("kp", "kd"),

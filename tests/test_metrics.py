@@ -3,7 +3,16 @@
 import numpy as np
 import pytest
 
-from scara_pin.metrics import chattering, contour_error, joint_error, point_to_polyline, torque
+from scara_pin.metrics import (
+    chattering,
+    contour_error,
+    flat_metrics,
+    joint_error,
+    missed_joints,
+    point_to_polyline,
+    torque,
+    yaw_error,
+)
 from scara_pin.sim.result import SimulationResult
 from scara_pin.sim.spec import RunInfo
 
@@ -24,11 +33,15 @@ def test_point_to_polyline_equals_brute_force():
     np.testing.assert_allclose(d, [brute_distance(p, poly) for p in pts], atol=1e-15)
 
 
-def fake_result(n=101, u=None):
+def fake_result(n=101, u=None, tool_lag=0.0):
+    """Joint 2 oscillates 0.01 m about its reference; the tool turns 2 pi, ``tool_lag``
+    (a fraction) behind."""
     t = np.linspace(0, 1, n)
     q = np.zeros((n, 4))
     qd = np.zeros((n, 4))
     qd[:, 1] = 0.01 * np.sin(2 * np.pi * t)
+    qd[:, 3] = 2 * np.pi * t
+    q[:, 3] = (1 - tool_lag) * 2 * np.pi * t
     if u is None:
         u = np.column_stack([-np.ones(n), np.linspace(0, 2, n), np.sin(t), np.zeros(n)])
         u[0] = 0.0
@@ -43,7 +56,8 @@ def fake_result(n=101, u=None):
                    steps=n - 1, control_rate=None, noise_q=[0.0] * 4, noise_dq=[0.0] * 4,
                    seed=0, wall_time_s=0.0, closest_sin_elbow=None)
     return SimulationResult(t=t, q=q, dq=q, q_ref=qd, dq_ref=q, u=u, tau_hat=q, friction=q,
-                            p=p, p_ref=p_ref, info=info)
+                            p=p, p_ref=p_ref, yaw=q[:, 3].copy(), yaw_ref=qd[:, 3].copy(),
+                            info=info)
 
 
 def test_metrics_by_hand():
@@ -57,6 +71,23 @@ def test_metrics_by_hand():
     assert tq["max"][1] == pytest.approx(2.0)
     c = contour_error(r)
     assert c["mean"] == pytest.approx(0.002) and c["max"] == pytest.approx(0.002)
+
+
+@pytest.mark.parametrize("lag", [0.0, 0.02, 0.8])
+def test_the_yaw_error_counts_turns_and_a_lagging_tool_misses(lag):
+    """The tool 0.8 turn behind at the end is 0.8 x 2 pi rad off (unwrapped), not the
+    -0.2 x 2 pi a wrapped angle would give; its joint is flagged as missing its
+    reference beyond 0.1 rad, and 2 % of a turn (0.126 rad at the end) is too."""
+    r = fake_result(tool_lag=lag)
+    ye = yaw_error(r)
+    e = lag * 2 * np.pi * r.t
+    assert ye["max_abs"] == pytest.approx(lag * 2 * np.pi)
+    assert ye["mean"] == pytest.approx(e.mean()) and ye["rms"] == pytest.approx(
+        np.sqrt((e**2).mean()))
+    assert missed_joints(r) == ([] if lag == 0 else [4])
+    values, units = flat_metrics(r)
+    assert values["yaw_max"] == pytest.approx(lag * 2 * np.pi) and units["yaw_max"] == "rad"
+    assert values["missed_joints"] == (0 if lag == 0 else 1)
 
 
 def test_chattering_is_the_variation_of_bin_means_per_second():

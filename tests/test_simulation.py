@@ -11,7 +11,15 @@ import scara_pin as sp
 from scara_pin.controllers import THESIS_GAINS, Controller
 from scara_pin.experiments import Failure, run_many
 from scara_pin.friction import Friction
-from scara_pin.metrics import contour_error, joint_error, summary, task_error, torque
+from scara_pin.metrics import (
+    contour_error,
+    joint_error,
+    missed_joints,
+    summary,
+    task_error,
+    torque,
+    yaw_error,
+)
 from scara_pin.params import ScaraPinError
 from scara_pin.plant import PinocchioPlant
 from scara_pin.sim.engine import Engine
@@ -111,10 +119,12 @@ def test_result_records_its_run_and_round_trips(tmp_path, study_runs):
     assert back.info == s and back.spec == r.spec
     csv = r.to_csv(tmp_path / "run.csv")
     data = np.loadtxt(csv, delimiter=",", skiprows=1)
-    assert data.shape == (2000, 1 + 7 * 4 + 6)
+    assert data.shape == (2000, 1 + 7 * 4 + 6 + 2)
     np.testing.assert_allclose(data[:, 1:5], r.q)
+    np.testing.assert_allclose(data[:, -2], r.yaw)
     header = csv.read_text().splitlines()[0].split(",")
     assert header[:3] == ["t [s]", "q1 [rad]", "q2 [m]"] and "u2 [N]" in header
+    assert header[-2:] == ["yaw [rad]", "yaw_ref [rad]"]
     json.dumps(summary(r), allow_nan=False)  # JSON-ready
 
 
@@ -215,3 +225,20 @@ def test_run_many_takes_one_spec_or_many_and_records_failures():
     assert isinstance(out[1], Failure) and "diverged" in out[1].message
     with pytest.raises(ScaraPinError, match="diverged"):
         run_many([spec, bad], workers=1)
+
+
+@pytest.mark.parametrize("name, revolute", [("rprr", [0, 2, 3]), ("rrpr", [0, 1, 3])])
+def test_the_tool_yaw_is_the_sum_of_the_vertical_revolute_joints(name, revolute):
+    """All of a SCARA's revolute axes are vertical: the tool's yaw is q1 + q_elbow + q4,
+    unwrapped (linear-1 turns the tool a full 2 pi); the rule's gains leave joint 4
+    behind against its friction, which the yaw error shows and the position error not."""
+    robot = sp.load_robot(name)
+    r = simulate(name, "linear-1", "pd-gravity", warn=False,
+                 gains=sp.Gains.for_robot(robot, bandwidth_hz=8))
+    yaw_by_hand = r.q[:, revolute].sum(axis=1)
+    np.testing.assert_allclose(r.yaw - r.yaw[0], yaw_by_hand - yaw_by_hand[0], atol=1e-9)
+    ref_by_hand = r.q_ref[:, revolute].sum(axis=1)
+    np.testing.assert_allclose(r.yaw_ref - r.yaw_ref[0], ref_by_hand - ref_by_hand[0], atol=1e-9)
+    assert r.q_ref[-1, 3] - r.q_ref[0, 3] == pytest.approx(2 * np.pi)  # a full turn of q4
+    ye = yaw_error(r)
+    assert ye["max_abs"] > 1.0 and 4 in missed_joints(r)

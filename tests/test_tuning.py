@@ -23,13 +23,22 @@ def test_grid_tuning_of_pd_prefers_stiffer_proportional_gains():
     # the best candidate's objective is the RMS task error of a run with best_gains(),
     # computed here from the tool positions, independent of tuning's own path
     best_run = simulate(spec=BASE[0].replace(gains=res.best_gains()))
-    assert res.best.objective == pytest.approx(_task_rms(best_run), rel=1e-12)
-    assert res.thesis.objective == pytest.approx(_task_rms(simulate(spec=BASE[0])), rel=1e-12)
+    assert res.best.objective == pytest.approx(_pose_objective(best_run), rel=1e-12)
+    assert res.thesis.objective == pytest.approx(_pose_objective(simulate(spec=BASE[0])),
+                                                 rel=1e-12)
+    assert res.best.position_rms == pytest.approx(_task_rms(best_run), rel=1e-12)
 
 
 def _task_rms(run) -> float:
     """sqrt(mean ||p_ref - p||^2) over the samples [m]."""
     return float(np.sqrt(np.mean(np.sum((run.p_ref - run.p) ** 2, axis=1))))
+
+
+def _pose_objective(run) -> float:
+    """The stated objective: RMS position error + 0.05 m x RMS yaw error, the yaw taken
+    here as the sum of the SCARA's vertical revolute joints (rprr: 1, 3, 4)."""
+    yaw_error = (run.q_ref - run.q)[:, [0, 2, 3]].sum(axis=1)
+    return _task_rms(run) + 0.05 * float(np.sqrt(np.mean(yaw_error**2)))
 
 
 def test_torque_constraint_makes_candidates_infeasible():

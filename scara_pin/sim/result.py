@@ -17,7 +17,7 @@ from ..output.figures import plot_result
 from ..params import ScaraPinError
 from ..thesis import MODELS
 from ..validation import choice
-from .spec import RunInfo, RunSpec
+from .spec import SCALE_GROUPS, RunInfo, RunSpec
 
 
 @dataclass(frozen=True)
@@ -29,10 +29,12 @@ class SimulationResult:
     q_ref, dq_ref (N, n) : its reference
     u, tau_hat, friction (N, n) [N m or N] : control torque, adaptive estimate, friction
     p, p_ref (N, 3) [m] : tool position FK(q) and FK(q_ref) in the URDF frame
+    yaw, yaw_ref (N,) [rad] : the tool's rotation about the vertical, unwrapped in time
     info : what the run resolved and did (:class:`~scara_pin.sim.spec.RunInfo`)
     spec : the :class:`~scara_pin.sim.spec.RunSpec` it ran (None if loaded without one)
 
     u and friction are what the engine computed at each stored sample, as it stepped.
+    yaw and yaw_ref are unwrapped, so turns count: a tool 2 pi behind is 2 pi off.
     """
 
     t: np.ndarray
@@ -45,10 +47,13 @@ class SimulationResult:
     friction: np.ndarray
     p: np.ndarray
     p_ref: np.ndarray
+    yaw: np.ndarray
+    yaw_ref: np.ndarray
     info: RunInfo
     spec: RunSpec | None = None
 
-    ARRAYS = ("t", "q", "dq", "q_ref", "dq_ref", "u", "tau_hat", "friction", "p", "p_ref")
+    ARRAYS = ("t", "q", "dq", "q_ref", "dq_ref", "u", "tau_hat", "friction", "p", "p_ref",
+              "yaw", "yaw_ref")
 
     def __repr__(self) -> str:
         i = self.info
@@ -134,8 +139,9 @@ class SimulationResult:
         for k in cls.ARRAYS[1:]:
             a = arrays[k]
             width = 3 if k in ("p", "p_ref") else n
-            if a.dtype.kind != "f" or a.shape != (t.size, width):
-                return f"{k} has shape {a.shape} of {a.dtype}, expected ({t.size}, {width}) float"
+            shape = (t.size,) if k in ("yaw", "yaw_ref") else (t.size, width)
+            if a.dtype.kind != "f" or a.shape != shape:
+                return f"{k} has shape {a.shape} of {a.dtype}, expected {shape} float"
         for k in cls.ARRAYS:
             if not np.isfinite(arrays[k]).all():
                 return f"{k} holds NaN or infinite values"
@@ -154,6 +160,9 @@ class SimulationResult:
         for name in ("p", "p_ref"):
             header += [f"{name}_{a} [m]" for a in "xyz"]
             blocks.append(getattr(self, name))
+        for name in ("yaw", "yaw_ref"):
+            header.append(f"{name} [rad]")
+            blocks.append(getattr(self, name)[:, None])
 
         def write(fh: BinaryIO) -> None:
             np.savetxt(fh, np.hstack(blocks), delimiter=",", header=",".join(header),
@@ -176,9 +185,11 @@ def _spec_from_dict(data) -> RunSpec | None:
     if data.get("gains") is not None or data.get("plant") not in (None, "pinocchio",
                                                                    *_plant_names()):
         return None
+    if data.get("nominal") is not None:
+        return None
     plain = dict(data)
     plain.pop("gains", None)
-    for k in ("mass_scale", "inertia_scale", "gain_scale"):
+    for k in SCALE_GROUPS:
         plain[k] = tuple(sorted(dict(plain.get(k) or {}).items()))
     try:
         return RunSpec(**plain)

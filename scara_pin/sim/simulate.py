@@ -347,9 +347,11 @@ def execute(plan: RunPlan, *, progress=None, scipy_options: dict | None = None
     # tested; vectorised), Pinocchio's FK otherwise
     position = analytic_fk if robot.is_scara else fk
     q = Y[:, :n]
+    pose, pose_ref = position(robot, q), position(robot, qd)
     return SimulationResult(t=t, q=q, dq=Y[:, n:2 * n], q_ref=qd, dq_ref=dqd, u=u,
-                            tau_hat=tau_hat, friction=f, p=position(robot, q)[:, :3],
-                            p_ref=position(robot, qd)[:, :3], info=info, spec=spec)
+                            tau_hat=tau_hat, friction=f, p=pose[:, :3], p_ref=pose_ref[:, :3],
+                            yaw=np.unwrap(pose[:, 3]), yaw_ref=np.unwrap(pose_ref[:, 3]),
+                            info=info, spec=spec)
 
 
 def simulate(

@@ -10,10 +10,11 @@ from scara_pin.controllers import (
     default_gains,
 )
 from scara_pin.experiments import Failure
-from scara_pin.metrics import task_rms, torque
+from scara_pin.metrics import task_rms, torque, yaw_error
 from scara_pin.model import load_robot
 from scara_pin.output import verdicts
 from scara_pin.output.document import Section, Text
+from scara_pin.output.sections.fair import MISSED, YAW, missed
 from scara_pin.sim.spec import RunSpec
 
 ROBOTS = ("rprr", "rrpr")
@@ -68,21 +69,21 @@ def build(ctx) -> Section:
         for s, r in zip(specs, res, strict=True):
             if isinstance(r, Failure):
                 out.append([s.robot, s.control_rate, s.controller, "diverged", None, None,
-                            None])
+                            None, None, None])
                 continue
             slider = r.info.joint_units.index("m")
             rev = [j for j, u in enumerate(r.info.joint_units) if u == "rad"]
             out.append([s.robot, s.control_rate, s.controller, "ok", task_rms(r),
-                        float(torque(r)["peak_abs"][rev].max()),
-                        float(torque(r)["peak_abs"][slider])])
+                        yaw_error(r)["rms"], float(torque(r)["peak_abs"][rev].max()),
+                        float(torque(r)["peak_abs"][slider]), missed(r)])
         return out
 
     rows = rows_of(results)
     table = ctx.table("digital", ["robot", RATE, "controller", "status",
-                                  RMS, "peak |u| revolute [N m]",
-                                  "peak |u| slider [N]"], rows,
+                                  RMS, YAW, "peak |u| revolute [N m]",
+                                  "peak |u| slider [N]", MISSED], rows,
                       "zero-order-hold control with rate-designed gains and torque limits",
-                      fmt=FMT, units=[None, None, None, None, "m", "N m", "N"],
+                      fmt=FMT, units=[None, None, None, None, "m", "rad", "N m", "N", None],
                       fine=rows_of(fine))
     sec.add(table)
     # the study's continuous-time result beside it: the study's gains, continuous control

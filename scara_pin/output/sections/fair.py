@@ -7,7 +7,14 @@ import numpy as np
 
 from scara_pin.control import REGISTRY
 from scara_pin.controllers import CONTROLLERS, Gains, default_gains
-from scara_pin.metrics import contour_error, task_rms, torque
+from scara_pin.metrics import (
+    MISS_TOLERANCE,
+    contour_error,
+    missed_joints,
+    task_rms,
+    torque,
+    yaw_error,
+)
 from scara_pin.model import load_robot
 from scara_pin.output import verdicts
 from scara_pin.output.document import Section, Text
@@ -24,6 +31,13 @@ FMT = "{:.4g}"
 #: The columns of fair_tracking that other sections read, by name.
 RMS, ENERGY, SLIDER, BASE = ("RMS task error [m]", "energy [J]", "peak |u| slider [N]",
                              "peak |u| base [N m]")
+YAW, MISSED = "RMS yaw error [rad]", "joints missing their reference"
+
+
+def missed(r) -> str:
+    """The joints (1-based) a run leaves behind (:func:`~scara_pin.metrics.missed_joints`),
+    or "-"."""
+    return ", ".join(map(str, missed_joints(r))) or "-"
 
 
 def gains(robot_name: str, controller: str) -> Gains:
@@ -88,17 +102,23 @@ def build(ctx) -> Section:
             ro = roles(r)
             pk, rms = torque(r)["peak_abs"], torque(r)["rms"]
             out.append([r.info.robot, r.info.trajectory, r.info.controller, task_rms(r),
-                        contour_error(r)["mean"], float(pk[ro["base"]]),
+                        yaw_error(r)["rms"], contour_error(r)["mean"], float(pk[ro["base"]]),
                         float(pk[ro["elbow"]]), float(pk[ro["slider"]]),
-                        float(rms[ro["base"]]), float(rms[ro["slider"]]), energy(r)])
+                        float(rms[ro["base"]]), float(rms[ro["slider"]]), energy(r),
+                        missed(r)])
         return out
 
-    cols = ["robot", "trajectory", "controller", RMS, "mean contour [m]", BASE,
-            "peak |u| elbow [N m]", SLIDER, "RMS u base [N m]", "RMS u slider [N]", ENERGY]
-    units = [None, None, None, "m", "m", "N m", "N m", "N", "N m", "N", "J"]
+    cols = ["robot", "trajectory", "controller", RMS, YAW, "mean contour [m]", BASE,
+            "peak |u| elbow [N m]", SLIDER, "RMS u base [N m]", "RMS u slider [N]", ENERGY,
+            MISSED]
+    units = [None, None, None, "m", "rad", "m", "N m", "N m", "N", "N m", "N", "J", None]
     rows, fine_rows = metric_rows(runs), metric_rows(fine)
     table = ctx.table("fair_tracking", cols, rows, "both robots, rule gains, physical "
-                      "conventions; joints named by role (base, elbow, slider)", fmt=FMT,
+                      "conventions; joints named by role (base, elbow, slider); the tool's "
+                      "yaw error is beside the position error, never added to it, and a "
+                      f"joint whose max |e| exceeds {MISS_TOLERANCE['rad']:g} rad "
+                      f"({MISS_TOLERANCE['m']:g} m) is listed as missing its reference",
+                      fmt=FMT,
                       units=units, fine=fine_rows,
                       reason="Cause: sign() friction under the physical conventions sticks "
                       "and slips near zero velocity, which a fixed step resolves differently.")
