@@ -155,6 +155,30 @@ def animation_rate(duration: float, fps: float = 30.0) -> float:
     return min(fps, (MAX_FRAMES - 1) / duration) if duration > 0 else fps
 
 
+#: Length of the pointers that show the tool's yaw and its reference [m].
+YAW_POINTER_M = 0.08
+
+
+def _yaw_pointers(vis, prefix: str) -> None:
+    """Two flat bars on the tool axis, pointing along the tool's yaw (actual) and its
+    reference's: their angle is the yaw error (the position error alone hides it)."""
+    for which, color, opacity in (("actual", ACTUAL_COLOR, 1.0),
+                                  ("reference", REFERENCE_COLOR, 0.6)):
+        vis[f"yaw/{prefix}/{which}"].set_object(
+            mg.Box([YAW_POINTER_M, 0.012, 0.004]),
+            mg.MeshLambertMaterial(color=color, opacity=opacity, transparent=opacity < 1))
+
+
+def yaw_pointer(p, yaw: float, offset) -> np.ndarray:
+    """The pose (4 x 4) of a yaw pointer at tool position ``p`` [m]: rotated by ``yaw``
+    about z, reaching from the tool axis outward."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    T = np.eye(4)
+    T[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+    T[:3, 3] = np.asarray(p) + np.asarray(offset) + T[:3, :3] @ [YAW_POINTER_M / 2, 0.0, 0.0]
+    return T
+
+
 def _thinned(points: np.ndarray) -> np.ndarray:
     step = max(1, -(-len(points) // MAX_PATH_POINTS))
     return points if step == 1 else np.vstack([points[::step], points[-1:]])
@@ -178,6 +202,7 @@ def build_scene(vis, items: Sequence[ViewItem], *, fps: float = 30.0):
         info = item.result.info
         _label(vis, f"labels/{item.prefix}", f"{info.robot} {info.controller}",
                np.asarray(item.offset) + np.array([0.0, 0.0, 0.62]))
+        _yaw_pointers(vis, item.prefix)
         posed.append(p)
     duration = max(float(i.result.t[-1]) for i in items)
     fps = animation_rate(duration, fps)
@@ -190,6 +215,10 @@ def build_scene(vis, items: Sequence[ViewItem], *, fps: float = 30.0):
                 r = p.item.result
                 i = min(int(np.searchsorted(r.t, t)), len(r.t) - 1)
                 p.pose(frame, r.q[i])
+                for which, pos, yaw in (("actual", r.p[i], r.yaw[i]),
+                                        ("reference", r.p_ref[i], r.yaw_ref[i])):
+                    frame[f"yaw/{p.item.prefix}/{which}"].set_transform(
+                        yaw_pointer(pos, yaw, p.item.offset))
     vis.set_animation(anim, play=True, repetitions=float("inf"))  # loops until paused
     # a camera close enough to see 0.5 m robots (meshcat's camera frame is y-up)
     vis["/Cameras/default/rotated/<object>"].set_property("position", [0.9, 0.8, 1.3])

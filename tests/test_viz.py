@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import scara_pin as sp
 from scara_pin.cli import main
 from scara_pin.viz import html_commands
 
@@ -37,7 +38,7 @@ def test_html_holds_the_geometry_and_the_animation(html_file):
         assert f"/meshcat/paths/{robot}/actual" in objects
     anim = next(c for c in cmds if c["type"] == "set_animation")
     tracks = anim["animations"]
-    assert len(tracks) == 10  # 5 bodies x 2 robots
+    assert len(tracks) == 14  # (5 bodies + 2 yaw pointers) x 2 robots
     keys = tracks[0]["clip"]["tracks"][0]["keys"]
     assert len(keys) == 61  # 2 s at 30 frames per second
     # the forearm moves: its position differs between the first and the middle frame
@@ -114,6 +115,24 @@ def test_headless_chromium_shows_the_robot(html_file, tmp_path):
     r, g, b = img[..., 0], img[..., 1], img[..., 2]
     orange = (r > 180) & (g > 80) & (g < 200) & (b < 90)
     assert orange.sum() > 50, "no robot-coloured pixels in the screenshot"
+
+
+def test_the_tool_s_yaw_and_its_reference_are_shown(html_file):
+    """Two pointers on each tool: rotations about z by the run's yaw and its reference's,
+    at the tool's position; at the last frame the reference pointer's angle is the
+    reference yaw, q1 + q3 + q4 of the reference (rprr), computed here."""
+    cmds = html_commands(html_file.read_text())
+    objects = {c["path"] for c in cmds if c["type"] == "set_object"}
+    assert {"/meshcat/yaw/rprr/actual", "/meshcat/yaw/rprr/reference"} <= objects
+    tracks = next(c for c in cmds if c["type"] == "set_animation")["animations"]
+    ref = next(t for t in tracks if t["path"].endswith("yaw/rprr/reference"))
+    quat = next(k for k in ref["clip"]["tracks"] if k["name"].endswith(".quaternion"))
+    x, y, z, w = quat["keys"][-1]["value"]
+    run = sp.simulate("rprr", "circle-2", "apd-smc")
+    yaw_ref = run.q_ref[-1, [0, 2, 3]].sum()
+    assert abs(x) < 1e-7 and abs(y) < 1e-7
+    angle = 2 * np.arctan2(z, w)
+    assert np.cos(angle - yaw_ref) == pytest.approx(1.0, abs=1e-6)
 
 
 def test_animation_loops_and_the_scene_is_labelled(html_file):
