@@ -38,6 +38,7 @@ from .params import PRESETS, RobotParams, ScaraPinError, get_preset
 from .sim.result import SimulationResult
 from .sim.simulate import simulate
 from .sim.spec import RunInfo, RunSpec
+from .stability import StabilityMap, closed_loop_poles, stability_map
 from .thesis import compare
 from .trajectory import JointTrajectory, Trajectory, circle, joint_trajectory, linear
 
@@ -45,7 +46,7 @@ __all__ = [
     "CONTROLLERS", "PRESETS", "THESIS_GAINS", "Controller", "Friction", "FrictionParams",
     "Gains", "JointTrajectory", "Robot", "RobotParams", "RunInfo", "RunSpec", "ScaraPinError",
     "SimulationResult", "Trajectory", "aba_derivatives", "analytic_fk", "circle", "compare",
-    "default_gains",
+    "default_gains", "closed_loop_poles", "stability_map", "StabilityMap",
     "coriolis_matrix", "fk", "forward_dynamics", "from_published_frame", "get_preset",
     "gravity", "ik", "inverse_dynamics", "jacobian_det", "joint_trajectory", "linear",
     "load_robot", "manipulability", "mass_matrix", "mcg", "nonlinear_effects", "simulate",

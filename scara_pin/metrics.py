@@ -38,12 +38,12 @@ def yaw_error(result: SimulationResult) -> dict[str, float]:
     return {k: float(v[0]) for k, v in _stats((result.yaw_ref - result.yaw)[:, None]).items()}
 
 
-#: A joint misses its reference when max |q_ref - q| exceeds this, by the joint's unit.
+#: A joint misses its reference when ``max |q_ref - q|`` exceeds this, by its unit.
 MISS_TOLERANCE = {"rad": 0.1, "m": 0.01}
 
 
 def missed_joints(result: SimulationResult) -> list[int]:
-    """The joints (1-based) whose max |q_ref - q| exceeds :data:`MISS_TOLERANCE` of
+    """The joints (1-based) whose ``max |q_ref - q|`` exceeds :data:`MISS_TOLERANCE` of
     their unit: the run does not follow its reference there."""
     worst = np.abs(result.q_ref - result.q).max(axis=0)
     return [j + 1 for j, (w, u) in enumerate(zip(worst, result.info.joint_units, strict=True))
