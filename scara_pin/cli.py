@@ -43,7 +43,7 @@ from .progress import Progress
 from .report import write_report
 from .scenario import MAX_RUNS
 from .sim.result import SimulationResult
-from .sim.simulate import simulate
+from .sim.simulate import StepWarning, simulate
 from .sim.spec import CONVENTIONS, INTEGRATORS, MAX_RATE_HZ, RunSpec
 from .sweep import load_scenario, run_sweep
 from .trajectory import REFERENCE_MODES, STUDY_TRAJECTORIES, SingularPathWarning, joint_trajectory
@@ -216,7 +216,7 @@ def _cmd_simulate(args) -> int:
                           seed=args.seed, max_steps=args.max_steps, progress=progress,
                           gains=gains)
     for w in caught:
-        if issubclass(w.category, SingularPathWarning):
+        if issubclass(w.category, (SingularPathWarning, StepWarning)):
             print(f"scara-pin simulate: warning: {w.message}", file=sys.stderr)
     progress.done(f"{result.info.wall_time_s:.2f} s")
     outputs = [(path, write) for path, write in ((args.save, result.npz_writer()),

@@ -225,3 +225,14 @@ def test_simulate_any_urdf_on_a_joint_trajectory(tmp_path, capsys):
     assert main(["simulate", "--robot", urdf, "--trajectory", "joint", "--controller", "pd",
                  "--quiet"]) == 2
     assert "needs --q-start and --q-end" in capsys.readouterr().err
+
+
+def test_simulate_prints_a_step_warning_on_one_line(capsys):
+    """--conventions published --dt 0.0005 does not divide the held reference's spacing:
+    its torques do not converge, and the CLI says so on stderr."""
+    code, out, err = _run(capsys, ["simulate", "--robot", "rprr", "--trajectory", "linear-1",
+                                   "--controller", "pd", "--conventions", "published",
+                                   "--dt", "0.0005", "--t-end", "0.05", "--quiet"])
+    assert code == 0
+    lines = [ln for ln in err.splitlines() if "StepWarning" in ln or "does not divide" in ln]
+    assert len(lines) == 1 and lines[0].startswith("scara-pin simulate: warning: dt = 0.0005 s")
