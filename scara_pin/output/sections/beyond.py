@@ -199,17 +199,26 @@ def build(ctx) -> Section:
         "The difference is what the equation errors did to the published tracking results. "
         "The slider (joint 2) is decoupled and its row is right in both models, so its error "
         "is unchanged; the errors act on the planar joints."))
-    sub.add(ctx.table("closed_form_plant", cols, rows, "variant, published conventions: "
-                      "Pinocchio plant versus the published closed-form plant", fmt="{:.3e}",
-                      units=[None, None, *["rad"] * 6, "m", "N m", "N m"]))
-    diffs = [abs(r[3] - r[2]) for r in rows]
-    ctx.finding(f"Running the study with its own erroneous closed-form model as the plant "
-                f"changes joint 1's mean error by {max(diffs):.2g} rad at most (absolute) "
-                "against the Pinocchio plant; the slider is unaffected (its row of the model "
-                "is right).")
-    sub.add(Text(f"The mean error of joint 1 changes by {min(diffs):.2g} to {max(diffs):.2g} "
-                 f"rad between the two plants; the largest revolute torque peak moves from "
-                 f"{max(r[9] for r in rows):.3g} to {max(r[10] for r in rows):.3g} N m."))
+    plants = sub.add(ctx.table("closed_form_plant", cols, rows, "variant, published "
+                               "conventions: Pinocchio plant versus the published closed-form "
+                               "plant", fmt="{:.3e}",
+                               units=[None, None, *["rad"] * 6, "m", "N m", "N m"]))
+    changes = []  # every planar joint: the largest change of its mean error, sign flips
+    for j in (1, 3, 4):
+        a = np.array(plants.column(f"mean e{j} Pinocchio [rad]"))
+        b_ = np.array(plants.column(f"mean e{j} closed form [rad]"))
+        flips = int(np.sum(np.sign(a) != np.sign(b_)))
+        changes.append(f"joint {j} by up to {np.abs(a - b_).max():.2g} rad"
+                       + (f" (its sign flips in {flips} of {len(a)} runs)" if flips else ""))
+    slider = float(np.abs(plants.column("mean e2 difference [m]")).max())
+    words = (f"changes the mean joint errors against the Pinocchio plant: {', '.join(changes)}"
+             f"; the slider's by {slider:.2g} m (its row of the model is right)")
+    ctx.finding("Running the study with its own erroneous closed-form model as the plant "
+                + words + ".")
+    peaks = (max(plants.column("peak |u| revolute Pinocchio [N m]")),
+             max(plants.column("peak |u| revolute closed form [N m]")))
+    sub.add(Text(f"The closed-form plant {words}. The largest revolute torque peak moves from "
+                 f"{peaks[0]:.3g} to {peaks[1]:.3g} N m."))
     sec.subsections.append(sub)
 
     # 5.6 animations
