@@ -96,6 +96,8 @@ class ControllerLaw:
     def __post_init__(self) -> None:
         if self.model not in MODEL_TERMS:
             raise ValueError(f"{self.name}: model must be one of {', '.join(MODEL_TERMS)}")
+        if self.stateful and self.model == "inverse-dynamics":  # its law gives a, not u
+            raise ValueError(f"{self.name}: an inverse-dynamics law carries no state")
 
     @property
     def address(self) -> int:

@@ -72,8 +72,8 @@ HEADER = OUT + LAW_OUTPUTS + 1
 _VECTORS = (("lim", 1), ("y", 3), ("y1", 3), ("tau", 1), ("tau2", 1), ("k1", 3),
             ("cft", 3), ("acc", 3), ("kst", 3), ("du_de", 1), ("du_dde", 1), ("du_dth", 1),
             ("df", 1), ("da_de", 1), ("da_dde", 1), ("dr_de", 1), ("dr_dde", 1),
-            ("u_held", 1), ("u_rec", 1), ("f_rec", 1), ("rhs", 1), ("piv", 1), ("qm", 1),
-            ("vm", 1), ("am", 1), ("tm", 1), ("free", 1))
+            ("u_held", 1), ("u_rec", 1), ("f_rec", 1), ("rate", 1), ("rhs", 1), ("piv", 1),
+            ("qm", 1), ("vm", 1), ("am", 1), ("tm", 1), ("free", 1))
 #: n x n matrices after the vectors: the LU, the model term's partials (from Pinocchio's
 #: RNEA derivatives: dtau/dq, dtau/dv, M) and the closed-loop blocks Aq, Av; then the
 #: law's parameters G
@@ -110,6 +110,7 @@ _ACC, _KST, _DUE, _DUDE, _DUTH, _DF = (_O[k] for k in ("acc", "kst", "du_de", "d
                                                        "du_dth", "df"))
 _DAE, _DADE, _DRE, _DRDE = (_O[k] for k in ("da_de", "da_dde", "dr_de", "dr_dde"))
 _UH, _UREC, _FREC, _RHS, _PIV = (_O[k] for k in ("u_held", "u_rec", "f_rec", "rhs", "piv"))
+_RATE = _O["rate"]
 _QM, _VM, _AM, _TM, _FREE = (_O[k] for k in ("qm", "vm", "am", "tm", "free"))
 
 jit = numba.njit(cache=True, nogil=True)
@@ -221,6 +222,7 @@ def _torque(S, X, ys, side, i, k, out, partials, friction=True, record=False):
                 due = S[OUT + 1]
                 dude = S[OUT + 2]
                 duth = S[OUT + 3]
+                S[_o(n, _RATE) + j] = S[OUT + 4]
                 if partials:
                     S[_o(n, _DRE) + j] = S[OUT + 5]
                     S[_o(n, _DRDE) + j] = S[OUT + 6]
@@ -248,13 +250,13 @@ def _torque(S, X, ys, side, i, k, out, partials, friction=True, record=False):
 
 
 @jit
-def _rate(S, X, ys, side, i, k, j, n):
-    """dx_j/dt of the law at the state S[ys:] (0 for a law without state, or when held)."""
+def _rate(S, j, n):
+    """dx_j/dt of the law, from the last torque evaluated (every caller evaluates the
+    torque at the same state, reference and noise first); 0 for a law without state, or
+    when held."""
     if S[STATEFUL] == 0.0 or S[HELD] != 0.0:
         return 0.0
-    e, de = _errors(S, X, ys, side, i, k, j, n)
-    _law(S, j, e, de, S[ys + 2 * n + j], _ref(X, side, i, 1, j, n))
-    return S[OUT + 4]
+    return S[_o(n, _RATE) + j]
 
 
 @jit
@@ -468,7 +470,7 @@ def ros2_stage(S, X, A, B, Mi, ddq, i, k):
     for j in range(n):
         S[acc + j] = S[y + n + j]
         S[acc + n + j] = ddq[j] + S[cft + n + j]
-        S[acc + 2 * n + j] = _rate(S, X, y, 0, i, k, j, n) + S[cft + 2 * n + j]
+        S[acc + 2 * n + j] = _rate(S, j, n) + S[cft + 2 * n + j]
     k1 = _o(n, _K1)
     _reduced_solve(S, Mi, n, c, acc, acc + n, acc + 2 * n, k1)
     y1 = _o(n, _Y1)
@@ -535,7 +537,7 @@ def ros2_finish(S, X, Mi, ddq2, Y, i, k, row, next_i, next_k):
     for j in range(n):  # r2 = f(t + h, y1) - 2 k1 - c f_t
         S[acc + j] = S[y1 + n + j] - 2.0 * S[k1 + j] - S[cft + j]
         S[acc + n + j] = ddq2[j] - 2.0 * S[k1 + n + j] - S[cft + n + j]
-        S[acc + 2 * n + j] = (_rate(S, X, y1, 1, i + 1, k, j, n)
+        S[acc + 2 * n + j] = (_rate(S, j, n)
                               - 2.0 * S[k1 + 2 * n + j] - S[cft + 2 * n + j])
     kst = _o(n, _KST)
     _reduced_solve(S, Mi, n, c, acc, acc + n, acc + 2 * n, kst)
@@ -633,13 +635,11 @@ def rk4_stage(S, X, ddq, stage, i, k, Y, row):
     y1 = _o(n, _Y1)
     acc = _o(n, _ACC)
     ks = _o(n, _KST)
-    sel, side, di = RK4_STAGES[stage]
-    ys = y if sel == 0 else y1
-    iref = i + di
+    ys = y if RK4_STAGES[stage][0] == 0 else y1
     for j in range(n):
         S[ks + j] = S[ys + n + j]
         S[ks + n + j] = ddq[j]
-        S[ks + 2 * n + j] = _rate(S, X, ys, side, iref, k, j, n)
+        S[ks + 2 * n + j] = _rate(S, j, n)
     if stage == 0:
         for j in range(3 * n):
             S[acc + j] = S[ks + j]
@@ -686,7 +686,7 @@ def control_sample(S, X, i, k, Tc, log, row):
         log[row * n + j] = S[_o(n, _UH) + j]
     if S[STATEFUL] != 0.0:
         for j in range(n):
-            S[y + 2 * n + j] += Tc * _rate(S, X, y, 0, i, k, j, n)
+            S[y + 2 * n + j] += Tc * _rate(S, j, n)
     S[HELD] = 1.0
 
 
@@ -699,4 +699,4 @@ def point_rhs(S, X, side, partials):
     y = _o(n, _Y)
     _torque(S, X, y, side, 0, 0, _o(n, _TAU), partials, True, True)
     for j in range(n):
-        S[_o(n, _KST) + 2 * n + j] = _rate(S, X, y, side, 0, 0, j, n)
+        S[_o(n, _KST) + 2 * n + j] = _rate(S, j, n)
