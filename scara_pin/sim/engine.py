@@ -209,13 +209,12 @@ class Engine:
             u_log = np.empty(-(-n_steps // control_every) * n)
             bad, k = self._run_sampled(X, Y, h, n_steps, store_every, control_every, u_log,
                                        progress, report)
-        elif self.model_term is not None:
-            bad, k = self._run_model_based(X, Y, h, n_steps, integrator, substeps,
-                                           store_every, progress, report)
-        elif integrator == "ros2":
-            bad, k = self._run_ros2(X, Y, h, n_steps, store_every, progress, report)
-        else:
+        elif integrator == "rk4":
             bad, k = self._run_rk4(X, Y, n_steps, substeps, store_every, progress, report)
+        elif self.model_term is not None:
+            bad, k = self._run_model_based(X, Y, h, n_steps, store_every, progress, report)
+        else:
+            bad, k = self._run_ros2(X, Y, h, n_steps, store_every, progress, report)
         if bad >= 0:
             raise DivergenceError(
                 f"integration diverged at t = {(k + 1) * h:.6g} s: {state_names(n)[bad]} = "
@@ -277,41 +276,6 @@ class Engine:
                 progress((k + 1) / n_steps)
         return bad, k
 
-    def _run_rk4(self, X, Y, n_steps, substeps, store_every, progress, report):
-        """Classical RK4, ``substeps`` per step, four ``aba`` a substep."""
-        S, aba, n = self.S, self.buffers.aba, self.n
-        y, y1 = self.views["y"], self.views["y1"]
-        q, v, q1, v1 = y[:n], y[n:2 * n], y1[:n], y1[n:2 * n]
-        tau, ddq = self.views["tau"], self.buffers.ddq
-        rstage, begin = K.rk4_stage, K.rk4_begin
-        pending, bad, k = 0, -1, 0
-        for k in range(n_steps):
-            for j in range(substeps):
-                m = k * substeps + j
-                begin(S, X, 2 * m, m)
-                if pending >= 0:
-                    K.store(S, Y, pending)
-                    pending = -1
-                aba(q, v, tau)
-                rstage(S, X, ddq, 0, 2 * m, m, Y, -1)
-                aba(q1, v1, tau)
-                rstage(S, X, ddq, 1, 2 * m, m, Y, -1)
-                aba(q1, v1, tau)
-                rstage(S, X, ddq, 2, 2 * m, m, Y, -1)
-                aba(q1, v1, tau)
-                rstage(S, X, ddq, 3, 2 * m, m, Y, -1)
-            bad = K.check(S)
-            if bad >= 0:
-                return bad, k
-            pending = _row(k, store_every)
-            if progress is not None and (k + 1) % report == 0:
-                progress((k + 1) / n_steps)
-        if pending >= 0:  # the outputs at the end: the torque a next substep would start
-            m = n_steps * substeps
-            begin(S, X, 2 * m, m)
-            K.store(S, Y, pending)
-        return bad, k
-
     def _run_sampled(self, X, Y, h, n_steps, store_every, control_every, u_log, progress,
                      report):
         """Sampled-data control: a control instant every ``control_every`` steps (the
@@ -351,11 +315,10 @@ class Engine:
             K.store(S, Y, pending)
         return bad, k
 
-    def _run_model_based(self, X, Y, h, n_steps, integrator, substeps, store_every,
-                         progress, report):
-        """The loop of a model-based law: a third Pinocchio call per stage
-        (``computeRNEADerivatives`` at stage 1 of ROS2, ``rnea`` otherwise) gives the
-        model term, copied into S, before the stage's torque."""
+    def _run_model_based(self, X, Y, h, n_steps, store_every, progress, report):
+        """ROS2 for a model-based law: a third Pinocchio call per stage
+        (``computeRNEADerivatives`` at stage 1, ``rnea`` at stage 2) gives the model
+        term, copied into S, before the stage's torque."""
         S, b, n, mt = self.S, self.buffers, self.n, self.model_term
         v = self.views
         q, dq, q1, v1 = v["y"][:n], v["y"][n:2 * n], v["y1"][:n], v["y1"][n:2 * n]
@@ -364,53 +327,66 @@ class Engine:
         deriv, aba = b.derivatives, b.aba
         inp, torque = K.model_input, K.stage_torque
         pending, bad, k = 0, -1, 0
-        if integrator == "ros2":
-            for k in range(n_steps):
-                inp(S, X, 0, 0, k, k)
-                mt.partials()
-                torque(S, X, 0, 0, k, k, 0, True, True)
-                if pending >= 0:
-                    K.store(S, Y, pending)
-                    pending = -1
-                deriv(q, dq, tau)
-                if not K.ros2_stage(S, X, A, B, Mi, ddq, k, k):
-                    raise self._singular(k, h)
-                inp(S, X, 1, 1, k + 1, k)
-                mt.value()
-                torque(S, X, 1, 1, k + 1, k, 1, False)
-                aba(q1, v1, tau2)
-                bad = K.ros2_finish(S, X, Mi, ddq, Y, k, k, -1, -1, 0)
-                if bad >= 0:
-                    return bad, k
-                pending = _row(k, store_every)
-                if progress is not None and (k + 1) % report == 0:
-                    progress((k + 1) / n_steps)
-            end = n_steps, n_steps
-        else:
-            for k in range(n_steps):
-                for j in range(substeps):
-                    m = k * substeps + j
-                    i = 2 * m
-                    for stage, (sel, side, iref) in enumerate(K.RK4_STAGES):
-                        inp(S, X, sel, side, i + iref, m)
-                        mt.value()
-                        torque(S, X, sel, side, i + iref, m, 0, False, stage == 0)
-                        if pending >= 0:
-                            K.store(S, Y, pending)
-                            pending = -1
-                        aba(q if sel == 0 else q1, dq if sel == 0 else v1, tau)
-                        K.rk4_stage(S, X, ddq, stage, i, m, Y, -1)
-                bad = K.check(S)
-                if bad >= 0:
-                    return bad, k
-                pending = _row(k, store_every)
-                if progress is not None and (k + 1) % report == 0:
-                    progress((k + 1) / n_steps)
-            end = 2 * n_steps * substeps, n_steps * substeps
-        if pending >= 0:  # the outputs at the end: the torque a next step would start
-            inp(S, X, 0, 0, *end)
+        for k in range(n_steps):
+            inp(S, X, 0, 0, k, k)
+            mt.partials()
+            torque(S, X, 0, 0, k, k, 0, True, True)
+            if pending >= 0:
+                K.store(S, Y, pending)
+                pending = -1
+            deriv(q, dq, tau)
+            if not K.ros2_stage(S, X, A, B, Mi, ddq, k, k):
+                raise self._singular(k, h)
+            inp(S, X, 1, 1, k + 1, k)
             mt.value()
-            torque(S, X, 0, 0, *end, 0, False, True)
+            torque(S, X, 1, 1, k + 1, k, 1, False)
+            aba(q1, v1, tau2)
+            bad = K.ros2_finish(S, X, Mi, ddq, Y, k, k, -1, -1, 0)
+            if bad >= 0:
+                return bad, k
+            pending = _row(k, store_every)
+            if progress is not None and (k + 1) % report == 0:
+                progress((k + 1) / n_steps)
+        if pending >= 0:  # the outputs at the end: the torque a next step would start
+            self._stage_torque(X, 0, 0, n_steps, n_steps, True)
+            K.store(S, Y, pending)
+        return bad, k
+
+    def _stage_torque(self, X, sel, side, i, k, record):
+        """The torque of one stage at y (sel 0) or y1 (1) into tau, after the model term
+        of a model-based law (``rnea`` at the measured state)."""
+        if self.model_term is not None:
+            K.model_input(self.S, X, sel, side, i, k)
+            self.model_term.value()
+        K.stage_torque(self.S, X, sel, side, i, k, 0, False, record)
+
+    def _run_rk4(self, X, Y, n_steps, substeps, store_every, progress, report):
+        """Classical RK4, ``substeps`` per step: per stage the torque (and the model term
+        of a model-based law), ``aba`` and the kernel's stage."""
+        S, n = self.S, self.n
+        v = self.views
+        q, dq, q1, v1 = v["y"][:n], v["y"][n:2 * n], v["y1"][:n], v["y1"][n:2 * n]
+        tau, ddq, aba = v["tau"], self.buffers.ddq, self.buffers.aba
+        pending, bad, k = 0, -1, 0
+        for k in range(n_steps):
+            for j in range(substeps):
+                m = k * substeps + j
+                i = 2 * m
+                for stage, (sel, side, di) in enumerate(K.RK4_STAGES):
+                    self._stage_torque(X, sel, side, i + di, m, stage == 0)
+                    if pending >= 0:
+                        K.store(S, Y, pending)
+                        pending = -1
+                    aba(q if sel == 0 else q1, dq if sel == 0 else v1, tau)
+                    K.rk4_stage(S, ddq, stage)
+            bad = K.check(S)
+            if bad >= 0:
+                return bad, k
+            pending = _row(k, store_every)
+            if progress is not None and (k + 1) % report == 0:
+                progress((k + 1) / n_steps)
+        if pending >= 0:  # the outputs at the end: the torque a next substep would start
+            self._stage_torque(X, 0, 0, 2 * n_steps * substeps, n_steps * substeps, True)
             K.store(S, Y, pending)
         return bad, k
 
@@ -431,15 +407,10 @@ class Engine:
     def rhs(self, t: float, y: np.ndarray, side: int = 1) -> np.ndarray:
         """dy/dt at (t, y), by the kernels and Pinocchio's ``aba`` (scipy's right-hand
         side); ``side = -1`` takes the reference's left limit at t."""
-        n, S = self.n, self.S
-        X = self._at(t, y, side)
-        if self.model_term is not None:
-            K.model_input(S, X, 0, 0, 0, 0)
-            self.model_term.value()
-        K.point_rhs(S, X, 0, False)
-        v = self.views
+        n, v = self.n, self.views
+        self._stage_torque(self._at(t, y, side), 0, 0, 0, 0, True)
         ddq = self.buffers.aba(v["y"][:n], v["y"][n:2 * n], v["tau"])
-        rate = v["kst"][2 * n:] if self.controller.adaptive else np.zeros(n)
+        rate = v["rate"] if self.controller.adaptive else np.zeros(n)
         return np.concatenate((y[n:2 * n], np.array(ddq, dtype=float), rate))
 
     def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -450,7 +421,7 @@ class Engine:
         if self.model_term is not None:
             K.model_input(S, X, 0, 0, 0, 0)
             self.model_term.partials()
-        K.point_rhs(S, X, 0, True)
+        K.stage_torque(S, X, 0, 0, 0, 0, 0, True, True)
         b.derivatives(v["y"][:n], v["y"][n:2 * n], v["tau"])
         K.assemble(S, b.A, b.B, b.Mi)
         J = np.zeros((3 * n, 3 * n))

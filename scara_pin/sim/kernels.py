@@ -20,14 +20,14 @@ into their own buffers; the kernels here do the rest in place:
   of the next step and the store (state, and the u and f of that stage);
 - :func:`ros2_stage_packed`, :func:`ros2_finish_packed`: the same two, for the plain
   loop, with their arrays passed once as a table of addresses (cheaper calls);
-- :func:`rk4_stage`: one RK4 stage and the torque of the next;
+- :func:`rk4_stage`: one RK4 stage (each stage's torque by :func:`stage_torque`);
 - :func:`control_sample`: a sampled-data control instant (zero-order hold);
 - :func:`model_input` and :func:`stage_torque`: the model-based laws (``gravity``:
   u = law + G(q); ``inverse-dynamics``: u = rnea(q, dq, ddq_ref + a), a from the law),
   whose model term and its partials come from a third Pinocchio call
   (``computeRNEADerivatives`` or ``rnea``) per stage, copied into S;
-- :func:`point_rhs`, :func:`assemble`: f(t, y) and the Jacobian's blocks at one point
-  (scipy's right-hand side and Jacobian, RK4's stability check).
+- :func:`assemble`: the Jacobian's blocks (the ROS2 step's, and at one point for
+  scipy's Jacobian and RK4's stability check).
 
 ROS2 (Verwer et al., SIAM J. Sci. Comput. 20, 1999), gamma = 1 + 1/sqrt(2), c = gamma h:
 W = I - c J,  W k1 = f(t, y) + c f_t,  W k2 = f(t + h, y + h k1) - 2 k1 - c f_t.
@@ -291,7 +291,7 @@ def model_input(S, X, sel, side, i, k):
 @jit
 def stage_torque(S, X, sel, side, i, k, out, partials, record=False):
     """tau = u - f at y (sel 0) or y1 (sel 1) into tau (out 0) or tau2 (out 1): the
-    torque of a stage of a model-based law, after its model term is in tm."""
+    torque of a stage (of a model-based law, after its model term is in tm)."""
     n = int(S[N])
     ys = _o(n, _Y) if sel == 0 else _o(n, _Y1)
     _torque(S, X, ys, side, i, k, _o(n, _TAU) if out == 0 else _o(n, _TAU2), partials,
@@ -624,11 +624,10 @@ RK4_STAGES = ((0, 0, 0), (1, 0, 1), (1, 0, 1), (1, 1, 2))
 
 
 @jit
-def rk4_stage(S, X, ddq, stage, i, k, Y, row):
-    """After ``aba`` at RK4 stage ``stage`` (0-3) of the substep whose reference index is
-    i (2 per substep: i, i + 1 at the midpoint, i + 2 at the end, left limit): accumulate,
-    form the next stage's state in y1 and its torque in tau. After stage 3, y+ (the
-    divergence check and the store follow with :func:`check` and :func:`store`)."""
+def rk4_stage(S, ddq, stage):
+    """After ``aba`` at RK4 stage ``stage`` (0-3; its reference in :data:`RK4_STAGES`):
+    accumulate and form the next stage's state in y1 (its torque: :func:`stage_torque`).
+    After stage 3, y+ (then :func:`check` and :func:`store`)."""
     n = int(S[N])
     h = S[H]
     y = _o(n, _Y)
@@ -653,18 +652,7 @@ def rk4_stage(S, X, ddq, stage, i, k, Y, row):
     scale = 0.5 * h if stage < 2 else h
     for j in range(3 * n):
         S[y1 + j] = S[y + j] + scale * S[ks + j]
-    _, nside, ndi = RK4_STAGES[stage + 1]
-    if S[MODEL] == 0.0:  # a model-based torque needs Pinocchio first (stage_torque)
-        _torque(S, X, y1, nside, i + ndi, k, _o(n, _TAU), False)
     return -1
-
-
-@jit
-def rk4_begin(S, X, i, k):
-    """Torque of RK4 stage 0 at the state y (reference index i, right limit; u and f
-    recorded)."""
-    n = int(S[N])
-    _torque(S, X, _o(n, _Y), 0, i, k, _o(n, _TAU), False, True, True)
 
 
 @jit
@@ -688,15 +676,3 @@ def control_sample(S, X, i, k, Tc, log, row):
         for j in range(n):
             S[y + 2 * n + j] += Tc * _rate(S, j, n)
     S[HELD] = 1.0
-
-
-@jit
-def point_rhs(S, X, side, partials):
-    """At one point (reference index 0 of X, ``side``; no noise): tau = u - f into tau
-    (its partials with ``partials``; u and f recorded) and the state rate into the last
-    n entries of kst. The model term, if any, must be in tm."""
-    n = int(S[N])
-    y = _o(n, _Y)
-    _torque(S, X, y, side, 0, 0, _o(n, _TAU), partials, True, True)
-    for j in range(n):
-        S[_o(n, _KST) + 2 * n + j] = _rate(S, j, n)
