@@ -22,7 +22,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 from scipy.linalg import expm
 
 from .controllers import Controller
@@ -83,16 +82,15 @@ def closed_loop_poles(robot: Robot, gains, controller: str, q, *,
         poles = np.linalg.eigvals(J[:m, :m])
         return poles[np.argsort(-poles.real)]
     T = 1.0 / positive(control_rate, "control_rate")
-    model, data = robot.model, robot.model.createData()
-    tau = np.asarray(engine.views["tau"]).copy()  # u - f at rest, from jacobian()
-    A, B, Minv = pin.computeABADerivatives(model, data, q, np.zeros(n), tau)
-    Minv = np.array(Minv)
-    Minv = np.triu(Minv) + np.triu(Minv, 1).T  # Pinocchio fills the upper triangle
-    _, df = friction.torque_and_derivative(np.zeros(n))
+    # the plant's ABA derivatives at the same point, as jacobian() left them in the
+    # engine's buffers, and the friction's slope it used
+    b = engine.buffers
+    A, B, Minv = (x.reshape(n, n).copy() for x in (b.A, b.B, b.Mi))
+    df = np.asarray(engine.views["df"])
     Ap = np.zeros((2 * n, 2 * n))
     Ap[:n, n:] = np.eye(n)
     Ap[n:, :n] = A
-    Ap[n:, n:] = np.array(B) - Minv * df  # viscous friction: -M^-1 diag(df)
+    Ap[n:, n:] = B - Minv * df  # viscous friction: -M^-1 diag(df)
     M = np.linalg.inv(Minv)
     K = M @ (J[n:2 * n, :2 * n] - Ap[n:, :])  # du/d[q, dq]
     Bp = np.vstack((np.zeros((n, n)), Minv))
