@@ -36,7 +36,7 @@ from .friction import MODELS as FRICTION_MODELS
 from .friction import Friction
 from .io import check_distinct, check_file_target, describe, write_files
 from .kinematics import fk, ik, jacobian_det, manipulability
-from .metrics import summary
+from .metrics import MISS_TOLERANCE, summary
 from .model import load_robot
 from .params import PRESETS, ROBOT_NAMES, ScaraPinError
 from .progress import Progress
@@ -269,7 +269,8 @@ def _print_summary(out: dict) -> None:
           f"{y['max_abs']:.3e}")
     if out["missed_joints"]:
         print(f"  warning: joint(s) {', '.join(map(str, out['missed_joints']))} miss their "
-              "reference (max |e| > 0.1 rad or 0.01 m)")
+              f"reference (max |e| > {MISS_TOLERANCE['rad']:g} rad or "
+              f"{MISS_TOLERANCE['m']:g} m)")
 
 
 def _cmd_view(args) -> int:

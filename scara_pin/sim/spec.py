@@ -188,9 +188,11 @@ def _robot_or_none(value, name):
                             f"{type(value).__name__} {value!r:.60}")
 
 
-#: The RunSpec fields that hold (key, factor) pairs; scenarios write them dotted
-#: (``mass_scale.tool``).
-SCALE_GROUPS = ("mass_scale", "inertia_scale", "nominal_mass_scale", "gain_scale")
+#: The RunSpec fields that hold (key, factor) pairs, with their keys; scenarios write
+#: them dotted (``mass_scale.tool``).
+SCALE_KEYS = {"mass_scale": PARTS, "inertia_scale": PARTS, "nominal_mass_scale": PARTS,
+              "gain_scale": GAIN_NAMES}
+SCALE_GROUPS = tuple(SCALE_KEYS)
 
 
 def _rule(check: Callable, *, sweep: bool = True, help: str = "") -> dict:
@@ -358,8 +360,7 @@ def _sweep_parameters() -> dict[str, Callable]:
         check = f.metadata["check"]
         if f.metadata["sweep"]:
             out[f.name] = (lambda c, n: (lambda v: c(v, n)))(check, f.name)
-    for group, keys in (("mass_scale", PARTS), ("inertia_scale", PARTS),
-                        ("nominal_mass_scale", PARTS), ("gain_scale", GAIN_NAMES)):
+    for group, keys in SCALE_KEYS.items():
         for key in keys:
             name = f"{group}.{key}"
             positive = group != "gain_scale"
