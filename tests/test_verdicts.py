@@ -36,7 +36,7 @@ def payload(variant_moves_more: bool) -> Table:
 
 @pytest.mark.parametrize("variant_better, wins", [(True, 3), (False, 1)])
 def test_the_robot_verdict_counts_the_pairs_each_way(variant_better, wins):
-    v = conclusions.robot_verdict(tracking(variant_better), payload(True), TRAJS)
+    v = verdicts.robot_verdict(tracking(variant_better), payload(True))
     assert v["wins"] == wins and v["total"] == 4
     assert v["better"] == ({"pd": 2, "pd-smc": 1} if variant_better else {"pd": 0, "pd-smc": 1})
     assert v["energy"] == {"rprr": 40.0, "rrpr": 16.0}
@@ -45,13 +45,13 @@ def test_the_robot_verdict_counts_the_pairs_each_way(variant_better, wins):
 
 @pytest.mark.parametrize("more, worse", [(True, ["pd", "pd-smc"]), (False, [])])
 def test_the_payload_comparison_each_way(more, worse):
-    v = conclusions.robot_verdict(tracking(True), payload(more), TRAJS)
+    v = verdicts.robot_verdict(tracking(True), payload(more))
     assert v["payload_worse"] == worse
 
 
 @pytest.mark.parametrize("variant_better", [True, False])
 def test_the_controller_ranking_each_way(variant_better):
-    costs = conclusions.controller_costs(tracking(variant_better), "rprr")
+    costs = verdicts.controller_costs(tracking(variant_better), "rprr")
     names = [c for c, *_ in costs]
     # variant_better: pd 1, 1 -> 1.0e-3; pd-smc 1, 3 -> 2.0e-3; inverted: pd 2.0, pd-smc 1.25
     assert names == (["pd", "pd-smc"] if variant_better else ["pd-smc", "pd"])

@@ -11,18 +11,22 @@ import numpy as np
 
 from .document import Table
 
+#: The columns of the report's tables that its comparisons read, by name.
+RMS, YAW, ENERGY = "RMS task error [m]", "RMS yaw error [rad]", "energy [J]"
+SLIDER, BASE = "peak |u| slider [N]", "peak |u| base [N m]"
+MISSED, CHANGE, RATE = "joints missing their reference", "change [m]", "control rate [Hz]"
+VARIANT, STANDARD = "rprr", "rrpr"
 
-def wins(table: Table, metric: str, *, over: str, a: str, b: str, per: str,
-         items: list, fine: bool = False) -> dict:
-    """For each value of the column ``per`` (e.g. each controller), how many rows of
-    ``over`` (e.g. robot) ``a`` has a lower ``metric`` than ``b``, matched on every other
-    label in ``items`` (e.g. the trajectories: ``items = [("trajectory", t), ...]``)."""
-    out = {}
-    for p in dict.fromkeys(table.column(per)):
-        out[p] = sum(table.value(metric, fine=fine, **{over: a, per: p, key: v})
-                     < table.value(metric, fine=fine, **{over: b, per: p, key: v})
-                     for key, v in items)
-    return out
+
+def wins(table: Table, metric: str, *, over: str, a: str, b: str, per: str, each: str,
+         fine: bool = False) -> dict:
+    """For each value of the column ``per`` (e.g. each controller), on how many values of
+    the column ``each`` (e.g. the trajectories) the row of ``over`` = ``a`` (a robot) has
+    a lower ``metric`` than the row of ``b``."""
+    return {p: sum(table.value(metric, fine=fine, **{over: a, per: p, each: v})
+                   < table.value(metric, fine=fine, **{over: b, per: p, each: v})
+                   for v in dict.fromkeys(table.column(each)))
+            for p in dict.fromkeys(table.column(per))}
 
 
 def total(table: Table, column: str, **where) -> float:
@@ -59,4 +63,31 @@ def best(table: Table, metric: str, **where) -> dict | None:
     return min(rows, key=lambda r: r[metric]) if rows else None
 
 
-__all__ = ["best", "larger_change", "peak", "ranking", "total", "wins"]
+def robot_verdict(tracking: Table, payload: Table, *, fine: bool = False) -> dict:
+    """What the robot comparison says, from fair_tracking and fair_payload: per
+    controller the paths on which the variant tracks better, their total and the pairs,
+    the energy and slider peaks of each robot, and the controllers under which a payload
+    moves the variant's error more."""
+    better = wins(tracking, RMS, over="robot", a=VARIANT, b=STANDARD, per="controller",
+                  each="trajectory", fine=fine)
+    paths = len(dict.fromkeys(tracking.column("trajectory")))
+    return {"better": better, "wins": sum(better.values()), "total": paths * len(better),
+            "energy": {r: total(tracking, ENERGY, robot=r) for r in (VARIANT, STANDARD)},
+            "slider": {r: peak(tracking, SLIDER, robot=r) for r in (VARIANT, STANDARD)},
+            "payload_worse": larger_change(payload, CHANGE, over="robot", a=VARIANT,
+                                           b=STANDARD, per="controller")}
+
+
+def controller_costs(tracking: Table, robot: str) -> list[tuple[str, float, float, float]]:
+    """The controllers on ``robot`` ranked by mean RMS task error: (controller, mean RMS
+    [m], mean energy [J], the base joint's largest peak torque [N m])."""
+    out = []
+    for c, rms in ranking(tracking, RMS, by="controller", robot=robot):
+        energies = tracking.column(ENERGY, robot=robot, controller=c)
+        out.append((c, rms, sum(energies) / len(energies),
+                    peak(tracking, BASE, robot=robot, controller=c)))
+    return out
+
+
+__all__ = ["best", "controller_costs", "larger_change", "peak", "ranking", "robot_verdict",
+           "total", "wins"]

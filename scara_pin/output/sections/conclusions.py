@@ -5,39 +5,7 @@ from __future__ import annotations
 
 from scara_pin.output import verdicts
 from scara_pin.output.document import Section, Text
-
-#: The columns the conclusions read (fair_tracking, fair_payload, digital).
-RMS, ENERGY, SLIDER, BASE = ("RMS task error [m]", "energy [J]", "peak |u| slider [N]",
-                             "peak |u| base [N m]")
-CHANGE, RATE = "change [m]", "control rate [Hz]"
-VARIANT, STANDARD = "rprr", "rrpr"
-
-
-def robot_verdict(tracking, payload, trajs: list[str], *, fine: bool = False) -> dict:
-    """What the robot comparison says, from fair_tracking and fair_payload: per
-    controller the paths on which the variant tracks better, the total, energy and slider
-    peaks of each robot, and the controllers under which a payload moves the variant's
-    error more."""
-    items = [("trajectory", t) for t in trajs]
-    better = verdicts.wins(tracking, RMS, over="robot", a=VARIANT, b=STANDARD,
-                           per="controller", items=items, fine=fine)
-    return {"better": better, "wins": sum(better.values()),
-            "total": len(trajs) * len(better),
-            "energy": {r: verdicts.total(tracking, ENERGY, robot=r) for r in (VARIANT, STANDARD)},
-            "slider": {r: verdicts.peak(tracking, SLIDER, robot=r) for r in (VARIANT, STANDARD)},
-            "payload_worse": verdicts.larger_change(payload, CHANGE, over="robot",
-                                                    a=VARIANT, b=STANDARD, per="controller")}
-
-
-def controller_costs(tracking, robot: str) -> list[tuple[str, float, float, float]]:
-    """The controllers on ``robot`` ranked by mean RMS task error: (controller, mean RMS
-    [m], mean energy [J], the base joint's largest peak torque [N m])."""
-    out = []
-    for c, rms in verdicts.ranking(tracking, RMS, by="controller", robot=robot):
-        energies = tracking.column(ENERGY, robot=robot, controller=c)
-        out.append((c, rms, sum(energies) / len(energies),
-                    verdicts.peak(tracking, BASE, robot=robot, controller=c)))
-    return out
+from scara_pin.output.verdicts import RATE, RMS, STANDARD, VARIANT
 
 
 def build(ctx) -> Section:
@@ -50,7 +18,7 @@ def build(ctx) -> Section:
         return sec
     tracking, trajs = fair["tracking"], fair["trajs"]
     n = len(trajs)
-    v = robot_verdict(tracking, fair["payload"], trajs)
+    v = verdicts.robot_verdict(tracking, fair["payload"])
     better, wins, total = v["better"], v["wins"], v["total"]
     e_v, e_s = v["energy"][VARIANT], v["energy"][STANDARD]
     s_v, s_s = v["slider"][VARIANT], v["slider"][STANDARD]
@@ -85,7 +53,7 @@ def build(ctx) -> Section:
     # 2. which controller, at what cost?
     def show(robot):
         return "; ".join(f"{c} {rms:.2e} m, {e:.1f} J, base peak {base:.1f} N m"
-                         for c, rms, e, base in controller_costs(tracking, robot))
+                         for c, rms, e, base in verdicts.controller_costs(tracking, robot))
 
     table = digital["table"]
     bests = []
@@ -105,7 +73,7 @@ def build(ctx) -> Section:
     if tracking.marks:
         changes = ", ".join(f"{c} by up to {100 * x:.1f} %"
                             for c, x in tracking.largest_changes().items())
-        fine = robot_verdict(tracking, fair["payload"], trajs, fine=True)["better"]
+        fine = verdicts.robot_verdict(tracking, fair["payload"], fine=True)["better"]
         lines.append(f"{len(tracking.marks)} values of table fair_tracking are marked as not "
                      f"converged (sign friction sticking near zero velocity): {changes} "
                      "between dt and dt/4. The numbers quoted above are at dt; the verdict "

@@ -14,15 +14,14 @@ from scara_pin.metrics import task_rms, torque, yaw_error
 from scara_pin.model import load_robot
 from scara_pin.output import verdicts
 from scara_pin.output.document import Section, Text
-from scara_pin.output.sections.fair import MISSED, YAW, missed
+from scara_pin.output.sections.fair import missed
+from scara_pin.output.verdicts import MISSED, RATE, RMS, YAW
 from scara_pin.sim.spec import RunSpec
 
 ROBOTS = ("rprr", "rrpr")
 RATES_HZ = (1000.0, 4000.0)
 #: Stated torque limits per joint role [N m for revolute joints, N for the slider].
 LIMITS = {"revolute": 30.0, "tool": 10.0, "slider": 200.0}
-#: The columns of table digital that other sections read, by name.
-RATE, RMS = "control rate [Hz]", "RMS task error [m]"
 FMT = "{:.4g}"
 
 

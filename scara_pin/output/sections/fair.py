@@ -19,6 +19,7 @@ from scara_pin.model import load_robot
 from scara_pin.output import verdicts
 from scara_pin.output.document import Section, Text
 from scara_pin.output.figures import CONTROLLER_COLORS
+from scara_pin.output.verdicts import BASE, ENERGY, MISSED, RMS, SLIDER, YAW
 from scara_pin.sim.spec import RunSpec
 from scara_pin.trajectory import STUDY_TRAJECTORIES
 
@@ -28,10 +29,6 @@ BANDWIDTH_HZ = 8.0
 DAMPING = 1.0
 PAYLOADS = (0.0, 2.0)  # [kg] for the sensitivity
 FMT = "{:.4g}"
-#: The columns of fair_tracking that other sections read, by name.
-RMS, ENERGY, SLIDER, BASE = ("RMS task error [m]", "energy [J]", "peak |u| slider [N]",
-                             "peak |u| base [N m]")
-YAW, MISSED = "RMS yaw error [rad]", "joints missing their reference"
 
 
 def missed(r) -> str:
@@ -173,13 +170,11 @@ def build(ctx) -> Section:
                        size=(12, 4.5)))
 
     # what the words say, computed from the table by column name
-    items = [("trajectory", t) for t in trajs]
-    better = verdicts.wins(table, RMS, over="robot", a="rprr", b="rrpr", per="controller",
-                           items=items)
-    e_v, e_s = (verdicts.total(table, ENERGY, robot=r) for r in ROBOTS)
-    slider_v, slider_s = (verdicts.peak(table, SLIDER, robot=r) for r in ROBOTS)
-    best = {name: verdicts.ranking(table, RMS, by="controller", robot=name)[0][0]
-            for name in ROBOTS}
+    v = verdicts.robot_verdict(table, pay_table)
+    better = v["better"]
+    e_v, e_s = (v["energy"][r] for r in ROBOTS)
+    slider_v, slider_s = (v["slider"][r] for r in ROBOTS)
+    best = {name: verdicts.controller_costs(table, name)[0][0] for name in ROBOTS}
     summary = {"tracking": table, "payload": pay_table, "trajs": trajs}
     ctx.shared["fair"] = summary
     n = len(trajs)
