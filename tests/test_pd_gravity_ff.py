@@ -69,3 +69,15 @@ def test_the_cli_runs_it_and_names_it():
                          timeout=120)
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["controller"] == "pd-gravity-ff"
+
+
+def test_the_feedforward_s_verdict_rests_on_the_plant_having_the_nominal_friction(rprr):
+    """Its assumption changed: on a plant without friction the feedforward pushes with
+    torque nothing resists, and PD + G alone tracks far better; the tool axis runs away."""
+    gains = sp.default_gains(rprr, "pd-gravity-ff")
+    runs = {c: sp.simulate(rprr, "linear-1", c, gains=gains, friction="none", warn=False)
+            for c in ("pd-gravity", "pd-gravity-ff")}
+    rms = {c: float(np.sqrt(np.mean(np.sum((r.p - r.p_ref) ** 2, axis=1))))
+           for c, r in runs.items()}
+    assert rms["pd-gravity-ff"] > 10 * rms["pd-gravity"]
+    assert np.abs(runs["pd-gravity-ff"].q_ref[:, 3] - runs["pd-gravity-ff"].q[:, 3]).max() > 10

@@ -5,6 +5,9 @@ the reference velocity, with sign(v) smoothed to tanh(v / eps), eps = 0.01 rad/s
 the torque the motion needs against friction, fed forward rather than waited for by
 the PD. G(q) is the nominal model's, at the measured q. The feedforward depends on the
 reference only, so it adds nothing to the partials in q and dq.
+
+It helps only as far as the plant has that friction: on a plant without friction it
+pushes with torque nothing resists, and PD + G(q) alone tracks far better.
 """
 
 from __future__ import annotations
