@@ -29,10 +29,11 @@ DIGITAL_BANDWIDTH_FRACTION = 0.01
 
 @dataclass(frozen=True, eq=False)
 class Gains:
-    """Controller gains, one per joint (n joints, any n); phi and sigma scalars.
+    """Controller gains, one per joint (n joints, any n; phi and sigma may be given as
+    one number for every joint).
 
-    kp [N m/rad], kd [N m s/rad], ks [N m], lam [1/s], phi [rad/s], sigma [N m/(rad)]
-    (per metre and N for a prismatic joint).
+    kp [N m/rad], kd [N m s/rad], ks [N m], lam [1/s], phi [rad/s], sigma [N m/rad]
+    (per metre and N for a prismatic joint: :data:`PRISMATIC_UNITS`).
     name : a label of the gain set
     """
 
@@ -40,19 +41,20 @@ class Gains:
     kd: np.ndarray
     ks: np.ndarray
     lam: np.ndarray
-    phi: float
-    sigma: float
+    phi: np.ndarray
+    sigma: np.ndarray
     name: str = "custom"
 
     def __post_init__(self) -> None:
         n = np.size(self.kp)
-        for k in ("kp", "kd", "ks", "lam"):
-            a = as_vector(getattr(self, k), n, f"gain {k}")
-            if np.any(a < 0):
-                raise ScaraPinError(f"gain {k} must be >= 0, got {a.tolist()}")
+        for k in ("kp", "kd", "ks", "lam", "phi", "sigma"):
+            value = getattr(self, k)
+            a = np.full(n, float(value)) if is_number(value) and k in ("phi", "sigma") \
+                else as_vector(value, n, f"gain {k}")
+            if np.any(a < 0) or (k == "phi" and np.any(a <= 0)):
+                raise ScaraPinError(f"gain {k} must be {'> 0' if k == 'phi' else '>= 0'}, "
+                                    f"got {a.tolist()}")
             object.__setattr__(self, k, a)
-        object.__setattr__(self, "phi", positive(self.phi, "gain phi"))
-        object.__setattr__(self, "sigma", positive(self.sigma, "gain sigma", allow_zero=True))
 
     @property
     def n(self) -> int:
@@ -61,7 +63,8 @@ class Gains:
 
     def _key(self) -> tuple:
         return (tuple(self.kp.tolist()), tuple(self.kd.tolist()), tuple(self.ks.tolist()),
-                tuple(self.lam.tolist()), self.phi, self.sigma, self.name)
+                tuple(self.lam.tolist()), tuple(self.phi.tolist()),
+                tuple(self.sigma.tolist()), self.name)
 
     def __eq__(self, other) -> bool:  # by value (the arrays' elements), so specs compare
         return isinstance(other, Gains) and self._key() == other._key()
@@ -119,8 +122,8 @@ class Gains:
 
     def as_dict(self) -> dict:
         return {"name": self.name, "kp": self.kp.tolist(), "kd": self.kd.tolist(),
-                "ks": self.ks.tolist(), "lambda": self.lam.tolist(), "phi": self.phi,
-                "sigma": self.sigma}
+                "ks": self.ks.tolist(), "lambda": self.lam.tolist(), "phi": self.phi.tolist(),
+                "sigma": self.sigma.tolist()}
 
     def replace(self, **changes) -> Gains:
         return dataclasses.replace(self, **changes)
@@ -151,8 +154,7 @@ class Gains:
         if joint_units is not None:
             units = {g: [self.unit_of(g, u, acceleration=acceleration) for u in joint_units]
                      for g in PER_JOINT_GAINS}
-            units.update({g: self.UNITS[g] for g in SCALAR_GAINS})
-        return json.dumps({"scara_pin_gains": 1, "units": units, **self.as_dict(),
+        return json.dumps({"scara_pin_gains": 2, "units": units, **self.as_dict(),
                            **extra}, indent=1, allow_nan=False)
 
     def save(self, path, *, overwrite: bool = False,
@@ -170,8 +172,9 @@ class Gains:
              acceleration: bool = False) -> Gains:
         """Gains from a JSON file written by :meth:`save` (or ``scara-pin tune --save``).
 
-        The file is a regular file of at most 1 MiB. kp, kd, ks and lambda are lists of
-        numbers, phi and sigma numbers. Its ``units``, if present, must be the SI units
+        The file is a regular file of at most 1 MiB. kp, kd, ks, lambda, phi and sigma are
+        lists of numbers, one per joint (phi and sigma may be one number for every joint,
+        as files before version 2 hold them; its unit may then be either kind's). Its ``units``, if present, must be the SI units
         :meth:`unit_of` gives (for a prismatic joint: N/m, N s/m, N, 1/s, m/s, N/m);
         other units (N mm/rad, 1/ms, deg/s) are refused, not converted. With
         ``joint_units`` ("rad" or "m" per joint) each joint's units are checked; with
@@ -188,22 +191,22 @@ class Gains:
             raise ScaraPinError(f"{str(path)!r} is not a gains file: {exc}") from None
         if not isinstance(data, dict) or "kp" not in data:
             raise ScaraPinError(f"{str(path)!r} is not a gains file (no 'kp')")
-        missing = [k for k in (*PER_JOINT_GAINS, *SCALAR_GAINS) if k not in data]
+        missing = [k for k in PER_JOINT_GAINS if k not in data]
         if missing:
             raise ScaraPinError(f"{str(path)!r} lacks the gain '{missing[0]}'")
         for k in PER_JOINT_GAINS:
             v = data[k]
+            if k in SCALAR_GAINS and is_number(v):
+                continue
             if not isinstance(v, list) or not v or not all(map(is_number, v)):
-                raise ScaraPinError(f"{str(path)!r}: gain {k!r} must be a list of numbers, "
-                                    f"got {json.dumps(v)[:80]}")
-        for k in SCALAR_GAINS:
-            if not is_number(data[k]):
-                raise ScaraPinError(f"{str(path)!r}: gain {k!r} must be a number, got "
-                                    f"{json.dumps(data[k])[:80]}")
+                one = " (or one number)" if k in SCALAR_GAINS else ""
+                raise ScaraPinError(f"{str(path)!r}: gain {k!r} must be a list of numbers"
+                                    f"{one}, got {json.dumps(v)[:80]}")
         n = len(data["kp"])
         units = data.get("units")
         if units is not None:
-            _check_units(units, joint_units or (None,) * n, str(path), acceleration)
+            scalars = tuple(k for k in SCALAR_GAINS if is_number(data[k]))
+            _check_units(units, joint_units or (None,) * n, str(path), acceleration, scalars)
         return cls(kp=data["kp"], kd=data["kd"], ks=data["ks"], lam=data["lambda"],
                    phi=data["phi"], sigma=data["sigma"], name=str(data.get("name", path)))
 
@@ -218,18 +221,18 @@ class Gains:
 
 
 def _check_units(units, joint_units: tuple[str | None, ...], where: str,
-                 acceleration: bool = False) -> None:
+                 acceleration: bool = False, scalars: tuple[str, ...] = ()) -> None:
     """Refuse a gains file's units unless each is the SI unit of its gain and joint
-    (``None`` in ``joint_units``: either kind). A per-joint gain's unit is one string
-    for every joint or a list of one per joint; phi and sigma, one value for all
-    joints, may be either kind's unit."""
+    (``None`` in ``joint_units``: either kind). A gain's unit is one string for every
+    joint or a list of one per joint; a gain in ``scalars`` (given as one value for all
+    joints) may be either kind's unit."""
     if not isinstance(units, dict):
         raise ScaraPinError(f"{where}: 'units' must be an object of gain: unit")
     for gain, unit in units.items():
         if gain not in Gains.UNITS:
             raise ScaraPinError(f"{where}: unknown gain {gain!r} in 'units'")
         per_joint = isinstance(unit, list)
-        if gain in SCALAR_GAINS:
+        if gain in scalars:
             pairs = [(unit, None)]
         elif per_joint:
             if len(unit) != len(joint_units):
@@ -250,8 +253,9 @@ def _check_units(units, joint_units: tuple[str | None, ...], where: str,
 
 #: Largest gains file read [bytes].
 GAINS_FILE_MAX_BYTES = 2**20
-#: The gains that hold one value per joint, as a file names them, and the scalar ones.
-PER_JOINT_GAINS = ("kp", "kd", "ks", "lambda")
+#: The gains, one value per joint, as a file names them; those that a file may also give
+#: as one number for every joint (as files before per-joint phi and sigma did).
+PER_JOINT_GAINS = ("kp", "kd", "ks", "lambda", "phi", "sigma")
 SCALAR_GAINS = ("phi", "sigma")
 #: Units of kp and kd of a law that acts through M (computed torque): acceleration gains.
 ACCELERATION_UNITS = {"kp": "1/s^2", "kd": "1/s"}

@@ -1,5 +1,7 @@
 """Friction and controllers: formulas, signs, and analytic partials vs finite differences."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -105,7 +107,36 @@ def test_scaled_gains_multiply_only_the_named_gains():
     g = THESIS_GAINS.scaled({"kp": 2.0, "sigma": 0.5})
     np.testing.assert_array_equal(g.kp, 2.0 * THESIS_GAINS.kp)
     np.testing.assert_array_equal(g.kd, THESIS_GAINS.kd)
-    assert g.sigma == 0.5 * THESIS_GAINS.sigma and g.phi == THESIS_GAINS.phi
+    np.testing.assert_array_equal(g.sigma, 0.5 * THESIS_GAINS.sigma)
+    np.testing.assert_array_equal(g.phi, THESIS_GAINS.phi)
     assert THESIS_GAINS.scaled({}) is THESIS_GAINS
     with pytest.raises(ScaraPinError, match="unknown gain.*name"):
         THESIS_GAINS.scaled({"name": 2.0})
+
+
+def test_phi_and_sigma_act_per_joint():
+    """A joint's own boundary layer and adaptation rate: the law by hand, joint by joint."""
+    phi, sigma = np.array([0.1, 0.2, 0.4, 0.8]), np.array([10.0, 20.0, 30.0, 40.0])
+    g = THESIS_GAINS.replace(phi=phi, sigma=sigma)
+    e, de = np.full(4, 1e-3), np.zeros(4)
+    s = de + g.lam * e  # 0.1 rad/s on every joint
+    out = control.evaluate("apd-smc", g, e, de)
+    np.testing.assert_allclose(out["u"], g.kp * e + g.ks * np.clip(s / phi, -1, 1))
+    np.testing.assert_allclose(out["dx_dt"], sigma * s)
+
+
+def test_a_gains_file_with_one_phi_and_sigma_still_loads(tmp_path):
+    """Files written before phi and sigma were per joint hold one number each; on rprr
+    (joint 2 a slider) that one unit is read for every joint."""
+    units = ("rad", "m", "rad", "rad")
+    doc = json.loads(THESIS_GAINS.to_json(joint_units=units))
+    doc.update(phi=0.2, sigma=2000.0)
+    doc["units"].update(phi="rad/s", sigma="N m/rad")
+    (tmp_path / "old.json").write_text(json.dumps(doc))
+    g = Gains.load(tmp_path / "old.json", joint_units=units)
+    np.testing.assert_array_equal(g.phi, np.full(4, 0.2))
+    np.testing.assert_array_equal(g.sigma, np.full(4, 2000.0))
+    doc["phi"] = [0.2] * 4  # per joint, in rad/s on the slider too: refused
+    (tmp_path / "new.json").write_text(json.dumps(doc))
+    with pytest.raises(ScaraPinError, match="'phi' is given in 'rad/s'.*m/s"):
+        Gains.load(tmp_path / "new.json", joint_units=units)

@@ -258,7 +258,7 @@ def _gains_doc(**changes):
     ({"kp": {"a": 1}}, "gain 'kp' must be a list of numbers"),
     ({"kp": ["1500", "2500", "1250", "750"]}, "gain 'kp' must be a list of numbers"),
     ({"kp": [True, True, True, True]}, "gain 'kp' must be a list of numbers"),
-    ({"phi": "0.2"}, "gain 'phi' must be a number"),
+    ({"phi": "0.2"}, "gain 'phi' must be a list of numbers (or one number)"),
     ({"units": {"kp": "N mm/rad"}}, "'kp' is given in 'N mm/rad'"),
     ({"units": {"lambda": "1/ms"}}, "'lambda' is given in '1/ms'"),
     ({"units": {"phi": "deg/s"}}, "'phi' is given in 'deg/s'"),

@@ -11,7 +11,7 @@ from .pd_smc import pd_smc_terms
 @law
 def apd_smc_law(G, n, j, e, de, x, vd, out):
     u, due, dude = pd_smc_terms(G, n, j, e, de)
-    sigma = G[6 * n + 1]
+    sigma = G[7 * n + j]
     out[0] = u + x
     out[1] = due
     out[2] = dude

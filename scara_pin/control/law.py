@@ -55,13 +55,17 @@ def stateless(out, u, du_de, du_dde):
         out[k] = 0.0
 
 
+#: Entries per joint in :func:`pack_gains`'s G (a law's own parameters follow them).
+PACKED_PER_JOINT = 8
+
+
 def pack_gains(gains) -> np.ndarray:
     """The parameters G of the study's laws, from :class:`~scara_pin.gains.Gains`:
-    G = [kp (n), kd (n), ks (n), lambda (n), Ks lambda/phi (n), Ks/phi (n), 1/phi, sigma]
-    (the constants of the hot path computed once)."""
+    G = [kp, kd, ks, lambda, Ks lambda/phi, Ks/phi, 1/phi, sigma], n each (the
+    constants of the hot path computed once)."""
     g = gains
     return np.concatenate((g.kp, g.kd, g.ks, g.lam, g.ks * g.lam / g.phi, g.ks / g.phi,
-                           [1.0 / g.phi, g.sigma]))
+                           1.0 / g.phi, g.sigma))
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..friction import Friction, stribeck
-from .law import ControllerLaw, law, pack_gains, stateless
+from .law import PACKED_PER_JOINT, ControllerLaw, law, pack_gains, stateless
 from .pd import default_gains, pd_terms
 
 #: The smoothing of sign(dq_ref) in the feedforward [rad/s, m/s].
@@ -33,7 +33,7 @@ def pack(gains) -> np.ndarray:
 @law
 def pd_gravity_ff_law(G, n, j, e, de, x, vd, out):
     u, due, dude = pd_terms(G, n, j, e, de)
-    c = 6 * n + 2  # the friction's coefficients after the gains
+    c = PACKED_PER_JOINT * n  # the friction's coefficients after the gains
     f, _ = stribeck(vd, G[c + 1], G[c + 2], G[c + 3], G[c + 4], G[c + 5], G[c + 6], G[c + 7])
     stateless(out, u + f, due, dude)
 

@@ -14,7 +14,7 @@ def pd_smc_terms(G, n, j, e, de):
     """(u, du/de, du/d de) of Kp e + Kd de + Ks sat(s / phi); inside the layer
     du/de = Kp + Ks lambda/phi and du/d de = Kd + Ks/phi (G as :func:`pack_gains`)."""
     u, due, dude = pd_terms(G, n, j, e, de)
-    z = (de + G[3 * n + j] * e) * G[6 * n]
+    z = (de + G[3 * n + j] * e) * G[6 * n + j]
     sat = min(max(z, -1.0), 1.0)
     u += G[2 * n + j] * sat
     if sat == z:
