@@ -12,7 +12,7 @@ Library entry points::
 
 from importlib.metadata import PackageNotFoundError, version
 
-from .controllers import CONTROLLERS, THESIS_GAINS, Controller, Gains, default_gains
+from .controllers import CONTROLLERS, THESIS_GAINS, Controller, Gains
 from .dynamics import (
     aba_derivatives,
     coriolis_matrix,
@@ -25,6 +25,7 @@ from .dynamics import (
 )
 from .frames import from_published_frame, to_published_frame
 from .friction import Friction, FrictionParams
+from .gain_design import default_gains, design_gains
 from .kinematics import (
     analytic_fk,
     fk,
@@ -46,7 +47,7 @@ __all__ = [
     "CONTROLLERS", "PRESETS", "THESIS_GAINS", "Controller", "Friction", "FrictionParams",
     "Gains", "JointTrajectory", "Robot", "RobotParams", "RunInfo", "RunSpec", "ScaraPinError",
     "SimulationResult", "Trajectory", "aba_derivatives", "analytic_fk", "circle", "compare",
-    "default_gains", "closed_loop_poles", "stability_map", "StabilityMap",
+    "default_gains", "design_gains", "closed_loop_poles", "stability_map", "StabilityMap",
     "coriolis_matrix", "fk", "forward_dynamics", "from_published_frame", "get_preset",
     "gravity", "ik", "inverse_dynamics", "jacobian_det", "joint_trajectory", "linear",
     "load_robot", "manipulability", "mass_matrix", "mcg", "nonlinear_effects", "simulate",

@@ -24,16 +24,15 @@ from . import __version__
 from .control import REGISTRY
 from .controllers import (
     CONTROLLERS,
-    DIGITAL_BANDWIDTH_FRACTION,
     GAIN_NAMES,
     THESIS_GAINS,
     Gains,
-    default_gains,
 )
 from .dynamics import coriolis_matrix, gravity, mass_matrix
 from .frames import from_published_frame
 from .friction import MODELS as FRICTION_MODELS
 from .friction import Friction
+from .gain_design import default_gains
 from .io import check_distinct, check_file_target, describe, write_files
 from .kinematics import fk, ik, jacobian_det, manipulability
 from .metrics import MISS_TOLERANCE, summary
@@ -351,12 +350,12 @@ def _cmd_sweep(args) -> int:
 
 
 def base_gains(kind: str, robot, controller: str, control_rate: float | None):
-    """The gains ``tune`` scales: the study's, or the controller's rule at 5 Hz, or at
-    DIGITAL_BANDWIDTH_FRACTION of the control rate."""
+    """The gains ``tune`` scales: the study's, or the controller's rule
+    (:func:`~scara_pin.gain_design.default_gains`: at the control rate, verified stable
+    over the workspace; 5 Hz for continuous control)."""
     if kind == "thesis":
         return THESIS_GAINS
-    bw = 5.0 if control_rate is None else DIGITAL_BANDWIDTH_FRACTION * control_rate
-    return default_gains(robot, controller, bandwidth_hz=bw)
+    return default_gains(robot, controller, control_rate=control_rate)
 
 
 def _cmd_tune(args) -> int:
@@ -496,7 +495,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
     p.add_argument("--gains", metavar="GAINS.json",
                    help="gains from a file (scara-pin tune --save); default: the study's "
-                   "for rprr and rrpr, Gains.for_robot otherwise")
+                   "for rprr and rrpr, the controller's rule (sp.default_gains) otherwise")
     p.add_argument("--max-steps", type=_positive_int, default=20_000_000,
                    help="refuse a run of more steps (default 2e7)")
     p.add_argument("--controller", required=True, choices=CONTROLLERS,

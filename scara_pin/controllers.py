@@ -25,7 +25,6 @@ import numpy as np
 from . import control
 from .control.law import ControllerLaw
 from .gains import (
-    DIGITAL_BANDWIDTH_FRACTION,
     GAIN_NAMES,
     PER_JOINT_GAINS,
     PRISMATIC_UNITS,
@@ -41,19 +40,6 @@ CONTROLLERS: tuple[str, ...] = tuple(control.REGISTRY)
 STUDY_CONTROLLERS = ("pd", "pd-smc", "apd-smc")
 #: The controllers that use the nominal rigid-body model.
 MODEL_BASED = tuple(c for c, law in control.REGISTRY.items() if law.model_based)
-
-
-def default_gains(robot, controller: str, *, bandwidth_hz: float = 5.0,
-                  damping: float = 1.0) -> Gains:
-    """The default-gains rule of ``controller`` (its module's) for ``robot``.
-
-    robot : Robot
-    controller : one of :data:`CONTROLLERS`
-    bandwidth_hz : the closed loop's bandwidth [Hz]
-    damping : the damping ratio
-    """
-    return control.get(controller).default_gains(robot, bandwidth_hz=bandwidth_hz,
-                                                 damping=damping)
 
 
 @dataclass(frozen=True)
@@ -108,6 +94,6 @@ class Controller:
         return np.ascontiguousarray(self.law.pack(self.gains), dtype=float)
 
 
-__all__ = ["CONTROLLERS", "DIGITAL_BANDWIDTH_FRACTION", "GAIN_NAMES", "MODEL_BASED",
+__all__ = ["CONTROLLERS", "GAIN_NAMES", "MODEL_BASED",
            "PER_JOINT_GAINS", "PRISMATIC_UNITS", "SCALAR_GAINS", "STUDY_CONTROLLERS",
-           "THESIS_GAINS", "Controller", "Gains", "default_gains"]
+           "THESIS_GAINS", "Controller", "Gains"]

@@ -1,5 +1,5 @@
-"""Controller gains: the study's, the rules that place them for any robot, and their
-files (JSON, SI units per joint).
+"""Controller gains: the study's and their files (JSON, SI units per joint). The rule that
+places them for any robot is :mod:`scara_pin.gain_design`.
 
 kp [N m/rad], kd [N m s/rad], ks [N m], lam [1/s], phi [rad/s], sigma [N m/rad] on a
 revolute joint; per metre and N on a prismatic one (:data:`PRISMATIC_UNITS`). Which
@@ -16,15 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .dynamics import mass_matrix
 from .io import read_input, text_writer, write_file
-from .model import joint_range
 from .params import ScaraPinError
 from .validation import as_vector, is_number, positive
-
-#: Gains for a digital controller at rate f [Hz] are placed at a bandwidth of this times f
-#: (omega h = 2 pi / 100, well inside the zero-order hold's stability limit).
-DIGITAL_BANDWIDTH_FRACTION = 0.01
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,45 +67,12 @@ class Gains:
         return hash(self._key())
 
     @classmethod
-    def for_robot(cls, robot, *, bandwidth_hz: float = 5.0, damping: float = 1.0,
-                  samples: int = 256, seed: int = 0) -> Gains:
-        """Gains placed for ``robot`` joint by joint, by one stated rule.
-
-        For joint j, I_j is the largest diagonal entry M_jj(q) over ``samples`` seeded
-        configurations drawn uniformly in the joint limits (|theta| <= pi; [-pi, pi]
-        where the URDF sets no limits). With
-        w = 2 pi ``bandwidth_hz`` and zeta = ``damping``, the PD part places the
-        poles of I_j s^2 + Kd s + Kp at the natural frequency w and damping zeta:
-
-            Kp_j = I_j w^2,   Kd_j = 2 zeta I_j w.
-
-        Sliding-mode terms: lambda_j = w (the surface s = de + lambda e has the same
-        bandwidth), phi = 0.2 rad/s (the study's layer), Ks_j = phi Kd_j / 2 (inside
-        the layer the switching term adds half of Kd to the damping and
-        lambda Kd / 2 to the stiffness), and sigma = min_j Kp_j / 10 (tau_hat acts as
-        an integral term sigma lambda e with time constant about 10 / w).
-        """
-        positive(bandwidth_hz, "bandwidth_hz")
-        positive(damping, "damping")
-        lo, hi = joint_range(robot.model)
-        lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
-        q = np.random.default_rng(seed).uniform(lo, hi, size=(samples, robot.nq))
-        inertia = np.diagonal(mass_matrix(robot, q), axis1=1, axis2=2).max(axis=0)
-        w = 2 * np.pi * bandwidth_hz
-        kp = inertia * w**2
-        kd = 2 * damping * inertia * w
-        phi = 0.2
-        return cls(kp=kp, kd=kd, ks=phi * kd / 2, lam=np.full(robot.nv, w), phi=phi,
-                   sigma=float(kp.min() / 10), name=f"for_robot({bandwidth_hz:g} Hz, "
-                   f"zeta {damping:g})")
-
-    @classmethod
     def for_computed_torque(cls, n: int, *, bandwidth_hz: float = 5.0,
                             damping: float = 1.0) -> Gains:
         """Acceleration gains for ``computed-torque``, whose PD acts through M: with
         w = 2 pi ``bandwidth_hz`` each joint's error obeys e'' + Kd e' + Kp e = 0 with
-        Kp = w^2 [1/s^2] and Kd = 2 zeta w [1/s] (the same poles as :meth:`for_robot`);
-        the sliding-mode terms are unused."""
+        Kp = w^2 [1/s^2] and Kd = 2 zeta w [1/s]; the sliding-mode terms are unused
+        (the rule at a rate: :func:`~scara_pin.gain_design.design_acceleration_gains`)."""
         positive(bandwidth_hz, "bandwidth_hz")
         positive(damping, "damping")
         w = 2 * np.pi * bandwidth_hz
@@ -174,9 +135,10 @@ class Gains:
 
         The file is a regular file of at most 1 MiB. kp, kd, ks, lambda, phi and sigma are
         lists of numbers, one per joint (phi and sigma may be one number for every joint,
-        as files before version 2 hold them; its unit may then be either kind's). Its ``units``, if present, must be the SI units
-        :meth:`unit_of` gives (for a prismatic joint: N/m, N s/m, N, 1/s, m/s, N/m);
-        other units (N mm/rad, 1/ms, deg/s) are refused, not converted. With
+        as files before version 2 hold them; its unit may then be either kind's). Its
+        ``units``, if present, must be the SI units :meth:`unit_of` gives (for a
+        prismatic joint: N/m, N s/m, N, 1/s, m/s, N/m); other units (N mm/rad, 1/ms,
+        deg/s) are refused, not converted. With
         ``joint_units`` ("rad" or "m" per joint) each joint's units are checked; with
         ``acceleration`` kp and kd must be acceleration gains (1/s^2, 1/s: computed
         torque's), and without it torque gains, so neither is run as the other.

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -81,10 +82,11 @@ class ReportContext:
         render_png(self.out / "figures" / f"{name}.png", draw, size=size)
         return Figure(f"figures/{name}.png", caption)
 
-    def checked_runs(self, specs) -> tuple[list, list]:
-        """(runs at the specs' steps, the same runs at a quarter of the step)."""
-        fine = [s.replace(dt=(s.dt or DEFAULT_DT[s.conventions]) / 4) for s in specs]
-        both = self.runs([*specs, *fine])
+    def checked_runs(self, specs, *, failures: str = "raise") -> tuple[list, list]:
+        """(runs at the specs' steps, the same runs at a quarter of the step: see
+        :func:`quarter_step`)."""
+        fine = [quarter_step(s) for s in specs]
+        both = self.runs([*specs, *fine], failures=failures)
         return both[:len(specs)], both[len(specs):]
 
     def runs(self, specs, *, failures: str = "raise") -> list:
@@ -97,6 +99,17 @@ class ReportContext:
             self._runs.update(zip(todo, results, strict=True))
             self.note(f"  {len(todo)} simulations in {time.perf_counter() - t0:.1f} s")
         return [self._runs[s] for s in specs]
+
+
+def quarter_step(spec):
+    """``spec`` at a quarter of the step it integrates with: dt, or under sampled-data
+    control the step that divides the sample period (Tc / ceil(Tc / dt), which a plain
+    dt / 4 would refine by only 2 when dt exceeds Tc)."""
+    dt = spec.dt or DEFAULT_DT[spec.conventions]
+    if spec.control_rate is not None:
+        Tc = 1.0 / spec.control_rate
+        dt = Tc / math.ceil(Tc / dt - 1e-9)
+    return spec.replace(dt=dt / 4)
 
 
 def load_section(key: str):

@@ -4,7 +4,6 @@ d tau_hat / dt = sigma s, tau_hat(0) = 0 (thesis Eqs. 4.9, 4.10)."""
 from __future__ import annotations
 
 from .law import ControllerLaw, law
-from .pd import default_gains
 from .pd_smc import pd_smc_terms
 
 
@@ -24,5 +23,5 @@ def apd_smc_law(G, n, j, e, de, x, vd, out):
 CONTROLLER = ControllerLaw(
     name="apd-smc", label="adaptive PD + SMC", colour="tab:green",
     equation="tau_hat + Kp e + Kd de + Ks sat(s / phi), d tau_hat/dt = sigma s",
-    law=apd_smc_law, default_gains=default_gains, stateful=True,
+    law=apd_smc_law, stateful=True,
     gains_used=("kp", "kd", "ks", "lam", "phi", "sigma"))

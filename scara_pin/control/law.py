@@ -80,9 +80,9 @@ class ControllerLaw:
     model : the nominal model's term: "none", "gravity" (u + G(q)), "inverse-dynamics"
     stateful : the law carries a state x (its out[4] is integrated)
     gains_used : the :class:`~scara_pin.gains.Gains` fields the law reads
-    default_gains : (robot, bandwidth_hz, damping) -> Gains, its rule
     pack : Gains -> G, the law's parameters (default :func:`pack_gains`)
-    acceleration_gains : kp [1/s^2] and kd [1/s] act through M (not torque gains)
+    acceleration_gains : kp [1/s^2] and kd [1/s] act through M (not torque gains); the
+      gain rule (:func:`scara_pin.gain_design.default_gains`) reads this
     """
 
     name: str
@@ -90,7 +90,6 @@ class ControllerLaw:
     colour: str
     equation: str
     law: object = field(repr=False)
-    default_gains: Callable = field(repr=False)
     model: str = "none"
     stateful: bool = False
     gains_used: tuple[str, ...] = ("kp", "kd")

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numba
 
-from ..gains import Gains
 from .law import ControllerLaw, law, stateless
 
 
@@ -22,11 +21,6 @@ def pd_law(G, n, j, e, de, x, vd, out):
     stateless(out, *pd_terms(G, n, j, e, de))
 
 
-def default_gains(robot, bandwidth_hz: float = 5.0, damping: float = 1.0) -> Gains:
-    """:meth:`Gains.for_robot` (each joint's PD at ``bandwidth_hz``)."""
-    return Gains.for_robot(robot, bandwidth_hz=bandwidth_hz, damping=damping)
-
-
 CONTROLLER = ControllerLaw(
     name="pd", label="PD", colour="tab:red", equation="Kp e + Kd de",
-    law=pd_law, default_gains=default_gains)
+    law=pd_law)

@@ -4,8 +4,8 @@ measured q (a baseline beside the study's three)."""
 from __future__ import annotations
 
 from .law import ControllerLaw
-from .pd import default_gains, pd_law
+from .pd import pd_law
 
 CONTROLLER = ControllerLaw(
     name="pd-gravity", label="PD + G(q)", colour="tab:purple", equation="Kp e + Kd de + G(q)",
-    law=pd_law, default_gains=default_gains, model="gravity")
+    law=pd_law, model="gravity")

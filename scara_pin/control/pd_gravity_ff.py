@@ -16,7 +16,7 @@ import numpy as np
 
 from ..friction import Friction, stribeck
 from .law import PACKED_PER_JOINT, ControllerLaw, law, pack_gains, stateless
-from .pd import default_gains, pd_terms
+from .pd import pd_terms
 
 #: The smoothing of sign(dq_ref) in the feedforward [rad/s, m/s].
 FEEDFORWARD_EPS = 0.01
@@ -41,4 +41,4 @@ def pd_gravity_ff_law(G, n, j, e, de, x, vd, out):
 CONTROLLER = ControllerLaw(
     name="pd-gravity-ff", label="PD + G(q) + friction FF", colour="tab:brown",
     equation="Kp e + Kd de + G(q) + f_hat(dq_ref)", law=pd_gravity_ff_law,
-    default_gains=default_gains, model="gravity", pack=pack)
+    model="gravity", pack=pack)

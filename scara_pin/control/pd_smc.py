@@ -6,7 +6,7 @@ from __future__ import annotations
 import numba
 
 from .law import ControllerLaw, law, stateless
-from .pd import default_gains, pd_terms
+from .pd import pd_terms
 
 
 @numba.njit(cache=True, nogil=True)
@@ -30,5 +30,5 @@ def pd_smc_law(G, n, j, e, de, x, vd, out):
 
 CONTROLLER = ControllerLaw(
     name="pd-smc", label="PD + SMC", colour="tab:blue",
-    equation="Kp e + Kd de + Ks sat(s / phi)", law=pd_smc_law, default_gains=default_gains,
+    equation="Kp e + Kd de + Ks sat(s / phi)", law=pd_smc_law,
     gains_used=("kp", "kd", "ks", "lam", "phi"))

@@ -35,8 +35,12 @@ class Table:
     """A table: ``columns`` names, ``rows`` of values, a caption; saved as CSV and JSON.
 
     ``units`` names each column's unit (None for labels). With ``fine`` (the same table
-    from runs at a quarter of the step), every number that has not converged (see
-    :func:`converged`) is marked with a dagger, listed in ``marks`` and in the JSON.
+    from runs at a quarter of the step) the table quotes the dt/4 values (``rows``
+    becomes ``fine``; the dt values are kept in ``coarse``), each with the uncertainty
+    |x(dt) - x(dt/4)| (:meth:`uncertainty`: a bound on the dt/4 value's error for a
+    method of order >= 1, by Richardson's estimate), and every number that has not
+    converged (see :func:`converged`) is marked with a dagger, listed in ``marks`` and in
+    the JSON.
     """
 
     name: str
@@ -48,6 +52,7 @@ class Table:
     fine: list[list[Any]] | None = None
     reason: str = ""
     marks: list[tuple[int, int, float, float]] = field(default_factory=list)
+    coarse: list[list[Any]] | None = None
 
     def __post_init__(self) -> None:
         if self.fine is None:
@@ -61,13 +66,15 @@ class Table:
                 if isinstance(v, (float, np.floating)) and isinstance(w, (float, np.floating)):
                     if not converged(float(v), float(w), units[j]):
                         self.marks.append((i, j, float(v), float(w)))
+        self.coarse, self.rows = self.rows, self.fine
         if self.marks:
-            self.caption += (f" {MARK} not converged: changes by more than "
+            self.caption += (f" Values at dt/4. {MARK} not converged: changes by more than "
                              f"{100 * CONVERGENCE_RTOL:g} % (and more than its unit's floor) "
-                             f"between dt and dt/4; {len(self.marks)} of the values. "
+                             f"between dt and dt/4, {len(self.marks)} of the values; the "
+                             "change is the value's uncertainty (JSON: not_converged). "
                              f"{self.reason}").rstrip()
         else:
-            self.caption += (" Every value agrees with the run at dt/4 (within "
+            self.caption += (" Values at dt/4; each agrees with the run at dt (within "
                              f"{100 * CONVERGENCE_RTOL:g} % or its unit's floor).")
 
     # -------------------------------------------------------- reading by column name
@@ -85,7 +92,8 @@ class Table:
 
     def records(self, *, fine: bool = False, **where) -> list[dict[str, Any]]:
         """The rows as {column: value} whose columns equal ``where`` (a column whose name
-        is no identifier: ``**{"control rate [Hz]": 1000.0}``); ``fine``: the dt/4 rows."""
+        is no identifier: ``**{"control rate [Hz]": 1000.0}``); ``fine``: the dt/4 rows
+        (which a checked table quotes anyway)."""
         rows = self.fine if fine else self.rows
         if rows is None:
             raise ScaraPinError(f"table {self.name} has no dt/4 rows")
@@ -106,6 +114,23 @@ class Table:
         """The values of ``column`` in the rows that ``where`` picks, in table order."""
         return [r[self.columns[self.index(column)]]
                 for r in self.records(fine=fine, **where)]
+
+    def uncertainty(self, column: str, **where) -> float:
+        """|x(dt) - x(dt/4)| of ``column`` in the one row ``where`` picks (0 for a table
+        without a dt/4 check, or a cell that is not a number)."""
+        j = self.index(column)
+        if self.coarse is None:
+            return 0.0
+        keys = {self.index(k): v for k, v in where.items()}
+        found = [(c[j], f[j]) for c, f in zip(self.coarse, self.rows, strict=True)
+                 if all(f[k] == v for k, v in keys.items())]
+        if len(found) != 1:
+            raise ScaraPinError(f"table {self.name}: {len(found)} rows match {where}, "
+                                "expected 1")
+        v, w = found[0]
+        numbers = all(isinstance(x, (int, float, np.number)) and not isinstance(x, bool)
+                      for x in (v, w))
+        return abs(float(v) - float(w)) if numbers else 0.0
 
     def largest_changes(self) -> dict[str, float]:
         """Per column with marks, the largest relative change between dt and dt/4."""
@@ -174,8 +199,10 @@ class Table:
                "units": dict(zip(self.columns, self.units, strict=True)) if self.units else None,
                "rows": records}
         if self.fine is not None:
-            doc["not_converged"] = [{"row": i, "column": self.columns[j], "value": v,
-                                     "at_dt_over_4": w} for i, j, v, w in self.marks]
+            doc["quoted"] = "dt/4"
+            doc["not_converged"] = [{"row": i, "column": self.columns[j], "at_dt": v,
+                                     "at_dt_over_4": w, "uncertainty": abs(v - w)}
+                                    for i, j, v, w in self.marks]
         (folder / f"{self.name}.json").write_text(json.dumps(doc, indent=1, allow_nan=False))
 
 

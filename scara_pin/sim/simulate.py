@@ -419,7 +419,7 @@ def simulate(
         payload and scales are then unmodelled)
     nominal : that model as a Robot instead (any robot); default: the robot itself for
         a Robot or URDF given as ``robot``
-    gains : Gains; default: the study's for rprr and rrpr, ``Gains.for_robot`` otherwise
+    gains : Gains; default: the study's (rprr, rrpr), else ``sp.default_gains``
     gain_scale : ((gain, factor), ...) on kp, kd, ks, lam, phi, sigma
     torque_limit : |u| limit per joint [N m, N], one number or one per joint
     friction : "published" | "dissipative" | "none" | Friction; default: the conventions'

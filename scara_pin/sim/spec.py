@@ -26,9 +26,10 @@ from typing import Any
 import numpy as np
 
 from ..control import get as get_law
-from ..controllers import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains, default_gains
+from ..controllers import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
 from ..errors import ScaraPinTypeError
 from ..friction import MODELS as FRICTION_MODELS
+from ..gain_design import default_gains
 from ..model import EXAMPLE_ROBOTS, force_unit
 from ..params import MAX_PAYLOAD_KG, PRESETS, PUBLISHED_GRAVITY, ROBOT_NAMES, ScaraPinError
 from ..thesis import MODELS as PUBLISHED_MODELS
@@ -239,7 +240,7 @@ class RunSpec:
         _robot_or_none, sweep=False,
         help="the controller's model as a Robot; None = the robot without payload"))
     gains: Any = field(default=None, metadata=_rule(
-        _gains, sweep=False, help="Gains; None = the study's (SCARAs) or Gains.for_robot"))
+        _gains, sweep=False, help="Gains; None = the study's (SCARAs) or the controller's rule"))
     gain_scale: tuple = field(default=(), metadata=_rule(
         _scales(GAIN_NAMES, allow_zero=True), sweep=False, help="(gain, factor)"))
     torque_limit: Any = field(default=None, metadata=_rule(
@@ -339,12 +340,13 @@ class RunSpec:
 
     def gains_or_default(self, robot):
         """The gains of this run: ``gains``, else the study's (SCARAs, torque gains) or
-        the controller's rule (:func:`~scara_pin.controllers.default_gains`); then
+        the controller's rule at the run's control rate
+        (:func:`~scara_pin.gain_design.default_gains`); then
         ``gain_scale`` applied."""
         g = self.gains
         if g is None:
             g = THESIS_GAINS if robot.is_scara and not get_law(self.controller).acceleration_gains \
-                else default_gains(robot, self.controller)
+                else default_gains(robot, self.controller, control_rate=self.control_rate)
         return g.scaled(dict(self.gain_scale))
 
 

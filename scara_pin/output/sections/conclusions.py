@@ -16,39 +16,43 @@ def build(ctx) -> Section:
         sec.add(Text("The conclusions read the tables of sections 7 and 8; build the whole "
                      "report (`scara-pin report`) to see them."))
         return sec
-    tracking, trajs = fair["tracking"], fair["trajs"]
+    tracking, trajs, decision = fair["tracking"], fair["trajs"], fair["decision"]
     n = len(trajs)
     v = verdicts.robot_verdict(tracking, fair["payload"])
     better, wins, total = v["better"], v["wins"], v["total"]
     e_v, e_s = v["energy"][VARIANT], v["energy"][STANDARD]
     s_v, s_s = v["slider"][VARIANT], v["slider"][STANDARD]
-    ws = ctx.shared.get("workspace", {})
-    m11 = ws.get("m11_max", {})
-    inertia = (f" The variant's one structural advantage is the lower maximum planar inertia "
-               f"(M11 up to {m11['rprr']:.3f} against {m11['rrpr']:.3f} kg m^2), which "
-               "these paths do not turn into better tracking." if m11 else "")
-    if wins < total / 2:
-        verdict = (f"So, on these paths and with these gains, the standard SCARA is the "
-                   f"better robot: it tracks better in {total - wins} of {total} pairs with "
-                   f"less slider force ({s_s:.0f} against {s_v:.0f} N) and less energy."
-                   + inertia + " The variant would pay off only where planar inertia, not "
-                   "the vertical load, limits the task.")
+    rows = decision.records()
+    held = {w for w in (r["winner"] for r in rows)}
+    beyond = [r for r in rows if r["beyond the uncertainty"] == "yes"]
+
+    def cond(r):
+        return (f"{r['condition']}, {r['paths']}: {r['winner']}"
+                + (f" by {100 * r['margin']:.0f} % (uncertainty {100 * r['uncertainty']:.1f} %)"
+                   if r["margin"] is not None else ""))
+
+    if held == {VARIANT}:
+        verdict = ("the variant tracks better under every condition of table fair_decision, "
+                   "each beyond its uncertainty")
+    elif held == {STANDARD}:
+        verdict = ("the standard SCARA tracks better under every condition of table "
+                   "fair_decision, each beyond its uncertainty")
     else:
-        verdict = (f"So, on these paths and with these gains, the variant is the better "
-                   f"tracker ({wins} of {total} pairs), at the cost of {s_v - s_s:.0f} N "
-                   f"more slider force and {e_v - e_s:.0f} J more energy; the standard SCARA "
-                   "keeps the edge where the vertical load or the energy matter.")
+        verdict = ("which robot tracks better depends on the condition (table "
+                   "fair_decision): " + "; ".join(cond(r) for r in rows))
     lines = [
-        f"Variant or standard, for what? With gains designed by one rule (table fair_gains), "
-        f"the variant tracks better on {wins} of {total} path-controller "
-        f"pairs (table fair_tracking, figure fair_tracking): "
+        f"Variant or standard, for what? With each robot's own gains by the rule (table "
+        f"fair_gains), the variant tracks better on {wins}, worse on {v['losses']} and "
+        f"ties on {v['ties']} of {total} path-controller pairs (table fair_tracking): "
         + ", ".join(f"{k}/{n} under {c}" for c, k in better.items()) + ". "
         f"On the vertical axis its slider lifts twice the mass and needs up "
         f"to {s_v:.0f} N against {s_s:.0f} N, and it delivers {e_v:.0f} J against "
-        f"{e_s:.0f} J over the same runs (table fair_tracking, energy). Its planar inertia "
-        "has a lower maximum but a higher minimum (table workspace). A payload moves its RMS "
-        f"task error more than the standard SCARA's under {len(v['payload_worse'])} of "
-        f"{len(better)} controllers (table fair_payload). " + verdict]
+        f"{e_s:.0f} J over the same runs. A payload (unmodelled) moves its RMS task error "
+        f"more than the standard SCARA's under {len(v['payload_worse'])} of {len(better)} "
+        "controllers (table fair_payload). Rerun with each assumption changed (the "
+        "bandwidth, the same gains by joint role, friction off, paths inside and beyond "
+        f"r = L1), {verdict}. {len(beyond)} of {len(rows)} conditions have a margin beyond "
+        "the dt-to-dt/4 uncertainty."]
 
     # 2. which controller, at what cost?
     def show(robot):
@@ -61,26 +65,27 @@ def build(ctx) -> Section:
         for rate in dict.fromkeys(table.column(RATE, robot=robot)):
             b = verdicts.best(table, RMS, robot=robot, status="ok", **{RATE: rate})
             if b is not None:
-                bests.append(f"{robot} at {rate:g} Hz: {b['controller']} ({b[RMS]:.2e} m)")
+                tied = " = ".join(t["controller"] for t in b["tied"])
+                bests.append(f"{robot} at {rate:g} Hz: {tied} ({b[RMS]:.2e} m)")
+    lead = {r: " = ".join(verdicts.leaders(tracking, RMS, by="controller", robot=r))
+            for r in (VARIANT, STANDARD)}
     lines.append(
         "Which controller, at what cost? Ranked by mean RMS task error, with the energy and "
         f"the base joint's peak torque (table fair_tracking): variant: {show(VARIANT)}. "
-        f"Standard: {show(STANDARD)}. The model-based baselines, which the study did not "
-        "test, are the references a sliding-mode design has to beat: the study's PD "
-        "carries no gravity term, so most of its slider error is sag (section 4). Under "
-        f"a digital controller (table digital) the best per robot and rate are: "
+        f"Standard: {show(STANDARD)}. First place, ties within the uncertainty named "
+        f"together: {lead[VARIANT]} on the variant, {lead[STANDARD]} on the standard SCARA. "
+        "The model-based baselines, which the study did not test, are the references a "
+        "sliding-mode design has to beat: the study's PD carries no gravity term, so most "
+        f"of its slider error is sag (section 4). Per robot and rate (table digital): "
         f"{'; '.join(bests)}; the study's gains run on none of them (table sampled_data).")
     if tracking.marks:
         changes = ", ".join(f"{c} by up to {100 * x:.1f} %"
                             for c, x in tracking.largest_changes().items())
-        fine = verdicts.robot_verdict(tracking, fair["payload"], fine=True)["better"]
         lines.append(f"{len(tracking.marks)} values of table fair_tracking are marked as not "
                      f"converged (sign friction sticking near zero velocity): {changes} "
-                     "between dt and dt/4. The numbers quoted above are at dt; the verdict "
-                     "(which robot tracks better on each path and controller) is "
-                     + ("the same at dt/4." if fine == better else "different at dt/4: "
-                        + ", ".join(f"{k}/{n} under {c}" for c, k in fine.items()) + "."))
+                     "between dt and dt/4. The tables quote the dt/4 values, and every win "
+                     "above is counted only beyond the two values' dt-to-dt/4 change.")
     for line in lines:
         sec.add(Text(line))
-    ctx.finding(verdict.replace("So, on", "On") + " (section 9)")
+    ctx.finding(f"Variant or standard: {verdict} (section 9).")
     return sec
