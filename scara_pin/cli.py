@@ -592,9 +592,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--torque-limit", type=float, default=None,
                    help="|u| limit of every joint during tuning [N m, N]")
     p.add_argument("--base", choices=("thesis", "for-robot"), default=None,
-                   help="gains the scales multiply: the study's, or the controller's rule at "
-                   "5 Hz or bandwidth rate/100 (default: for-robot with --control-rate or "
-                   "acceleration gains, else thesis)")
+                   help="gains the scales multiply: the study's, or the gain rule's at the "
+                   "control rate (5 Hz without one) (default: for-robot with --control-rate "
+                   "or acceleration gains, else thesis)")
     p.add_argument("--save", metavar="GAINS.json", help="write the best gains (JSON, units)")
     p.add_argument("--force", action="store_true", help="overwrite --save")
     p.add_argument("--workers", type=_positive_int, default=None,

@@ -11,8 +11,8 @@ full reach among them):
   the plant's model, :meth:`~scara_pin.friction.Friction.coefficients`).
 
 With w = 2 pi ``bandwidth_hz``, zeta = ``damping`` and e_j the stated static error bound
-(:data:`ERROR_BOUND`: a joint at rest under PD stops wherever |Kp e| <= fs, so
-|e| <= fs / Kp):
+(:data:`ERROR_BOUND`: a joint at rest under PD stops wherever ``|Kp e| <= fs``, so
+``|e| <= fs / Kp``):
 
     Kp_j = max(I_j w^2, fs_j / e_j)                 the bandwidth, or the friction bound
     Kd_j = min(max(2 zeta sqrt(Kp_j I_j) - b_j, 0), D_j)
@@ -143,7 +143,7 @@ def _gains(robot, qs, w, zeta, inertia, effective, b, fs, bound, T, name, deriva
 
 
 def verify(robot, gains, control_rate, friction, qs, controllers=None):
-    """The worst pole (|z| under the hold, or Re s) over ``qs`` for each law that uses
+    """The worst pole (``|z|`` under the hold, or Re s) over ``qs`` for each law that uses
     torque gains, at ``gains`` times :data:`GAIN_MARGIN` and at ``gains``:
     ``(worst, controller, q)``; it stops at the first unstable one (the stateful and
     switching laws, the likeliest, first)."""
@@ -278,21 +278,22 @@ def design_acceleration_gains(robot, *, control_rate: float | None = None,
 
 
 def default_gains(robot, controller: str, *, bandwidth_hz: float | None = None,
-                  damping: float = 1.0, control_rate: float | None = None):
+                  damping: float = 1.0, control_rate: float | None = None,
+                  friction: Friction | None = None) -> Gains:
     """The rule's gains for ``controller`` on ``robot``: :func:`design_gains` (torque
     gains), or :func:`design_acceleration_gains` for a law whose gains act through M.
 
     robot : Robot
     controller : one of :data:`~scara_pin.controllers.CONTROLLERS`
-    bandwidth_hz : the bandwidth [Hz]; None: the largest that passes at ``control_rate``
-      (5 Hz for continuous control)
+    bandwidth_hz : the bandwidth [Hz]; None: the largest that passes at the rate (or 5 Hz)
     damping : the damping ratio
     control_rate : the hold's rate [Hz], or None (continuous)
+    friction : the plant's friction the gains hold against (default the study's, dissipative)
     """
     design = design_acceleration_gains if control.get(controller).acceleration_gains \
         else design_gains
     return design(robot, bandwidth_hz=bandwidth_hz, damping=damping,
-                  control_rate=control_rate)
+                  control_rate=control_rate, friction=friction)
 
 
 __all__ = ["default_gains", "ERROR_BOUND", "GAIN_MARGIN", "damping_ratio", "derivative_limit",

@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 
 import scara_pin as sp
-from scara_pin.controllers import DIGITAL_BANDWIDTH_FRACTION, THESIS_GAINS, Controller, Gains
+from scara_pin.controllers import THESIS_GAINS, Controller
 from scara_pin.friction import Friction, FrictionParams
 from scara_pin.plant import PinocchioPlant
 from scara_pin.sim.engine import Engine
@@ -150,7 +150,7 @@ def test_engine_agrees_with_scipy_radau_on_a_smooth_case():
     """Physical conventions with a smooth friction sign on the double pendulum: ROS2
     against solve_ivp (Radau, rtol 1e-8, the analytic Jacobian)."""
     traj = joint_trajectory([0.0, 0.0], [0.6, -0.4], 0.5)
-    gains = Gains.for_robot(sp.load_robot("double_pendulum"), bandwidth_hz=10.0)
+    gains = sp.design_gains(sp.load_robot("double_pendulum"), bandwidth_hz=10.0)
     kw = dict(trajectory=traj, controller="apd-smc", t_end=0.5, gains=gains,
               friction=Friction("dissipative", FrictionParams().scaled(0.01), smooth_eps=0.5))
     radau = simulate("double_pendulum", integrator="scipy", dt=1e-3,
@@ -195,7 +195,7 @@ def test_a_plant_that_returns_nan_stops_the_run_with_time_and_joint(rprr):
 @pytest.mark.parametrize("controller", ["pd", "pd-smc", "apd-smc"])
 def test_any_robot_tracks_a_joint_quintic(name, q_end, controller):
     robot = sp.load_robot(name)
-    gains = Gains.for_robot(robot, bandwidth_hz=8.0, damping=1.0)
+    gains = sp.design_gains(robot, bandwidth_hz=8.0, damping=1.0)
     traj = sp.joint_trajectory(np.zeros(robot.nq), q_end, 1.0)
     r = simulate(robot, traj, controller, gains=gains, t_end=1.5)
     assert r.n_joints == robot.nv and r.q.shape == (len(r.t), robot.nv)
@@ -207,9 +207,9 @@ def test_any_robot_tracks_a_joint_quintic(name, q_end, controller):
     np.testing.assert_allclose(r.q_ref[-1], q_end, atol=1e-12)
 
 
-def test_gains_for_robot_follow_their_rule():
+def test_the_gain_rule_without_friction_places_each_joint_by_its_largest_inertia():
     robot = sp.load_robot("double_pendulum")
-    g = Gains.for_robot(robot, bandwidth_hz=4.0, damping=0.7)
+    g = sp.design_gains(robot, bandwidth_hz=4.0, damping=0.7, friction=Friction("none"))
     w = 2 * np.pi * 4.0
     # the largest M_jj over q: M11 is largest with the pendulum stretched (q2 = 0)
     M = sp.mass_matrix(robot, np.zeros(2))
@@ -219,7 +219,8 @@ def test_gains_for_robot_follow_their_rule():
     np.testing.assert_allclose(g.kd, 2 * 0.7 * g.kp / w, rtol=1e-12)
     np.testing.assert_allclose(g.lam, w)
     np.testing.assert_allclose(g.ks, g.phi * g.kd / 2)
-    assert g.sigma == pytest.approx(g.kp.min() / 10)
+    np.testing.assert_allclose(g.phi, w * 0.02)  # lambda times the static error bound
+    np.testing.assert_allclose(g.sigma, g.kp / 10)
 
 
 def test_the_study_gains_stay_the_default_for_the_scaras():
@@ -294,7 +295,8 @@ def test_progress_rises_to_one_without_skipping_the_run(integrator):
     kw = {}
     if integrator == "rk4":  # RK4 needs soft gains (and substeps) to be stable at 0.5 ms
         kw = dict(controller="pd", dt=5e-4, rk4_max_substeps=8,
-                  gains=Gains.for_robot(sp.load_robot("rprr"), bandwidth_hz=2.0))
+                  gains=sp.design_gains(sp.load_robot("rprr"), bandwidth_hz=2.0,
+                                        friction=Friction("none")))
     seen = []
     r = simulate(robot="rprr", trajectory="linear-1", t_end=0.2, integrator=integrator,
                  progress=seen.append, **kw)
@@ -303,8 +305,7 @@ def test_progress_rises_to_one_without_skipping_the_run(integrator):
 
 
 def _digital_gains():
-    return sp.default_gains(sp.load_robot("rprr"), "apd-smc",
-                         bandwidth_hz=DIGITAL_BANDWIDTH_FRACTION * 1000.0)
+    return sp.default_gains(sp.load_robot("rprr"), "apd-smc", control_rate=1000.0)
 
 
 def test_sampled_data_adaptation_steps_by_tc_sigma_s_at_each_instant():

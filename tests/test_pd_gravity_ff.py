@@ -12,6 +12,7 @@ import pytest
 import scara_pin as sp
 from scara_pin import control
 from scara_pin.controllers import THESIS_GAINS
+from scara_pin.friction import Friction
 
 EPS = 0.01  # the feedforward's tanh smoothing [rad/s]
 
@@ -36,7 +37,7 @@ def test_the_law_is_pd_plus_the_nominal_friction_at_the_reference_velocity():
 
 @pytest.fixture(scope="module")
 def runs(rprr):
-    gains = sp.default_gains(rprr, "pd-gravity-ff")
+    gains = sp.design_gains(rprr, friction=Friction("none"))  # blind to the friction
     return {c: sp.simulate(rprr, "linear-1", c, gains=gains, warn=False)
             for c in ("pd-gravity", "pd-gravity-ff")}
 
@@ -52,8 +53,8 @@ def test_the_recorded_torque_is_the_closed_form_at_the_stored_states(rprr, runs)
 
 
 def test_the_feedforward_holds_the_axes_that_friction_stalls(runs):
-    """Same gains, dissipative plant friction equal to the nominal: PD + G leaves the tool
-    axis metres of error behind (Kp4 of the rule against 6-10 N m of friction); the
+    """Same gains, placed without friction (Kp4 = I4 w^2 against 6-10 N m of it), dissipative
+    plant friction equal to the nominal: PD + G leaves the tool axis radians behind; the
     feedforward cuts the task error by more than 10x and the tool's to under 0.1 rad."""
     rms = {c: float(np.sqrt(np.mean(np.sum((r.p - r.p_ref) ** 2, axis=1))))
            for c, r in runs.items()}
@@ -74,7 +75,7 @@ def test_the_cli_runs_it_and_names_it():
 def test_the_feedforward_s_verdict_rests_on_the_plant_having_the_nominal_friction(rprr):
     """Its assumption changed: on a plant without friction the feedforward pushes with
     torque nothing resists, and PD + G alone tracks far better; the tool axis runs away."""
-    gains = sp.default_gains(rprr, "pd-gravity-ff")
+    gains = sp.design_gains(rprr, friction=Friction("none"))
     runs = {c: sp.simulate(rprr, "linear-1", c, gains=gains, friction="none", warn=False)
             for c in ("pd-gravity", "pd-gravity-ff")}
     rms = {c: float(np.sqrt(np.mean(np.sum((r.p - r.p_ref) ** 2, axis=1))))

@@ -12,6 +12,7 @@ from scara_pin.metrics import joint_error, torque
 from scara_pin.params import ScaraPinError
 from scara_pin.report import SECTIONS, ReportContext, load_section, write_report
 from scara_pin.sim.simulate import simulate
+from scara_pin.sim.spec import DEFAULT_DT
 from scara_pin.thesis import compare
 from scara_pin.trajectory import SingularPathWarning
 
@@ -63,9 +64,11 @@ def test_every_section_and_file(quick_report):
 
 
 def test_study_tables_agree_with_direct_library_calls(quick_report):
+    """The tables quote the run at a quarter of the step (checked against the step)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SingularPathWarning)
-        r = simulate("rprr", "circle-2", "apd-smc", conventions="published", t_end=1.0)
+        r = simulate("rprr", "circle-2", "apd-smc", conventions="published", t_end=1.0,
+                     dt=DEFAULT_DT["published"] / 4)
     rows = {row["controller"]: row for row in table(quick_report, "study_circle_2_joint_errors")
             ["rows"]}
     je = joint_error(r)
@@ -176,7 +179,8 @@ def test_convergence_passes_a_value_that_converges(tmp_path):
                   [["h/4", *_u4_e2(h / 4)]], units=[None, "N m", "m"],
                   fine=[["h/16", *_u4_e2(h / 16)]])
     assert t.marks == [] and "\u2020" not in t.markdown()
-    assert "Every value agrees with the run at dt/4" in t.caption
+    assert "Values at dt/4; each agrees with the run at dt" in t.caption
+    assert t.rows[0][0] == "h/16" and t.coarse[0][0] == "h/4"  # the finer run is quoted
 
 
 def test_the_sections_ship_in_the_wheel(tmp_path):

@@ -230,11 +230,11 @@ def test_run_many_takes_one_spec_or_many_and_records_failures():
 @pytest.mark.parametrize("name, revolute", [("rprr", [0, 2, 3]), ("rrpr", [0, 1, 3])])
 def test_the_tool_yaw_is_the_sum_of_the_vertical_revolute_joints(name, revolute):
     """All of a SCARA's revolute axes are vertical: the tool's yaw is q1 + q_elbow + q4,
-    unwrapped (linear-1 turns the tool a full 2 pi); the rule's gains leave joint 4
-    behind against its friction, which the yaw error shows and the position error not."""
+    unwrapped (linear-1 turns the tool a full 2 pi); gains placed without the friction
+    leave joint 4 behind, which the yaw error shows and the position error not."""
     robot = sp.load_robot(name)
     r = simulate(name, "linear-1", "pd-gravity", warn=False,
-                 gains=sp.Gains.for_robot(robot, bandwidth_hz=8))
+                 gains=sp.design_gains(robot, bandwidth_hz=8, friction=sp.Friction("none")))
     yaw_by_hand = r.q[:, revolute].sum(axis=1)
     np.testing.assert_allclose(r.yaw - r.yaw[0], yaw_by_hand - yaw_by_hand[0], atol=1e-9)
     ref_by_hand = r.q_ref[:, revolute].sum(axis=1)

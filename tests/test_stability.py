@@ -68,7 +68,8 @@ def test_the_stiffest_one_joint_pd_is_unstable_under_the_hold(one_joint):
 @pytest.fixture(scope="module")
 def rrpr_map():
     rrpr = sp.load_robot("rrpr")
-    gains = sp.default_gains(rrpr, "pd-gravity", bandwidth_hz=10.0)
+    # placed by each joint's largest inertia alone (the rule without its friction and hold)
+    gains = sp.design_gains(rrpr, bandwidth_hz=10.0, friction=Friction("none"))
     return rrpr, gains, stability_map(rrpr, gains, "pd-gravity", 1000.0, n=32)
 
 

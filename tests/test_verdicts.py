@@ -70,10 +70,19 @@ def test_best_skips_diverged_rows_and_picks_the_lowest():
                          **{"control rate [Hz]": 4000.0}) is None
 
 
+def decision(winners) -> Table:
+    """A fair_decision table whose conditions are won by ``winners`` in turn."""
+    rows = [[f"condition {k}", "study paths", 1e-3, 2e-3, w, 1.0, 0.01,
+             "no" if w == "tie" else "yes"] for k, w in enumerate(winners)]
+    return Table("fair_decision", ["condition", "paths", "rprr [m]", "rrpr [m]", "winner",
+                                   "margin", "uncertainty", "beyond the uncertainty"], rows)
+
+
 class FakeContext:
-    def __init__(self, variant_better):
+    def __init__(self, variant_better, winners=None):
+        winners = winners or (["rprr"] * 3 if variant_better else ["rrpr"] * 3)
         self.shared = {"fair": {"tracking": tracking(variant_better), "payload": payload(True),
-                                "trajs": TRAJS},
+                                "trajs": TRAJS, "decision": decision(winners)},
                        "digital": {"table": Table("digital", ["robot", "control rate [Hz]",
                                                               "controller", "status",
                                                               "RMS task error [m]"],
@@ -85,14 +94,23 @@ class FakeContext:
 
 
 @pytest.mark.parametrize("variant_better, says", [
-    (True, "the variant is the better tracker (3 of 4 pairs)"),
-    (False, "the standard SCARA is the better robot: it tracks better in 3 of 4 pairs")])
+    (True, "the variant tracks better on 3, worse on 1 and ties on 0 of 4"),
+    (False, "the variant tracks better on 1, worse on 3 and ties on 0 of 4")])
 def test_the_conclusions_text_follows_the_table(variant_better, says):
     ctx = FakeContext(variant_better)
     sec = conclusions.build(ctx)
     text = " ".join(b.body for b in sec.blocks)
     assert says in text
+    robot = "the variant" if variant_better else "the standard SCARA"
+    assert f"{robot} tracks better under every condition of table fair_decision" in text
     assert "rprr at 1000 Hz: pd (1.00e-03 m)" in text
+
+
+def test_the_conclusions_say_when_the_verdict_depends_on_the_condition():
+    sec = conclusions.build(FakeContext(True, ["rprr", "tie", "rrpr"]))
+    text = " ".join(b.body for b in sec.blocks)
+    assert "depends on the condition" in text and "condition 1, study paths: tie" in text
+    assert "2 of 3 conditions have a margin beyond" in text
 
 
 def test_a_missing_column_or_row_is_named():
@@ -101,3 +119,25 @@ def test_a_missing_column_or_row_is_named():
         t.value("RMS", robot="rprr")
     with pytest.raises(ScaraPinError, match="4 rows match"):
         t.value("energy [J]", robot="rprr")
+
+
+def test_a_difference_within_the_uncertainty_is_a_tie():
+    """Two robots 0.2 % apart, each value changing by 1 % between dt and dt/4: a tie; 20 %
+    apart: a win. best() names the tied rows together."""
+    cols = ["robot", "controller", "trajectory", verdicts.RMS]
+    units = [None, None, None, "m"]
+
+    def table(gap):
+        fine = [["rprr", "pd", "l", 1.0e-3], ["rrpr", "pd", "l", (1 + gap) * 1e-3]]
+        coarse = [[*r[:3], r[3] * 1.01] for r in fine]
+        return Table("t", cols, coarse, units=units, fine=fine)
+
+    near, far = table(0.002), table(0.2)
+    a, b = {"robot": "rprr"}, {"robot": "rrpr"}
+    assert verdicts.decide(near, verdicts.RMS, a, b) == "tie"
+    assert verdicts.decide(far, verdicts.RMS, a, b) == "a"
+    assert near.uncertainty(verdicts.RMS, robot="rprr") == pytest.approx(1e-5)
+    assert [r["robot"] for r in verdicts.best(near, verdicts.RMS)["tied"]] == ["rprr", "rrpr"]
+    assert [r["robot"] for r in verdicts.best(far, verdicts.RMS)["tied"]] == ["rprr"]
+    assert verdicts.robot_margin(near, verdicts.RMS, ["l"])[2] == "tie"
+    assert verdicts.robot_margin(far, verdicts.RMS, ["l"])[2:4] == ["rprr", pytest.approx(0.2)]

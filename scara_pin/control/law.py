@@ -81,8 +81,7 @@ class ControllerLaw:
     stateful : the law carries a state x (its out[4] is integrated)
     gains_used : the :class:`~scara_pin.gains.Gains` fields the law reads
     pack : Gains -> G, the law's parameters (default :func:`pack_gains`)
-    acceleration_gains : kp [1/s^2] and kd [1/s] act through M (not torque gains); the
-      gain rule (:func:`scara_pin.gain_design.default_gains`) reads this
+    acceleration_gains : kp [1/s^2] and kd [1/s] act through M (read by the gain rule)
     """
 
     name: str

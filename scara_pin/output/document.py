@@ -37,7 +37,7 @@ class Table:
     ``units`` names each column's unit (None for labels). With ``fine`` (the same table
     from runs at a quarter of the step) the table quotes the dt/4 values (``rows``
     becomes ``fine``; the dt values are kept in ``coarse``), each with the uncertainty
-    |x(dt) - x(dt/4)| (:meth:`uncertainty`: a bound on the dt/4 value's error for a
+    ``|x(dt) - x(dt/4)|`` (:meth:`uncertainty`: a bound on the dt/4 value's error for a
     method of order >= 1, by Richardson's estimate), and every number that has not
     converged (see :func:`converged`) is marked with a dagger, listed in ``marks`` and in
     the JSON.
@@ -116,7 +116,7 @@ class Table:
                 for r in self.records(fine=fine, **where)]
 
     def uncertainty(self, column: str, **where) -> float:
-        """|x(dt) - x(dt/4)| of ``column`` in the one row ``where`` picks (0 for a table
+        """``|x(dt) - x(dt/4)|`` of ``column`` in the one row ``where`` picks (0 for a table
         without a dt/4 check, or a cell that is not a number)."""
         j = self.index(column)
         if self.coarse is None:

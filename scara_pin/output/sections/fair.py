@@ -10,6 +10,7 @@ import numpy as np
 
 from scara_pin.control import REGISTRY
 from scara_pin.controllers import CONTROLLERS, Gains
+from scara_pin.friction import Friction
 from scara_pin.gain_design import GAIN_MARGIN, MIN_DAMPING, default_gains
 from scara_pin.metrics import (
     MISS_TOLERANCE,
@@ -50,18 +51,19 @@ def missed(r) -> str:
 
 @functools.cache
 def _designed(robot_name: str, acceleration: bool, rate: float | None,
-              bandwidth_hz: float | None) -> Gains:
+              bandwidth_hz: float | None, friction: str) -> Gains:
     controller = "computed-torque" if acceleration else "pd"
     return default_gains(load_robot(robot_name), controller, bandwidth_hz=bandwidth_hz,
-                         damping=DAMPING, control_rate=rate)
+                         damping=DAMPING, control_rate=rate, friction=Friction(friction))
 
 
 def gains(robot_name: str, controller: str, *, rate: float | None = RATE_HZ,
-          bandwidth_hz: float | None = None) -> Gains:
+          bandwidth_hz: float | None = None, friction: str = "dissipative") -> Gains:
     """The rule's gains (:func:`~scara_pin.gain_design.default_gains`) for one robot and
-    controller at ``rate``; the bandwidth the rule picks unless one is given (cached: the
-    torque laws share one design)."""
-    return _designed(robot_name, REGISTRY[controller].acceleration_gains, rate, bandwidth_hz)
+    controller at ``rate`` against the plant's ``friction`` model; the bandwidth the rule
+    picks unless one is given (cached: the torque laws share one design)."""
+    return _designed(robot_name, REGISTRY[controller].acceleration_gains, rate, bandwidth_hz,
+                     friction)
 
 
 def bandwidth_of(g: Gains) -> float:
@@ -276,9 +278,9 @@ def decision_table(ctx, trajs, table, t_end):
     common = min(bandwidth_of(gains(r, "pd")) for r in ROBOTS)
     common = float(f"{common:.2g}")
 
-    def own(bandwidth):
-        return {r: {c: gains(r, c, bandwidth_hz=bandwidth) for c in DECISION_CONTROLLERS}
-                for r in ROBOTS}
+    def own(bandwidth, friction="dissipative"):
+        return {r: {c: gains(r, c, bandwidth_hz=bandwidth, friction=friction)
+                    for c in DECISION_CONTROLLERS} for r in ROBOTS}
 
     def role(source):
         g = own(common)[source]
@@ -291,7 +293,7 @@ def decision_table(ctx, trajs, table, t_end):
         f"own gains, both at {common / 2:g} Hz": (own(common / 2), None),
         f"rrpr's gains by role on both ({common:g} Hz)": (role("rrpr"), None),
         f"rprr's gains by role on both ({common:g} Hz)": (role("rprr"), None),
-        f"friction off, own gains at {common:g} Hz": (own(common), "none"),
+        f"friction off, own gains for it at {common:g} Hz": (own(common, "none"), "none"),
     }
     records = []
     for cond, setup in conditions.items():

@@ -24,33 +24,39 @@ def build(ctx) -> Section:
         f"{traj} (published conventions) with a payload of {payloads[0]:g} to "
         f"{payloads[-1]:g} kg on the tool, and with the friction forces scaled by "
         f"{frictions[0]:g} to {frictions[-1]:g}. Metric: the RMS task-space position error "
-        "sqrt(mean ||FK(qd) - FK(q)||^2) [m], one number for all axes. The same study as a "
-        "resumable sweep: `scara-pin sweep scenarios/payload_friction.toml`."))
+        "sqrt(mean ||FK(qd) - FK(q)||^2) [m] of the tool's position. The friction is the "
+        "published one (Eq. 4.11 with its sign as printed): its Coulomb and Stribeck part "
+        "pushes along the velocity and adds energy, and only the viscous part dissipates, "
+        "so scaling it up can lower PD's error; the physical, dissipative friction is "
+        "studied with designed gains in sections 7 and 8. The same study as a resumable "
+        "sweep: `scara-pin sweep scenarios/payload_friction.toml`. Values at dt/4, checked "
+        "against dt."))
     studies = {"payload": [RunSpec(r, traj, c, "published", payload=p, t_end=t_end) for r in ROBOTS
                            for c in STUDY_CONTROLLERS for p in payloads],
                "friction_scale": [RunSpec(r, traj, c, "published", friction_scale=f,
                                           t_end=t_end)
                                   for r in ROBOTS for c in STUDY_CONTROLLERS for f in frictions]}
-    data = {}
-    rows = []
+    rows, fine_rows, coarse_data, fine_data = [], [], {}, {}
     for what, specs in studies.items():
-        results = ctx.runs(specs)
-        for s, r in zip(specs, results, strict=True):
+        results, fine = ctx.checked_runs(specs)
+        for s, r, f in zip(specs, results, fine, strict=True):
             value = getattr(s, what)
-            err = task_rms(r)
-            data[(what, s.robot, s.controller, value)] = err
-            slider = r.info.joint_units.index("m")
-            revolute = [j for j, u in enumerate(r.info.joint_units) if u == "rad"]
-            peak = torque(r)["peak_abs"]
-            rows.append([what, value, s.robot, s.controller, err,
-                         float(joint_error(r)["mean"][slider]),
-                         float(peak[revolute].max()), float(peak[slider])])
+            for run, out, store in ((r, rows, coarse_data), (f, fine_rows, fine_data)):
+                err = task_rms(run)
+                store[(what, s.robot, s.controller, value)] = err
+                slider = run.info.joint_units.index("m")
+                revolute = [j for j, u in enumerate(run.info.joint_units) if u == "rad"]
+                peak = torque(run)["peak_abs"]
+                out.append([what, value, s.robot, s.controller, err,
+                            float(joint_error(run)["mean"][slider]),
+                            float(peak[revolute].max()), float(peak[slider])])
+    data = fine_data  # the quoted values are at dt/4
     sec.add(ctx.table("robustness", ["perturbation", "value", "robot", "controller",
                                      "RMS task error [m]", "mean error of the slider [m]",
                                      "peak |u| revolute [N m]", "peak |u| slider [N]"], rows,
                       f"fixed study gains under payload [kg] and friction scaling, {traj}, "
                       "published conventions", fmt="{:.4g}",
-                      units=[None, None, None, None, "m", "m", "N m", "N"]))
+                      units=[None, None, None, None, "m", "m", "N m", "N"], fine=fine_rows))
 
     def draw(fig):
         axes = fig.subplots(2, 2)
@@ -72,15 +78,21 @@ def build(ctx) -> Section:
 
     sec.add(ctx.figure("robustness", draw, "RMS task-space error against payload and friction "
                        "scaling, fixed study gains", size=(10, 7)))
-    growth = []
-    for what, values in (("payload", payloads), ("friction_scale", frictions)):
-        for robot in ROBOTS:
-            for c in STUDY_CONTROLLERS:
-                errs = [data[(what, robot, c, v)] for v in values]
-                growth.append([what, robot, c, min(errs), max(errs), max(errs) / min(errs)])
+    def spread(values_of):
+        out = []
+        for what, values in (("payload", payloads), ("friction_scale", frictions)):
+            for robot in ROBOTS:
+                for c in STUDY_CONTROLLERS:
+                    errs = [values_of[(what, robot, c, v)] for v in values]
+                    out.append([what, robot, c, min(errs), max(errs), max(errs) / min(errs)])
+        return out
+
+    growth = spread(data)
     sec.add(ctx.table("robustness_spread", ["perturbation", "robot", "controller",
                                             "best RMS [m]", "worst RMS [m]", "worst/best"],
-                      growth, "spread of the RMS task error over each perturbation range"))
+                      spread(coarse_data), "spread of the RMS task error over each "
+                      "perturbation range", units=[None, None, None, "m", "m", "1"],
+                      fine=growth))
     worst_apd = max(g[5] for g in growth if g[2] == "apd-smc")
     worst_pd = max(g[5] for g in growth if g[2] == "pd")
     apd_vs_pd = max(data[(w, r, "apd-smc", v)] / data[(w, r, "pd", v)]

@@ -1,0 +1,77 @@
+"""The gain rule (scara_pin.gain_design): its guarantee checked on configurations it did
+not scan, its friction bound in the engine, and its coupled derivative limit against a
+closed form."""
+
+import numpy as np
+import pytest
+
+import scara_pin as sp
+from scara_pin.friction import Friction
+from scara_pin.gain_design import GAIN_MARGIN, derivative_scale, friction_bounds
+from scara_pin.params import ScaraPinError
+from scara_pin.stability import configurations, stability_map
+from scara_pin.trajectory import joint_trajectory
+
+LAWS = ("pd", "pd-smc", "apd-smc", "pd-gravity")
+
+
+@pytest.mark.parametrize("name, rate", [("rprr", 4000.0), ("rrpr", 4000.0), ("ur5", 1000.0)])
+def test_the_rule_s_gains_are_stable_where_it_did_not_look(name, rate):
+    """The rule scans 64 seeded configurations; 48 others (another seed) are stable too,
+    at the gains and at the gains times the margin, for every torque law."""
+    robot = sp.load_robot(name)
+    g = sp.design_gains(robot, control_rate=rate)
+    qs = configurations(robot, 48, seed=7)[1 + 3 * robot.nv:]  # the seeded ones only
+    margin = g.scaled({k: GAIN_MARGIN for k in ("kp", "kd", "ks", "sigma")})
+    for law in LAWS:
+        for gains in (g, margin):
+            assert stability_map(robot, gains, law, rate, qs=qs).stable, (law, gains.name)
+
+
+def test_the_rule_says_why_no_gains_exist_for_rrpr_at_1_khz():
+    """rrpr's base and elbow couple: stretched out, the elbow's inertia falls to 0.023
+    kg m^2, and the 1 kHz hold leaves too little derivative gain for the friction's Kp."""
+    with pytest.raises(ScaraPinError, match=r"rrpr, 1000 Hz hold.*damping ratio.*raise "
+                                            r"control_rate"):
+        sp.design_gains(sp.load_robot("rrpr"), control_rate=1000.0)
+    with pytest.raises(ScaraPinError, match="lower bandwidth_hz"):
+        sp.design_gains(sp.load_robot("rprr"), control_rate=1000.0, bandwidth_hz=40.0)
+
+
+def test_kp_holds_the_static_friction_within_the_error_bound():
+    """Kp_j >= fs_j / e_j with the plant's fs = k fs = 2 x 5 N m (by hand), e = 0.02 rad or
+    0.002 m; and in the engine the tool, stopped by stiction after a small step, stays
+    within that bound of its reference."""
+    robot = sp.load_robot("rprr")
+    g = sp.design_gains(robot, control_rate=4000.0)
+    bound = np.array([0.02, 0.002, 0.02, 0.02])
+    assert np.all(g.kp >= 10.0 / bound * (1 - 1e-12))
+    assert friction_bounds(Friction(), 4)[2].tolist() == [10.0] * 4
+    q0 = np.array([0.3, 0.2, 0.8, 0.0])
+    q1 = q0 + np.array([0.0, 0.0, 0.0, 0.05])
+    r = sp.simulate(robot, joint_trajectory(q0, q1, 0.2), "pd-gravity", gains=g,
+                    control_rate=4000.0, t_end=1.0, warn=False)
+    assert abs(r.q_ref[-1, 3] - r.q[-1, 3]) <= 10.0 / g.kp[3] + 1e-9
+
+
+def test_the_coupled_derivative_limit_without_friction_is_the_closed_form():
+    """b = 0: dq+ = (I - a T M^-1 D) dq, stable for a < 2 / (T lambda_max(M^-1 D))."""
+    robot = sp.load_robot("double_pendulum")
+    q = np.array([[0.3, 0.4]])
+    D = np.array([2.0, 0.5])
+    T = 1e-3
+    M = sp.mass_matrix(robot, q[0])
+    lam = np.linalg.eigvals(np.linalg.solve(M, np.diag(D))).real.max()
+    a = derivative_scale(robot, q, D, np.zeros(2), T)
+    assert a == pytest.approx(2.0 / (T * lam), rel=1e-6)
+
+
+def test_the_viscous_friction_counts_as_damping():
+    """Kd = 2 zeta sqrt(Kp I) - b where the hold does not bind: the friction-free rule's
+    Kd minus the plant's k b = 3 N m s/rad, joint by joint (continuous control)."""
+    robot = sp.load_robot("rprr")
+    with_f = sp.design_gains(robot, bandwidth_hz=5.0)
+    inertia = np.diagonal(sp.mass_matrix(robot, configurations(robot, 64)),
+                          axis1=1, axis2=2).max(axis=0)
+    np.testing.assert_allclose(with_f.kd, np.maximum(2 * np.sqrt(with_f.kp * inertia) - 3.0, 0),
+                               rtol=1e-9)
