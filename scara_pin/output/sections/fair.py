@@ -38,8 +38,10 @@ FMT = "{:.4g}"
 #: A path beyond r = L1 = 0.25 m all the way (published frame, planar radius 0.37-0.43 m),
 #: where the variant's lower planar inertia should matter.
 OUTER = linear((0.42, 0.10, 0.25), (0.10, 0.42, 0.40), frame="published", name="outer-reach")
-#: The controllers and paths the decision table reruns under each condition.
+#: The controllers and paths the decision table reruns under each condition (one linear and
+#: one circular study path, and the outer one).
 DECISION_CONTROLLERS = ("pd-gravity", "apd-smc", "pd-gravity-ff")
+DECISION_PATHS = ("linear-1", "circle-2", OUTER.name)
 L1 = 0.25  # [m] the arm's length (both robots)
 
 
@@ -299,15 +301,17 @@ def decision_table(ctx, trajs, table, t_end):
     for cond, setup in conditions.items():
         if setup is None:  # the main table's runs: its dt/4 rows and its dt rows
             k = table.index("controller")
+            j = table.index("trajectory")
             pairs = [(f, c) for f, c in zip(table.rows, table.coarse, strict=True)
-                     if f[k] in DECISION_CONTROLLERS]
+                     if f[k] in DECISION_CONTROLLERS and f[j] in DECISION_PATHS]
             fine = [[cond, *f] for f, _ in pairs]
             rows = [[cond, *c] for _, c in pairs]
         else:
             g, friction = setup
             specs = [RunSpec(r, t, c, "physical", t_end=t_end, gains=g[r][c],
                              control_rate=RATE_HZ, friction=friction)
-                     for r in ROBOTS for t in trajs for c in DECISION_CONTROLLERS]
+                     for r in ROBOTS for t in trajs if t.name in DECISION_PATHS
+                     for c in DECISION_CONTROLLERS]
             runs, fine_runs = ctx.checked_runs(specs, failures="record")
             rows, fine = (metric_rows_or_failures(x, specs, cond) for x in (runs, fine_runs))
         records.append((cond, rows, fine))
@@ -317,7 +321,8 @@ def decision_table(ctx, trajs, table, t_end):
                            f"{', '.join(DECISION_CONTROLLERS)}), at {RATE_HZ:g} Hz",
                            fmt=FMT, units=[None, *UNITS],
                            fine=[r for _, _, fine in records for r in fine])
-    groups = {"study paths": [t.name for t in trajs if t is not OUTER],
+    groups = {"study paths": [t.name for t in trajs
+                              if t is not OUTER and t.name in DECISION_PATHS],
               "outer reach": [OUTER.name]}
     out = []
     for cond, _, _ in records:
@@ -328,7 +333,8 @@ def decision_table(ctx, trajs, table, t_end):
                                        "winner", "margin", "uncertainty",
                                        "beyond the uncertainty"], out,
                      "the robot verdict under each condition: the geometric mean of the RMS "
-                     f"task error over {', '.join(DECISION_CONTROLLERS)} and the paths, "
+                     f"task error over {', '.join(DECISION_CONTROLLERS)} and the paths "
+                     f"({', '.join(DECISION_PATHS)}), "
                      "winner, margin (the loser's mean over the winner's, minus 1), and the "
                      "relative dt-to-dt/4 uncertainty of the two means combined; a margin "
                      "within it is a tie. Table fair_conditions holds every run",
