@@ -109,7 +109,8 @@ def test_the_conclusions_text_follows_the_table(variant_better, says):
 def test_the_conclusions_say_when_the_verdict_depends_on_the_condition():
     sec = conclusions.build(FakeContext(True, ["rprr", "tie", "rrpr"]))
     text = " ".join(b.body for b in sec.blocks)
-    assert "depends on the condition" in text and "condition 1, study paths: tie" in text
+    assert "depends on the condition" in text
+    assert "a tie in 1 of 3 (margin 100-100 %: condition 1)" in text
     assert "2 of 3 conditions have a margin beyond" in text
 
 

@@ -31,15 +31,24 @@ def build(ctx) -> Section:
                 + (f" by {100 * r['margin']:.0f} % (uncertainty {100 * r['uncertainty']:.1f} %)"
                    if r["margin"] is not None else ""))
 
-    if held == {VARIANT}:
-        verdict = ("the variant tracks better under every condition of table fair_decision, "
-                   "each beyond its uncertainty")
-    elif held == {STANDARD}:
-        verdict = ("the standard SCARA tracks better under every condition of table "
-                   "fair_decision, each beyond its uncertainty")
+    names = {VARIANT: "the variant", STANDARD: "the standard SCARA", "tie": "a tie"}
+    if held == {VARIANT} or held == {STANDARD}:
+        verdict = (f"{names[held.pop()]} tracks better under every condition of table "
+                   "fair_decision")
     else:
+        parts = []
+        for w in (VARIANT, STANDARD, "tie"):
+            won = [r for r in rows if r["winner"] == w]
+            if not won:
+                continue
+            margins = [r["margin"] for r in won]
+            conds = "; ".join(dict.fromkeys(r["condition"] for r in won))
+            parts.append(f"{names[w]} in {len(won)} of {len(rows)} (margin "
+                         f"{100 * min(margins):.0f}-{100 * max(margins):.0f} %: {conds})")
+        other = [r for r in rows if r["winner"] not in names]
+        parts += [f"{r['winner']} under {r['condition']}" for r in other]
         verdict = ("which robot tracks better depends on the condition (table "
-                   "fair_decision): " + "; ".join(cond(r) for r in rows))
+                   "fair_decision): " + ", ".join(parts))
     lines = [
         f"Variant or standard, for what? With each robot's own gains by the rule (table "
         f"fair_gains), the variant tracks better on {wins}, worse on {v['losses']} and "

@@ -3,8 +3,11 @@ registered controller, gains by the rule at each rate."""
 
 from __future__ import annotations
 
+import numpy as np
+
 from scara_pin.controllers import CONTROLLERS, Gains
 from scara_pin.experiments import Failure
+from scara_pin.friction import Friction
 from scara_pin.gain_design import ERROR_BOUND, GAIN_MARGIN, MIN_DAMPING
 from scara_pin.metrics import task_rms, torque, yaw_error
 from scara_pin.model import load_robot
@@ -126,17 +129,29 @@ def build(ctx) -> Section:
 
     words = "; ".join(f"{rb} at {rate:g} Hz: {named(b)}"
                       for (rb, rate), b in best.items() if b is not None)
+    # the tool against its torque limit: the friction alone at the reference's speed
+    run = next(r for r, _ in done.values() if not isinstance(r, Failure))
+    speed = float(np.abs(run.dq_ref[:, 3]).max())
+    needed = float(np.abs(Friction("dissipative").torque(np.full(4, speed)))[3])
+    tool_missed = [r for r in ok if "4" in str(r[MISSED]).split(", ")]
     sec.add(Text(
         "In words. With gains designed for the rate, "
         f"{len(ok)} of {len(rows)} robot-rate-controller cases run"
         + (f"; not run or failed: {len(failed)}" if failed else "") + ". "
-        + "".join(f"The rule finds no gains for {rb} at {rate:g} Hz: {why} "
+        + "".join(f"The rule finds no torque gains for {rb} at {rate:g} Hz: {why} "
                   for (rb, rate), why in list(none.items())[:1])
-        + "The best RMS task error per robot and rate: " + words + "."))
+        + "The best RMS task error per robot and rate: " + words + ". The tool joint "
+        f"misses its reference in {len(tool_missed)} of {len(ok)} runs: its "
+        f"{LIMITS['tool']:g} N m limit is below the {needed:.1f} N m that the friction "
+        f"alone takes at the reference's peak speed of {speed:.2f} rad/s (k (fc + b |dq|)), "
+        "so the yaw error is set by the limit, not by the controller."))
+    pairs = sorted({(r["robot"], r[RATE]) for r in ok})
     ctx.finding(
-        "The study's gains diverge under any digital controller (joint 4 needs h < 0.33 us); "
-        "gains designed for the rate and verified over the workspace run at "
-        + ", ".join(sorted({f"{r[RATE]:g} Hz on {r['robot']}" for r in ok}))
-        + (f" and exist for none of {', '.join(f'{r} at {q:g} Hz' for r, q in none)}"
-           if none else "") + f": {words} (section 8).")
+        "The study's gains diverge under any digital controller (joint 4 needs h < 0.33 us). "
+        "The gain rule, verified over the workspace, finds gains for "
+        + ", ".join(f"{rb} at {rate:g} Hz" for rb, rate in pairs)
+        + (" but no torque gains for " + ", ".join(f"{rb} at {rate:g} Hz" for rb, rate in none)
+           + " (computed torque's acceleration gains exist there)" if none else "")
+        + f"; best per robot and rate: {words}; the tool's {LIMITS['tool']:g} N m limit "
+        f"cannot carry the {needed:.0f} N m its friction takes (section 8).")
     return sec
