@@ -44,6 +44,7 @@ from .scenario import MAX_RUNS
 from .sim.result import SimulationResult
 from .sim.simulate import StepWarning, simulate
 from .sim.spec import CONVENTIONS, INTEGRATORS, MAX_RATE_HZ, RunSpec
+from .stability import stability_map
 from .sweep import load_scenario, run_sweep
 from .trajectory import REFERENCE_MODES, STUDY_TRAJECTORIES, SingularPathWarning, joint_trajectory
 from .tuning import YAW_LENGTH_M, tune
@@ -410,6 +411,19 @@ def _cmd_tune(args) -> int:
     if not result.feasible:
         raise ScaraPinError("no candidate was feasible (all diverged or broke the torque "
                             "limit); widen the bounds, lower the gains or raise the limit")
+    # the tuned paths are not the workspace: the best gains' worst pole elsewhere
+    out["stability"] = {}
+    for r in args.robot:
+        m = stability_map(load_robot(r), result.best_gains(), args.controller,
+                          args.control_rate)
+        out["stability"][r] = {"worst": m.worst, "stable": m.stable, "q": m.q.tolist(),
+                               "measure": "|z|" if args.control_rate else "Re s [1/s]"}
+        if not m.stable:
+            print(f"scara-pin tune: warning: the best gains are unstable on {r} at q = "
+                  f"{np.round(m.q, 3).tolist()} ({out['stability'][r]['measure']} = "
+                  f"{m.worst:.3g}): they hold on the tuned paths only; narrow --high, or "
+                  "start from the rule's gains (--base for-robot) and keep them",
+                  file=sys.stderr)
     if args.save is not None:
         result.best_gains().save(args.save, overwrite=args.force,
                                  joint_units=load_robot(args.robot[0]).joint_units,

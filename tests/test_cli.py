@@ -146,6 +146,10 @@ def test_tune_json(capsys):
     kp = np.array(data["best"]["gains"]["kp"])
     np.testing.assert_allclose(kp, 10.0 * sp.THESIS_GAINS.kp)  # the gains the scale gives
     assert data["on_bound"] == ["kp"] and "lies on the search bound" in err
+    # the best gains' worst pole over the workspace, as stability_map gives it
+    m = sp.stability_map(sp.load_robot("rprr"), sp.THESIS_GAINS.replace(kp=kp), "pd")
+    assert data["stability"]["rprr"]["worst"] == pytest.approx(m.worst, rel=1e-9)
+    assert data["stability"]["rprr"]["stable"] is m.stable
 
 
 def test_tune_for_a_control_rate_saves_gains_that_simulate_runs(capsys, tmp_path):

@@ -70,7 +70,8 @@ def build(ctx) -> Section:
     # 5.2 the standard SCARA
     sub = Section("beyond-standard", "5.2 The standard SCARA under the same controllers")
     std_pub, std_pub_fine = ctx.checked_runs(study.specs(ctx, robot="rrpr"))
-    std_phy = ctx.runs(study.specs(ctx, robot="rrpr", conventions="physical"))
+    std_phy, std_phy_fine = ctx.checked_runs(study.specs(ctx, robot="rrpr",
+                                                         conventions="physical"))
     sub.add(Text(
         "The standard SCARA (rrpr) with the study's gains, vector for vector. This is not a "
         "fair comparison: joint 2 is now the elbow and joint 3 the slider, so the slider "
@@ -83,17 +84,20 @@ def build(ctx) -> Section:
                       "variant versus standard with the study's gains, published "
                       "conventions", fmt="{:.3e}", units=units, fine=fine_rows,
                       reason=study.HELD_REASON))
-    vert = []
-    for a, b, c, d in zip(published, std_pub, physical, std_phy, strict=True):
-        vert.append([a.info.trajectory, a.info.controller,
-                     *(float(np.abs(x.task_positions()[1][:, 2] - x.task_positions()[0][:, 2])
-                             .mean()) for x in (a, b, c, d))])
+    def vertical_rows(*runs):
+        return [[a.info.trajectory, a.info.controller,
+                 *(float(np.abs(x.task_positions()[1][:, 2] - x.task_positions()[0][:, 2])
+                         .mean()) for x in (a, b, c, d))]
+                for a, b, c, d in zip(*runs, strict=True)]
     sub.add(ctx.table("vertical_error", ["trajectory", "controller", "rprr published [m]",
                                          "rrpr published [m]", "rprr physical [m]",
                                          "rrpr physical [m]"],
-                      vert, "mean |z error| of the tool: the vertical axis that the variant "
+                      vertical_rows(published, std_pub, physical, std_phy),
+                      "mean |z error| of the tool: the vertical axis that the variant "
                       "moves with joint 2 and the standard SCARA with joint 3", fmt="{:.3e}",
-                      units=[None, None, "m", "m", "m", "m"]))
+                      units=[None, None, "m", "m", "m", "m"],
+                      fine=vertical_rows(published_fine, std_pub_fine, physical_fine,
+                                         std_phy_fine)))
     study.matrix_tables(ctx, sub, std_pub, std_pub_fine, prefix="standard",
                         what="standard SCARA, published conventions", reason=study.HELD_REASON)
     sec.subsections.append(sub)
@@ -180,15 +184,19 @@ def build(ctx) -> Section:
 
     # 5.5 the published closed-form model as the plant
     sub = Section("beyond-closed-form", "5.5 The published closed-form model as the plant")
-    cf = ctx.runs(study.specs(ctx, plant="rprr-code"))
-    rows = []
-    for a, b in zip(published, cf, strict=True):  # both at the default step
-        ja, jb = joint_error(a), joint_error(b)
-        rows.append([a.info.trajectory, a.info.controller,
-                     *(x for j in (0, 2, 3) for x in (ja["mean"][j], jb["mean"][j])),
-                     ja["mean"][1] - jb["mean"][1],
-                     float(torque(a)["peak_abs"][[0, 2, 3]].max()),
-                     float(torque(b)["peak_abs"][[0, 2, 3]].max())])
+    cf, cf_fine = ctx.checked_runs(study.specs(ctx, plant="rprr-code"))
+
+    def plant_rows(pinocchio, closed_form):
+        rows = []
+        for a, b in zip(pinocchio, closed_form, strict=True):  # both at the same step
+            ja, jb = joint_error(a), joint_error(b)
+            rows.append([a.info.trajectory, a.info.controller,
+                         *(x for j in (0, 2, 3) for x in (ja["mean"][j], jb["mean"][j])),
+                         ja["mean"][1] - jb["mean"][1],
+                         float(torque(a)["peak_abs"][[0, 2, 3]].max()),
+                         float(torque(b)["peak_abs"][[0, 2, 3]].max())])
+        return rows
+
     cols = ["trajectory", "controller"] + [f"mean e{j} {p} [rad]" for j in (1, 3, 4)
                                            for p in ("Pinocchio", "closed form")] + \
         ["mean e2 difference [m]", "peak |u| revolute Pinocchio [N m]",
@@ -199,10 +207,12 @@ def build(ctx) -> Section:
         "The difference is what the equation errors did to the published tracking results. "
         "The slider (joint 2) is decoupled and its row is right in both models, so its error "
         "is unchanged; the errors act on the planar joints."))
-    plants = sub.add(ctx.table("closed_form_plant", cols, rows, "variant, published "
-                               "conventions: Pinocchio plant versus the published closed-form "
-                               "plant", fmt="{:.3e}",
-                               units=[None, None, *["rad"] * 6, "m", "N m", "N m"]))
+    plants = sub.add(ctx.table("closed_form_plant", cols, plant_rows(published, cf),
+                               "variant, published conventions: Pinocchio plant versus the "
+                               "published closed-form plant", fmt="{:.3e}",
+                               units=[None, None, *["rad"] * 6, "m", "N m", "N m"],
+                               fine=plant_rows(published_fine, cf_fine),
+                               reason=study.HELD_REASON))
     changes = []  # every planar joint: the largest change of its mean error, sign flips
     for j in (1, 3, 4):
         a = np.array(plants.column(f"mean e{j} Pinocchio [rad]"))

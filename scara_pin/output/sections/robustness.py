@@ -6,6 +6,7 @@ from scara_pin.controllers import STUDY_CONTROLLERS
 from scara_pin.metrics import joint_error, task_rms, torque
 from scara_pin.output.document import Section, Text
 from scara_pin.output.figures import CONTROLLER_COLORS
+from scara_pin.report import quarter_step
 from scara_pin.sim.spec import RunSpec
 from scara_pin.sweep import sweep_task
 
@@ -99,17 +100,24 @@ def build(ctx) -> Section:
                     for (w, r, c, v) in data if c == "apd-smc")
     # sampled-data control: do the study's gains survive a digital controller?
     rates = (1e3, 1e4, 1e5)
-    stab_rows, stable = [], {}
+    stab_rows, stab_fine, stable = [], [], {}
     for c in STUDY_CONTROLLERS:
         for rate in rates:
-            rec = sweep_task({"robot": "rprr", "trajectory": traj, "controller": c,
-                              "conventions": "physical", "t_end": 0.05,
-                              "control_rate": rate})
-            stable[(c, rate)] = rec["status"] == "ok"
-            stab_rows.append([c, rate, rec["status"], rec["error"].split(";")[0]])
-    sec.add(ctx.table("sampled_data", ["controller", "control rate [Hz]", "status", "detail"],
+            point = {"robot": "rprr", "trajectory": traj, "controller": c,
+                     "conventions": "physical", "t_end": 0.05, "control_rate": rate}
+            rec = sweep_task(point)
+            finer = sweep_task({**point, "dt": quarter_step(RunSpec(**point)).dt})
+            stable[(c, rate)] = rec["status"] == "ok" and finer["status"] == "ok"
+            # the table quotes the finer run (its fine rows) beside the status at the step
+            stab_rows.append([c, rate, rec["status"], rec["status"],
+                              rec["error"].split(";")[0]])
+            stab_fine.append([c, rate, finer["status"], rec["status"],
+                              finer["error"].split(";")[0]])
+    sec.add(ctx.table("sampled_data", ["controller", "control rate [Hz]", "status",
+                                       "status at the step (4 x)", "detail"],
                       stab_rows, "the study's gains under sampled-data control (zero-order "
-                      "hold, variant, linear-1, first 50 ms, physical conventions)"))
+                      "hold, variant, linear-1, first 50 ms, physical conventions), at a "
+                      "quarter of the integration step and at the step", fine=stab_fine))
     survivors = [f"{c} at {r:g} Hz" for (c, r), ok in stable.items() if ok]
     ctx.finding(f"With fixed study gains, APD-SMC's RMS task error changes by at most a factor "
                 f"{worst_apd:.2f} over 0-2 kg of payload or 0.5-2x friction and stays below "
