@@ -7,6 +7,7 @@ import warnings
 import numpy as np
 import pytest
 
+from scara_pin import reproduction as R
 from scara_pin.cli import main
 from scara_pin.metrics import joint_error, torque
 from scara_pin.params import ScaraPinError
@@ -200,3 +201,62 @@ def test_the_sections_ship_in_the_wheel(tmp_path):
     for key in SECTIONS:
         assert f"scara_pin/output/sections/{key}.py" in names, key
     assert load_section("study").__name__ == "scara_pin.output.sections.study"
+
+
+#: The figures reproduced within 5 % when this guard was set (session 6); a regression
+#: guard, not a target: it fails if a change loses reproduced figures.
+REPRODUCED_AT_LEAST = 86
+
+
+def test_the_reproduction_table_is_whole_and_its_score_holds(quick_report):
+    rep = table(quick_report, "reproduction")
+    assert len(rep["rows"]) == 216  # whole in a quick report
+    for col in ("published", "ours", "rel_diff", "cause"):
+        assert col in rep["columns"]
+    causes = {r["cause"] for r in rep["rows"]}
+    assert causes <= set(R.CAUSES)
+    score = {r["cause"]: r["figures"] for r in table(quick_report, "reproduction_score")["rows"]}
+    assert sum(score.values()) == 216
+    assert score["reproduced"] >= REPRODUCED_AT_LEAST
+    # each reproduced row is within 5 % by its own columns; each other row is not
+    for r in rep["rows"]:
+        if r["published"] != 0:
+            assert (abs(r["ours"] - r["published"]) <= 0.05 * abs(r["published"])) == (
+                r["cause"] == "reproduced"), r
+
+
+def test_hypothesis_2_the_published_apd_smc_slider_peak_is_u_without_tau_hat(quick_report):
+    rows = table(quick_report, "reproduction_apd_smc_slider")["rows"]
+    assert len(rows) == 4
+    for r in rows:
+        pub = r["published max u2 [N]"]
+        assert abs(r["max (u2 - tau_hat2) [N]"] - pub) < 0.01 * pub
+        assert abs(r["max u2 [N]"] - pub) > 0.02 * pub  # the full control is not it
+
+
+def test_the_causes_by_hand():
+    """A figure's cause, on runs whose values are known: reproduced, the sibling path,
+    and the study's solver tolerance."""
+    from scara_pin.published import Figure
+
+    class Run:
+        def __init__(self, e2):
+            self.q_ref = np.zeros((4, 4))
+            self.q = np.zeros((4, 4))
+            self.q[:, 1] = -e2  # e = q_ref - q = e2 on the slider
+            self.u = np.zeros((4, 4))
+            self.tau_hat = np.zeros((4, 4))
+            self.friction = np.zeros((4, 4))
+
+    fig = Figure("5.4", "linear-1", "pd", "joint error", "mean", 2, 0.0194, "m")
+    runs = {("linear-1", "pd"): Run(0.0195), ("linear-2", "pd"): Run(0.0300)}
+    assert R.classify(fig, runs, runs, {}).cause == "reproduced"
+    runs[("linear-1", "pd")] = Run(0.0150)  # 23 % off; the sibling path's 0.0300 is too
+    assert R.classify(fig, runs, runs, {}).cause == "unexplained"
+    runs[("linear-2", "pd")] = Run(0.0190)
+    row = R.classify(fig, runs, runs, {})
+    assert row.cause == "another signal or another case" and "linear-2" in row.detail
+    small = Figure("5.4", "linear-1", "pd", "joint error", "mean", 2, 4e-4, "m")
+    runs = {("linear-1", "pd"): Run(1e-4), ("linear-2", "pd"): Run(0.03)}
+    assert R.classify(small, runs, runs, {}).cause == "not converged in the study"
+    assert R.rel_diff(1.0, 0.0) == np.inf and R.close(4e-5, 0.0)

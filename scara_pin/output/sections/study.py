@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from scara_pin import published
+from scara_pin import reproduction as R
 from scara_pin.controllers import STUDY_CONTROLLERS
 from scara_pin.experiments import (
     joint_error_rows,
@@ -137,6 +139,113 @@ def step_study(ctx, sec: Section) -> dict:
     return {"u4_half": half[1], "u4_quarter": quarter[1], "u4_sixteenth": sixteenth[1]}
 
 
+def published_against_ours(ctx, sec: Section) -> dict:
+    """4.2: every figure of Tables 5.4-5.16 beside ours, with its computed cause, the two
+    hypotheses tested, and the score. Whole in a quick report too (all four paths)."""
+    sub = Section("study-reproduction", "4.2 The study's tables beside ours")
+    base = [RunSpec("rprr", t, c, "published") for t in published.TRAJECTORIES
+            for c in published.CONTROLLERS]
+    runs, fine = ctx.checked_runs(base)
+    cf = ctx.runs([s.replace(plant="rprr-code") for s in base])
+
+    def by_key(results):
+        return {(r.info.trajectory, r.info.controller): r for r in results}
+
+    runs, fine, cf = by_key(runs), by_key(fine), by_key(cf)
+    printed = R.reproduction(runs, fine, cf)
+    exchanged = R.reproduction(runs, fine, cf, exchange_circles=True)
+
+    def circles(rows):
+        return sum(r.cause == R.CAUSES[0] for r in rows
+                   if r.figure.table in CIRCLE_TABLES)
+
+    swap = circles(exchanged) > circles(printed)
+    rows = exchanged if swap else printed
+    sub.add(ctx.table("reproduction", [
+        "table", "printed for", "our run", "controller", "figure", "unit", "published",
+        "ours", "ours at dt/4", "rel_diff", "cause", "evidence"],
+        [[r.figure.table, printed_for(r.figure, swap), r.figure.trajectory,
+          r.figure.controller, r.figure.label, r.figure.unit, r.figure.value, r.ours,
+          r.ours_fine, r.rel_diff, r.cause, r.detail] for r in rows],
+        "every figure of Tables 5.4-5.16 against ours (variant, published conventions, "
+        f"default step; 'ours at dt/4' beside it); rel_diff = (ours - published) / "
+        f"|published|; a figure within {100 * R.TOLERANCE:g} % is reproduced; the cause is "
+        "the first of the fixed set that a computation supports (scara_pin.reproduction)"
+        + ("; the circle tables are read with circle I and II exchanged (hypothesis 1)"
+           if swap else ""), fmt="{:.4g}",
+        units=[None, None, None, None, None, None, None, None, None, "1", None, None]))
+    score = R.counts(rows)
+    kinds = {k: R.counts([r for r in rows if r.figure.kind == k])
+             for k in ("joint error", "torque", "task error")}
+    sub.add(ctx.table("reproduction_score", ["cause", "figures", "joint errors", "torques",
+                                             "task errors"],
+                      [[c, score[c], *(kinds[k][c] for k in kinds)] for c in R.CAUSES],
+                      f"the {len(rows)} published figures by cause (the regression guard of "
+                      "the tests holds the count reproduced)", fmt="{:g}"))
+    per_table = R.counts(rows, by="table")
+    sub.add(ctx.table("reproduction_by_table", ["table", *R.CAUSES],
+                      [[t, *(n[c] for c in R.CAUSES)] for t, n in per_table.items()],
+                      "figures per cause, by table", fmt="{:g}"))
+    per_joint = R.counts(rows, by="joint")
+    sub.add(ctx.table("reproduction_by_joint", ["joint or axis", *R.CAUSES],
+                      [[j, *(n[c] for c in R.CAUSES)] for j, n in per_joint.items()],
+                      "figures per cause, by joint (1-4) or task axis (x, y, z)", fmt="{:g}"))
+    # hypothesis 2: APD-SMC's joint-2 maximum of about 91-93 N on every path
+    h2 = []
+    for t in published.TRAJECTORIES:
+        run = runs[(SWAP[t] if swap and t in SWAP else t, "apd-smc")]
+        u, tau_hat, f = run.u[:, 1], run.tau_hat[:, 1], run.friction[:, 1]
+        h2.append([t, run.info.trajectory, published.TORQUES[t]["apd-smc"][1], float(u.max()),
+                   float((u - tau_hat).max()), float(tau_hat.max()), float(f.max())])
+    h2_table = sub.add(ctx.table("reproduction_apd_smc_slider", [
+        "printed for", "our run", "published max u2 [N]", "max u2 [N]",
+        "max (u2 - tau_hat2) [N]", "max tau_hat2 [N]", "max friction f2 [N]"], h2,
+        "hypothesis 2: which signal of APD-SMC's slider the published maximum is",
+        fmt="{:.4g}", units=[None, None, "N", "N", "N", "N", "N"]))
+    worst = max(abs(r[4] - r[2]) / r[2] for r in h2)
+    worst_u = max(abs(r[3] - r[2]) / r[2] for r in h2)
+    apd_13 = [r for r in rows if r.figure.controller == "apd-smc" and r.figure.kind == "torque"
+              and r.figure.index in (1, 3) and r.figure.trajectory.startswith("linear")]
+    minus = [(r, R.signals(r.figure, runs[(r.figure.trajectory, "apd-smc")])["max of u - tau_hat"])
+             for r in apd_13]
+    sub.add(Text(
+        f"Score: {score[R.CAUSES[0]]} of {len(rows)} figures are reproduced within "
+        f"{100 * R.TOLERANCE:g} % ("
+        + ", ".join(f"{kinds[k][R.CAUSES[0]]} of {sum(kinds[k].values())} {k}s" for k in kinds)
+        + "); " + ", ".join(f"{score[c]} {c}" for c in R.CAUSES[1:]) + " (table "
+        "reproduction_score; by table and by joint beside it). Hypothesis 1, the circle "
+        f"tables exchanged: read as printed, {circles(printed)} of the circle tables' "
+        f"figures are reproduced; with circle I and II exchanged, {circles(exchanged)}. "
+        + ("The hypothesis holds: the table above uses the exchanged reading (the slider's "
+           "peak force, which grows with the radius, is larger in the tables printed for "
+           "circle II, whose radius Table 5.10 gives as the smaller). " if swap else
+           "The hypothesis fails: the table keeps the printed reading. ")
+        + "Other readings of the garbled Eq. 5.3 were not tried. Hypothesis 2, APD-SMC's "
+        "slider maximum of 91-93 N on every path: the maximum of u2 - tau_hat2 (the "
+        f"control without its adaptive term) is within {100 * worst:.1f} % of the published "
+        f"figure on all four paths, where our u2 differs by up to {100 * worst_u:.0f} % "
+        "(table reproduction_apd_smc_slider); "
+        + ("the hypothesis holds for the slider. " if worst <= R.TOLERANCE else
+           "the hypothesis fails. ")
+        + "On the linear paths APD-SMC's joint 1 and 3 maxima read "
+        + "; ".join(f"{r.figure.value:g} published, {r.ours:.3g} ours, {m:.3g} for u - tau_hat"
+                    f" ({r.figure.trajectory}, joint {r.figure.index})" for r, m in minus)
+        + ". The study's appendix overwrites torque.td3 with the friction in the APD-SMC "
+        "function; the friction column above rules that signal out for the slider."))
+    sec.subsections.append(sub)
+    return {"score": score, "swap": swap, "h2": h2_table}
+
+
+def printed_for(fig, swap: bool) -> str:
+    """The trajectory a figure's table is printed for (before any exchange)."""
+    return SWAP[fig.trajectory] if swap and fig.trajectory in SWAP else fig.trajectory
+
+
+#: Circle I and II exchanged (hypothesis 1), and the tables printed for the circles.
+SWAP = {"circle-1": "circle-2", "circle-2": "circle-1"}
+CIRCLE_TABLES = {t for c in ("circle-1", "circle-2") for t in published.TABLE_NUMBERS[c]}
+
+
 def build(ctx) -> Section:
     sec = Section("study", "4. The study's experiment, reproduced")
     dt = DEFAULT_DT["published"]
@@ -158,6 +267,8 @@ def build(ctx) -> Section:
         f"the same run at dt/4 and marked \u2020 where it changes by more than 1 % and more "
         "than its unit's floor (1e-5 rad, 1e-6 m, 0.05 N m)."))
     steps = step_study(ctx, sec)
+    repro = published_against_ours(ctx, sec)
+    ctx.shared["reproduction"] = repro["score"]
     runs, fine = ctx.checked_runs(specs(ctx))
     marks = matrix_tables(ctx, sec, runs, fine, prefix="study", what="published conventions",
                           reason=HELD_REASON)
@@ -177,13 +288,19 @@ def build(ctx) -> Section:
         "trajectory; most of that is PD sagging under the 78.5 N weight of what the slider "
         "lifts, since the study's PD has no gravity compensation (section 7 adds "
         "PD + G(q) and computed torque).")
+    ctx.finding(
+        f"Against the study's Tables 5.4-5.16, {repro['score'][R.CAUSES[0]]} of 216 figures "
+        f"are reproduced within {100 * R.TOLERANCE:g} %; every other one has a computed "
+        "cause or is marked unexplained (table reproduction)"
+        + ("; the circle tables match better read with circle I and II exchanged" if
+           repro["swap"] else "") + ", and APD-SMC's published slider maximum is the "
+        "control without its adaptive term, u2 - tau_hat2 (section 4.2).")
     sec.add(Text(
         "Observations. On every trajectory the sliding-mode controllers reduce the slider's "
         f"mean error: APD-SMC's is smaller than PD's by {1e3 * min(gap.values()):.1f} to "
         f"{1e3 * max(gap.values()):.1f} mm. PD's slider error is mostly sag: PD has no "
-        "gravity term, and the slider carries 8 kg. The study's tables are withheld from "
-        "this copy of the thesis, so these numbers reproduce its setup; they are not a "
-        f"match to its values. {marks} values of the tables above are marked as not "
+        "gravity term, and the slider carries 8 kg. Section 4.2 sets every published "
+        f"figure beside ours. {marks} values of the tables above are marked as not "
         f"converged at dt = {dt:.4g} s against dt/4; at h/2 (the step a naive port would "
         f"use) joint 4's mean torque would read {steps['u4_half']:.3g} N m instead of "
         f"{steps['u4_sixteenth']:.3g}. Note from the appendix: in the APD-SMC function "
