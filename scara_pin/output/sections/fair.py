@@ -292,7 +292,6 @@ def decision_table(ctx, trajs, table, t_end):
     conditions = {
         "own gains, the rule's bandwidth (table fair_tracking)": None,
         f"own gains, both at {common:g} Hz": (own(common), None),
-        f"own gains, both at {common / 2:g} Hz": (own(common / 2), None),
         f"rrpr's gains by role on both ({common:g} Hz)": (role("rrpr"), None),
         f"rprr's gains by role on both ({common:g} Hz)": (role("rprr"), None),
         f"friction off, own gains for it at {common:g} Hz": (own(common, "none"), "none"),
