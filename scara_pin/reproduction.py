@@ -45,15 +45,15 @@ CAUSES = ("reproduced", "a post-processing error in the study", "the study's mod
 
 
 def rel_diff(ours: float, published: float) -> float:
-    """(ours - published) / |published|; inf for a published 0 with ours not 0."""
+    """``(ours - published) / |published|``; inf for a published 0 with ours not 0."""
     if published == 0:
         return 0.0 if ours == 0 else float(np.inf) * np.sign(ours)
     return (ours - published) / abs(published)
 
 
 def close(value: float, published: float) -> bool:
-    """Within :data:`TOLERANCE` of the published value (a printed 0 matches |x| < 5e-5,
-    half its last printed digit)."""
+    """Within :data:`TOLERANCE` of the published value (a printed 0 matches
+    ``|x| < 5e-5``, half its last printed digit)."""
     if published == 0:
         return abs(value) < 5e-5
     return abs(value - published) <= TOLERANCE * abs(published)
