@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .actuators import get_actuator_set
 from .params import (
     MAX_GRAVITY,
     MAX_INERTIA,
@@ -63,6 +64,11 @@ class Robot:
     urdf_xml: str = field(default="", repr=False)
     #: "rprr", "rrpr", or the absolute path of the URDF file
     source: str = ""
+    #: the joints' actuators (:mod:`scara_pin.actuators`), in joint order; () = ideal
+    #: torque sources (the study's bare plant)
+    actuators: tuple = ()
+    #: the actuator set's name, or None
+    actuator_set: str | None = None
     #: (nv,), cached for the validation fast path of the dynamics calls
     vector_shape: tuple[int] = field(init=False, repr=False)
     #: the per-thread pin.Data (see ``data``)
@@ -258,6 +264,7 @@ def load_robot(
     payload: float | None = None,
     gravity: float | None = None,
     ee_frame: str | None = None,
+    actuators=None,
 ) -> Robot:
     """Load a SCARA topology or any URDF into Pinocchio.
 
@@ -275,6 +282,9 @@ def load_robot(
     gravity : float, m/s^2, optional magnitude of gravity along -z (overrides params).
     ee_frame : str, frame name of the end effector for a generic URDF
         (default: the last frame of the model).
+    actuators : the name of an actuator set (:data:`~scara_pin.actuators.ACTUATOR_SETS`)
+        or an ActuatorSet, for rprr and rrpr: their reflected rotor inertias go into
+        ``model.armature``; None = ideal torque sources (the study's bare plant).
     """
     if not isinstance(name, (str, Path)):
         raise TypeError(f"load_robot: name must be a robot name or a URDF path, "
@@ -326,7 +336,7 @@ def load_robot(
     if not model.existFrame(frame_name):
         raise ScaraPinError(f"frame {frame_name!r} not in the model; pick one of "
                             f"{[f.name for f in model.frames]}")
-    return Robot(
+    robot = Robot(
         name=topology,
         model=model,
         ee_frame_id=model.getFrameId(frame_name),
@@ -335,3 +345,16 @@ def load_robot(
         urdf_xml=xml,
         source=source,
     )
+    if actuators is None:
+        return robot
+    chosen = get_actuator_set(actuators)
+    per_joint = chosen.for_robot(robot)
+    for j, a in enumerate(per_joint):
+        if a.transmission.prismatic != (robot.joint_kinds[j] == "prismatic"):
+            raise ScaraPinError(f"actuator set {chosen.name!r}: joint {j + 1} of "
+                                f"{robot.name} is {robot.joint_kinds[j]}, its "
+                                "transmission is not")
+    model.armature = np.array([a.armature for a in per_joint])
+    return Robot(name=topology, model=model, ee_frame_id=robot.ee_frame_id,
+                 joint_kinds=robot.joint_kinds, params=params_out, urdf_xml=xml,
+                 source=source, actuators=per_joint, actuator_set=chosen.name)

@@ -46,15 +46,18 @@ class StepWarning(UserWarning):
 
 def _robot(spec: RunSpec, gravity: float) -> Robot:
     if isinstance(spec.robot, Robot):
-        if spec.payload or spec.mass_scale or spec.inertia_scale:
-            raise ScaraPinError("payload and part scales apply to a robot given by name; "
-                                "load the Robot with them instead")
+        if spec.payload or spec.mass_scale or spec.inertia_scale or spec.actuators:
+            raise ScaraPinError("payload, part scales and actuators apply to a robot given "
+                                "by name; load the Robot with them instead")
         return spec.robot
     name = str(spec.robot)
     if name in ROBOT_NAMES:
         params = get_preset(spec.preset).scaled(mass=dict(spec.mass_scale),
                                                 inertia=dict(spec.inertia_scale))
-        return load_robot(name, params=params, gravity=gravity, payload=spec.payload)
+        return load_robot(name, params=params, gravity=gravity, payload=spec.payload,
+                          actuators=spec.actuators)
+    if spec.actuators is not None:
+        raise ScaraPinError("actuator sets are by SCARA joint role: give robot rprr or rrpr")
     if spec.payload or spec.mass_scale or spec.inertia_scale:
         raise ScaraPinError("payload and part scales apply to rprr and rrpr only")
     return load_robot(name, gravity=gravity)
@@ -76,7 +79,7 @@ def _nominal(spec: RunSpec, robot: Robot, gravity: float) -> Robot:
     if isinstance(spec.robot, str) and spec.robot in ROBOT_NAMES:
         params = get_preset(spec.preset).scaled(mass=dict(spec.nominal_mass_scale))
         return load_robot(spec.robot, params=params, gravity=gravity,
-                          payload=spec.nominal_payload)
+                          payload=spec.nominal_payload, actuators=spec.actuators)
     if spec.nominal_payload or spec.nominal_mass_scale:
         raise ScaraPinError("nominal_payload and nominal_mass_scale apply to rprr and rrpr "
                             "by name; give nominal=<Robot> instead")
@@ -188,7 +191,10 @@ def plan_run(spec: RunSpec, *, warn: bool = True, max_steps: int = MAX_STEPS) ->
         raise ScaraPinError(f"the gains are for {gains.n} joints, {robot.name} has {n}")
     nominal = _nominal(spec, robot, conv["gravity"]) if get_law(spec.controller).model_based \
         else None
-    ctrl = Controller(spec.controller, gains, spec.torque_limit,
+    limit = spec.torque_limit
+    if limit is None and robot.actuators:  # the actuators' peak torques, at the joint
+        limit = tuple(a.torque_limit for a in robot.actuators)
+    ctrl = Controller(spec.controller, gains, limit,
                       model=None if nominal is None else nominal.model)
     fric = _friction(spec, conv, robot)
     ref_mode = spec.reference or conv["reference"]
@@ -319,6 +325,8 @@ def execute(plan: RunPlan, *, progress=None, scipy_options: dict | None = None
         controller=ctrl.kind,
         gains=ctrl.gains.as_dict(),
         torque_limit=None if ctrl.torque_limit is None else ctrl.torque_limit.tolist(),
+        speed_limit=[a.speed_limit for a in robot.actuators] or None,
+        actuators=robot.actuator_set,
         friction=fric.model,
         friction_params={**asdict(fric.params), "smooth_eps": fric.smooth_eps},
         reference=ref_mode,
@@ -363,6 +371,7 @@ def simulate(
     conventions: str = _D.conventions,
     preset: str = _D.preset,
     payload: float = _D.payload,
+    actuators=_D.actuators,
     mass_scale: tuple = _D.mass_scale,
     inertia_scale: tuple = _D.inertia_scale,
     nominal_payload: float = _D.nominal_payload,
@@ -411,6 +420,7 @@ def simulate(
         override single items.
     preset : "thesis" (the appendix code's parameters) or "table-5.1"
     payload : point mass on the tool [kg] (rprr, rrpr)
+    actuators : an actuator set's name (rprr, rrpr; ``sp.ACTUATOR_SETS``): armature and limits
     mass_scale, inertia_scale : ((part, factor), ...) or {part: factor}; factors
         multiply, e.g. {"tool": 2} makes the 2 kg tool 4 kg
     nominal_payload, nominal_mass_scale : the payload [kg] and mass scales of the model
@@ -466,7 +476,7 @@ def simulate(
         ScaraPinError) when the integration diverges, naming the time and the joint.
     """
     fields = dict(robot=robot, trajectory=trajectory, controller=controller,
-                  conventions=conventions, preset=preset, payload=payload,
+                  conventions=conventions, preset=preset, payload=payload, actuators=actuators,
                   mass_scale=mass_scale, inertia_scale=inertia_scale,
                   nominal_payload=nominal_payload, nominal_mass_scale=nominal_mass_scale,
                   nominal=nominal, gains=gains,

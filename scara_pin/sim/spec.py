@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from ..actuators import ACTUATOR_SETS
 from ..control import get as get_law
 from ..controllers import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
 from ..errors import ScaraPinTypeError
@@ -112,6 +113,8 @@ def _names(kind: str) -> tuple[str, ...]:
         return tuple(PRESETS)
     if kind == "reference":
         return REFERENCE_MODES
+    if kind == "actuators":
+        return tuple(ACTUATOR_SETS)
     return {"conventions": tuple(CONVENTIONS), "integrator": INTEGRATORS,
             "elbow": (1, -1)}[kind]
 
@@ -224,6 +227,10 @@ class RunSpec:
         _choice("conventions"), help="published = the study's setup"))
     preset: str = field(default="thesis", metadata=_rule(
         _choice("preset"), help="thesis (the appendix code's parameters) or table-5.1"))
+    actuators: Any = field(default=None, metadata=_rule(
+        _choice("actuators", optional=True, objects=("ActuatorSet",)),
+        help="an actuator set (rprr, rrpr): armature, torque and speed limits; None = "
+             "ideal torque sources"))
     payload: float = field(default=0.0, metadata=_rule(
         _num(low=0.0, high=MAX_PAYLOAD_KG), help="point mass on the tool [kg]"))
     mass_scale: tuple = field(default=(), metadata=_rule(
@@ -388,6 +395,8 @@ class RunInfo:
     joint_names, joint_units : the robot's joints and their units ("rad" or "m")
     payload_kg [kg], gravity [m/s^2]: the model's payload and g
     gains, torque_limit : the controller's gains (dict) and |u| limits [N m, N]
+    speed_limit, actuators : the actuators' joint speed limits [rad/s, m/s] and the set's
+    name (None: ideal torque sources)
     friction, friction_params : the friction model and its parameters
     reference, task_frame : the joint reference and the frame of task errors
     integrator, plant : the scheme and the plant's name
@@ -412,6 +421,8 @@ class RunInfo:
     controller: str
     gains: dict
     torque_limit: list | None
+    speed_limit: list | None
+    actuators: str | None
     friction: str
     friction_params: dict
     reference: str
