@@ -12,7 +12,9 @@ Library entry points::
 
 from importlib.metadata import PackageNotFoundError, version
 
+from .actuators import ACTUATOR_SETS
 from .controllers import CONTROLLERS, THESIS_GAINS, Controller, Gains
+from .cycle import cycle_time, standard_cycle
 from .dynamics import (
     aba_derivatives,
     coriolis_matrix,
@@ -41,12 +43,14 @@ from .sim.simulate import simulate
 from .sim.spec import RunInfo, RunSpec
 from .stability import StabilityMap, closed_loop_poles, stability_map
 from .thesis import compare
+from .timing import time_optimal
 from .trajectory import JointTrajectory, Trajectory, circle, joint_trajectory, linear
 
 __all__ = [
     "CONTROLLERS", "PRESETS", "THESIS_GAINS", "Controller", "Friction", "FrictionParams",
     "Gains", "JointTrajectory", "Robot", "RobotParams", "RunInfo", "RunSpec", "ScaraPinError",
     "SimulationResult", "Trajectory", "aba_derivatives", "analytic_fk", "circle", "compare",
+    "ACTUATOR_SETS", "cycle_time", "standard_cycle", "time_optimal",
     "default_gains", "design_gains", "closed_loop_poles", "stability_map", "StabilityMap",
     "coriolis_matrix", "fk", "forward_dynamics", "from_published_frame", "get_preset",
     "gravity", "ik", "inverse_dynamics", "jacobian_det", "joint_trajectory", "linear",

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from .actuators import ACTUATOR_SETS
 from .control import REGISTRY
 from .controllers import (
     CONTROLLERS,
@@ -28,6 +29,7 @@ from .controllers import (
     THESIS_GAINS,
     Gains,
 )
+from .cycle import ACROSS, BLEND_RADIUS, PLACEMENTS, RISE, Z_LOW, cycle_time
 from .dynamics import coriolis_matrix, gravity, mass_matrix
 from .frames import from_published_frame
 from .friction import MODELS as FRICTION_MODELS
@@ -182,6 +184,38 @@ def _cmd_kinematics(args) -> int:
     print(f"  end effector [m]  x {xyz[0]: .6f}  y {xyz[1]: .6f}  z {xyz[2]: .6f}  "
           f"yaw {pose[3]: .6f} rad")
     print(f"  det J {out['det_J']: .6g}   manipulability {out['manipulability']:.6g}")
+    return 0
+
+
+def _cmd_cycle(args) -> int:
+    robots = ("rprr", "rrpr") if args.robot == "both" else (args.robot,)
+    results = [cycle_time(r, payload=args.payload, actuators=args.actuators,
+                          placement=args.placement) for r in robots]
+    out = {"actuators": results[0].actuators, "placement": args.placement,
+           "placement_radius_m": PLACEMENTS[args.placement], "payload_kg": args.payload,
+           "cycle": f"{1e3 * RISE:g} mm up, {1e3 * ACROSS:g} mm across, {1e3 * RISE:g} mm "
+                    f"down and back, corners blended with {1e3 * BLEND_RADIUS:g} mm",
+           "robots": {c.robot: c.as_dict() for c in results}}
+    if args.json:
+        _print_json(out)
+        return 0
+    print(f"standard cycle ({out['cycle']}), segment along y at x = "
+          f"{PLACEMENTS[args.placement]:g} m ({args.placement}), z = {Z_LOW:g}-"
+          f"{Z_LOW + RISE:g} m; payload {args.payload:g} kg; actuators {out['actuators']}")
+    for c in results:
+        print(f"  {c.robot}: minimum cycle time {c.cycle_time_s:.4f} s (there "
+              f"{c.go.duration:.4f} s, back {c.back.duration:.4f} s), energy "
+              f"{c.energy():.1f} J")
+        first = {}
+        for d in c.limited_by:
+            first.setdefault((d["joint"], d["limit"]), d)
+        for (j, kind), d in first.items():
+            print(f"    limited by joint {j}'s {kind} limit from t = {d['time_s']:.3f} s "
+                  f"({d['leg']}, {100 * d['used']:.1f} % of it)")
+        pk = c.peak_torques()
+        print("    peak |torque| / limit: " + ", ".join(
+            f"joint {j + 1} {p:.4g}/{lim:.4g}" for j, (p, lim) in
+            enumerate(zip(pk["peak"], pk["limit"], strict=True))))
     return 0
 
 
@@ -542,6 +576,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("cycle", help="the standard cycle's minimum time with real actuators")
+    p.add_argument("--robot", choices=("rprr", "rrpr", "both"), default="both",
+                   help="which robot (default both)")
+    p.add_argument("--payload", type=float, default=2.0, help="payload [kg] (default 2)")
+    p.add_argument("--actuators", choices=tuple(ACTUATOR_SETS),
+                   default=next(iter(ACTUATOR_SETS)), help="the actuator set (default: "
+                   f"{next(iter(ACTUATOR_SETS))})")
+    p.add_argument("--placement", choices=tuple(PLACEMENTS), default="mid",
+                   help="the 305 mm segment's distance from the base axis: "
+                   + ", ".join(f"{k} {v:g} m" for k, v in PLACEMENTS.items())
+                   + " (default mid)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_cycle)
 
     p = sub.add_parser("view", help="animate robots in Meshcat (server or HTML file)")
     p.add_argument("--robot", required=True, choices=(*ROBOT_NAMES, "both"),

@@ -71,6 +71,29 @@ def torque(result: SimulationResult) -> dict[str, np.ndarray]:
     }
 
 
+def saturation(result: SimulationResult) -> dict[str, list]:
+    """Where a run met its limits, per joint: ``torque_fraction`` of the samples with
+    ``|u|`` at the torque limit, ``torque_first_s`` the first such time [s] (None if never);
+    ``speed_ratio`` max ``|dq|`` over the speed limit and ``speed_first_s`` the first time
+    it exceeds it (None if never, or without actuators)."""
+    n = result.n_joints
+    out = {"torque_fraction": [0.0] * n, "torque_first_s": [None] * n,
+           "speed_ratio": [None] * n, "speed_first_s": [None] * n}
+    lim = result.info.torque_limit
+    if lim is not None:
+        at = np.abs(result.u) >= np.asarray(lim) * (1 - 1e-9)
+        out["torque_fraction"] = at.mean(axis=0).tolist()
+        out["torque_first_s"] = [float(result.t[np.argmax(at[:, j])]) if at[:, j].any()
+                                 else None for j in range(n)]
+    v = result.info.speed_limit
+    if v is not None:
+        ratio = np.abs(result.dq) / np.asarray(v)
+        out["speed_ratio"] = ratio.max(axis=0).tolist()
+        out["speed_first_s"] = [float(result.t[np.argmax(ratio[:, j] > 1)])
+                                if (ratio[:, j] > 1).any() else None for j in range(n)]
+    return out
+
+
 #: The rate [Hz] of the bins over which chattering averages u (so that it converges).
 CHATTERING_RATE_HZ = 200.0
 
