@@ -10,7 +10,7 @@ ball screw of lead l [m/rev], whose ratio is N = 2 pi / l [rad/m]; with efficien
 At the joint:
 
     reflected inertia   J_m N^2              (into Pinocchio's ``model.armature``)
-    torque limit        eta N T(omega_m)     [N m, or N for a screw], omega_m = N |dq|
+    torque limit        eta N T(omega_m)     [N m, or N for a screw], omega_m = N abs(dq)
     speed limit         omega_max / N        [rad/s, or m/s]
 
 Pinocchio 4.1 adds ``armature`` to M's diagonal in CRBA, and ABA and RNEA use it.

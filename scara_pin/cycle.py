@@ -65,12 +65,12 @@ class CycleResult:
         return out
 
     def peak_torques(self) -> dict:
-        """Per joint: the peak |tau| over the cycle and its limit [N m, N]."""
+        """Per joint: the peak ``|tau|`` over the cycle and its limit [N m, N]."""
         peak = np.maximum(np.abs(self.go.tau).max(axis=0), np.abs(self.back.tau).max(axis=0))
         return {"peak": peak.tolist(), "limit": self.go.torque_limit.tolist()}
 
     def energy(self) -> float:
-        """Actuator |work| over the cycle [J]."""
+        """The actuators' ``|work|`` over the cycle [J]."""
         return self.go.energy() + self.back.energy()
 
     def as_dict(self) -> dict:

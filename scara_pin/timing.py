@@ -5,14 +5,14 @@ plus the plant's friction, and verified by replaying the timing through inverse 
 The path q(s), s in [0, 1], is a cubic spline through the waypoints (toppra's
 ``SplineInterpolator``). The constraints, per joint j:
 
-    |dq_j| <= v'_j,    |rnea(q, dq, ddq)_j + k fc sign(dq_j)| <= tau_j - k b v'_j
+    ``|dq_j| <= v'_j``,    ``|rnea(q, dq, ddq)_j + k fc sign(dq_j)| <= tau_j - k b v'_j``
 
 with the plant's friction (:class:`~scara_pin.friction.Friction`): its Coulomb part is
 toppra's ``fs_coef``. Its viscous part k b dq is first order in the path speed, which
 TOPP-RA's second-order form (A sdd + B sd^2 + C) cannot hold, so it is reserved from the
 torque limit at the speed bound v'_j = min(v_j, tau_j / (2 k b)) (at most half the
 limit; a joint whose friction would take more is slowed). Hence, at every grid point,
-|rnea + friction| <= tau_j. The motion starts and ends at rest. No optimiser of our own:
+``|rnea + friction| <= tau_j``. The motion starts and ends at rest. No optimiser of our own:
 toppra solves the parametrisation, and :func:`replay` checks it with the full friction.
 """
 
@@ -46,8 +46,7 @@ class TimedMotion:
     (dq = q'(s) sd, ddq = q'(s) sdd + q''(s) sd^2); tau (N, n) the replayed joint torque
     [N m, N] (inverse dynamics with armature, plus the plant's full friction)
     duration [s]; torque_limit, speed_limit (n,) the limits it was timed under
-    limited_by : [(joint 1-based, "torque" or "speed", time [s], used fraction)], the
-      limits active along the motion, in time order of their first activity
+    limited_by : the active limits, (joint 1-based, "torque" or "speed", time [s], used)
     """
 
     t: np.ndarray
@@ -62,7 +61,7 @@ class TimedMotion:
 
     @property
     def peak_torque_fraction(self) -> np.ndarray:
-        """max_t |tau_j| / tau_limit_j per joint."""
+        """``max_t |tau_j| / tau_limit_j`` per joint."""
         return np.abs(self.tau).max(axis=0) / self.torque_limit
 
     @property
@@ -70,7 +69,7 @@ class TimedMotion:
         return np.abs(self.dq).max(axis=0) / self.speed_limit
 
     def energy(self) -> float:
-        """The integral of sum_j |tau_j dq_j| dt [J]."""
+        """The integral of ``sum_j |tau_j dq_j|`` dt [J]."""
         power = np.abs(self.tau * self.dq).sum(axis=1)
         return float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(self.t)))
 
