@@ -41,7 +41,7 @@ from .sim.spec import DEFAULT_DT
 
 #: The sections of the default report, in order (files in comparisons/).
 SECTIONS = ("models", "equations", "dynamics_comparison", "study", "beyond", "robustness",
-            "fair", "digital", "conclusions")
+            "fair", "digital", "cycle", "conclusions")
 
 
 # ------------------------------------------------------------------ context

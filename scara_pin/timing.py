@@ -29,6 +29,7 @@ import toppra.constraint as constraint
 from .actuators import joint_limits
 from .friction import Friction
 from .params import ScaraPinError
+from .trajectory import TimedJointTrajectory
 
 #: A replayed torque or speed may exceed its limit by this fraction (the solver's grid).
 LIMIT_TOLERANCE = 0.02
@@ -67,6 +68,11 @@ class TimedMotion:
     @property
     def peak_speed_fraction(self) -> np.ndarray:
         return np.abs(self.dq).max(axis=0) / self.speed_limit
+
+    def as_trajectory(self, name: str = "time-optimal") -> TimedJointTrajectory:
+        """This motion as a joint reference that ``simulate`` can track."""
+        return TimedJointTrajectory(tuple(self.q[0]), tuple(self.q[-1]), self.duration, name,
+                                    self.t, self.q, self.dq, self.ddq)
 
     def energy(self) -> float:
         """The integral of ``sum_j |tau_j dq_j|`` dt [J]."""

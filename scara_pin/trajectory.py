@@ -227,6 +227,42 @@ class JointTrajectory:
         return q0 + s[:, None] * dq, ds[:, None] * dq, dds[:, None] * dq
 
 
+@dataclass(frozen=True, eq=False)
+class TimedJointTrajectory(JointTrajectory):
+    """A joint motion given by samples: times ``t`` (N,) [s] and q, dq, ddq (N, n), held
+    at rest at its end; linear interpolation between the samples (a time-optimal
+    timing's grid, :func:`scara_pin.timing.time_optimal`). Compared by identity."""
+
+    t: np.ndarray = None
+    q: np.ndarray = None
+    dq: np.ndarray = None
+    ddq: np.ndarray = None
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=float)
+        if t.ndim != 1 or len(t) < 2 or np.any(np.diff(t) < 0):
+            raise ScaraPinError("a timed joint trajectory needs increasing sample times")
+        for name in ("q", "dq", "ddq"):
+            a = np.asarray(getattr(self, name), dtype=float)
+            if a.shape != (len(t), len(self.q_start)) or not np.all(np.isfinite(a)):
+                raise ScaraPinError(f"{name} must be finite, shape ({len(t)}, "
+                                    f"{len(self.q_start)})")
+            object.__setattr__(self, name, a)
+        object.__setattr__(self, "t", t)
+
+    def joint(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, dq, ddq) at times t; after the last sample, at rest at its q."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        after = t > self.t[-1]
+        out = []
+        for a, rest in ((self.q, False), (self.dq, True), (self.ddq, True)):
+            x = np.stack([np.interp(t, self.t, a[:, j]) for j in range(a.shape[1])], axis=1)
+            if rest:
+                x[after] = 0.0
+            out.append(x)
+        return tuple(out)
+
+
 def joint_trajectory(q_start, q_end, duration: float = 2.0, *,
                      name: str = "joint") -> JointTrajectory:
     """A joint-space quintic from ``q_start`` to ``q_end`` in ``duration``.

@@ -41,7 +41,8 @@ def test_every_section_and_file(quick_report):
                   "5.5 The published closed-form model", "5.6 Animations",
                   "6. Robustness to payload and friction",
                   "7. Variant versus standard, with gains designed by one rule",
-                  "8. Gains a digital controller can run", "9. Conclusions"):
+                  "8. Gains a digital controller can run", "9. Actuators and the standard cycle",
+                  "10. Conclusions"):
         assert title in md, title
     html = (out / "report.html").read_text()
     assert html.count("data:image/png;base64,") == len(list((out / "figures").glob("*.png")))

@@ -219,7 +219,7 @@ class RunSpec:
         _choice("robot", objects=("Robot", "PosixPath", "WindowsPath")),
         help="rprr, rrpr, an example-robot-data name or a URDF path"))
     trajectory: Any = field(default="linear-1", metadata=_rule(
-        _choice("trajectory", objects=("Trajectory", "JointTrajectory")),
+        _choice("trajectory", objects=("Trajectory", "JointTrajectory", "TimedJointTrajectory")),
         help="a study trajectory"))
     controller: str = field(default="apd-smc", metadata=_rule(
         _choice("controller"), help=", ".join(CONTROLLERS)))

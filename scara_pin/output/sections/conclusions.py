@@ -9,7 +9,7 @@ from scara_pin.output.verdicts import RATE, RMS, STANDARD, VARIANT
 
 
 def build(ctx) -> Section:
-    sec = Section("conclusions", "9. Conclusions")
+    sec = Section("conclusions", "10. Conclusions")
     fair = ctx.shared.get("fair")
     digital = ctx.shared.get("digital")
     if fair is None or digital is None:
@@ -94,6 +94,10 @@ def build(ctx) -> Section:
                      f"converged (sign friction sticking near zero velocity): {changes} "
                      "between dt and dt/4. The tables quote the dt/4 values, and every win "
                      "above is counted only beyond the two values' dt-to-dt/4 change.")
+    cycle = ctx.shared.get("cycle")
+    if cycle is not None:
+        lines.append("Which design is faster, where, and why? With real actuators (section "
+                     "9): " + cycle["words"])
     for line in lines:
         sec.add(Text(line))
     ctx.finding(f"Variant or standard: {verdict} (section 9).")
