@@ -110,15 +110,25 @@ def cycle_points(placement: str = "mid") -> np.ndarray:
 
 def standard_cycle(robot: Robot, *, placement: str = "mid") -> tuple[np.ndarray, np.ndarray]:
     """(points (N, 3) [m], joint path (N, n)) of the cycle there on ``robot`` (elbow
-    branch +1, tool yaw held at theta4 = 0)."""
+    branch +1, the tool's joint held at theta4 = 0).
+
+    robot : Robot (rprr or rrpr)
+    placement : "inner", "mid" or "outer" (:data:`PLACEMENTS`)
+    """
     pts = cycle_points(placement)
     return pts, ik(robot, pts, elbow=1)
 
 
 def cycle_time(robot_name: str, *, payload: float = 2.0, actuators: str | None = None,
                placement: str = "mid", friction: Friction | None = None) -> CycleResult:
-    """The minimum time of the standard cycle on ``robot_name`` with ``payload`` [kg] and
-    the actuator set ``actuators`` (the first of :data:`ACTUATOR_SETS` by default)."""
+    """The minimum time of the standard cycle on one robot.
+
+    robot_name : "rprr" or "rrpr"
+    payload : the payload [kg]
+    actuators : an actuator set's name (default: the first of :data:`ACTUATOR_SETS`)
+    placement : "inner", "mid" or "outer" (:data:`PLACEMENTS`)
+    friction : the plant's friction (default: the study's, dissipative)
+    """
     positive(payload, "payload [kg]", allow_zero=True)
     actuators = actuators or next(iter(ACTUATOR_SETS))
     robot = load_robot(robot_name, payload=payload, actuators=actuators)

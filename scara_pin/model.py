@@ -53,6 +53,8 @@ class Robot:
     params : RobotParams or None (generic URDF).
     urdf_xml : the URDF text the model was built from (for the viewer)
     source : where it came from: "rprr", "rrpr", or the URDF's absolute path
+    actuators : the joints' actuators in joint order (:mod:`scara_pin.actuators`), or ()
+    actuator_set : the name of their set, or None (ideal torque sources)
     """
 
     name: str

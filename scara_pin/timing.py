@@ -115,6 +115,12 @@ def time_optimal(robot, waypoints, *, friction: Friction | None = None,
     under the actuators' limits (``robot.actuators``, or ``torque_limit`` and
     ``speed_limit`` per joint), verified by replaying it (see the module docstring).
 
+    robot : Robot (its ``actuators`` give the limits unless given here)
+    waypoints : (N, n) the joint path [rad, m], splined through
+    friction : the plant's friction (default: the study's, dissipative)
+    torque_limit, speed_limit : per joint [N m, N; rad/s, m/s], instead of the actuators'
+    gridpoints : the solver's grid over the path
+
     Raises ScaraPinError when no timing exists (a limit below what the path needs at
     rest, e.g. a payload no actuator can hold), naming the joint.
     """
