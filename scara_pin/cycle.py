@@ -20,7 +20,7 @@ from .friction import Friction
 from .kinematics import ik
 from .model import Robot, load_robot
 from .params import ScaraPinError
-from .timing import TimedMotion, time_optimal
+from .timing import GRIDPOINTS, TimedMotion, time_optimal
 from .validation import choice, positive
 
 #: The cycle's dimensions [m]: up, across, down.
@@ -120,7 +120,8 @@ def standard_cycle(robot: Robot, *, placement: str = "mid") -> tuple[np.ndarray,
 
 
 def cycle_time(robot_name: str, *, payload: float = 2.0, actuators: str | None = None,
-               placement: str = "mid", friction: Friction | None = None) -> CycleResult:
+               placement: str = "mid", friction: Friction | None = None,
+               gridpoints: int = GRIDPOINTS) -> CycleResult:
     """The minimum time of the standard cycle on one robot.
 
     robot_name : "rprr" or "rrpr"
@@ -128,6 +129,7 @@ def cycle_time(robot_name: str, *, payload: float = 2.0, actuators: str | None =
     actuators : an actuator set's name (default: the first of :data:`ACTUATOR_SETS`)
     placement : "inner", "mid" or "outer" (:data:`PLACEMENTS`)
     friction : the plant's friction (default: the study's, dissipative)
+    gridpoints : the TOPP-RA grid over each leg
     """
     positive(payload, "payload [kg]", allow_zero=True)
     actuators = actuators or next(iter(ACTUATOR_SETS))
@@ -135,8 +137,8 @@ def cycle_time(robot_name: str, *, payload: float = 2.0, actuators: str | None =
     if not robot.is_scara:
         raise ScaraPinError("the standard cycle is for rprr and rrpr")
     _, q = standard_cycle(robot, placement=placement)
-    go = time_optimal(robot, q, friction=friction)
-    back = time_optimal(robot, q[::-1], friction=friction)
+    go = time_optimal(robot, q, friction=friction, gridpoints=gridpoints)
+    back = time_optimal(robot, q[::-1], friction=friction, gridpoints=gridpoints)
     return CycleResult(robot.name, robot.actuator_set, placement, float(payload), go, back)
 
 

@@ -12,6 +12,7 @@ from scara_pin.gain_design import default_gains
 from scara_pin.model import load_robot
 from scara_pin.output.document import Section, Text
 from scara_pin.sim.spec import RunSpec
+from scara_pin.timing import GRIDPOINTS
 
 ROBOTS = ("rprr", "rrpr")
 RATE_HZ = 4000.0
@@ -59,23 +60,27 @@ def build(ctx) -> Section:
         "time-optimal under the torque (RNEA with armature, plus the plant's dissipative "
         "friction) and speed limits by TOPP-RA, verified by replaying the solver's grid "
         "through inverse dynamics (`scara-pin cycle`)."))
-    rows, times = [], {}
+    rows, fine, times = [], [], {}
     for name in ROBOTS:
         for p in (0.0, 2.0):
-            c = cycle_time(name, payload=p, actuators=default)
-            times[(name, p)] = c
-            first = c.limited_by[0] if c.limited_by else None
-            frac = np.maximum(c.go.peak_torque_fraction, c.back.peak_torque_fraction)
-            rows.append([name, p, c.cycle_time_s, c.go.duration, c.back.duration,
-                         f"joint {first['joint']} {first['limit']}" if first else "-",
-                         *map(float, frac), c.energy()])
+            for grid, out in ((GRIDPOINTS, rows), (4 * GRIDPOINTS, fine)):
+                c = cycle_time(name, payload=p, actuators=default, gridpoints=grid)
+                if grid != GRIDPOINTS:  # the words quote the finer grid's, as the table
+                    times[(name, p)] = c
+                first = c.limited_by[0] if c.limited_by else None
+                frac = np.maximum(c.go.peak_torque_fraction, c.back.peak_torque_fraction)
+                out.append([name, p, c.cycle_time_s, c.go.duration, c.back.duration,
+                            f"joint {first['joint']} {first['limit']}" if first else "-",
+                            *map(float, frac), c.energy()])
     sec.add(ctx.table("cycle_times", ["robot", "payload [kg]", "cycle time [s]", "there [s]",
                                       "back [s]", "first active limit",
                                       *(f"peak/limit joint {j}" for j in range(1, 5)),
                                       "energy [J]"], rows,
-                      f"the standard cycle's minimum time, actuators {default}, mid placement",
+                      f"the standard cycle's minimum time, actuators {default}, mid "
+                      f"placement; checked on a TOPP-RA grid of {4 * GRIDPOINTS} points "
+                      f"against {GRIDPOINTS} (the 'dt/4' of this table)",
                       fmt="{:.4g}", units=[None, "kg", "s", "s", "s", None, "1", "1", "1",
-                                           "1", "J"]))
+                                           "1", "J"], fine=fine))
     # the verdict map: payload x placement, two actuator sets
     pays = payloads(ctx)
     grid = {}
