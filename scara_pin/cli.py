@@ -242,7 +242,8 @@ def _cmd_simulate(args) -> int:
         warnings.simplefilter("always", SingularPathWarning)
         result = simulate(args.robot, _trajectory(args), args.controller,
                           conventions=args.conventions, preset=args.preset,
-                          payload=args.payload or 0.0, integrator=args.integrator,
+                          payload=args.payload or 0.0, actuators=args.actuators,
+                          integrator=args.integrator,
                           dt=args.dt, rk4_max_substeps=args.rk4_max_substeps,
                           friction=friction, reference=args.reference, t_end=args.t_end,
                           control_rate=args.control_rate, noise_q=args.noise_q,
@@ -570,6 +571,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--reference", choices=REFERENCE_MODES, default=None,
                    help="joint reference (default: the conventions')")
     p.add_argument("--payload", type=float, default=None, help="point mass on the tool [kg]")
+    p.add_argument("--actuators", choices=tuple(ACTUATOR_SETS), default=None,
+                   help="an actuator set (rprr, rrpr): armature, torque limits (default: "
+                   "ideal torque sources)")
     p.add_argument("--save", metavar="RUN.npz", help="save the run (.npz)")
     p.add_argument("--csv", metavar="RUN.csv", help="export the time series as CSV")
     p.add_argument("--force", action="store_true", help="overwrite --save and --csv")

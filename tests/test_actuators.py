@@ -152,3 +152,18 @@ def test_the_cli_prints_the_cycle_and_refuses_a_payload_it_cannot_hold():
     bad = subprocess.run([sys.executable, "-m", "scara_pin.cli", "cycle", "--payload", "40"],
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "joint 2" in bad.stderr
+
+
+def test_simulate_on_the_cli_takes_an_actuator_set_and_reports_its_limits():
+    out = subprocess.run([sys.executable, "-m", "scara_pin.cli", "simulate", "--robot", "rrpr",
+                          "--trajectory", "linear-1", "--controller", "pd-gravity",
+                          "--actuators", SET, "--t-end", "0.2", "--json", "--quiet"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    import json
+    data = json.loads(out.stdout)
+    acts = ACTUATOR_SETS[SET].for_robot(sp.load_robot("rrpr"))
+    assert data["actuators"] == SET
+    np.testing.assert_allclose(data["torque_limit"], [a.torque_limit for a in acts])
+    np.testing.assert_allclose(data["speed_limit"], [a.speed_limit for a in acts])
+    assert len(data["saturation"]["torque_fraction"]) == 4
