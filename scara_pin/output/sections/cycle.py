@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from scara_pin.actuators import ACTUATOR_SETS
+from scara_pin.control import REGISTRY
 from scara_pin.controllers import CONTROLLERS
 from scara_pin.cycle import ACROSS, BLEND_RADIUS, PLACEMENTS, RISE, Z_LOW, cycle_time
 from scara_pin.gain_design import default_gains
@@ -123,8 +124,12 @@ def build(ctx) -> Section:
         c = times[(name, 2.0)]
         robot = load_robot(name, actuators=default)
         traj = c.go.as_trajectory(f"cycle there ({name})")
+        designed = {}  # the torque laws share one design, computed torque has its own
         for ctrl in CONTROLLERS:
-            g = default_gains(robot, ctrl, control_rate=RATE_HZ)
+            kind = REGISTRY[ctrl].acceleration_gains
+            if kind not in designed:
+                designed[kind] = default_gains(robot, ctrl, control_rate=RATE_HZ)
+            g = designed[kind]
             specs.append(RunSpec(name, traj, ctrl, "physical", payload=2.0, actuators=default,
                                  gains=g, control_rate=RATE_HZ,
                                  t_end=c.go.duration + SETTLE_S))
