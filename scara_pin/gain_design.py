@@ -209,7 +209,8 @@ def design_gains(robot, *, control_rate: float | None = None,
             tries = [2 * np.pi * bandwidth_hz]
         else:
             w0 = 2 * np.pi * MAX_BANDWIDTH_FRACTION * control_rate
-            tries = [float(f"{w0 * STEP_DOWN**k / (2 * np.pi):.2g}") * 2 * np.pi
+            # two significant digits in Hz, the same float as that bandwidth given
+            tries = [2 * np.pi * float(f"{w0 * STEP_DOWN**k / (2 * np.pi):.2g}")
                      for k in range(TRIES)]
     else:
         tries = [2 * np.pi * bandwidth_hz]

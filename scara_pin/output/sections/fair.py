@@ -38,10 +38,10 @@ FMT = "{:.4g}"
 #: A path beyond r = L1 = 0.25 m all the way (published frame, planar radius 0.37-0.43 m),
 #: where the variant's lower planar inertia should matter.
 OUTER = linear((0.42, 0.10, 0.25), (0.10, 0.42, 0.40), frame="published", name="outer-reach")
-#: The controllers and paths the decision table reruns under each condition (one linear and
-#: one circular study path, and the outer one).
+#: The controllers and paths the decision table reruns under each condition (the study path
+#: that spends 70 % of its time inside r = L1, and the outer one beyond it).
 DECISION_CONTROLLERS = ("pd-gravity", "apd-smc", "pd-gravity-ff")
-DECISION_PATHS = ("linear-1", "circle-2", OUTER.name)
+DECISION_PATHS = ("linear-1", OUTER.name)
 L1 = 0.25  # [m] the arm's length (both robots)
 
 
