@@ -100,5 +100,5 @@ def build(ctx) -> Section:
                      "9): " + cycle["words"])
     for line in lines:
         sec.add(Text(line))
-    ctx.finding(f"Variant or standard: {verdict} (section 9).")
+    ctx.finding(f"Variant or standard: {verdict} (section 10).")
     return sec
