@@ -140,3 +140,12 @@ def test_a_gains_file_with_one_phi_and_sigma_still_loads(tmp_path):
     (tmp_path / "new.json").write_text(json.dumps(doc))
     with pytest.raises(ScaraPinError, match="'phi' is given in 'rad/s'.*m/s"):
         Gains.load(tmp_path / "new.json", joint_units=units)
+
+
+def test_scaling_friction_scales_every_force_by_hand():
+    p = FrictionParams().scaled(2.0)
+    assert (p.b, p.fc, p.fs, p.ft, p.factor) == (3.0, 6.0, 10.0, 100.0, 2.0)
+    # at rest-breaking speed the plant's force doubles too: k (fs) sign(v) at v -> 0+
+    v = np.array([1e-9])
+    assert Friction("dissipative", p).torque(v)[0] == pytest.approx(
+        2 * Friction("dissipative").torque(v)[0], rel=1e-9)

@@ -9,7 +9,7 @@ import scara_pin as sp
 from scara_pin.friction import Friction
 from scara_pin.gain_design import GAIN_MARGIN, derivative_scale, friction_bounds
 from scara_pin.params import ScaraPinError
-from scara_pin.stability import configurations, stability_map
+from scara_pin.stability import closed_loop_poles, configurations, stability_map
 from scara_pin.trajectory import joint_trajectory
 
 LAWS = ("pd", "pd-smc", "apd-smc", "pd-gravity")
@@ -75,3 +75,15 @@ def test_the_viscous_friction_counts_as_damping():
                           axis1=1, axis2=2).max(axis=0)
     np.testing.assert_allclose(with_f.kd, np.maximum(2 * np.sqrt(with_f.kp * inertia) - 3.0, 0),
                                rtol=1e-9)
+
+
+def test_computed_torque_places_a_double_pole_at_the_bandwidth():
+    """With the exact model, e'' + Kd e' + Kp e = 0 with Kp = w^2, Kd = 2 w (zeta = 1):
+    every closed-loop pole at -w (a double pole per joint), by hand."""
+    robot = sp.load_robot("rprr")
+    w = 2 * np.pi * 5.0
+    g = sp.default_gains(robot, "computed-torque", bandwidth_hz=5.0)
+    poles = closed_loop_poles(robot, g, "computed-torque", np.array([0.3, 0.1, 0.8, 0.2]),
+                              friction=Friction("none"))
+    np.testing.assert_allclose(poles.real, -w, rtol=1e-5)
+    assert np.abs(poles.imag).max() < 1e-4 * w

@@ -129,3 +129,18 @@ def test_closed_form_position_jacobian_and_bias_equal_pinocchio(robot, rng):
                                    atol=1e-14)
         np.testing.assert_allclose(bias[k], ee_bias_acceleration(robot, q[k], dq[k]),
                                    atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["rprr", "rrpr"])
+def test_ik_round_trip_with_unequal_arm_and_forearm(name, rng):
+    """The thesis preset has L1 = L3; a forearm of 0.20 m tells the two apart in the
+    elbow's law of cosines (FK by Pinocchio on the URDF built from these lengths)."""
+    import dataclasses
+    p = sp.get_preset("thesis")
+    p = dataclasses.replace(p, forearm=dataclasses.replace(p.forearm, length=0.20))
+    robot = sp.load_robot(name, params=p)
+    q, _ = random_states(robot, rng, 200)
+    pts = sp.fk(robot, q)[:, :3]
+    keep = np.hypot(pts[:, 0], pts[:, 1]) > 0.06  # |L1 - L3| = 0.05 m: the inner hole
+    q_ik = sp.ik(robot, pts[keep], theta4=q[keep, 3])
+    np.testing.assert_allclose(sp.fk(robot, q_ik)[:, :3], pts[keep], atol=1e-10)

@@ -137,3 +137,14 @@ def test_the_held_reference_s_left_limit_survives_a_fine_table(rprr, per_sample)
     t_jump = table.t[on_jump][3]
     np.testing.assert_array_equal(table(t_jump, -1)[0], left[on_jump][3])
     np.testing.assert_array_equal(table(t_jump + 1e-3 * h, -1)[0], right[on_jump][3])
+
+
+def test_a_joint_trajectory_starting_outside_the_limits_is_refused():
+    """Both ends are checked: a start beyond the slider's 0.4 m names q_start."""
+    robot = sp.load_robot("rprr")
+    bad = sp.joint_trajectory([0.0, 0.5, 0.0, 0.0], [0.0, 0.1, 0.0, 0.0], 1.0)
+    with pytest.raises(sp.ScaraPinError, match=r"q_start\[1\] = 0.5 is outside joint 2"):
+        make_reference(robot, bad)
+    bad_end = sp.joint_trajectory([0.0, 0.1, 0.0, 0.0], [0.0, -0.5, 0.0, 0.0], 1.0)
+    with pytest.raises(sp.ScaraPinError, match=r"q_end\[1\] = -0.5 is outside joint 2"):
+        make_reference(robot, bad_end)
