@@ -37,6 +37,7 @@ from .kinematics import (
     task_jacobian,
 )
 from .model import Robot, load_robot
+from .notebook import show
 from .params import PRESETS, RobotParams, ScaraPinError, get_preset
 from .sim.result import SimulationResult
 from .sim.simulate import simulate
@@ -50,7 +51,7 @@ __all__ = [
     "CONTROLLERS", "PRESETS", "THESIS_GAINS", "Controller", "Friction", "FrictionParams",
     "Gains", "JointTrajectory", "Robot", "RobotParams", "RunInfo", "RunSpec", "ScaraPinError",
     "SimulationResult", "Trajectory", "aba_derivatives", "analytic_fk", "circle", "compare",
-    "ACTUATOR_SETS", "cycle_time", "standard_cycle", "time_optimal",
+    "ACTUATOR_SETS", "show", "cycle_time", "standard_cycle", "time_optimal",
     "default_gains", "design_gains", "closed_loop_poles", "stability_map", "StabilityMap",
     "coriolis_matrix", "fk", "forward_dynamics", "from_published_frame", "get_preset",
     "gravity", "ik", "inverse_dynamics", "jacobian_det", "joint_trajectory", "linear",

@@ -19,23 +19,24 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .sim.result import SimulationResult
+from .stats import error_stats
 
 
 def joint_error(result: SimulationResult) -> dict[str, np.ndarray]:
     """mean, sd, rms, max_abs of e = q_ref - q per joint (n,) [rad or m]."""
-    return _stats(result.q_ref - result.q)
+    return error_stats(result.q_ref - result.q)
 
 
 def task_error(result: SimulationResult, frame: str | None = None) -> dict[str, np.ndarray]:
     """mean, sd, rms, max_abs of FK(q_ref) - FK(q) per axis x, y, z (3,) [m]."""
     p, p_ref = result.task_positions(frame)
-    return _stats(p_ref - p)
+    return error_stats(p_ref - p)
 
 
 def yaw_error(result: SimulationResult) -> dict[str, float]:
     """mean, sd, rms, max_abs of the tool's yaw error yaw_ref - yaw [rad] (unwrapped:
     turns count). The pose error is this and :func:`task_error`, never summed."""
-    return {k: float(v[0]) for k, v in _stats((result.yaw_ref - result.yaw)[:, None]).items()}
+    return {k: float(v[0]) for k, v in error_stats((result.yaw_ref - result.yaw)[:, None]).items()}
 
 
 #: A joint misses its reference when ``max |q_ref - q|`` exceeds this, by its unit.
@@ -48,15 +49,6 @@ def missed_joints(result: SimulationResult) -> list[int]:
     worst = np.abs(result.q_ref - result.q).max(axis=0)
     return [j + 1 for j, (w, u) in enumerate(zip(worst, result.info.joint_units, strict=True))
             if w > MISS_TOLERANCE[u]]
-
-
-def _stats(err: np.ndarray) -> dict[str, np.ndarray]:
-    return {
-        "mean": err.mean(axis=0),
-        "sd": err.std(axis=0, ddof=1),
-        "rms": np.sqrt((err**2).mean(axis=0)),
-        "max_abs": np.abs(err).max(axis=0),
-    }
 
 
 def torque(result: SimulationResult) -> dict[str, np.ndarray]:

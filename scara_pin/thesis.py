@@ -31,6 +31,7 @@ import numpy as np
 
 from .dynamics import mcg
 from .model import Robot, load_robot
+from .output.document import Table
 from .params import PUBLISHED_GRAVITY, RobotParams, get_preset
 from .validation import as_state, choice
 
@@ -270,6 +271,17 @@ class Comparison:
     entries: list[EntryDifference]
     steps: list[Step]
     derived_residual: dict[str, float] = field(default_factory=dict)  #: last rung vs Pinocchio
+
+    def _repr_html_(self) -> str:
+        """The entries that disagree, as an HTML table (a notebook shows it)."""
+        rows = [[e.matrix, ",".join(map(str, e.index)), e.max_abs, e.pinocchio_max_abs,
+                 "; ".join(e.causes)] for e in self.disagreements()]
+        return Table(f"compare {self.model}", ["matrix", "entry",
+                                               "max |published - Pinocchio|",
+                                               "max |Pinocchio|", "causes"], rows,
+                     f"{self.model} against Pinocchio over {self.n_samples} states: "
+                     f"{len(rows)} of {len(self.entries)} entries disagree (SI units of "
+                     "each entry)", fmt="{:.3g}").html()
 
     def disagreements(self, tol: float = 1e-9) -> list[EntryDifference]:
         """Entries whose published value differs from Pinocchio by more than ``tol``."""

@@ -34,7 +34,7 @@ from meshcat.animation import Animation
 from pinocchio.visualize.meshcat_visualizer import loadPrimitive
 
 from .io import check_file_target, text_writer, write_file
-from .model import Robot
+from .model import Robot, load_robot
 from .params import ScaraPinError
 from .sim.result import SimulationResult
 
@@ -294,6 +294,24 @@ def write_html(path: str | Path, items: Sequence[ViewItem], *, fps: float = 30.0
         stop_viewer(vis)
     return write_file(path, text_writer(html), overwrite=overwrite,
                       option="overwrite=True (CLI: --force)")
+
+
+def render_static(results, *, spacing: float = 0.6, fps: float = 30.0):
+    """The animation of one run or several, side by side along y, as meshcat's own
+    notebook cell (``Visualizer.render_static``: an iframe holding the whole scene, so a
+    notebook saved as HTML plays it without a server)."""
+    runs = [results] if isinstance(results, SimulationResult) else list(results)
+    if not runs or not all(isinstance(r, SimulationResult) for r in runs):
+        raise ScaraPinError("show takes a SimulationResult or a list of them")
+    items = [ViewItem(load_robot(r.info.robot_source or r.info.robot, gravity=r.info.gravity),
+                      r, (0.0, spacing * (i - (len(runs) - 1) / 2), 0.0))
+             for i, r in enumerate(runs)]
+    vis = start_viewer()
+    try:
+        build_scene(vis, items, fps=fps)
+        return vis.render_static()
+    finally:
+        stop_viewer(vis)
 
 
 def serve(items: Sequence[ViewItem], *, fps: float = 30.0, announce=print,

@@ -21,3 +21,20 @@ def test_example_runs(script, tmp_path):
 
 def test_there_are_examples():
     assert len(EXAMPLES) >= 4
+
+
+def test_the_tour_notebook_is_stored_without_outputs_and_runs_without_error():
+    """examples/tour.ipynb through nbclient (a real kernel); any error in a cell fails."""
+    import nbformat
+    from nbclient import NotebookClient
+    path = Path(__file__).resolve().parent.parent / "examples" / "tour.ipynb"
+    nb = nbformat.read(path, as_version=4)
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert code and all(not c.outputs and c.execution_count is None for c in code)
+    NotebookClient(nb, timeout=300, kernel_name="python3",
+                   resources={"metadata": {"path": str(path.parent)}}).execute()
+    html = [o["data"]["text/html"] for c in code for o in c.outputs
+            if o.get("output_type") in ("execute_result", "display_data")
+            and "text/html" in o.get("data", {})]
+    assert any("<table>" in h and "[m]" in h for h in html)  # tables with units
+    assert any("<iframe" in h and "srcdoc" in h for h in html)  # the animation, no server

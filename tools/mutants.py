@@ -64,9 +64,9 @@ MUTANTS = [
     ("held-jump", "scara_pin/trajectory.py", "j = np.floor(x + JUMP_TOLERANCE).astype(int) - 1",
      "j = np.floor(x + JUMP_TOLERANCE).astype(int)", f"{T_TRAJ} {T_SIM}"),
     # metrics
-    ("rms-is-max", "scara_pin/metrics.py", '"rms": np.sqrt((err**2).mean(axis=0)),',
+    ("rms-is-max", "scara_pin/stats.py", '"rms": np.sqrt((err**2).mean(axis=0)),',
      '"rms": np.abs(err).max(axis=0),', f"{T_MET}"),
-    ("sd-ddof", "scara_pin/metrics.py", '"sd": err.std(axis=0, ddof=1),', '"sd": err.std(axis=0),',
+    ("sd-ddof", "scara_pin/stats.py", '"sd": err.std(axis=0, ddof=1),', '"sd": err.std(axis=0),',
      f"{T_MET}"),
     ("chatter-per-T", "scara_pin/metrics.py", "return np.abs(np.diff(ubar, axis=0)).sum(axis=0) / T",
      "return np.abs(np.diff(ubar, axis=0)).sum(axis=0)", f"{T_MET}"),

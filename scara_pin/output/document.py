@@ -177,6 +177,9 @@ class Table:
             if self.caption else ""
         return f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
+    def _repr_html_(self) -> str:  # a notebook shows the table
+        return self.html()
+
     def save(self, folder: Path) -> None:
         folder.mkdir(parents=True, exist_ok=True)
 

@@ -20,6 +20,7 @@ from ..metrics import flat_metric_names
 from ..params import ScaraPinError
 from ..scenario import Scenario, run_id
 from ..sim.spec import PARAMETER_UNITS
+from .document import Table
 from .figures import plot_sweep, plot_worst_runs, save_png
 
 #: Metric columns of a SCARA sweep (robots with more joints add theirs after these).
@@ -104,6 +105,19 @@ class SweepResults:
         if not self.ok_rows():
             raise ScaraPinError(f"sweep {self.name!r} has no finished run to plot")
         return plot_sweep(self, metrics=metrics)
+
+    #: Rows a notebook shows before it says how many more there are.
+    HTML_ROWS = 50
+
+    def _repr_html_(self) -> str:
+        """The runs as an HTML table with units (the first :attr:`HTML_ROWS`)."""
+        cols = list(self.columns)
+        units = [self.units.get(c) or None for c in cols]
+        rows = [list(r) for r in self.rows[:self.HTML_ROWS]]
+        more = len(self.rows) - len(rows)
+        return Table(self.name, cols, rows, repr(self)
+                     + (f"; {more} more rows in {self.csv_path.name}" if more else ""),
+                     fmt="{:.4g}", units=units).html()
 
     def __repr__(self) -> str:
         status = [r["status"] for r in self.records()]

@@ -13,8 +13,10 @@ import numpy as np
 
 from ..frames import to_published_frame
 from ..io import write_file
+from ..output.document import Table
 from ..output.figures import plot_result
 from ..params import ScaraPinError
+from ..stats import error_stats
 from ..thesis import MODELS
 from ..validation import choice
 from .spec import SCALE_GROUPS, RunInfo, RunSpec
@@ -54,6 +56,26 @@ class SimulationResult:
 
     ARRAYS = ("t", "q", "dq", "q_ref", "dq_ref", "u", "tau_hat", "friction", "p", "p_ref",
               "yaw", "yaw_ref")
+
+    def _repr_html_(self) -> str:
+        """The run's summary as an HTML table, for a notebook: per joint the error's mean,
+        SD, RMS and max, and the peak torque, with units; the tool's position and yaw
+        errors in the caption."""
+        i = self.info
+        e = error_stats(self.q_ref - self.q)
+        pos = float(np.sqrt(((self.p_ref - self.p) ** 2).sum(axis=1).mean()))
+        yaw = float(error_stats((self.yaw_ref - self.yaw)[:, None])["rms"][0])
+        rows = [[name, unit, float(e["mean"][j]), float(e["sd"][j]), float(e["rms"][j]),
+                 float(e["max_abs"][j]), float(np.abs(self.u[:, j]).max())]
+                for j, (name, unit) in enumerate(zip(i.joint_names, i.joint_units,
+                                                     strict=True))]
+        table = Table("run", ["joint", "unit", "mean e", "SD e", "RMS e", "max |e|",
+                              "peak |u| [N m or N]"], rows,
+                      f"{i.robot}, {i.trajectory}, {i.controller} ({i.conventions}); "
+                      f"{i.integrator} dt = {i.dt:.3g} s, {len(self.t)} samples to "
+                      f"{self.t[-1]:.3g} s; RMS tool position error {pos:.4g} m, RMS yaw "
+                      f"error {yaw:.4g} rad", fmt="{:.4g}")
+        return table.html()
 
     def __repr__(self) -> str:
         i = self.info

@@ -1,0 +1,54 @@
+"""What a notebook shows: results, tables, sweeps and comparisons as HTML tables with
+units, and sp.show's self-contained animation."""
+
+import html as html_lib
+import re
+
+import numpy as np
+import pytest
+
+import scara_pin as sp
+from scara_pin.output.document import Table
+from scara_pin.sweep import parse_scenario, run_sweep
+
+
+@pytest.fixture(scope="module")
+def run():
+    return sp.simulate("rprr", "linear-1", "pd", t_end=0.2)
+
+
+def cells(html: str) -> list[list[str]]:
+    return [[html_lib.unescape(c) for c in re.findall(r"<td[^>]*>(.*?)</td>", row)]
+            for row in re.findall(r"<tr>(.*?)</tr>", html) if "<td" in row]
+
+
+def test_a_result_renders_its_errors_per_joint_with_units(run):
+    h = run._repr_html_()
+    rows = cells(h)
+    assert [r[0] for r in rows] == list(run.info.joint_names)
+    assert [r[1] for r in rows] == list(run.info.joint_units)
+    e = run.q_ref - run.q
+    # the RMS column, by hand
+    np.testing.assert_allclose([float(r[4]) for r in rows], np.sqrt((e**2).mean(axis=0)),
+                               rtol=1e-3)
+    assert "RMS tool position error" in h and "rad" in h
+
+
+def test_a_table_a_comparison_and_a_sweep_render_as_html(tmp_path):
+    t = Table("t", ["a", "b [m]"], [["x", 1.5]], "cap", units=[None, "m"])
+    assert t._repr_html_() == t.html() and "<table>" in t._repr_html_()
+    c = sp.compare("rprr-code", n_samples=20)
+    assert len(cells(c._repr_html_())) == len(c.disagreements())
+    scenario = parse_scenario({"name": "nb", "base": {"robot": "rprr", "trajectory": "linear-1",
+                                                      "t_end": 0.05},
+                               "grid": {"controller": ["pd", "pd-smc"]}})
+    res = run_sweep(scenario, tmp_path / "sweep", workers=1, figures=False)
+    h = res._repr_html_()
+    assert len(cells(h)) == 2 and "e2_rms" in h
+
+
+def test_show_plays_the_animation_inline_without_a_server(run):
+    out = sp.show(run)
+    assert "<iframe" in out.data and "srcdoc" in out.data
+    with pytest.raises(sp.ScaraPinError, match="SimulationResult"):
+        sp.show(["not a run"])
