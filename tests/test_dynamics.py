@@ -245,3 +245,14 @@ def test_each_thread_computes_in_its_own_pinocchio_data(rprr):
     assert datas[0] is not datas[1] and rprr.data is not datas[0]
     for k in range(2):
         np.testing.assert_array_equal(np.array(got[k]), np.array(expected[k]))
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_the_fast_path_refuses_a_non_finite_float64_vector(rprr, bad):
+    """A float64 array of the right shape takes the fast path; it checks finiteness too."""
+    q = np.array([0.1, bad, 0.2, 0.3])
+    for fn in (lambda: sp.mass_matrix(rprr, q), lambda: sp.gravity(rprr, q),
+               lambda: sp.coriolis_matrix(rprr, q, np.zeros(4)),
+               lambda: sp.coriolis_matrix(rprr, np.zeros(4), q)):
+        with pytest.raises(sp.ScaraPinError, match="NaN|inf|finite"):
+            fn()

@@ -401,3 +401,37 @@ def test_the_run_time_excludes_compiling_the_kernels(tmp_path):
     assert out.returncode == 0, out.stderr
     compile_a, wall_a, compile_b, wall_b = json.loads(out.stdout)
     assert compile_a > 1.0 and wall_a < 0.5 and compile_b < 0.05 and wall_b < 0.5
+
+
+def test_rk4_equals_a_hand_written_rk4_on_the_held_reference():
+    """Classic RK4 written here in numpy on pin.aba, with the held (published) reference
+    at dt = h: the midpoints then fall on the reference's jumps, where stages 2 and 3
+    take the right limit (MATLAB's rounding) and stage 4 the left limit at the end."""
+    import pinocchio as pin
+
+    from scara_pin.sim.spec import PUBLISHED_SAMPLE_DT
+    robot = sp.load_robot("rprr", gravity=9.8)
+    h = PUBLISHED_SAMPLE_DT
+    g = sp.design_gains(sp.load_robot("rprr"), bandwidth_hz=1.0, friction=Friction("none"))
+    steps = 60
+    r = simulate("rprr", "linear-1", "pd", conventions="published", integrator="rk4", dt=h,
+                 gains=g, friction="none", t_end=steps * h, warn=False)
+    assert r.info.dt == pytest.approx(h) and r.info.substeps == 1
+    ref = make_reference(robot, "linear-1", "published")
+    model, data = robot.model, robot.model.createData()
+
+    def f(t, y, side):
+        q, dq = y[:4], y[4:]
+        qd, dqd, _ = (a[0] for a in ref.evaluate([t], side))
+        return np.r_[dq, pin.aba(model, data, q, dq, g.kp * (qd - q) + g.kd * (dqd - dq))]
+
+    y = np.r_[r.q[0], r.dq[0]]
+    for k in range(steps):
+        t = k * h
+        k1 = f(t, y, 1)
+        k2 = f(t + h / 2, y + h / 2 * k1, 1)
+        k3 = f(t + h / 2, y + h / 2 * k2, 1)
+        k4 = f(t + h, y + h * k3, -1)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    np.testing.assert_allclose(r.q[-1], y[:4], atol=1e-12)
+    np.testing.assert_allclose(r.dq[-1], y[4:], atol=1e-10)

@@ -10,6 +10,7 @@ from scara_pin.metrics import (
     joint_error,
     missed_joints,
     point_to_polyline,
+    task_rms,
     torque,
     yaw_error,
 )
@@ -33,10 +34,10 @@ def test_point_to_polyline_equals_brute_force():
     np.testing.assert_allclose(d, [brute_distance(p, poly) for p in pts], atol=1e-15)
 
 
-def fake_result(n=101, u=None, tool_lag=0.0):
+def fake_result(n=101, u=None, tool_lag=0.0, duration=1.0):
     """Joint 2 oscillates 0.01 m about its reference; the tool turns 2 pi, ``tool_lag``
-    (a fraction) behind."""
-    t = np.linspace(0, 1, n)
+    (a fraction) behind; over ``duration`` seconds."""
+    t = np.linspace(0, duration, n)
     q = np.zeros((n, 4))
     qd = np.zeros((n, 4))
     qd[:, 1] = 0.01 * np.sin(2 * np.pi * t)
@@ -107,3 +108,26 @@ def test_chattering_is_the_variation_of_bin_means_per_second():
     assert c[1] < 0.01 * 2 * (n - 1)  # the raw variation would be 8000 per second
     assert c[2] == pytest.approx(2.0, rel=1e-2)
     assert c[3] == 0.0
+
+
+def test_chattering_is_per_second_of_the_run():
+    """The same sine's total variation (4) over a 2 s run is 2 per second."""
+    n = 8001  # 0.25 ms samples over 2 s
+    t = np.linspace(0, 2, n)
+    u = np.column_stack([np.sin(np.pi * t), np.zeros(n), np.zeros(n), np.zeros(n)])
+    assert chattering(fake_result(n, u, duration=2.0))[0] == pytest.approx(2.0, rel=0.01)
+
+
+def test_the_task_rms_is_the_rms_of_the_distance_by_hand():
+    """p = p_ref + (0, 2 mm, 0): the distance is 2 mm at every sample, so is its RMS."""
+    assert task_rms(fake_result()) == pytest.approx(0.002, rel=1e-12)
+
+
+def test_a_slider_5_mm_behind_misses_its_reference():
+    import dataclasses
+    r = fake_result()
+    q_ref = r.q_ref.copy()
+    q_ref[:, 1] += 0.005  # joint 2 (m): max |e| about 0.015 m > 0.01 m
+    assert 2 in missed_joints(dataclasses.replace(r, q_ref=q_ref))
+    q_ref[:, 1] = r.q_ref[:, 1] * 0.5  # max |e| 0.005 m: within
+    assert 2 not in missed_joints(dataclasses.replace(r, q_ref=q_ref))
