@@ -535,3 +535,9 @@ def test_gains_saved_for_a_slider_first_robot_load_back(tmp_path):
     path.write_text(json.dumps(doc))
     with pytest.raises(sp.ScaraPinError, match="lists 1 units for 2 joints"):
         sp.Gains.load(path, joint_units=("m", "rad"))
+
+
+@pytest.mark.parametrize("factor", [-1.0, -1e-9])
+def test_a_negative_gain_scale_is_refused(factor):
+    with pytest.raises(sp.ScaraPinError, match="gain_scale.kp"):
+        sp.RunSpec(gain_scale={"kp": factor})

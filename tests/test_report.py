@@ -261,3 +261,13 @@ def test_the_causes_by_hand():
     runs = {("linear-1", "pd"): Run(1e-4), ("linear-2", "pd"): Run(0.03)}
     assert R.classify(small, runs, runs, {}).cause == "not converged in the study"
     assert R.rel_diff(1.0, 0.0) == np.inf and R.close(4e-5, 0.0)
+
+
+def test_a_quarter_step_is_a_quarter_of_the_step_actually_integrated():
+    """Under sampled data the step divides the sample period (Tc / ceil(Tc / dt)); the
+    check refines that step by 4, by hand: 4 kHz with dt = 0.5 ms integrates at 0.25 ms."""
+    from scara_pin.report import quarter_step
+    from scara_pin.sim.spec import RunSpec
+    assert quarter_step(RunSpec(dt=5e-4)).dt == pytest.approx(1.25e-4)
+    assert quarter_step(RunSpec(dt=5e-4, control_rate=4000.0)).dt == pytest.approx(0.25e-3 / 4)
+    assert quarter_step(RunSpec(dt=4e-4, control_rate=1000.0)).dt == pytest.approx(1e-3 / 3 / 4)
