@@ -412,3 +412,31 @@ def test_a_figure_under_a_file_is_one_output_error(tmp_path):
     with pytest.raises(OutputError, match="cannot write .*f/sub: Not a directory"):
         save_png(pyplot().figure(), tmp_path / "f" / "sub" / "x.png")
     assert (tmp_path / "f").read_text() == "keep"
+
+
+def test_a_file_is_synced_to_disk_before_it_is_renamed_into_place(tmp_path, monkeypatch):
+    """The order a crash needs: the staged file's data reach the disk (fsync) before the
+    rename that makes it visible, so the target is never an empty or partial file."""
+    from scara_pin.io import text_writer
+    events = []
+    real_fsync, real_replace, real_link = os.fsync, os.replace, os.link
+    monkeypatch.setattr(os, "fsync", lambda fd: (events.append("fsync"), real_fsync(fd))[1])
+    monkeypatch.setattr(os, "replace", lambda a, b: (events.append("move"), real_replace(a, b))[1])
+    monkeypatch.setattr(os, "link", lambda a, b: (events.append("move"), real_link(a, b))[1])
+    write_file(tmp_path / "a.txt", text_writer("hello"))
+    assert (tmp_path / "a.txt").read_text() == "hello"
+    assert "fsync" in events and events.index("fsync") < events.index("move")
+
+
+def test_a_folder_target_that_appears_while_building_is_not_clobbered(tmp_path):
+    """write_folder checks the target again before the move: a file put there while the
+    report was building makes it stop with a clear error, and the file stays."""
+    out = tmp_path / "rep"
+
+    def build(tmp):
+        (tmp / "x.txt").write_text("x")
+        out.write_text("someone else's file")
+
+    with pytest.raises(Exception, match="rep"):
+        write_folder(out, build, kind="report")
+    assert out.read_text() == "someone else's file"
