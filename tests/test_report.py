@@ -271,3 +271,11 @@ def test_a_quarter_step_is_a_quarter_of_the_step_actually_integrated():
     assert quarter_step(RunSpec(dt=5e-4)).dt == pytest.approx(1.25e-4)
     assert quarter_step(RunSpec(dt=5e-4, control_rate=4000.0)).dt == pytest.approx(0.25e-3 / 4)
     assert quarter_step(RunSpec(dt=4e-4, control_rate=1000.0)).dt == pytest.approx(1e-3 / 3 / 4)
+
+
+def test_converged_is_one_percent_or_the_unit_s_floor_by_hand():
+    from scara_pin.output.document import converged
+    assert converged(1.009, 1.0, None) and not converged(1.02, 1.0, None)
+    assert converged(1e-6 + 9e-6, 1e-6, "rad")  # within the 1e-5 rad floor
+    assert not converged(1e-6 + 2e-5, 1e-6, "rad")
+    assert converged(100.9, 100.0, "N m") and not converged(102.0, 100.0, "N m")
