@@ -142,3 +142,15 @@ def test_a_difference_within_the_uncertainty_is_a_tie():
     assert [r["robot"] for r in verdicts.best(far, verdicts.RMS)["tied"]] == ["rprr"]
     assert verdicts.robot_margin(near, verdicts.RMS, ["l"])[2] == "tie"
     assert verdicts.robot_margin(far, verdicts.RMS, ["l"])[2:4] == ["rprr", pytest.approx(0.2)]
+
+
+def test_the_robot_margin_is_on_the_geometric_mean():
+    """Errors spanning decades compare by ratio: rprr (1, 4) mm against rrpr (2, 2) mm
+    have the same geometric mean, 2 mm: a tie, where the arithmetic mean would call
+    rrpr better by 25 %."""
+    t = Table("t", ["robot", "trajectory", verdicts.RMS],
+              [["rprr", "a", 1e-3], ["rprr", "b", 4e-3], ["rrpr", "a", 2e-3],
+               ["rrpr", "b", 2e-3]], units=[None, None, "m"])
+    a, b, winner, margin, _, _ = verdicts.robot_margin(t, verdicts.RMS, ["a", "b"])
+    assert a == pytest.approx(2e-3) and b == pytest.approx(2e-3)
+    assert margin == pytest.approx(0.0, abs=1e-12) and winner == "tie"
