@@ -105,14 +105,15 @@ def test_a_payload_makes_the_cycle_slower_and_both_robots_are_timed(cycles):
 
 
 def test_the_cycle_s_geometry_is_25_305_25_mm_the_same_for_both_robots():
-    pts = cycle_points("mid")
+    pts = cycle_points("mid")  # the makers' cycle: 25 mm up, 305 mm across, 25 mm down
+    assert (RISE, ACROSS) == (0.025, 0.305)
     assert pts[0, 2] == pytest.approx(Z_LOW) and pts[-1, 2] == pytest.approx(Z_LOW)
-    assert pts[:, 2].max() == pytest.approx(Z_LOW + RISE)
-    assert np.ptp(pts[:, 1]) == pytest.approx(ACROSS)
+    assert pts[:, 2].max() - pts[0, 2] == pytest.approx(0.025)
+    assert np.ptp(pts[:, 1]) == pytest.approx(0.305)
     assert np.allclose(pts[:, 0], pts[0, 0])
     # length: the three segments, each blended corner shorter by (2 - pi/2) r
     length = np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()
-    assert length == pytest.approx(2 * RISE + ACROSS - 2 * (2 - np.pi / 2) * BLEND_RADIUS,
+    assert length == pytest.approx(2 * 0.025 + 0.305 - 2 * (2 - np.pi / 2) * BLEND_RADIUS,
                                    rel=1e-4)
     for name in ("rprr", "rrpr"):
         robot = sp.load_robot(name)

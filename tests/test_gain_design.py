@@ -87,3 +87,27 @@ def test_computed_torque_places_a_double_pole_at_the_bandwidth():
                               friction=Friction("none"))
     np.testing.assert_allclose(poles.real, -w, rtol=1e-5)
     assert np.abs(poles.imag).max() < 1e-4 * w
+
+
+def test_the_coupled_inertia_is_the_schur_complement_by_hand():
+    """Two joints: with the other joint free, joint 1 meets M11 - M12^2 / M22 (the Schur
+    complement), not M11; the rule's inertia_bounds take that, minimised over q."""
+    from scara_pin.gain_design import inertia_bounds
+    robot = sp.load_robot("double_pendulum")
+    qs = np.array([[0.0, 0.0], [0.3, 1.2], [0.0, 2.5]])
+    M = sp.mass_matrix(robot, qs)
+    schur1 = M[:, 0, 0] - M[:, 0, 1] ** 2 / M[:, 1, 1]
+    schur2 = M[:, 1, 1] - M[:, 0, 1] ** 2 / M[:, 0, 0]
+    big, eff = inertia_bounds(robot, qs)
+    np.testing.assert_allclose(big, [M[:, 0, 0].max(), M[:, 1, 1].max()], rtol=1e-12)
+    np.testing.assert_allclose(eff, [schur1.min(), schur2.min()], rtol=1e-10)
+
+
+def test_a_map_is_stable_only_inside_the_unit_circle():
+    from scara_pin.stability import StabilityMap
+    q = np.zeros((1, 2))
+    assert StabilityMap(0.999, q[0], np.array([0.999]), q, 1000.0).stable
+    assert not StabilityMap(1.0, q[0], np.array([1.0]), q, 1000.0).stable
+    assert not StabilityMap(1.05, q[0], np.array([1.05]), q, 1000.0).stable
+    assert StabilityMap(-0.1, q[0], np.array([-0.1]), q, None).stable
+    assert not StabilityMap(0.0, q[0], np.array([0.0]), q, None).stable
