@@ -261,6 +261,7 @@ def test_the_causes_by_hand():
     runs = {("linear-1", "pd"): Run(1e-4), ("linear-2", "pd"): Run(0.03)}
     assert R.classify(small, runs, runs, {}).cause == "not converged in the study"
     assert R.rel_diff(1.0, 0.0) == np.inf and R.close(4e-5, 0.0)
+    assert not R.close(1e-3, 0.0) and not R.close(-6e-5, 0.0)  # a printed 0 is 0.0000
 
 
 def test_a_quarter_step_is_a_quarter_of_the_step_actually_integrated():
