@@ -72,8 +72,13 @@ class ClosedFormPlant:
     def aba_derivatives(self, q, dq, tau):
         n, h = len(q), self.h
         eye = np.eye(n)
-        qs = np.vstack([q, q + h * eye, q - h * eye, np.tile(q, (n, 1))])
-        dqs = np.vstack([np.tile(dq, (2 * n + 1, 1)), eye])
+        qs = np.empty((3 * n + 1, n))  # q; q +- h e_j; q (for C(q, e_j))
+        qs[:] = q
+        qs[1:n + 1] += h * eye
+        qs[n + 1:2 * n + 1] -= h * eye
+        dqs = np.empty((3 * n + 1, n))
+        dqs[:2 * n + 1] = dq
+        dqs[2 * n + 1:] = eye
         M, C, G = self._mcg(qs, dqs)
         rhs = tau - np.einsum("kij,kj->ki", C[: 2 * n + 1], dqs[: 2 * n + 1]) - G[: 2 * n + 1]
         ddq_all = np.linalg.solve(M[: 2 * n + 1], rhs[..., None])[..., 0]
