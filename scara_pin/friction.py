@@ -70,6 +70,15 @@ class Friction:
         if self.smooth_eps is not None:
             positive(self.smooth_eps, "smooth_eps")
 
+    def magnitudes(self) -> tuple[float, float, float]:
+        """(k b, k fc, k max(fs, fc)): the viscous coefficient [N m s/rad] and the Coulomb
+        and static forces [N m] the plant applies (per metre and N on a slider); zeros
+        without friction."""
+        if self.model == "none":
+            return 0.0, 0.0, 0.0
+        p = self.params
+        return p.factor * p.b, p.factor * p.fc, p.factor * max(p.fs, p.fc)
+
     def coefficients(self) -> np.ndarray:
         """The model as the numbers :func:`stribeck` takes, (active, k c, fc, fs, ft, k b,
         smooth, eps) with c = -1 (published) or +1 (dissipative): the one place where the

@@ -76,11 +76,7 @@ def inertia_bounds(robot, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def friction_bounds(friction: Friction, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(b, fc, fs) per joint as the plant applies them (k b, k fc, k max(fs, fc)), zeros
     without friction [N m s/rad, N m; N s/m, N]."""
-    if friction.model == "none":
-        return np.zeros(n), np.zeros(n), np.zeros(n)
-    p = friction.params
-    return (np.full(n, p.factor * p.b), np.full(n, p.factor * p.fc),
-            np.full(n, p.factor * max(p.fs, p.fc)))
+    return tuple(np.full(n, x) for x in friction.magnitudes())
 
 
 def derivative_limit(b: np.ndarray, inertia: np.ndarray, T: float | None) -> np.ndarray:

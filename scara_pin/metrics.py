@@ -19,7 +19,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .sim.result import SimulationResult
-from .stats import error_stats
+from .stats import distance_rms, error_stats
 
 
 def joint_error(result: SimulationResult) -> dict[str, np.ndarray]:
@@ -127,7 +127,7 @@ def task_rms(result: SimulationResult) -> float:
     """RMS task-space position error sqrt(mean ||FK(q_ref) - FK(q)||^2) [m], one number
     for all axes (the same in either task frame)."""
     p, p_ref = result.task_positions("urdf")
-    return float(np.sqrt(((p_ref - p) ** 2).sum(axis=1).mean()))
+    return distance_rms(p_ref - p)
 
 
 def point_to_polyline(points: np.ndarray, polyline: np.ndarray, *, k: int = 8) -> np.ndarray:

@@ -37,6 +37,8 @@ from .trajectory import STUDY_TRAJECTORIES, CircularPath
 TOLERANCE = 0.05
 #: The study's solver tolerance: ode15s with AbsTol = 1e-3 on every state (appendix code).
 STUDY_ABS_TOL = 1e-3
+#: Circle I and II exchanged (hypothesis 1: the circle tables may be exchanged).
+CIRCLES_EXCHANGED = {"circle-1": "circle-2", "circle-2": "circle-1"}
 #: The other path of the same shape, the one case a table could have been exchanged with.
 SIBLING = {"linear-1": "linear-2", "linear-2": "linear-1", "circle-1": "circle-2",
            "circle-2": "circle-1"}
@@ -160,11 +162,10 @@ def reproduction(runs: Mapping, fine: Mapping, closed_form: Mapping,
                  exchange_circles: bool = False) -> list[Row]:
     """Every published figure classified; ``exchange_circles``: read the circle tables
     with circle I and circle II exchanged (hypothesis 1)."""
-    swap = {"circle-1": "circle-2", "circle-2": "circle-1"}
     rows = []
     for fig in figures():
-        if exchange_circles and fig.trajectory in swap:
-            fig = Figure(fig.table, swap[fig.trajectory], fig.controller, fig.kind,
+        if exchange_circles and fig.trajectory in CIRCLES_EXCHANGED:
+            fig = Figure(fig.table, CIRCLES_EXCHANGED[fig.trajectory], fig.controller, fig.kind,
                          fig.quantity, fig.index, fig.value, fig.unit)
         rows.append(classify(fig, runs, fine, closed_form))
     return rows
@@ -180,5 +181,6 @@ def counts(rows: list[Row], by: str | None = None) -> dict:
     return out if by is not None else out["all"]
 
 
-__all__ = ["CAUSES", "SIBLING", "STUDY_ABS_TOL", "TOLERANCE", "Row", "classify", "close", "counts",
-           "not_errors", "rel_diff", "reproduction", "signals", "value_of"]
+__all__ = ["CAUSES", "CIRCLES_EXCHANGED", "SIBLING", "STUDY_ABS_TOL", "TOLERANCE", "Row",
+           "classify", "close", "counts", "not_errors", "rel_diff", "reproduction", "signals",
+           "value_of"]

@@ -15,4 +15,9 @@ def error_stats(err: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
-__all__ = ["error_stats"]
+def distance_rms(err: np.ndarray) -> float:
+    """sqrt(mean_t ||err_t||^2) of ``err`` (N, 3) [its unit]: the RMS of the distance."""
+    return float(np.sqrt((err**2).sum(axis=1).mean()))
+
+
+__all__ = ["distance_rms", "error_stats"]

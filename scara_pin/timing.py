@@ -90,16 +90,6 @@ def inverse_dynamics(robot):
     return inv_dyn
 
 
-def friction_terms(friction: Friction) -> tuple[float, float]:
-    """(k fc, k b): the Coulomb [N m] and viscous [N m s/rad] coefficients the plant
-    applies (the Stribeck hump is not modelled by the timing: fs - fc decays within
-    ft = 100 rad/s)."""
-    if friction.model == "none":
-        return 0.0, 0.0
-    p = friction.params
-    return p.factor * p.fc, p.factor * p.b
-
-
 def replay(robot, friction: Friction, q, dq, ddq) -> np.ndarray:
     """The joint torques the timed motion takes: RNEA + the plant's friction torque
     (:meth:`Friction.torque`, its full model), sample by sample."""
@@ -155,7 +145,7 @@ def time_optimal(robot, waypoints, *, friction: Friction | None = None,
     keep = np.r_[True, np.diff(chord) > 1e-12]
     s = chord[keep] / chord[-1]
     path = toppra.SplineInterpolator(s, waypoints[keep])
-    coulomb, kb = friction_terms(friction)
+    kb, coulomb, _ = friction.magnitudes()  # the Stribeck hump (fs - fc) is not timed
     v_use = np.minimum(v_lim, tau_lim / (2 * kb)) if kb > 0 else v_lim
     tau_use = tau_lim - kb * v_use
     pc_vel = constraint.JointVelocityConstraint(np.c_[-v_use, v_use])
@@ -204,4 +194,4 @@ def active_limits(t, tau, dq, tau_lim, v_lim) -> list:
 
 
 __all__ = ["ACTIVE", "LIMIT_TOLERANCE", "TimedMotion", "active_limits", "inverse_dynamics",
-           "friction_terms", "replay", "time_optimal"]
+           "replay", "time_optimal"]

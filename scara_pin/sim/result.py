@@ -16,7 +16,7 @@ from ..io import write_file
 from ..output.document import Table
 from ..output.figures import plot_result
 from ..params import ScaraPinError
-from ..stats import error_stats
+from ..stats import distance_rms, error_stats
 from ..thesis import MODELS
 from ..validation import choice
 from .spec import SCALE_GROUPS, RunInfo, RunSpec
@@ -63,7 +63,7 @@ class SimulationResult:
         errors in the caption."""
         i = self.info
         e = error_stats(self.q_ref - self.q)
-        pos = float(np.sqrt(((self.p_ref - self.p) ** 2).sum(axis=1).mean()))
+        pos = distance_rms(self.p_ref - self.p)
         yaw = float(error_stats((self.yaw_ref - self.yaw)[:, None])["rms"][0])
         rows = [[name, unit, float(e["mean"][j]), float(e["sd"][j]), float(e["rms"][j]),
                  float(e["max_abs"][j]), float(np.abs(self.u[:, j]).max())]

@@ -6,12 +6,10 @@ from __future__ import annotations
 import numpy as np
 
 from scara_pin.actuators import ACTUATOR_SETS
-from scara_pin.control import REGISTRY
 from scara_pin.controllers import CONTROLLERS
 from scara_pin.cycle import ACROSS, BLEND_RADIUS, PLACEMENTS, RISE, Z_LOW, cycle_time
-from scara_pin.gain_design import default_gains
-from scara_pin.model import load_robot
 from scara_pin.output.document import Section, Text
+from scara_pin.output.sections.fair import gains
 from scara_pin.sim.spec import RunSpec
 from scara_pin.timing import GRIDPOINTS
 
@@ -122,14 +120,9 @@ def build(ctx) -> Section:
     specs = []
     for name in ROBOTS:
         c = times[(name, 2.0)]
-        robot = load_robot(name, actuators=default)
         traj = c.go.as_trajectory(f"cycle there ({name})")
-        designed = {}  # the torque laws share one design, computed torque has its own
         for ctrl in CONTROLLERS:
-            kind = REGISTRY[ctrl].acceleration_gains
-            if kind not in designed:
-                designed[kind] = default_gains(robot, ctrl, control_rate=RATE_HZ)
-            g = designed[kind]
+            g = gains(name, ctrl, rate=RATE_HZ, actuators=default)
             specs.append(RunSpec(name, traj, ctrl, "physical", payload=2.0, actuators=default,
                                  gains=g, control_rate=RATE_HZ,
                                  t_end=c.go.duration + SETTLE_S))

@@ -10,6 +10,7 @@ import numpy as np
 
 from scara_pin.control import REGISTRY
 from scara_pin.controllers import CONTROLLERS, Gains
+from scara_pin.experiments import Failure
 from scara_pin.friction import Friction
 from scara_pin.gain_design import GAIN_MARGIN, MIN_DAMPING, default_gains
 from scara_pin.metrics import (
@@ -53,19 +54,22 @@ def missed(r) -> str:
 
 @functools.cache
 def _designed(robot_name: str, acceleration: bool, rate: float | None,
-              bandwidth_hz: float | None, friction: str) -> Gains:
+              bandwidth_hz: float | None, friction: str, actuators: str | None) -> Gains:
     controller = "computed-torque" if acceleration else "pd"
-    return default_gains(load_robot(robot_name), controller, bandwidth_hz=bandwidth_hz,
-                         damping=DAMPING, control_rate=rate, friction=Friction(friction))
+    return default_gains(load_robot(robot_name, actuators=actuators), controller,
+                         bandwidth_hz=bandwidth_hz, damping=DAMPING, control_rate=rate,
+                         friction=Friction(friction))
 
 
 def gains(robot_name: str, controller: str, *, rate: float | None = RATE_HZ,
-          bandwidth_hz: float | None = None, friction: str = "dissipative") -> Gains:
+          bandwidth_hz: float | None = None, friction: str = "dissipative",
+          actuators: str | None = None) -> Gains:
     """The rule's gains (:func:`~scara_pin.gain_design.default_gains`) for one robot and
-    controller at ``rate`` against the plant's ``friction`` model; the bandwidth the rule
-    picks unless one is given (cached: the torque laws share one design)."""
+    controller at ``rate`` against the plant's ``friction`` model, with ``actuators`` (a
+    set's name, or None for the bare plant); the bandwidth the rule picks unless one is
+    given (cached: the torque laws share one design)."""
     return _designed(robot_name, REGISTRY[controller].acceleration_gains, rate, bandwidth_hz,
-                     friction)
+                     friction, actuators)
 
 
 def bandwidth_of(g: Gains) -> float:
@@ -344,7 +348,7 @@ def metric_rows_or_failures(results, specs, condition):
     """:func:`metric_rows`, with a row of Nones for a run that diverged."""
     out = []
     for s, r in zip(specs, results, strict=True):
-        if hasattr(r, "info"):
+        if not isinstance(r, Failure):
             out += metric_rows([r], condition)
         else:
             out.append([condition, s.robot_name, s.trajectory_name, s.controller,

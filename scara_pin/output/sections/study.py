@@ -193,7 +193,7 @@ def published_against_ours(ctx, sec: Section) -> dict:
     # hypothesis 2: APD-SMC's joint-2 maximum of about 91-93 N on every path
     h2 = []
     for t in published.TRAJECTORIES:
-        run = runs[(SWAP[t] if swap and t in SWAP else t, "apd-smc")]
+        run = runs[(R.CIRCLES_EXCHANGED.get(t, t) if swap else t, "apd-smc")]
         u, tau_hat, f = run.u[:, 1], run.tau_hat[:, 1], run.friction[:, 1]
         h2.append([t, run.info.trajectory, published.TORQUES[t]["apd-smc"][1], float(u.max()),
                    float((u - tau_hat).max()), float(tau_hat.max()), float(f.max())])
@@ -238,11 +238,10 @@ def published_against_ours(ctx, sec: Section) -> dict:
 
 def printed_for(fig, swap: bool) -> str:
     """The trajectory a figure's table is printed for (before any exchange)."""
-    return SWAP[fig.trajectory] if swap and fig.trajectory in SWAP else fig.trajectory
+    return R.CIRCLES_EXCHANGED.get(fig.trajectory, fig.trajectory) if swap else fig.trajectory
 
 
-#: Circle I and II exchanged (hypothesis 1), and the tables printed for the circles.
-SWAP = {"circle-1": "circle-2", "circle-2": "circle-1"}
+#: The tables printed for the circles.
 CIRCLE_TABLES = {t for c in ("circle-1", "circle-2") for t in published.TABLE_NUMBERS[c]}
 
 
