@@ -168,3 +168,22 @@ def test_simulate_on_the_cli_takes_an_actuator_set_and_reports_its_limits():
     np.testing.assert_allclose(data["torque_limit"], [a.torque_limit for a in acts])
     np.testing.assert_allclose(data["speed_limit"], [a.speed_limit for a in acts])
     assert len(data["saturation"]["torque_fraction"]) == 4
+
+
+def test_a_timed_trajectory_returns_its_samples_and_rests_after_its_end():
+    """At its sample times the reference is the samples; halfway between two it is their
+    mean (linear); after the last it holds q and is at rest."""
+    from scara_pin.trajectory import TimedJointTrajectory
+    t = np.array([0.0, 0.1, 0.3])
+    q = np.array([[0.0, 0.0], [1.0, -1.0], [2.0, 0.5]])
+    dq, ddq = q * 2.0, q * 3.0
+    traj = TimedJointTrajectory((0.0, 0.0), (2.0, 0.5), 0.3, "x", t, q, dq, ddq)
+    qs, dqs, ddqs = traj.joint(np.array([0.1, 0.2, 0.5]))
+    np.testing.assert_allclose(qs[0], q[1])
+    np.testing.assert_allclose(qs[1], 0.5 * (q[1] + q[2]))
+    np.testing.assert_allclose(dqs[1], 0.5 * (dq[1] + dq[2]))
+    np.testing.assert_allclose(qs[2], q[2])
+    assert not np.any(dqs[2]) and not np.any(ddqs[2])
+    with pytest.raises(ScaraPinError, match="increasing"):
+        TimedJointTrajectory((0.0,), (1.0,), 1.0, "x", [0.0, -1.0], [[0.0], [1.0]],
+                             [[0.0], [0.0]], [[0.0], [0.0]])

@@ -25,6 +25,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))
 from mutants import MUTANTS  # noqa: E402
 
+from scara_pin.io import text_writer, write_file  # noqa: E402
+from scara_pin.params import ScaraPinError  # noqa: E402
+
 #: Faults judged equivalent (no observable behaviour changes), with the reason.
 EQUIVALENT: dict[str, str] = {}
 IGNORE = shutil.ignore_patterns(".venv", ".git", "build", "__pycache__", "*.nbi", "*.nbc",
@@ -82,7 +85,11 @@ def main() -> int:
         why = EQUIVALENT.get(r["id"])
         print(f"  survived: {r['id']} ({r['file']})" + (f": equivalent, {why}" if why else ""))
     if args.json:
-        Path(args.json).write_text(json.dumps(results, indent=1))
+        try:  # whole or not at all; an OS error is one line
+            write_file(args.json, text_writer(json.dumps(results, indent=1)), overwrite=True)
+        except ScaraPinError as exc:
+            print(f"mutate: error: {exc}", file=sys.stderr)
+            return 2
     return 0
 
 

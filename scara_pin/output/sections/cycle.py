@@ -93,11 +93,17 @@ def build(ctx) -> Section:
                 faster = min(t, key=t.get)
                 map_rows.append([aset, place, p, t["rprr"], t["rrpr"], faster,
                                  max(t.values()) / min(t.values()) - 1.0])
+    grid_change = max(abs(a[2] - b[2]) / b[2] for a, b in zip(rows, fine, strict=True))
     cmap = sec.add(ctx.table("cycle_map", ["actuators", "placement", "payload [kg]",
                                            "rprr [s]", "rrpr [s]", "faster", "margin"],
                              map_rows, "which design is faster over payload and placement, "
                              "for two actuator sets (margin: the slower's time over the "
-                             "faster's, minus 1)", fmt="{:.4g}",
+                             f"faster's, minus 1), on a TOPP-RA grid of {GRIDPOINTS} points, "
+                             "not rerun on a finer grid here: in table cycle_times the 4x "
+                             f"finer grid moves a cycle time by at most {100 * grid_change:.2g}"
+                             f" %, and the smallest margin here is "
+                             f"{100 * min(r[-1] for r in map_rows):.2g} %",
+                             fmt="{:.4g}",
                              units=[None, None, "kg", "s", "s", None, "1"]))
 
     def draw(fig):

@@ -191,17 +191,23 @@ def published_against_ours(ctx, sec: Section) -> dict:
                       [[j, *(n[c] for c in R.CAUSES)] for j, n in per_joint.items()],
                       "figures per cause, by joint (1-4) or task axis (x, y, z)", fmt="{:g}"))
     # hypothesis 2: APD-SMC's joint-2 maximum of about 91-93 N on every path
-    h2 = []
-    for t in published.TRAJECTORIES:
-        run = runs[(R.CIRCLES_EXCHANGED.get(t, t) if swap else t, "apd-smc")]
-        u, tau_hat, f = run.u[:, 1], run.tau_hat[:, 1], run.friction[:, 1]
-        h2.append([t, run.info.trajectory, published.TORQUES[t]["apd-smc"][1], float(u.max()),
-                   float((u - tau_hat).max()), float(tau_hat.max()), float(f.max())])
+    def slider_rows(by):
+        out = []
+        for t in published.TRAJECTORIES:
+            run = by[(R.CIRCLES_EXCHANGED.get(t, t) if swap else t, "apd-smc")]
+            u, tau_hat, f = run.u[:, 1], run.tau_hat[:, 1], run.friction[:, 1]
+            out.append([t, run.info.trajectory, published.TORQUES[t]["apd-smc"][1],
+                        float(u.max()), float((u - tau_hat).max()), float(tau_hat.max()),
+                        float(f.max())])
+        return out
+
     h2_table = sub.add(ctx.table("reproduction_apd_smc_slider", [
         "printed for", "our run", "published max u2 [N]", "max u2 [N]",
-        "max (u2 - tau_hat2) [N]", "max tau_hat2 [N]", "max friction f2 [N]"], h2,
+        "max (u2 - tau_hat2) [N]", "max tau_hat2 [N]", "max friction f2 [N]"],
+        slider_rows(runs),
         "hypothesis 2: which signal of APD-SMC's slider the published maximum is",
-        fmt="{:.4g}", units=[None, None, "N", "N", "N", "N", "N"]))
+        fmt="{:.4g}", units=[None, None, "N", "N", "N", "N", "N"], fine=slider_rows(fine)))
+    h2 = h2_table.rows  # the quoted values, at dt/4
     worst = max(abs(r[4] - r[2]) / r[2] for r in h2)
     worst_u = max(abs(r[3] - r[2]) / r[2] for r in h2)
     apd_13 = [r for r in rows if r.figure.controller == "apd-smc" and r.figure.kind == "torque"
