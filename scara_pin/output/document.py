@@ -103,12 +103,20 @@ class Table:
 
     def value(self, column: str, *, fine: bool = False, **where) -> Any:
         """The one value of ``column`` in the row that ``where`` picks (see :meth:`records`)."""
-        self.index(column)
-        found = self.records(fine=fine, **where)
+        j = self.index(column)
+        rows = self.fine if fine else self.rows
+        if rows is None:
+            raise ScaraPinError(f"table {self.name} has no dt/4 rows")
+        return rows[self._row(rows, where)][j]
+
+    def _row(self, rows: list[list[Any]], where: dict) -> int:
+        """The index of the one row of ``rows`` whose columns equal ``where``."""
+        keys = {self.index(k): v for k, v in where.items()}
+        found = [i for i, row in enumerate(rows) if all(row[j] == v for j, v in keys.items())]
         if len(found) != 1:
             raise ScaraPinError(f"table {self.name}: {len(found)} rows match {where}, "
                                 "expected 1")
-        return found[0][self.columns[self.index(column)]]
+        return found[0]
 
     def column(self, column: str, *, fine: bool = False, **where) -> list[Any]:
         """The values of ``column`` in the rows that ``where`` picks, in table order."""
@@ -121,13 +129,8 @@ class Table:
         j = self.index(column)
         if self.coarse is None:
             return 0.0
-        keys = {self.index(k): v for k, v in where.items()}
-        found = [(c[j], f[j]) for c, f in zip(self.coarse, self.rows, strict=True)
-                 if all(f[k] == v for k, v in keys.items())]
-        if len(found) != 1:
-            raise ScaraPinError(f"table {self.name}: {len(found)} rows match {where}, "
-                                "expected 1")
-        v, w = found[0]
+        i = self._row(self.rows, where)
+        v, w = self.coarse[i][j], self.rows[i][j]
         numbers = all(isinstance(x, (int, float, np.number)) and not isinstance(x, bool)
                       for x in (v, w))
         return abs(float(v) - float(w)) if numbers else 0.0
