@@ -9,6 +9,7 @@ equation errors on tracking can be measured with everything else equal.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 import pinocchio as pin
 
@@ -16,6 +17,8 @@ from .model import Robot
 from .params import get_preset
 from .thesis import MODELS, ladder, link_arrays, standard_mcg, variant_mcg
 from .validation import choice
+
+_jit = numba.njit(cache=True, nogil=True)
 
 
 class PinocchioPlant:
@@ -40,14 +43,61 @@ class PinocchioPlant:
         return pin.rnea(self.model, self.data, q, dq, ddq)
 
 
+#: The published closed forms compiled by numba from the same source (``thesis``).
+_COMPILED_MCG = {"rprr": _jit(variant_mcg), "rrpr": _jit(standard_mcg)}
+
+
+@_jit
+def _stencil(q, dq, h):
+    """The 3n + 1 states of one derivative evaluation: (q, dq); (q +- h e_j, dq); and
+    (q, e_j), whose C(q, e_j) gives d(C dq)/d dq."""
+    n = q.shape[0]
+    qs = np.empty((3 * n + 1, n))
+    dqs = np.zeros((3 * n + 1, n))
+    for k in range(3 * n + 1):
+        qs[k] = q
+    for k in range(2 * n + 1):
+        dqs[k] = dq
+    for j in range(n):
+        qs[1 + j, j] += h
+        qs[1 + n + j, j] -= h
+        dqs[2 * n + 1 + j, j] = 1.0
+    return qs, dqs
+
+
+@_jit
+def _forward(M, C, G, dq, tau):
+    """ddq = M^-1 (tau - C dq - G) of one state."""
+    return np.linalg.solve(M, tau - C @ dq - G)
+
+
+@_jit
+def _derivatives(M, C, G, dqs, tau, h):
+    """(ddq, d ddq/dq, d ddq/d dq, M^-1) from M, C, G at the states of :func:`_stencil`:
+    d ddq/dq by central differences, d ddq/d dq = -M^-1 d(C dq)/d dq exactly (C is
+    linear in dq: column j is C(q, e_j) dq + C(q, dq) e_j)."""
+    n = dqs.shape[1]
+    ddqs = np.empty((2 * n + 1, n))
+    for k in range(2 * n + 1):
+        ddqs[k] = _forward(M[k], C[k], G[k], dqs[k], tau)
+    A = np.empty((n, n))
+    D = np.empty((n, n))
+    for j in range(n):
+        A[:, j] = (ddqs[1 + j] - ddqs[1 + n + j]) / (2.0 * h)
+        D[:, j] = C[2 * n + 1 + j] @ dqs[0] + C[0][:, j]
+    Mi = np.linalg.inv(M[0])
+    return ddqs[0].copy(), A, -Mi @ D, Mi
+
+
 class ClosedFormPlant:
     """The published closed-form model as the plant (``scara_pin.thesis``).
 
     ddq = M^-1 (tau - C(q, dq) dq - G) with the published M, C, G of ``model``
     ("rprr-code" reproduces the appendix code; "rprr-text" and "rrpr-text" the
-    printed equations). Derivatives: d ddq/d dq is exact (C is linear in dq:
-    d(C dq)/d dq_j = C(q, e_j) dq + C(q, dq) e_j); d ddq/dq by central differences
-    (the closed forms are smooth trigonometric polynomials), all in one batched call.
+    printed equations), compiled by numba from the same functions. Derivatives: d ddq/d
+    dq is exact (C is linear in dq: d(C dq)/d dq_j = C(q, e_j) dq + C(q, dq) e_j); d
+    ddq/dq by central differences (the closed forms are smooth trigonometric
+    polynomials).
     """
 
     def __init__(self, model: str = "rprr-code", params=None, *, form=None,
@@ -59,35 +109,23 @@ class ClosedFormPlant:
         self._links = link_arrays(params, topology)
         #: the published form by default; any rung of ``thesis.ladder`` may be given
         self._form = form if form is not None else ladder(model, params.gravity)[0].form
-        self._fn = variant_mcg if topology == "rprr" else standard_mcg
+        self._fn = _COMPILED_MCG[topology]
         self.h = h
 
     def _mcg(self, q, dq):
         return self._fn(q, dq, self._links, self._form)
 
     def aba(self, q, dq, tau) -> np.ndarray:
+        q, dq, tau = (np.asarray(a, dtype=float) for a in (q, dq, tau))
         M, C, G = self._mcg(q[None], dq[None])
-        return np.linalg.solve(M[0], tau - C[0] @ dq - G[0])
+        return _forward(M[0], C[0], G[0], dq, tau)
 
     def aba_derivatives(self, q, dq, tau):
-        n, h = len(q), self.h
-        eye = np.eye(n)
-        qs = np.empty((3 * n + 1, n))  # q; q +- h e_j; q (for C(q, e_j))
-        qs[:] = q
-        qs[1:n + 1] += h * eye
-        qs[n + 1:2 * n + 1] -= h * eye
-        dqs = np.empty((3 * n + 1, n))
-        dqs[:2 * n + 1] = dq
-        dqs[2 * n + 1:] = eye
+        q, dq, tau = (np.asarray(a, dtype=float) for a in (q, dq, tau))
+        qs, dqs = _stencil(q, dq, self.h)
         M, C, G = self._mcg(qs, dqs)
-        rhs = tau - np.einsum("kij,kj->ki", C[: 2 * n + 1], dqs[: 2 * n + 1]) - G[: 2 * n + 1]
-        ddq_all = np.linalg.solve(M[: 2 * n + 1], rhs[..., None])[..., 0]
-        ddq = ddq_all[0]
-        ddq_dq = ((ddq_all[1:n + 1] - ddq_all[n + 1:2 * n + 1]) / (2 * h)).T
-        minv = np.linalg.inv(M[0])
-        dh_ddq = np.einsum("jik,k->ij", C[2 * n + 1:], dq) + C[0]  # d(C dq)/d dq, column j
-        return ddq, ddq_dq, -minv @ dh_ddq, minv
+        return _derivatives(M, C, G, dqs, tau, self.h)
 
     def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
-        M, C, G = self._mcg(q[None], dq[None])
+        M, C, G = self._mcg(np.asarray(q, float)[None], np.asarray(dq, float)[None])
         return M[0] @ ddq + C[0] @ dq + G[0]

@@ -24,8 +24,8 @@ and the steps responsible for it.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -38,9 +38,9 @@ from .validation import as_state, choice
 MODELS = ("rprr-text", "rprr-code", "rrpr-text")
 
 
-@dataclass(frozen=True)
-class LinkArrays:
-    """Per-link parameters in a topology's joint order (arrays of 4)."""
+class LinkArrays(NamedTuple):
+    """Per-link parameters in a topology's joint order (arrays of 4). A NamedTuple, as
+    the forms below, so that numba compiles the same closed forms (:mod:`scara_pin.plant`)."""
 
     m: np.ndarray  #: masses [kg]
     L: np.ndarray  #: lengths [m]
@@ -62,11 +62,11 @@ def link_arrays(params: RobotParams, topology: str) -> LinkArrays:
 
 
 # ------------------------------------------------------------------ the variant, R-P-R-R
-@dataclass(frozen=True)
-class VariantForm:
+class VariantForm(NamedTuple):
     """Switches that select one published or corrected version of Eqs. 3.21-3.25."""
 
-    length_in_p12: str = "L3"   #: Eq. 3.22 prints L2 in p1 and p2; the code has L3
+    #: Eq. 3.22 prints L2 (the slider's length) in p1 and p2; the code has L3
+    slider_length_in_p12: bool = False
     m13_factor: float = 0.5     #: Eq. 3.21: p3 + 0.5 p2 c3; the code: 0.5 * (p2 / 2)
     c11_has_p6: bool = True     #: Eq. 3.23 prints C11 = -dtheta3 (p6 missing)
     c13_uses_angle: bool = False  #: Eq. 3.23 prints (theta1 + dtheta3) for (dtheta1 + dtheta3)
@@ -82,7 +82,7 @@ def variant_mcg(q, dq, links: LinkArrays, form: VariantForm):
     """
     m, L, r, I = links.m, links.L, links.r, links.I
     L1, L3 = L[0], L[2]
-    Lp = L[1] if form.length_in_p12 == "L2" else L3
+    Lp = L[1] if form.slider_length_in_p12 else L3
     t3 = q[:, 2]
     c3, s3 = np.cos(t3), np.sin(t3)
     if form.com_at_L_plus_r:  # Eqs. 3.22 and 3.24 as printed (COM at L + r)
@@ -108,7 +108,7 @@ def variant_mcg(q, dq, links: LinkArrays, form: VariantForm):
     M[:, 2, 2] = p3
     M[:, 0, 3] = M[:, 3, 0] = M[:, 2, 3] = M[:, 3, 2] = M[:, 3, 3] = p5
     C = np.zeros((n, 4, 4))
-    C[:, 0, 0] = -dq[:, 2] * (p6 if form.c11_has_p6 else 1.0)
+    C[:, 0, 0] = -dq[:, 2] * p6 if form.c11_has_p6 else -dq[:, 2]
     first = q[:, 0] if form.c13_uses_angle else dq[:, 0]
     C[:, 0, 2] = -(first + dq[:, 2]) * p6
     C[:, 2, 0] = form.c31_sign * dq[:, 0] * p6
@@ -118,8 +118,7 @@ def variant_mcg(q, dq, links: LinkArrays, form: VariantForm):
 
 
 # ------------------------------------------------------------------ the standard SCARA, R-R-P-R
-@dataclass(frozen=True)
-class StandardForm:
+class StandardForm(NamedTuple):
     """Switches that select the printed or a corrected version of Eqs. 3.27-3.28."""
 
     #: Eq. 3.28 prints m3 r3^2, m3 r3, 2 L3 m3 r3 for m2 r2^2, m2 r2, 2 L2 m2 r2
@@ -192,11 +191,11 @@ def ladder(model: str, gravity: float = 9.81) -> list[Step]:
     each later step fixes one error; the last equals the derived closed form."""
     choice(model, MODELS, "published model")
     if model == "rprr-text":
-        f = VariantForm(length_in_p12="L2", c11_has_p6=False, c13_uses_angle=True, g=9.81)
+        f = VariantForm(slider_length_in_p12=True, c11_has_p6=False, c13_uses_angle=True, g=9.81)
         steps = [Step("as printed", "Eqs. 3.21-3.25 as printed", f)]
         fixes = [
             ("L2->L3 in p1, p2", "Eq. 3.22 prints L2 (the slider length) where the code and "
-             "the derivation have L3", dict(length_in_p12="L3")),
+             "the derivation have L3", dict(slider_length_in_p12=False)),
             ("p6 in C11", "Eq. 3.23 prints C11 = -dtheta3 without the factor p6 "
              "(Eq. 3.26 has it)", dict(c11_has_p6=True)),
             ("dtheta1 in C13", "Eq. 3.23 prints (theta1 + dtheta3) for (dtheta1 + dtheta3)",
@@ -232,7 +231,7 @@ def ladder(model: str, gravity: float = 9.81) -> list[Step]:
                   "distal DH frame, i.e. at L + r from the proximal axis ((L + r)^2 terms in "
                   "p1, p3); the parts' COM is at r", dict(com_at_L_plus_r=False)))
     for name, cause, change in fixes:
-        f = dataclasses.replace(f, **change)
+        f = f._replace(**change)
         steps.append(Step(name, cause, f))
     return steps
 
