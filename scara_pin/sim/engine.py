@@ -36,9 +36,12 @@ DIVERGENCE_LIMIT = 1e8
 
 @functools.cache
 def packed_kernels():
-    """The packed ROS2 kernels of the plain loop, called without type dispatch (their
-    arguments are always S float64, P int64, k int); compiled or loaded on first use."""
-    return K.compiled(K.ros2_stage_packed), K.compiled(K.ros2_finish_packed)
+    """The packed ROS2 kernels (stage, finish of the plain loop, and begin and finish of
+    the sampled-data loop), called without type dispatch (their arguments are always S
+    float64, P int64, k int); compiled or loaded on first use."""
+    return tuple(K.compiled(kernel) for kernel in (
+        K.ros2_stage_packed, K.ros2_finish_packed, K.sampled_begin_packed,
+        K.sampled_finish_packed))
 
 
 def state_names(n: int) -> list[str]:
@@ -256,7 +259,7 @@ class Engine:
         q, v, q1, v1 = y[:n], y[n:2 * n], y1[:n], y1[n:2 * n]
         tau, tau2 = self.views["tau"], self.views["tau2"]
         deriv, aba = b.derivatives, b.aba
-        stage, finish = packed_kernels()
+        stage, finish, _, _ = packed_kernels()
         # X, A, B, Mi, ddq and Y stay referenced (and unmoved) while P is used
         P = K.pointer_table(store_every, {"X": X, "A": b.A, "B": b.B, "Mi": b.Mi,
                                           "ddq": b.ddq, "Y": Y})
@@ -279,40 +282,40 @@ class Engine:
     def _run_sampled(self, X, Y, h, n_steps, store_every, control_every, u_log, progress,
                      report):
         """Sampled-data control: a control instant every ``control_every`` steps (the
-        law at the measured state, held), ROS2 on the plant in between."""
+        law at the measured state, held), ROS2 on the plant in between; two Pinocchio
+        calls and two packed kernel calls a step (three, with a model term to evaluate at
+        each instant)."""
         S, b, n, mt = self.S, self.buffers, self.n, self.model_term
         y, y1 = self.views["y"], self.views["y1"]
         q, v, q1, v1 = y[:n], y[n:2 * n], y1[:n], y1[n:2 * n]
         tau, tau2 = self.views["tau"], self.views["tau2"]
-        A, B, Mi, ddq = b.A, b.B, b.Mi, b.ddq
         deriv, aba = b.derivatives, b.aba
-        Tc = control_every * h
-        pending, bad, k = 0, -1, 0
+        stage, _, begin, finish = packed_kernels()
+        S[K.TC] = control_every * h
+        # X, A, B, Mi, ddq, Y and the log stay referenced (and unmoved) while P is used
+        P = K.pointer_table(store_every, {"X": X, "A": b.A, "B": b.B, "Mi": b.Mi,
+                                          "ddq": b.ddq, "Y": Y, "U": u_log},
+                            steps=n_steps, control_every=control_every)
+        if mt is None:
+            begin(S, P, 0)
+        bad, k = -1, 0
         for k in range(n_steps):
-            if pending >= 0:  # the state before the instant's update of x
-                K.store_state(S, Y, pending)
-            if k % control_every == 0:
-                if mt is not None:  # the model term at the measured state
+            if mt is not None:  # the model term at the measured state, at an instant
+                if k % control_every == 0:
                     K.model_input(S, X, 0, 0, k, k // control_every)
                     mt.value()
-                K.control_sample(S, X, k, k // control_every, Tc, u_log, k // control_every)
-            K.begin_step(S, X, k, 0)
-            if pending >= 0:  # the torque held from this instant on
-                K.store_outputs(S, Y, pending)
-                pending = -1
+                begin(S, P, k)
             deriv(q, v, tau)
-            if not K.ros2_stage(S, X, A, B, Mi, ddq, k, 0):
+            if not stage(S, P, k):
                 raise self._singular(k, h)
             aba(q1, v1, tau2)
-            bad = K.ros2_finish(S, X, Mi, ddq, Y, k, 0, -1, -1, 0)
+            bad = finish(S, P, k)
             if bad >= 0:
                 return bad, k
-            pending = _row(k, store_every)
             if progress is not None and (k + 1) % report == 0:
                 progress((k + 1) / n_steps)
-        if pending >= 0:  # the held torque at the end
-            K.begin_step(S, X, n_steps, 0)
-            K.store(S, Y, pending)
+        if mt is not None:  # the held torque at the end
+            begin(S, P, n_steps)
         return bad, k
 
     def _run_model_based(self, X, Y, h, n_steps, store_every, progress, report):

@@ -65,6 +65,8 @@ KC, FC, FS, FT, KB, EPS, NOISY, LIMIT, NOISE_OFF, NOISE_LAST, BAD, C, H = range(
 #: MODEL: the law's model term, 0 none, 1 gravity (u + G(q)), 2 inverse dynamics
 #: (u = rnea(q, dq, ddq_ref + a)); LAW: the law's address; GAINS_AT: offset of its G
 MODEL, LAW, GAINS_AT = 20, 21, 22
+#: TC: the sample period of sampled-data control [s]
+TC = 23
 #: the law's outputs (out[0:7] of :mod:`scara_pin.control.law`)
 OUT = 24
 HEADER = OUT + LAW_OUTPUTS + 1
@@ -553,13 +555,15 @@ def ros2_finish(S, X, Mi, ddq2, Y, i, k, row, next_i, next_k):
     return -1
 
 
-# ------------------------------------------------ the plain ROS2 loop, packed
-# A numba call costs about 0.15 us per array argument to type and unbox. The plain
-# continuous-control ROS2 loop, the hot path of every study run and sweep, passes its six
-# arrays once, as addresses in an int64 table P, and each step makes two calls with three
-# arguments. P = [store_every, 0, then (address, length) of X, A, B, Mi, ddq, Y]: the
-# caller keeps those arrays alive and unmoved while P is used (see :func:`pointer_table`).
-PACKED_ARRAYS = ("X", "A", "B", "Mi", "ddq", "Y")
+# ------------------------------------------------ the ROS2 loops, packed
+# A numba call costs about 0.15 us per array argument to type and unbox. The ROS2 loops,
+# the hot path of every study run and sweep, pass their seven arrays once, as addresses
+# in an int64 table P, and each step makes two or three calls with three arguments.
+# P = [store_every, control_every (0: continuous), steps, 0, then (address, length) of
+# X, A, B, Mi, ddq, Y, U]: the caller keeps those arrays alive and unmoved while P is used
+# (see :func:`pointer_table`). U is the log of held torques (sampled-data control).
+PACKED_ARRAYS = ("X", "A", "B", "Mi", "ddq", "Y", "U")
+_P_HEADER = 4
 
 
 @intrinsic
@@ -573,19 +577,25 @@ def _void_pointer(typingctx, address):
 @jit
 def _packed(P, j):
     """The j-th array of the table P (in the order of PACKED_ARRAYS), as a float64 view."""
-    return numba.carray(_void_pointer(P[2 + 2 * j]), (P[3 + 2 * j],), dtype=np.float64)
+    at = _P_HEADER + 2 * j
+    return numba.carray(_void_pointer(P[at]), (P[at + 1],), dtype=np.float64)
 
 
-def pointer_table(store_every: int, arrays: dict[str, np.ndarray]) -> np.ndarray:
-    """The table P of :func:`ros2_stage_packed`: C-contiguous float64 arrays only."""
-    P = np.zeros(2 + 2 * len(PACKED_ARRAYS), dtype=np.int64)
-    P[0] = store_every
+def pointer_table(store_every: int, arrays: dict[str, np.ndarray], *, steps: int = 0,
+                  control_every: int = 0) -> np.ndarray:
+    """The table P of the packed kernels: C-contiguous float64 arrays only (U may be
+    left out of a continuous run)."""
+    P = np.zeros(_P_HEADER + 2 * len(PACKED_ARRAYS), dtype=np.int64)
+    P[:3] = store_every, control_every, steps
     for j, name in enumerate(PACKED_ARRAYS):
-        a = arrays[name]
-        if a.dtype != np.float64 or a.ndim != 1 or not a.flags.c_contiguous:
+        a = arrays.get(name, _NO_LOG if name == "U" else None)
+        if a is None or a.dtype != np.float64 or a.ndim != 1 or not a.flags.c_contiguous:
             raise TypeError(f"{name} must be a 1-D C-contiguous float64 array")
-        P[2 + 2 * j], P[3 + 2 * j] = a.ctypes.data, a.size
+        P[_P_HEADER + 2 * j], P[_P_HEADER + 2 * j + 1] = a.ctypes.data, a.size
     return P
+
+
+_NO_LOG = np.zeros(1)
 
 
 #: The argument types of the packed kernels: S, P, k.
@@ -603,7 +613,8 @@ def compiled(kernel):
 
 @jit
 def ros2_stage_packed(S, P, k):
-    """:func:`ros2_stage` of step k of the plain loop (reference index k)."""
+    """:func:`ros2_stage` of step k (reference index k; the noise draw k, which a held
+    torque does not use)."""
     return ros2_stage(S, _packed(P, 0), _packed(P, 1), _packed(P, 2), _packed(P, 3),
                       _packed(P, 4), k, k)
 
@@ -616,6 +627,37 @@ def ros2_finish_packed(S, P, k):
     row = (k + 1) // every if (k + 1) % every == 0 else -1
     return ros2_finish(S, _packed(P, 0), _packed(P, 3), _packed(P, 4), _packed(P, 5), k, k,
                        row, k + 1, k + 1)
+
+
+@jit
+def sampled_begin_packed(S, P, k):
+    """Step k of the sampled-data loop up to Pinocchio: the state stored (every P[0]-th,
+    before the instant's update of x), the control instant every P[1]-th step (before
+    step P[2]; the held torque logged in U, x += Tc r) and stage 1's torque, whose u and f
+    complete the stored row. A model-based law's term must be in S first (see
+    :func:`model_input`)."""
+    every, control_every = P[0], P[1]
+    X, Y = _packed(P, 0), _packed(P, 5)
+    row = k // every if k % every == 0 else -1
+    if row >= 0:
+        store_state(S, Y, row)
+    if k % control_every == 0 and k < P[2]:
+        sample = k // control_every
+        control_sample(S, X, k, sample, S[TC], _packed(P, 6), sample)
+    begin_step(S, X, k, 0)
+    if row >= 0:
+        store_outputs(S, Y, row)
+
+
+@jit
+def sampled_finish_packed(S, P, k):
+    """:func:`ros2_finish` of step k of the sampled-data loop, then (a law without a model
+    term) :func:`sampled_begin_packed` of step k + 1. Returns -1 or the diverged index."""
+    bad = ros2_finish(S, _packed(P, 0), _packed(P, 3), _packed(P, 4), _packed(P, 5), k, 0,
+                      -1, -1, 0)
+    if bad < 0 and S[MODEL] == 0.0:
+        sampled_begin_packed(S, P, k + 1)
+    return bad
 
 
 #: The RK4 stages as (state: 0 y, 1 y1; reference side: 0 right, 1 left; reference
