@@ -99,26 +99,26 @@ def derivative_scale(robot, qs: np.ndarray, D: np.ndarray, b: np.ndarray,
     if T is None or not np.any(D > 0):
         return np.inf
     n = len(D)
-    worst = np.inf
-    for M in mass_matrix(robot, qs):
-        Minv = np.linalg.inv(M)
-        aug = np.zeros((2 * n, 2 * n))
-        aug[:n, :n] = -Minv * b
-        aug[:n, n:] = Minv
-        E = expm(aug * T)
-        Phi, GD = E[:n, :n], E[:n, n:] * D
+    Minv = np.linalg.inv(mass_matrix(robot, qs))
+    aug = np.zeros((len(Minv), 2 * n, 2 * n))
+    aug[:, :n, :n] = -Minv * b
+    aug[:, :n, n:] = Minv
+    E = expm(aug * T)
+    Phi, GD = E[:, :n, :n], E[:, :n, n:] * D
 
-        def stable(a, Phi=Phi, GD=GD):
-            return np.abs(np.linalg.eigvals(Phi - a * GD)).max() < 1.0
+    def stable(a):  # at every configuration
+        return np.abs(np.linalg.eigvals(Phi - a * GD)).max() < 1.0
 
-        lo, hi = 0.0, 1.0
-        while stable(hi) and hi < 1e12:
-            lo, hi = hi, 2 * hi
-        for _ in range(24):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if stable(mid) else (lo, mid)
-        worst = min(worst, lo)
-    return worst
+    # one bisection for all configurations: stability is lost with a at each q, so the
+    # first a lost anywhere is the smallest of the per-q thresholds (the same bisection
+    # steps as the limiting q's own)
+    lo, hi = 0.0, 1.0
+    while stable(hi) and hi < 1e12:
+        lo, hi = hi, 2 * hi
+    for _ in range(24):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
 
 
 def damping_ratio(gains, inertia: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -34,7 +34,8 @@ from .validation import as_vector, positive
 
 
 class _HeldReference:
-    """The reference held at q: a one-sample table, the same at any t."""
+    """The reference held at q: a one-sample table, the same at any t (``q`` may be
+    changed: the engine's point evaluations read it)."""
 
     def __init__(self, q: np.ndarray) -> None:
         z = np.zeros((3, q.size))
@@ -47,11 +48,52 @@ class _HeldReference:
         return self.q, z, z, z
 
 
-def _loop(robot: Robot, gains, controller: str, q: np.ndarray, friction: Friction):
-    ctrl = Controller(controller, gains, model=robot.model)
-    engine = Engine(PinocchioPlant(robot), ctrl, friction, _HeldReference(q), n=robot.nv,
-                    rates=False)
-    return ctrl, engine
+class _Loop:
+    """One law's closed loop at rest, linearised at any configuration (one engine)."""
+
+    def __init__(self, robot: Robot, gains, controller: str, friction: Friction) -> None:
+        self.n = robot.nv
+        self.ctrl = Controller(controller, gains, model=robot.model)
+        self.ref = _HeldReference(np.zeros(self.n))
+        self.engine = Engine(PinocchioPlant(robot), self.ctrl, friction, self.ref, n=self.n,
+                             rates=False)
+
+    def poles(self, q: np.ndarray, control_rate: float | None) -> np.ndarray:
+        """The poles at q (see :func:`closed_loop_poles`)."""
+        n, ctrl, engine = self.n, self.ctrl, self.engine
+        self.ref.q = q
+        y = np.concatenate((q, np.zeros(2 * n)))
+        J = engine.jacobian(0.0, y)
+        m = 3 * n if ctrl.adaptive else 2 * n
+        if control_rate is None:
+            poles = np.linalg.eigvals(J[:m, :m])
+            return poles[np.argsort(-poles.real)]
+        T = 1.0 / control_rate
+        # the plant's ABA derivatives at the same point, as jacobian() left them in the
+        # engine's buffers, and the friction's slope it used
+        b = engine.buffers
+        A, B, Minv = (x.reshape(n, n).copy() for x in (b.A, b.B, b.Mi))
+        df = np.asarray(engine.views["df"])
+        Ap = np.zeros((2 * n, 2 * n))
+        Ap[:n, n:] = np.eye(n)
+        Ap[n:, :n] = A
+        Ap[n:, n:] = B - Minv * df  # viscous friction: -M^-1 diag(df)
+        M = np.linalg.inv(Minv)
+        K = M @ (J[n:2 * n, :2 * n] - Ap[n:, :])  # du/d[q, dq]
+        aug = np.zeros((3 * n, 3 * n))
+        aug[:2 * n, :2 * n] = Ap
+        aug[n:2 * n, 2 * n:] = Minv  # B_p = [0; M^-1]
+        E = expm(aug * T)
+        Phi, Gamma = E[:2 * n, :2 * n], E[:2 * n, 2 * n:]
+        W = np.zeros((m, m))
+        W[:2 * n, :2 * n] = Phi + Gamma @ K
+        if ctrl.adaptive:
+            Kx = M @ J[n:2 * n, 2 * n:]
+            W[:2 * n, 2 * n:] = Gamma @ Kx
+            W[2 * n:, :2 * n] = T * J[2 * n:, :2 * n]
+            W[2 * n:, 2 * n:] = np.eye(n)
+        poles = np.linalg.eigvals(W)
+        return poles[np.argsort(-np.abs(poles))]
 
 
 def closed_loop_poles(robot: Robot, gains, controller: str, q, *,
@@ -71,43 +113,11 @@ def closed_loop_poles(robot: Robot, gains, controller: str, q, *,
     Returns the 2n poles (3n for a law with a state), sorted by decreasing real part
     (continuous) or modulus (discrete).
     """
-    n = robot.nv
-    q = as_vector(q, n, "q")
+    q = as_vector(q, robot.nv, "q")
+    if control_rate is not None:
+        positive(control_rate, "control_rate")
     friction = Friction("dissipative") if friction is None else friction
-    ctrl, engine = _loop(robot, gains, controller, q, friction)
-    y = np.concatenate((q, np.zeros(2 * n)))
-    J = engine.jacobian(0.0, y)
-    m = 3 * n if ctrl.adaptive else 2 * n
-    if control_rate is None:
-        poles = np.linalg.eigvals(J[:m, :m])
-        return poles[np.argsort(-poles.real)]
-    T = 1.0 / positive(control_rate, "control_rate")
-    # the plant's ABA derivatives at the same point, as jacobian() left them in the
-    # engine's buffers, and the friction's slope it used
-    b = engine.buffers
-    A, B, Minv = (x.reshape(n, n).copy() for x in (b.A, b.B, b.Mi))
-    df = np.asarray(engine.views["df"])
-    Ap = np.zeros((2 * n, 2 * n))
-    Ap[:n, n:] = np.eye(n)
-    Ap[n:, :n] = A
-    Ap[n:, n:] = B - Minv * df  # viscous friction: -M^-1 diag(df)
-    M = np.linalg.inv(Minv)
-    K = M @ (J[n:2 * n, :2 * n] - Ap[n:, :])  # du/d[q, dq]
-    Bp = np.vstack((np.zeros((n, n)), Minv))
-    aug = np.zeros((3 * n, 3 * n))
-    aug[:2 * n, :2 * n] = Ap
-    aug[:2 * n, 2 * n:] = Bp
-    E = expm(aug * T)
-    Phi, Gamma = E[:2 * n, :2 * n], E[:2 * n, 2 * n:]
-    W = np.zeros((m, m))
-    W[:2 * n, :2 * n] = Phi + Gamma @ K
-    if ctrl.adaptive:
-        Kx = M @ J[n:2 * n, 2 * n:]
-        W[:2 * n, 2 * n:] = Gamma @ Kx
-        W[2 * n:, :2 * n] = T * J[2 * n:, :2 * n]
-        W[2 * n:, 2 * n:] = np.eye(n)
-    poles = np.linalg.eigvals(W)
-    return poles[np.argsort(-np.abs(poles))]
+    return _Loop(robot, gains, controller, friction).poles(q, control_rate)
 
 
 @dataclass(frozen=True)
@@ -168,11 +178,13 @@ def stability_map(robot: Robot, gains, controller: str, control_rate: float | No
     qs = np.atleast_2d(np.asarray(qs, dtype=float))
     if qs.shape[1] != robot.nv:
         raise ScaraPinError(f"qs must have {robot.nv} columns, got {qs.shape}")
+    if control_rate is not None:
+        positive(control_rate, "control_rate")
     measure = (lambda p: float(np.abs(p).max())) if control_rate is not None else \
         (lambda p: float(p.real.max()))
-    margins = np.array([measure(closed_loop_poles(robot, gains, controller, q,
-                                                  control_rate=control_rate,
-                                                  friction=friction)) for q in qs])
+    loop = _Loop(robot, gains, controller,
+                 Friction("dissipative") if friction is None else friction)
+    margins = np.array([measure(loop.poles(q, control_rate)) for q in qs])
     k = int(np.argmax(margins))
     return StabilityMap(float(margins[k]), qs[k].copy(), margins, qs, control_rate)
 
