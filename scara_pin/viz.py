@@ -31,6 +31,8 @@ import numpy as np
 import pinocchio as pin
 import umsgpack
 from meshcat.animation import Animation
+from meshcat.commands import Delete
+from meshcat.path import Path as MeshcatPath
 from pinocchio.visualize.meshcat_visualizer import loadPrimitive
 
 from .io import check_file_target, text_writer, write_file
@@ -281,17 +283,31 @@ def html_commands(html: str) -> list[dict]:
     return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
 
 
-def write_html(path: str | Path, items: Sequence[ViewItem], *, fps: float = 30.0,
-               overwrite: bool = False) -> Path:
-    """Write a self-contained HTML animation of ``items`` to ``path`` (whole or not at
-    all; an existing file is replaced only with ``overwrite``)."""
-    path = check_file_target(path, overwrite=overwrite, option="overwrite=True (CLI: --force)")
-    vis = start_viewer()
+@contextlib.contextmanager
+def viewer(*, host: str = "127.0.0.1"):
+    """A viewer of :func:`start_viewer` for a ``with`` block, stopped at its end."""
+    vis = start_viewer(host=host)
     try:
-        build_scene(vis, items, fps=fps)
-        html = vis.static_html()
+        yield vis
     finally:
         stop_viewer(vis)
+
+
+def write_html(path: str | Path, items: Sequence[ViewItem], *, fps: float = 30.0,
+               overwrite: bool = False, vis=None) -> Path:
+    """Write a self-contained HTML animation of ``items`` to ``path`` (whole or not at
+    all; an existing file is replaced only with ``overwrite``). ``vis``: a running
+    :func:`viewer` to reuse (its scene is cleared first; starting a server takes about
+    1.5 s), else one is started for this file."""
+    path = check_file_target(path, overwrite=overwrite, option="overwrite=True (CLI: --force)")
+    with contextlib.ExitStack() as stack:
+        if vis is None:
+            vis = stack.enter_context(viewer())
+        else:
+            # the server's whole scene tree (cameras and animation too), not just /meshcat
+            vis.window.send(Delete(MeshcatPath()))
+        build_scene(vis, items, fps=fps)
+        html = vis.static_html()
     return write_file(path, text_writer(html), overwrite=overwrite,
                       option="overwrite=True (CLI: --force)")
 

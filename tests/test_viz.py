@@ -218,3 +218,23 @@ def test_a_named_host_allows_that_host_only():
     assert allowed_netlocs("::1", 7000) == allowed_netlocs("0.0.0.0", 7000) == {
         "127.0.0.1:7000", "localhost:7000", "[::1]:7000"}
     assert allowed_netlocs("::", 80) >= {"[::1]:80"}
+
+
+def test_a_reused_viewer_writes_the_same_file_as_a_fresh_one(tmp_path):
+    """write_html(..., vis=) clears the server's scene first: the second file holds its own
+    scene and nothing of the first (the report writes four files on one server)."""
+    from scara_pin.viz import ViewItem, viewer, write_html
+    robot = sp.load_robot("rprr")
+    first = sp.simulate(robot="rprr", trajectory="linear-1", controller="pd")
+    second = sp.simulate(robot="rprr", trajectory="circle-1", controller="pd")
+    with viewer() as vis:
+        write_html(tmp_path / "a.html", [ViewItem(robot, first)], vis=vis)
+        reused = write_html(tmp_path / "b.html", [ViewItem(robot, second)], vis=vis)
+    fresh = write_html(tmp_path / "c.html", [ViewItem(robot, second)])
+
+    def scene(path):  # what each command does where (geometry UUIDs are random)
+        cmds = html_commands(path.read_text())
+        return ([(c["type"], c["path"]) for c in cmds],
+                next(c for c in cmds if c["type"] == "set_animation")["animations"])
+    assert scene(reused) == scene(fresh)
+    assert scene(reused)[1] != scene(tmp_path / "a.html")[1]

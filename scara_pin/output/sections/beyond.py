@@ -15,7 +15,7 @@ from scara_pin.output.document import Link, Section, Text
 from scara_pin.output.figures import CONTROLLER_COLORS
 from scara_pin.output.sections import study
 from scara_pin.trajectory import make_reference
-from scara_pin.viz import ViewItem, write_html
+from scara_pin.viz import ViewItem, viewer, write_html
 
 
 def _revolute_peak(r) -> float:
@@ -240,11 +240,12 @@ def build(ctx) -> Section:
     sub.add(Text("Self-contained HTML animations (open in a browser; no server needed): both "
                  "robots side by side under APD-SMC, physical conventions, with the reference "
                  "path (blue) and the actual tool path (red)."))
-    for t in study.trajectories(ctx):
-        items = [ViewItem(load_robot(n), by[(n, t, "apd-smc")], (0.0, y, 0.0))
-                 for n, y in (("rprr", -0.6), ("rrpr", 0.6))]
-        write_html(anim_dir / f"{t}.html", items, overwrite=True)
-        sub.add(Link(f"animations/{t}.html", f"{t}: rprr (left) and rrpr (right)"))
-        ctx.note(f"  animation {t} written")
+    with viewer() as vis:  # one server for every file
+        for t in study.trajectories(ctx):
+            items = [ViewItem(load_robot(n), by[(n, t, "apd-smc")], (0.0, y, 0.0))
+                     for n, y in (("rprr", -0.6), ("rrpr", 0.6))]
+            write_html(anim_dir / f"{t}.html", items, overwrite=True, vis=vis)
+            sub.add(Link(f"animations/{t}.html", f"{t}: rprr (left) and rrpr (right)"))
+            ctx.note(f"  animation {t} written")
     sec.subsections.append(sub)
     return sec
