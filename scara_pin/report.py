@@ -38,6 +38,7 @@ from .output.figures import render_png
 from .output.render import render
 from .params import ScaraPinError
 from .sim.spec import DEFAULT_DT
+from .sim.warmup import warm_up
 
 #: The sections of the default report, in order (files in comparisons/).
 SECTIONS = ("models", "equations", "dynamics_comparison", "study", "beyond", "robustness",
@@ -94,6 +95,7 @@ class ReportContext:
         ``failures="record"`` a failed run is a :class:`~scara_pin.experiments.Failure`."""
         todo = [s for s in dict.fromkeys(specs) if s not in self._runs]
         if todo:
+            warm_up(self.note)  # compile here once, not in every worker
             t0 = time.perf_counter()
             results = run_many(todo, workers=self.workers, failures=failures)
             self._runs.update(zip(todo, results, strict=True))

@@ -242,3 +242,33 @@ def test_the_tool_yaw_is_the_sum_of_the_vertical_revolute_joints(name, revolute)
     assert r.q_ref[-1, 3] - r.q_ref[0, 3] == pytest.approx(2 * np.pi)  # a full turn of q4
     ye = yaw_error(r)
     assert ye["max_abs"] > 1.0 and 4 in missed_joints(r)
+
+
+def test_warm_up_says_so_only_when_it_compiles(monkeypatch):
+    """A slow first run (a cold kernel cache) is announced, then each kind of run; a fast
+    one (the cache warm) prints nothing; a second call in the process does nothing."""
+    import time as _time
+
+    from scara_pin.sim import warmup
+
+    def slow(spec, warn=True):
+        _time.sleep(0.3)
+        raise sp.ScaraPinError("a diverging few steps still compile")
+
+    monkeypatch.setattr(warmup, "ANNOUNCE_AFTER_S", 0.1)
+    monkeypatch.setattr(warmup, "KINDS", warmup.KINDS[:2])
+    monkeypatch.setattr(warmup, "_done", False)
+    monkeypatch.setattr(warmup, "run", slow)
+    lines: list[str] = []
+    assert warmup.warm_up(lines.append) >= 0.6
+    assert lines[0].startswith("compiling the simulation kernels, once")
+    assert [x.split(":")[0].strip() for x in lines[1:3]] == ["compiled 1/2", "compiled 2/2"]
+    assert lines[-1].strip().startswith("kernels compiled in")
+    assert warmup.warm_up(lines.append) == 0.0 and len(lines) == 4
+
+    monkeypatch.setattr(warmup, "_done", False)
+    monkeypatch.setattr(warmup, "run", lambda spec, warn=True: sp.simulate(
+        "rprr", "linear-1", "pd", t_end=0.002))
+    quiet: list[str] = []
+    warmup.warm_up(quiet.append)
+    assert quiet == []
