@@ -1,7 +1,7 @@
 """Child processes that never outlive scara-pin.
 
-Every process scara-pin starts (pool workers, the meshcat server) calls
-:func:`die_with_parent` first: on Linux the kernel kills it when its parent dies
+Every process scara-pin starts (pool workers, a :class:`ForkedCall`, the meshcat
+server) calls :func:`die_with_parent` first: on Linux the kernel kills it when its parent dies
 (``PR_SET_PDEATHSIG``, which also covers SIGKILL to the parent), and everywhere a
 watchdog thread exits it once the parent PID changes.
 """
@@ -10,13 +10,18 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import multiprocessing
 import os
+import pickle
 import signal
 import sys
 import threading
 import time
-from collections.abc import Iterator
+import traceback
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
+
+from .params import ScaraPinError
 
 
 def die_with_parent(parent: int | None = None, *, poll_s: float = 0.5) -> None:
@@ -76,3 +81,59 @@ def worker_pool(workers: int) -> Iterator:
         terminate_pool(pool)
         raise
     pool.shutdown(wait=True)
+
+
+def _forked_main(send, fn: Callable, args: tuple) -> None:
+    worker_init()
+    try:
+        message = ("ok", fn(*args))
+    except BaseException as exc:  # noqa: BLE001 - every failure goes back to the parent
+        try:
+            pickle.dumps(exc)
+            message = ("error", exc)
+        except Exception:  # noqa: BLE001 - an exception that does not pickle
+            message = ("error", ScaraPinError("".join(traceback.format_exception(exc))))
+    send.send(message)
+    send.close()
+
+
+class ForkedCall:
+    """``fn(*args)`` in a forked child process that dies with this one, beside this
+    process's own work; :meth:`result` waits for its value, or raises its exception.
+    ``fn`` and ``args`` are inherited (not pickled); the value must pickle."""
+
+    def __init__(self, fn: Callable, *args) -> None:
+        mp = multiprocessing.get_context("fork")
+        self._recv, send = mp.Pipe(duplex=False)
+        self._proc = mp.Process(target=_forked_main, args=(send, fn, args))
+        self._proc.start()
+        send.close()
+
+    def result(self):
+        """The value of ``fn(*args)`` (or its exception, raised here)."""
+        try:
+            status, value = self._recv.recv()
+        except EOFError:
+            self._proc.join(5)
+            raise ScaraPinError(f"a child process of scara-pin died (exit status "
+                                f"{self._proc.exitcode}) before it finished") from None
+        finally:
+            self._recv.close()
+        self._proc.join()
+        if status == "error":
+            raise value
+        return value
+
+    def cancel(self) -> None:
+        """Stop the child now (no-op once it has finished)."""
+        if self._proc.is_alive():
+            self._proc.terminate()
+        self._proc.join(5)
+        if self._proc.is_alive():
+            self._proc.kill()
+            self._proc.join()
+
+
+def can_fork() -> bool:
+    """Whether :class:`ForkedCall` works here (the fork start method exists)."""
+    return "fork" in multiprocessing.get_all_start_methods()

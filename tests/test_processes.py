@@ -241,3 +241,45 @@ def test_sigterm_during_a_report_leaves_no_temporary_folder(tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+def _double(x):
+    return 2 * x
+
+
+def _fail():
+    from scara_pin.params import ScaraPinError
+    raise ScaraPinError("named failure")
+
+
+class _Unpicklable(Exception):
+    def __reduce__(self):
+        raise TypeError("no pickling")
+
+
+def _fail_unpicklable():
+    raise _Unpicklable("odd")
+
+
+def _die():
+    os._exit(7)
+
+
+def test_a_forked_call_returns_its_value_or_raises_its_error():
+    from scara_pin.params import ScaraPinError
+    from scara_pin.processes import ForkedCall
+    assert ForkedCall(_double, 21).result() == 42
+    with pytest.raises(ScaraPinError, match="named failure"):
+        ForkedCall(_fail).result()
+    with pytest.raises(ScaraPinError, match="_Unpicklable: odd"):
+        ForkedCall(_fail_unpicklable).result()
+    with pytest.raises(ScaraPinError, match="exit status 7"):
+        ForkedCall(_die).result()
+
+
+def test_a_cancelled_forked_call_leaves_no_process():
+    from scara_pin.processes import ForkedCall
+    call = ForkedCall(time.sleep, 30)
+    pid = call._proc.pid
+    call.cancel()
+    assert not _alive(pid)

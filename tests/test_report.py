@@ -65,6 +65,25 @@ def test_every_section_and_file(quick_report):
     assert [p.name for p in out.parent.iterdir()] == ["report"]
 
 
+def test_two_processes_build_it_and_no_run_is_simulated_twice(quick_report):
+    """The second process's sections share no run with the first's; every section is
+    timed, in the report's order."""
+    timings = json.loads((quick_report / "timings.json").read_text())
+    assert timings["processes"] == 2 and timings["simulated_twice"] == 0
+    assert list(timings["sections_s"]) == list(SECTIONS)
+    assert all(s >= 0 for s in timings["sections_s"].values())
+    assert timings["simulations"] > 100
+
+
+def test_one_process_builds_the_same_tables(quick_report, tmp_path):
+    """workers=1 builds every section in this process, in order; the second process's
+    sections come out the same (fair and cycle, quick)."""
+    out = write_report(tmp_path / "one", sections=["fair", "cycle"], quick=True, workers=1)
+    assert json.loads((out / "timings.json").read_text())["processes"] == 1
+    for name in ("fair_tracking", "fair_decision", "cycle_times"):
+        assert table(out, name)["rows"] == table(quick_report, name)["rows"], name
+
+
 def test_study_tables_agree_with_direct_library_calls(quick_report):
     """The tables quote the run at a quarter of the step (checked against the step)."""
     with warnings.catch_warnings():
