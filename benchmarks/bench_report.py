@@ -66,10 +66,12 @@ def main(argv=None) -> None:
     timings = [t for _, t in runs]
     print(f"baseline: 16,000 raw pin.aba calls {1e3 * baseline:.1f} ms (median of "
           f"{len(base)}, before and after each report)")
-    print(f"{'section':22s} {'time [s]':>9s} {'x baseline':>11s}")
+    print(f"{'section':22s} {'time [s]':>9s} {'x baseline':>11s} {'CPU [s]':>8s}  (the CPU "
+          "of the process that built it, without its workers)")
     for key in timings[0]["sections_s"]:
         s = statistics.median(t["sections_s"][key] for t in timings)
-        print(f"{key:22s} {s:9.1f} {s / baseline:11.0f}")
+        c = statistics.median(t["sections_cpu_s"][key] for t in timings)
+        print(f"{key:22s} {s:9.1f} {s / baseline:11.0f} {c:8.1f}")
     ratio = total / baseline
     print(f"{'total':22s} {total:9.1f} {ratio:11.0f}   ({timings[0]['simulations']} distinct "
           f"simulations; {'quick' if args.quick else 'full'} report, median of "

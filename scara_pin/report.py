@@ -5,7 +5,8 @@ A section is a module of :mod:`scara_pin.output.sections` (``build(ctx) -> Secti
 :func:`write_report` runs the sections into a temporary folder beside the
 target, writes ``report.md``, ``report.html`` (figures embedded), ``figures/*.png``
 every table as ``tables/*.csv`` and ``tables/*.json`` and ``timings.json`` (each
-section's time [s], the total and the number of distinct runs), then moves the folder
+section's time and its builder's CPU time [s], the total and the distinct runs), then
+moves the folder
 into place in one rename (:func:`scara_pin.io.write_folder`): an interrupted or
 failed run leaves nothing behind, and ``force`` replaces only a report folder.
 Figures are drawn by :mod:`scara_pin.output.figures`.
@@ -178,6 +179,7 @@ def write_report(out: str | Path, *, sections: Sequence[str] = SECTIONS, quick: 
                    [f for k in order for f in parts[k].findings])
             (tmp / "timings.json").write_text(json.dumps(
                 {"sections_s": {k: parts[k].seconds for k in order},
+                 "sections_cpu_s": {k: parts[k].cpu_seconds for k in order},
                  "total_s": time.perf_counter() - t0, "processes": 2 if split else 1,
                  "simulations": len(set(ctx.cached_runs()) | set(theirs)),
                  "simulated_twice": len(set(ctx.cached_runs()) & set(theirs)),
@@ -190,11 +192,13 @@ def write_report(out: str | Path, *, sections: Sequence[str] = SECTIONS, quick: 
 
 @dataclass
 class _Built:
-    """One section as built: the section, the findings it added, its time [s]."""
+    """One section as built: the section, the findings it added, its time and the CPU
+    time of the process that built it (not of its workers) [s]."""
 
     section: Section
     findings: list[str]
     seconds: float
+    cpu_seconds: float
 
 
 def _build_part(ctx: ReportContext, keys: Sequence[str], order: Sequence[str]):
@@ -205,9 +209,10 @@ def _build_part(ctx: ReportContext, keys: Sequence[str], order: Sequence[str]):
         module = load_section(key)
         note = f"[{order.index(key) + 1}/{len(order)}] {key}: {module.__doc__.splitlines()[0]}"
         ctx.note(note)
-        t1, n_findings = time.perf_counter(), len(ctx.findings)
+        t1, c1, n_findings = time.perf_counter(), time.process_time(), len(ctx.findings)
         section = module.build(ctx)
-        parts[key] = _Built(section, ctx.findings[n_findings:], time.perf_counter() - t1)
+        parts[key] = _Built(section, ctx.findings[n_findings:], time.perf_counter() - t1,
+                            time.process_time() - c1)
     shared = {k: v for k, v in ctx.shared.items() if k not in shared_before}
     return parts, shared, list(ctx.cached_runs())
 
