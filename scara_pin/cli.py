@@ -38,7 +38,7 @@ from .gain_design import default_gains
 from .io import check_distinct, check_file_target, describe, write_files
 from .kinematics import fk, ik, jacobian_det, manipulability
 from .metrics import MISS_TOLERANCE, summary
-from .model import load_robot
+from .model import force_unit, load_robot
 from .params import PRESETS, ROBOT_NAMES, ScaraPinError
 from .progress import Progress
 from .report import write_report
@@ -53,9 +53,21 @@ from .tuning import YAW_LENGTH_M, tune
 from .validation import positive
 
 
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """argparse's "(default: X)", except on a required option, an option without a
+    default, or one whose help already names its default."""
+
+    def _get_help_string(self, action) -> str:
+        text = action.help or ""
+        if (action.required or action.default in (None, argparse.SUPPRESS)
+                or "default" in text):
+            return text
+        return super()._get_help_string(action)
+
+
 class _Parser(argparse.ArgumentParser):
     def __init__(self, *args, **kwargs) -> None:
-        kwargs.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        kwargs.setdefault("formatter_class", _HelpFormatter)
         super().__init__(*args, **kwargs)
 
     def error(self, message: str):  # one line, exit 2 (argparse's own convention)
@@ -272,6 +284,13 @@ def _trajectory(args):
     if args.trajectory != "joint":
         if args.q_start is not None or args.q_end is not None:
             raise ScaraPinError("--q-start and --q-end go with --trajectory joint")
+        if args.robot not in ROBOT_NAMES:
+            n = load_robot(args.robot).nv
+            raise ScaraPinError(
+                f"--trajectory {args.trajectory} is a task-space path, defined for "
+                f"{' and '.join(ROBOT_NAMES)} only; for {args.robot} give a joint-space move: "
+                f"--trajectory joint --q-start Q1 ... Q{n} --q-end Q1 ... Q{n} "
+                "[--duration S] (rad or m, one value per joint)")
         return args.trajectory
     if args.q_start is None or args.q_end is None:
         raise ScaraPinError("--trajectory joint needs --q-start and --q-end (one value "
@@ -286,17 +305,21 @@ def _print_summary(out: dict) -> None:
           f"{out['conventions']} (friction {out['friction']}, reference {out['reference']}, "
           f"task frame {out['task_frame']}), {out['integrator']} dt {out['dt']:.4g} s, "
           f"{out['wall_time_s']:.2f} s")
-    rows = [("joint error mean", out["joint_error"]["mean"]),
-            ("joint error SD", out["joint_error"]["sd"]),
-            ("max torque (signed)", out["max_torque"]),
-            ("peak |u|", out["peak_abs_torque"])]
-    n = len(out["joint_error"]["mean"])
-    print(f"  {'':22s}" + "".join(f"{'joint ' + str(j + 1):>13s}" for j in range(n)))
-    for name, vals in rows:
-        print(f"  {name:22s}" + "".join(f"{v:13.4e}" for v in vals))
-    print(f"  {'':22s}" + "".join(f"{a:>13s}" for a in "xyz"))
-    for name, key in (("task error mean [m]", "mean"), ("task error SD [m]", "sd")):
-        print(f"  {name:22s}" + "".join(f"{v:13.4e}" for v in out["task_error"][key]))
+    units = out["joint_units"]
+    forces = [force_unit(u) for u in units]
+    rows = [("joint error mean", out["joint_error"]["mean"], units),
+            ("joint error SD", out["joint_error"]["sd"], units),
+            ("max torque (signed)", out["max_torque"], forces),
+            ("peak |u|", out["peak_abs_torque"], forces)]
+    n = len(units)
+    print(f"  {'':22s}" + "".join(f"{'joint ' + str(j + 1):>17s}" for j in range(n)))
+    for name, vals, row_units in rows:  # each value with its unit: joints differ
+        print((f"  {name:22s}" + "".join(f"{v:13.4e} {u:<3s}" for v, u in
+                                         zip(vals, row_units, strict=True))).rstrip())
+    print(f"  {'':22s}" + "".join(f"{a:>17s}" for a in "xyz"))
+    for name, key in (("task error mean", "mean"), ("task error SD", "sd")):
+        print((f"  {name:22s}"
+               + "".join(f"{v:13.4e} {'m':<3s}" for v in out["task_error"][key])).rstrip())
     c = out["contour_error"]
     print(f"  contour error [m]: mean {c['mean']:.3e}, max {c['max']:.3e}")
     y = out["yaw_error"]
@@ -646,7 +669,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a gain to scale (repeat; default kp and kd)")
     p.add_argument("--low", type=float, default=0.1, help="lowest scale factor")
     p.add_argument("--high", type=float, default=10.0, help="highest scale factor")
-    p.add_argument("--max-peak-torque", type=float, default=None, help="[N m, N]")
+    p.add_argument("--max-peak-torque", type=float, default=None,
+                   help="accept only gains whose peak |u| (5 ms bin means) stays at or "
+                   "below this on every joint [N m, N]")
     p.add_argument("--method", choices=("grid", "nelder-mead"), default="grid",
                    help="log-spaced grid or Nelder-Mead on the log scales")
     p.add_argument("--points", type=_positive_int, default=5, help="grid points per gain")

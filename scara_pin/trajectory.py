@@ -383,8 +383,9 @@ def _joint_reference(robot: Robot, traj: JointTrajectory, mode: str, n_samples: 
         out = np.flatnonzero((np.asarray(q) < lo - 1e-12) | (np.asarray(q) > hi + 1e-12))
         if out.size:
             j = int(out[0])
-            raise ScaraPinError(f"{label}[{j}] = {q[j]:g} is outside joint {j + 1}'s limits "
-                                f"[{lo[j]:g}, {hi[j]:g}] of {robot.name}")
+            raise ScaraPinError(f"{label} of joint {j + 1} ({robot.joint_names[j]}) = "
+                                f"{q[j]:g} is outside its limits [{lo[j]:g}, {hi[j]:g}] "
+                                f"of {robot.name}")
     if mode == "analytic":
         return JointReference(robot.name, traj, mode, 1, None, _robot=robot)
     t = np.linspace(0.0, traj.duration, n_samples)

@@ -240,3 +240,43 @@ def test_simulate_prints_a_step_warning_on_one_line(capsys):
     assert code == 0
     lines = [ln for ln in err.splitlines() if "StepWarning" in ln or "does not divide" in ln]
     assert len(lines) == 1 and lines[0].startswith("scara-pin simulate: warning: dt = 0.0005 s")
+
+
+def test_a_task_space_path_on_another_robot_points_to_the_joint_move(capsys):
+    code, _, err = _run(capsys, ["simulate", "--robot", "ur5", "--trajectory", "linear-1",
+                                 "--controller", "pd"])
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "--trajectory joint --q-start Q1 ... Q6 --q-end Q1 ... Q6" in err
+    assert "joint_trajectory(" not in err  # a CLI user is not told about a Python function
+
+
+def test_help_shows_a_default_only_where_there_is_one():
+    import argparse
+
+    from scara_pin.cli import build_parser
+    parser = build_parser()
+    subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    for name, sub in subparsers.choices.items():
+        text = sub.format_help()
+        assert "(default: None)" not in text, name
+        for action in sub._actions:
+            if action.help and "default" in action.help:
+                shown = sub._get_formatter()._get_help_string(action)
+                assert shown.count("default") == action.help.count("default"), (name, action)
+    tune = subparsers.choices["tune"].format_help()
+    assert "(default: ['rprr'])" in tune  # an ordinary default still shows
+
+
+def test_the_joint_table_gives_every_value_its_unit(capsys):
+    code, out, _ = _run(capsys, ["simulate", "--robot", "rprr", "--trajectory", "linear-1",
+                                 "--controller", "pd", "--quiet"])
+    assert code == 0
+    rows = {line[:24].strip(): line[24:].split() for line in out.splitlines()
+            if line.startswith("  ") and line[2:3] != " " and ":" not in line}
+    # rprr: theta1 [rad], d2 [m], theta3, theta4; torques N m and N
+    assert rows["joint error mean"][1::2] == ["rad", "m", "rad", "rad"]
+    assert rows["joint error SD"][1::2] == ["rad", "m", "rad", "rad"]
+    import re
+    units = re.findall(r"e[+-]\d\d (N m|N)(?= |$)", " ".join(rows["peak |u|"]))
+    assert units == ["N m", "N", "N m", "N m"]
+    assert rows["task error mean"][1::2] == ["m", "m", "m"]

@@ -164,7 +164,7 @@ def test_a_diverging_step_names_the_time_and_the_component(rprr):
     engine = Engine(PinocchioPlant(rprr), Controller("pd"), Friction("none"),
                     ConstantTable([0.2, 0.05, 0.9, 0.0]), n=4, rates=False)
     y0 = np.zeros(12)
-    with pytest.raises(DivergenceError, match=r"diverged at t = [0-9.e-]+ s: (q|dq)\[\d\] = "
+    with pytest.raises(DivergenceError, match=r"diverged at t = [0-9.e-]+ s: (q|dq) of joint \d = "
                                               r".*\(rk4, step 0\.001 s\); use a smaller step"):
         engine.run(y0, 1e-3, 100, integrator="rk4")
 
@@ -184,7 +184,7 @@ class NaNPlant:
 
 
 def test_a_plant_that_returns_nan_stops_the_run_with_time_and_joint(rprr):
-    message = r"diverged at t = 0.0005 s: q\[1\] = nan \(ros2.*check the plant"
+    message = r"diverged at t = 0.0005 s: q of joint 1 = nan \(ros2.*check the plant"
     with pytest.raises(DivergenceError, match=message):
         simulate(rprr, "linear-1", "pd", plant=NaNPlant(rprr), warn=False)
 
@@ -229,7 +229,8 @@ def test_the_study_gains_stay_the_default_for_the_scaras():
 
 
 def test_joint_trajectory_refuses_points_outside_the_limits():
-    with pytest.raises(sp.ScaraPinError, match=r"q_end\[1\] = 10 is outside joint 2's limits"):
+    with pytest.raises(sp.ScaraPinError,
+                       match=r"q_end of joint 2 \(\w+\) = 10 is outside its limits"):
         simulate("rprr", sp.joint_trajectory([0, 0, 0, 0], [0, 10, 0, 0]), "pd")
 
 

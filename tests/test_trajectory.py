@@ -143,8 +143,8 @@ def test_a_joint_trajectory_starting_outside_the_limits_is_refused():
     """Both ends are checked: a start beyond the slider's 0.4 m names q_start."""
     robot = sp.load_robot("rprr")
     bad = sp.joint_trajectory([0.0, 0.5, 0.0, 0.0], [0.0, 0.1, 0.0, 0.0], 1.0)
-    with pytest.raises(sp.ScaraPinError, match=r"q_start\[1\] = 0.5 is outside joint 2"):
+    with pytest.raises(sp.ScaraPinError, match=r"q_start of joint 2 \(\w+\) = 0.5 is outside"):
         make_reference(robot, bad)
     bad_end = sp.joint_trajectory([0.0, 0.1, 0.0, 0.0], [0.0, -0.5, 0.0, 0.0], 1.0)
-    with pytest.raises(sp.ScaraPinError, match=r"q_end\[1\] = -0.5 is outside joint 2"):
+    with pytest.raises(sp.ScaraPinError, match=r"q_end of joint 2 \(\w+\) = -0.5 is outside"):
         make_reference(robot, bad_end)

@@ -45,8 +45,9 @@ def packed_kernels():
 
 
 def state_names(n: int) -> list[str]:
-    """Names of the 3n state components, for error messages."""
-    return [f"{k}[{j + 1}]" for k in ("q", "dq", "tau_hat") for j in range(n)]
+    """Names of the 3n state components for error messages, joints numbered from 1 as in
+    the study ("dq of joint 4")."""
+    return [f"{k} of joint {j + 1}" for k in ("q", "dq", "tau_hat") for j in range(n)]
 
 
 class _PinocchioBuffers:
