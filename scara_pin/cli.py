@@ -505,7 +505,7 @@ def _cmd_tune(args) -> int:
           f"{best.yaw_rms:.3e} rad), peak |u| {best.peak_torque:.4g} ({scales})")
     g = result.best_gains()
     print(f"  best gains: Kp {g.kp.tolist()}, Kd {g.kd.tolist()}, Ks {g.ks.tolist()}, "
-          f"lambda {g.lam.tolist()}, phi {g.phi.tolist()}, sigma {g.sigma.tolist()}")
+          f"lam {g.lam.tolist()}, phi {g.phi.tolist()}, sigma {g.sigma.tolist()}")
     if args.save is not None:
         print(f"  saved to {args.save}")
     return 0

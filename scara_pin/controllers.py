@@ -1,7 +1,7 @@
 """A controller as a run uses it: a registered law (:mod:`scara_pin.control`), its gains,
 an optional torque limit and, for the laws that use one, the nominal model.
 
-With e = q_ref - q, de = dq_ref - dq, s = de + lambda e and sat(x) = clip(x, -1, 1),
+With e = q_ref - q, de = dq_ref - dq, s = de + lam e and sat(x) = clip(x, -1, 1),
 the registered laws are (each in its own module of :mod:`scara_pin.control`)::
 
     pd               u = Kp e + Kd de                              (Eq. 4.5)

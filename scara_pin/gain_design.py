@@ -19,8 +19,8 @@ With w = 2 pi ``bandwidth_hz``, zeta = ``damping`` and e_j the stated static err
     lambda_j = w,  phi_j = lambda_j e_j,  Ks_j = phi_j Kd_j / 2,  sigma_j = Kp_j / 10
 
 (Ks: inside the layer the switching term adds half of Kd to the damping; phi: the layer
-is the surface s = de + lambda e of an error e_j; sigma: tau_hat is an integral action
-sigma lambda e of time constant about 10 / w.) Under a zero-order hold at the rate f
+is the surface s = de + lam e of an error e_j; sigma: tau_hat is an integral action
+sigma lam e of time constant about 10 / w.) Under a zero-order hold at the rate f
 (T = 1/f) a sampled velocity feedback D on I s + b is stable only for
 D < b coth(b T / (2 I)) (-> 2 I / T without friction), taken at I_j,eff; the rule keeps
 Kd_j (1 + 1/2 for the layer) below that limit divided by :data:`GAIN_MARGIN`, D_j. The

@@ -83,7 +83,7 @@ class Gains:
 
     def as_dict(self) -> dict:
         return {"name": self.name, "kp": self.kp.tolist(), "kd": self.kd.tolist(),
-                "ks": self.ks.tolist(), "lambda": self.lam.tolist(), "phi": self.phi.tolist(),
+                "ks": self.ks.tolist(), "lam": self.lam.tolist(), "phi": self.phi.tolist(),
                 "sigma": self.sigma.tolist()}
 
     def replace(self, **changes) -> Gains:
@@ -102,7 +102,7 @@ class Gains:
                             **{k: getattr(self, k) * f for k, f in factors.items()})
 
     #: Units of the gains in files (per revolute joint; per metre and N for a slider).
-    UNITS = {"kp": "N m/rad", "kd": "N m s/rad", "ks": "N m", "lambda": "1/s",
+    UNITS = {"kp": "N m/rad", "kd": "N m s/rad", "ks": "N m", "lam": "1/s",
              "phi": "rad/s", "sigma": "N m/rad"}
 
     def to_json(self, *, joint_units: tuple[str, ...] | None = None,
@@ -115,7 +115,7 @@ class Gains:
         if joint_units is not None:
             units = {g: [self.unit_of(g, u, acceleration=acceleration) for u in joint_units]
                      for g in PER_JOINT_GAINS}
-        return json.dumps({"scara_pin_gains": 2, "units": units, **self.as_dict(),
+        return json.dumps({"scara_pin_gains": FORMAT, "units": units, **self.as_dict(),
                            **extra}, indent=1, allow_nan=False)
 
     def save(self, path, *, overwrite: bool = False,
@@ -133,9 +133,10 @@ class Gains:
              acceleration: bool = False) -> Gains:
         """Gains from a JSON file written by :meth:`save` (or ``scara-pin tune --save``).
 
-        The file is a regular file of at most 1 MiB. kp, kd, ks, lambda, phi and sigma are
+        The file is a regular file of at most 1 MiB. kp, kd, ks, lam, phi and sigma are
         lists of numbers, one per joint (phi and sigma may be one number for every joint,
-        as files before version 2 hold them; its unit may then be either kind's). Its
+        as files before format 2 hold them; its unit may then be either kind's; files before
+        format 3 name lam 'lambda'). Its
         ``units``, if present, must be the SI units :meth:`unit_of` gives (for a
         prismatic joint: N/m, N s/m, N, 1/s, m/s, N/m); other units (N mm/rad, 1/ms,
         deg/s) are refused, not converted. With
@@ -153,6 +154,7 @@ class Gains:
             raise ScaraPinError(f"{str(path)!r} is not a gains file: {exc}") from None
         if not isinstance(data, dict) or "kp" not in data:
             raise ScaraPinError(f"{str(path)!r} is not a gains file (no 'kp')")
+        data = _renamed(data)
         missing = [k for k in PER_JOINT_GAINS if k not in data]
         if missing:
             raise ScaraPinError(f"{str(path)!r} lacks the gain '{missing[0]}'")
@@ -169,12 +171,12 @@ class Gains:
         if units is not None:
             scalars = tuple(k for k in SCALAR_GAINS if is_number(data[k]))
             _check_units(units, joint_units or (None,) * n, str(path), acceleration, scalars)
-        return cls(kp=data["kp"], kd=data["kd"], ks=data["ks"], lam=data["lambda"],
+        return cls(kp=data["kp"], kd=data["kd"], ks=data["ks"], lam=data["lam"],
                    phi=data["phi"], sigma=data["sigma"], name=str(data.get("name", path)))
 
     @classmethod
     def unit_of(cls, gain: str, joint_unit: str = "rad", *, acceleration: bool = False) -> str:
-        """The SI unit of ``gain`` (a file's key: kp, kd, ks, lambda, phi, sigma) on a
+        """The SI unit of ``gain`` (a file's key: kp, kd, ks, lam, phi, sigma) on a
         joint whose coordinate is in ``joint_unit`` ("rad" or "m"); ``acceleration``:
         kp and kd of a law that acts through M (1/s^2, 1/s on every joint)."""
         if acceleration and gain in ACCELERATION_UNITS:
@@ -213,16 +215,29 @@ def _check_units(units, joint_units: tuple[str | None, ...], where: str,
                                     "): convert the values and write that unit")
 
 
+def _renamed(data: dict) -> dict:
+    """A gains file's gains under today's names: files before format 3 name lam
+    'lambda' (in the gains and in 'units')."""
+    if "lambda" not in data or "lam" in data:
+        return data
+    data = {("lam" if k == "lambda" else k): v for k, v in data.items()}
+    if isinstance(data.get("units"), dict):
+        data["units"] = {("lam" if k == "lambda" else k): v for k, v in data["units"].items()}
+    return data
+
+
+#: The gains file's format: 3 names every gain as the Python field (lam, not lambda).
+FORMAT = 3
 #: Largest gains file read [bytes].
 GAINS_FILE_MAX_BYTES = 2**20
 #: The gains, one value per joint, as a file names them; those that a file may also give
 #: as one number for every joint (as files before per-joint phi and sigma did).
-PER_JOINT_GAINS = ("kp", "kd", "ks", "lambda", "phi", "sigma")
+PER_JOINT_GAINS = ("kp", "kd", "ks", "lam", "phi", "sigma")
 SCALAR_GAINS = ("phi", "sigma")
 #: Units of kp and kd of a law that acts through M (computed torque): acceleration gains.
 ACCELERATION_UNITS = {"kp": "1/s^2", "kd": "1/s"}
 #: Units of the gains on a prismatic joint (coordinate in m, force in N).
-PRISMATIC_UNITS = {"kp": "N/m", "kd": "N s/m", "ks": "N", "lambda": "1/s", "phi": "m/s",
+PRISMATIC_UNITS = {"kp": "N/m", "kd": "N s/m", "ks": "N", "lam": "1/s", "phi": "m/s",
                    "sigma": "N/m"}
 
 

@@ -311,7 +311,7 @@ def _digital_gains():
 
 def test_sampled_data_adaptation_steps_by_tc_sigma_s_at_each_instant():
     """Under sampled-data control tau_hat[k+1] = tau_hat[k] + Tc sigma s[k], with
-    s = de + lambda e at the instant (the digital form of Eq. 4.10)."""
+    s = de + lam e at the instant (the digital form of Eq. 4.10)."""
     g = _digital_gains()
     r = simulate("rprr", "linear-1", "apd-smc", gains=g, control_rate=1000.0, t_end=0.2,
                  dt=5e-4)
@@ -345,7 +345,7 @@ def _independent_torque(robot, r, controller):
     """u at the stored samples, from the result's own arrays and Pinocchio: the closed
     form of each law, computed here (not by the engine's law)."""
     g = r.info.gains
-    kp, kd, ks, lam = (np.array(g[k]) for k in ("kp", "kd", "ks", "lambda"))
+    kp, kd, ks, lam = (np.array(g[k]) for k in ("kp", "kd", "ks", "lam"))
     e, de = r.q_ref - r.q, r.dq_ref - r.dq
     if controller == "computed-torque":
         ddq_ref = r.spec.trajectory.evaluate(r.t)[2] if hasattr(r.spec.trajectory, "evaluate") \

@@ -260,7 +260,7 @@ def _gains_doc(**changes):
     ({"kp": [True, True, True, True]}, "gain 'kp' must be a list of numbers"),
     ({"phi": "0.2"}, "gain 'phi' must be a list of numbers (or one number)"),
     ({"units": {"kp": "N mm/rad"}}, "'kp' is given in 'N mm/rad'"),
-    ({"units": {"lambda": "1/ms"}}, "'lambda' is given in '1/ms'"),
+    ({"units": {"lam": "1/ms"}}, "'lam' is given in '1/ms'"),
     ({"units": {"phi": "deg/s"}}, "'phi' is given in 'deg/s'"),
     ({"units": {"kp": ["N m/rad", "N m/rad", "N m/rad", "N m/rad"]}},
      "'kp' is given in 'N m/rad' on joint 2"),  # rprr's joint 2 is the slider: N/m
@@ -541,3 +541,23 @@ def test_gains_saved_for_a_slider_first_robot_load_back(tmp_path):
 def test_a_negative_gain_scale_is_refused(factor):
     with pytest.raises(sp.ScaraPinError, match="gain_scale.kp"):
         sp.RunSpec(gain_scale={"kp": factor})
+
+
+def test_a_gains_file_names_lam_as_python_does_and_an_old_lambda_file_still_loads(tmp_path):
+    """One name for the gain: files written now say 'lam' (format 3), the field's name;
+    a format-2 file's 'lambda' (in the gains and in 'units') still loads, to the same
+    gains."""
+    from scara_pin.controllers import THESIS_GAINS, Gains
+    new = tmp_path / "new.json"
+    THESIS_GAINS.save(new, joint_units=("rad", "m", "rad", "rad"))
+    data = json.loads(new.read_text())
+    assert data["scara_pin_gains"] == 3 and "lam" in data and "lambda" not in data
+    assert "lam" in data["units"] and "lambda" not in data["units"]
+    old = dict(data, scara_pin_gains=2, units={("lambda" if k == "lam" else k): v
+                                                for k, v in data["units"].items()})
+    old["lambda"] = old.pop("lam")
+    (tmp_path / "old.json").write_text(json.dumps(old))
+    a, b = Gains.load(new), Gains.load(tmp_path / "old.json")
+    for field in ("kp", "kd", "ks", "lam", "phi", "sigma"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+    assert np.all(b.lam == THESIS_GAINS.lam)

@@ -61,7 +61,7 @@ PACKED_PER_JOINT = 8
 
 def pack_gains(gains) -> np.ndarray:
     """The parameters G of the study's laws, from :class:`~scara_pin.gains.Gains`:
-    G = [kp, kd, ks, lambda, Ks lambda/phi, Ks/phi, 1/phi, sigma], n each (the
+    G = [kp, kd, ks, lam, Ks lam/phi, Ks/phi, 1/phi, sigma], n each (the
     constants of the hot path computed once)."""
     g = gains
     return np.concatenate((g.kp, g.kd, g.ks, g.lam, g.ks * g.lam / g.phi, g.ks / g.phi,

@@ -1,4 +1,4 @@
-"""PD + sliding mode: u = Kp e + Kd de + Ks sat(s / phi), s = de + lambda e
+"""PD + sliding mode: u = Kp e + Kd de + Ks sat(s / phi), s = de + lam e
 (thesis Eq. 4.8; sat clips to [-1, 1], the boundary layer of width phi)."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from .pd import pd_terms
 @numba.njit(cache=True, nogil=True)
 def pd_smc_terms(G, n, j, e, de):
     """(u, du/de, du/d de) of Kp e + Kd de + Ks sat(s / phi); inside the layer
-    du/de = Kp + Ks lambda/phi and du/d de = Kd + Ks/phi (G as :func:`pack_gains`)."""
+    du/de = Kp + Ks lam/phi and du/d de = Kd + Ks/phi (G as :func:`pack_gains`)."""
     u, due, dude = pd_terms(G, n, j, e, de)
     z = (de + G[3 * n + j] * e) * G[6 * n + j]
     sat = min(max(z, -1.0), 1.0)

@@ -73,7 +73,7 @@ def gains(robot_name: str, controller: str, *, rate: float | None = RATE_HZ,
 
 
 def bandwidth_of(g: Gains) -> float:
-    """The bandwidth [Hz] a rule's gains were placed at (lambda = w; computed torque's
+    """The bandwidth [Hz] a rule's gains were placed at (lam = w; computed torque's
     Kp = w^2)."""
     w = g.lam[0] if g.lam[0] > 0 else np.sqrt(g.kp[0])
     return float(w / (2 * np.pi))
@@ -154,8 +154,8 @@ def build(ctx) -> Section:
         "(`scara_pin.gain_design`): per joint, Kp from the largest inertia at the bandwidth "
         "or from the static friction and a static error bound (|e| <= fs / Kp at rest), "
         "whichever is larger; Kd for critical damping with the plant's viscous friction "
-        "counted, lowered as the zero-order hold requires on the coupled plant; lambda = w, "
-        "phi = lambda e_bound, Ks = phi Kd / 2, sigma = Kp / 10; computed torque the same "
+        "counted, lowered as the zero-order hold requires on the coupled plant; lam = w, "
+        "phi = lam e_bound, Ks = phi Kd / 2, sigma = Kp / 10; computed torque the same "
         "poles as acceleration gains. The rule picks the largest bandwidth whose gains, "
         f"and the gains times {GAIN_MARGIN:g} (a gain margin), have every closed-loop pole "
         "inside the unit circle at every scanned configuration (full reach included) for "
