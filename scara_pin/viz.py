@@ -114,10 +114,10 @@ def _line(vis, name: str, points: np.ndarray, color: int, offset) -> None:
     vis[name].set_object(mg.Line(mg.PointsGeometry(pts), mg.LineBasicMaterial(color=color)))
 
 
-def _dots(vis, name: str, points: np.ndarray, color: int, offset, *, every: int = 20,
-          size: float = 0.008) -> None:
-    """The reference path as dots (every ``every``-th sample), visible beside the line of
-    the actual path even where the two overlap."""
+def _dots(vis, name: str, points: np.ndarray, color: int, offset, *, every: int = 10,
+          size: float = 0.005) -> None:
+    """The reference path as dots (every ``every``-th sample): a dotted line that stays
+    blue where the actual path's red line runs over it (two lines there look black)."""
     pts = (np.asarray(points)[::every] + np.asarray(offset)).T.astype(np.float32)
     vis[name].set_object(mg.Points(mg.PointsGeometry(pts),
                                    mg.PointsMaterial(size=size, color=color)))
@@ -135,8 +135,9 @@ def _label(vis, name: str, text: str, position) -> None:
                                  "font_face": "sans-serif"})
     vis[name].set_object(mg.Mesh(Plane(), mg.MeshBasicMaterial(map=texture, transparent=True,
                                                               side=0)))
-    # normal +z -> -y (rotate +90 deg about x), then toward the camera at +x (35 deg about z)
-    a, b = np.pi / 2, np.radians(35)
+    # normal +z -> -y (rotate +90 deg about x), then toward the camera on +x (90 deg about
+    # z: the text's x axis is then +y, the camera's right)
+    a, b = np.pi / 2, np.pi / 2
     Rx = np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
     Rz = np.array([[np.cos(b), -np.sin(b), 0], [np.sin(b), np.cos(b), 0], [0, 0, 1]])
     T = np.eye(4)
@@ -198,8 +199,7 @@ def build_scene(vis, items: Sequence[ViewItem], *, fps: float = 30.0):
         p = _Posed(vis, item)
         p.pose(vis, item.result.q[0])
         p_ref, p_act = _thinned(item.result.p_ref), _thinned(item.result.p)
-        _line(vis, f"paths/{item.prefix}/reference", p_ref, REFERENCE_COLOR, item.offset)
-        _dots(vis, f"paths/{item.prefix}/reference_dots", p_ref, REFERENCE_COLOR, item.offset)
+        _dots(vis, f"paths/{item.prefix}/reference", p_ref, REFERENCE_COLOR, item.offset)
         _line(vis, f"paths/{item.prefix}/actual", p_act, ACTUAL_COLOR, item.offset)
         info = item.result.info
         _label(vis, f"labels/{item.prefix}", f"{info.robot} {info.controller}",
@@ -222,9 +222,42 @@ def build_scene(vis, items: Sequence[ViewItem], *, fps: float = 30.0):
                     frame[f"yaw/{p.item.prefix}/{which}"].set_transform(
                         yaw_pointer(pos, yaw, p.item.offset))
     vis.set_animation(anim, play=True, repetitions=float("inf"))  # loops until paused
-    # a camera close enough to see 0.5 m robots (meshcat's camera frame is y-up)
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [0.9, 0.8, 1.3])
+    _floor(vis, items)
+    vis["/Cameras/default/rotated/<object>"].set_property(
+        "position", camera_position([i.offset for i in items]).tolist())
     return n_frames
+
+
+#: Spacing of the floor grid under the robots [m], and its margin around them [m].
+FLOOR_STEP_M, FLOOR_MARGIN_M = 0.1, 0.6
+
+
+def _floor(vis, items: Sequence[ViewItem]) -> None:
+    """A grid at z = 0 under the robots (every :data:`FLOOR_STEP_M`), in place of
+    meshcat's 20 m one, whose lines all sit far off toward the horizon at this scale."""
+    offsets = np.array([i.offset for i in items], dtype=float)
+    lo = offsets[:, :2].min(axis=0) - FLOOR_MARGIN_M
+    hi = offsets[:, :2].max(axis=0) + FLOOR_MARGIN_M
+    xs = np.arange(lo[0], hi[0] + 1e-9, FLOOR_STEP_M)
+    ys = np.arange(lo[1], hi[1] + 1e-9, FLOOR_STEP_M)
+    segments = [((x, lo[1], 0.0), (x, hi[1], 0.0)) for x in xs]
+    segments += [((lo[0], y, 0.0), (hi[0], y, 0.0)) for y in ys]
+    pts = np.array(segments, dtype=np.float32).reshape(-1, 3).T
+    vis["floor"].set_object(mg.LineSegments(mg.PointsGeometry(pts),
+                                            mg.LineBasicMaterial(color=0x9A9A9A)))
+    vis["/Grid"].set_property("visible", False)
+
+
+def camera_position(offsets) -> np.ndarray:
+    """The default camera's position, in meshcat's y-up camera frame (world (x, y, z) is
+    (x, -z, y) there): on the +x side, level with the middle of the robots' row and far
+    enough back to show every robot at about the same size, 0.9 m up. The camera looks
+    at the origin, the middle of the default two-robot row."""
+    offsets = np.atleast_2d(np.asarray(offsets, dtype=float))
+    mid_y = float(offsets[:, 1].mean())
+    spread = float(np.ptp(offsets[:, 1])) if len(offsets) > 1 else 0.0
+    x, y, z = 1.0 + 0.6 * spread, mid_y, 0.75  # world
+    return np.array([x, z, -y])
 
 
 def start_viewer(*, host: str = "127.0.0.1"):

@@ -142,7 +142,32 @@ def test_animation_loops_and_the_scene_is_labelled(html_file):
     objects = {c["path"] for c in cmds if c["type"] == "set_object"}
     for robot in ("rprr", "rrpr"):
         assert f"/meshcat/labels/{robot}" in objects
-        assert f"/meshcat/paths/{robot}/reference_dots" in objects
+        assert f"/meshcat/paths/{robot}/reference" in objects  # dots: stays blue
+
+
+def test_the_camera_sees_both_robots_alike_and_the_floor_is_under_them(html_file):
+    """The camera stands level with the middle of the row of robots, so both are as far
+    from it; a floor grid at z = 0 spans both robots' bases, and meshcat's own grid is
+    hidden."""
+    cmds = html_commands(html_file.read_text())
+    cam = [c for c in cmds if c["type"] == "set_property"
+           and c["path"].startswith("/Cameras/default/rotated")][-1]["value"]
+    world = np.array([cam[0], -cam[2], cam[1]])  # meshcat's camera frame is y-up
+    bases = [np.array(next(c for c in cmds if c["type"] == "set_transform"
+                           and c["path"] == f"/meshcat/labels/{r}")["matrix"]).reshape(4, 4).T
+             [:3, 3] - [0, 0, 0.62] for r in ("rprr", "rrpr")]
+    assert abs(bases[0][1] - bases[1][1]) > 0.3  # side by side along y
+    d = [np.linalg.norm(world - b) for b in bases]
+    assert abs(d[0] - d[1]) < 1e-6 and world[2] > 0.5 and world[0] > 1.0
+    floor = next(c for c in cmds if c["type"] == "set_object"
+                 and c["path"] == "/meshcat/floor")["object"]
+    pts = np.frombuffer(floor["geometries"][0]["data"]["attributes"]["position"]["array"].data,
+                        dtype=np.float32).reshape(-1, 3)
+    assert np.all(pts[:, 2] == 0)
+    lo, hi = min(b[1] for b in bases), max(b[1] for b in bases)
+    assert pts[:, 1].min() < lo - 0.3 and pts[:, 1].max() > hi + 0.3
+    assert any(c["type"] == "set_property" and c["path"] == "/Grid"
+               and c["property"] == "visible" and c["value"] is False for c in cmds)
 
 
 def test_cylinders_stand_along_their_joint_axis(html_file):
