@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+import scara_pin as sp
 from scara_pin.metrics import (
     chattering,
     contour_error,
@@ -131,3 +132,30 @@ def test_a_slider_5_mm_behind_misses_its_reference():
     assert 2 in missed_joints(dataclasses.replace(r, q_ref=q_ref))
     q_ref[:, 1] = r.q_ref[:, 1] * 0.5  # max |e| 0.005 m: within
     assert 2 not in missed_joints(dataclasses.replace(r, q_ref=q_ref))
+
+
+def test_a_run_s_figure_has_equal_3d_axes_and_its_powers_of_ten_in_the_titles():
+    """run.plot(): the tool path on one scale in x, y and z (a circle tracked to 0.7 mm
+    looks round, not stretched over a 1e-4 m x range), and tick labels in units of the
+    power of ten its title names (no "1e-3" offset text over the title)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    r = sp.simulate("rprr", "circle-2", "apd-smc", warn=False)
+    fig = r.plot()
+    fig.canvas.draw()
+    ax3 = next(a for a in fig.axes if a.name == "3d")
+    spans = [np.ptp(lim) for lim in (ax3.get_xlim(), ax3.get_ylim(), ax3.get_zlim())]
+    np.testing.assert_allclose(spans, spans[0], rtol=1e-9)
+    p = r.task_positions()[0]
+    assert spans[0] >= np.ptp(p, axis=0).max()
+    e1 = next(a for a in fig.axes if a.get_title().startswith("error e1"))
+    peak = np.abs(r.e[:, 0]).max()
+    k = int(np.floor(np.log10(peak)))
+    assert e1.get_title().endswith(f"(x 1e{k})")
+    assert not e1.yaxis.get_offset_text().get_text()
+    tick = e1.get_yticks()[-1]
+    label = e1.yaxis.get_major_formatter()(tick, 0)
+    assert float(label) == pytest.approx(tick / 10.0**k, rel=1e-2)
+    u2 = next(a for a in fig.axes if a.get_title().startswith("torque u2"))
+    assert u2.get_title() == "torque u2 [N]"  # 0.01 <= |u| < 1000: plain ticks

@@ -54,7 +54,8 @@ def plot_runs(fig, results: Sequence, *, title: str = "") -> None:
     paths (reference dashed, drawn last so that it stays visible)."""
     n = results[0].n_joints
     cols = max(n, 4)
-    axes = fig.subplots(3, cols, squeeze=False)
+    # the bottom row taller: it holds the 3-D tool path
+    axes = fig.subplots(3, cols, squeeze=False, gridspec_kw={"height_ratios": (1, 1, 1.4)})
     labels = result_joint_labels(results[0])
     forces = results[0].info.torque_units
     for r in results:
@@ -79,27 +80,61 @@ def plot_runs(fig, results: Sequence, *, title: str = "") -> None:
         axes[2, k].set_title(f"task error {a} [m] ({frame} frame)", fontsize=TITLE_PT)
     for j in range(3, cols):
         axes[2, j].remove()
-    ax3 = fig.add_subplot(3, cols, 3 * cols, projection="3d")
-    for r in results:
-        ax3.plot(*r.task_positions()[0].T, color=CONTROLLER_COLORS.get(r.info.controller),
-                 lw=1.0, label=r.info.controller)
-    ax3.plot(*results[0].task_positions()[1].T, "k--", lw=1.2, label="reference")
-    ax3.set_title("tool path [m]", fontsize=TITLE_PT)
+    ax3 = fig.add_subplot(axes[2, 0].get_gridspec()[2, cols - 1], projection="3d")
+    paths = [r.task_positions()[0] for r in results]
+    for r, p in zip(results, paths, strict=True):
+        ax3.plot(*p.T, color=CONTROLLER_COLORS.get(r.info.controller), lw=1.0,
+                 label=r.info.controller)
+    p_ref = results[0].task_positions()[1]
+    ax3.plot(*p_ref.T, "k--", lw=1.2, label="reference")
+    equal_axes_3d(ax3, np.vstack([p_ref, *paths]))
+    ax3.set_title("tool path [m], equal axes", fontsize=TITLE_PT)
     for set_label, a in ((ax3.set_xlabel, "x"), (ax3.set_ylabel, "y"), (ax3.set_zlabel, "z")):
-        set_label(f"{a} [m]", fontsize=LABEL_PT)
-    ax3.tick_params(labelsize=TICK_PT - 1)
+        set_label(f"{a} [m]", fontsize=LABEL_PT - 1, labelpad=-2)
+    ax3.tick_params(labelsize=TICK_PT - 2, pad=0)
     for row in range(3):
         for ax in axes[row]:
             if ax.figure is None or ax not in fig.axes:
                 continue
             ax.set_xlabel("t [s]", fontsize=LABEL_PT)
             ax.tick_params(labelsize=TICK_PT)
-            ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
+            ax.set_title(ax.get_title() + power_of_ten(ax), fontsize=TITLE_PT)
             ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=TICK_PT)
     if title:
         fig.suptitle(title, fontsize=TITLE_PT + 2)
     fig.tight_layout()
+
+
+def power_of_ten(ax) -> str:
+    """Label the y ticks of ``ax`` in units of 10^k when its data are below 0.01 or at
+    least 1000 in magnitude (k from the largest), and return " (x 1e{k})" for its title:
+    matplotlib's own "1e-3" above the axis sits over the title."""
+    from matplotlib.ticker import FuncFormatter
+
+    lo, hi = ax.dataLim.intervaly
+    peak = max(abs(lo), abs(hi))
+    if not np.isfinite(peak) or peak == 0.0 or 1e-2 <= peak < 1e3:
+        return ""
+    k = int(np.floor(np.log10(peak)))
+    scale = 10.0**k
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v / scale:.3g}"))
+    return f" (x 1e{k})"
+
+
+def equal_axes_3d(ax, points: np.ndarray, *, ticks: int = 3,
+                  smallest_m: float = 1e-3) -> None:
+    """One scale on the three axes of a 3-D plot (a cube of the largest range of
+    ``points`` (N, 3), at least ``smallest_m``, about their middle), with ``ticks`` ticks
+    an axis: a circle looks round, and a millimetre off looks like a millimetre."""
+    from matplotlib.ticker import MaxNLocator
+
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    mid, half = (lo + hi) / 2, max(float((hi - lo).max()), smallest_m) / 2
+    for k, axis in enumerate((ax.xaxis, ax.yaxis, ax.zaxis)):
+        (ax.set_xlim, ax.set_ylim, ax.set_zlim)[k](mid[k] - half, mid[k] + half)
+        axis.set_major_locator(MaxNLocator(ticks))
+    ax.set_box_aspect((1, 1, 1))
 
 
 def plot_result(result, *, frame: str | None = None):
