@@ -44,7 +44,8 @@ class PinocchioPlant:
 
 
 #: The published closed forms compiled by numba from the same source (``thesis``).
-_COMPILED_MCG = {"rprr": _jit(variant_mcg), "rrpr": _jit(standard_mcg)}
+_variant, _standard = _jit(variant_mcg), _jit(standard_mcg)
+_COMPILED_MCG = {"rprr": _variant, "rrpr": _standard}
 
 
 @_jit
@@ -73,20 +74,84 @@ def _forward(M, C, G, dq, tau):
 
 @_jit
 def _derivatives(M, C, G, dqs, tau, h):
-    """(ddq, d ddq/dq, d ddq/d dq, M^-1) from M, C, G at the states of :func:`_stencil`:
-    d ddq/dq by central differences, d ddq/d dq = -M^-1 d(C dq)/d dq exactly (C is
-    linear in dq: column j is C(q, e_j) dq + C(q, dq) e_j)."""
+    """(ddq, d ddq/dq, d ddq/d dq, M^-1) from M, C, G at the states of :func:`_stencil`,
+    with one inverse: ddq = M^-1 (tau - C dq - G); d ddq/dq_j = -M^-1 (dM/dq_j ddq +
+    d(C dq + G)/dq_j), the q-derivatives of M, C dq and G by central differences; d ddq/d
+    dq = -M^-1 d(C dq)/d dq exactly (C is linear in dq: column j is C(q, e_j) dq +
+    C(q, dq) e_j)."""
     n = dqs.shape[1]
-    ddqs = np.empty((2 * n + 1, n))
-    for k in range(2 * n + 1):
-        ddqs[k] = _forward(M[k], C[k], G[k], dqs[k], tau)
-    A = np.empty((n, n))
-    D = np.empty((n, n))
-    for j in range(n):
-        A[:, j] = (ddqs[1 + j] - ddqs[1 + n + j]) / (2.0 * h)
-        D[:, j] = C[2 * n + 1 + j] @ dqs[0] + C[0][:, j]
+    dq = dqs[0]
     Mi = np.linalg.inv(M[0])
-    return ddqs[0].copy(), A, -Mi @ D, Mi
+    r = tau - G[0]
+    for a in range(n):
+        for b in range(n):
+            r[a] -= C[0, a, b] * dq[b]
+    ddq = np.zeros(n)
+    for a in range(n):
+        for b in range(n):
+            ddq[a] += Mi[a, b] * r[b]
+    A = np.zeros((n, n))
+    B = np.zeros((n, n))
+    w = np.empty(n)
+    d = np.empty(n)
+    for j in range(n):
+        up, down = 1 + j, 1 + n + j
+        for a in range(n):  # w = dM/dq_j ddq + d(C dq + G)/dq_j;  d = d(C dq)/d dq_j
+            acc = G[up, a] - G[down, a]
+            col = C[0, a, j]
+            for b in range(n):
+                acc += (M[up, a, b] - M[down, a, b]) * ddq[b] \
+                    + (C[up, a, b] - C[down, a, b]) * dq[b]
+                col += C[2 * n + 1 + j, a, b] * dq[b]
+            w[a] = acc / (2.0 * h)
+            d[a] = col
+        for a in range(n):
+            for b in range(n):
+                A[a, j] -= Mi[a, b] * w[b]
+                B[a, j] -= Mi[a, b] * d[b]
+    return ddq, A, B, Mi
+
+
+@_jit
+def _into(M, C, G, dqs, tau, h, A, B, Mi, ddq):
+    """:func:`_derivatives` written into the engine's flat row-major buffers."""
+    ddq_, A_, B_, Mi_ = _derivatives(M, C, G, dqs, tau, h)
+    ddq[:] = ddq_
+    A[:] = A_.ravel()
+    B[:] = B_.ravel()
+    Mi[:] = Mi_.ravel()
+
+
+# One compiled step per topology: numba does not cache a kernel that takes the closed
+# form as an argument, and the two forms are different types.
+@_jit
+def _variant_into(q, dq, tau, h, links, form, A, B, Mi, ddq):
+    qs, dqs = _stencil(q, dq, h)
+    M, C, G = _variant(qs, dqs, links, form)
+    _into(M, C, G, dqs, tau, h, A, B, Mi, ddq)
+
+
+@_jit
+def _standard_into(q, dq, tau, h, links, form, A, B, Mi, ddq):
+    qs, dqs = _stencil(q, dq, h)
+    M, C, G = _standard(qs, dqs, links, form)
+    _into(M, C, G, dqs, tau, h, A, B, Mi, ddq)
+
+
+@_jit
+def _variant_aba_into(q, dq, tau, links, form, ddq):
+    M, C, G = _variant(q.reshape((1, q.size)), dq.reshape((1, dq.size)), links, form)
+    ddq[:] = _forward(M[0], C[0], G[0], dq, tau)
+
+
+@_jit
+def _standard_aba_into(q, dq, tau, links, form, ddq):
+    M, C, G = _standard(q.reshape((1, q.size)), dq.reshape((1, dq.size)), links, form)
+    ddq[:] = _forward(M[0], C[0], G[0], dq, tau)
+
+
+_STEPS = {"rprr": (_variant_into, _variant_aba_into),
+          "rrpr": (_standard_into, _standard_aba_into)}
 
 
 class ClosedFormPlant:
@@ -110,6 +175,7 @@ class ClosedFormPlant:
         #: the published form by default; any rung of ``thesis.ladder`` may be given
         self._form = form if form is not None else ladder(model, params.gravity)[0].form
         self._fn = _COMPILED_MCG[topology]
+        self._into, self._aba_into = _STEPS[topology]
         self.h = h
 
     def _mcg(self, q, dq):
@@ -125,6 +191,15 @@ class ClosedFormPlant:
         qs, dqs = _stencil(q, dq, self.h)
         M, C, G = self._mcg(qs, dqs)
         return _derivatives(M, C, G, dqs, tau, self.h)
+
+    def aba_derivatives_into(self, q, dq, tau, A, B, Mi, ddq) -> None:
+        """:meth:`aba_derivatives` into the engine's flat buffers (float64, C order: A,
+        B, M^-1 row-major n * n, ddq n), in one compiled call."""
+        self._into(q, dq, tau, self.h, self._links, self._form, A, B, Mi, ddq)
+
+    def aba_into(self, q, dq, tau, ddq) -> None:
+        """:meth:`aba` into the buffer ``ddq`` (float64, n)."""
+        self._aba_into(q, dq, tau, self._links, self._form, ddq)
 
     def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
         M, C, G = self._mcg(np.asarray(q, float)[None], np.asarray(dq, float)[None])

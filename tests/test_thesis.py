@@ -69,3 +69,36 @@ def test_corrected_form_tracks_custom_parameters():
 def test_unknown_model_is_refused():
     with pytest.raises(sp.ScaraPinError, match="unknown published model"):
         compare("rprr-paper")
+
+
+@pytest.mark.parametrize("model", ["rprr-code", "rrpr-text"])
+def test_the_corrected_closed_form_plant_is_pinocchio_s_plant(model):
+    """The closed-form plant at the ladder's last rung (every published error corrected)
+    against Pinocchio's ABA and its derivatives at random states: ddq, d ddq/d dq and
+    M^-1 to round-off, d ddq/dq (central differences of M, C dq and G) to 1e-6; the
+    compiled call that writes the engine's buffers gives the same numbers."""
+    from scara_pin.params import get_preset
+    from scara_pin.plant import ClosedFormPlant, PinocchioPlant
+    from scara_pin.thesis import sample_states
+    params = get_preset("thesis")
+    robot = sp.load_robot(model.split("-")[0], params=params)
+    plant = ClosedFormPlant(model, params, form=ladder(model, params.gravity)[-1].form)
+    truth = PinocchioPlant(robot)
+    qs, dqs = sample_states(robot, 20, seed=3)
+    rng = np.random.default_rng(4)
+    for q, dq in zip(qs, dqs, strict=True):
+        tau = rng.uniform(-20, 20, 4)
+        ddq, A, B, Mi = plant.aba_derivatives(q, dq, tau)
+        ddq_t, A_t, B_t, Mi_t = truth.aba_derivatives(q, dq, tau)
+        np.testing.assert_allclose(ddq, ddq_t, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(plant.aba(q, dq, tau), ddq_t, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(B, B_t, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(Mi, Mi_t, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(A, A_t, rtol=1e-6, atol=1e-6 * np.abs(A_t).max())
+        bufs = [np.zeros(16), np.zeros(16), np.zeros(16), np.zeros(4)]
+        plant.aba_derivatives_into(q, dq, tau, *bufs)
+        for got, want in zip(bufs, (A, B, Mi, ddq), strict=True):
+            np.testing.assert_array_equal(got, np.ravel(want))
+        out = np.zeros(4)
+        plant.aba_into(q, dq, tau, out)
+        np.testing.assert_array_equal(out, plant.aba(q, dq, tau))

@@ -71,11 +71,17 @@ class _PinocchioBuffers:
 
 
 class _CopiedBuffers:
-    """Buffers filled from a plant object's ``aba_derivatives`` and ``aba``."""
+    """Buffers filled from a plant object's ``aba_derivatives`` and ``aba``, or written
+    by its ``aba_derivatives_into(q, v, tau, A, B, Mi, ddq)`` and ``aba_into(q, v, tau,
+    ddq)`` where it has them (the closed-form plant: one compiled call each)."""
 
     def __init__(self, plant, n: int) -> None:
         self.A, self.B, self.Mi, self.ddq = (np.zeros(n * n), np.zeros(n * n),
                                              np.zeros(n * n), np.zeros(n))
+        if hasattr(plant, "aba_derivatives_into") and hasattr(plant, "aba_into"):
+            self.derivatives = functools.partial(_into, plant.aba_derivatives_into, self)
+            self.aba = functools.partial(_aba_into, plant.aba_into, self.ddq)
+            return
 
         def derivatives(q, v, tau):
             ddq, A, B, Mi = plant.aba_derivatives(q, v, tau)
@@ -86,6 +92,14 @@ class _CopiedBuffers:
             self.ddq[:] = plant.aba(q, v, tau)
 
         self.derivatives, self.aba = derivatives, aba
+
+
+def _into(fill, buffers, q, v, tau):
+    fill(q, v, tau, buffers.A, buffers.B, buffers.Mi, buffers.ddq)
+
+
+def _aba_into(fill, ddq, q, v, tau):
+    fill(q, v, tau, ddq)
 
 
 @dataclass(frozen=True)
