@@ -13,10 +13,8 @@ import argparse
 import statistics
 import time
 
-import numpy as np
-import pinocchio as pin
+from baseline import median_time, raw_aba
 
-import scara_pin as sp
 from scara_pin.cycle import cycle_time
 
 
@@ -24,15 +22,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args()
-    robot = sp.load_robot("rprr")
-    q, dq, tau = np.full(4, 0.3), np.full(4, 0.1), np.full(4, 1.0)
-    base = []
-    for _ in range(args.repeats):
-        t0 = time.perf_counter()
-        for _ in range(16_000):
-            pin.aba(robot.model, robot.data, q, dq, tau)
-        base.append(time.perf_counter() - t0)
-    baseline = statistics.median(base)
+    baseline = median_time(raw_aba, args.repeats)
     print(f"baseline: 16,000 pin.aba calls in {1e3 * baseline:.1f} ms (median of "
           f"{args.repeats})")
     cycle_time("rprr", payload=0.0)  # warm the imports

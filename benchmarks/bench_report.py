@@ -20,24 +20,12 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-import pinocchio as pin
+from baseline import raw_aba
 
-import scara_pin as sp
 from scara_pin.report import write_report
 from scara_pin.sim.warmup import warm_up
 
 GOAL = 1400.0
-
-
-def raw_aba(calls: int = 16_000) -> float:
-    robot = sp.load_robot("rprr")
-    m, d = robot.model, robot.model.createData()
-    q, v, tau = np.array([0.1, 0.05, 0.7, 0.2]), np.ones(4), np.ones(4)
-    t0 = time.perf_counter()
-    for _ in range(calls):
-        pin.aba(m, d, q, v, tau)
-    return time.perf_counter() - t0
 
 
 def baselines(n: int = 7) -> list[float]:

@@ -23,8 +23,7 @@ import sys
 import time
 import warnings
 
-import numpy as np
-import pinocchio as pin
+from baseline import median_time, raw_aba
 
 import scara_pin as sp
 from scara_pin.experiments import run_many
@@ -35,25 +34,6 @@ from scara_pin.sim.spec import RunSpec
 from scara_pin.trajectory import STUDY_TRAJECTORIES, SingularPathWarning
 
 CASE = ("rprr", "linear-1", "apd-smc")
-
-
-def median_time(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
-
-
-def raw_aba(calls: int) -> float:
-    robot = sp.load_robot("rprr")
-    m, d = robot.model, robot.model.createData()
-    q, v, tau = np.array([0.1, 0.05, 0.7, 0.2]), np.ones(4), np.ones(4)
-    t0 = time.perf_counter()
-    for _ in range(calls):
-        pin.aba(m, d, q, v, tau)
-    return time.perf_counter() - t0
 
 
 def main(argv=None) -> None:
