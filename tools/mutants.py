@@ -19,6 +19,9 @@ T_ACT = "tests/test_actuators.py"
 T_PUB = "tests/test_published.py"
 T_REP = "tests/test_report.py"
 T_NOM = "tests/test_nominal.py tests/test_pd_gravity_ff.py"
+T_THE = "tests/test_thesis.py"
+T_VIZ = "tests/test_viz.py"
+T_PROC = "tests/test_processes.py"
 
 MUTANTS = [
     # control laws and gains
@@ -72,8 +75,8 @@ MUTANTS = [
      "return np.abs(np.diff(ubar, axis=0)).sum(axis=0)", f"{T_MET}"),
     ("peak-signed", "scara_pin/metrics.py", '"peak_abs": np.abs(u).max(axis=0),',
      '"peak_abs": u.max(axis=0),', f"{T_MET}"),
-    ("task-rms-sum", "scara_pin/metrics.py", "return float(np.sqrt(((p_ref - p) ** 2).sum(axis=1).mean()))",
-     "return float(np.sqrt(((p_ref - p) ** 2).mean()))", f"{T_MET}"),
+    ("task-rms-sum", "scara_pin/stats.py", "return float(np.sqrt((err**2).sum(axis=1).mean()))",
+     "return float(np.sqrt((err**2).mean()))", f"{T_MET}"),
     ("miss-tol", "scara_pin/metrics.py", "MISS_TOLERANCE = {\"rad\": 0.1, \"m\": 0.01}",
      "MISS_TOLERANCE = {\"rad\": 0.1, \"m\": 0.1}", f"{T_MET}"),
     # dynamics and kinematics
@@ -127,10 +130,10 @@ MUTANTS = [
     ("rule-coupled", "scara_pin/gain_design.py",
      "    free = 1.0 / np.diagonal(np.linalg.inv(M), axis1=1, axis2=2)",
      "    free = np.diagonal(M, axis1=1, axis2=2)", f"{T_GAIN}"),
-    ("derivative-scale", "scara_pin/gain_design.py", "        aug[:n, :n] = -Minv * b",
-     "        aug[:n, :n] = Minv * b", f"{T_GAIN}"),
-    ("zoh-gamma", "scara_pin/stability.py", "    W[:2 * n, :2 * n] = Phi + Gamma @ K",
-     "    W[:2 * n, :2 * n] = Phi + T * Bp @ K", f"{T_GAIN}"),
+    ("derivative-scale", "scara_pin/gain_design.py", "    aug[:, :n, :n] = -Minv * b",
+     "    aug[:, :n, :n] = Minv * b", f"{T_GAIN}"),
+    ("zoh-gamma", "scara_pin/stability.py", "        W[:2 * n, :2 * n] = Phi + Gamma @ K",
+     "        W[:2 * n, :2 * n] = Phi + T * aug[:2 * n, 2 * n:] @ K", f"{T_GAIN}"),
     ("stability-worst", "scara_pin/stability.py", "        return self.worst < (1.0 if self.control_rate is not None else 0.0)",
      "        return self.worst <= (1.1 if self.control_rate is not None else 0.0)", f"{T_GAIN}"),
     # actuators, timing, cycle
@@ -160,4 +163,19 @@ MUTANTS = [
      "payload=spec.payload, actuators=spec.actuators)", f"{T_NOM}"),
     ("yaw-sum", "scara_pin/kinematics.py", "    yaw = np.angle(np.exp(1j * (t1 + te + t4)))",
      "    yaw = np.angle(np.exp(1j * (t1 + t4)))", f"{T_SIM} {T_KIN}"),
+    # this session's code: the compiled closed-form plant, the packed sampled loop, the
+    # figures, the viewer's camera, the forked call
+    ("plant-fd-step", "scara_pin/plant.py", "            w[a] = acc / (2.0 * h)",
+     "            w[a] = acc / h", f"{T_THE}"),
+    ("plant-b-sign", "scara_pin/plant.py", "                B[a, j] -= Mi[a, b] * d[b]",
+     "                B[a, j] += Mi[a, b] * d[b]", f"{T_THE}"),
+    ("sampled-last-instant", "scara_pin/sim/kernels.py",
+     "    if k % control_every == 0 and k < P[2]:",
+     "    if k % control_every == 0 and k < P[2] - control_every:", f"{T_ENG} {T_SIM}"),
+    ("figure-power", "scara_pin/output/figures.py", "    k = int(np.floor(np.log10(peak)))",
+     "    k = int(np.ceil(np.log10(peak)))", f"{T_MET}"),
+    ("camera-frame", "scara_pin/viz.py", "    return np.array([x, z, -y])",
+     "    return np.array([x, y, z])", f"{T_VIZ}"),
+    ("forked-error", "scara_pin/processes.py", "        if status == \"error\":\n            raise value",
+     "        if status == \"error\":\n            return value", f"{T_PROC}"),
 ]
