@@ -283,3 +283,38 @@ def test_a_cancelled_forked_call_leaves_no_process():
     pid = call._proc.pid
     call.cancel()
     assert not _alive(pid)
+
+
+def test_sigterm_while_both_halves_of_a_report_run_stops_every_process(tmp_path):
+    """SIGTERM once the second process builds section 7 (and the first its own sections):
+    the report's process, its forked second process and both pools are gone, and no
+    temporary folder is left."""
+    import threading
+    out = tmp_path / "rep"
+    proc = subprocess.Popen([sys.executable, "-m", "scara_pin.cli", "report", "--quick",
+                             "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    seen = threading.Event()
+
+    def watch():
+        for line in proc.stderr:
+            if "[7/10] fair" in line:
+                seen.set()
+
+    threading.Thread(target=watch, daemon=True).start()
+    try:
+        assert seen.wait(120), "section 7 never started"
+        deadline = time.monotonic() + 30
+        children = descendants(proc.pid)
+        while len(children) < 3 and time.monotonic() < deadline:  # a pool is running too
+            time.sleep(0.1)
+            children = descendants(proc.pid)
+        assert len(children) >= 3, children
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=15)
+        assert proc.returncode == 143
+        assert wait_gone(children) == set()
+        assert list(tmp_path.iterdir()) == []
+    finally:
+        if proc.poll() is None:
+            proc.kill()
