@@ -3,12 +3,13 @@
 A section is a module of :mod:`scara_pin.output.sections` (``build(ctx) -> Section``);
 ``comparisons/<key>.py`` runs one alone.
 :func:`write_report` runs the sections into a temporary folder beside the
-target, writes ``report.md``, ``report.html`` (figures embedded), ``figures/*.png``
-every table as ``tables/*.csv`` and ``tables/*.json`` and ``timings.json`` (each
+target, writes ``report.md``, ``report.html`` (figures embedded), ``figures/*.png``,
+every table as ``tables/*.csv`` and ``tables/*.json``, and ``timings.json`` (each
 section's time and its builder's CPU time [s], the total and the distinct runs), then
-moves the folder
-into place in one rename (:func:`scara_pin.io.write_folder`): an interrupted or
-failed run leaves nothing behind, and ``force`` replaces only a report folder.
+moves the folder into place in one rename (:func:`scara_pin.io.write_folder`): an
+interrupted or failed run leaves nothing behind, and ``force`` replaces only a report
+folder. The kernels are compiled first (:func:`~scara_pin.sim.warmup.warm_up`); the
+sections of :data:`SECOND_PROCESS` are built in a forked process beside the others.
 Figures are drawn by :mod:`scara_pin.output.figures`.
 """
 
