@@ -1,20 +1,24 @@
 """Time of the full comparison report (``scara-pin report``), per section, against a
 baseline of 16,000 raw ``pin.aba`` calls measured in the same run.
 
-Run:  python benchmarks/bench_report.py [--repeats 1] [--quick] [--workers N]
+Run:  python benchmarks/bench_report.py [--repeats 1] [--quick] [--workers N] [--cold]
 
 The kernels are loaded (or compiled, once) before the clock starts: the figure is the
 report with a warm kernel cache, as a user's second run. Prints each section's time
 (median over ``repeats``), the total, the distinct simulations, and the ratio of the total
 to the baseline (the median of 7 baselines taken before and after each report). Goal
-(issue 19): at most 1,400 x the baseline.
+(issue 19): at most 1,400 x the baseline. ``--cold`` also times the first compile of
+every kernel, in a fresh process with an empty numba cache (what a fresh install pays
+once, before its first report).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -28,6 +32,17 @@ from scara_pin.sim.warmup import warm_up
 GOAL = 1400.0
 
 
+def cold_compile() -> float:
+    """Time [s] of importing scara-pin (its laws compile on import) and :func:`warm_up`,
+    in a fresh process with an empty numba cache."""
+    code = ("import time; t = time.perf_counter(); from scara_pin.sim.warmup import warm_up; "
+            "warm_up(); print(time.perf_counter() - t)")
+    with tempfile.TemporaryDirectory() as cache:
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             check=True, env={**os.environ, "NUMBA_CACHE_DIR": cache})
+    return float(out.stdout.split()[-1])
+
+
 def baselines(n: int = 7) -> list[float]:
     return [raw_aba() for _ in range(n)]
 
@@ -37,7 +52,11 @@ def main(argv=None) -> None:
     ap.add_argument("--repeats", type=int, default=1, help="reports to build (default 1)")
     ap.add_argument("--quick", action="store_true", help="the reduced report")
     ap.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
+    ap.add_argument("--cold", action="store_true",
+                    help="also time the first compile (empty numba cache, fresh process)")
     args = ap.parse_args(argv)
+    if args.cold:
+        print(f"import and first compile of every kernel (empty cache): {cold_compile():.1f} s")
     warm_up(lambda m: print(m, file=sys.stderr))
     base, runs = baselines(), []
     for i in range(args.repeats):
