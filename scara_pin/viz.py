@@ -250,9 +250,9 @@ def _floor(vis, items: Sequence[ViewItem]) -> None:
 
 def camera_position(offsets) -> np.ndarray:
     """The default camera's position, in meshcat's y-up camera frame (world (x, y, z) is
-    (x, -z, y) there): on the +x side, level with the middle of the robots' row and far
-    enough back to show every robot at about the same size, 0.9 m up. The camera looks
-    at the origin, the middle of the default two-robot row."""
+    (x, -z, y) there): on the +x side, level with the middle of the robots' row, 1 m back
+    plus 0.6 of the row's length (every robot about the same size) and 0.75 m up. The
+    camera looks at the origin, the middle of the default two-robot row."""
     offsets = np.atleast_2d(np.asarray(offsets, dtype=float))
     mid_y = float(offsets[:, 1].mean())
     spread = float(np.ptp(offsets[:, 1])) if len(offsets) > 1 else 0.0
@@ -355,12 +355,9 @@ def render_static(results, *, spacing: float = 0.6, fps: float = 30.0):
     items = [ViewItem(load_robot(r.info.robot_source or r.info.robot, gravity=r.info.gravity),
                       r, (0.0, spacing * (i - (len(runs) - 1) / 2), 0.0))
              for i, r in enumerate(runs)]
-    vis = start_viewer()
-    try:
+    with viewer() as vis:
         build_scene(vis, items, fps=fps)
         return vis.render_static()
-    finally:
-        stop_viewer(vis)
 
 
 def serve(items: Sequence[ViewItem], *, fps: float = 30.0, announce=print,
@@ -368,12 +365,9 @@ def serve(items: Sequence[ViewItem], *, fps: float = 30.0, announce=print,
     """Show ``items`` on a meshcat server listening on ``host`` (default: loopback only)
     and keep serving until interrupted (or for ``stop_after`` seconds). ``announce``
     receives the viewer URL."""
-    vis = start_viewer(host=host)
-    try:
+    with viewer(host=host) as vis:
         build_scene(vis, items, fps=fps)
         announce(vis.url())
         t0 = time.monotonic()
         while stop_after is None or time.monotonic() - t0 < stop_after:
             time.sleep(0.2)
-    finally:
-        stop_viewer(vis)
