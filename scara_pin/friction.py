@@ -104,6 +104,12 @@ class Friction:
         return f, df
 
 
+def or_dissipative(friction: Friction | None) -> Friction:
+    """``friction``, or the study's friction with the dissipative sign when None (the
+    default of the gain rule, the stability scans and the timing)."""
+    return Friction("dissipative") if friction is None else friction
+
+
 @numba.njit(cache=True, nogil=True)
 def stribeck(v, kc, fc, fs, ft, kb, smooth, eps):
     """(f, df/dv) of one joint at velocity v (Eq. 4.11; ``kc`` = k c carries the sign).

@@ -42,7 +42,7 @@ from scipy.linalg import expm
 
 from . import control
 from .dynamics import mass_matrix
-from .friction import Friction
+from .friction import Friction, or_dissipative
 from .gains import Gains
 from .params import ScaraPinError
 from .stability import configurations, stability_map
@@ -183,7 +183,7 @@ def design_gains(robot, *, control_rate: float | None = None,
         positive(control_rate, "control_rate")
     if bandwidth_hz is not None:
         positive(bandwidth_hz, "bandwidth_hz")
-    friction = Friction("dissipative") if friction is None else friction
+    friction = or_dissipative(friction)
     bounds = {**ERROR_BOUND, **(error_bound or {})}
     bound = np.array([positive(bounds[u], f"error_bound[{u!r}]") for u in robot.joint_units])
     qs = configurations(robot, samples, seed=seed)
@@ -250,7 +250,7 @@ def design_acceleration_gains(robot, *, control_rate: float | None = None,
     :data:`MAX_BANDWIDTH_FRACTION` of ``control_rate`` down, by steps of
     :data:`STEP_DOWN`, that passes (:data:`CONTINUOUS_BANDWIDTH_HZ` without a rate)."""
     positive(damping, "damping")
-    friction = Friction("dissipative") if friction is None else friction
+    friction = or_dissipative(friction)
     if bandwidth_hz is not None:
         tries = [positive(bandwidth_hz, "bandwidth_hz")]
     elif control_rate is None:

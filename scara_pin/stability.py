@@ -25,7 +25,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from .controllers import Controller
-from .friction import Friction
+from .friction import Friction, or_dissipative
 from .model import Robot, joint_range
 from .params import ScaraPinError
 from .plant import PinocchioPlant
@@ -116,7 +116,7 @@ def closed_loop_poles(robot: Robot, gains, controller: str, q, *,
     q = as_vector(q, robot.nv, "q")
     if control_rate is not None:
         positive(control_rate, "control_rate")
-    friction = Friction("dissipative") if friction is None else friction
+    friction = or_dissipative(friction)
     return _Loop(robot, gains, controller, friction).poles(q, control_rate)
 
 
@@ -182,8 +182,7 @@ def stability_map(robot: Robot, gains, controller: str, control_rate: float | No
         positive(control_rate, "control_rate")
     measure = (lambda p: float(np.abs(p).max())) if control_rate is not None else \
         (lambda p: float(p.real.max()))
-    loop = _Loop(robot, gains, controller,
-                 Friction("dissipative") if friction is None else friction)
+    loop = _Loop(robot, gains, controller, or_dissipative(friction))
     margins = np.array([measure(loop.poles(q, control_rate)) for q in qs])
     k = int(np.argmax(margins))
     return StabilityMap(float(margins[k]), qs[k].copy(), margins, qs, control_rate)

@@ -27,7 +27,7 @@ import toppra.algorithm as algo
 import toppra.constraint as constraint
 
 from .actuators import joint_limits
-from .friction import Friction
+from .friction import Friction, or_dissipative
 from .params import ScaraPinError
 from .trajectory import TimedJointTrajectory
 
@@ -119,7 +119,7 @@ def time_optimal(robot, waypoints, *, friction: Friction | None = None,
         raise ScaraPinError(f"waypoints must be (N >= 2, {robot.nv}), got {waypoints.shape}")
     if not np.all(np.isfinite(waypoints)):
         raise ScaraPinError("waypoints must be finite")
-    friction = Friction("dissipative") if friction is None else friction
+    friction = or_dissipative(friction)
     if robot.actuators:
         _, tau_lim, v_lim = joint_limits(robot.actuators)
     else:
