@@ -163,24 +163,31 @@ def _servo(watts: float) -> Motor:
     return Motor(J, rated, peak, 3000 * RPM, 6000 * RPM)
 
 
+#: The transmissions of every set, by joint role: harmonic drives of ratio 80 and 50
+#: (CSF-20 / CSF-17 class, 75 % efficiency), a 20 mm-lead ball screw on the lift (90 %),
+#: a 15:1 belt and gear on the tool (80 %).
+TRANSMISSIONS = {"base": Transmission(ratio=80, efficiency=0.75),
+                 "elbow": Transmission(ratio=50, efficiency=0.75),
+                 "lift": Transmission(lead=0.020, efficiency=0.9),
+                 "tool": Transmission(ratio=15, efficiency=0.8)}
+
+
+def _servo_set(name: str, watts: dict[str, int], source: str) -> ActuatorSet:
+    """The servo of ``watts[role]`` W on each role's :data:`TRANSMISSIONS`."""
+    return ActuatorSet(name, **{role: Actuator(_servo(watts[role]), t)
+                                for role, t in TRANSMISSIONS.items()}, source=source)
+
+
 #: The named sets; the first is the default of ``cycle``.
 ACTUATOR_SETS: dict[str, ActuatorSet] = {
-    "servo-400-200-100": ActuatorSet(
-        "servo-400-200-100",
-        base=Actuator(_servo(400), Transmission(ratio=80, efficiency=0.75)),
-        elbow=Actuator(_servo(200), Transmission(ratio=50, efficiency=0.75)),
-        lift=Actuator(_servo(100), Transmission(lead=0.020, efficiency=0.9)),
-        tool=Actuator(_servo(100), Transmission(ratio=15, efficiency=0.8)),
-        source="400/200/100/100 W AC servos (3000 rpm rated, 6000 max); harmonic drives "
-               "of ratio 80 and 50 (CSF-20 / CSF-17 class, 75 % efficiency); a 20 mm-lead "
-               "ball screw on the lift (90 %); a 15:1 belt and gear on the tool (80 %)"),
-    "servo-750-400-200": ActuatorSet(
-        "servo-750-400-200",
-        base=Actuator(_servo(750), Transmission(ratio=80, efficiency=0.75)),
-        elbow=Actuator(_servo(400), Transmission(ratio=50, efficiency=0.75)),
-        lift=Actuator(_servo(200), Transmission(lead=0.020, efficiency=0.9)),
-        tool=Actuator(_servo(100), Transmission(ratio=15, efficiency=0.8)),
-        source="the same transmissions with the next motor size up: 750/400/200/100 W"),
+    "servo-400-200-100": _servo_set(
+        "servo-400-200-100", {"base": 400, "elbow": 200, "lift": 100, "tool": 100},
+        "400/200/100/100 W AC servos (3000 rpm rated, 6000 max); harmonic drives "
+        "of ratio 80 and 50 (CSF-20 / CSF-17 class, 75 % efficiency); a 20 mm-lead "
+        "ball screw on the lift (90 %); a 15:1 belt and gear on the tool (80 %)"),
+    "servo-750-400-200": _servo_set(
+        "servo-750-400-200", {"base": 750, "elbow": 400, "lift": 200, "tool": 100},
+        "the same transmissions with the next motor size up: 750/400/200/100 W"),
 }
 
 
