@@ -232,15 +232,19 @@ def test_sigterm_during_a_report_leaves_no_temporary_folder(tmp_path):
         while time.monotonic() < deadline and not any(tmp_path.iterdir()):
             time.sleep(0.05)
         time.sleep(1.0)
-        children = descendants(proc.pid)
-        proc.send_signal(signal.SIGTERM)
-        proc.wait(timeout=15)
-        assert proc.returncode == 143
-        assert wait_gone(children) == set()
-        assert list(tmp_path.iterdir()) == []
+        _sigterm_leaves_nothing(proc, descendants(proc.pid), tmp_path)
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+def _sigterm_leaves_nothing(proc, children: set[int], folder) -> None:
+    """SIGTERM ``proc``: it exits with 143, ``children`` are gone, ``folder`` is empty."""
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=15)
+    assert proc.returncode == 143
+    assert wait_gone(children) == set()
+    assert list(folder.iterdir()) == []
 
 
 def _double(x):
@@ -310,11 +314,7 @@ def test_sigterm_while_both_halves_of_a_report_run_stops_every_process(tmp_path)
             time.sleep(0.1)
             children = descendants(proc.pid)
         assert len(children) >= 3, children
-        proc.send_signal(signal.SIGTERM)
-        proc.wait(timeout=15)
-        assert proc.returncode == 143
-        assert wait_gone(children) == set()
-        assert list(tmp_path.iterdir()) == []
+        _sigterm_leaves_nothing(proc, children, tmp_path)
     finally:
         if proc.poll() is None:
             proc.kill()
