@@ -159,7 +159,7 @@ def time_optimal(robot, waypoints, *, friction: Friction | None = None,
         raise ScaraPinError("TOPP-RA finds no timing within the limits: a joint's torque "
                             "limit is below what the path needs at some point")
     # the solver's own solution on its grid: x = sd^2 and u = sdd, x_{i+1} = x_i + 2 u_i ds
-    sd = np.sqrt(np.maximum(instance.problem_data.sd_vec, 0.0) ** 2)
+    sd = np.maximum(instance.problem_data.sd_vec, 0.0)
     sdd = np.r_[instance.problem_data.sdd_vec, instance.problem_data.sdd_vec[-1]]
     ds = np.diff(grid)
     with np.errstate(divide="ignore"):
