@@ -143,12 +143,13 @@ class ActuatorSet:
         if not robot.is_scara:
             raise ScaraPinError(f"actuator sets are by SCARA joint role; {robot.name!r} "
                                 "is not rprr or rrpr")
-        order = {"rprr": (self.base, self.lift, self.elbow, self.tool),
-                 "rrpr": (self.base, self.elbow, self.lift, self.tool)}
-        return order[robot.name]
+        return tuple(getattr(self, role) for role in ROLE_ORDER[robot.name])
 
 
 RPM = 2 * math.pi / 60  # rad/s per rpm
+#: The joint roles in each SCARA's joint order.
+ROLE_ORDER = {"rprr": ("base", "lift", "elbow", "tool"),
+              "rrpr": ("base", "elbow", "lift", "tool")}
 
 
 def _servo(watts: float) -> Motor:

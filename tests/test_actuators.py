@@ -187,3 +187,15 @@ def test_a_timed_trajectory_returns_its_samples_and_rests_after_its_end():
     with pytest.raises(ScaraPinError, match="increasing"):
         TimedJointTrajectory((0.0,), (1.0,), 1.0, "x", [0.0, -1.0], [[0.0], [1.0]],
                              [[0.0], [0.0]], [[0.0], [0.0]])
+
+
+def test_the_roles_follow_each_robot_s_joint_order():
+    """ROLE_ORDER (which the cycle section's words name limits by) and for_robot agree:
+    the lift is the prismatic joint of each robot, the base joint 1."""
+    from scara_pin.actuators import ACTUATOR_SETS, ROLE_ORDER
+    aset = next(iter(ACTUATOR_SETS.values()))
+    for name in ("rprr", "rrpr"):
+        robot = sp.load_robot(name)
+        roles = ROLE_ORDER[name]
+        assert roles[robot.joint_units.index("m")] == "lift" and roles[0] == "base"
+        assert aset.for_robot(robot) == tuple(getattr(aset, r) for r in roles)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from scara_pin.actuators import ACTUATOR_SETS
+from scara_pin.actuators import ACTUATOR_SETS, ROLE_ORDER
 from scara_pin.controllers import CONTROLLERS
 from scara_pin.cycle import ACROSS, BLEND_RADIUS, PLACEMENTS, RISE, Z_LOW, cycle_time
 from scara_pin.output.document import Section, Text
@@ -158,7 +158,16 @@ def build(ctx) -> Section:
     wins = {r: sum(1 for row in cmap.records() if row["faster"] == r) for r in ROBOTS}
     t0, t2 = ({r: times[(r, p)].cycle_time_s for r in ROBOTS} for p in (0.0, 2.0))
     faster2 = min(t2, key=t2.get)
-    limits = {r: times[(r, 2.0)].limited_by[0] for r in ROBOTS}
+    def limit_words(r, k):  # the k-th limit met on robot r, by joint role
+        d = times[(r, 2.0)].limited_by[k]
+        role = ROLE_ORDER[r][d["joint"] - 1]
+        what = "top speed" if d["limit"] == "speed" else \
+            ("force" if role == "lift" else "torque")
+        return f"the {role}'s {what} (joint {d['joint']} of {r})", (role, d["limit"])
+
+    first = {r: limit_words(r, 0) for r in ROBOTS}
+    second = {r: limit_words(r, 1) for r in ROBOTS}
+    lift_first = all(key == ("lift", "torque") for _, key in first.values())
     settled = [f"{r['controller']} on {r['robot']}" for r in track.records()
                if r["within tolerance"] == "yes"]
     words = (
@@ -166,9 +175,10 @@ def build(ctx) -> Section:
         f"on the variant and {t0['rrpr']:.3f} s on the standard SCARA at 0 kg, and "
         f"{t2['rprr']:.3f} s against {t2['rrpr']:.3f} s at 2 kg: {NAMES[faster2]} is "
         f"faster by {100 * (max(t2.values()) / min(t2.values()) - 1):.1f} %. The first limit "
-        f"met is the lift's force on both (joint {limits['rprr']['joint']} of rprr, joint "
-        f"{limits['rrpr']['joint']} of rrpr): the variant's lift carries the elbow and "
-        "forearm too, twice the standard's mass; then the base's top speed. Over payload and "
+        f"met is {first['rprr'][0]} and {first['rrpr'][0]}"
+        + (": the variant's lift carries the elbow and forearm too, twice the standard's "
+           "mass" if lift_first else "")
+        + f"; then {second['rprr'][0]} and {second['rrpr'][0]}. Over payload and "
         f"placement (table cycle_map) the variant is faster in {wins['rprr']} and the "
         f"standard SCARA in {wins['rrpr']} of {len(map_rows)} cases. Tracking the motion "
         f"at {RATE_HZ:g} Hz, {len(settled)} of {len(specs)} controller runs end within "
