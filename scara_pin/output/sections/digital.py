@@ -134,6 +134,15 @@ def build(ctx) -> Section:
     speed = float(np.abs(run.dq_ref[:, 3]).max())
     needed = float(np.abs(Friction("dissipative").torque(np.full(4, speed)))[3])
     tool_missed = [r for r in ok if "4" in str(r[MISSED]).split(", ")]
+    starved = needed > LIMITS["tool"]  # the friction alone needs more than the limit
+    if starved:
+        why_tool = (f"its {LIMITS['tool']:g} N m limit is below the {needed:.1f} N m that "
+                    f"the friction alone takes at the reference's peak speed of {speed:.2f} "
+                    "rad/s (k (fc + b |dq|)), so the yaw error is set by the limit, not by "
+                    "the controller")
+    else:
+        why_tool = (f"its {LIMITS['tool']:g} N m limit covers the {needed:.1f} N m that the "
+                    f"friction takes at the reference's peak speed of {speed:.2f} rad/s")
     sec.add(Text(
         "In words. With gains designed for the rate, "
         f"{len(ok)} of {len(rows)} robot-rate-controller cases run"
@@ -141,10 +150,7 @@ def build(ctx) -> Section:
         + "".join(f"The rule finds no torque gains for {rb} at {rate:g} Hz: {why} "
                   for (rb, rate), why in list(none.items())[:1])
         + "The best RMS task error per robot and rate: " + words + ". The tool joint "
-        f"misses its reference in {len(tool_missed)} of {len(ok)} runs: its "
-        f"{LIMITS['tool']:g} N m limit is below the {needed:.1f} N m that the friction "
-        f"alone takes at the reference's peak speed of {speed:.2f} rad/s (k (fc + b |dq|)), "
-        "so the yaw error is set by the limit, not by the controller."))
+        f"misses its reference in {len(tool_missed)} of {len(ok)} runs: {why_tool}."))
     pairs = sorted({(r["robot"], r[RATE]) for r in ok})
     ctx.finding(
         "The study's gains diverge under any digital controller (joint 4 needs h < 0.33 us). "
@@ -152,6 +158,7 @@ def build(ctx) -> Section:
         + ", ".join(f"{rb} at {rate:g} Hz" for rb, rate in pairs)
         + (" but no torque gains for " + ", ".join(f"{rb} at {rate:g} Hz" for rb, rate in none)
            + " (computed torque's acceleration gains exist there)" if none else "")
-        + f"; best per robot and rate: {words}; the tool's {LIMITS['tool']:g} N m limit "
-        f"cannot carry the {needed:.0f} N m its friction takes (section 8).")
+        + f"; best per robot and rate: {words}"
+        + (f"; the tool's {LIMITS['tool']:g} N m limit cannot carry the {needed:.0f} N m "
+           "its friction takes" if starved else "") + " (section 8).")
     return sec
