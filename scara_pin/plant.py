@@ -13,6 +13,7 @@ import numba
 import numpy as np
 import pinocchio as pin
 
+from .codegen import compiled_dynamics
 from .model import Robot
 from .params import get_preset
 from .thesis import MODELS, ladder, link_arrays, standard_mcg, variant_mcg
@@ -22,14 +23,20 @@ _jit = numba.njit(cache=True, nogil=True)
 
 
 class PinocchioPlant:
-    """Forward and inverse dynamics of a loaded robot by Pinocchio (ABA, RNEA)."""
+    """Forward and inverse dynamics of a loaded robot by Pinocchio (ABA, RNEA).
+
+    ``compiled``: also generate the model's dynamics (:mod:`scara_pin.codegen`, checked
+    against Pinocchio here), which the engine's ROS2 loops then call from compiled code;
+    :attr:`compiled` is None when the model cannot be generated or ``compiled`` is False.
+    """
 
     name = "pinocchio"
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: Robot, *, compiled: bool = True) -> None:
         self.robot = robot
         self.model = robot.model
         self.data = robot.model.createData()
+        self.compiled = compiled_dynamics(self.model) if compiled else None
 
     def aba(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
         return pin.aba(self.model, self.data, q, dq, tau)

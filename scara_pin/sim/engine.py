@@ -1,13 +1,16 @@
 """The one simulation engine: fixed-step ROS2 and RK4 over the compiled kernels.
 
-A step is two Pinocchio calls from Python (``computeABADerivatives`` and ``aba``
-for ROS2, four ``aba`` for RK4), which write into Pinocchio's own ``Data``
-buffers, and compiled kernels (:mod:`scara_pin.sim.kernels`) for everything else. No
-array is allocated per step. The same loop serves continuous control, sensor
-noise (drawn up front from the seeded generator, one draw per step) and
-sampled-data control (zero-order hold; the plant is integrated by ROS2 between
-control instants with the plant-only Jacobian, and tau_hat[k+1] = tau_hat[k] +
-Tc sigma s[k], as a digital controller would).
+A ROS2 step of a law without a model term runs wholly in compiled code: the plant's
+generated dynamics (:mod:`scara_pin.codegen`: Pinocchio's ``computeABADerivatives`` and
+``aba`` for this model, checked against them) and the kernels
+(:mod:`scara_pin.sim.kernels`). Otherwise (a model that cannot be generated, a
+model-based law, RK4) a step makes Pinocchio calls from Python (``computeABADerivatives``
+and ``aba`` for ROS2, four ``aba`` for RK4), which write into Pinocchio's own ``Data``
+buffers, and the kernels do the rest. No array is allocated per step. The same loop
+serves continuous control, sensor noise (drawn up front from the seeded generator, one
+draw per step) and sampled-data control (zero-order hold; the plant is integrated by
+ROS2 between control instants with the plant-only Jacobian, and tau_hat[k+1] =
+tau_hat[k] + Tc sigma s[k], as a digital controller would).
 
 Any plant works: a :class:`~scara_pin.plant.PinocchioPlant` runs on its ``Data``
 buffers directly; any other object with ``aba`` and ``aba_derivatives`` (e.g. the
@@ -138,6 +141,9 @@ class Engine:
         self.table = table
         pinocchio = getattr(plant, "name", "") == "pinocchio" and hasattr(plant, "data")
         self.buffers = _PinocchioBuffers(plant) if pinocchio else _CopiedBuffers(plant, n)
+        #: the plant's generated dynamics (scara_pin.codegen), which the ROS2 loops of a
+        #: law without a model term call from compiled code; None: Pinocchio from Python
+        self.compiled = getattr(plant, "compiled", None) if pinocchio else None
         G = controller.parameters()
         self.S = np.zeros(K.workspace_size(n, G.size))
         self.views = {k: self.S[sl] for k, sl in K.layout(n, G.size).items()}
@@ -277,9 +283,11 @@ class Engine:
         stage, finish, _, _ = packed_kernels()
         # X, A, B, Mi, ddq and Y stay referenced (and unmoved) while P is used
         P = K.pointer_table(store_every, {"X": X, "A": b.A, "B": b.B, "Mi": b.Mi,
-                                          "ddq": b.ddq, "Y": Y})
+                                          "ddq": b.ddq, "Y": Y}, plant=self.compiled)
         K.begin_step(S, X, 0, 0)
         K.store(S, Y, 0)
+        if self.compiled is not None:
+            return self._run_compiled(P, h, n_steps, False, progress, report)
         bad, k = -1, 0
         for start in range(0, n_steps, report):
             for k in range(start, min(start + report, n_steps)):
@@ -310,9 +318,12 @@ class Engine:
         # X, A, B, Mi, ddq, Y and the log stay referenced (and unmoved) while P is used
         P = K.pointer_table(store_every, {"X": X, "A": b.A, "B": b.B, "Mi": b.Mi,
                                           "ddq": b.ddq, "Y": Y, "U": u_log},
-                            steps=n_steps, control_every=control_every)
+                            steps=n_steps, control_every=control_every,
+                            plant=self.compiled)
         if mt is None:
             begin(S, P, 0)
+            if self.compiled is not None:
+                return self._run_compiled(P, h, n_steps, True, progress, report)
         bad, k = -1, 0
         for k in range(n_steps):
             if mt is not None:  # the model term at the measured state, at an instant
@@ -332,6 +343,24 @@ class Engine:
         if mt is not None:  # the held torque at the end
             begin(S, P, n_steps)
         return bad, k
+
+    def _run_compiled(self, P, h, n_steps, sampled, progress, report):
+        """The ROS2 loop (plain, or ``sampled`` without a model term) in compiled code,
+        on the plant's generated dynamics, ``report`` steps a call."""
+        run = K.ros2_run_packed
+        code, k = -1, 0
+        for start in range(0, n_steps, report):
+            code, k = run(self.S, P, start, min(start + report, n_steps), sampled)
+            if code == K.SINGULAR:
+                raise self._singular(k, h)
+            if code == K.NOT_POSITIVE:
+                raise DivergenceError(f"M(q) is not positive definite at t = {k * h:.6g} s: "
+                                      "check the model's inertias")
+            if code >= 0:
+                return code, k
+            if progress is not None:
+                progress((k + 1) / n_steps)
+        return code, k
 
     def _run_model_based(self, X, Y, h, n_steps, store_every, progress, report):
         """ROS2 for a model-based law: a third Pinocchio call per stage

@@ -564,6 +564,8 @@ def ros2_finish(S, X, Mi, ddq2, Y, i, k, row, next_i, next_k):
 # (see :func:`pointer_table`). U is the log of held torques (sampled-data control).
 PACKED_ARRAYS = ("X", "A", "B", "Mi", "ddq", "Y", "U")
 _P_HEADER = 4
+#: after the arrays: the compiled plant's two functions and its parameters (addresses)
+_P_PLANT = _P_HEADER + 2 * len(PACKED_ARRAYS)
 
 
 @intrinsic
@@ -582,16 +584,20 @@ def _packed(P, j):
 
 
 def pointer_table(store_every: int, arrays: dict[str, np.ndarray], *, steps: int = 0,
-                  control_every: int = 0) -> np.ndarray:
+                  control_every: int = 0, plant=None) -> np.ndarray:
     """The table P of the packed kernels: C-contiguous float64 arrays only (U may be
-    left out of a continuous run)."""
-    P = np.zeros(_P_HEADER + 2 * len(PACKED_ARRAYS), dtype=np.int64)
+    left out of a continuous run). ``plant``: a
+    :class:`~scara_pin.codegen.CompiledDynamics` for :func:`ros2_run_packed` (its
+    parameters stay referenced by it)."""
+    P = np.zeros(_P_PLANT + 3, dtype=np.int64)
     P[:3] = store_every, control_every, steps
     for j, name in enumerate(PACKED_ARRAYS):
         a = arrays.get(name, _NO_LOG if name == "U" else None)
         if a is None or a.dtype != np.float64 or a.ndim != 1 or not a.flags.c_contiguous:
             raise TypeError(f"{name} must be a 1-D C-contiguous float64 array")
         P[_P_HEADER + 2 * j], P[_P_HEADER + 2 * j + 1] = a.ctypes.data, a.size
+    if plant is not None:
+        P[_P_PLANT:] = plant.derivatives_address, plant.aba_address, plant.P.ctypes.data
     return P
 
 
@@ -658,6 +664,59 @@ def sampled_finish_packed(S, P, k):
     if bad < 0 and S[MODEL] == 0.0:
         sampled_begin_packed(S, P, k + 1)
     return bad
+
+
+@intrinsic
+def _call_derivatives(typingctx, address, P, q, v, tau, A, B, Mi, ddq):
+    """The compiled plant's ``derivatives`` at ``address`` (a cfunc of
+    :data:`scara_pin.codegen.DERIVATIVES_SIGNATURE`), on the arrays at the addresses
+    given; returns its result (0: M not positive definite)."""
+    return types.int64(*([types.int64] * 9)), _pointer_call(8)
+
+
+@intrinsic
+def _call_aba(typingctx, address, P, q, v, tau, ddq):
+    """The compiled plant's ``aba`` (:data:`scara_pin.codegen.ABA_SIGNATURE`)."""
+    return types.int64(*([types.int64] * 6)), _pointer_call(5)
+
+
+def _pointer_call(arity: int):
+    def codegen(context, builder, signature, args):
+        dbl = ir.DoubleType().as_pointer()
+        fnty = ir.FunctionType(ir.IntType(64), [dbl] * arity)
+        fn = builder.inttoptr(args[0], fnty.as_pointer())
+        return builder.call(fn, [builder.inttoptr(a, dbl) for a in args[1:]])
+    return codegen
+
+
+#: What :func:`ros2_run_packed` returns besides a diverged index (>= 0) or -1 (done).
+SINGULAR, NOT_POSITIVE = -2, -3
+
+
+@jit
+def ros2_run_packed(S, P, k0, k1, sampled):
+    """Steps k0 to k1 - 1 of the plain loop (``sampled`` False) or of the sampled-data
+    loop of a law without a model term, with the compiled plant of P (no call into
+    Python): its derivatives at y, :func:`ros2_stage_packed`, its ``aba`` at the
+    stage-2 state, and the finish. Returns (-1, k1 - 1), or (code, k) at the step k that
+    stopped: a diverged index, SINGULAR (the iteration matrix) or NOT_POSITIVE (M)."""
+    n = int(S[N])
+    base = S.ctypes.data
+    q, q1 = base + 8 * _o(n, _Y), base + 8 * _o(n, _Y1)
+    tau, tau2 = base + 8 * _o(n, _TAU), base + 8 * _o(n, _TAU2)
+    A, B, Mi, ddq = P[_P_HEADER + 2], P[_P_HEADER + 4], P[_P_HEADER + 6], P[_P_HEADER + 8]
+    derivatives, aba, par = P[_P_PLANT], P[_P_PLANT + 1], P[_P_PLANT + 2]
+    for k in range(k0, k1):
+        if _call_derivatives(derivatives, par, q, q + 8 * n, tau, A, B, Mi, ddq) == 0:
+            return NOT_POSITIVE, k
+        if not ros2_stage_packed(S, P, k):
+            return SINGULAR, k
+        if _call_aba(aba, par, q1, q1 + 8 * n, tau2, ddq) == 0:
+            return NOT_POSITIVE, k
+        bad = sampled_finish_packed(S, P, k) if sampled else ros2_finish_packed(S, P, k)
+        if bad >= 0:
+            return bad, k
+    return -1, k1 - 1
 
 
 #: The RK4 stages as (state: 0 y, 1 y1; reference side: 0 right, 1 left; reference

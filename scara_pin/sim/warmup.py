@@ -5,7 +5,8 @@ numba compiles each kernel on its first use and caches it on disk (``cache=True`
 fresh install compiles them all (about 20 s on two cores); after that a process loads
 them in well under a second. :func:`warm_up` makes one run of a few steps of each kind
 the engine has (the continuous ROS2 loop, sampled-data control, a model-based law, both
-together, RK4, sensor noise, the published closed-form plant) and the metrics' kernels,
+together, RK4, sensor noise, the published closed-form plant; with the generated
+dynamics of both SCARAs, :mod:`scara_pin.codegen`) and the metrics' kernels,
 before a pool forks: the forked workers inherit the compiled code instead of each
 compiling its own copy. When that takes a while (the cache is cold) it says so: one line
 at the start, then one for each kind of run.
@@ -37,6 +38,8 @@ KINDS: tuple[tuple[str, RunSpec], ...] = (
                              noise_q=1e-5)),
     ("the closed-form plant", RunSpec("rprr", "linear-1", "pd", "published", t_end=0.002,
                                       plant="rprr-code")),
+    ("the standard SCARA's generated dynamics", RunSpec("rrpr", "linear-1", "pd", "published",
+                                                        t_end=0.002)),
 )
 #: After this long [s] without finishing, the kernels are being compiled: say so.
 ANNOUNCE_AFTER_S = 0.5

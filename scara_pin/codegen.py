@@ -1,0 +1,396 @@
+"""Straight-line dynamics for one robot's structure, generated from :mod:`scara_pin.chain`.
+
+:mod:`scara_pin.chain`'s functions are loaded a second time as plain Python and run on
+symbols instead of numbers (:class:`Symbol`): the joint coordinates, velocities and
+torques, and every number of the model that is not exactly 0 or +-1 (link lengths,
+masses, inertias, gravity: the *parameters*). Products with 0 and 1 fold away, and
+equal sub-expressions are built once. What is left is written out as the body of two
+numba ``cfunc``s, compiled and cached on disk like the kernels:
+
+- ``derivatives(P, q, v, tau, A, B, Mi, ddq)``: ddq, A = d ddq/dq, B = d ddq/d dq and
+  M^-1 (row-major n x n), Pinocchio's ``computeABADerivatives``;
+- ``aba(P, q, v, tau, ddq)``: ddq, Pinocchio's ``aba``;
+
+each returning 1, or 0 when M(q) is not positive definite. The code depends only on the
+model's structure (joint types, axes, which numbers are 0 or +-1); a model with other
+lengths or masses reuses it with other parameters P. For the SCARAs the generated
+derivatives take about 0.1 us against 2.7 us for the Pinocchio call (``python
+benchmarks/bench_dynamics.py``). The engine's step calls them through their addresses;
+:class:`CompiledDynamics` checks them against Pinocchio at a state before it is used.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import importlib.util
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numba
+import numpy as np
+import pinocchio as pin
+from numba import types
+
+from . import chain
+from .params import ScaraPinError
+
+#: Above this many operations the generated code costs more to compile than it saves
+#: (a 6-joint arm with skew axes: about 8,000 and 12 s); such robots use Pinocchio.
+MAX_OPERATIONS = 4000
+
+_P = types.CPointer(types.float64)
+DERIVATIVES_SIGNATURE = types.int64(_P, _P, _P, _P, _P, _P, _P, _P)
+ABA_SIGNATURE = types.int64(_P, _P, _P, _P, _P)
+
+
+class _Trace:
+    """The operations recorded so far, each once: (op, a, b) keyed for reuse."""
+
+    def __init__(self) -> None:
+        self.ops: list[tuple] = []
+        self._index: dict[tuple, int] = {}
+
+    def op(self, name: str, a, b=None) -> Symbol:
+        key = (name, a, b)
+        k = self._index.get(key)
+        if k is None:
+            k = self._index[key] = len(self.ops)
+            self.ops.append(key)
+        return Symbol(self, k)
+
+    def leaf(self, array: str, i: int) -> Symbol:
+        return self.op("in", array, i)
+
+
+def _const(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+class Symbol:
+    """A scalar of the trace: arithmetic records an operation, folding constants (x * 0
+    = 0, x * 1 = x, x + 0 = x, x - x = 0)."""
+
+    __slots__ = ("trace", "k")
+
+    def __init__(self, trace: _Trace, k: int) -> None:
+        self.trace, self.k = trace, k
+
+    def _pair(self, op, other):  # commutative: one order
+        a, b = sorted((self.k, other.k))
+        return self.trace.op(op, a, b)
+
+    def __add__(self, o):
+        if _const(o):
+            return self if o == 0 else self.trace.op("+c", self.k, float(o))
+        return self._pair("+", o)
+
+    __radd__ = __add__
+
+    def __sub__(self, o):
+        if _const(o):
+            return self if o == 0 else self.trace.op("+c", self.k, -float(o))
+        return 0.0 if o.k == self.k else self.trace.op("-", self.k, o.k)
+
+    def __rsub__(self, o):
+        return -self if o == 0 else self.trace.op("c-", self.k, float(o))
+
+    def __neg__(self):
+        return self.trace.op("neg", self.k)
+
+    def __mul__(self, o):
+        if _const(o):
+            if o == 0:
+                return 0.0
+            if o == 1:
+                return self
+            if o == -1:
+                return -self
+            return self.trace.op("*c", self.k, float(o))
+        return self._pair("*", o)
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, o):
+        if _const(o):
+            return self * (1.0 / o)
+        return self.trace.op("/", self.k, o.k)
+
+    def __rtruediv__(self, o):
+        return 0.0 if o == 0 else self.trace.op("c/", self.k, float(o))
+
+    def cos(self):
+        return self.trace.op("cos", self.k)
+
+    def sin(self):
+        return self.trace.op("sin", self.k)
+
+    def sqrt(self):
+        return self.trace.op("sqrt", self.k)
+
+    def __bool__(self):
+        raise TypeError("a symbol has no truth value: the traced code branched on a value")
+
+    __float__ = __bool__
+
+
+_FORMAT = {"+": "{0} + {1}", "-": "{0} - {1}", "*": "{0} * {1}", "/": "{0} / {1}",
+           "neg": "-{0}", "+c": "{0} + {1!r}", "*c": "{0} * {1!r}", "c-": "{1!r} - {0}",
+           "c/": "{1!r} / {0}", "cos": "math.cos({0})", "sin": "math.sin({0})",
+           "sqrt": "math.sqrt({0})"}
+_BINARY = ("+", "-", "*", "/")
+
+
+@functools.cache
+def _symbolic_chain():
+    """:mod:`scara_pin.chain` loaded again as plain Python (its functions not compiled)."""
+    name = "scara_pin._chain_symbolic"
+    spec = importlib.util.spec_from_file_location(name, chain.__file__)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _is_parameter(x: float) -> bool:
+    return x not in (0.0, 1.0, -1.0)
+
+
+#: The columns of a chain row that give its structure (joint kind, parent), not numbers.
+_STRUCTURE = (0, 1)
+
+
+def parameters(encoded: chain.Chain) -> np.ndarray:
+    """The model's parameters P, in the order the generated code reads them: every
+    number of the rows (but kind and parent) and of gravity that is not 0 or +-1."""
+    rows = encoded.rows.copy()
+    rows[:, _STRUCTURE] = 0.0
+    values = np.concatenate((rows.ravel(), encoded.gravity))
+    return np.ascontiguousarray(values[np.isin(values, (0.0, 1.0, -1.0), invert=True)])
+
+
+def structure(encoded: chain.Chain) -> tuple:
+    """What the generated code depends on: the rows' shape, the structure columns and
+    the 0/+-1 pattern (with signs) of every other number (None: a parameter)."""
+    n, width = encoded.rows.shape
+    rows = [[float(x) if c in _STRUCTURE or not _is_parameter(float(x)) else None
+             for c, x in enumerate(row)] for row in encoded.rows]
+    gravity = [None if _is_parameter(float(x)) else float(x) for x in encoded.gravity]
+    return (n, width), tuple(map(tuple, rows)), tuple(gravity)
+
+
+def _symbolic_model(trace: _Trace, encoded: chain.Chain, sym):
+    """The chain with its parameters as symbols P[k] (in :func:`parameters`' order)."""
+    n, width = encoded.rows.shape
+    rows = np.array(encoded.rows, dtype=object)
+    gravity = np.array(encoded.gravity, dtype=object)
+    k = 0
+    for i in range(n):
+        for c in range(width):
+            if c not in _STRUCTURE and _is_parameter(float(encoded.rows[i, c])):
+                rows[i, c] = trace.leaf("P", k)
+                k += 1
+            elif c not in _STRUCTURE:
+                rows[i, c] = float(encoded.rows[i, c])
+    for c in range(3):
+        if _is_parameter(float(encoded.gravity[c])):
+            gravity[c] = trace.leaf("P", k)
+            k += 1
+    return sym.Chain(rows, gravity)
+
+
+def _trace(encoded: chain.Chain, which: str):
+    """(trace, outputs: name -> flat list of symbols or constants, pivots)."""
+    sym = _symbolic_chain()
+    trace = _Trace()
+    model = _symbolic_model(trace, encoded, sym)
+    n = encoded.rows.shape[0]
+    q, v, tau = (np.array([trace.leaf(a, i) for i in range(n)], dtype=object)
+                 for a in ("q", "v", "tau"))
+    W = sym.workspace(n, dtype=object)
+    ddq = np.full(n, 0.0, dtype=object)
+    if which == "aba":
+        sym.aba_terms(model, W, q, v, tau, ddq)
+        outputs = {"ddq": list(ddq)}
+    else:
+        A, B, Mi = (np.full((n, n), 0.0, dtype=object) for _ in range(3))
+        sym.aba_derivatives_terms(model, W, q, v, tau, A, B, Mi, ddq)
+        outputs = {"A": list(A.ravel()), "B": list(B.ravel()), "Mi": list(Mi.ravel()),
+                   "ddq": list(ddq)}
+    return trace, outputs, list(W.piv)
+
+
+def _value(x) -> str:
+    return f"t{x.k}" if isinstance(x, Symbol) else repr(float(x))
+
+
+def _emit(trace: _Trace, outputs: dict, pivots: list, name: str, args: str) -> tuple[str, int]:
+    """The source of one function and its operation count (the live operations only)."""
+    live: set[int] = set()
+    stack = [x.k for values in (*outputs.values(), pivots) for x in values
+             if isinstance(x, Symbol)]
+    while stack:
+        k = stack.pop()
+        if k in live:
+            continue
+        live.add(k)
+        op, a, b = trace.ops[k]
+        if op != "in":
+            stack.append(a)
+            if op in _BINARY:
+                stack.append(b)
+    lines = [f"def {name}({args}):"]
+    for k in sorted(live):
+        op, a, b = trace.ops[k]
+        if op == "in":
+            lines.append(f"    t{k} = {a}[{b}]")
+        else:
+            lines.append(f"    t{k} = " + _FORMAT[op].format(
+                f"t{a}", f"t{b}" if op in _BINARY else b))
+    for out, values in outputs.items():
+        lines += [f"    {out}[{i}] = {_value(x)}" for i, x in enumerate(values)]
+    positive = " and ".join(f"{_value(x)} > 0.0" for x in pivots)
+    lines.append(f"    return 1 if {positive} else 0")
+    return "\n".join(lines) + "\n", len(live)
+
+
+def generate(encoded: chain.Chain) -> tuple[str, int]:
+    """The module source of a chain's two functions, and their operation count."""
+    d_src, d_ops = _emit(*_trace(encoded, "derivatives"), "derivatives",
+                         "P, q, v, tau, A, B, Mi, ddq")
+    a_src, a_ops = _emit(*_trace(encoded, "aba"), "aba", "P, q, v, tau, ddq")
+    head = ('"""Generated by scara_pin.codegen from scara_pin.chain; do not edit."""\n\n'
+            "import math\n\n\n")
+    return head + d_src + "\n\n" + a_src, d_ops + a_ops
+
+
+def cache_dir() -> Path:
+    """Where generated modules (and numba's cache of them) are kept:
+    ``$SCARA_PIN_CACHE_DIR``, else ``~/.cache/scara-pin``, else a temporary folder."""
+    for candidate in (os.environ.get("SCARA_PIN_CACHE_DIR"),
+                      Path.home() / ".cache" / "scara-pin" if Path.home() else None,
+                      Path(tempfile.gettempdir()) / f"scara-pin-{os.getuid()}"):
+        if not candidate:
+            continue
+        path = Path(candidate) / "codegen"
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError:
+            continue
+        if os.access(path, os.W_OK):
+            return path
+    raise ScaraPinError("no writable folder for generated code: set SCARA_PIN_CACHE_DIR")
+
+
+class _Compiled:
+    """The two compiled functions of one structure."""
+
+    def __init__(self, source: str, operations: int) -> None:
+        digest = hashlib.sha1(source.encode()).hexdigest()[:16]
+        path = cache_dir() / f"dynamics_{digest}.py"
+        if not path.exists() or path.read_text() != source:
+            tmp = path.with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_text(source)
+            os.replace(tmp, path)
+        name = f"scara_pin_generated_{digest}"
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module  # numba's cache finds the module by name
+        spec.loader.exec_module(module)
+        self.operations = operations
+        self.derivatives = numba.cfunc(DERIVATIVES_SIGNATURE, cache=True)(module.derivatives)
+        self.aba = numba.cfunc(ABA_SIGNATURE, cache=True)(module.aba)
+
+
+#: Per structure (:func:`structure`): its source and operation count, and its compiled
+#: functions, once per process.
+_SOURCES: dict[tuple, tuple[str, int]] = {}
+_FUNCTIONS: dict[tuple, _Compiled] = {}
+
+
+#: Agreement with Pinocchio required of the generated code at the check state
+#: (relative to each array's largest entry).
+CHECK_RTOL = 1e-9
+
+
+class CompiledDynamics:
+    """A Pinocchio model's ``aba`` and ``computeABADerivatives`` as generated, compiled
+    functions (their addresses: :attr:`derivatives_address`, :attr:`aba_address`, with
+    the parameters :attr:`P`), checked against Pinocchio at one state on construction.
+    Raises ScaraPinError when the model cannot be compiled (:func:`unsupported`)."""
+
+    def __init__(self, model: pin.Model) -> None:
+        encoded = chain.encode(model)
+        key = structure(encoded)
+        if key not in _SOURCES:
+            _SOURCES[key] = generate(encoded)
+        source, operations = _SOURCES[key]
+        if operations > MAX_OPERATIONS:
+            raise ScaraPinError(f"the generated dynamics would take {operations} operations "
+                                f"(more than {MAX_OPERATIONS}): use Pinocchio's")
+        if key not in _FUNCTIONS:
+            _FUNCTIONS[key] = _Compiled(source, operations)
+        self._functions = _FUNCTIONS[key]
+        self.n = model.nv
+        self.operations = operations
+        self.P = parameters(encoded)
+        self.derivatives_address = self._functions.derivatives.address
+        self.aba_address = self._functions.aba.address
+        self._check(model)
+
+    def aba(self, q, v, tau) -> np.ndarray:
+        """ddq [rad/s^2, m/s^2] (one state, by the compiled code)."""
+        q, v, tau, ddq = (np.ascontiguousarray(x, dtype=float) for x in
+                          (q, v, tau, np.zeros(self.n)))
+        if not self._functions.aba.ctypes(*(_ptr(x) for x in (self.P, q, v, tau, ddq))):
+            raise ScaraPinError("M(q) is not positive definite at this q")
+        return ddq
+
+    def aba_derivatives(self, q, v, tau):
+        """(ddq, d ddq/dq, d ddq/d dq, M^-1) of one state, by the compiled code."""
+        n = self.n
+        q, v, tau = (np.ascontiguousarray(x, dtype=float) for x in (q, v, tau))
+        A, B, Mi, ddq = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n)
+        if not self._functions.derivatives.ctypes(
+                *(_ptr(x) for x in (self.P, q, v, tau, A, B, Mi, ddq))):
+            raise ScaraPinError("M(q) is not positive definite at this q")
+        return ddq, A, B, Mi
+
+    def _check(self, model: pin.Model) -> None:
+        rng = np.random.default_rng(0)
+        q = np.clip(rng.uniform(-1.0, 1.0, self.n), model.lowerPositionLimit,
+                    model.upperPositionLimit)
+        v, tau = rng.uniform(-1.0, 1.0, self.n), rng.uniform(-1.0, 1.0, self.n)
+        data = model.createData()
+        expected = pin.computeABADerivatives(model, data, q, v, tau)
+        ours = self.aba_derivatives(q, v, tau)
+        pairs = zip(ours, (data.ddq, *expected), strict=True)
+        for name, (a, b) in zip(("ddq", "d ddq/dq", "d ddq/d dq", "M^-1"), pairs,
+                                strict=True):
+            if not np.allclose(a, b, rtol=0.0, atol=CHECK_RTOL * max(1.0, np.abs(b).max())):
+                raise ScaraPinError(f"the generated dynamics disagree with Pinocchio's in "
+                                    f"{name}; report this, and use plant='pinocchio'")
+
+
+def _ptr(x: np.ndarray):
+    return x.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+
+def compiled_dynamics(model: pin.Model) -> CompiledDynamics | None:
+    """The model's :class:`CompiledDynamics`, or None when it cannot be compiled (a
+    joint with more than one coordinate, or too large a code)."""
+    if chain.unsupported(model) is not None:
+        return None
+    try:
+        return CompiledDynamics(model)
+    except ScaraPinError as error:
+        if "disagree" in str(error):
+            raise
+        return None
+
+
+__all__ = ["ABA_SIGNATURE", "CHECK_RTOL", "CompiledDynamics", "DERIVATIVES_SIGNATURE",
+           "MAX_OPERATIONS", "Symbol", "cache_dir", "compiled_dynamics", "generate",
+           "parameters", "structure"]

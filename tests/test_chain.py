@@ -1,0 +1,191 @@
+"""scara_pin.chain and scara_pin.codegen against Pinocchio's own algorithms: the compiled
+world-frame RNEA, CRBA, ABA and their derivatives, and the code generated from them, on
+both SCARAs (with armature), a 6-joint arm and a branched tree with skew axes."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from scara_pin import chain, codegen
+from scara_pin.errors import ScaraPinError
+from scara_pin.model import load_robot
+
+
+def tree_model(skew: bool = True) -> pin.Model:
+    """A branched tree (joints 2 and 4 both on joint 1; joint 3 on joint 2, in
+    Pinocchio's depth-first order) with unaligned revolute and prismatic axes, offset
+    centres of mass, full inertia tensors and armature. ``skew`` False: axis-aligned
+    joints on translated frames (small enough a generated code for a quick test)."""
+    rng = np.random.default_rng(7)
+    model = pin.Model()
+
+    def add(parent, joint, name):
+        rotation = pin.rpy.rpyToMatrix(*rng.uniform(-1, 1, 3)) if skew else np.eye(3)
+        placement = pin.SE3(rotation, rng.uniform(-0.3, 0.3, 3))
+        j = model.addJoint(parent, joint, placement, name)
+        a = rng.uniform(0.5, 1.5, 3)
+        inertia = pin.Inertia(rng.uniform(0.5, 2.0), rng.uniform(-0.1, 0.1, 3),
+                              np.diag(a) * 0.01 + 0.001 * np.ones((3, 3)))
+        model.appendBodyToJoint(j, inertia, pin.SE3.Identity())
+        return j
+
+    if skew:
+        joints = (pin.JointModelRevoluteUnaligned(np.array([1.0, 2.0, 2.0]) / 3.0),
+                  pin.JointModelPrismaticUnaligned(np.array([0.0, 0.6, 0.8])),
+                  pin.JointModelRevoluteUnaligned(np.array([0.6, 0.0, -0.8])))
+    else:
+        joints = pin.JointModelRZ(), pin.JointModelPX(), pin.JointModelRY()
+    j1 = add(0, joints[0], "j1")
+    j2 = add(j1, joints[1], "j2")
+    add(j2, joints[2], "j3")
+    add(j1, pin.JointModelRZ(), "j4")
+    model.armature = np.array([0.01, 0.02, 0.0, 0.03])
+    return model
+
+
+def models():
+    rprr = load_robot("rprr").model
+    rprr.armature = np.array([0.05, 0.5, 0.02, 0.01])
+    return {"rprr": rprr, "rrpr": load_robot("rrpr").model, "ur5": load_robot("ur5").model,
+            "tree": tree_model(), "aligned tree": tree_model(skew=False)}
+
+
+MODELS = models()
+
+
+def states(model, count=8, seed=0):
+    rng = np.random.default_rng(seed)
+    n = model.nv
+    for _ in range(count):
+        yield (rng.uniform(-1.5, 1.5, n), rng.normal(size=n) * 2, rng.normal(size=n),
+               rng.normal(size=n) * 5)
+
+
+def close(a, b, rtol=1e-10):
+    """Equal to round-off relative to the larger array's largest entry."""
+    b = np.asarray(b)
+    scale = max(1.0, float(np.abs(b).max()))
+    np.testing.assert_allclose(a, b, rtol=0, atol=rtol * scale)
+
+
+def sym(M):
+    """Both triangles of Pinocchio's upper-triangular M."""
+    return np.triu(M) + np.triu(M, 1).T
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_compiled_algorithms_equal_pinocchios(name):
+    model = MODELS[name]
+    data, n = model.createData(), model.nv
+    encoded, W = chain.encode(model), chain.workspace(n)
+    for q, v, a, tau in states(model):
+        out = np.zeros(n)
+        chain.rnea(encoded, W, q, v, a, out)
+        close(out, pin.rnea(model, data, q, v, a))
+        M = np.zeros((n, n))
+        chain.crba(encoded, W, q, M)
+        close(M, sym(pin.crba(model, data, q)))
+        ddq = np.zeros(n)
+        assert chain.aba(encoded, W, q, v, tau, ddq)
+        close(ddq, pin.aba(model, data, q, v, tau))
+        A, B, Mi = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
+        assert chain.aba_derivatives(encoded, W, q, v, tau, A, B, Mi, ddq)
+        expected = [x.copy() for x in pin.computeABADerivatives(model, data, q, v, tau)]
+        for ours, theirs in zip((ddq, A, B, Mi), (data.ddq, *expected), strict=True):
+            close(ours, theirs)
+        dq, dv, Mm = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
+        chain.rnea_derivatives(encoded, W, q, v, a, out, dq, dv, Mm)
+        expected = [x.copy() for x in pin.computeRNEADerivatives(model, data, q, v, a)]
+        close(out, pin.rnea(model, data, q, v, a))
+        close(dq, expected[0])
+        close(dv, expected[1])
+        close(Mm, sym(expected[2]))
+
+
+def test_derivatives_match_finite_differences_of_aba():
+    """Independent of Pinocchio's derivatives: central differences of our own ABA."""
+    model = MODELS["tree"]
+    n = model.nv
+    encoded, W = chain.encode(model), chain.workspace(n)
+    q, v, _, tau = next(states(model, seed=3))
+    A, B, Mi, ddq = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.zeros(n)
+    chain.aba_derivatives(encoded, W, q, v, tau, A, B, Mi, ddq)
+    h = 1e-6
+    for j in range(n):
+        e = np.eye(n)[j] * h
+        plus, minus = np.zeros(n), np.zeros(n)
+        chain.aba(encoded, W, q + e, v, tau, plus)
+        chain.aba(encoded, W, q - e, v, tau, minus)
+        np.testing.assert_allclose(A[:, j], (plus - minus) / (2 * h), atol=1e-6)
+        chain.aba(encoded, W, q, v + e, tau, plus)
+        chain.aba(encoded, W, q, v - e, tau, minus)
+        np.testing.assert_allclose(B[:, j], (plus - minus) / (2 * h), atol=1e-6)
+        chain.aba(encoded, W, q, v, tau + e, plus)
+        chain.aba(encoded, W, q, v, tau - e, minus)
+        np.testing.assert_allclose(Mi[:, j], (plus - minus) / (2 * h), atol=1e-6)
+
+
+def test_models_that_cannot_be_compiled_say_why():
+    free = pin.Model()
+    free.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "base")
+    assert "more than one coordinate" in chain.unsupported(free)
+    with pytest.raises(ScaraPinError, match="cannot be compiled"):
+        chain.encode(free)
+    spherical = pin.Model()
+    spherical.addJoint(0, pin.JointModelSpherical(), pin.SE3.Identity(), "ball")
+    assert chain.unsupported(spherical) is not None
+    assert codegen.compiled_dynamics(free) is None
+
+
+@pytest.mark.parametrize("name", ["rprr", "rrpr", "aligned tree"])
+def test_generated_dynamics_equal_pinocchios(name):
+    model = MODELS[name]
+    data = model.createData()
+    dynamics = codegen.CompiledDynamics(model)
+    assert 0 < dynamics.operations <= codegen.MAX_OPERATIONS
+    for q, v, _, tau in states(model, seed=1):
+        expected = [x.copy() for x in pin.computeABADerivatives(model, data, q, v, tau)]
+        ours = dynamics.aba_derivatives(q, v, tau)
+        for a, b in zip(ours, (data.ddq, *expected), strict=True):
+            close(a, b)
+        close(dynamics.aba(q, v, tau), pin.aba(model, data, q, v, tau))
+
+
+def test_generated_code_is_shared_by_models_of_one_structure():
+    """Other masses and lengths: the same code (one compiled function), other P, and
+    still Pinocchio's numbers."""
+    base = load_robot("rprr").model
+    other = load_robot("rprr").model
+    other.inertias[2] = pin.Inertia(3.3, other.inertias[2].lever, other.inertias[2].inertia)
+    other.jointPlacements[2] = pin.SE3(np.eye(3), np.array([0.31, 0.0, 0.0]))
+    first, second = codegen.CompiledDynamics(base), codegen.CompiledDynamics(other)
+    assert first.derivatives_address == second.derivatives_address
+    assert not np.array_equal(first.P, second.P)
+    data = other.createData()
+    q, v, tau = np.array([0.3, 0.1, -0.7, 0.2]), np.ones(4), np.ones(4)
+    close(second.aba(q, v, tau), pin.aba(other, data, q, v, tau))
+
+
+def test_too_large_a_code_falls_back_to_pinocchio():
+    assert codegen.compiled_dynamics(MODELS["ur5"]) is None
+    with pytest.raises(ScaraPinError, match="operations"):
+        codegen.CompiledDynamics(MODELS["ur5"])
+
+
+def test_a_mass_matrix_that_is_not_positive_definite_is_an_error():
+    dynamics = codegen.CompiledDynamics(load_robot("rprr").model)
+    masses = [k for k, x in enumerate(dynamics.P) if x == 2.0]  # the 2 kg links
+    dynamics.P[masses] = -50.0
+    with pytest.raises(ScaraPinError, match="not positive definite"):
+        dynamics.aba(np.zeros(4), np.zeros(4), np.zeros(4))
+
+
+def test_symbols_fold_constants_and_refuse_branches():
+    trace = codegen._Trace()
+    x, y = trace.leaf("q", 0), trace.leaf("q", 1)
+    assert x * 0.0 == 0.0 and (x * 1.0) is x and (x + 0.0) is x and x - x == 0.0
+    assert (x * y).k == (y * x).k  # one operation for both orders
+    with pytest.raises(TypeError, match="truth value"):
+        bool(x)
+    with pytest.raises(TypeError):
+        x > 0.0  # noqa: B015 (a comparison the traced code must not make)
