@@ -6,9 +6,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import scara_pin.plant
+import scara_pin.sim.engine
 from scara_pin import chain, codegen
 from scara_pin.errors import ScaraPinError
+from scara_pin.experiments import run_spec
 from scara_pin.model import load_robot
+from scara_pin.output.sections.digital import digital_gains
+from scara_pin.sim.spec import RunSpec
 
 
 def tree_model(skew: bool = True) -> pin.Model:
@@ -189,3 +194,39 @@ def test_symbols_fold_constants_and_refuse_branches():
         bool(x)
     with pytest.raises(TypeError):
         x > 0.0  # noqa: B015 (a comparison the traced code must not make)
+
+
+# ---------------------------------------------------------------- the engine's compiled loop
+def _digital(controller):
+    return digital_gains("rprr", controller, 4000)
+
+
+ENGINE_CASES = {
+    "continuous APD-SMC": dict(robot="rprr", trajectory="linear-1", controller="apd-smc",
+                               conventions="published"),
+    "continuous, noise": dict(robot="rrpr", trajectory="circle-1", controller="pd-smc",
+                              conventions="physical", noise_q=1e-5),
+    "sampled PD": dict(robot="rprr", trajectory="linear-1", controller="pd",
+                       conventions="physical", control_rate=4000, gains="digital"),
+    "sampled computed torque": dict(robot="rprr", trajectory="circle-1",
+                                    controller="computed-torque", conventions="physical",
+                                    control_rate=4000, gains="digital"),
+}
+
+
+@pytest.mark.parametrize("case", ENGINE_CASES)
+def test_the_compiled_loop_equals_the_pinocchio_loop(case, monkeypatch):
+    """The same run with the generated dynamics called from compiled code and with
+    Pinocchio called from Python: equal to round-off."""
+    kw = dict(ENGINE_CASES[case], t_end=0.4)
+    if kw.get("gains") == "digital":
+        kw["gains"] = _digital(kw["controller"])
+    spec = RunSpec(**kw)
+    compiled = run_spec(spec)
+    for module in (scara_pin.plant, scara_pin.sim.engine):
+        monkeypatch.setattr(module, "compiled_dynamics", lambda model: None)
+    reference = run_spec(spec)
+    assert compiled.t.shape == reference.t.shape
+    assert not np.array_equal(compiled.u, reference.u)  # two codes, not one run twice
+    for name in ("q", "dq", "u"):
+        close(getattr(compiled, name), getattr(reference, name), rtol=1e-9)

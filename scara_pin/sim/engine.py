@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..codegen import compiled_dynamics
 from ..controllers import Controller
 from ..friction import Friction
 from ..params import ScaraPinError
@@ -316,14 +317,18 @@ class Engine:
         stage, _, begin, finish = packed_kernels()
         S[K.TC] = control_every * h
         # X, A, B, Mi, ddq, Y and the log stay referenced (and unmoved) while P is used
+        nominal = None if mt is None else mt.compiled
         P = K.pointer_table(store_every, {"X": X, "A": b.A, "B": b.B, "Mi": b.Mi,
                                           "ddq": b.ddq, "Y": Y, "U": u_log},
                             steps=n_steps, control_every=control_every,
-                            plant=self.compiled)
+                            plant=self.compiled, nominal=nominal)
         if mt is None:
             begin(S, P, 0)
-            if self.compiled is not None:
-                return self._run_compiled(P, h, n_steps, True, progress, report)
+        if self.compiled is not None and (mt is None or nominal is not None):
+            bad, k = self._run_compiled(P, h, n_steps, True, progress, report)
+            if mt is not None and bad < 0:  # the held torque at the end
+                begin(S, P, n_steps)
+            return bad, k
         bad, k = -1, 0
         for k in range(n_steps):
             if mt is not None:  # the model term at the measured state, at an instant
@@ -502,6 +507,8 @@ class _ModelTerm:
         self.tm, self.dtq, self.dtv, self.cm = (views["tm"], views["dtq"], views["dtv"],
                                                 views["cm"])
         self._rnea = functools.partial(pin.rnea, model, self.data)
+        #: the nominal model's generated rnea, for the compiled sampled-data loop
+        self.compiled = compiled_dynamics(model)
         self._rnead = functools.partial(pin.computeRNEADerivatives, model, self.data)
 
     def value(self) -> None:

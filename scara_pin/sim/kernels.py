@@ -564,7 +564,8 @@ def ros2_finish(S, X, Mi, ddq2, Y, i, k, row, next_i, next_k):
 # (see :func:`pointer_table`). U is the log of held torques (sampled-data control).
 PACKED_ARRAYS = ("X", "A", "B", "Mi", "ddq", "Y", "U")
 _P_HEADER = 4
-#: after the arrays: the compiled plant's two functions and its parameters (addresses)
+#: after the arrays (addresses): the compiled plant's derivatives and aba and its
+#: parameters; the nominal model's rnea and its parameters
 _P_PLANT = _P_HEADER + 2 * len(PACKED_ARRAYS)
 
 
@@ -584,12 +585,12 @@ def _packed(P, j):
 
 
 def pointer_table(store_every: int, arrays: dict[str, np.ndarray], *, steps: int = 0,
-                  control_every: int = 0, plant=None) -> np.ndarray:
+                  control_every: int = 0, plant=None, nominal=None) -> np.ndarray:
     """The table P of the packed kernels: C-contiguous float64 arrays only (U may be
-    left out of a continuous run). ``plant``: a
-    :class:`~scara_pin.codegen.CompiledDynamics` for :func:`ros2_run_packed` (its
-    parameters stay referenced by it)."""
-    P = np.zeros(_P_PLANT + 3, dtype=np.int64)
+    left out of a continuous run). ``plant`` and ``nominal`` (a model-based law's
+    model): :class:`~scara_pin.codegen.CompiledDynamics` for :func:`ros2_run_packed`
+    (their parameters stay referenced by them)."""
+    P = np.zeros(_P_PLANT + 5, dtype=np.int64)
     P[:3] = store_every, control_every, steps
     for j, name in enumerate(PACKED_ARRAYS):
         a = arrays.get(name, _NO_LOG if name == "U" else None)
@@ -597,7 +598,10 @@ def pointer_table(store_every: int, arrays: dict[str, np.ndarray], *, steps: int
             raise TypeError(f"{name} must be a 1-D C-contiguous float64 array")
         P[_P_HEADER + 2 * j], P[_P_HEADER + 2 * j + 1] = a.ctypes.data, a.size
     if plant is not None:
-        P[_P_PLANT:] = plant.derivatives_address, plant.aba_address, plant.P.ctypes.data
+        P[_P_PLANT:_P_PLANT + 3] = (plant.derivatives_address, plant.aba_address,
+                                    plant.P.ctypes.data)
+    if nominal is not None:
+        P[_P_PLANT + 3:] = nominal.rnea_address, nominal.P.ctypes.data
     return P
 
 
@@ -676,7 +680,8 @@ def _call_derivatives(typingctx, address, P, q, v, tau, A, B, Mi, ddq):
 
 @intrinsic
 def _call_aba(typingctx, address, P, q, v, tau, ddq):
-    """The compiled plant's ``aba`` (:data:`scara_pin.codegen.ABA_SIGNATURE`)."""
+    """The compiled plant's ``aba`` or ``rnea`` (:data:`scara_pin.codegen.ABA_SIGNATURE`,
+    :data:`~scara_pin.codegen.RNEA_SIGNATURE`)."""
     return types.int64(*([types.int64] * 6)), _pointer_call(5)
 
 
@@ -695,18 +700,30 @@ SINGULAR, NOT_POSITIVE = -2, -3
 
 @jit
 def ros2_run_packed(S, P, k0, k1, sampled):
-    """Steps k0 to k1 - 1 of the plain loop (``sampled`` False) or of the sampled-data
-    loop of a law without a model term, with the compiled plant of P (no call into
+    """Steps k0 to k1 - 1 of the plain loop of a law without a model term (``sampled``
+    False) or of the sampled-data loop, with the compiled plant of P (no call into
     Python): its derivatives at y, :func:`ros2_stage_packed`, its ``aba`` at the
-    stage-2 state, and the finish. Returns (-1, k1 - 1), or (code, k) at the step k that
+    stage-2 state, and the finish. Under sampled-data control a model-based law's term
+    (the nominal model's compiled ``rnea``) is evaluated at each control instant, before
+    :func:`sampled_begin_packed`. Returns (-1, k1 - 1), or (code, k) at the step k that
     stopped: a diverged index, SINGULAR (the iteration matrix) or NOT_POSITIVE (M)."""
     n = int(S[N])
     base = S.ctypes.data
     q, q1 = base + 8 * _o(n, _Y), base + 8 * _o(n, _Y1)
     tau, tau2 = base + 8 * _o(n, _TAU), base + 8 * _o(n, _TAU2)
+    qm, tm = base + 8 * _o(n, _QM), base + 8 * _o(n, _TM)
+    vm, am = base + 8 * _o(n, _VM), base + 8 * _o(n, _AM)
     A, B, Mi, ddq = P[_P_HEADER + 2], P[_P_HEADER + 4], P[_P_HEADER + 6], P[_P_HEADER + 8]
     derivatives, aba, par = P[_P_PLANT], P[_P_PLANT + 1], P[_P_PLANT + 2]
+    rnea, nominal = P[_P_PLANT + 3], P[_P_PLANT + 4]
+    model = S[MODEL] != 0.0
+    control_every = P[1]
     for k in range(k0, k1):
+        if sampled and model:
+            if k % control_every == 0:
+                model_input(S, _packed(P, 0), 0, 0, k, k // control_every)
+                _call_aba(rnea, nominal, qm, vm, am, tm)
+            sampled_begin_packed(S, P, k)
         if _call_derivatives(derivatives, par, q, q + 8 * n, tau, A, B, Mi, ddq) == 0:
             return NOT_POSITIVE, k
         if not ros2_stage_packed(S, P, k):

@@ -17,6 +17,9 @@ from scara_pin.output.sections import study
 from scara_pin.trajectory import make_reference
 from scara_pin.viz import ViewItem, viewer, write_html
 
+#: A mean slider error difference below this [m] is round-off (errors are ~1e-6 m).
+ROUND_OFF_M = 1e-12
+
 
 def _revolute_peak(r) -> float:
     """Largest peak |u| over the revolute joints [N m] (never mixed with the slider's N)."""
@@ -221,8 +224,11 @@ def build(ctx) -> Section:
         changes.append(f"joint {j} by up to {np.abs(a - b_).max():.2g} rad"
                        + (f" (its sign flips in {flips} of {len(a)} runs)" if flips else ""))
     slider = float(np.abs(plants.column("mean e2 difference [m]")).max())
+    # the two plants compute the slider's row in different code: equal up to round-off
+    slider_words = (f"{slider:.2g} m, round-off (its row of the model is right)"
+                    if slider < ROUND_OFF_M else f"{slider:.2g} m")
     words = (f"changes the mean joint errors against the Pinocchio plant: {', '.join(changes)}"
-             f"; the slider's by {slider:.2g} m (its row of the model is right)")
+             f"; the slider's by {slider_words}")
     ctx.finding("Running the study with its own erroneous closed-form model as the plant "
                 + words + ".")
     peaks = (max(plants.column("peak |u| revolute Pinocchio [N m]")),
