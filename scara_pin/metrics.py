@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import numba
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .sim.result import SimulationResult
 from .stats import distance_rms, error_stats
@@ -130,50 +129,121 @@ def task_rms(result: SimulationResult) -> float:
     return distance_rms(p_ref - p)
 
 
-def point_to_polyline(points: np.ndarray, polyline: np.ndarray, *, k: int = 8) -> np.ndarray:
-    """Distance of each point (N, 3) to a polyline (M, 3) [m].
+def point_to_polyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
+    """Distance of each point (N, 3) to a polyline (M, 3) [m]: the least distance to any
+    of its segments, exactly.
 
-    Point-to-segment distances over the segments incident to the ``k`` polyline
-    vertices nearest to each point (a KD-tree query): exact whenever the closest
-    segment touches one of them, which holds for a polyline sampled finely
-    relative to its curvature (the reference paths here: thousands of samples).
+    The segments sit in a tree of axis-aligned boxes (8 consecutive segments a leaf,
+    8 boxes a node: a path sampled in time is spatially coherent). Each point starts from
+    the segments near the previous point's nearest one (and near its own time's), and
+    descends only into boxes closer than the best distance found so far.
     """
-    polyline = np.asarray(polyline, dtype=float)
-    m = len(polyline)
-    if m == 1:
+    polyline = np.ascontiguousarray(polyline, dtype=float)
+    points = np.ascontiguousarray(points, dtype=float)
+    if len(polyline) == 1:
         return np.linalg.norm(points - polyline[0], axis=1)
-    _, idx = cKDTree(polyline).query(points, k=min(k, m))
-    idx = np.atleast_2d(idx.T).T if idx.ndim == 1 else idx
-    return _nearest_segments(np.ascontiguousarray(points, dtype=float),
-                             np.ascontiguousarray(polyline, dtype=float),
-                             np.ascontiguousarray(idx, dtype=np.int64))
+    lo, hi, first, count = _segment_boxes(polyline)
+    return _polyline_distances(points, polyline, lo, hi, first, count)
+
+
+_LEAF = 8  # segments in a leaf box; boxes in a node
 
 
 @numba.njit(cache=True)
-def _nearest_segments(points, polyline, idx):
-    """min over the segments incident to each point's candidate vertices of the
-    point-to-segment distance (compiled: the numpy form cost 6 ms a run)."""
-    n, k = idx.shape
-    m = polyline.shape[0]
+def _segment_boxes(V):
+    """The tree of boxes over the segments of V: lo, hi (nodes, 3) for every level from
+    the leaves up (level l's nodes start at first[l], count[l] of them)."""
+    m = V.shape[0] - 1
+    counts = [-(-m // _LEAF)]
+    while counts[-1] > 1:
+        counts.append(-(-counts[-1] // _LEAF))
+    levels = len(counts)
+    first = np.zeros(levels, dtype=np.int64)
+    count = np.zeros(levels, dtype=np.int64)
+    total = 0
+    for lev in range(levels):
+        first[lev] = total
+        count[lev] = counts[lev]
+        total += counts[lev]
+    lo = np.empty((total, 3))
+    hi = np.empty((total, 3))
+    for b in range(count[0]):
+        for x in range(3):
+            lo[b, x] = np.inf
+            hi[b, x] = -np.inf
+        for s in range(b * _LEAF, min((b + 1) * _LEAF, m)):
+            for x in range(3):
+                lo[b, x] = min(lo[b, x], V[s, x], V[s + 1, x])
+                hi[b, x] = max(hi[b, x], V[s, x], V[s + 1, x])
+    for lev in range(1, levels):
+        below = first[lev - 1]
+        for b in range(count[lev]):
+            node = first[lev] + b
+            for x in range(3):
+                lo[node, x] = np.inf
+                hi[node, x] = -np.inf
+            for c in range(b * _LEAF, min((b + 1) * _LEAF, count[lev - 1])):
+                for x in range(3):
+                    lo[node, x] = min(lo[node, x], lo[below + c, x])
+                    hi[node, x] = max(hi[node, x], hi[below + c, x])
+    return lo, hi, first, count
+
+
+@numba.njit(cache=True)
+def _segment_d2(p, V, a):
+    """Squared distance of point p to segment a of V (the clamped projection)."""
+    ab2 = 0.0
+    dot = 0.0
+    for x in range(3):
+        ab = V[a + 1, x] - V[a, x]
+        ab2 += ab * ab
+        dot += (p[x] - V[a, x]) * ab
+    w = min(max(dot / max(ab2, 1e-300), 0.0), 1.0)
+    d2 = 0.0
+    for x in range(3):
+        diff = V[a, x] + w * (V[a + 1, x] - V[a, x]) - p[x]
+        d2 += diff * diff
+    return d2
+
+
+@numba.njit(cache=True)
+def _polyline_distances(points, V, lo, hi, first, count):
+    n = points.shape[0]
+    m = V.shape[0] - 1
+    levels = first.shape[0]
     out = np.empty(n)
+    stack = np.empty((_LEAF * levels + 1, 2), dtype=np.int64)  # (level, index)
+    best_seg = 0
     for i in range(n):
+        p = points[i]
         best = np.inf
-        for c in range(k):
-            v = idx[i, c]
-            for a in (v - 1, v):
-                a = min(max(a, 0), m - 2)
-                d2 = 0.0
-                ab2 = 0.0
-                dot = 0.0
-                for x in range(3):
-                    ab = polyline[a + 1, x] - polyline[a, x]
-                    ab2 += ab * ab
-                    dot += (points[i, x] - polyline[a, x]) * ab
-                w = min(max(dot / max(ab2, 1e-300), 0.0), 1.0)
-                for x in range(3):
-                    diff = polyline[a, x] + w * (polyline[a + 1, x] - polyline[a, x]) - points[i, x]
-                    d2 += diff * diff
-                best = min(best, d2)
+        guess = min(m - 1, i * m // max(n - 1, 1))  # the segment of this point's time
+        for centre in (best_seg, guess):
+            for a in range(max(centre - 2, 0), min(centre + 3, m)):
+                d2 = _segment_d2(p, V, a)
+                if d2 < best:
+                    best, best_seg = d2, a
+        top = 0
+        stack[0, 0], stack[0, 1] = levels - 1, 0
+        while top >= 0:
+            lev, b = stack[top, 0], stack[top, 1]
+            top -= 1
+            node = first[lev] + b
+            d2 = 0.0
+            for x in range(3):
+                g = max(lo[node, x] - p[x], 0.0, p[x] - hi[node, x])
+                d2 += g * g
+            if d2 >= best:
+                continue
+            if lev == 0:
+                for a in range(b * _LEAF, min((b + 1) * _LEAF, m)):
+                    d2 = _segment_d2(p, V, a)
+                    if d2 < best:
+                        best, best_seg = d2, a
+            else:
+                for c in range(b * _LEAF, min((b + 1) * _LEAF, count[lev - 1])):
+                    top += 1
+                    stack[top, 0], stack[top, 1] = lev - 1, c
         out[i] = np.sqrt(best)
     return out
 

@@ -35,6 +35,22 @@ def test_point_to_polyline_equals_brute_force():
     np.testing.assert_allclose(d, [brute_distance(p, poly) for p in pts], atol=1e-15)
 
 
+def test_point_to_polyline_finds_a_far_leg_of_the_path():
+    """A hairpin: each point lies beside the outbound leg in time, but nearer the return
+    leg; and points beyond both ends. The nearest segment is found wherever it is."""
+    rng = np.random.default_rng(3)
+    x = np.linspace(0.0, 1.0, 801)
+    poly = np.vstack([np.column_stack([x, 0 * x, 0 * x]),
+                      np.column_stack([x[::-1], 0 * x + 0.01, 0 * x])])
+    pts = np.column_stack([rng.uniform(0, 1, 1601), np.full(1601, 0.009),
+                           rng.normal(0, 1e-3, 1601)])
+    pts[:5] = [[-0.1, 0.0, 0.0], [1.2, 0.005, 0.0], [0.5, 0.3, 0.0], [0.0, 0.01, 0.2],
+               [1.0, 0.0, -0.1]]
+    d = point_to_polyline(pts, poly)
+    np.testing.assert_allclose(d, [brute_distance(p, poly) for p in pts], atol=1e-15)
+    assert np.all(d[5:] < 0.005)  # the return leg, not the outbound one at >= 0.009 m
+
+
 def fake_result(n=101, u=None, tool_lag=0.0, duration=1.0):
     """Joint 2 oscillates 0.01 m about its reference; the tool turns 2 pi, ``tool_lag``
     (a fraction) behind; over ``duration`` seconds."""

@@ -77,6 +77,11 @@ MUTANTS = [
      '"peak_abs": u.max(axis=0),', f"{T_MET}"),
     ("task-rms-sum", "scara_pin/stats.py", "return float(np.sqrt((err**2).sum(axis=1).mean()))",
      "return float(np.sqrt((err**2).mean()))", f"{T_MET}"),
+    ("polyline-last-segment", "scara_pin/metrics.py",
+     "for a in range(b * _LEAF, min((b + 1) * _LEAF, m)):\n                    d2",
+     "for a in range(b * _LEAF, min((b + 1) * _LEAF, m - 1)):\n                    d2", T_MET),
+    ("polyline-prune", "scara_pin/metrics.py", "            if d2 >= best:\n                continue",
+     "            if d2 >= 0.25 * best:\n                continue", T_MET),
     ("miss-tol", "scara_pin/metrics.py", "MISS_TOLERANCE = {\"rad\": 0.1, \"m\": 0.01}",
      "MISS_TOLERANCE = {\"rad\": 0.1, \"m\": 0.1}", f"{T_MET}"),
     # dynamics and kinematics
