@@ -154,6 +154,13 @@ def test_generated_dynamics_equal_pinocchios(name):
         for a, b in zip(ours, (data.ddq, *expected), strict=True):
             close(a, b)
         close(dynamics.aba(q, v, tau), pin.aba(model, data, q, v, tau))
+        a = tau  # any acceleration
+        close(dynamics.rnea(q, v, a), pin.rnea(model, data, q, v, a))
+        ours = dynamics.rnea_derivatives(q, v, a)
+        expected = [x.copy() for x in pin.computeRNEADerivatives(model, data, q, v, a)]
+        close(ours[0], pin.rnea(model, data, q, v, a))
+        for mine, theirs in zip(ours[1:], expected, strict=True):
+            close(mine, theirs)
 
 
 def test_generated_code_is_shared_by_models_of_one_structure():
@@ -206,6 +213,10 @@ ENGINE_CASES = {
                                conventions="published"),
     "continuous, noise": dict(robot="rrpr", trajectory="circle-1", controller="pd-smc",
                               conventions="physical", noise_q=1e-5),
+    "continuous computed torque": dict(robot="rrpr", trajectory="linear-2",
+                                       controller="computed-torque", conventions="physical"),
+    "continuous PD + gravity": dict(robot="rprr", trajectory="circle-2",
+                                    controller="pd-gravity", conventions="physical"),
     "sampled PD": dict(robot="rprr", trajectory="linear-1", controller="pd",
                        conventions="physical", control_rate=4000, gains="digital"),
     "sampled computed torque": dict(robot="rprr", trajectory="circle-1",

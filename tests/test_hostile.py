@@ -308,10 +308,15 @@ def test_a_replay_checks_the_robot_that_ran(tmp_path, capsys):
 
 
 # ------------------------------------------------------------------ clean stops
-def _sweep_proc(tmp_path, t_end=20.0):
+#: A sweep that keeps two workers busy for several seconds (60 runs of 20 s each).
+LONG_SWEEP = ('name = "s"\n[base]\nrobot = "rprr"\ntrajectory = "linear-1"\nt_end = 20.0\n'
+              '[grid]\ncontroller = ["pd", "pd-smc", "apd-smc"]\n'
+              f'payload = {[round(0.1 * k, 1) for k in range(20)]}\n')
+
+
+def _sweep_proc(tmp_path):
     scenario = tmp_path / "s.toml"
-    scenario.write_text(f'name = "s"\n[base]\nrobot = "rprr"\ntrajectory = "linear-1"\n'
-                        f't_end = {t_end}\n[grid]\ncontroller = ["pd", "pd-smc", "apd-smc"]\n')
+    scenario.write_text(LONG_SWEEP)
     return subprocess.Popen([sys.executable, "-m", "scara_pin.cli", "sweep", str(scenario),
                              "--out", str(tmp_path / "o"), "--workers", "2"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -501,8 +506,7 @@ def test_a_killed_dask_scheduler_gives_our_one_line_only(tmp_path):
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         scenario = tmp_path / "s.toml"
-        scenario.write_text('name = "s"\n[base]\nrobot = "rprr"\ntrajectory = "linear-1"\n'
-                            't_end = 20.0\n[grid]\ncontroller = ["pd", "pd-smc", "apd-smc"]\n')
+        scenario.write_text(LONG_SWEEP)
         sweep = subprocess.Popen([sys.executable, "-m", "scara_pin.cli", "sweep", str(scenario),
                                   "--out", str(tmp_path / "o"), "--dask", address],
                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

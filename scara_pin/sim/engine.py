@@ -356,21 +356,26 @@ class Engine:
         code, k = -1, 0
         for start in range(0, n_steps, report):
             code, k = run(self.S, P, start, min(start + report, n_steps), sampled)
-            if code == K.SINGULAR:
-                raise self._singular(k, h)
-            if code == K.NOT_POSITIVE:
-                raise DivergenceError(f"M(q) is not positive definite at t = {k * h:.6g} s: "
-                                      "check the model's inertias")
+            self._raise_stop(code, k, h)
             if code >= 0:
                 return code, k
             if progress is not None:
                 progress((k + 1) / n_steps)
         return code, k
 
+    def _raise_stop(self, code: int, k: int, h: float) -> None:
+        """The error of a compiled loop's stop code (a diverged index is returned)."""
+        if code == K.SINGULAR:
+            raise self._singular(k, h)
+        if code == K.NOT_POSITIVE:
+            raise DivergenceError(f"M(q) is not positive definite at t = {k * h:.6g} s: "
+                                  "check the model's inertias")
+
     def _run_model_based(self, X, Y, h, n_steps, store_every, progress, report):
-        """ROS2 for a model-based law: a third Pinocchio call per stage
-        (``computeRNEADerivatives`` at stage 1, ``rnea`` at stage 2) gives the model
-        term, copied into S, before the stage's torque."""
+        """ROS2 for a model-based law: the model term (``computeRNEADerivatives`` at
+        stage 1, ``rnea`` at stage 2) before the stage's torque; compiled
+        (:func:`~scara_pin.sim.kernels.model_based_run_packed`) where the plant and the
+        nominal model have generated dynamics, else a third Pinocchio call per stage."""
         S, b, n, mt = self.S, self.buffers, self.n, self.model_term
         v = self.views
         q, dq, q1, v1 = v["y"][:n], v["y"][n:2 * n], v["y1"][:n], v["y1"][n:2 * n]
@@ -378,8 +383,20 @@ class Engine:
         A, B, Mi, ddq = b.A, b.B, b.Mi, b.ddq
         deriv, aba = b.derivatives, b.aba
         inp, torque = K.model_input, K.stage_torque
-        pending, bad, k = 0, -1, 0
-        for k in range(n_steps):
+        pending, bad, k, P = 0, -1, 0, None
+        if self.compiled is not None and mt.compiled is not None:
+            P = K.pointer_table(store_every, {"X": X, "A": A, "B": B, "Mi": Mi, "ddq": ddq,
+                                              "Y": Y}, plant=self.compiled,
+                                nominal=mt.compiled)
+            for start in range(0, n_steps, report):
+                bad, k, pending = K.model_based_run_packed(
+                    S, P, start, min(start + report, n_steps), pending)
+                self._raise_stop(bad, k, h)
+                if bad >= 0:
+                    return bad, k
+                if progress is not None:
+                    progress((k + 1) / n_steps)
+        for k in range(0 if P is not None else n_steps):  # the Pinocchio calls from Python
             inp(S, X, 0, 0, k, k)
             mt.partials()
             torque(S, X, 0, 0, k, k, 0, True, True)

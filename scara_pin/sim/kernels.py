@@ -565,7 +565,7 @@ def ros2_finish(S, X, Mi, ddq2, Y, i, k, row, next_i, next_k):
 PACKED_ARRAYS = ("X", "A", "B", "Mi", "ddq", "Y", "U")
 _P_HEADER = 4
 #: after the arrays (addresses): the compiled plant's derivatives and aba and its
-#: parameters; the nominal model's rnea and its parameters
+#: parameters; the nominal model's rnea, its parameters and its rnea_derivatives
 _P_PLANT = _P_HEADER + 2 * len(PACKED_ARRAYS)
 
 
@@ -590,7 +590,7 @@ def pointer_table(store_every: int, arrays: dict[str, np.ndarray], *, steps: int
     left out of a continuous run). ``plant`` and ``nominal`` (a model-based law's
     model): :class:`~scara_pin.codegen.CompiledDynamics` for :func:`ros2_run_packed`
     (their parameters stay referenced by them)."""
-    P = np.zeros(_P_PLANT + 5, dtype=np.int64)
+    P = np.zeros(_P_PLANT + 6, dtype=np.int64)
     P[:3] = store_every, control_every, steps
     for j, name in enumerate(PACKED_ARRAYS):
         a = arrays.get(name, _NO_LOG if name == "U" else None)
@@ -601,7 +601,8 @@ def pointer_table(store_every: int, arrays: dict[str, np.ndarray], *, steps: int
         P[_P_PLANT:_P_PLANT + 3] = (plant.derivatives_address, plant.aba_address,
                                     plant.P.ctypes.data)
     if nominal is not None:
-        P[_P_PLANT + 3:] = nominal.rnea_address, nominal.P.ctypes.data
+        P[_P_PLANT + 3:] = (nominal.rnea_address, nominal.P.ctypes.data,
+                            nominal.rnea_derivatives_address)
     return P
 
 
@@ -734,6 +735,57 @@ def ros2_run_packed(S, P, k0, k1, sampled):
         if bad >= 0:
             return bad, k
     return -1, k1 - 1
+
+
+@intrinsic
+def _call_rnea_derivatives(typingctx, address, P, q, v, a, tau, dtq, dtv, M):
+    """The nominal model's ``rnea_derivatives``
+    (:data:`scara_pin.codegen.RNEA_DERIVATIVES_SIGNATURE`)."""
+    return types.int64(*([types.int64] * 9)), _pointer_call(8)
+
+
+@jit
+def model_based_run_packed(S, P, k0, k1, pending):
+    """Steps k0 to k1 - 1 of the continuous ROS2 loop of a model-based law, compiled:
+    per stage the model term (the nominal model's generated ``rnea_derivatives`` at
+    stage 1, ``rnea`` at stage 2) before the stage's torque, and the plant's generated
+    dynamics. ``pending``: the store row owed before the step (-1 none). Returns (code,
+    k, pending) as :func:`ros2_run_packed` does, and the row then owed."""
+    n = int(S[N])
+    base = S.ctypes.data
+    q, q1 = base + 8 * _o(n, _Y), base + 8 * _o(n, _Y1)
+    tau, tau2 = base + 8 * _o(n, _TAU), base + 8 * _o(n, _TAU2)
+    qm, tm = base + 8 * _o(n, _QM), base + 8 * _o(n, _TM)
+    vm, am = base + 8 * _o(n, _VM), base + 8 * _o(n, _AM)
+    dtq, dtv, cm = base + 8 * _mat(n, 1), base + 8 * _mat(n, 2), base + 8 * _mat(n, 3)
+    X, A, B, Mi, ddq, Y = (_packed(P, 0), _packed(P, 1), _packed(P, 2), _packed(P, 3),
+                           _packed(P, 4), _packed(P, 5))
+    pA, pB, pMi, pddq = (P[_P_HEADER + 2], P[_P_HEADER + 4], P[_P_HEADER + 6],
+                         P[_P_HEADER + 8])
+    derivatives, aba, par = P[_P_PLANT], P[_P_PLANT + 1], P[_P_PLANT + 2]
+    rnea, nominal, rnea_derivatives = P[_P_PLANT + 3], P[_P_PLANT + 4], P[_P_PLANT + 5]
+    every = P[0]
+    for k in range(k0, k1):
+        model_input(S, X, 0, 0, k, k)
+        _call_rnea_derivatives(rnea_derivatives, nominal, qm, vm, am, tm, dtq, dtv, cm)
+        stage_torque(S, X, 0, 0, k, k, 0, True, True)
+        if pending >= 0:
+            store(S, Y, pending)
+            pending = -1
+        if _call_derivatives(derivatives, par, q, q + 8 * n, tau, pA, pB, pMi, pddq) == 0:
+            return NOT_POSITIVE, k, pending
+        if not ros2_stage(S, X, A, B, Mi, ddq, k, k):
+            return SINGULAR, k, pending
+        model_input(S, X, 1, 1, k + 1, k)
+        _call_aba(rnea, nominal, qm, vm, am, tm)
+        stage_torque(S, X, 1, 1, k + 1, k, 1, False)
+        if _call_aba(aba, par, q1, q1 + 8 * n, tau2, pddq) == 0:
+            return NOT_POSITIVE, k, pending
+        bad = ros2_finish(S, X, Mi, ddq, Y, k, k, -1, -1, 0)
+        if bad >= 0:
+            return bad, k, pending
+        pending = (k + 1) // every if (k + 1) % every == 0 else -1
+    return -1, k1 - 1, pending
 
 
 #: The RK4 stages as (state: 0 y, 1 y1; reference side: 0 right, 1 left; reference
