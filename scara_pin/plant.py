@@ -9,14 +9,25 @@ equation errors on tracking can be measured with everything else equal.
 
 from __future__ import annotations
 
+import functools
+
 import numba
 import numpy as np
 import pinocchio as pin
 
-from .codegen import compiled_dynamics
+from .codegen import ABA_SIGNATURE, DERIVATIVES_SIGNATURE, compiled_dynamics
 from .model import Robot
 from .params import get_preset
-from .thesis import MODELS, ladder, link_arrays, standard_mcg, variant_mcg
+from .thesis import (
+    MODELS,
+    LinkArrays,
+    StandardForm,
+    VariantForm,
+    ladder,
+    link_arrays,
+    standard_mcg,
+    variant_mcg,
+)
 from .validation import choice
 
 _jit = numba.njit(cache=True, nogil=True)
@@ -160,6 +171,85 @@ def _standard_aba_into(q, dq, tau, links, form, ddq):
 _STEPS = {"rprr": (_variant_into, _variant_aba_into),
           "rrpr": (_standard_into, _standard_aba_into)}
 
+# The same steps as cfuncs of the generated dynamics' signatures (scara_pin.codegen), for
+# the engine's compiled loop: P packs the link arrays (5 x 4), the form's fields (padded
+# to 7) and h.
+_FORM_SLOTS = 7
+_PACKED = 20 + _FORM_SLOTS + 1
+
+
+def _pack(links: LinkArrays, form, h: float) -> np.ndarray:
+    fields = [float(x) for x in form] + [0.0] * (_FORM_SLOTS - len(form))
+    return np.ascontiguousarray(np.concatenate([*links, fields, [h]]), dtype=float)
+
+
+@_jit
+def _links(p):
+    return LinkArrays(p[0:4].copy(), p[4:8].copy(), p[8:12].copy(), p[12:16].copy(),
+                      p[16:20].copy())
+
+
+@_jit
+def _variant_form(p):
+    return VariantForm(p[20] != 0.0, p[21], p[22] != 0.0, p[23] != 0.0, p[24], p[25] != 0.0,
+                       p[26])
+
+
+@_jit
+def _standard_form(p):
+    return StandardForm(p[20] != 0.0, p[21] != 0.0, p[22] != 0.0, p[23] != 0.0, p[24])
+
+
+_cfunc = functools.partial(numba.cfunc, cache=True)
+
+
+@_cfunc(DERIVATIVES_SIGNATURE)
+def _variant_derivatives_c(P, q, v, tau, A, B, Mi, ddq):
+    p = numba.carray(P, (_PACKED,))
+    _variant_into(numba.carray(q, (4,)), numba.carray(v, (4,)), numba.carray(tau, (4,)),
+                  p[27], _links(p), _variant_form(p), numba.carray(A, (16,)),
+                  numba.carray(B, (16,)), numba.carray(Mi, (16,)), numba.carray(ddq, (4,)))
+    return 1
+
+
+@_cfunc(ABA_SIGNATURE)
+def _variant_aba_c(P, q, v, tau, ddq):
+    p = numba.carray(P, (_PACKED,))
+    _variant_aba_into(numba.carray(q, (4,)), numba.carray(v, (4,)), numba.carray(tau, (4,)),
+                      _links(p), _variant_form(p), numba.carray(ddq, (4,)))
+    return 1
+
+
+@_cfunc(DERIVATIVES_SIGNATURE)
+def _standard_derivatives_c(P, q, v, tau, A, B, Mi, ddq):
+    p = numba.carray(P, (_PACKED,))
+    _standard_into(numba.carray(q, (4,)), numba.carray(v, (4,)), numba.carray(tau, (4,)),
+                   p[27], _links(p), _standard_form(p), numba.carray(A, (16,)),
+                   numba.carray(B, (16,)), numba.carray(Mi, (16,)), numba.carray(ddq, (4,)))
+    return 1
+
+
+@_cfunc(ABA_SIGNATURE)
+def _standard_aba_c(P, q, v, tau, ddq):
+    p = numba.carray(P, (_PACKED,))
+    _standard_aba_into(numba.carray(q, (4,)), numba.carray(v, (4,)), numba.carray(tau, (4,)),
+                       _links(p), _standard_form(p), numba.carray(ddq, (4,)))
+    return 1
+
+
+_CFUNCS = {"rprr": (_variant_derivatives_c, _variant_aba_c),
+           "rrpr": (_standard_derivatives_c, _standard_aba_c)}
+
+
+class _CompiledClosedForm:
+    """The closed-form plant's two steps for the engine's compiled loop (the interface of
+    :class:`~scara_pin.codegen.CompiledDynamics`: the two addresses and P)."""
+
+    def __init__(self, topology: str, links: LinkArrays, form, h: float) -> None:
+        derivatives, aba = _CFUNCS[topology]
+        self.derivatives_address, self.aba_address = derivatives.address, aba.address
+        self.P = _pack(links, form, h)
+
 
 class ClosedFormPlant:
     """The published closed-form model as the plant (``scara_pin.thesis``).
@@ -184,6 +274,8 @@ class ClosedFormPlant:
         self._fn = _COMPILED_MCG[topology]
         self._into, self._aba_into = _STEPS[topology]
         self.h = h
+        #: the same steps as cfuncs, which the engine's compiled loop calls
+        self.compiled = _CompiledClosedForm(topology, self._links, self._form, h)
 
     def _mcg(self, q, dq):
         return self._fn(q, dq, self._links, self._form)

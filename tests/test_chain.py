@@ -241,3 +241,15 @@ def test_the_compiled_loop_equals_the_pinocchio_loop(case, monkeypatch):
     assert not np.array_equal(compiled.u, reference.u)  # two codes, not one run twice
     for name in ("q", "dq", "u"):
         close(getattr(compiled, name), getattr(reference, name), rtol=1e-9)
+
+
+@pytest.mark.parametrize("plant", ["rprr-code", "rrpr-text"])
+def test_the_closed_form_plant_runs_the_same_in_the_compiled_loop(plant, monkeypatch):
+    """The published closed-form plant through its cfuncs in the compiled loop, and
+    through its compiled calls from Python: the same floats (the same compiled code)."""
+    spec = RunSpec(plant[:4], "linear-1", "apd-smc", "published", t_end=0.5, plant=plant)
+    compiled = run_spec(spec)
+    monkeypatch.setattr(scara_pin.plant, "_CompiledClosedForm", lambda *args: None)
+    reference = run_spec(spec)
+    for name in ("q", "dq", "u"):
+        np.testing.assert_array_equal(getattr(compiled, name), getattr(reference, name))

@@ -142,9 +142,10 @@ class Engine:
         self.table = table
         pinocchio = getattr(plant, "name", "") == "pinocchio" and hasattr(plant, "data")
         self.buffers = _PinocchioBuffers(plant) if pinocchio else _CopiedBuffers(plant, n)
-        #: the plant's generated dynamics (scara_pin.codegen), which the ROS2 loops of a
-        #: law without a model term call from compiled code; None: Pinocchio from Python
-        self.compiled = getattr(plant, "compiled", None) if pinocchio else None
+        #: the plant's compiled dynamics (scara_pin.codegen, or the closed-form plant's
+        #: cfuncs), which the ROS2 loops call from compiled code; None: the plant's
+        #: calls from Python
+        self.compiled = getattr(plant, "compiled", None)
         G = controller.parameters()
         self.S = np.zeros(K.workspace_size(n, G.size))
         self.views = {k: self.S[sl] for k, sl in K.layout(n, G.size).items()}
