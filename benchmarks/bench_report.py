@@ -34,12 +34,13 @@ GOAL = 1400.0
 
 def cold_compile() -> float:
     """Time [s] of importing scara-pin (its laws compile on import) and :func:`warm_up`,
-    in a fresh process with an empty numba cache."""
+    in a fresh process with an empty numba cache (and no generated dynamics)."""
     code = ("import time; t = time.perf_counter(); from scara_pin.sim.warmup import warm_up; "
             "warm_up(); print(time.perf_counter() - t)")
     with tempfile.TemporaryDirectory() as cache:
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                             check=True, env={**os.environ, "NUMBA_CACHE_DIR": cache})
+                             check=True, env={**os.environ, "NUMBA_CACHE_DIR": cache,
+                                                  "SCARA_PIN_CACHE_DIR": cache})
     return float(out.stdout.split()[-1])
 
 

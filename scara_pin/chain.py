@@ -6,19 +6,23 @@ its Pinocchio ``Model`` (joint placements, merged link inertias, armature, gravi
 flat arrays, and its dynamics are evaluated by compiled code in the world frame, so that
 the simulation step needs no call into Python. Every function here is checked against
 Pinocchio's own (``rnea``, ``crba``, ``aba``, ``computeRNEADerivatives``,
-``computeABADerivatives``) to round-off in ``tests/test_chain.py``; the engine also
-compares them at the first state of every run.
+``computeABADerivatives``) to round-off in ``tests/test_chain.py``, and
+:mod:`scara_pin.codegen` checks the code it generates from them whenever a plant is built.
 
 Spatial algebra at the world origin, Pinocchio's order: a motion is (v, w) (linear,
-angular), a force (f, n). For a motion m = (v, w):
+angular), a force (f, n). For a motion m = (v, w)::
+
     m x m2  = (w x v2 + v x w2, w x w2),      m x* f = (w x f, w x n + v x f);
+
 a body's inertia is (m, m c, I_o) (mass, first moment, rotational inertia about the
 origin), I (v, w) = (m v - m c x w, I_o w + m c x v).
 
-RNEA (Featherstone, Rigid Body Dynamics Algorithms, 2008, sec. 5.3, in the world frame):
+RNEA (Featherstone, Rigid Body Dynamics Algorithms, 2008, sec. 5.3, in the world frame)::
+
     v_i = v_p + S_i dq_i,   a_i = a_p + S_i ddq_i + v_i x S_i dq_i,   a_root = (-g, 0),
     f_i = I_i a_i + v_i x* I_i v_i,   F_i = f_i + sum of the children's F,
     tau_i = S_i . F_i + armature_i ddq_i.
+
 Its derivatives follow from the rigid motion of the subtree of joint j when q_j moves
 (dS_k/dq_j = S_j x S_k, Carpentier and Mansard, RSS 2018); written out below.
 """

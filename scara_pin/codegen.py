@@ -4,8 +4,8 @@
 symbols instead of numbers (:class:`Symbol`): the joint coordinates, velocities and
 torques, and every number of the model that is not exactly 0 or +-1 (link lengths,
 masses, inertias, gravity: the *parameters*). Products with 0 and 1 fold away, and
-equal sub-expressions are built once. What is left is written out as the body of two
-numba ``cfunc``s, compiled and cached on disk like the kernels:
+equal sub-expressions are built once. What is left is written out as the bodies of four
+numba cfuncs, compiled and cached on disk like the kernels:
 
 - ``derivatives(P, q, v, tau, A, B, Mi, ddq)``: ddq, A = d ddq/dq, B = d ddq/d dq and
   M^-1 (row-major n x n), Pinocchio's ``computeABADerivatives``;

@@ -9,7 +9,8 @@ section's time and its builder's CPU time [s], the total and the distinct runs),
 moves the folder into place in one rename (:func:`scara_pin.io.write_folder`): an
 interrupted or failed run leaves nothing behind, and ``force`` replaces only a report
 folder. The kernels are compiled first (:func:`~scara_pin.sim.warmup.warm_up`); the
-sections of :data:`SECOND_PROCESS` are built in a forked process beside the others.
+sections of :data:`SECOND_PROCESS` are built in a forked process beside the others, each
+half simulating in its own process (with a pool of its own only on more than two cores).
 Figures are drawn by :mod:`scara_pin.output.figures`.
 """
 
@@ -19,6 +20,7 @@ import argparse
 import importlib
 import json
 import math
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -158,6 +160,8 @@ def write_report(out: str | Path, *, sections: Sequence[str] = SECTIONS, quick: 
             second = [k for k in order if k in SECOND_PROCESS]
             first = [k for k in order if k not in SECOND_PROCESS and k not in READS_ALL]
             split = bool(second and first) and workers != 1 and can_fork()
+            if split:  # the two halves share the cores: a pool each only on more cores
+                ctx.workers = max(1, (workers or os.cpu_count() or 1) // 2)
             child = ForkedCall(_build_part, ctx, second, order) if split else None
             try:
                 parts = _build_part(ctx, first if split else

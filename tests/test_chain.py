@@ -253,3 +253,17 @@ def test_the_closed_form_plant_runs_the_same_in_the_compiled_loop(plant, monkeyp
     reference = run_spec(spec)
     for name in ("q", "dq", "u"):
         np.testing.assert_array_equal(getattr(compiled, name), getattr(reference, name))
+
+
+def test_generated_code_that_disagrees_with_pinocchio_is_refused(monkeypatch):
+    """The check on construction compares with Pinocchio: a wrong ddq is an error that
+    says so (and compiled_dynamics does not fall back silently)."""
+    honest = codegen.CompiledDynamics.aba_derivatives
+
+    def off_by_a_percent(self, q, v, tau):
+        ddq, A, B, Mi = honest(self, q, v, tau)
+        return ddq * 1.01, A, B, Mi
+
+    monkeypatch.setattr(codegen.CompiledDynamics, "aba_derivatives", off_by_a_percent)
+    with pytest.raises(ScaraPinError, match="disagree with Pinocchio's in ddq"):
+        codegen.compiled_dynamics(load_robot("rrpr").model)

@@ -291,11 +291,12 @@ def test_a_cancelled_forked_call_leaves_no_process():
 
 def test_sigterm_while_both_halves_of_a_report_run_stops_every_process(tmp_path):
     """SIGTERM once the second process builds section 7 (and the first its own sections):
-    the report's process, its forked second process and both pools are gone, and no
-    temporary folder is left."""
+    the report's process, its forked second process (and the halves' pools, on more than
+    two cores) are gone, and no temporary folder is left. The full report: the quick one
+    ends before the signal."""
     import threading
     out = tmp_path / "rep"
-    proc = subprocess.Popen([sys.executable, "-m", "scara_pin.cli", "report", "--quick",
+    proc = subprocess.Popen([sys.executable, "-m", "scara_pin.cli", "report",
                              "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     seen = threading.Event()
@@ -310,10 +311,11 @@ def test_sigterm_while_both_halves_of_a_report_run_stops_every_process(tmp_path)
         assert seen.wait(120), "section 7 never started"
         deadline = time.monotonic() + 30
         children = descendants(proc.pid)
-        while len(children) < 3 and time.monotonic() < deadline:  # a pool is running too
+        expected = 1 if (os.cpu_count() or 1) <= 2 else 3  # the second half (and pools)
+        while len(children) < expected and time.monotonic() < deadline:
             time.sleep(0.1)
             children = descendants(proc.pid)
-        assert len(children) >= 3, children
+        assert len(children) >= expected, children
         _sigterm_leaves_nothing(proc, children, tmp_path)
     finally:
         if proc.poll() is None:

@@ -22,6 +22,7 @@ T_NOM = "tests/test_nominal.py tests/test_pd_gravity_ff.py"
 T_THE = "tests/test_thesis.py"
 T_VIZ = "tests/test_viz.py"
 T_PROC = "tests/test_processes.py"
+T_CHAIN = "tests/test_chain.py"
 
 MUTANTS = [
     # control laws and gains
@@ -181,6 +182,23 @@ MUTANTS = [
      "    k = int(np.ceil(np.log10(peak)))", f"{T_MET}"),
     ("camera-frame", "scara_pin/viz.py", "    return np.array([x, z, -y])",
      "    return np.array([x, y, z])", f"{T_VIZ}"),
+    # the compiled and generated dynamics and the compiled loop
+    ("chain-w-sign", "scara_pin/chain.py", "da = _sub(_mcross(Sj, vk), _scale(w, 2.0))",
+     "da = _sub(_mcross(Sj, vk), _scale(w, 1.0))", T_CHAIN),
+    ("chain-armature", "scara_pin/chain.py", "M[j, j] = _dot(_get(S, j), Fj) + rows[j, _ARMATURE]",
+     "M[j, j] = _dot(_get(S, j), Fj)", T_CHAIN),
+    ("chain-branch-zero", "scara_pin/chain.py",
+     "            dtdq[k, j] = 0.0\n            dtdv[k, j] = 0.0\n", "            pass\n", T_CHAIN),
+    ("chain-coriolis", "scara_pin/chain.py",
+     "ai = _add(ap, _add(_scale(Si, ddq[i]), _scale(_mcross(vi, Si), dq[i])))",
+     "ai = _add(ap, _scale(Si, ddq[i]))", T_CHAIN),
+    ("codegen-fold-one", "scara_pin/codegen.py", "            if o == 1:\n                return self",
+     "            if o == 2:\n                return self", T_CHAIN),
+    ("codegen-check", "scara_pin/codegen.py", "            if not np.allclose(a, b, rtol=0.0,",
+     "            if False and not np.allclose(a, b, rtol=0.0,", T_CHAIN),
+    ("fused-aba-state", "scara_pin/sim/kernels.py",
+     "        if _call_aba(aba, par, q1, q1 + 8 * n, tau2, ddq) == 0:",
+     "        if _call_aba(aba, par, q, q + 8 * n, tau2, ddq) == 0:", f"{T_CHAIN} {T_ENG}"),
     ("forked-error", "scara_pin/processes.py", "        if status == \"error\":\n            raise value",
      "        if status == \"error\":\n            return value", f"{T_PROC}"),
 ]
