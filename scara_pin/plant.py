@@ -200,10 +200,6 @@ def _standard_form(p):
     return StandardForm(p[20] != 0.0, p[21] != 0.0, p[22] != 0.0, p[23] != 0.0, p[24])
 
 
-_cfunc = functools.partial(numba.cfunc, cache=True)
-
-
-@_cfunc(DERIVATIVES_SIGNATURE)
 def _variant_derivatives_c(P, q, v, tau, A, B, Mi, ddq):
     p = numba.carray(P, (_PACKED,))
     _variant_into(numba.carray(q, (4,)), numba.carray(v, (4,)), numba.carray(tau, (4,)),
@@ -212,7 +208,6 @@ def _variant_derivatives_c(P, q, v, tau, A, B, Mi, ddq):
     return 1
 
 
-@_cfunc(ABA_SIGNATURE)
 def _variant_aba_c(P, q, v, tau, ddq):
     p = numba.carray(P, (_PACKED,))
     _variant_aba_into(numba.carray(q, (4,)), numba.carray(v, (4,)), numba.carray(tau, (4,)),
@@ -220,7 +215,6 @@ def _variant_aba_c(P, q, v, tau, ddq):
     return 1
 
 
-@_cfunc(DERIVATIVES_SIGNATURE)
 def _standard_derivatives_c(P, q, v, tau, A, B, Mi, ddq):
     p = numba.carray(P, (_PACKED,))
     _standard_into(numba.carray(q, (4,)), numba.carray(v, (4,)), numba.carray(tau, (4,)),
@@ -229,7 +223,6 @@ def _standard_derivatives_c(P, q, v, tau, A, B, Mi, ddq):
     return 1
 
 
-@_cfunc(ABA_SIGNATURE)
 def _standard_aba_c(P, q, v, tau, ddq):
     p = numba.carray(P, (_PACKED,))
     _standard_aba_into(numba.carray(q, (4,)), numba.carray(v, (4,)), numba.carray(tau, (4,)),
@@ -241,12 +234,21 @@ _CFUNCS = {"rprr": (_variant_derivatives_c, _variant_aba_c),
            "rrpr": (_standard_derivatives_c, _standard_aba_c)}
 
 
+@functools.cache
+def _cfuncs(topology: str):
+    """The topology's two steps compiled as cfuncs (or loaded), on first use: compiling
+    them costs about 10 s on a cold cache, which an import should not pay."""
+    derivatives, aba = _CFUNCS[topology]
+    return (numba.cfunc(DERIVATIVES_SIGNATURE, cache=True)(derivatives),
+            numba.cfunc(ABA_SIGNATURE, cache=True)(aba))
+
+
 class _CompiledClosedForm:
     """The closed-form plant's two steps for the engine's compiled loop (the interface of
     :class:`~scara_pin.codegen.CompiledDynamics`: the two addresses and P)."""
 
     def __init__(self, topology: str, links: LinkArrays, form, h: float) -> None:
-        derivatives, aba = _CFUNCS[topology]
+        derivatives, aba = _cfuncs(topology)
         self.derivatives_address, self.aba_address = derivatives.address, aba.address
         self.P = _pack(links, form, h)
 

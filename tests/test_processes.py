@@ -72,7 +72,7 @@ def wait_gone(pids: set[int], timeout: float = 10.0) -> set[int]:
     return {p for p in pids if _alive(p)}
 
 
-def _start_sweep(tmp_path, out, workers="2", t_end=0.5):
+def _start_sweep(tmp_path, out, workers="2", t_end=20.0):  # 24 runs of ~0.2 s
     scenario = tmp_path / "slow.toml"
     scenario.write_text(SWEEP.replace("t_end = 0.5", f"t_end = {t_end}"))
     return subprocess.Popen([sys.executable, "-m", "scara_pin.cli", "sweep", str(scenario),

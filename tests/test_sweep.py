@@ -70,8 +70,9 @@ def test_grid_on_a_pool_and_on_dask_give_identical_tables(tmp_path):
 
 
 def test_resume_after_a_kill_loses_nothing_and_repeats_nothing(tmp_path):
+    # 10 runs of 20 s, about 0.2 s each: long enough to be killed in the middle
     text = SMALL.replace('payload = [0.0, 1.5]', 'payload = [0.0, 0.5, 1.0, 1.5, 2.0]') \
-        .replace("t_end = 0.1", "t_end = 0.4")
+        .replace("t_end = 0.1", "t_end = 20.0")
     path = write(tmp_path, text)
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "scara_pin.cli", "sweep", str(path), "--out", str(out),
