@@ -436,3 +436,20 @@ def test_rk4_equals_a_hand_written_rk4_on_the_held_reference():
         y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     np.testing.assert_allclose(r.q[-1], y[:4], atol=1e-12)
     np.testing.assert_allclose(r.dq[-1], y[4:], atol=1e-10)
+
+
+def test_divergence_stops_where_a_component_first_passes_the_limit():
+    """The run stops at the first step with a state component beyond DIVERGENCE_LIMIT
+    (1e8), so the value it names is finite and a step's growth above 1e8, not an
+    overflow to inf or nan many steps later (the study's gains under a 1 kHz hold)."""
+    import re
+
+    from scara_pin.experiments import run_spec
+    from scara_pin.sim.engine import DIVERGENCE_LIMIT
+
+    spec = sp.RunSpec("rprr", "linear-1", "pd", "physical", control_rate=1000.0,
+                      gains=THESIS_GAINS, t_end=0.2)
+    with pytest.raises(DivergenceError) as caught:
+        run_spec(spec)
+    value = float(re.search(r"of joint \d = ([-+0-9.e]+|nan|inf)", str(caught.value))[1])
+    assert DIVERGENCE_LIMIT < abs(value) < 1e16, value

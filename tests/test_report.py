@@ -299,3 +299,15 @@ def test_converged_is_one_percent_or_the_unit_s_floor_by_hand():
     assert converged(1e-6 + 9e-6, 1e-6, "rad")  # within the 1e-5 rad floor
     assert not converged(1e-6 + 2e-5, 1e-6, "rad")
     assert converged(100.9, 100.0, "N m") and not converged(102.0, 100.0, "N m")
+
+
+def test_the_digital_sections_step_bound_is_computed_from_the_model_and_the_gains():
+    """Kd h / I < 2 at the joint that limits most: joint 4, the tool (I = Izz of the
+    tool, the study's Kd = 7 * 175), by hand."""
+    from scara_pin.output.sections.digital import study_step_bound
+    from scara_pin.params import get_preset
+
+    j, inertia, kd, h = study_step_bound()
+    assert j == 3 and kd == 7 * 175
+    assert inertia == pytest.approx(get_preset("thesis").tool.izz, rel=1e-12)
+    assert h == pytest.approx(2 * get_preset("thesis").tool.izz / 1225.0, rel=1e-12)

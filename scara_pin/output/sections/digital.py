@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from scara_pin.controllers import CONTROLLERS, Gains
+from scara_pin.controllers import CONTROLLERS, THESIS_GAINS, Gains
+from scara_pin.dynamics import mass_matrix
 from scara_pin.experiments import Failure
 from scara_pin.friction import Friction
 from scara_pin.gain_design import ERROR_BOUND, GAIN_MARGIN, MIN_DAMPING
@@ -42,6 +43,24 @@ def digital_gains(robot_name: str, controller: str, rate: float) -> Gains | str:
         return str(exc)
 
 
+def study_step_bound(robot_name: str = "rprr") -> tuple[int, float, float, float]:
+    """(joint index, its inertia M_jj at q = 0, the study's Kd there, the largest step h
+    [s]) of the joint that limits a zero-order hold of the study's gains the most: Kd h /
+    I < 2, so h < 2 M_jj / Kd_j."""
+    M = mass_matrix(load_robot(robot_name), np.zeros(4))
+    bounds = 2.0 * np.diag(M) / THESIS_GAINS.kd
+    j = int(np.argmin(bounds))
+    return j, float(M[j, j]), float(THESIS_GAINS.kd[j]), float(bounds[j])
+
+
+def _bound_words(robot_name: str = "rprr") -> str:
+    j, inertia, kd, h = study_step_bound(robot_name)
+    units = load_robot(robot_name).joint_units[j]
+    i_unit, kd_unit = ("kg m^2", "N m s/rad") if units == "rad" else ("kg", "N s/m")
+    return (f"joint {j + 1} (I = {inertia:.2g} {i_unit}, Kd = {kd:g} {kd_unit}) would need "
+            f"h < {h * 1e6:.2g} us")
+
+
 def build(ctx) -> Section:
     sec = Section("digital", "8. Gains a digital controller can run")
     traj = "linear-1"
@@ -50,8 +69,8 @@ def build(ctx) -> Section:
                for r in ROBOTS for rate in RATES_HZ for c in CONTROLLERS}
     sec.add(Text(
         "The study's gains are continuous-time gains: under a zero-order hold at rate 1/h "
-        "a joint with inertia I and derivative gain Kd needs Kd h / I < 2, and joint 4 "
-        "(I = 2e-4 kg m^2, Kd = 1225 N m s/rad) would need h < 0.33 us. Here the gains are "
+        "a joint with inertia I and derivative gain Kd needs Kd h / I < 2, and "
+        f"{_bound_words()}. Here the gains are "
         "designed for the rate by the rule of section 7 (`sp.default_gains(robot, "
         "controller, control_rate=RATE)`): the largest bandwidth whose gains, and the gains "
         f"times {GAIN_MARGIN:g}, are stable at every scanned configuration, with each joint "
@@ -153,7 +172,8 @@ def build(ctx) -> Section:
         f"misses its reference in {len(tool_missed)} of {len(ok)} runs: {why_tool}."))
     pairs = sorted({(r["robot"], r[RATE]) for r in ok})
     ctx.finding(
-        "The study's gains diverge under any digital controller (joint 4 needs h < 0.33 us). "
+        "The study's gains diverge under any digital controller ("
+        + _bound_words().replace(" would need ", " needs ") + "). "
         "The gain rule, verified over the workspace, finds gains for "
         + ", ".join(f"{rb} at {rate:g} Hz" for rb, rate in pairs)
         + (" but no torque gains for " + ", ".join(f"{rb} at {rate:g} Hz" for rb, rate in none)

@@ -190,7 +190,7 @@ def published_against_ours(ctx, sec: Section) -> dict:
     sub.add(ctx.table("reproduction_by_joint", ["joint or axis", *R.CAUSES],
                       [[j, *(n[c] for c in R.CAUSES)] for j, n in per_joint.items()],
                       "figures per cause, by joint (1-4) or task axis (x, y, z)", fmt="{:g}"))
-    # hypothesis 2: APD-SMC's joint-2 maximum of about 91-93 N on every path
+    # hypothesis 2: APD-SMC's joint-2 maximum, about the same on every path
     def slider_rows(by):
         out = []
         for t in published.TRAJECTORIES:
@@ -208,6 +208,8 @@ def published_against_ours(ctx, sec: Section) -> dict:
         "hypothesis 2: which signal of APD-SMC's slider the published maximum is",
         fmt="{:.4g}", units=[None, None, "N", "N", "N", "N", "N"], fine=slider_rows(fine)))
     h2 = h2_table.rows  # the quoted values, at dt/4
+    u2_printed = sorted(published.TORQUES[t]["apd-smc"][1] for t in published.TRAJECTORIES)
+    printed_range = f"{u2_printed[0]:.0f}-{u2_printed[-1]:.0f}"
     worst = max(abs(r[4] - r[2]) / r[2] for r in h2)
     worst_u = max(abs(r[3] - r[2]) / r[2] for r in h2)
     apd_13 = [r for r in rows if r.figure.controller == "apd-smc" and r.figure.kind == "torque"
@@ -227,7 +229,7 @@ def published_against_ours(ctx, sec: Section) -> dict:
            "circle II, whose radius Table 5.10 gives as the smaller). " if swap else
            "The hypothesis fails: the table keeps the printed reading. ")
         + "Other readings of the garbled Eq. 5.3 were not tried. Hypothesis 2, APD-SMC's "
-        "slider maximum of 91-93 N on every path: the maximum of u2 - tau_hat2 (the "
+        f"slider maximum of {printed_range} N on every path: the maximum of u2 - tau_hat2 (the "
         f"control without its adaptive term) is within {100 * worst:.1f} % of the published "
         f"figure on all four paths, where our u2 differs by up to {100 * worst_u:.0f} % "
         "(table reproduction_apd_smc_slider); "
