@@ -9,9 +9,10 @@ Median of ``repeats`` sweeps on 1 and 2 workers, one run per task. Goals: 2 work
 faster than 1, and >= 40 study runs per second on 2 workers.
 
 Measured in the same run, as the baseline: the two Pinocchio calls of each ROS2 step
-alone (``computeABADerivatives`` and ``aba`` from Python), which bound any Python
-engine. Their cost varies between machines and runs, so the ratio of a sweep's rate to
-that bound says more than the rate alone.
+alone (``computeABADerivatives`` and ``aba`` from Python), which bound an engine that
+calls Pinocchio from Python. The engine's step now runs the generated dynamics
+(:mod:`scara_pin.codegen`) in compiled code instead, so it passes that bound; the ratio
+still says how the machine ran, which the rate alone does not.
 """
 
 from __future__ import annotations
@@ -72,8 +73,8 @@ def pinocchio_floor(n_steps: int, repeats: int = 7) -> float:
 def measure(scenario, n_steps: int, args) -> None:
     floor = pinocchio_floor(n_steps)
     print(f"  baseline: the Pinocchio calls alone take {floor * 1e3:.1f} ms a run "
-          f"({floor / n_steps * 1e6:.2f} us a step), so 2 workers run at most "
-          f"{2 / floor:.0f} runs/s")
+          f"({floor / n_steps * 1e6:.2f} us a step): {2 / floor:.0f} runs/s on 2 workers for a "
+          "step that called them")
     base = None
     for workers in (1, 2):
         times = []
