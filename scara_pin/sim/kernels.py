@@ -8,9 +8,12 @@ one) and
 
 with the controller's torque u and state rate r from its registered law
 (:mod:`scara_pin.control`, called through its address: one compiled kernel for every
-controller) and the friction torque f (:func:`scara_pin.friction.stribeck`). One step
-calls Pinocchio twice from Python (``computeABADerivatives``, ``aba``), which write
-into their own buffers; the kernels here do the rest in place:
+controller) and the friction torque f (:func:`scara_pin.friction.stribeck`). The plant's
+ABA and its derivatives come either from its generated dynamics, called here through their
+addresses (:func:`ros2_run_packed`, :func:`model_based_run_packed`: the whole loop
+compiled), or from Pinocchio called from Python between the kernels
+(``computeABADerivatives``, ``aba``), which write into their own buffers; the kernels
+here do the rest in place:
 
 - :func:`begin_step`: u and its partials, f and df/d(dq), tau = u - f at stage 1;
 - :func:`ros2_stage`: the ROS2 iteration matrix from Pinocchio's A = d ddq/dq,
@@ -20,12 +23,14 @@ into their own buffers; the kernels here do the rest in place:
   of the next step and the store (state, and the u and f of that stage);
 - :func:`ros2_stage_packed`, :func:`ros2_finish_packed`: the same two, for the plain
   loop, with their arrays passed once as a table of addresses (cheaper calls);
+- :func:`ros2_run_packed`, :func:`model_based_run_packed`: whole stretches of steps with
+  the plant's (and a nominal model's) generated dynamics, no call into Python;
 - :func:`rk4_stage`: one RK4 stage (each stage's torque by :func:`stage_torque`);
 - :func:`control_sample`: a sampled-data control instant (zero-order hold);
 - :func:`model_input` and :func:`stage_torque`: the model-based laws (``gravity``:
   u = law + G(q); ``inverse-dynamics``: u = rnea(q, dq, ddq_ref + a), a from the law),
-  whose model term and its partials come from a third Pinocchio call
-  (``computeRNEADerivatives`` or ``rnea``) per stage, copied into S;
+  whose model term and its partials come from the nominal model's generated
+  ``rnea_derivatives`` or ``rnea``, or from a third Pinocchio call per stage, into S;
 - :func:`assemble`: the Jacobian's blocks (the ROS2 step's, and at one point for
   scipy's Jacobian and RK4's stability check).
 
