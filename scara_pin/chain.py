@@ -280,15 +280,21 @@ def workspace(n: int, dtype=float) -> _Work:
 
 # ------------------------------------------------------------------ dynamics
 @_jit
+def _parent_motion(rows, gravity, i, V, Acc):
+    """The velocity and acceleration of joint i's parent (the root: at rest, (-g, 0))."""
+    par = int(rows[i, _PARENT])
+    if par < 0:
+        return _ZERO6, (-gravity[0], -gravity[1], -gravity[2], 0.0, 0.0, 0.0)
+    return _get(V, par), _get(Acc, par)
+
+
+@_jit
 def _forward_pass(rows, gravity, dq, ddq, S, I, V, Acc, H, F):
     """Velocities V, accelerations Acc, momenta H = I V and the subtree forces F."""
     n = rows.shape[0]
-    a_root = (-gravity[0], -gravity[1], -gravity[2], 0.0, 0.0, 0.0)
     for i in range(n):
-        par = int(rows[i, _PARENT])
         Si = _get(S, i)
-        vp = _ZERO6 if par < 0 else _get(V, par)
-        ap = a_root if par < 0 else _get(Acc, par)
+        vp, ap = _parent_motion(rows, gravity, i, V, Acc)
         vi = _add(vp, _scale(Si, dq[i]))
         ai = _add(ap, _add(_scale(Si, ddq[i]), _scale(_mcross(vi, Si), dq[i])))
         hi = _apply(I, i, vi)
@@ -336,12 +342,9 @@ def _id_partials(rows, gravity, S, I, V, Acc, H, F, E, dtdq, dtdv):
     I_k da_k' - w x* h_k - v_k x* I_k w. For dq_j: dv_k = S_j and da_k = S_j x v_k - 2 w
     in the subtree."""
     n = rows.shape[0]
-    a_root = (-gravity[0], -gravity[1], -gravity[2], 0.0, 0.0, 0.0)
     for j in range(n):
-        par = int(rows[j, _PARENT])
         Sj = _get(S, j)
-        vp = _ZERO6 if par < 0 else _get(V, par)
-        ap = a_root if par < 0 else _get(Acc, par)
+        vp, ap = _parent_motion(rows, gravity, j, V, Acc)
         w = _mcross(Sj, vp)
         cj = _mcross(Sj, ap)
         for k in range(n):  # a joint on another branch: no effect
@@ -350,47 +353,45 @@ def _id_partials(rows, gravity, S, I, V, Acc, H, F, E, dtdq, dtdv):
         # --- q_j: the subtree of j moves rigidly; the residual forces, summed below
         for k in range(n - 1, j - 1, -1):
             E[k, :] = 0.0
-        for k in range(n - 1, j - 1, -1):
-            if not _below(rows, j, k):
-                continue
-            vk = _get(V, k)
-            da = _sub(_scale(cj, -1.0), _mcross(w, _sub(vk, vp)))
-            extra = _sub(_sub(_apply(I, k, da), _fcross(w, _get(H, k))),
-                         _fcross(vk, _apply(I, k, w)))
-            _put(E, k, _add(_get(E, k), extra))
-            kp = int(rows[k, _PARENT])
-            if kp >= j:
-                _put(E, kp, _add(_get(E, kp), _get(E, k)))
-        for k in range(n):
             if _below(rows, j, k):
-                dtdq[k, j] = _dot(_get(S, k), _get(E, k))
-        Ej = _add(_fcross(Sj, _get(F, j)), _get(E, j))
-        k = par
-        while k >= 0:
-            dtdq[k, j] = _dot(_get(S, k), Ej)
-            k = int(rows[k, _PARENT])
+                vk = _get(V, k)
+                da = _sub(_scale(cj, -1.0), _mcross(w, _sub(vk, vp)))
+                _put(E, k, _sub(_sub(_apply(I, k, da), _fcross(w, _get(H, k))),
+                                _fcross(vk, _apply(I, k, w))))
+        _sum_up_subtree(rows, j, E)
+        _columns(rows, S, E, j, _add(_fcross(Sj, _get(F, j)), _get(E, j)), dtdq)
         # --- dq_j: v_k moves by S_j, a_k by S_j x v_k - 2 w, in the subtree
         for k in range(n - 1, j - 1, -1):
             E[k, :] = 0.0
-        for k in range(n - 1, j - 1, -1):
-            if not _below(rows, j, k):
-                continue
-            vk = _get(V, k)
-            da = _sub(_mcross(Sj, vk), _scale(w, 2.0))
-            df = _add(_add(_apply(I, k, da), _fcross(Sj, _get(H, k))),
-                      _fcross(vk, _apply(I, k, Sj)))
-            _put(E, k, _add(_get(E, k), df))
-            kp = int(rows[k, _PARENT])
-            if kp >= j:
-                _put(E, kp, _add(_get(E, kp), _get(E, k)))
-        for k in range(n):
             if _below(rows, j, k):
-                dtdv[k, j] = _dot(_get(S, k), _get(E, k))
-        Ej = _get(E, j)
-        k = par
-        while k >= 0:
-            dtdv[k, j] = _dot(_get(S, k), Ej)
-            k = int(rows[k, _PARENT])
+                vk = _get(V, k)
+                da = _sub(_mcross(Sj, vk), _scale(w, 2.0))
+                _put(E, k, _add(_add(_apply(I, k, da), _fcross(Sj, _get(H, k))),
+                                _fcross(vk, _apply(I, k, Sj))))
+        _sum_up_subtree(rows, j, E)
+        _columns(rows, S, E, j, _get(E, j), dtdv)
+
+
+@_jit
+def _sum_up_subtree(rows, j, E):
+    """E_k <- the sum of E over the subtree of k, for every k in the subtree of j."""
+    for k in range(rows.shape[0] - 1, j, -1):
+        if _below(rows, j, k):
+            kp = int(rows[k, _PARENT])
+            _put(E, kp, _add(_get(E, kp), _get(E, k)))
+
+
+@_jit
+def _columns(rows, S, E, j, above, out):
+    """Column j of ``out``: S_k . E_k in the subtree of j, S_k . ``above`` at its
+    ancestors (the force the subtree passes up)."""
+    for k in range(j, rows.shape[0]):
+        if _below(rows, j, k):
+            out[k, j] = _dot(_get(S, k), _get(E, k))
+    k = int(rows[j, _PARENT])
+    while k >= 0:
+        out[k, j] = _dot(_get(S, k), above)
+        k = int(rows[k, _PARENT])
 
 
 @_jit

@@ -700,6 +700,16 @@ def _pointer_call(arity: int):
     return codegen
 
 
+@jit
+def _state_addresses(S, n):
+    """The addresses in S of y's q (and dq after it), y1's, tau, tau2, and the model
+    term's q_m, v_m, a_m and tau_m: what the compiled plant functions read and write."""
+    base = S.ctypes.data
+    return (base + 8 * _o(n, _Y), base + 8 * _o(n, _Y1), base + 8 * _o(n, _TAU),
+            base + 8 * _o(n, _TAU2), base + 8 * _o(n, _QM), base + 8 * _o(n, _VM),
+            base + 8 * _o(n, _AM), base + 8 * _o(n, _TM))
+
+
 #: What :func:`ros2_run_packed` returns besides a diverged index (>= 0) or -1 (done).
 SINGULAR, NOT_POSITIVE = -2, -3
 
@@ -714,11 +724,7 @@ def ros2_run_packed(S, P, k0, k1, sampled):
     :func:`sampled_begin_packed`. Returns (-1, k1 - 1), or (code, k) at the step k that
     stopped: a diverged index, SINGULAR (the iteration matrix) or NOT_POSITIVE (M)."""
     n = int(S[N])
-    base = S.ctypes.data
-    q, q1 = base + 8 * _o(n, _Y), base + 8 * _o(n, _Y1)
-    tau, tau2 = base + 8 * _o(n, _TAU), base + 8 * _o(n, _TAU2)
-    qm, tm = base + 8 * _o(n, _QM), base + 8 * _o(n, _TM)
-    vm, am = base + 8 * _o(n, _VM), base + 8 * _o(n, _AM)
+    q, q1, tau, tau2, qm, vm, am, tm = _state_addresses(S, n)
     A, B, Mi, ddq = P[_P_HEADER + 2], P[_P_HEADER + 4], P[_P_HEADER + 6], P[_P_HEADER + 8]
     derivatives, aba, par = P[_P_PLANT], P[_P_PLANT + 1], P[_P_PLANT + 2]
     rnea, nominal = P[_P_PLANT + 3], P[_P_PLANT + 4]
@@ -758,10 +764,7 @@ def model_based_run_packed(S, P, k0, k1, pending):
     k, pending) as :func:`ros2_run_packed` does, and the row then owed."""
     n = int(S[N])
     base = S.ctypes.data
-    q, q1 = base + 8 * _o(n, _Y), base + 8 * _o(n, _Y1)
-    tau, tau2 = base + 8 * _o(n, _TAU), base + 8 * _o(n, _TAU2)
-    qm, tm = base + 8 * _o(n, _QM), base + 8 * _o(n, _TM)
-    vm, am = base + 8 * _o(n, _VM), base + 8 * _o(n, _AM)
+    q, q1, tau, tau2, qm, vm, am, tm = _state_addresses(S, n)
     dtq, dtv, cm = base + 8 * _mat(n, 1), base + 8 * _mat(n, 2), base + 8 * _mat(n, 3)
     X, A, B, Mi, ddq, Y = (_packed(P, 0), _packed(P, 1), _packed(P, 2), _packed(P, 3),
                            _packed(P, 4), _packed(P, 5))
