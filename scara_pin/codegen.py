@@ -167,43 +167,43 @@ def _is_parameter(x: float) -> bool:
 _STRUCTURE = (0, 1)
 
 
+def _numbers(encoded: chain.Chain):
+    """Every number of the model the generated code may read, in its order: the rows
+    row by row (but the structure columns), then gravity, as ((array, index), value)."""
+    n, width = encoded.rows.shape
+    for i in range(n):
+        for c in range(width):
+            if c not in _STRUCTURE:
+                yield ("rows", (i, c)), float(encoded.rows[i, c])
+    for c in range(3):
+        yield ("gravity", c), float(encoded.gravity[c])
+
+
 def parameters(encoded: chain.Chain) -> np.ndarray:
     """The model's parameters P, in the order the generated code reads them: every
-    number of the rows (but kind and parent) and of gravity that is not 0 or +-1."""
-    rows = encoded.rows.copy()
-    rows[:, _STRUCTURE] = 0.0
-    values = np.concatenate((rows.ravel(), encoded.gravity))
-    return np.ascontiguousarray(values[np.isin(values, (0.0, 1.0, -1.0), invert=True)])
+    number of :func:`_numbers` that is not 0 or +-1."""
+    return np.array([x for _, x in _numbers(encoded) if _is_parameter(x)], dtype=float)
 
 
 def structure(encoded: chain.Chain) -> tuple:
     """What the generated code depends on: the rows' shape, the structure columns and
     the 0/+-1 pattern (with signs) of every other number (None: a parameter)."""
-    n, width = encoded.rows.shape
-    rows = [[float(x) if c in _STRUCTURE or not _is_parameter(float(x)) else None
-             for c, x in enumerate(row)] for row in encoded.rows]
-    gravity = [None if _is_parameter(float(x)) else float(x) for x in encoded.gravity]
-    return (n, width), tuple(map(tuple, rows)), tuple(gravity)
+    return (encoded.rows.shape, tuple(map(tuple, encoded.rows[:, _STRUCTURE].tolist())),
+            tuple(None if _is_parameter(x) else x for _, x in _numbers(encoded)))
 
 
 def _symbolic_model(trace: _Trace, encoded: chain.Chain, sym):
     """The chain with its parameters as symbols P[k] (in :func:`parameters`' order)."""
-    n, width = encoded.rows.shape
-    rows = np.array(encoded.rows, dtype=object)
-    gravity = np.array(encoded.gravity, dtype=object)
+    arrays = {"rows": np.array(encoded.rows, dtype=object),
+              "gravity": np.array(encoded.gravity, dtype=object)}
     k = 0
-    for i in range(n):
-        for c in range(width):
-            if c not in _STRUCTURE and _is_parameter(float(encoded.rows[i, c])):
-                rows[i, c] = trace.leaf("P", k)
-                k += 1
-            elif c not in _STRUCTURE:
-                rows[i, c] = float(encoded.rows[i, c])
-    for c in range(3):
-        if _is_parameter(float(encoded.gravity[c])):
-            gravity[c] = trace.leaf("P", k)
+    for (name, at), x in _numbers(encoded):
+        if _is_parameter(x):
+            arrays[name][at] = trace.leaf("P", k)
             k += 1
-    return sym.Chain(rows, gravity)
+        else:
+            arrays[name][at] = x
+    return sym.Chain(arrays["rows"], arrays["gravity"])
 
 
 def _trace(encoded: chain.Chain, which: str):
@@ -304,21 +304,25 @@ def cache_dir() -> Path:
 
 
 class _Compiled:
-    """The two compiled functions of one structure."""
+    """The four compiled functions of one structure's generated source."""
 
-    def __init__(self, source: str, operations: int) -> None:
+    def __init__(self, source: str) -> None:
         digest = hashlib.sha1(source.encode()).hexdigest()[:16]
         path = cache_dir() / f"dynamics_{digest}.py"
-        if not path.exists() or path.read_text() != source:
-            tmp = path.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_text(source)
-            os.replace(tmp, path)
+        try:
+            if not path.exists() or path.read_text() != source:
+                tmp = path.with_suffix(f".{os.getpid()}.tmp")
+                tmp.write_text(source)
+                os.replace(tmp, path)  # whole or not at all
+        except OSError as error:
+            raise ScaraPinError(f"cannot write the generated dynamics to {path}: "
+                                f"{error.strerror or error}; set SCARA_PIN_CACHE_DIR to a "
+                                "writable folder with space") from None
         name = f"scara_pin_generated_{digest}"
         spec = importlib.util.spec_from_file_location(name, path)
         module = importlib.util.module_from_spec(spec)
         sys.modules[name] = module  # numba's cache finds the module by name
         spec.loader.exec_module(module)
-        self.operations = operations
         self.derivatives = numba.cfunc(DERIVATIVES_SIGNATURE, cache=True)(module.derivatives)
         self.aba = numba.cfunc(ABA_SIGNATURE, cache=True)(module.aba)
         self.rnea = numba.cfunc(RNEA_SIGNATURE, cache=True)(module.rnea)
@@ -332,29 +336,37 @@ _SOURCES: dict[tuple, tuple[str, int]] = {}
 _FUNCTIONS: dict[tuple, _Compiled] = {}
 
 
+def _generated(encoded: chain.Chain) -> tuple[tuple, str, int]:
+    """(structure, source, operation count) of an encoded model, traced once per
+    structure and process."""
+    key = structure(encoded)
+    if key not in _SOURCES:
+        _SOURCES[key] = generate(encoded)
+    return (key, *_SOURCES[key])
+
+
 #: Agreement with Pinocchio required of the generated code at the check state
 #: (relative to each array's largest entry).
 CHECK_RTOL = 1e-9
 
 
 class CompiledDynamics:
-    """A Pinocchio model's ``aba``, ``computeABADerivatives`` and ``rnea`` as generated,
-    compiled functions (their addresses: :attr:`derivatives_address`,
-    :attr:`aba_address`, :attr:`rnea_address`, with the parameters :attr:`P`), checked
-    against Pinocchio at one state on construction.
-    Raises ScaraPinError when the model cannot be compiled (:func:`unsupported`)."""
+    """A Pinocchio model's ``aba``, ``computeABADerivatives``, ``rnea`` and
+    ``computeRNEADerivatives`` as generated, compiled functions (their addresses:
+    :attr:`derivatives_address`, :attr:`aba_address`, :attr:`rnea_address`,
+    :attr:`rnea_derivatives_address`, with the parameters :attr:`P`), checked against
+    Pinocchio at one state on construction. Raises ScaraPinError when the model cannot
+    be compiled (:func:`scara_pin.chain.unsupported`, or more than MAX_OPERATIONS) or
+    when the code disagrees with Pinocchio."""
 
     def __init__(self, model: pin.Model) -> None:
         encoded = chain.encode(model)
-        key = structure(encoded)
-        if key not in _SOURCES:
-            _SOURCES[key] = generate(encoded)
-        source, operations = _SOURCES[key]
+        key, source, operations = _generated(encoded)
         if operations > MAX_OPERATIONS:
             raise ScaraPinError(f"the generated dynamics would take {operations} operations "
                                 f"(more than {MAX_OPERATIONS}): use Pinocchio's")
         if key not in _FUNCTIONS:
-            _FUNCTIONS[key] = _Compiled(source, operations)
+            _FUNCTIONS[key] = _Compiled(source)
         self._functions = _FUNCTIONS[key]
         self.n = model.nv
         self.operations = operations
@@ -427,15 +439,13 @@ def _ptr(x: np.ndarray):
 
 def compiled_dynamics(model: pin.Model) -> CompiledDynamics | None:
     """The model's :class:`CompiledDynamics`, or None when it cannot be compiled (a
-    joint with more than one coordinate, or too large a code)."""
+    joint with more than one coordinate, or too large a code). Code that disagrees with
+    Pinocchio is an error, not a None."""
     if chain.unsupported(model) is not None:
         return None
-    try:
-        return CompiledDynamics(model)
-    except ScaraPinError as error:
-        if "disagree" in str(error):
-            raise
+    if _generated(chain.encode(model))[2] > MAX_OPERATIONS:
         return None
+    return CompiledDynamics(model)
 
 
 __all__ = ["ABA_SIGNATURE", "CHECK_RTOL", "DERIVATIVES_SIGNATURE", "MAX_OPERATIONS",

@@ -2,6 +2,8 @@
 world-frame RNEA, CRBA, ABA and their derivatives, and the code generated from them, on
 both SCARAs (with armature), a 6-joint arm and a branched tree with skew axes."""
 
+import hashlib
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -267,3 +269,17 @@ def test_generated_code_that_disagrees_with_pinocchio_is_refused(monkeypatch):
     monkeypatch.setattr(codegen.CompiledDynamics, "aba_derivatives", off_by_a_percent)
     with pytest.raises(ScaraPinError, match="disagree with Pinocchio's in ddq"):
         codegen.compiled_dynamics(load_robot("rrpr").model)
+
+
+def test_a_cache_folder_that_cannot_be_written_is_one_clear_error(tmp_path, monkeypatch):
+    """The generated source is written beside its numba cache; when that fails (here a
+    folder where the file should be) the error names the path and the way out."""
+    monkeypatch.setenv("SCARA_PIN_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(codegen, "_FUNCTIONS", {})
+    encoded = chain.encode(load_robot("rprr").model)
+    source, _ = codegen.generate(encoded)
+    digest = hashlib.sha1(source.encode()).hexdigest()[:16]
+    (tmp_path / "codegen" / f"dynamics_{digest}.py").mkdir(parents=True)
+    with pytest.raises(ScaraPinError, match="cannot write the generated dynamics.*"
+                                            "SCARA_PIN_CACHE_DIR"):
+        codegen.CompiledDynamics(load_robot("rprr").model)

@@ -1,12 +1,13 @@
 """The one simulation engine: fixed-step ROS2 and RK4 over the compiled kernels.
 
-A ROS2 step of a law without a model term runs wholly in compiled code: the plant's
-generated dynamics (:mod:`scara_pin.codegen`: Pinocchio's ``computeABADerivatives`` and
-``aba`` for this model, checked against them) and the kernels
-(:mod:`scara_pin.sim.kernels`). Otherwise (a model that cannot be generated, a
-model-based law, RK4) a step makes Pinocchio calls from Python (``computeABADerivatives``
-and ``aba`` for ROS2, four ``aba`` for RK4), which write into Pinocchio's own ``Data``
-buffers, and the kernels do the rest. No array is allocated per step. The same loop
+A ROS2 step runs wholly in compiled code where the plant has compiled dynamics (its
+generated code, :mod:`scara_pin.codegen`: Pinocchio's ``computeABADerivatives`` and
+``aba`` for this model, checked against them; or the closed-form plant's cfuncs) and a
+model-based law's nominal model has them too: those and the kernels
+(:mod:`scara_pin.sim.kernels`). Otherwise (a model too large to generate, RK4) a step
+makes Pinocchio calls from Python (``computeABADerivatives`` and ``aba`` for ROS2, four
+``aba`` for RK4), which write into Pinocchio's own ``Data`` buffers, and the kernels do
+the rest. No array is allocated per step. The same loop
 serves continuous control, sensor noise (drawn up front from the seeded generator, one
 draw per step) and sampled-data control (zero-order hold; the plant is integrated by
 ROS2 between control instants with the plant-only Jacobian, and tau_hat[k+1] =
@@ -119,11 +120,6 @@ class Integration:
     f: np.ndarray
     u_held: np.ndarray | None
     steps: int
-
-
-def _row(k: int, store_every: int) -> int:
-    """The store row after step k (0-based), or -1 when step k + 1 is not stored."""
-    return (k + 1) // store_every if (k + 1) % store_every == 0 else -1
 
 
 class Engine:
@@ -351,26 +347,29 @@ class Engine:
         return bad, k
 
     def _run_compiled(self, P, h, n_steps, sampled, progress, report):
-        """The ROS2 loop (plain, or ``sampled`` without a model term) in compiled code,
-        on the plant's generated dynamics, ``report`` steps a call."""
-        run = K.ros2_run_packed
+        """The plain or ``sampled`` ROS2 loop in compiled code
+        (:func:`~scara_pin.sim.kernels.ros2_run_packed`)."""
+        return self._in_chunks(
+            lambda k0, k1: K.ros2_run_packed(self.S, P, k0, k1, sampled), h, n_steps,
+            progress, report)
+
+    def _in_chunks(self, run, h, n_steps, progress, report):
+        """``run(k0, k1) -> (code, k)``, a compiled loop over steps k0 to k1 - 1, over
+        all steps ``report`` at a time, with progress between; returns (-1 or the
+        diverged index, the last step), and raises the errors of the other stop codes."""
         code, k = -1, 0
         for start in range(0, n_steps, report):
-            code, k = run(self.S, P, start, min(start + report, n_steps), sampled)
-            self._raise_stop(code, k, h)
+            code, k = run(start, min(start + report, n_steps))
+            if code == K.SINGULAR:
+                raise self._singular(k, h)
+            if code == K.NOT_POSITIVE:
+                raise DivergenceError(f"M(q) is not positive definite at t = {k * h:.6g} s: "
+                                      "check the model's inertias")
             if code >= 0:
                 return code, k
             if progress is not None:
                 progress((k + 1) / n_steps)
         return code, k
-
-    def _raise_stop(self, code: int, k: int, h: float) -> None:
-        """The error of a compiled loop's stop code (a diverged index is returned)."""
-        if code == K.SINGULAR:
-            raise self._singular(k, h)
-        if code == K.NOT_POSITIVE:
-            raise DivergenceError(f"M(q) is not positive definite at t = {k * h:.6g} s: "
-                                  "check the model's inertias")
 
     def _run_model_based(self, X, Y, h, n_steps, store_every, progress, report):
         """ROS2 for a model-based law: the model term (``computeRNEADerivatives`` at
@@ -389,14 +388,15 @@ class Engine:
             P = K.pointer_table(store_every, {"X": X, "A": A, "B": B, "Mi": Mi, "ddq": ddq,
                                               "Y": Y}, plant=self.compiled,
                                 nominal=mt.compiled)
-            for start in range(0, n_steps, report):
-                bad, k, pending = K.model_based_run_packed(
-                    S, P, start, min(start + report, n_steps), pending)
-                self._raise_stop(bad, k, h)
-                if bad >= 0:
-                    return bad, k
-                if progress is not None:
-                    progress((k + 1) / n_steps)
+
+            def run(k0, k1):
+                nonlocal pending
+                code, last, pending = K.model_based_run_packed(S, P, k0, k1, pending)
+                return code, last
+
+            bad, k = self._in_chunks(run, h, n_steps, progress, report)
+            if bad >= 0:
+                return bad, k
         for k in range(0 if P is not None else n_steps):  # the Pinocchio calls from Python
             inp(S, X, 0, 0, k, k)
             mt.partials()
@@ -414,7 +414,7 @@ class Engine:
             bad = K.ros2_finish(S, X, Mi, ddq, Y, k, k, -1, -1, 0)
             if bad >= 0:
                 return bad, k
-            pending = _row(k, store_every)
+            pending = K.store_row(k, store_every)
             if progress is not None and (k + 1) % report == 0:
                 progress((k + 1) / n_steps)
         if pending >= 0:  # the outputs at the end: the torque a next step would start
@@ -452,7 +452,7 @@ class Engine:
             bad = K.check(S)
             if bad >= 0:
                 return bad, k
-            pending = _row(k, store_every)
+            pending = K.store_row(k, store_every)
             if progress is not None and (k + 1) % report == 0:
                 progress((k + 1) / n_steps)
         if pending >= 0:  # the outputs at the end: the torque a next substep would start
@@ -525,7 +525,7 @@ class _ModelTerm:
         self.tm, self.dtq, self.dtv, self.cm = (views["tm"], views["dtq"], views["dtv"],
                                                 views["cm"])
         self._rnea = functools.partial(pin.rnea, model, self.data)
-        #: the nominal model's generated rnea, for the compiled sampled-data loop
+        #: the nominal model's generated rnea and its derivatives, for the compiled loops
         self.compiled = compiled_dynamics(model)
         self._rnead = functools.partial(pin.computeRNEADerivatives, model, self.data)
 

@@ -628,6 +628,12 @@ def compiled(kernel):
 
 
 @jit
+def store_row(k, every):
+    """The store row after step k (0-based), or -1 when step k + 1 is not stored."""
+    return (k + 1) // every if (k + 1) % every == 0 else -1
+
+
+@jit
 def ros2_stage_packed(S, P, k):
     """:func:`ros2_stage` of step k (reference index k; the noise draw k, which a held
     torque does not use)."""
@@ -639,10 +645,8 @@ def ros2_stage_packed(S, P, k):
 def ros2_finish_packed(S, P, k):
     """:func:`ros2_finish` of step k of the plain loop: stores every P[0]-th state, and
     begins step k + 1."""
-    every = P[0]
-    row = (k + 1) // every if (k + 1) % every == 0 else -1
     return ros2_finish(S, _packed(P, 0), _packed(P, 3), _packed(P, 4), _packed(P, 5), k, k,
-                       row, k + 1, k + 1)
+                       store_row(k, P[0]), k + 1, k + 1)
 
 
 @jit
@@ -679,8 +683,9 @@ def sampled_finish_packed(S, P, k):
 @intrinsic
 def _call_derivatives(typingctx, address, P, q, v, tau, A, B, Mi, ddq):
     """The compiled plant's ``derivatives`` at ``address`` (a cfunc of
-    :data:`scara_pin.codegen.DERIVATIVES_SIGNATURE`), on the arrays at the addresses
-    given; returns its result (0: M not positive definite)."""
+    :data:`scara_pin.codegen.DERIVATIVES_SIGNATURE`), or a nominal model's
+    ``rnea_derivatives`` (the same signature), on the arrays at the addresses given;
+    returns its result (0: M not positive definite)."""
     return types.int64(*([types.int64] * 9)), _pointer_call(8)
 
 
@@ -748,13 +753,6 @@ def ros2_run_packed(S, P, k0, k1, sampled):
     return -1, k1 - 1
 
 
-@intrinsic
-def _call_rnea_derivatives(typingctx, address, P, q, v, a, tau, dtq, dtv, M):
-    """The nominal model's ``rnea_derivatives``
-    (:data:`scara_pin.codegen.RNEA_DERIVATIVES_SIGNATURE`)."""
-    return types.int64(*([types.int64] * 9)), _pointer_call(8)
-
-
 @jit
 def model_based_run_packed(S, P, k0, k1, pending):
     """Steps k0 to k1 - 1 of the continuous ROS2 loop of a model-based law, compiled:
@@ -775,7 +773,7 @@ def model_based_run_packed(S, P, k0, k1, pending):
     every = P[0]
     for k in range(k0, k1):
         model_input(S, X, 0, 0, k, k)
-        _call_rnea_derivatives(rnea_derivatives, nominal, qm, vm, am, tm, dtq, dtv, cm)
+        _call_derivatives(rnea_derivatives, nominal, qm, vm, am, tm, dtq, dtv, cm)
         stage_torque(S, X, 0, 0, k, k, 0, True, True)
         if pending >= 0:
             store(S, Y, pending)
@@ -792,7 +790,7 @@ def model_based_run_packed(S, P, k0, k1, pending):
         bad = ros2_finish(S, X, Mi, ddq, Y, k, k, -1, -1, 0)
         if bad >= 0:
             return bad, k, pending
-        pending = (k + 1) // every if (k + 1) % every == 0 else -1
+        pending = store_row(k, every)
     return -1, k1 - 1, pending
 
 
