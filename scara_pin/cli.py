@@ -44,7 +44,7 @@ from .progress import Progress
 from .report import write_report
 from .scenario import MAX_RUNS
 from .sim.result import SimulationResult
-from .sim.simulate import StepWarning, simulate
+from .sim.simulate import simulate
 from .sim.spec import CONVENTIONS, INTEGRATORS, MAX_RATE_HZ, RunSpec
 from .stability import stability_map
 from .sweep import load_scenario, run_sweep
@@ -263,8 +263,7 @@ def _cmd_simulate(args) -> int:
                           seed=args.seed, max_steps=args.max_steps, progress=progress,
                           gains=gains)
     for w in caught:
-        if issubclass(w.category, (SingularPathWarning, StepWarning)):
-            print(f"scara-pin simulate: warning: {w.message}", file=sys.stderr)
+        print(f"scara-pin simulate: warning: {w.message}", file=sys.stderr)
     progress.done(f"{result.info.wall_time_s:.2f} s")
     outputs = [(path, write) for path, write in ((args.save, result.npz_writer()),
                                                  (args.csv, result.csv_writer()))
@@ -737,6 +736,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     previous = signal.signal(signal.SIGTERM, _terminate)
+    shown = warnings.showwarning
+
+    def one_line(message, category, filename, lineno, file=None, line=None):
+        print(f"scara-pin {args.command}: warning: {message}", file=sys.stderr)
+
+    warnings.showwarning = one_line
     try:
         status = args.func(args)
         sys.stdout.flush()  # a full disk or a closed pipe shows here, not at exit
@@ -761,6 +766,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     finally:
         signal.signal(signal.SIGTERM, previous)
+        warnings.showwarning = shown
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -29,8 +29,11 @@ import functools
 import hashlib
 import importlib.util
 import os
+import pickle
 import sys
 import tempfile
+import warnings
+import zlib
 from pathlib import Path
 
 import numba
@@ -303,6 +306,26 @@ def cache_dir() -> Path:
     raise ScaraPinError("no writable folder for generated code: set SCARA_PIN_CACHE_DIR")
 
 
+class CacheWarning(UserWarning):
+    """A damaged cache entry was dropped and rebuilt."""
+
+
+#: What numba raises when a cache file it loads is damaged (truncated, overwritten).
+_DAMAGED_CACHE = (pickle.UnpicklingError, EOFError, ValueError, TypeError, KeyError,
+                  AttributeError, ImportError, IndexError, zlib.error, OSError)
+
+
+def _write_whole(path: Path, text: str) -> None:
+    """``text`` into ``path`` through a temporary file beside it, which is removed when
+    the write fails (a full filesystem): whole or not at all."""
+    tmp = path.with_suffix(f".{os.getpid()}.tmp")
+    try:
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
 class _Compiled:
     """The four compiled functions of one structure's generated source."""
 
@@ -311,9 +334,7 @@ class _Compiled:
         path = cache_dir() / f"dynamics_{digest}.py"
         try:
             if not path.exists() or path.read_text() != source:
-                tmp = path.with_suffix(f".{os.getpid()}.tmp")
-                tmp.write_text(source)
-                os.replace(tmp, path)  # whole or not at all
+                _write_whole(path, source)
         except OSError as error:
             raise ScaraPinError(f"cannot write the generated dynamics to {path}: "
                                 f"{error.strerror or error}; set SCARA_PIN_CACHE_DIR to a "
@@ -323,6 +344,21 @@ class _Compiled:
         module = importlib.util.module_from_spec(spec)
         sys.modules[name] = module  # numba's cache finds the module by name
         spec.loader.exec_module(module)
+        try:
+            self._compile(module)
+        except _DAMAGED_CACHE as error:
+            damaged = sorted((path.parent / "__pycache__").glob(f"{path.stem}.*"))
+            if not damaged:
+                raise
+            for f in damaged:
+                f.unlink(missing_ok=True)
+            warnings.warn(CacheWarning(
+                f"dropped the damaged compiled cache of {path.name} ({len(damaged)} files in "
+                f"{path.parent / '__pycache__'}: {type(error).__name__}) and compiled it "
+                "again"), stacklevel=2)
+            self._compile(module)
+
+    def _compile(self, module) -> None:
         self.derivatives = numba.cfunc(DERIVATIVES_SIGNATURE, cache=True)(module.derivatives)
         self.aba = numba.cfunc(ABA_SIGNATURE, cache=True)(module.aba)
         self.rnea = numba.cfunc(RNEA_SIGNATURE, cache=True)(module.rnea)
@@ -450,4 +486,4 @@ def compiled_dynamics(model: pin.Model) -> CompiledDynamics | None:
 
 __all__ = ["ABA_SIGNATURE", "CHECK_RTOL", "DERIVATIVES_SIGNATURE", "MAX_OPERATIONS",
            "RNEA_DERIVATIVES_SIGNATURE", "RNEA_SIGNATURE", "CompiledDynamics", "Symbol",
-           "cache_dir", "compiled_dynamics", "generate", "parameters", "structure"]
+           "CacheWarning", "cache_dir", "compiled_dynamics", "generate", "parameters", "structure"]

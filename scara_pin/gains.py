@@ -18,7 +18,7 @@ import numpy as np
 
 from .io import read_input, text_writer, write_file
 from .params import ScaraPinError
-from .validation import as_vector, is_number, positive
+from .validation import as_vector, is_number, number, positive
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,11 +43,16 @@ class Gains:
         n = np.size(self.kp)
         for k in ("kp", "kd", "ks", "lam", "phi", "sigma"):
             value = getattr(self, k)
-            a = np.full(n, float(value)) if is_number(value) and k in ("phi", "sigma") \
-                else as_vector(value, n, f"gain {k}")
-            if np.any(a < 0) or (k == "phi" and np.any(a <= 0)):
-                raise ScaraPinError(f"gain {k} must be {'> 0' if k == 'phi' else '>= 0'}, "
-                                    f"got {a.tolist()}")
+            a = np.full(n, number(value, f"gain {k}")) if is_number(value) and k in \
+                SCALAR_GAINS else as_vector(value, n, f"gain {k}")
+            if np.any(a < 0):
+                raise ScaraPinError(f"gain {k} must be >= 0 [{self.UNITS[k]}, or "
+                                    f"{PRISMATIC_UNITS[k]} on a prismatic joint], got {a.tolist()}")
+            if k == "phi" and np.any(a < PHI_MIN):
+                raise ScaraPinError(f"gain phi (the boundary layer of sat(s / phi)) must be at "
+                                    f"least {PHI_MIN:g} rad/s (m/s on a prismatic joint), got "
+                                    f"{a.tolist()}: a thinner layer is a sign function to the "
+                                    "integrator; give a larger phi")
             object.__setattr__(self, k, a)
 
     @property
@@ -108,10 +113,13 @@ class Gains:
     def to_json(self, *, joint_units: tuple[str, ...] | None = None,
                 acceleration: bool = False, **extra) -> str:
         """The gains as a JSON document with their units (``save`` writes it): per
-        joint when ``joint_units`` ("rad" or "m" each) is given, else the revolute
-        units; ``acceleration``: kp, kd are acceleration gains (1/s^2, 1/s), as computed
-        torque's."""
-        units: dict = {g: self.unit_of(g, acceleration=acceleration) for g in self.UNITS}
+        joint when ``joint_units`` ("rad" or "m" each) is given, else only the units that
+        do not depend on the joint's kind (lam's 1/s, and kp, kd with ``acceleration``),
+        so that the file loads on any robot; ``acceleration``: kp, kd are acceleration
+        gains (1/s^2, 1/s), as computed torque's."""
+        units: dict = {g: self.unit_of(g, "rad", acceleration=acceleration)
+                       for g in self.UNITS if self.unit_of(g, "rad", acceleration=acceleration)
+                       == self.unit_of(g, "m", acceleration=acceleration)}
         if joint_units is not None:
             units = {g: [self.unit_of(g, u, acceleration=acceleration) for u in joint_units]
                      for g in PER_JOINT_GAINS}
@@ -154,7 +162,7 @@ class Gains:
             raise ScaraPinError(f"{str(path)!r} is not a gains file: {exc}") from None
         if not isinstance(data, dict) or "kp" not in data:
             raise ScaraPinError(f"{str(path)!r} is not a gains file (no 'kp')")
-        data = _renamed(data)
+        data = _renamed(data, str(path))
         missing = [k for k in PER_JOINT_GAINS if k not in data]
         if missing:
             raise ScaraPinError(f"{str(path)!r} lacks the gain '{missing[0]}'")
@@ -196,7 +204,11 @@ def _check_units(units, joint_units: tuple[str | None, ...], where: str,
         if gain not in Gains.UNITS:
             raise ScaraPinError(f"{where}: unknown gain {gain!r} in 'units'")
         per_joint = isinstance(unit, list)
-        if gain in scalars:
+        if not (isinstance(unit, str) or per_joint and all(isinstance(u, str) for u in unit)):
+            raise ScaraPinError(f"{where}: the unit of {gain!r} in 'units' must be a string "
+                                f"or a list of one string per joint, got "
+                                f"{json.dumps(unit)[:80]}")
+        if gain in scalars and not per_joint:
             pairs = [(unit, None)]
         elif per_joint:
             if len(unit) != len(joint_units):
@@ -215,11 +227,14 @@ def _check_units(units, joint_units: tuple[str | None, ...], where: str,
                                     "): convert the values and write that unit")
 
 
-def _renamed(data: dict) -> dict:
+def _renamed(data: dict, where: str) -> dict:
     """A gains file's gains under today's names: files before format 3 name lam
     'lambda' (in the gains and in 'units')."""
-    if "lambda" not in data or "lam" in data:
+    if "lambda" not in data:
         return data
+    if "lam" in data:
+        raise ScaraPinError(f"{where}: gives both 'lam' and 'lambda' (lam's name before "
+                            "format 3): keep one of them")
     data = {("lam" if k == "lambda" else k): v for k, v in data.items()}
     if isinstance(data.get("units"), dict):
         data["units"] = {("lam" if k == "lambda" else k): v for k, v in data["units"].items()}
@@ -234,6 +249,9 @@ GAINS_FILE_MAX_BYTES = 2**20
 #: as one number for every joint (as files before per-joint phi and sigma did).
 PER_JOINT_GAINS = ("kp", "kd", "ks", "lam", "phi", "sigma")
 SCALAR_GAINS = ("phi", "sigma")
+#: Thinnest boundary layer phi accepted [rad/s, or m/s on a prismatic joint]: below it
+#: Ks / phi in the step's Jacobian passes 1e11 N m s/rad.
+PHI_MIN = 1e-9
 #: Units of kp and kd of a law that acts through M (computed torque): acceleration gains.
 ACCELERATION_UNITS = {"kp": "1/s^2", "kd": "1/s"}
 #: Units of the gains on a prismatic joint (coordinate in m, force in N).

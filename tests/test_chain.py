@@ -283,3 +283,55 @@ def test_a_cache_folder_that_cannot_be_written_is_one_clear_error(tmp_path, monk
     with pytest.raises(ScaraPinError, match="cannot write the generated dynamics.*"
                                             "SCARA_PIN_CACHE_DIR"):
         codegen.CompiledDynamics(load_robot("rprr").model)
+
+
+def _small_model() -> pin.Model:
+    """Two revolute joints: a generated code small enough to compile in a second."""
+    model = pin.Model()
+    j1 = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "a")
+    model.appendBodyToJoint(j1, pin.Inertia(1.3, np.array([0.1, 0.0, 0.0]), np.eye(3) * 0.01),
+                            pin.SE3.Identity())
+    j2 = model.addJoint(j1, pin.JointModelRZ(), pin.SE3(np.eye(3), np.array([0.4, 0, 0])), "b")
+    model.appendBodyToJoint(j2, pin.Inertia(0.7, np.array([0.2, 0.0, 0.0]), np.eye(3) * 0.02),
+                            pin.SE3.Identity())
+    return model
+
+
+def test_a_full_filesystem_leaves_no_temporary_file_in_the_cache(tmp_path, monkeypatch):
+    """Writing the generated source fails half way (ENOSPC): one clear error, and the
+    temporary file beside the cache entry is removed, not left behind."""
+    import errno
+    import pathlib
+    monkeypatch.setenv("SCARA_PIN_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(codegen, "_FUNCTIONS", {})
+    honest = pathlib.Path.write_text
+
+    def full_disk(self, text, *args, **kwargs):
+        honest(self, text[: len(text) // 2])
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(pathlib.Path, "write_text", full_disk)
+    with pytest.raises(ScaraPinError, match="No space left on device.*SCARA_PIN_CACHE_DIR"):
+        codegen.CompiledDynamics(_small_model())
+    assert sorted(p.name for p in (tmp_path / "codegen").iterdir()) == []
+
+
+def test_a_damaged_compiled_cache_is_dropped_and_rebuilt_with_one_warning(tmp_path,
+                                                                           monkeypatch):
+    """numba's cache files of the generated module overwritten with junk (as after a
+    crash or a disk error): the entry is dropped and compiled again, with one warning
+    that says so, and the code still equals Pinocchio's."""
+    monkeypatch.setenv("SCARA_PIN_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(codegen, "_FUNCTIONS", {})
+    model = _small_model()
+    codegen.CompiledDynamics(model)
+    cached = sorted((tmp_path / "codegen" / "__pycache__").glob("dynamics_*"))
+    assert len(cached) == 8  # an index and a data file for each of the four functions
+    for f in cached:
+        f.write_bytes(b"\x80\x04junk" + f.read_bytes()[:20])
+    monkeypatch.setattr(codegen, "_FUNCTIONS", {})
+    with pytest.warns(codegen.CacheWarning, match="dropped the damaged compiled cache"):
+        dynamics = codegen.CompiledDynamics(model)
+    data = model.createData()
+    q, v, tau = np.array([0.3, -0.5]), np.array([1.0, 2.0]), np.array([0.2, -0.1])
+    close(dynamics.aba(q, v, tau), pin.aba(model, data, q, v, tau))

@@ -565,3 +565,65 @@ def test_a_gains_file_names_lam_as_python_does_and_an_old_lambda_file_still_load
     for field in ("kp", "kd", "ks", "lam", "phi", "sigma"):
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
     assert np.all(b.lam == THESIS_GAINS.lam)
+
+
+def _per_joint_units_file(tmp_path, **changes) -> Path:
+    """A gains file as ``tune --save`` writes it for rprr (per-joint units), changed."""
+    path = tmp_path / "g.json"
+    sp.THESIS_GAINS.save(path, joint_units=sp.load_robot("rprr").joint_units)
+    doc = json.loads(path.read_text())
+    doc.update(changes)
+    path.write_text(json.dumps(doc))
+    return path
+
+
+_SIMULATE = ["simulate", "--robot", "rprr", "--trajectory", "linear-1", "--controller",
+             "apd-smc", "--t-end", "0.01"]
+
+
+@pytest.mark.parametrize("gain, value, needle", [
+    ("phi", 0, "phi (the boundary layer of sat(s / phi)) must be at least 1e-09 rad/s"),
+    ("phi", -0.2, "gain phi must be >= 0 [rad/s, or m/s on a prismatic joint]"),
+    ("phi", 1e-300, "phi (the boundary layer of sat(s / phi)) must be at least 1e-09 rad/s"),
+    ("sigma", -1.0, "gain sigma must be >= 0 [N m/rad, or N/m on a prismatic joint]"),
+])
+def test_one_number_for_phi_or_sigma_beside_per_joint_units(tmp_path, capsys, gain, value,
+                                                            needle):
+    """One number for phi or sigma in a file whose units are per joint (as tune --save
+    writes them): its value is checked (one line), not a TypeError from the units."""
+    path = _per_joint_units_file(tmp_path, **{gain: value})
+    _one_line_error(capsys, [*_SIMULATE, "--gains", str(path)], needle)
+
+
+def test_one_number_for_phi_beside_per_joint_units_loads_for_every_joint(tmp_path):
+    path = _per_joint_units_file(tmp_path, phi=0.3)
+    gains = sp.Gains.load(path, joint_units=sp.load_robot("rprr").joint_units)
+    np.testing.assert_array_equal(gains.phi, [0.3] * 4)
+    doc = json.loads(path.read_text())
+    doc["units"]["phi"] = ["rad/s", "rad/s", "rad/s", "rad/s"]  # joint 2 is a slider: m/s
+    path.write_text(json.dumps(doc))
+    with pytest.raises(sp.ScaraPinError, match="'phi' is given in 'rad/s' on joint 2"):
+        sp.Gains.load(path, joint_units=sp.load_robot("rprr").joint_units)
+
+
+def test_a_gains_file_with_both_lam_and_lambda_is_refused(tmp_path, capsys):
+    path = _per_joint_units_file(tmp_path, **{"lambda": [50.0] * 4})
+    _one_line_error(capsys, [*_SIMULATE, "--gains", str(path)],
+                    "gives both 'lam' and 'lambda'", "keep one of them")
+
+
+def test_gains_saved_with_the_defaults_load_on_a_robot_with_a_slider(tmp_path, capsys):
+    """save() without joint units writes only the units that hold on every joint's kind,
+    so the file runs on rprr (whose joint 2 is a slider) and on rrpr."""
+    path = tmp_path / "g.json"
+    sp.THESIS_GAINS.save(path)
+    assert json.loads(path.read_text())["units"] == {"lam": "1/s"}
+    for robot in ("rprr", "rrpr"):
+        code, out, err = _run(capsys, ["simulate", "--robot", robot, "--trajectory",
+                                       "linear-1", "--controller", "pd", "--t-end", "0.01",
+                                       "--dt", "0.001", "--gains", str(path)])
+        assert code == 0, err
+    ct = tmp_path / "ct.json"
+    sp.Gains.for_computed_torque(4).save(ct, acceleration=True)
+    assert json.loads(ct.read_text())["units"] == {"kp": "1/s^2", "kd": "1/s", "lam": "1/s"}
+    assert sp.Gains.load(ct, acceleration=True, joint_units=("rad", "m", "rad", "rad")).n == 4

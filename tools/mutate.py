@@ -12,9 +12,12 @@ fault, so the working tree is never changed.
 from __future__ import annotations
 
 import argparse
+import difflib
 import json
+import math
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -34,6 +37,33 @@ IGNORE = shutil.ignore_patterns(".venv", ".git", "build", "__pycache__", "*.nbi"
                                 "report", "docs/_build", "sweeps", "*.egg-info")
 
 
+class Stopped(BaseException):
+    """SIGTERM or SIGINT: raised in the main thread so that the fault's test process group
+    is killed and its copy of the repository removed on the way out."""
+
+
+def _stop(signum, frame):
+    raise Stopped(signum)
+
+
+def _run_tests(argv: list[str], *, cwd: Path, env: dict, timeout: float) -> tuple[int, str]:
+    """(exit status, last line of output) of pytest in a session of its own, so that a
+    timeout or a signal kills it with every process it started."""
+    proc = subprocess.Popen(argv, cwd=cwd, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+        return proc.returncode, (out.strip().splitlines() or [""])[-1]
+    except subprocess.TimeoutExpired:
+        return 99, f"timeout after {timeout:g} s"
+    finally:
+        try:  # the whole group: the pytest child's own children may outlive it
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait()
+
+
 def run_one(mutant, timeout: float) -> dict:
     mid, rel, old, new, tests = mutant
     with tempfile.TemporaryDirectory(prefix=f"mutant-{mid}-") as tmp:
@@ -45,35 +75,62 @@ def run_one(mutant, timeout: float) -> dict:
             return {"id": mid, "status": "error", "detail": "the fault does not apply once"}
         path.write_text(text.replace(old, new))
         env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba"),
-               "PYTHONPATH": str(work)}
+               "SCARA_PIN_CACHE_DIR": str(Path(tmp) / "cache"), "PYTHONPATH": str(work)}
         t0 = time.perf_counter()
-        try:
-            proc = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q",
-                                   "-p", "no:cacheprovider", *tests.split()],
-                                  cwd=work, env=env, capture_output=True, text=True,
-                                  timeout=timeout)
-            code = proc.returncode
-            tail = (proc.stdout.strip().splitlines() or [""])[-1]
-        except subprocess.TimeoutExpired:
-            code, tail = 99, f"timeout after {timeout:g} s"
+        code, tail = _run_tests([sys.executable, "-m", "pytest", "-x", "-q",
+                                 "-p", "no:cacheprovider", *tests.split()],
+                                cwd=work, env=env, timeout=timeout)
         status = "killed" if code == 1 else "survived" if code == 0 else "error"
         return {"id": mid, "file": rel, "status": status, "seconds": time.perf_counter() - t0,
                 "detail": tail}
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", nargs="+", help="fault ids to run (default all)")
-    ap.add_argument("--timeout", type=float, default=900.0, help="per fault [s]")
-    ap.add_argument("--json", help="write the results as JSON")
-    args = ap.parse_args()
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, as the package's CLI
+        self.exit(2, f"mutate: error: {message} (see --help)\n")
+
+
+def _timeout(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a finite number of seconds > 0, got {text}")
+    return value
+
+
+def main(argv=None) -> int:
+    ap = _Parser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", nargs="+", metavar="ID", help="fault ids to run (default all)")
+    ap.add_argument("--timeout", type=_timeout, default=900.0,
+                    help="per fault [s] (default: 900)")
+    ap.add_argument("--json", help="write the results as JSON (default: none)")
+    args = ap.parse_args(argv)
+    known = {m[0] for m in MUTANTS}
+    unknown = [m for m in args.only or () if m not in known]
+    if unknown:
+        near = difflib.get_close_matches(unknown[0], known, n=1)
+        ap.error(f"unknown fault id {unknown[0]!r}"
+                 + (f" (did you mean {near[0]!r}?)" if near else "")
+                 + "; the ids are the first field of each fault in tools/mutants.py")
     todo = [m for m in MUTANTS if not args.only or m[0] in args.only]
+    previous = {sig: signal.signal(sig, _stop) for sig in (signal.SIGTERM, signal.SIGINT)}
     results = []
-    for k, m in enumerate(todo, start=1):
-        r = run_one(m, args.timeout)
-        results.append(r)
-        print(f"[{k}/{len(todo)}] {r['status']:8s} {r['id']:24s} {r.get('seconds', 0):6.1f} s"
-              f"  {r['detail'][:70]}", flush=True)
+    try:
+        for k, m in enumerate(todo, start=1):
+            r = run_one(m, args.timeout)
+            results.append(r)
+            print(f"[{k}/{len(todo)}] {r['status']:8s} {r['id']:24s} "
+                  f"{r.get('seconds', 0):6.1f} s  {r['detail'][:70]}", flush=True)
+    except Stopped as stop:
+        signum = stop.args[0]
+        print(f"mutate: {'interrupted' if signum == signal.SIGINT else 'terminated'} after "
+              f"{len(results)} of {len(todo)} faults; nothing written", file=sys.stderr)
+        return 128 + signum
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     killed = sum(r["status"] == "killed" for r in results)
     survived = [r for r in results if r["status"] == "survived"]
     errors = [r for r in results if r["status"] == "error"]
