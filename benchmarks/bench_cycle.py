@@ -15,7 +15,7 @@ import time
 
 from baseline import median_time, raw_aba
 
-from scara_pin.cycle import cycle_time
+from scara_pin.motion.cycle import cycle_time
 
 
 def main() -> None:

@@ -8,7 +8,7 @@ the ratio. (Pinocchio 4's bindings already return owned copies.)
 Goals: ratio <= 1.3 per call (the ``check=False`` path for inner loops; the checked
 call is printed too); batched M/C/G >= 100,000 configs/s.
 
-Then the generated dynamics (:mod:`scara_pin.codegen`) as the engine's step calls them,
+Then the generated dynamics (:mod:`scara_pin.dynamics.codegen`) as the engine's step calls them,
 from a compiled loop through their addresses, against Pinocchio's
 ``computeABADerivatives`` and ``aba`` called from Python in the same run.
 """
@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 import scara_pin as sp
-from scara_pin.codegen import CompiledDynamics
+from scara_pin.dynamics.codegen import CompiledDynamics
 
 
 def per_call(fn, calls: int, repeats: int) -> float:

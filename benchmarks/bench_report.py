@@ -26,8 +26,8 @@ from pathlib import Path
 
 from baseline import raw_aba
 
-from scara_pin.report import write_report
-from scara_pin.sim.warmup import warm_up
+from scara_pin.report.build import write_report
+from scara_pin.sweeps.warmup import warm_up
 
 GOAL = 1400.0
 
@@ -35,7 +35,7 @@ GOAL = 1400.0
 def cold_compile() -> float:
     """Time [s] of importing scara-pin (its laws compile on import) and :func:`warm_up`,
     in a fresh process with an empty numba cache (and no generated dynamics)."""
-    code = ("import time; t = time.perf_counter(); from scara_pin.sim.warmup import warm_up; "
+    code = ("import time; t = time.perf_counter(); from scara_pin.sweeps.warmup import warm_up; "
             "warm_up(); print(time.perf_counter() - t)")
     with tempfile.TemporaryDirectory() as cache:
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

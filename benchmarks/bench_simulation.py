@@ -26,12 +26,12 @@ import warnings
 from baseline import median_time, raw_aba
 
 import scara_pin as sp
-from scara_pin.experiments import run_many
-from scara_pin.metrics import joint_error
-from scara_pin.params import ScaraPinError
+from scara_pin.core.errors import ScaraPinError
+from scara_pin.metrics.tracking import joint_error
+from scara_pin.motion.trajectory import STUDY_TRAJECTORIES, SingularPathWarning
+from scara_pin.sim.batch import run_many
 from scara_pin.sim.simulate import StepWarning
 from scara_pin.sim.spec import RunSpec
-from scara_pin.trajectory import STUDY_TRAJECTORIES, SingularPathWarning
 
 CASE = ("rprr", "linear-1", "apd-smc")
 

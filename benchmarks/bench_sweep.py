@@ -11,7 +11,7 @@ faster than 1, and >= 40 study runs per second on 2 workers.
 Measured in the same run, as the baseline: the two Pinocchio calls of each ROS2 step
 alone (``computeABADerivatives`` and ``aba`` from Python), which bound an engine that
 calls Pinocchio from Python. The engine's step now runs the generated dynamics
-(:mod:`scara_pin.codegen`) in compiled code instead, so it passes that bound; the ratio
+(:mod:`scara_pin.dynamics.codegen`) in compiled code instead, so it passes that bound; the ratio
 still says how the machine ran, which the rate alone does not.
 """
 
@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from scara_pin import load_robot
-from scara_pin.sweep import parse_scenario, run_sweep
+from scara_pin.sweeps.sweep import parse_scenario, run_sweep
 
 T_END = 2.0  # s, the study's runs
 

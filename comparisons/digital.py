@@ -1,10 +1,10 @@
 """Gains a digital controller can run: zero-order hold at 1 and 4 kHz, two robots, 5 controllers.
 
 Runs this report section alone: ``python comparisons/digital.py --out DIR [--quick]``.
-The section lives in ``scara_pin/output/sections/digital.py``.
+The section lives in ``scara_pin/report/sections/digital.py``.
 """
 
-from scara_pin.report import section_main
+from scara_pin.report.build import section_main
 
 if __name__ == "__main__":
     raise SystemExit(section_main("digital"))

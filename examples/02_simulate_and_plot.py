@@ -6,7 +6,7 @@ Run: python examples/02_simulate_and_plot.py [OUT.png]
 import sys
 
 import scara_pin as sp
-from scara_pin.metrics import contour_error, joint_error
+from scara_pin.metrics.tracking import contour_error, joint_error
 
 run = sp.simulate("rprr", "circle-2", "apd-smc", conventions="published")
 print(run)

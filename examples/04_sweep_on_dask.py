@@ -9,7 +9,7 @@ from pathlib import Path
 
 from distributed import LocalCluster
 
-from scara_pin.sweep import parse_scenario, run_sweep
+from scara_pin.sweeps.sweep import parse_scenario, run_sweep
 
 scenario = parse_scenario({
     "name": "payload-demo",

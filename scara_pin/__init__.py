@@ -12,10 +12,12 @@ Library entry points::
 
 from importlib.metadata import PackageNotFoundError, version
 
-from .actuators import ACTUATOR_SETS
-from .controllers import CONTROLLERS, THESIS_GAINS, Controller, Gains
-from .cycle import cycle_time, standard_cycle
-from .dynamics import (
+from .control.controller import CONTROLLERS, THESIS_GAINS, Controller, Gains
+from .core.errors import ScaraPinError
+from .design.gain_rule import default_gains, design_gains
+from .design.stability import StabilityMap, closed_loop_poles, stability_map
+from .dynamics.friction import Friction, FrictionParams
+from .dynamics.terms import (
     aba_derivatives,
     coriolis_matrix,
     forward_dynamics,
@@ -25,27 +27,19 @@ from .dynamics import (
     mcg,
     nonlinear_effects,
 )
-from .frames import from_published_frame, to_published_frame
-from .friction import Friction, FrictionParams
-from .gain_design import default_gains, design_gains
-from .kinematics import (
-    analytic_fk,
-    fk,
-    ik,
-    jacobian_det,
-    manipulability,
-    task_jacobian,
-)
-from .model import Robot, load_robot
-from .notebook import show
-from .params import PRESETS, RobotParams, ScaraPinError, get_preset
+from .model.actuators import ACTUATOR_SETS
+from .model.kinematics import analytic_fk, fk, ik, jacobian_det, manipulability, task_jacobian
+from .model.params import PRESETS, RobotParams, get_preset
+from .model.published_frame import from_published_frame, to_published_frame
+from .model.robot import Robot, load_robot
+from .motion.cycle import cycle_time, standard_cycle
+from .motion.timing import time_optimal
+from .motion.trajectory import JointTrajectory, Trajectory, circle, joint_trajectory, linear
 from .sim.result import SimulationResult
 from .sim.simulate import simulate
 from .sim.spec import RunInfo, RunSpec
-from .stability import StabilityMap, closed_loop_poles, stability_map
-from .thesis import compare
-from .timing import time_optimal
-from .trajectory import JointTrajectory, Trajectory, circle, joint_trajectory, linear
+from .study.thesis import compare
+from .viz.notebook import show
 
 __all__ = [
     "CONTROLLERS", "PRESETS", "THESIS_GAINS", "Controller", "Friction", "FrictionParams",

@@ -21,36 +21,37 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .actuators import ACTUATOR_SETS
 from .control import REGISTRY
-from .controllers import (
-    CONTROLLERS,
-    GAIN_NAMES,
-    THESIS_GAINS,
-    Gains,
+from .control.controller import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
+from .core.errors import ScaraPinError
+from .core.io import check_distinct, check_file_target, describe, write_files
+from .core.progress import Progress
+from .core.validation import positive
+from .design.gain_rule import default_gains
+from .design.stability import stability_map
+from .dynamics.friction import MODELS as FRICTION_MODELS
+from .dynamics.friction import Friction
+from .dynamics.terms import coriolis_matrix, gravity, mass_matrix
+from .metrics.tracking import MISS_TOLERANCE, summary
+from .model.actuators import ACTUATOR_SETS
+from .model.kinematics import fk, ik, jacobian_det, manipulability
+from .model.params import PRESETS, ROBOT_NAMES
+from .model.published_frame import from_published_frame
+from .model.robot import force_unit, load_robot
+from .motion.cycle import ACROSS, BLEND_RADIUS, PLACEMENTS, RISE, Z_LOW, cycle_time
+from .motion.trajectory import (
+    REFERENCE_MODES,
+    STUDY_TRAJECTORIES,
+    SingularPathWarning,
+    joint_trajectory,
 )
-from .cycle import ACROSS, BLEND_RADIUS, PLACEMENTS, RISE, Z_LOW, cycle_time
-from .dynamics import coriolis_matrix, gravity, mass_matrix
-from .frames import from_published_frame
-from .friction import MODELS as FRICTION_MODELS
-from .friction import Friction
-from .gain_design import default_gains
-from .io import check_distinct, check_file_target, describe, write_files
-from .kinematics import fk, ik, jacobian_det, manipulability
-from .metrics import MISS_TOLERANCE, summary
-from .model import force_unit, load_robot
-from .params import PRESETS, ROBOT_NAMES, ScaraPinError
-from .progress import Progress
-from .report import write_report
-from .scenario import MAX_RUNS
+from .report.build import write_report
 from .sim.result import SimulationResult
 from .sim.simulate import simulate
 from .sim.spec import CONVENTIONS, INTEGRATORS, MAX_RATE_HZ, RunSpec
-from .stability import stability_map
-from .sweep import load_scenario, run_sweep
-from .trajectory import REFERENCE_MODES, STUDY_TRAJECTORIES, SingularPathWarning, joint_trajectory
-from .tuning import YAW_LENGTH_M, tune
-from .validation import positive
+from .sweeps.scenario import MAX_RUNS
+from .sweeps.sweep import load_scenario, run_sweep
+from .sweeps.tuning import YAW_LENGTH_M, tune
 
 
 class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
@@ -332,8 +333,8 @@ def _print_summary(out: dict) -> None:
 
 def _cmd_view(args) -> int:
     # the viewer stack (meshcat, tornado, zmq) costs 0.4 s to import: only `view` pays it
-    from .viz import ViewItem, animation_rate, serve, write_html
-    from .viz_server import LOOPBACK
+    from .viz.scene import ViewItem, animation_rate, serve, write_html
+    from .viz.server import LOOPBACK
 
     if args.html is not None:
         check_file_target(args.html, overwrite=args.force)
@@ -409,7 +410,7 @@ def _cmd_sweep(args) -> int:
 
 def base_gains(kind: str, robot, controller: str, control_rate: float | None):
     """The gains ``tune`` scales: the study's, or the controller's rule
-    (:func:`~scara_pin.gain_design.default_gains`: at the control rate, verified stable
+    (:func:`~scara_pin.design.gain_rule.default_gains`: at the control rate, verified stable
     over the workspace; 5 Hz for continuous control)."""
     if kind == "thesis":
         return THESIS_GAINS

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 import scara_pin as sp
-from scara_pin.actuators import ACTUATOR_SETS, Actuator, Motor, Transmission
-from scara_pin.cycle import ACROSS, BLEND_RADIUS, RISE, Z_LOW, cycle_points, cycle_time
-from scara_pin.kinematics import fk
-from scara_pin.metrics import saturation
-from scara_pin.params import ScaraPinError
-from scara_pin.timing import LIMIT_TOLERANCE, time_optimal
+from scara_pin.core.errors import ScaraPinError
+from scara_pin.metrics.tracking import saturation
+from scara_pin.model.actuators import ACTUATOR_SETS, Actuator, Motor, Transmission
+from scara_pin.model.kinematics import fk
+from scara_pin.motion.cycle import ACROSS, BLEND_RADIUS, RISE, Z_LOW, cycle_points, cycle_time
+from scara_pin.motion.timing import LIMIT_TOLERANCE, time_optimal
 
 SET = next(iter(ACTUATOR_SETS))
 Q = np.array([0.3, 0.1, 0.7, 0.2])
@@ -173,7 +173,7 @@ def test_simulate_on_the_cli_takes_an_actuator_set_and_reports_its_limits():
 def test_a_timed_trajectory_returns_its_samples_and_rests_after_its_end():
     """At its sample times the reference is the samples; halfway between two it is their
     mean (linear); after the last it holds q and is at rest."""
-    from scara_pin.trajectory import TimedJointTrajectory
+    from scara_pin.motion.trajectory import TimedJointTrajectory
     t = np.array([0.0, 0.1, 0.3])
     q = np.array([[0.0, 0.0], [1.0, -1.0], [2.0, 0.5]])
     dq, ddq = q * 2.0, q * 3.0
@@ -192,7 +192,7 @@ def test_a_timed_trajectory_returns_its_samples_and_rests_after_its_end():
 def test_the_roles_follow_each_robot_s_joint_order():
     """ROLE_ORDER (which the cycle section's words name limits by) and for_robot agree:
     the lift is the prismatic joint of each robot, the base joint 1."""
-    from scara_pin.actuators import ACTUATOR_SETS, ROLE_ORDER
+    from scara_pin.model.actuators import ACTUATOR_SETS, ROLE_ORDER
     aset = next(iter(ACTUATOR_SETS.values()))
     for name in ("rprr", "rrpr"):
         robot = sp.load_robot(name)

@@ -1,5 +1,6 @@
-"""The package's import graph, read from the ast of every module: no module imports a
-private name from another, and there is no import cycle (lazy imports included)."""
+"""The package's import graph, read from the ast of every module: each floor (a
+subpackage) imports only the floors below it, no module imports a private name from
+another, and there is no import cycle (lazy imports included)."""
 
 import ast
 from pathlib import Path
@@ -97,7 +98,7 @@ def test_one_ros2_step_and_one_rk4_step_in_the_package():
     text = {name: path.read_text() for name, path in MODULES.items()}
     ros2 = [n for n, t in text.items() if "def ros2_stage(" in t or "def ros2_step(" in t]
     rk4 = [n for n, t in text.items() if "def rk4_stage(" in t or "def rk4_step(" in t]
-    assert ros2 == ["scara_pin.sim.kernels"] and rk4 == ["scara_pin.sim.kernels"]
+    assert ros2 == ["scara_pin.engine.kernels"] and rk4 == ["scara_pin.engine.kernels"]
 
 
 #: The imports a function may make late, and why: each costs import time that most uses
@@ -105,8 +106,8 @@ def test_one_ros2_step_and_one_rk4_step_in_the_package():
 LAZY = {
     "matplotlib": "figures only: matplotlib is imported where a figure is drawn",
     "distributed": "the optional [dask] extra",
-    "scara_pin.viz": "the viewer stack (meshcat, tornado, zmq) costs 0.4 s to import",
-    "scara_pin.viz_server": "as scara_pin.viz",
+    "scara_pin.viz.scene": "the viewer stack (meshcat, tornado, zmq) costs 0.4 s to import",
+    "scara_pin.viz.server": "as scara_pin.viz.scene",
 }
 
 
@@ -137,10 +138,74 @@ def test_imports_are_at_module_level_except_the_lazy_stacks():
 
 
 @pytest.mark.parametrize("module, forbidden", [
-    ("scara_pin.sim.result", "scara_pin.kinematics"),  # a result holds data; frames only
-    ("scara_pin.kinematics", "scara_pin.dynamics"),  # scans that need M: scara_pin.analysis
-    ("scara_pin.sim.integrators", "scara_pin.sim.simulate"),  # the error carries the data
+    ("scara_pin.sim.result", "scara_pin.model.kinematics"),  # a result holds data; frames only
+    # scans that need M are scara_pin.dynamics.workspace
+    ("scara_pin.model.kinematics", "scara_pin.dynamics.terms"),
+    ("scara_pin.engine.integrators", "scara_pin.sim.simulate"),  # the error carries the data
 ])
 def test_dependency_direction(module, forbidden):
     targets = {_resolve(t) for t, _ in imports(MODULES[module])}
     assert forbidden not in targets
+
+
+#: The floors, lowest first: a module imports only from its own floor and those below.
+#: The public API (``scara_pin/__init__.py``) and the CLI sit on top of all of them.
+FLOORS = ("core", "model", "dynamics", "motion", "control", "engine", "design", "sim",
+          "metrics", "sweeps", "study", "viz", "report")
+TOP = ("scara_pin", "scara_pin.cli")
+
+
+def floor_of(module: str) -> int:
+    """The floor of a module: its index in FLOORS, or one above them all for the top."""
+    if module in TOP:
+        return len(FLOORS)
+    return FLOORS.index(module.split(".")[1])
+
+
+def test_every_module_lives_on_a_floor_and_the_top_holds_at_most_five():
+    top_level = sorted(p.stem for p in PACKAGE.glob("*.py"))
+    assert top_level == ["__init__", "cli"], top_level
+    assert len(top_level) <= 5
+    folders = sorted(p.name for p in PACKAGE.iterdir()
+                     if p.is_dir() and (p / "__init__.py").exists())
+    assert folders == sorted(FLOORS)
+    for name in MODULES:
+        floor_of(name)  # raises for a module outside the floors
+
+
+def test_every_import_runs_down_the_floors():
+    """For every import of every module (lazy ones too): the imported module's floor is
+    at or below the importer's."""
+    up = []
+    for name, path in MODULES.items():
+        for target, names in imports(path):
+            for t in [f"{target}.{n}" for n in names if f"{target}.{n}" in MODULES] or [target]:
+                dep = _resolve(t)
+                if dep is None or dep == "scara_pin" and name in TOP:
+                    continue
+                if dep == "scara_pin" or floor_of(dep) > floor_of(name):
+                    up.append(f"{name} ({FLOORS[floor_of(name)] if name not in TOP else 'top'})"
+                              f" imports {dep}")
+    assert not up, "\n".join(up)
+
+
+def test_the_floor_check_sees_an_upward_import(tmp_path):
+    """The check itself: a module of core that imported the report would be caught."""
+    fake = tmp_path / "scara_pin" / "core" / "fake.py"
+    fake.parent.mkdir(parents=True)
+    fake.write_text("from ..report.build import write_report\n")
+    (target, _), = [(t, n) for t, n in imports_of_text(fake, "scara_pin.core.fake")]
+    assert floor_of(_resolve(target)) > floor_of("scara_pin.core.fake")
+
+
+def imports_of_text(path: Path, me: str) -> list[tuple[str, list[str]]]:
+    """As :func:`imports`, for a file outside the package (named ``me``)."""
+    package = me.rsplit(".", 1)[0]
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.level:
+            base = package.split(".")
+            base = base[: len(base) - (node.level - 1)]
+            out.append((".".join(base + ([node.module] if node.module else [])),
+                        [a.name for a in node.names]))
+    return out

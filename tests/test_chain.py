@@ -1,6 +1,7 @@
-"""scara_pin.chain and scara_pin.codegen against Pinocchio's own algorithms: the compiled
-world-frame RNEA, CRBA, ABA and their derivatives, and the code generated from them, on
-both SCARAs (with armature), a 6-joint arm and a branched tree with skew axes."""
+"""scara_pin.dynamics.chain and scara_pin.dynamics.codegen against Pinocchio's own
+algorithms: the compiled world-frame RNEA, CRBA, ABA and their derivatives, and the code
+generated from them, on both SCARAs (with armature), a 6-joint arm and a branched tree with
+skew axes."""
 
 import hashlib
 
@@ -8,13 +9,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-import scara_pin.plant
-import scara_pin.sim.engine
-from scara_pin import chain, codegen
-from scara_pin.errors import ScaraPinError
-from scara_pin.experiments import run_spec
-from scara_pin.model import load_robot
-from scara_pin.output.sections.digital import digital_gains
+import scara_pin.dynamics.plant
+import scara_pin.engine.fixed_step
+from scara_pin.core.errors import ScaraPinError
+from scara_pin.dynamics import chain, codegen
+from scara_pin.model.robot import load_robot
+from scara_pin.report.sections.digital import digital_gains
+from scara_pin.sim.batch import run_spec
 from scara_pin.sim.spec import RunSpec
 
 
@@ -236,7 +237,7 @@ def test_the_compiled_loop_equals_the_pinocchio_loop(case, monkeypatch):
         kw["gains"] = _digital(kw["controller"])
     spec = RunSpec(**kw)
     compiled = run_spec(spec)
-    for module in (scara_pin.plant, scara_pin.sim.engine):
+    for module in (scara_pin.dynamics.plant, scara_pin.engine.fixed_step):
         monkeypatch.setattr(module, "compiled_dynamics", lambda model: None)
     reference = run_spec(spec)
     assert compiled.t.shape == reference.t.shape
@@ -251,7 +252,7 @@ def test_the_closed_form_plant_runs_the_same_in_the_compiled_loop(plant, monkeyp
     through its compiled calls from Python: the same floats (the same compiled code)."""
     spec = RunSpec(plant[:4], "linear-1", "apd-smc", "published", t_end=0.5, plant=plant)
     compiled = run_spec(spec)
-    monkeypatch.setattr(scara_pin.plant, "_CompiledClosedForm", lambda *args: None)
+    monkeypatch.setattr(scara_pin.dynamics.plant, "_CompiledClosedForm", lambda *args: None)
     reference = run_spec(spec)
     for name in ("q", "dq", "u"):
         np.testing.assert_array_equal(getattr(compiled, name), getattr(reference, name))

@@ -7,7 +7,7 @@ import pytest
 
 import scara_pin as sp
 from scara_pin.cli import main
-from scara_pin.model import example_robot_data_dir
+from scara_pin.model.robot import example_robot_data_dir
 
 
 def _run(capsys, argv):
@@ -92,7 +92,7 @@ def test_simulate_json_has_the_required_keys(capsys, tmp_path):
     assert len(data["max_torque"]) == 4 and len(data["peak_abs_torque"]) == 4
     assert data["integrator"] == "ros2" and data["dt"] > 0 and data["wall_time_s"] > 0
     assert "%" in err  # progress on stderr
-    from scara_pin.metrics import summary
+    from scara_pin.metrics.tracking import summary
     from scara_pin.sim.result import SimulationResult
 
     saved = summary(SimulationResult.load(run))
@@ -161,7 +161,7 @@ def test_tune_for_a_control_rate_saves_gains_that_simulate_runs(capsys, tmp_path
     saved = json.loads(gains.read_text())
     assert saved["units"]["kp"] == ["N m/rad", "N/m", "N m/rad", "N m/rad"]  # rprr: d2 in m
     assert saved["tuned_for"]["control_rate_hz"] == 1000
-    from scara_pin.controllers import Gains
+    from scara_pin.control.controller import Gains
 
     g = Gains.load(gains)
     assert Gains.load(gains) == g and len(g.kp) == 4  # the saved gains round trip
@@ -217,7 +217,7 @@ def test_sweep_unreachable_dask_scheduler(capsys, tmp_path):
 
 
 def test_simulate_any_urdf_on_a_joint_trajectory(tmp_path, capsys):
-    from scara_pin.model import example_robot_urdf
+    from scara_pin.model.robot import example_robot_urdf
 
     urdf = str(example_robot_urdf("double_pendulum"))
     code = main(["simulate", "--robot", urdf, "--trajectory", "joint", "--q-start", "0", "0",

@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 import scara_pin as sp
-from scara_pin.model import example_robot_data_dir
+from scara_pin.model.robot import example_robot_data_dir
 
 from .conftest import random_states
 

@@ -12,13 +12,13 @@ import pinocchio as pin
 import pytest
 
 import scara_pin as sp
-from scara_pin.controllers import THESIS_GAINS, Controller
-from scara_pin.friction import Friction, FrictionParams
-from scara_pin.plant import PinocchioPlant
-from scara_pin.sim.engine import Engine
-from scara_pin.sim.integrators import DivergenceError
+from scara_pin.control.controller import THESIS_GAINS, Controller
+from scara_pin.dynamics.friction import Friction, FrictionParams
+from scara_pin.dynamics.plant import PinocchioPlant
+from scara_pin.engine.fixed_step import Engine
+from scara_pin.engine.integrators import DivergenceError
+from scara_pin.motion.trajectory import joint_trajectory, make_reference
 from scara_pin.sim.simulate import simulate
-from scara_pin.trajectory import joint_trajectory, make_reference
 
 DATA = Path(__file__).parent / "data"
 
@@ -444,8 +444,8 @@ def test_divergence_stops_where_a_component_first_passes_the_limit():
     overflow to inf or nan many steps later (the study's gains under a 1 kHz hold)."""
     import re
 
-    from scara_pin.experiments import run_spec
-    from scara_pin.sim.engine import DIVERGENCE_LIMIT
+    from scara_pin.engine.fixed_step import DIVERGENCE_LIMIT
+    from scara_pin.sim.batch import run_spec
 
     spec = sp.RunSpec("rprr", "linear-1", "pd", "physical", control_rate=1000.0,
                       gains=THESIS_GAINS, t_end=0.2)

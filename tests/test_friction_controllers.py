@@ -7,9 +7,9 @@ import pytest
 
 import scara_pin as sp
 from scara_pin import control
-from scara_pin.controllers import THESIS_GAINS, Controller, Gains
-from scara_pin.friction import Friction, FrictionParams
-from scara_pin.params import ScaraPinError
+from scara_pin.control.controller import THESIS_GAINS, Controller, Gains
+from scara_pin.core.errors import ScaraPinError
+from scara_pin.dynamics.friction import Friction, FrictionParams
 
 V = np.array([-3.0, -0.2, 0.4, 150.0])
 

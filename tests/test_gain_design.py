@@ -1,4 +1,4 @@
-"""The gain rule (scara_pin.gain_design): its guarantee checked on configurations it did
+"""The gain rule (scara_pin.design.gain_rule): its guarantee checked on configurations it did
 not scan, its friction bound in the engine, and its coupled derivative limit against a
 closed form."""
 
@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 import scara_pin as sp
-from scara_pin.friction import Friction
-from scara_pin.gain_design import GAIN_MARGIN, derivative_scale, friction_bounds
-from scara_pin.params import ScaraPinError
-from scara_pin.stability import closed_loop_poles, configurations, stability_map
-from scara_pin.trajectory import joint_trajectory
+from scara_pin.core.errors import ScaraPinError
+from scara_pin.design.gain_rule import GAIN_MARGIN, derivative_scale, friction_bounds
+from scara_pin.design.stability import closed_loop_poles, configurations, stability_map
+from scara_pin.dynamics.friction import Friction
+from scara_pin.motion.trajectory import joint_trajectory
 
 LAWS = ("pd", "pd-smc", "apd-smc", "pd-gravity")
 
@@ -92,7 +92,7 @@ def test_computed_torque_places_a_double_pole_at_the_bandwidth():
 def test_the_coupled_inertia_is_the_schur_complement_by_hand():
     """Two joints: with the other joint free, joint 1 meets M11 - M12^2 / M22 (the Schur
     complement), not M11; the rule's inertia_bounds take that, minimised over q."""
-    from scara_pin.gain_design import inertia_bounds
+    from scara_pin.design.gain_rule import inertia_bounds
     robot = sp.load_robot("double_pendulum")
     qs = np.array([[0.0, 0.0], [0.3, 1.2], [0.0, 2.5]])
     M = sp.mass_matrix(robot, qs)
@@ -104,7 +104,7 @@ def test_the_coupled_inertia_is_the_schur_complement_by_hand():
 
 
 def test_a_map_is_stable_only_inside_the_unit_circle():
-    from scara_pin.stability import StabilityMap
+    from scara_pin.design.stability import StabilityMap
     q = np.zeros((1, 2))
     assert StabilityMap(0.999, q[0], np.array([0.999]), q, 1000.0).stable
     assert not StabilityMap(1.0, q[0], np.array([1.0]), q, 1000.0).stable

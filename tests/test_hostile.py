@@ -15,10 +15,10 @@ import pytest
 
 import scara_pin as sp
 from scara_pin.cli import main
-from scara_pin.errors import ScaraPinTypeError
-from scara_pin.io import MARKER, OutputError, write_folder
-from scara_pin.scenario import ScenarioError, parse_scenario
-from scara_pin.sweep import read_records, run_sweep, sweep_task
+from scara_pin.core.errors import ScaraPinTypeError
+from scara_pin.core.io import MARKER, OutputError, write_folder
+from scara_pin.sweeps.scenario import ScenarioError, parse_scenario
+from scara_pin.sweeps.sweep import read_records, run_sweep, sweep_task
 
 Q = ["0.1", "0.05", "0.7", "0.2"]
 URDF_HEAD = '<?xml version="1.0"?>\n<robot name="r">\n'
@@ -89,7 +89,7 @@ def test_json_output_refuses_a_non_finite_number_by_key(capsys):
 
 
 def test_a_run_with_non_finite_metrics_is_a_failed_record(monkeypatch):
-    import scara_pin.sweep as sw
+    import scara_pin.sweeps.sweep as sw
 
     monkeypatch.setattr(sw, "flat_metrics", lambda r: ({"e1_rms": float("nan")}, {}))
     monkeypatch.setattr(sw, "run_spec", lambda spec: object())
@@ -148,7 +148,7 @@ def test_an_unreadable_folder_above_the_output_is_one_line(tmp_path, monkeypatch
 def test_a_sweep_on_a_full_disk_leaves_no_folder(tmp_path, monkeypatch):
     import errno
 
-    import scara_pin.io as sio
+    import scara_pin.core.io as sio
 
     real_write = os.write
 
@@ -168,7 +168,7 @@ def test_a_sweep_on_a_full_disk_leaves_no_folder(tmp_path, monkeypatch):
 def test_a_folder_that_cannot_be_moved_aside_leaves_no_old_folder(tmp_path, monkeypatch):
     import errno
 
-    import scara_pin.io as sio
+    import scara_pin.core.io as sio
 
     out = tmp_path / "rep"
     write_folder(out, lambda t: (t / "a.txt").write_text("a"), kind="report")
@@ -218,7 +218,7 @@ def test_tune_refuses_an_absurd_control_rate_before_any_work(capsys):
 
 
 def test_a_long_run_is_animated_at_a_bounded_frame_rate():
-    from scara_pin.viz import MAX_FRAMES, animation_rate
+    from scara_pin.viz.scene import MAX_FRAMES, animation_rate
 
     assert animation_rate(2.0) == 30.0
     assert animation_rate(2e6) * 2e6 <= MAX_FRAMES
@@ -293,7 +293,7 @@ def test_a_zero_joint_urdf_is_refused(tmp_path, capsys):
 def test_a_replay_checks_the_robot_that_ran(tmp_path, capsys):
     """A 6-joint URDF named rprr.urdf is recorded by its path and joint count, and
     `view --robot rprr --run` refuses it instead of crashing in Pinocchio."""
-    from scara_pin.model import example_robot_urdf
+    from scara_pin.model.robot import example_robot_urdf
 
     fake = tmp_path / "rprr.urdf"
     fake.write_text(example_robot_urdf("ur5").read_text())
@@ -453,7 +453,7 @@ def test_a_report_folders_manifest_lists_its_files_with_their_sha256(tmp_path):
 def test_the_joint_quintics_acceleration_bound_is_its_true_peak():
     """QUINTIC_PEAK_ACCELERATION against the sampled quintic (Eq. 5.1), and the bound
     it sets: a duration just longer than the limit's is accepted, just shorter refused."""
-    from scara_pin.trajectory import MAX_JOINT_ACCELERATION, QUINTIC_PEAK_ACCELERATION
+    from scara_pin.motion.trajectory import MAX_JOINT_ACCELERATION, QUINTIC_PEAK_ACCELERATION
 
     dq, T = np.array([0.5, -2.0]), 1.7
     _, _, ddq = sp.joint_trajectory(np.zeros(2), dq, T).joint(np.linspace(0, T, 200_001))
@@ -478,7 +478,7 @@ def test_sigterm_inside_numbas_compiler_is_deferred_not_lost(monkeypatch):
     monkeypatch.setattr(cli, "_DEFER_S", 0.0)
     inner = types.SimpleNamespace(f_globals={"__name__": "llvmlite.binding.executionengine"},
                                   f_back=types.SimpleNamespace(
-                                      f_globals={"__name__": "scara_pin.sim.engine"},
+                                      f_globals={"__name__": "scara_pin.engine.fixed_step"},
                                       f_back=None))
     cli._terminate(signal.SIGTERM, inner)  # deferred: no raise
     deadline = time.monotonic() + 5
@@ -551,7 +551,7 @@ def test_a_gains_file_names_lam_as_python_does_and_an_old_lambda_file_still_load
     """One name for the gain: files written now say 'lam' (format 3), the field's name;
     a format-2 file's 'lambda' (in the gains and in 'units') still loads, to the same
     gains."""
-    from scara_pin.controllers import THESIS_GAINS, Gains
+    from scara_pin.control.controller import THESIS_GAINS, Gains
     new = tmp_path / "new.json"
     THESIS_GAINS.save(new, joint_units=("rad", "m", "rad", "rad"))
     data = json.loads(new.read_text())

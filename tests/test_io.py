@@ -1,4 +1,4 @@
-"""Outputs: marked folders, no-clobber atomic files, locks, OS errors (scara_pin.io).
+"""Outputs: marked folders, no-clobber atomic files, locks, OS errors (scara_pin.core.io).
 
 Driven through the real CLI where a user meets them. A full disk and a read-only
 folder are real tmpfs mounts where the machine allows it (root), else injected.
@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from scara_pin.cli import main
-from scara_pin.io import (
+from scara_pin.core.io import (
     MARKER,
     FolderLock,
     OutputError,
@@ -23,8 +23,8 @@ from scara_pin.io import (
     write_files,
     write_folder,
 )
-from scara_pin.output.figures import pyplot, save_png
-from scara_pin.report import write_report
+from scara_pin.report.build import write_report
+from scara_pin.sim.figures import pyplot, save_png
 
 
 def _files(folder: Path) -> list[str]:
@@ -120,7 +120,7 @@ def test_force_refuses_a_marked_folder_holding_user_files(tmp_path):
 
 
 def test_a_resumed_sweep_refuses_a_marked_folder_of_user_files(tmp_path):
-    from scara_pin.sweep import parse_scenario, run_sweep
+    from scara_pin.sweeps.sweep import parse_scenario, run_sweep
 
     folder = _user_folder(tmp_path / "sw")
     mark_folder(folder, "sweep", files={"runs.jsonl": None})
@@ -192,7 +192,7 @@ def test_failure_inside_a_folder_build_leaves_nothing(tmp_path):
 
 
 def _in_os_errors(build, tmp):
-    from scara_pin.io import os_errors
+    from scara_pin.core.io import os_errors
 
     with os_errors(tmp):
         build(tmp)
@@ -200,7 +200,7 @@ def _in_os_errors(build, tmp):
 
 # ------------------------------------------------------------------ files
 def test_write_files_is_all_or_none(tmp_path, monkeypatch):
-    import scara_pin.io as sio
+    import scara_pin.core.io as sio
 
     real = sio._commit
     calls = []
@@ -220,7 +220,7 @@ def test_write_files_is_all_or_none(tmp_path, monkeypatch):
 
 def test_no_clobber_between_racing_writers(tmp_path):
     target = tmp_path / "run.txt"
-    code = ("import sys; from scara_pin.io import write_file, OutputError\n"
+    code = ("import sys; from scara_pin.core.io import write_file, OutputError\n"
             "try:\n"
             "    write_file(sys.argv[1], lambda fh: fh.write(sys.argv[2].encode() * 200000))\n"
             "except OutputError as e:\n"
@@ -293,7 +293,7 @@ def small_disk(tmp_path, monkeypatch):
         yield disk
         subprocess.run(["umount", str(disk)], check=False)
         return
-    import scara_pin.io as sio
+    import scara_pin.core.io as sio
 
     real = sio._stage
 
@@ -339,7 +339,7 @@ def test_closed_pipe_exits_quietly():
 # ------------------------------------------------------------------ locks
 def test_folder_lock_names_the_holder(tmp_path):
     holder = subprocess.Popen(
-        [sys.executable, "-c", "import sys, time; from scara_pin.io import FolderLock\n"
+        [sys.executable, "-c", "import sys, time; from scara_pin.core.io import FolderLock\n"
          "lock = FolderLock(sys.argv[1]).acquire(); print('locked', flush=True); "
          "time.sleep(60)", str(tmp_path)], stdout=subprocess.PIPE, text=True)
     try:
@@ -386,8 +386,8 @@ def test_a_truncated_or_foreign_npz_is_a_clear_error(tmp_path):
 
 
 def test_physically_invalid_urdfs_are_refused(tmp_path):
-    from scara_pin.model import load_robot
-    from scara_pin.params import ScaraPinError
+    from scara_pin.core.errors import ScaraPinError
+    from scara_pin.model.robot import load_robot
 
     def urdf(mass, ixx, iyy, izz):
         return f"""<robot name="bad"><link name="base"/>
@@ -417,7 +417,7 @@ def test_a_figure_under_a_file_is_one_output_error(tmp_path):
 def test_a_file_is_synced_to_disk_before_it_is_renamed_into_place(tmp_path, monkeypatch):
     """The order a crash needs: the staged file's data reach the disk (fsync) before the
     rename that makes it visible, so the target is never an empty or partial file."""
-    from scara_pin.io import text_writer
+    from scara_pin.core.io import text_writer
     events = []
     real_fsync, real_replace, real_link = os.fsync, os.replace, os.link
     monkeypatch.setattr(os, "fsync", lambda fd: (events.append("fsync"), real_fsync(fd))[1])

@@ -6,9 +6,9 @@ import pytest
 import yourdfpy
 
 import scara_pin as sp
-from scara_pin.analysis import joint_space_scan, workspace_scan
-from scara_pin.kinematics import UnreachableError, singular_elbow_angles
-from scara_pin.urdf import URDF_DIR
+from scara_pin.dynamics.workspace import joint_space_scan, workspace_scan
+from scara_pin.model.kinematics import UnreachableError, singular_elbow_angles
+from scara_pin.model.urdf import URDF_DIR
 
 from .conftest import random_states
 
@@ -118,7 +118,7 @@ def test_workspace_scan(robot):
 
 
 def test_closed_form_position_jacobian_and_bias_equal_pinocchio(robot, rng):
-    from scara_pin.kinematics import ee_bias_acceleration, position_bias, position_jacobian
+    from scara_pin.model.kinematics import ee_bias_acceleration, position_bias, position_jacobian
 
     q, dq = random_states(robot, rng, 30)
     cols = [0, robot.elbow_index, robot.prismatic_index]

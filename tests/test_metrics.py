@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import scara_pin as sp
-from scara_pin.metrics import (
+from scara_pin.metrics.tracking import (
     chattering,
     contour_error,
     flat_metrics,

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 import scara_pin as sp
-from scara_pin.params import ScaraPinError
-from scara_pin.scenario import SWEEP_PARAMETERS
-from scara_pin.trajectory import joint_trajectory
+from scara_pin.core.errors import ScaraPinError
+from scara_pin.motion.trajectory import joint_trajectory
+from scara_pin.sweeps.scenario import SWEEP_PARAMETERS
 
 G = 9.81
 

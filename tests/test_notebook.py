@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import scara_pin as sp
-from scara_pin.output.document import Table
-from scara_pin.sweep import parse_scenario, run_sweep
+from scara_pin.core.document import Table
+from scara_pin.sweeps.sweep import parse_scenario, run_sweep
 
 
 @pytest.fixture(scope="module")

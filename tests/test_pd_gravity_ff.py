@@ -11,8 +11,8 @@ import pytest
 
 import scara_pin as sp
 from scara_pin import control
-from scara_pin.controllers import THESIS_GAINS
-from scara_pin.friction import Friction
+from scara_pin.control.controller import THESIS_GAINS
+from scara_pin.dynamics.friction import Friction
 
 EPS = 0.01  # the feedforward's tanh smoothing [rad/s]
 

@@ -177,7 +177,7 @@ def test_the_viewer_listens_on_loopback_only_and_dies_with_view():
         sockets = _listening(port)
         assert sockets, "nothing listens on the viewer port"
         assert all(t == "tcp" and a == "0100007F" for t, a in sockets), sockets
-        servers = {p for p in descendants(proc.pid) if "scara_pin.viz_server" in _cmdline(p)}
+        servers = {p for p in descendants(proc.pid) if "scara_pin.viz.server" in _cmdline(p)}
         assert len(servers) == 1
         proc.kill()  # SIGKILL: no handler runs, the server must still go
         proc.wait(timeout=10)
@@ -252,7 +252,7 @@ def _double(x):
 
 
 def _fail():
-    from scara_pin.params import ScaraPinError
+    from scara_pin.core.errors import ScaraPinError
     raise ScaraPinError("named failure")
 
 
@@ -270,8 +270,8 @@ def _die():
 
 
 def test_a_forked_call_returns_its_value_or_raises_its_error():
-    from scara_pin.params import ScaraPinError
-    from scara_pin.processes import ForkedCall
+    from scara_pin.core.errors import ScaraPinError
+    from scara_pin.core.processes import ForkedCall
     assert ForkedCall(_double, 21).result() == 42
     with pytest.raises(ScaraPinError, match="named failure"):
         ForkedCall(_fail).result()
@@ -282,7 +282,7 @@ def test_a_forked_call_returns_its_value_or_raises_its_error():
 
 
 def test_a_cancelled_forked_call_leaves_no_process():
-    from scara_pin.processes import ForkedCall
+    from scara_pin.core.processes import ForkedCall
     call = ForkedCall(time.sleep, 30)
     pid = call._proc.pid
     call.cancel()

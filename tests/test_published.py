@@ -1,4 +1,4 @@
-"""The study's published figures (scara_pin.published) against a second copy: the rows
+"""The study's published figures (scara_pin.study.published) against a second copy: the rows
 of Tables 5.4-5.16 as the thesis prints them (tests/data/published_tables.md), parsed."""
 
 import re
@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from scara_pin import published
+from scara_pin.study import published
 
 ROWS = Path(__file__).parent / "data" / "published_tables.md"
 NAMES = {"PD": "pd", "PD-SMC": "pd-smc", "A-PD-SMC": "apd-smc"}

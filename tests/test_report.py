@@ -7,15 +7,15 @@ import warnings
 import numpy as np
 import pytest
 
-from scara_pin import reproduction as R
 from scara_pin.cli import main
-from scara_pin.metrics import joint_error, torque
-from scara_pin.params import ScaraPinError
-from scara_pin.report import SECTIONS, ReportContext, load_section, write_report
+from scara_pin.core.errors import ScaraPinError
+from scara_pin.metrics.tracking import joint_error, torque
+from scara_pin.motion.trajectory import SingularPathWarning
+from scara_pin.report.build import SECTIONS, ReportContext, load_section, write_report
 from scara_pin.sim.simulate import simulate
 from scara_pin.sim.spec import DEFAULT_DT
-from scara_pin.thesis import compare
-from scara_pin.trajectory import SingularPathWarning
+from scara_pin.study import reproduction as R
+from scara_pin.study.thesis import compare
 
 
 @pytest.fixture(scope="module")
@@ -133,7 +133,7 @@ def test_failure_leaves_no_partial_folder(tmp_path, monkeypatch):
             raise RuntimeError("simulated crash in the middle of the report")
         return real(key)
 
-    monkeypatch.setattr("scara_pin.report.load_section", broken)
+    monkeypatch.setattr("scara_pin.report.build.load_section", broken)
     out = tmp_path / "rep"
     with pytest.raises(RuntimeError, match="simulated crash"):
         write_report(out, sections=["models", "equations"], quick=True)
@@ -165,7 +165,7 @@ def test_sections_are_scripts_that_run_alone(tmp_path):
     # one runnable script per section, and a section module in the package for each
     root = Path(__file__).resolve().parent.parent
     scripts = {p.stem for p in (root / "comparisons").glob("*.py")}
-    modules = {p.stem for p in (root / "scara_pin" / "output" / "sections").glob("*.py")
+    modules = {p.stem for p in (root / "scara_pin" / "report" / "sections").glob("*.py")
                if p.stem != "__init__"}
     assert scripts == set(SECTIONS) == modules
     for key in SECTIONS:
@@ -219,8 +219,8 @@ def test_the_sections_ship_in_the_wheel(tmp_path):
     wheel = next(tmp_path.glob("scara_pin-*.whl"))
     names = set(zipfile.ZipFile(wheel).namelist())
     for key in SECTIONS:
-        assert f"scara_pin/output/sections/{key}.py" in names, key
-    assert load_section("study").__name__ == "scara_pin.output.sections.study"
+        assert f"scara_pin/report/sections/{key}.py" in names, key
+    assert load_section("study").__name__ == "scara_pin.report.sections.study"
 
 
 #: The figures reproduced within 5 % when this guard was set (session 6); a regression
@@ -257,7 +257,7 @@ def test_hypothesis_2_the_published_apd_smc_slider_peak_is_u_without_tau_hat(qui
 def test_the_causes_by_hand():
     """A figure's cause, on runs whose values are known: reproduced, the sibling path,
     and the study's solver tolerance."""
-    from scara_pin.published import Figure
+    from scara_pin.study.published import Figure
 
     class Run:
         def __init__(self, e2):
@@ -286,7 +286,7 @@ def test_the_causes_by_hand():
 def test_a_quarter_step_is_a_quarter_of_the_step_actually_integrated():
     """Under sampled data the step divides the sample period (Tc / ceil(Tc / dt)); the
     check refines that step by 4, by hand: 4 kHz with dt = 0.5 ms integrates at 0.25 ms."""
-    from scara_pin.report import quarter_step
+    from scara_pin.report.build import quarter_step
     from scara_pin.sim.spec import RunSpec
     assert quarter_step(RunSpec(dt=5e-4)).dt == pytest.approx(1.25e-4)
     assert quarter_step(RunSpec(dt=5e-4, control_rate=4000.0)).dt == pytest.approx(0.25e-3 / 4)
@@ -294,7 +294,7 @@ def test_a_quarter_step_is_a_quarter_of_the_step_actually_integrated():
 
 
 def test_converged_is_one_percent_or_the_unit_s_floor_by_hand():
-    from scara_pin.output.document import converged
+    from scara_pin.core.document import converged
     assert converged(1.009, 1.0, None) and not converged(1.02, 1.0, None)
     assert converged(1e-6 + 9e-6, 1e-6, "rad")  # within the 1e-5 rad floor
     assert not converged(1e-6 + 2e-5, 1e-6, "rad")
@@ -304,8 +304,8 @@ def test_converged_is_one_percent_or_the_unit_s_floor_by_hand():
 def test_the_digital_sections_step_bound_is_computed_from_the_model_and_the_gains():
     """Kd h / I < 2 at the joint that limits most: joint 4, the tool (I = Izz of the
     tool, the study's Kd = 7 * 175), by hand."""
-    from scara_pin.output.sections.digital import study_step_bound
-    from scara_pin.params import get_preset
+    from scara_pin.model.params import get_preset
+    from scara_pin.report.sections.digital import study_step_bound
 
     j, inertia, kd, h = study_step_bound()
     assert j == 3 and kd == 7 * 175

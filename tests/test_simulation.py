@@ -8,10 +8,13 @@ import numpy as np
 import pytest
 
 import scara_pin as sp
-from scara_pin.controllers import THESIS_GAINS, Controller
-from scara_pin.experiments import Failure, run_many
-from scara_pin.friction import Friction
-from scara_pin.metrics import (
+from scara_pin.control.controller import THESIS_GAINS, Controller
+from scara_pin.core.errors import ScaraPinError
+from scara_pin.dynamics.friction import Friction
+from scara_pin.dynamics.plant import PinocchioPlant
+from scara_pin.engine.fixed_step import Engine
+from scara_pin.engine.integrators import rk4_amplification, rk4_max_stable_step
+from scara_pin.metrics.tracking import (
     contour_error,
     joint_error,
     missed_joints,
@@ -20,13 +23,10 @@ from scara_pin.metrics import (
     torque,
     yaw_error,
 )
-from scara_pin.params import ScaraPinError
-from scara_pin.plant import PinocchioPlant
-from scara_pin.sim.engine import Engine
-from scara_pin.sim.integrators import rk4_amplification, rk4_max_stable_step
+from scara_pin.motion.trajectory import STUDY_TRAJECTORIES, SingularPathWarning
+from scara_pin.sim.batch import Failure, run_many
 from scara_pin.sim.result import SimulationResult
 from scara_pin.sim.simulate import execute, plan_run, simulate
-from scara_pin.trajectory import STUDY_TRAJECTORIES, SingularPathWarning
 
 
 class ConstantReference:
@@ -249,7 +249,7 @@ def test_warm_up_says_so_only_when_it_compiles(monkeypatch):
     one (the cache warm) prints nothing; a second call in the process does nothing."""
     import time as _time
 
-    from scara_pin.sim import warmup
+    from scara_pin.sweeps import warmup
 
     def slow(spec, warn=True):
         _time.sleep(0.3)

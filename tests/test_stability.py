@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 import scara_pin as sp
-from scara_pin.friction import Friction
-from scara_pin.sim.integrators import DivergenceError
-from scara_pin.stability import closed_loop_poles, stability_map
-from scara_pin.trajectory import joint_trajectory
+from scara_pin.design.stability import closed_loop_poles, stability_map
+from scara_pin.dynamics.friction import Friction
+from scara_pin.engine.integrators import DivergenceError
+from scara_pin.motion.trajectory import joint_trajectory
 
 I_ZZ = 0.05  # kg m^2 about the joint axis
 

@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from scara_pin.controllers import THESIS_GAINS
-from scara_pin.params import ScaraPinError
+from scara_pin.control.controller import THESIS_GAINS
+from scara_pin.core.errors import ScaraPinError
 from scara_pin.sim.simulate import simulate
-from scara_pin.sweep import (
+from scara_pin.sweeps.sweep import (
     ScenarioError,
     load_scenario,
     parse_scenario,
@@ -64,7 +64,7 @@ def test_grid_on_a_pool_and_on_dask_give_identical_tables(tmp_path):
     # the table agrees with a direct run
     direct = simulate("rprr", "linear-1", "apd-smc", payload=1.5, t_end=0.1)
     row = next(r for r in pool if r["controller"] == "apd-smc" and r["payload"] == "1.5")
-    from scara_pin.metrics import joint_error
+    from scara_pin.metrics.tracking import joint_error
 
     assert float(row["e2_mean"]) == pytest.approx(joint_error(direct)["mean"][1], rel=1e-12)
 
@@ -257,7 +257,7 @@ def test_an_address_that_is_not_a_dask_scheduler_is_a_clear_error(monkeypatch):
 
     from distributed import Client
 
-    import scara_pin.sweep as sw
+    import scara_pin.sweeps.sweep as sw
 
     monkeypatch.setattr(sw, "DASK_CONNECT_S", 1.0)
     server = socket.create_server(("127.0.0.1", 0))
@@ -279,7 +279,7 @@ def test_an_address_that_is_not_a_dask_scheduler_is_a_clear_error(monkeypatch):
 def test_a_scheduler_without_workers_is_a_clear_error(monkeypatch, capsys):
     from distributed import Client, LocalCluster
 
-    import scara_pin.sweep as sw
+    import scara_pin.sweeps.sweep as sw
 
     monkeypatch.setattr(sw, "DASK_WORKERS_S", 1.0)
     with LocalCluster(n_workers=0, dashboard_address=None) as cluster:
@@ -327,7 +327,7 @@ def test_a_web_server_is_not_taken_for_a_dask_scheduler(monkeypatch):
 
     from distributed import Client
 
-    import scara_pin.sweep as sw
+    import scara_pin.sweeps.sweep as sw
 
     monkeypatch.setattr(sw, "DASK_CONNECT_S", 1.0)
     srv = socketserver.ThreadingTCPServer(("127.0.0.1", 0),

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 import scara_pin as sp
-from scara_pin.thesis import compare, ladder, published_mcg
+from scara_pin.dynamics.closed_form import ladder, published_mcg
+from scara_pin.study.thesis import compare
 
 
 def _causes(comparison):
@@ -77,9 +78,9 @@ def test_the_corrected_closed_form_plant_is_pinocchio_s_plant(model):
     against Pinocchio's ABA and its derivatives at random states: ddq, d ddq/d dq and
     M^-1 to round-off, d ddq/dq (central differences of M, C dq and G) to 1e-6; the
     compiled call that writes the engine's buffers gives the same numbers."""
-    from scara_pin.params import get_preset
-    from scara_pin.plant import ClosedFormPlant, PinocchioPlant
-    from scara_pin.thesis import sample_states
+    from scara_pin.dynamics.plant import ClosedFormPlant, PinocchioPlant
+    from scara_pin.model.params import get_preset
+    from scara_pin.study.thesis import sample_states
     params = get_preset("thesis")
     robot = sp.load_robot(model.split("-")[0], params=params)
     plant = ClosedFormPlant(model, params, form=ladder(model, params.gravity)[-1].form)

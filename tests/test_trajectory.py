@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import scara_pin as sp
-from scara_pin.params import ScaraPinError
-from scara_pin.sim.loop import ReferenceTable
-from scara_pin.trajectory import (
+from scara_pin.core.errors import ScaraPinError
+from scara_pin.engine.reference import ReferenceTable
+from scara_pin.motion.trajectory import (
     STUDY_TRAJECTORIES,
     SingularPathWarning,
     circle,

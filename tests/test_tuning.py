@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from scara_pin.params import ScaraPinError
+from scara_pin.core.errors import ScaraPinError
 from scara_pin.sim.simulate import simulate
 from scara_pin.sim.spec import RunSpec
-from scara_pin.tuning import tune
+from scara_pin.sweeps.tuning import tune
 
 BASE = [RunSpec("rprr", "linear-1", "pd", "physical", t_end=0.3)]
 

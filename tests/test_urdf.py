@@ -5,15 +5,15 @@ import pinocchio as pin
 import pytest
 
 import scara_pin as sp
-from scara_pin.params import ScaraPinError
-from scara_pin.urdf import URDF_DIR, check_inertia, inertia_tensor, urdf_string
+from scara_pin.core.errors import ScaraPinError
+from scara_pin.model.urdf import URDF_DIR, check_inertia, inertia_tensor, urdf_string
 
 
 @pytest.mark.parametrize("topology", ["rprr", "rrpr"])
 def test_committed_urdf_matches_generator(topology):
     committed = (URDF_DIR / f"scara_{topology}.urdf").read_text()
     assert committed == urdf_string(topology), (
-        "urdf/ is stale: regenerate with python -c 'from scara_pin.urdf import write_urdfs; "
+        "urdf/ is stale: regenerate with python -c 'from scara_pin.model.urdf import write_urdfs; "
         "write_urdfs()'"
     )
 

@@ -3,10 +3,10 @@ table whose answer is known, and on the same table with the answer inverted."""
 
 import pytest
 
-from scara_pin.output import verdicts
-from scara_pin.output.document import Table
-from scara_pin.output.sections import conclusions
-from scara_pin.params import ScaraPinError
+from scara_pin.core.document import Table
+from scara_pin.core.errors import ScaraPinError
+from scara_pin.report import verdicts
+from scara_pin.report.sections import conclusions
 
 TRAJS = ["linear-1", "circle-1"]
 COLS = ["robot", "trajectory", "controller", "RMS task error [m]", "energy [J]",
@@ -154,3 +154,56 @@ def test_the_robot_margin_is_on_the_geometric_mean():
     a, b, winner, margin, _, _ = verdicts.robot_margin(t, verdicts.RMS, ["a", "b"])
     assert a == pytest.approx(2e-3) and b == pytest.approx(2e-3)
     assert margin == pytest.approx(0.0, abs=1e-12) and winner == "tie"
+
+
+def _missing(tool_missed: bool) -> Table:
+    """Computed torque has the lowest RMS on rrpr but, when ``tool_missed``, leaves the
+    tool (joint 4) behind on one path."""
+    cols = ["robot", "trajectory", "controller", verdicts.RMS, verdicts.MISSED]
+    rows = [["rrpr", "l", "computed-torque", 1e-4, "4" if tool_missed else "-"],
+            ["rrpr", "c", "computed-torque", 1e-4, "-"],
+            ["rrpr", "l", "pd-gravity", 2e-4, "-"], ["rrpr", "c", "pd-gravity", 2e-4, "-"],
+            ["rprr", "l", "pd-gravity", 3e-4, "-"], ["rprr", "c", "pd-gravity", 3e-4, "-"]]
+    return Table("t", cols, rows, units=[None, None, None, "m", None])
+
+
+@pytest.mark.parametrize("tool_missed", [True, False])
+def test_a_controller_that_misses_a_joint_neither_ranks_nor_leads_nor_is_best(tool_missed):
+    t = _missing(tool_missed)
+    ranked = [c for c, _ in verdicts.ranking(t, verdicts.RMS, by="controller", robot="rrpr")]
+    leaders = verdicts.leaders(t, verdicts.RMS, by="controller", robot="rrpr")
+    best = verdicts.best(t, verdicts.RMS, robot="rrpr", trajectory="l")["controller"]
+    out = verdicts.disqualified(t, by="controller", robot="rrpr")
+    if tool_missed:
+        assert ranked == ["pd-gravity"] and leaders == ["pd-gravity"] and best == "pd-gravity"
+        assert out == {"computed-torque": "joint 4 on l"}
+    else:
+        assert ranked == ["computed-torque", "pd-gravity"]
+        assert leaders == ["computed-torque"] and best == "computed-torque" and out == {}
+
+
+@pytest.mark.parametrize("who", ["rprr", "rrpr", None])
+def test_a_robot_whose_run_misses_a_joint_wins_no_condition(who):
+    """rprr's error is half rrpr's: it wins, unless a run of either robot misses a joint,
+    when the row says so instead of naming a winner."""
+    cols = ["robot", "trajectory", verdicts.RMS, verdicts.MISSED]
+    rows = [["rprr", "a", 1e-3, "4" if who == "rprr" else "-"],
+            ["rrpr", "a", 2e-3, "2, 4" if who == "rrpr" else "-"]]
+    t = Table("t", cols, rows, units=[None, None, "m", None])
+    _, _, winner, margin, _, beyond = verdicts.robot_margin(t, verdicts.RMS, ["a"])
+    assert margin == pytest.approx(1.0)
+    if who is None:
+        assert (winner, beyond) == ("rprr", "yes")
+    else:
+        assert winner == f"no verdict: {who} misses a joint in 1 runs" and beyond == "no"
+
+
+@pytest.mark.parametrize("rows, units, needle", [
+    ([["a", 1.0], ["b"]], None, "row 2 has 1 values for 2 columns (name, x [m])"),
+    ([["a", 1.0, 3.0]], None, "row 1 has 3 values for 2 columns"),
+    ([["a", 1.0]], [None], "1 units for 2 columns"),
+])
+def test_a_table_whose_rows_do_not_fit_its_columns_is_refused(rows, units, needle):
+    with pytest.raises(ScaraPinError, match=needle.replace("(", r"\(").replace(")", r"\)")
+                       .replace("[", r"\[").replace("]", r"\]")):
+        Table("t", ["name", "x [m]"], rows, units=units)

@@ -14,7 +14,7 @@ import pytest
 
 import scara_pin as sp
 from scara_pin.cli import main
-from scara_pin.viz import html_commands
+from scara_pin.viz.scene import html_commands
 
 
 @pytest.fixture(scope="module")
@@ -212,7 +212,7 @@ def _ws_status(port: int, host_header: str, origin: str | None, *,
 def test_viewer_refuses_dns_rebinding_and_other_schemes():
     from urllib.parse import urlparse
 
-    from scara_pin.viz import _stop_process, start_viewer
+    from scara_pin.viz.scene import _stop_process, start_viewer
 
     vis = start_viewer()
     try:
@@ -234,7 +234,7 @@ def test_viewer_refuses_dns_rebinding_and_other_schemes():
 
 
 def test_a_named_host_allows_that_host_only():
-    from scara_pin.viz_server import allowed_netlocs, origin_allowed
+    from scara_pin.viz.server import allowed_netlocs, origin_allowed
 
     named = allowed_netlocs("192.0.2.5", 7000)
     assert named == {"192.0.2.5:7000"}
@@ -248,7 +248,7 @@ def test_a_named_host_allows_that_host_only():
 def test_a_reused_viewer_writes_the_same_file_as_a_fresh_one(tmp_path):
     """write_html(..., vis=) clears the server's scene first: the second file holds its own
     scene and nothing of the first (the report writes four files on one server)."""
-    from scara_pin.viz import ViewItem, viewer, write_html
+    from scara_pin.viz.scene import ViewItem, viewer, write_html
     robot = sp.load_robot("rprr")
     first = sp.simulate(robot="rprr", trajectory="linear-1", controller="pd")
     second = sp.simulate(robot="rprr", trajectory="circle-1", controller="pd")

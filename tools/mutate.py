@@ -28,8 +28,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))
 from mutants import MUTANTS  # noqa: E402
 
-from scara_pin.io import text_writer, write_file  # noqa: E402
-from scara_pin.params import ScaraPinError  # noqa: E402
+from scara_pin.core.errors import ScaraPinError  # noqa: E402
+from scara_pin.core.io import text_writer, write_file  # noqa: E402
 
 #: Faults judged equivalent (no observable behaviour changes), with the reason.
 EQUIVALENT: dict[str, str] = {}

@@ -12,7 +12,7 @@ import ctypes
 
 import numpy as np
 
-from ..errors import ScaraPinError
+from ..core.errors import ScaraPinError
 from . import apd_smc, computed_torque, pd, pd_gravity, pd_gravity_ff, pd_smc
 from .law import LAW_OUTPUTS, ControllerLaw
 

@@ -60,7 +60,7 @@ PACKED_PER_JOINT = 8
 
 
 def pack_gains(gains) -> np.ndarray:
-    """The parameters G of the study's laws, from :class:`~scara_pin.gains.Gains`:
+    """The parameters G of the study's laws, from :class:`~scara_pin.control.gains.Gains`:
     G = [kp, kd, ks, lam, Ks lam/phi, Ks/phi, 1/phi, sigma], n each (the
     constants of the hot path computed once)."""
     g = gains
@@ -79,7 +79,7 @@ class ControllerLaw:
     law : the compiled law (a numba cfunc of LAW_SIGNATURE)
     model : the nominal model's term: "none", "gravity" (u + G(q)), "inverse-dynamics"
     stateful : the law carries a state x (its out[4] is integrated)
-    gains_used : the :class:`~scara_pin.gains.Gains` fields the law reads
+    gains_used : the :class:`~scara_pin.control.gains.Gains` fields the law reads
     pack : Gains -> G, the law's parameters (default :func:`pack_gains`)
     acceleration_gains : kp [1/s^2] and kd [1/s] act through M (read by the gain rule)
     """

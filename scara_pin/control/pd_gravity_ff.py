@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..friction import Friction, stribeck
+from ..dynamics.friction import Friction, stribeck
 from .law import PACKED_PER_JOINT, ControllerLaw, law, pack_gains, stateless
 from .pd import pd_terms
 

@@ -11,14 +11,14 @@ from typing import BinaryIO
 
 import numpy as np
 
-from ..frames import to_published_frame
-from ..io import write_file
-from ..output.document import Table
-from ..output.figures import plot_result
-from ..params import ScaraPinError
-from ..stats import distance_rms, error_stats
-from ..thesis import MODELS
-from ..validation import choice
+from ..core.document import Table
+from ..core.error_stats import distance_rms, error_stats
+from ..core.errors import ScaraPinError
+from ..core.io import write_file
+from ..core.validation import choice
+from ..dynamics.closed_form import MODELS
+from ..model.published_frame import to_published_frame
+from .figures import plot_result
 from .spec import SCALE_GROUPS, RunInfo, RunSpec
 
 
@@ -109,7 +109,7 @@ class SimulationResult:
         return plot_result(self, frame=frame)
 
     def npz_writer(self) -> Callable[[BinaryIO], None]:
-        """A writer of this run as .npz, for :func:`scara_pin.io.write_files`."""
+        """A writer of this run as .npz, for :func:`scara_pin.core.io.write_files`."""
         def write(fh: BinaryIO) -> None:
             spec = None if self.spec is None else self.spec.as_dict()
             np.savez_compressed(fh, info=np.array(json.dumps(self.info.as_dict())),
@@ -170,7 +170,7 @@ class SimulationResult:
         return None
 
     def csv_writer(self) -> Callable[[BinaryIO], None]:
-        """A writer of the time series as CSV, for :func:`scara_pin.io.write_files`."""
+        """A writer of the time series as CSV, for :func:`scara_pin.core.io.write_files`."""
         header, blocks = ["t [s]"], [self.t[:, None]]
         units = self.info.joint_units
         rates = tuple(f"{u}/s" for u in units)

@@ -3,7 +3,7 @@
 simulate(spec) resolves the spec (robot, reference, controller, friction, plant),
 checks the work it asks for (steps and memory, against ``max_steps``), chooses the
 step layout (RK4's stability check, the published reference's aligned samples,
-sampled-data control), runs :class:`~scara_pin.sim.engine.Engine` (or scipy's
+sampled-data control), runs :class:`~scara_pin.engine.fixed_step.Engine` (or scipy's
 ``solve_ivp`` for verification) and returns a frozen
 :class:`~scara_pin.sim.result.SimulationResult`.
 """
@@ -19,16 +19,17 @@ from typing import Any
 import numpy as np
 
 from ..control import get as get_law
-from ..controllers import Controller
-from ..friction import Friction, FrictionParams
-from ..kinematics import analytic_fk, fk
-from ..model import Robot, load_robot
-from ..params import ROBOT_NAMES, ScaraPinError, get_preset
-from ..plant import ClosedFormPlant, PinocchioPlant
-from ..trajectory import SingularPathWarning, make_reference
-from .engine import Engine
-from .integrators import StepCheck, integrate_scipy, rk4_substeps
-from .loop import ReferenceTable
+from ..control.controller import Controller
+from ..core.errors import ScaraPinError
+from ..dynamics.friction import Friction, FrictionParams
+from ..dynamics.plant import ClosedFormPlant, PinocchioPlant
+from ..engine.fixed_step import Engine
+from ..engine.integrators import StepCheck, integrate_scipy, rk4_substeps
+from ..engine.reference import ReferenceTable
+from ..model.kinematics import analytic_fk, fk
+from ..model.params import ROBOT_NAMES, get_preset
+from ..model.robot import Robot, load_robot
+from ..motion.trajectory import SingularPathWarning, make_reference
 from .result import SimulationResult
 from .spec import CONVENTIONS, DEFAULT_DT, MIN_STEPS_PER_SAMPLE, RunInfo, RunSpec
 
@@ -410,7 +411,7 @@ def simulate(
     trajectory : a study case ("linear-1", "linear-2", "circle-1", "circle-2"), a
         Trajectory, or a joint-space ``joint_trajectory(q_start, q_end, duration)``
         (any robot)
-    controller : a registered controller, :data:`~scara_pin.controllers.CONTROLLERS`
+    controller : a registered controller, :data:`~scara_pin.control.controller.CONTROLLERS`
         (the study's "pd", "pd-smc", "apd-smc", the baselines "pd-gravity" and
         "computed-torque", ...)
     spec : RunSpec, optional; then no other run keyword may be given
@@ -424,7 +425,7 @@ def simulate(
     mass_scale, inertia_scale : ((part, factor), ...) or {part: factor}; factors
         multiply, e.g. {"tool": 2} makes the 2 kg tool 4 kg
     nominal_payload, nominal_mass_scale : the payload [kg] and mass scales of the model
-        that the model-based controllers (:data:`~scara_pin.controllers.MODEL_BASED`)
+        that the model-based controllers (:data:`~scara_pin.control.controller.MODEL_BASED`)
         use, on rprr and rrpr; default: no payload, the nominal parts (the plant's
         payload and scales are then unmodelled)
     nominal : that model as a Robot instead (any robot); default: the robot itself for
@@ -457,7 +458,7 @@ def simulate(
         per step (continuous), seeded by ``seed``
     seed : integer >= 0 of the noise generator
     elbow : +1 or -1, the IK branch of the reference
-    scipy_options : keywords of :func:`~scara_pin.sim.integrators.integrate_scipy`
+    scipy_options : keywords of :func:`~scara_pin.engine.integrators.integrate_scipy`
     max_steps : refuse a run of more fixed steps than this (default 2e7)
     warn : emit a SingularPathWarning when the path passes near a singularity
     progress : callable(fraction) called during the run, or None
@@ -472,7 +473,7 @@ def simulate(
     ------
     ScaraPinError
         On a bad value (naming it), an unreachable or singular path, or a run beyond
-        the bounds; :class:`~scara_pin.sim.integrators.DivergenceError` (a
+        the bounds; :class:`~scara_pin.engine.integrators.DivergenceError` (a
         ScaraPinError) when the integration diverges, naming the time and the joint.
     """
     fields = dict(robot=robot, trajectory=trajectory, controller=controller,

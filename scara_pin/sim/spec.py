@@ -25,17 +25,17 @@ from typing import Any
 
 import numpy as np
 
-from ..actuators import ACTUATOR_SETS
 from ..control import get as get_law
-from ..controllers import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
-from ..errors import ScaraPinTypeError
-from ..friction import MODELS as FRICTION_MODELS
-from ..gain_design import default_gains
-from ..model import EXAMPLE_ROBOTS, force_unit
-from ..params import MAX_PAYLOAD_KG, PRESETS, PUBLISHED_GRAVITY, ROBOT_NAMES, ScaraPinError
-from ..thesis import MODELS as PUBLISHED_MODELS
-from ..trajectory import REFERENCE_MODES, STUDY_TRAJECTORIES
-from ..validation import is_number
+from ..control.controller import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
+from ..core.errors import ScaraPinError, ScaraPinTypeError
+from ..core.validation import is_number
+from ..design.gain_rule import default_gains
+from ..dynamics.closed_form import MODELS as PUBLISHED_MODELS
+from ..dynamics.friction import MODELS as FRICTION_MODELS
+from ..model.actuators import ACTUATOR_SETS
+from ..model.params import MAX_PAYLOAD_KG, PRESETS, PUBLISHED_GRAVITY, ROBOT_NAMES
+from ..model.robot import EXAMPLE_ROBOTS, force_unit
+from ..motion.trajectory import REFERENCE_MODES, STUDY_TRAJECTORIES
 
 #: The conventions switch: ``published`` reproduces the study's setup.
 CONVENTIONS: dict[str, dict[str, Any]] = {
@@ -209,9 +209,9 @@ class RunSpec:
     """One simulation, by value. Every field is checked on construction.
 
     Objects may stand for names where a library user has them: ``robot`` a
-    :class:`~scara_pin.model.Robot` or URDF path, ``trajectory`` a
-    :class:`~scara_pin.trajectory.Trajectory` or ``JointTrajectory``, ``gains`` a
-    :class:`~scara_pin.controllers.Gains`, ``friction`` a ``Friction``, ``plant`` a
+    :class:`~scara_pin.model.robot.Robot` or URDF path, ``trajectory`` a
+    :class:`~scara_pin.motion.trajectory.Trajectory` or ``JointTrajectory``, ``gains`` a
+    :class:`~scara_pin.control.controller.Gains`, ``friction`` a ``Friction``, ``plant`` a
     plant object.
     """
 
@@ -348,7 +348,7 @@ class RunSpec:
     def gains_or_default(self, robot):
         """The gains of this run: ``gains``, else the study's (SCARAs, torque gains) or
         the controller's rule at the run's control rate
-        (:func:`~scara_pin.gain_design.default_gains`); then
+        (:func:`~scara_pin.design.gain_rule.default_gains`); then
         ``gain_scale`` applied."""
         g = self.gains
         if g is None:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from scara_pin.controllers import THESIS_GAINS
+from scara_pin.control.controller import THESIS_GAINS
 
 ROBOTS = ("rprr", "rrpr")
 TRAJECTORIES = ("linear-1", "linear-2", "circle-1", "circle-2")

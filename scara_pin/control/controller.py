@@ -1,0 +1,92 @@
+"""A controller as a run uses it: a registered law (:mod:`scara_pin.control`), its gains,
+an optional torque limit and, for the laws that use one, the nominal model.
+
+With e = q_ref - q, de = dq_ref - dq, s = de + lam e and sat(x) = clip(x, -1, 1),
+the registered laws are (each in its own module of :mod:`scara_pin.control`)::
+
+    pd               u = Kp e + Kd de                              (Eq. 4.5)
+    pd-smc           u = Kp e + Kd de + Ks sat(s / phi)            (Eq. 4.8)
+    apd-smc          u = tau_hat + Kp e + Kd de + Ks sat(s / phi),
+                     d tau_hat / dt = sigma s,  tau_hat(0) = 0     (Eqs. 4.9, 4.10)
+    pd-gravity       u = Kp e + Kd de + G(q)                        (baseline)
+    computed-torque  u = rnea(q, dq, ddq_ref + Kp e + Kd de)        (baseline)
+
+The study's PD has no gravity compensation: its vertical joint sags by about G/Kp. The
+model-based laws evaluate the nominal Pinocchio model (``model``) at the measured state.
+An optional per-joint torque limit clips u.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import control
+from ..core.errors import ScaraPinError
+from .gains import GAIN_NAMES, PER_JOINT_GAINS, PRISMATIC_UNITS, SCALAR_GAINS, THESIS_GAINS, Gains
+from .law import ControllerLaw
+
+#: The registered controllers, in the order tables list them.
+CONTROLLERS: tuple[str, ...] = tuple(control.REGISTRY)
+#: The study's three controllers (Ch. 4), in the order of its tables.
+STUDY_CONTROLLERS = ("pd", "pd-smc", "apd-smc")
+#: The controllers that use the nominal rigid-body model.
+MODEL_BASED = tuple(c for c, law in control.REGISTRY.items() if law.model_based)
+
+
+@dataclass(frozen=True)
+class Controller:
+    """One of :data:`CONTROLLERS` with its gains, an optional torque limit [N m, N] and,
+    for a model-based law, the nominal model (a ``pinocchio.Model``).
+
+    kind : one of :data:`CONTROLLERS`
+    gains : :class:`~scara_pin.control.gains.Gains` (the study's by default)
+    torque_limit : |u| limit per joint (one number or n) [N m, N], or None
+    model : the nominal ``pinocchio.Model`` of a model-based law (not the plant)
+    """
+
+    kind: str
+    gains: Gains = THESIS_GAINS
+    torque_limit: np.ndarray | None = None
+    model: object | None = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        law = control.get(self.kind)
+        if law.model_based and self.model is None:
+            raise ScaraPinError(f"controller {self.kind!r} needs the nominal model "
+                                "(Controller(..., model=robot.model))")
+        g = self.gains
+        if self.torque_limit is not None:
+            try:
+                lim = np.broadcast_to(np.asarray(self.torque_limit, dtype=float),
+                                      (g.n,)).copy()
+            except (ValueError, TypeError):
+                raise ScaraPinError(f"torque_limit must be one number or {g.n} numbers (one "
+                                    f"per joint), got {self.torque_limit!r}") from None
+            if not np.all(np.isfinite(lim)) or np.any(lim <= 0):
+                raise ScaraPinError(f"torque_limit must be positive and finite, got {lim}")
+            object.__setattr__(self, "torque_limit", lim)
+
+    @property
+    def law(self) -> ControllerLaw:
+        """The registered law (module :mod:`scara_pin.control`)."""
+        return control.REGISTRY[self.kind]
+
+    @property
+    def adaptive(self) -> bool:
+        """The law carries a state (tau_hat) that the engine integrates."""
+        return self.law.stateful
+
+    @property
+    def model_based(self) -> bool:
+        return self.law.model_based
+
+    def parameters(self) -> np.ndarray:
+        """The law's parameter vector G (its module's ``pack`` of the gains)."""
+        return np.ascontiguousarray(self.law.pack(self.gains), dtype=float)
+
+
+__all__ = ["CONTROLLERS", "GAIN_NAMES", "MODEL_BASED",
+           "PER_JOINT_GAINS", "PRISMATIC_UNITS", "SCALAR_GAINS", "STUDY_CONTROLLERS",
+           "THESIS_GAINS", "Controller", "Gains"]

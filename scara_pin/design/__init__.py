@@ -1,0 +1,2 @@
+"""Design of a controller for a robot: the gain rule and the closed-loop stability of the
+sampled loop."""

@@ -1,0 +1,298 @@
+"""The gain rule: per-joint PD and sliding-mode gains that hold against friction and
+coupling over the workspace, at a control rate, verified by the closed-loop poles.
+
+For joint j, over the scanned configurations q (:func:`~scara_pin.design.stability.configurations`,
+full reach among them):
+
+- I_j = max_q M_jj(q), the largest inertia the joint drives with the others held, and
+  I_j,eff = min_q 1 / (M^-1)_jj(q), the smallest with the others free (the coupling:
+  rrpr's elbow at full reach has 0.023 kg m^2 against M_22 = 0.315);
+- friction, per joint: viscous b_j, Coulomb fc_j and static fs_j (with the factor k of
+  the plant's model, :meth:`~scara_pin.dynamics.friction.Friction.coefficients`).
+
+With w = 2 pi ``bandwidth_hz``, zeta = ``damping`` and e_j the stated static error bound
+(:data:`ERROR_BOUND`: a joint at rest under PD stops wherever ``|Kp e| <= fs``, so
+``|e| <= fs / Kp``):
+
+    Kp_j = max(I_j w^2, fs_j / e_j)                 the bandwidth, or the friction bound
+    Kd_j = min(max(2 zeta sqrt(Kp_j I_j) - b_j, 0), D_j)
+    lambda_j = w,  phi_j = lambda_j e_j,  Ks_j = phi_j Kd_j / 2,  sigma_j = Kp_j / 10
+
+(Ks: inside the layer the switching term adds half of Kd to the damping; phi: the layer
+is the surface s = de + lam e of an error e_j; sigma: tau_hat is an integral action
+sigma lam e of time constant about 10 / w.) Under a zero-order hold at the rate f
+(T = 1/f) a sampled velocity feedback D on I s + b is stable only for
+D < b coth(b T / (2 I)) (-> 2 I / T without friction), taken at I_j,eff; the rule keeps
+Kd_j (1 + 1/2 for the layer) below that limit divided by :data:`GAIN_MARGIN`, D_j. The
+viscous friction counts as damping, and the damping ratio each joint reaches at I_j,
+(Kd_j + b_j) / (2 sqrt(Kp_j I_j)), must be at least zeta / 2 (a joint whose Kp the
+friction bound sets may lose up to half of its damping to the hold's limit).
+
+The result is returned only after :func:`~scara_pin.design.stability.stability_map` finds every
+scanned configuration stable, for every registered law that uses torque gains, at the
+gains and at the gains times :data:`GAIN_MARGIN` (a gain margin). Without a bandwidth
+the rule takes the largest that passes at the rate (from the derivative limit, lowered
+by steps of 0.8). Otherwise it raises :class:`ScaraPinError` saying why.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import expm
+
+from .. import control
+from ..control.gains import Gains
+from ..core.errors import ScaraPinError
+from ..core.validation import positive
+from ..dynamics.friction import Friction, or_dissipative
+from ..dynamics.terms import mass_matrix
+from .stability import configurations, stability_map
+
+#: The static error bound per joint kind (rad, m): Kp_j >= fs_j / e_j.
+ERROR_BOUND = {"rad": 0.02, "m": 0.002}
+#: The damping ratio each joint keeps, at least, as a fraction of the one asked for.
+MIN_DAMPING = 0.7
+#: The gain margin verified: the gains times this are stable too.
+GAIN_MARGIN = 2.0
+#: The highest bandwidth the rule picks by itself, as a fraction of the control rate.
+MAX_BANDWIDTH_FRACTION = 0.02
+#: The bandwidth without a control rate or a given bandwidth [Hz] (continuous control).
+CONTINUOUS_BANDWIDTH_HZ = 5.0
+#: Configurations the rule scans, and the step by which it lowers a bandwidth.
+SAMPLES = 64
+STEP_DOWN = 0.8
+TRIES = 12
+#: Tries at one bandwidth, each with the derivative gains lowered by STEP_DOWN again.
+DERIVATIVE_TRIES = 4
+
+
+def inertia_bounds(robot, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(I, I_eff): per joint, max_q M_jj(q) and min_q 1 / (M(q)^-1)_jj [kg m^2, kg]."""
+    M = mass_matrix(robot, qs)
+    free = 1.0 / np.diagonal(np.linalg.inv(M), axis1=1, axis2=2)
+    return np.diagonal(M, axis1=1, axis2=2).max(axis=0), free.min(axis=0)
+
+
+def friction_bounds(friction: Friction, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(b, fc, fs) per joint as the plant applies them (k b, k fc, k max(fs, fc)), zeros
+    without friction [N m s/rad, N m; N s/m, N]."""
+    return tuple(np.full(n, x) for x in friction.magnitudes())
+
+
+def derivative_limit(b: np.ndarray, inertia: np.ndarray, T: float | None) -> np.ndarray:
+    """Per joint, the largest sampled velocity gain D on I s + b that a hold of period T
+    keeps stable, b coth(b T / (2 I)) (2 I / T for b = 0); inf for continuous control."""
+    if T is None:
+        return np.full(b.shape, np.inf)
+    x = b * T / (2 * inertia)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(x > 1e-12, b / np.tanh(x), 2 * inertia / T)
+
+
+def derivative_scale(robot, qs: np.ndarray, D: np.ndarray, b: np.ndarray,
+                     T: float | None) -> float:
+    """The largest factor a for which the sampled velocity feedback a D (diagonal, per
+    joint) on the coupled plant M(q) ddq = u - b dq stays stable under a hold of period
+    T at every q of ``qs``: rho(Phi - a Gamma D) < 1 with Phi = exp(-M^-1 b T),
+    Gamma = int_0^T exp(-M^-1 b s) ds M^-1 (b -> 0: a < 2 / (T lambda_max(M^-1 D)));
+    inf for continuous control (T None)."""
+    if T is None or not np.any(D > 0):
+        return np.inf
+    n = len(D)
+    Minv = np.linalg.inv(mass_matrix(robot, qs))
+    aug = np.zeros((len(Minv), 2 * n, 2 * n))
+    aug[:, :n, :n] = -Minv * b
+    aug[:, :n, n:] = Minv
+    E = expm(aug * T)
+    Phi, GD = E[:, :n, :n], E[:, :n, n:] * D
+
+    def stable(a):  # at every configuration
+        return np.abs(np.linalg.eigvals(Phi - a * GD)).max() < 1.0
+
+    # one bisection for all configurations: stability is lost with a at each q, so the
+    # first a lost anywhere is the smallest of the per-q thresholds (the same bisection
+    # steps as the limiting q's own)
+    lo, hi = 0.0, 1.0
+    while stable(hi) and hi < 1e12:
+        lo, hi = hi, 2 * hi
+    for _ in range(24):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
+
+
+def damping_ratio(gains, inertia: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(Kd + b) / (2 sqrt(Kp I)) per joint: the damping ratio of PD on I s^2 + b s."""
+    return (gains.kd + b) / (2 * np.sqrt(gains.kp * inertia))
+
+
+def _gains(robot, qs, w, zeta, inertia, effective, b, fs, bound, T, name, derivative=1.0):
+    kp = np.maximum(inertia * w**2, fs / bound)
+    kd = np.maximum(2 * zeta * np.sqrt(kp * inertia) - b, 0.0)
+    # Kd and the layer's Ks / phi = Kd / 2, with the gain margin, under the hold: each
+    # joint's own limit, then one factor for the coupling
+    kd = derivative * np.minimum(kd, derivative_limit(b, effective, T) / (1.5 * GAIN_MARGIN))
+    kd = kd * min(1.0, derivative_scale(robot, qs, 1.5 * kd, b, T) / GAIN_MARGIN)
+    lam = np.full(inertia.shape, w)
+    phi = lam * bound
+    return Gains(kp=kp, kd=kd, ks=phi * kd / 2, lam=lam, phi=phi, sigma=kp / 10, name=name)
+
+
+def verify(robot, gains, control_rate, friction, qs, controllers=None):
+    """The worst pole (``|z|`` under the hold, or Re s) over ``qs`` for each law that uses
+    torque gains, at ``gains`` times :data:`GAIN_MARGIN` and at ``gains``:
+    ``(worst, controller, q)``; it stops at the first unstable one (the stateful and
+    switching laws, the likeliest, first)."""
+    if controllers is None:
+        controllers = sorted((c for c, law in control.REGISTRY.items()
+                              if not law.acceleration_gains),
+                             key=lambda c: -len(control.REGISTRY[c].gains_used))
+    margin = gains.scaled({"kp": GAIN_MARGIN, "kd": GAIN_MARGIN, "ks": GAIN_MARGIN,
+                           "sigma": GAIN_MARGIN})
+    limit = 1.0 if control_rate is not None else 0.0
+    worst = (-np.inf, None, None)
+    for c in controllers:
+        for g in (margin, gains):
+            m = stability_map(robot, g, c, control_rate, qs=qs, friction=friction)
+            if m.worst > worst[0]:
+                worst = (m.worst, c, m.q)
+            if m.worst >= limit:
+                return worst
+    return worst
+
+
+def design_gains(robot, *, control_rate: float | None = None,
+                 bandwidth_hz: float | None = None, damping: float = 1.0,
+                 friction: Friction | None = None, error_bound: dict | None = None,
+                 samples: int = SAMPLES, seed: int = 0) -> Gains:
+    """Torque gains for ``robot`` by the rule of the module docstring, verified stable
+    over the workspace by :func:`~scara_pin.design.stability.stability_map`.
+
+    robot : Robot
+    control_rate : the hold's rate [Hz], or None (continuous control)
+    bandwidth_hz : the bandwidth [Hz]; None: the largest that passes at the rate
+    damping : the damping ratio asked for (each joint keeps at least MIN_DAMPING of it)
+    friction : the plant's friction (default the study's, dissipative)
+    error_bound : the static error bound per joint kind, e.g. {"rad": 0.02, "m": 0.002}
+    samples, seed : the configurations scanned (:func:`~scara_pin.design.stability.configurations`)
+
+    Raises ScaraPinError when no gains pass, naming the joint or the pole that fails.
+    """
+    positive(damping, "damping")
+    if control_rate is not None:
+        positive(control_rate, "control_rate")
+    if bandwidth_hz is not None:
+        positive(bandwidth_hz, "bandwidth_hz")
+    friction = or_dissipative(friction)
+    bounds = {**ERROR_BOUND, **(error_bound or {})}
+    bound = np.array([positive(bounds[u], f"error_bound[{u!r}]") for u in robot.joint_units])
+    qs = configurations(robot, samples, seed=seed)
+    inertia, effective = inertia_bounds(robot, qs)
+    b, _, fs = friction_bounds(friction, robot.nv)
+    T = None if control_rate is None else 1.0 / control_rate
+    rate = "" if control_rate is None else f", {control_rate:g} Hz hold"
+    names = robot.joint_names
+
+    def underdamped(w, derivative):
+        g = _gains(robot, qs, w, damping, inertia, effective, b, fs, bound, T, "",
+                   derivative)
+        return [j for j in range(robot.nv)
+                if damping_ratio(g, inertia, b)[j] < MIN_DAMPING * damping - 1e-12], g
+
+    if bandwidth_hz is None:
+        if control_rate is None:
+            bandwidth_hz = CONTINUOUS_BANDWIDTH_HZ
+            tries = [2 * np.pi * bandwidth_hz]
+        else:
+            w0 = 2 * np.pi * MAX_BANDWIDTH_FRACTION * control_rate
+            # two significant digits in Hz, the same float as that bandwidth given
+            tries = [2 * np.pi * float(f"{w0 * STEP_DOWN**k / (2 * np.pi):.2g}")
+                     for k in range(TRIES)]
+    else:
+        tries = [2 * np.pi * bandwidth_hz]
+    why = ""
+    previous = None
+    for w in tries:
+        for k in range(DERIVATIVE_TRIES):
+            bad, g = underdamped(w, STEP_DOWN**k)
+            if bad:  # a lower derivative gain only damps less: the next bandwidth
+                j = bad[0]
+                why = (f"at {w / (2 * np.pi):.3g} Hz joint {j + 1} ({names[j]}, Kp = "
+                       f"{g.kp[j]:.4g}) keeps a damping ratio of "
+                       f"{damping_ratio(g, inertia, b)[j]:.3g} < {MIN_DAMPING * damping:g} "
+                       f"after the hold at {control_rate:g} Hz limits the derivative gains "
+                       f"(with a gain margin of {GAIN_MARGIN:g}; its coupled inertia falls "
+                       f"to {effective[j]:.3g})")
+                break
+            g = g.replace(name=f"for_robot({w / (2 * np.pi):.3g} Hz, zeta {damping:g}{rate})")
+            worst, c, q = verify(robot, g, control_rate, friction, qs)
+            if worst < (1.0 if control_rate is not None else 0.0):
+                return g
+            why = (f"at {w / (2 * np.pi):.3g} Hz {c} has a pole "
+                   f"{'|z|' if control_rate else 'Re s'} = {worst:.4g} at q = "
+                   f"{np.round(q, 3).tolist()} (with the gains times {GAIN_MARGIN:g})")
+        if bad and previous is not None and np.array_equal(g.kp, previous):
+            break  # the friction bound sets every Kp now: a lower bandwidth changes nothing
+        previous = g.kp
+    hint = ("lower bandwidth_hz, or raise control_rate" if len(tries) == 1 else
+            "raise control_rate, or relax error_bound (friction sets Kp)")
+    raise ScaraPinError(f"no gains for {robot.name}{rate} pass the rule's check: {why}; "
+                        f"{hint}")
+
+
+def design_acceleration_gains(robot, *, control_rate: float | None = None,
+                              bandwidth_hz: float | None = None, damping: float = 1.0,
+                              friction: Friction | None = None, samples: int = SAMPLES,
+                              seed: int = 0):
+    """Computed torque's acceleration gains, Kp = w^2 [1/s^2] and Kd = 2 zeta w [1/s],
+    verified as :func:`design_gains` does (``computed-torque``'s poles, at the gains and
+    at the gains times :data:`GAIN_MARGIN`). Without ``bandwidth_hz``: the largest from
+    :data:`MAX_BANDWIDTH_FRACTION` of ``control_rate`` down, by steps of
+    :data:`STEP_DOWN`, that passes (:data:`CONTINUOUS_BANDWIDTH_HZ` without a rate)."""
+    positive(damping, "damping")
+    friction = or_dissipative(friction)
+    if bandwidth_hz is not None:
+        tries = [positive(bandwidth_hz, "bandwidth_hz")]
+    elif control_rate is None:
+        tries = [CONTINUOUS_BANDWIDTH_HZ]
+    else:
+        top = MAX_BANDWIDTH_FRACTION * positive(control_rate, "control_rate")
+        tries = [float(f"{top * STEP_DOWN**k:.2g}") for k in range(TRIES)]
+    qs = configurations(robot, samples, seed=seed)
+    rate = "" if control_rate is None else f", {control_rate:g} Hz hold"
+    why = ""
+    for f in tries:
+        g = Gains.for_computed_torque(robot.nv, bandwidth_hz=f, damping=damping)
+        if control_rate is not None:
+            g = g.replace(name=f"{g.name[:-1]}{rate})")
+        worst, c, q = verify(robot, g, control_rate, friction, qs, ["computed-torque"])
+        if worst < (1.0 if control_rate is not None else 0.0):
+            return g
+        why = (f"at {f:.3g} Hz a pole {'|z|' if control_rate else 'Re s'} = {worst:.4g} "
+               f"at q = {np.round(q, 3).tolist()} (with the gains times {GAIN_MARGIN:g})")
+    raise ScaraPinError(f"no computed-torque gains for {robot.name}{rate} pass the check: "
+                        f"{why}; lower bandwidth_hz, or raise control_rate")
+
+
+def default_gains(robot, controller: str, *, bandwidth_hz: float | None = None,
+                  damping: float = 1.0, control_rate: float | None = None,
+                  friction: Friction | None = None) -> Gains:
+    """The rule's gains for ``controller`` on ``robot``: :func:`design_gains` (torque
+    gains), or :func:`design_acceleration_gains` for a law whose gains act through M.
+
+    robot : Robot
+    controller : one of :data:`~scara_pin.control.controller.CONTROLLERS`
+    bandwidth_hz : the bandwidth [Hz]; None: the largest that passes at the rate (or 5 Hz)
+    damping : the damping ratio
+    control_rate : the hold's rate [Hz], or None (continuous)
+    friction : the plant's friction the gains hold against (default the study's, dissipative)
+    """
+    design = design_acceleration_gains if control.get(controller).acceleration_gains \
+        else design_gains
+    return design(robot, bandwidth_hz=bandwidth_hz, damping=damping,
+                  control_rate=control_rate, friction=friction)
+
+
+__all__ = ["default_gains", "ERROR_BOUND", "GAIN_MARGIN", "damping_ratio", "derivative_limit",
+           "derivative_scale", "design_acceleration_gains", "design_gains",
+           "friction_bounds", "inertia_bounds", "verify"]

@@ -1,0 +1,191 @@
+"""The linearised closed loop at rest: its poles, continuous or under zero-order hold, and
+the worst of them over the workspace.
+
+At a configuration q held as the reference (dq = 0, e = 0, x = 0), the kernels'
+closed-loop Jacobian (:meth:`~scara_pin.engine.fixed_step.Engine.jacobian`, the one the ROS2
+step uses) gives the continuous poles. Under sampled-data control at rate f (T = 1/f)
+the plant [q, dq] is continuous between instants with the law's torque held: with
+A_p = [[0, I], [A, B]] (Pinocchio's ABA derivatives at fixed torque, viscous friction
+included) and B_p = [0; M^-1],
+
+    [z+; x+] = [[Phi + Gamma K_z, Gamma K_x], [-T D, I]] [z; x],
+    Phi = exp(A_p T),  Gamma = int_0^T exp(A_p s) ds B_p,
+
+where K_z = du/d[q, dq] and K_x = du/dx are the law's partials (read off the closed
+loop: M (J_cl - A_p)), and D = d(dx/dt)/d[q, dq]. The loop is stable when every
+continuous pole has a negative real part, or every discrete one lies inside the unit
+circle. The law's state x is included only for a law that carries one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+from ..control.controller import Controller
+from ..core.errors import ScaraPinError
+from ..core.validation import as_vector, positive
+from ..dynamics.friction import Friction, or_dissipative
+from ..dynamics.plant import PinocchioPlant
+from ..engine.fixed_step import Engine
+from ..model.robot import Robot, joint_range
+
+
+class _HeldReference:
+    """The reference held at q: a one-sample table, the same at any t (``q`` may be
+    changed: the engine's point evaluations read it)."""
+
+    def __init__(self, q: np.ndarray) -> None:
+        z = np.zeros((3, q.size))
+        self.q = q
+        self.h = 1.0
+        self.right = self.left = (np.tile(q, (3, 1)), z, z, z)
+
+    def __call__(self, t, side=1):
+        z = np.zeros(self.q.size)
+        return self.q, z, z, z
+
+
+class _Loop:
+    """One law's closed loop at rest, linearised at any configuration (one engine)."""
+
+    def __init__(self, robot: Robot, gains, controller: str, friction: Friction) -> None:
+        self.n = robot.nv
+        self.ctrl = Controller(controller, gains, model=robot.model)
+        self.ref = _HeldReference(np.zeros(self.n))
+        self.engine = Engine(PinocchioPlant(robot), self.ctrl, friction, self.ref, n=self.n,
+                             rates=False)
+
+    def poles(self, q: np.ndarray, control_rate: float | None) -> np.ndarray:
+        """The poles at q (see :func:`closed_loop_poles`)."""
+        n, ctrl, engine = self.n, self.ctrl, self.engine
+        self.ref.q = q
+        y = np.concatenate((q, np.zeros(2 * n)))
+        J = engine.jacobian(0.0, y)
+        m = 3 * n if ctrl.adaptive else 2 * n
+        if control_rate is None:
+            poles = np.linalg.eigvals(J[:m, :m])
+            return poles[np.argsort(-poles.real)]
+        T = 1.0 / control_rate
+        # the plant's ABA derivatives at the same point, as jacobian() left them in the
+        # engine's buffers, and the friction's slope it used
+        b = engine.buffers
+        A, B, Minv = (x.reshape(n, n).copy() for x in (b.A, b.B, b.Mi))
+        df = np.asarray(engine.views["df"])
+        Ap = np.zeros((2 * n, 2 * n))
+        Ap[:n, n:] = np.eye(n)
+        Ap[n:, :n] = A
+        Ap[n:, n:] = B - Minv * df  # viscous friction: -M^-1 diag(df)
+        M = np.linalg.inv(Minv)
+        K = M @ (J[n:2 * n, :2 * n] - Ap[n:, :])  # du/d[q, dq]
+        aug = np.zeros((3 * n, 3 * n))
+        aug[:2 * n, :2 * n] = Ap
+        aug[n:2 * n, 2 * n:] = Minv  # B_p = [0; M^-1]
+        E = expm(aug * T)
+        Phi, Gamma = E[:2 * n, :2 * n], E[:2 * n, 2 * n:]
+        W = np.zeros((m, m))
+        W[:2 * n, :2 * n] = Phi + Gamma @ K
+        if ctrl.adaptive:
+            Kx = M @ J[n:2 * n, 2 * n:]
+            W[:2 * n, 2 * n:] = Gamma @ Kx
+            W[2 * n:, :2 * n] = T * J[2 * n:, :2 * n]
+            W[2 * n:, 2 * n:] = np.eye(n)
+        poles = np.linalg.eigvals(W)
+        return poles[np.argsort(-np.abs(poles))]
+
+
+def closed_loop_poles(robot: Robot, gains, controller: str, q, *,
+                      control_rate: float | None = None,
+                      friction: Friction | None = None) -> np.ndarray:
+    """The poles of the closed loop linearised at rest at ``q``.
+
+    robot : Robot (the plant, and the model of a model-based law)
+    gains : Gains of ``controller``
+    controller : one of :data:`~scara_pin.control.controller.CONTROLLERS`
+    q : (n,) the configuration [rad, m], held as the reference
+    control_rate : None (continuous control: poles s [1/s]) or a hold's rate [Hz] (poles z)
+    friction : the plant's friction (default: the study's, dissipative)
+
+    Friction's viscous part damps; its Coulomb part has no slope at rest.
+
+    Returns the 2n poles (3n for a law with a state), sorted by decreasing real part
+    (continuous) or modulus (discrete).
+    """
+    q = as_vector(q, robot.nv, "q")
+    if control_rate is not None:
+        positive(control_rate, "control_rate")
+    friction = or_dissipative(friction)
+    return _Loop(robot, gains, controller, friction).poles(q, control_rate)
+
+
+@dataclass(frozen=True)
+class StabilityMap:
+    """The worst pole over configurations of the workspace.
+
+    worst : the largest pole modulus (zero-order hold) or real part [1/s] (continuous)
+    q : (n,) the configuration where it occurs
+    margins : (N,) the same figure at every configuration of ``qs``
+    qs : (N, n) the configurations scanned
+    control_rate : the rate [Hz], or None (continuous)
+    """
+
+    worst: float
+    q: np.ndarray
+    margins: np.ndarray
+    qs: np.ndarray
+    control_rate: float | None
+
+    @property
+    def stable(self) -> bool:
+        """Every scanned configuration is stable (``|z| < 1``, or ``Re s < 0``)."""
+        return self.worst < (1.0 if self.control_rate is not None else 0.0)
+
+
+def configurations(robot: Robot, n: int, *, seed: int = 0) -> np.ndarray:
+    """``n`` configurations to scan: seeded, uniform in the joint limits (revolute joints in
+    [-pi, pi] where unset), with every joint also at each end and the middle of its
+    range in turn (a SCARA's full reach, elbow 0, among them)."""
+    lo, hi = joint_range(robot.model)
+    lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
+    mid = 0.5 * (lo + hi)
+    rows = [mid]
+    for j in range(robot.nv):
+        for v in (lo[j], hi[j], 0.0 if lo[j] <= 0.0 <= hi[j] else mid[j]):
+            r = mid.copy()
+            r[j] = v
+            rows.append(r)
+    rng = np.random.default_rng(seed)
+    extra = max(0, n - len(rows))
+    rows += list(rng.uniform(lo, hi, size=(extra, robot.nv)))
+    return np.array(rows[:max(n, 1)])
+
+
+def stability_map(robot: Robot, gains, controller: str, control_rate: float | None = None,
+                  *, n: int = 64, seed: int = 0, qs=None,
+                  friction: Friction | None = None) -> StabilityMap:
+    """The worst closed-loop pole over ``n`` configurations (:func:`configurations`, or
+    ``qs`` (N, n_joints)) of ``controller`` with ``gains`` on ``robot``, continuous
+    (``control_rate`` None) or under zero-order hold at ``control_rate`` [Hz].
+
+    robot, gains, controller, control_rate, friction : as :func:`closed_loop_poles`
+    n : configurations to scan; seed : their seed
+    qs : the configurations themselves, instead
+    """
+    if qs is None:
+        qs = configurations(robot, n, seed=seed)
+    qs = np.atleast_2d(np.asarray(qs, dtype=float))
+    if qs.shape[1] != robot.nv:
+        raise ScaraPinError(f"qs must have {robot.nv} columns, got {qs.shape}")
+    if control_rate is not None:
+        positive(control_rate, "control_rate")
+    measure = (lambda p: float(np.abs(p).max())) if control_rate is not None else \
+        (lambda p: float(p.real.max()))
+    loop = _Loop(robot, gains, controller, or_dissipative(friction))
+    margins = np.array([measure(loop.poles(q, control_rate)) for q in qs])
+    k = int(np.argmax(margins))
+    return StabilityMap(float(margins[k]), qs[k].copy(), margins, qs, control_rate)
+
+
+__all__ = ["StabilityMap", "closed_loop_poles", "configurations", "stability_map"]

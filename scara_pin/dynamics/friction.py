@@ -1,0 +1,141 @@
+"""Joint friction: the published Stribeck model (Eq. 4.11, sign as printed) and a
+dissipative one, with analytic derivatives with respect to dq.
+
+The plant is ``M ddq = u - f - C dq - G`` (the appendix code), with
+
+    published:    f = k [ -(fc + (fs - fc) exp(-(dq/ft)^2)) sign(dq) + b dq ]
+    dissipative:  f = k [ +(fc + (fs - fc) exp(-(dq/ft)^2)) sign(dq) + b dq ]
+
+and k = 2 (the code's ``f = 2*f``). With the published sign the Coulomb/Stribeck
+part pushes *along* the velocity (it adds energy); only the viscous part
+dissipates. ``dissipative`` resists motion in full and is the default for new
+studies. ``sign`` may be the discontinuous ``sign`` (as published) or a smooth
+``tanh(dq / eps)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from ..core.validation import choice, positive
+
+MODELS = ("published", "dissipative", "none")
+
+
+@dataclass(frozen=True)
+class FrictionParams:
+    """Friction parameters of the appendix code, the same on every joint.
+
+    b [N m s/rad], fc, fs [N m], ft [rad/s], factor: the code's ``f = 2*f``.
+    (The code also declares ``friction.delta = 2``, which it never reads.)
+    """
+
+    b: float = 1.5
+    fc: float = 3.0
+    fs: float = 5.0
+    ft: float = 100.0
+    factor: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("b", "fc", "fs", "factor"):
+            positive(getattr(self, name), f"friction {name}", allow_zero=True)
+        positive(self.ft, "friction ft")
+
+    def scaled(self, factor: float) -> FrictionParams:
+        """All friction forces multiplied by ``factor`` (b, fc, fs scaled; ft kept)."""
+        positive(factor, "friction scale", allow_zero=True)
+        return FrictionParams(self.b * factor, self.fc * factor, self.fs * factor, self.ft,
+                              self.factor)
+
+
+@dataclass(frozen=True)
+class Friction:
+    """A friction model: ``torque(dq)`` is f of ``M ddq = u - f - C dq - G``.
+
+    model : "published" | "dissipative" | "none"
+    params : FrictionParams
+    smooth_eps : None for sign(dq) (as published), or eps [rad/s] for tanh(dq / eps)
+    """
+
+    model: str = "dissipative"
+    params: FrictionParams = FrictionParams()
+    smooth_eps: float | None = None
+
+    def __post_init__(self) -> None:
+        choice(self.model, MODELS, "friction model")
+        if self.smooth_eps is not None:
+            positive(self.smooth_eps, "smooth_eps")
+
+    def magnitudes(self) -> tuple[float, float, float]:
+        """(k b, k fc, k max(fs, fc)): the viscous coefficient [N m s/rad] and the Coulomb
+        and static forces [N m] the plant applies (per metre and N on a slider); zeros
+        without friction."""
+        if self.model == "none":
+            return 0.0, 0.0, 0.0
+        p = self.params
+        return p.factor * p.b, p.factor * p.fc, p.factor * max(p.fs, p.fc)
+
+    def coefficients(self) -> np.ndarray:
+        """The model as the numbers :func:`stribeck` takes, (active, k c, fc, fs, ft, k b,
+        smooth, eps) with c = -1 (published) or +1 (dissipative): the one place where the
+        sign and the factor k are applied (the engine copies these into its workspace)."""
+        p = self.params
+        kc = p.factor * (-1.0 if self.model == "published" else 1.0)
+        return np.array([float(self.model != "none"), kc, p.fc, p.fs, p.ft, p.factor * p.b,
+                         float(self.smooth_eps is not None), self.smooth_eps or 1.0])
+
+    def torque(self, dq: np.ndarray) -> np.ndarray:
+        """Friction torque f(dq) [N m, N], same shape as dq."""
+        return self.torque_and_derivative(dq)[0]
+
+    def derivative(self, dq: np.ndarray) -> np.ndarray:
+        """Diagonal of df/d(dq) (sign: the a.e. derivative, 0 at the jump)."""
+        return self.torque_and_derivative(dq)[1]
+
+    def torque_and_derivative(self, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(f(dq), df/d(dq)), elementwise, by the engine's own :func:`stribeck`."""
+        v = np.asarray(dq, dtype=float)
+        f, df = np.empty_like(v), np.empty_like(v)
+        _stribeck_many(v.reshape(-1), self.coefficients(), f.reshape(-1), df.reshape(-1))
+        return f, df
+
+
+def or_dissipative(friction: Friction | None) -> Friction:
+    """``friction``, or the study's friction with the dissipative sign when None (the
+    default of the gain rule, the stability scans and the timing)."""
+    return Friction("dissipative") if friction is None else friction
+
+
+@numba.njit(cache=True, nogil=True)
+def stribeck(v, kc, fc, fs, ft, kb, smooth, eps):
+    """(f, df/dv) of one joint at velocity v (Eq. 4.11; ``kc`` = k c carries the sign).
+
+    g = fc + (fs - fc) exp(-(v/ft)^2), f = kc g sigma(v) + kb v, sigma = sign(v) or
+    tanh(v / eps) when ``smooth`` != 0; df/dv = kc (g' sigma + g sigma') + kb.
+    """
+    x = v * (1.0 / ft)
+    ex = math.exp(-(x * x))
+    kcg = kc * fc + (kc * (fs - fc)) * ex
+    if smooth == 0.0:
+        sig = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+    else:
+        sig = math.tanh(v * (1.0 / eps))
+    f = kcg * sig + kb * v
+    # kc g' sigma = kc (fs - fc) (-2 x / ft) exp(-x^2) sigma
+    df = ((kc * (fs - fc) * -2.0 / ft) * x * ex) * sig + kb
+    if smooth != 0.0:
+        df += kcg * (1.0 - sig * sig) * (1.0 / eps)
+    return f, df
+
+
+@numba.njit(cache=True, nogil=True)
+def _stribeck_many(v, c, f, df):
+    for i in range(v.size):
+        if c[0] == 0.0:
+            f[i], df[i] = 0.0, 0.0
+        else:
+            f[i], df[i] = stribeck(v[i], c[1], c[2], c[3], c[4], c[5], c[6], c[7])

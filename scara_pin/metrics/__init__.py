@@ -1,0 +1,2 @@
+"""Measures of a run: tracking, torque, contour and chattering metrics, and the result
+tables of the study's layout."""

@@ -1,1 +1,0 @@
-"""Outputs a person reads: figures (matplotlib, imported lazily), the report and views."""

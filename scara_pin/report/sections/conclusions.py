@@ -1,0 +1,113 @@
+"""Conclusions: variant or standard, for what; which controller, at what cost (from the
+tables of sections 7 and 8, read by column name through :mod:`scara_pin.report.verdicts`)."""
+
+from __future__ import annotations
+
+from scara_pin.core.document import Section, Text
+from scara_pin.metrics.tracking import MISS_TOLERANCE
+from scara_pin.report import verdicts
+from scara_pin.report.verdicts import RATE, RMS, STANDARD, VARIANT
+
+#: The miss tolerance in words, as :func:`~scara_pin.metrics.tracking.missed_joints` uses it.
+MISS_WORDS = f"{MISS_TOLERANCE['rad']:g} rad or {MISS_TOLERANCE['m']:g} m"
+
+
+def build(ctx) -> Section:
+    sec = Section("conclusions", "10. Conclusions")
+    fair = ctx.shared.get("fair")
+    digital = ctx.shared.get("digital")
+    if fair is None or digital is None:
+        sec.add(Text("The conclusions read the tables of sections 7 and 8; build the whole "
+                     "report (`scara-pin report`) to see them."))
+        return sec
+    tracking, trajs, decision = fair["tracking"], fair["trajs"], fair["decision"]
+    n = len(trajs)
+    v = verdicts.robot_verdict(tracking, fair["payload"])
+    better, wins, total = v["better"], v["wins"], v["total"]
+    e_v, e_s = v["energy"][VARIANT], v["energy"][STANDARD]
+    s_v, s_s = v["slider"][VARIANT], v["slider"][STANDARD]
+    rows = decision.records()
+    held = {w for w in (r["winner"] for r in rows)}
+    beyond = [r for r in rows if r["beyond the uncertainty"] == "yes"]
+
+    def cond(r):
+        return (f"{r['condition']}, {r['paths']}: {r['winner']}"
+                + (f" by {100 * r['margin']:.0f} % (uncertainty {100 * r['uncertainty']:.1f} %)"
+                   if r["margin"] is not None else ""))
+
+    names = {VARIANT: "the variant", STANDARD: "the standard SCARA", "tie": "a tie"}
+    if held == {VARIANT} or held == {STANDARD}:
+        verdict = (f"{names[held.pop()]} tracks better under every condition of table "
+                   "fair_decision")
+    else:
+        parts = []
+        for w in (VARIANT, STANDARD, "tie"):
+            won = [r for r in rows if r["winner"] == w]
+            if not won:
+                continue
+            margins = [r["margin"] for r in won]
+            conds = "; ".join(dict.fromkeys(r["condition"] for r in won))
+            parts.append(f"{names[w]} in {len(won)} of {len(rows)} (margin "
+                         f"{100 * min(margins):.0f}-{100 * max(margins):.0f} %: {conds})")
+        other = [r for r in rows if r["winner"] not in names]
+        parts += [f"{r['winner']} under {r['condition']}" for r in other]
+        verdict = ("which robot tracks better depends on the condition (table "
+                   "fair_decision): " + ", ".join(parts))
+    lines = [
+        f"Variant or standard, for what? With each robot's own gains by the rule (table "
+        f"fair_gains), the variant tracks better on {wins}, worse on {v['losses']} and "
+        f"ties on {v['ties']} of {total} path-controller pairs (table fair_tracking): "
+        + ", ".join(f"{k}/{n} under {c}" for c, k in better.items()) + ". "
+        f"On the vertical axis its slider lifts twice the mass and needs up "
+        f"to {s_v:.0f} N against {s_s:.0f} N, and it delivers {e_v:.0f} J against "
+        f"{e_s:.0f} J over the same runs. A payload (unmodelled) moves its RMS task error "
+        f"more than the standard SCARA's under {len(v['payload_worse'])} of {len(better)} "
+        "controllers (table fair_payload). Rerun with each assumption changed (the "
+        "bandwidth, the same gains by joint role, friction off, paths inside and beyond "
+        f"r = L1), {verdict}. {len(beyond)} of {len(rows)} conditions have a margin beyond "
+        "the dt-to-dt/4 uncertainty."]
+
+    # 2. which controller, at what cost?
+    def show(robot):
+        return "; ".join(f"{c} {rms:.2e} m, {e:.1f} J, base peak {base:.1f} N m"
+                         for c, rms, e, base in verdicts.controller_costs(tracking, robot))
+
+    table = digital["table"]
+    bests = []
+    for robot in dict.fromkeys(table.column("robot")):
+        for rate in dict.fromkeys(table.column(RATE, robot=robot)):
+            b = verdicts.best(table, RMS, robot=robot, status="ok", **{RATE: rate})
+            if b is not None:
+                tied = " = ".join(t["controller"] for t in b["tied"])
+                bests.append(f"{robot} at {rate:g} Hz: {tied} ({b[RMS]:.2e} m)")
+    lead = {r: " = ".join(verdicts.leaders(tracking, RMS, by="controller", robot=r))
+            for r in (VARIANT, STANDARD)}
+    out = {r: verdicts.disqualified(tracking, by="controller", robot=r)
+           for r in (VARIANT, STANDARD)}
+    dropped = "; ".join(f"{c} on {r} ({why})" for r, d in out.items() for c, why in d.items())
+    lines.append(
+        "Which controller, at what cost? Ranked by mean RMS task error, with the energy and "
+        f"the base joint's peak torque (table fair_tracking): variant: {show(VARIANT)}. "
+        f"Standard: {show(STANDARD)}. First place, ties within the uncertainty named "
+        f"together: {lead[VARIANT]} on the variant, {lead[STANDARD]} on the standard SCARA. "
+        + (f"Not ranked, for a joint left behind (more than {MISS_WORDS} from its "
+           f"reference): {dropped}. " if dropped else "") +
+        "The model-based baselines, which the study did not test, are the references a "
+        "sliding-mode design has to beat: the study's PD carries no gravity term, so most "
+        f"of its slider error is sag (section 4). Per robot and rate (table digital): "
+        f"{'; '.join(bests)}; the study's gains run on none of them (table sampled_data).")
+    if tracking.marks:
+        changes = ", ".join(f"{c} by up to {100 * x:.1f} %"
+                            for c, x in tracking.largest_changes().items())
+        lines.append(f"{len(tracking.marks)} values of table fair_tracking are marked as not "
+                     f"converged (sign friction sticking near zero velocity): {changes} "
+                     "between dt and dt/4. The tables quote the dt/4 values, and every win "
+                     "above is counted only beyond the two values' dt-to-dt/4 change.")
+    cycle = ctx.shared.get("cycle")
+    if cycle is not None:
+        lines.append("Which design is faster, where, and why? With real actuators (section "
+                     "9): " + cycle["words"])
+    for line in lines:
+        sec.add(Text(line))
+    ctx.finding(f"Variant or standard: {verdict} (section 10).")
+    return sec

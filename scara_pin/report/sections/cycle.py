@@ -1,0 +1,191 @@
+"""Actuators and the standard cycle: which SCARA is faster with real motors, where, and
+how well each controller then holds the end points."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scara_pin.control.controller import CONTROLLERS
+from scara_pin.core.document import Section, Text
+from scara_pin.model.actuators import ACTUATOR_SETS, ROLE_ORDER
+from scara_pin.motion.cycle import ACROSS, BLEND_RADIUS, PLACEMENTS, RISE, Z_LOW, cycle_time
+from scara_pin.motion.timing import GRIDPOINTS
+from scara_pin.report.sections.fair import gains
+from scara_pin.sim.spec import RunSpec
+
+ROBOTS = ("rprr", "rrpr")
+RATE_HZ = 4000.0
+#: Settle time after the motion's end [s], and the repeatability-class tolerances.
+SETTLE_S = 0.2
+TOLERANCE_MM = 0.02
+TOLERANCE_DEG = 0.01
+NAMES = {"rprr": "the variant", "rrpr": "the standard SCARA"}
+
+
+def payloads(ctx) -> tuple[float, ...]:
+    return (0.0, 2.0, 5.0) if ctx.quick else (0.0, 1.0, 2.0, 3.0, 4.0, 5.0)
+
+
+def settle(r, t_end: float) -> tuple[float, float, float | None]:
+    """(position error [mm] and yaw error [deg] at the end of the run, and the time after
+    ``t_end`` from which the position error stays within TOLERANCE_MM [s], or None)."""
+    p, p_ref = r.task_positions("urdf")
+    err = 1e3 * np.linalg.norm(p_ref - p, axis=1)
+    yaw = np.degrees(np.abs(r.yaw_ref - r.yaw))
+    after = r.t >= t_end
+    bad = np.flatnonzero(after & (err > TOLERANCE_MM))
+    if bad.size == 0:
+        when = 0.0
+    elif bad[-1] + 1 < len(r.t):
+        when = float(r.t[bad[-1] + 1] - t_end)
+    else:
+        when = None
+    return float(err[-1]), float(yaw[-1]), when
+
+
+def build(ctx) -> Section:
+    sec = Section("cycle", "9. Actuators and the standard cycle")
+    default = next(iter(ACTUATOR_SETS))
+    sec.add(Text(
+        "The study's joints are ideal torque sources. Here each joint gets a servo motor "
+        "and a transmission by role, the same on both robots (`sp.ACTUATOR_SETS`: "
+        + "; ".join(f"`{k}`: {s.source}" for k, s in ACTUATOR_SETS.items())
+        + "). The reflected rotor inertia J_m N^2 goes into Pinocchio's armature; the "
+        "joint's torque limit is eta N T_peak and its speed limit omega_max / N. The "
+        f"standard cycle: {1e3 * RISE:g} mm up, {1e3 * ACROSS:g} mm across, {1e3 * RISE:g} mm "
+        f"down and back, corners blended with {1e3 * BLEND_RADIUS:g} mm, the segment along "
+        "y at x = " + ", ".join(f"{v:g} m ({k})" for k, v in PLACEMENTS.items())
+        + f", z = {Z_LOW:g}-{Z_LOW + RISE:g} m, the same for both robots. Its timing is "
+        "time-optimal under the torque (RNEA with armature, plus the plant's dissipative "
+        "friction) and speed limits by TOPP-RA, verified by replaying the solver's grid "
+        "through inverse dynamics (`scara-pin cycle`)."))
+    rows, fine, times = [], [], {}
+    for name in ROBOTS:
+        for p in (0.0, 2.0):
+            for grid, out in ((GRIDPOINTS, rows), (4 * GRIDPOINTS, fine)):
+                c = cycle_time(name, payload=p, actuators=default, gridpoints=grid)
+                if grid != GRIDPOINTS:  # the words quote the finer grid's, as the table
+                    times[(name, p)] = c
+                first = c.limited_by[0] if c.limited_by else None
+                frac = np.maximum(c.go.peak_torque_fraction, c.back.peak_torque_fraction)
+                out.append([name, p, c.cycle_time_s, c.go.duration, c.back.duration,
+                            f"joint {first['joint']} {first['limit']}" if first else "-",
+                            *map(float, frac), c.energy()])
+    sec.add(ctx.table("cycle_times", ["robot", "payload [kg]", "cycle time [s]", "there [s]",
+                                      "back [s]", "first active limit",
+                                      *(f"peak/limit joint {j}" for j in range(1, 5)),
+                                      "energy [J]"], rows,
+                      f"the standard cycle's minimum time, actuators {default}, mid "
+                      f"placement; checked on a TOPP-RA grid of {4 * GRIDPOINTS} points "
+                      f"against {GRIDPOINTS} (the 'dt/4' of this table)",
+                      fmt="{:.4g}", units=[None, "kg", "s", "s", "s", None, "1", "1", "1",
+                                           "1", "J"], fine=fine))
+    # the verdict map: payload x placement, two actuator sets
+    pays = payloads(ctx)
+    grid = {}
+    map_rows = []
+    for aset in ACTUATOR_SETS:
+        for place in ("inner", "outer"):
+            for p in pays:
+                t = {r: cycle_time(r, payload=p, actuators=aset, placement=place).cycle_time_s
+                     for r in ROBOTS}
+                grid[(aset, place, p)] = t
+                faster = min(t, key=t.get)
+                map_rows.append([aset, place, p, t["rprr"], t["rrpr"], faster,
+                                 max(t.values()) / min(t.values()) - 1.0])
+    grid_change = max(abs(a[2] - b[2]) / b[2] for a, b in zip(rows, fine, strict=True))
+    cmap = sec.add(ctx.table("cycle_map", ["actuators", "placement", "payload [kg]",
+                                           "rprr [s]", "rrpr [s]", "faster", "margin"],
+                             map_rows, "which design is faster over payload and placement, "
+                             "for two actuator sets (margin: the slower's time over the "
+                             f"faster's, minus 1), on a TOPP-RA grid of {GRIDPOINTS} points, "
+                             "not rerun on a finer grid here: in table cycle_times the 4x "
+                             f"finer grid moves a cycle time by at most {100 * grid_change:.2g}"
+                             f" %, and the smallest margin here is "
+                             f"{100 * min(r[-1] for r in map_rows):.2g} %",
+                             fmt="{:.4g}",
+                             units=[None, None, "kg", "s", "s", None, "1"]))
+
+    def draw(fig):
+        axes = fig.subplots(1, len(ACTUATOR_SETS), sharey=True)
+        for ax, aset in zip(np.atleast_1d(axes), ACTUATOR_SETS, strict=True):
+            for place, style in (("inner", "-"), ("outer", "--")):
+                for name, colour in (("rprr", "tab:blue"), ("rrpr", "tab:red")):
+                    ax.plot(pays, [grid[(aset, place, p)][name] for p in pays], style,
+                            color=colour, marker="o", label=f"{name}, {place}")
+            ax.set_title(aset, fontsize=10)
+            ax.set_xlabel("payload [kg]", fontsize=9)
+            ax.grid(alpha=0.3)
+        np.atleast_1d(axes)[0].set_ylabel("minimum cycle time [s]", fontsize=9)
+        np.atleast_1d(axes)[-1].legend(fontsize=8)
+        fig.tight_layout()
+
+    sec.add(ctx.figure("cycle_map", draw, "minimum standard-cycle time of both robots over "
+                       "payload, inner and outer placement, two actuator sets", size=(11, 4)))
+    # tracking the time-optimal motion there, at 2 kg, under every controller
+    specs = []
+    for name in ROBOTS:
+        c = times[(name, 2.0)]
+        traj = c.go.as_trajectory(f"cycle there ({name})")
+        for ctrl in CONTROLLERS:
+            g = gains(name, ctrl, rate=RATE_HZ, actuators=default)
+            specs.append(RunSpec(name, traj, ctrl, "physical", payload=2.0, actuators=default,
+                                 gains=g, control_rate=RATE_HZ,
+                                 t_end=c.go.duration + SETTLE_S))
+    runs, fine = ctx.checked_runs(specs)
+
+    def track_rows(results):
+        out = []
+        for s, r in zip(specs, results, strict=True):
+            end = times[(s.robot, 2.0)].go.duration
+            err, yaw, when = settle(r, end)
+            out.append([s.robot, s.controller, err, yaw,
+                        "yes" if err <= TOLERANCE_MM and yaw <= TOLERANCE_DEG else "no",
+                        when])
+        return out
+
+    track = sec.add(ctx.table("cycle_tracking", ["robot", "controller",
+                                                 "end error after settle [mm]",
+                                                 "end yaw error [deg]", "within tolerance",
+                                                 "settled after [s]"], track_rows(runs),
+                              f"the time-optimal motion there (2 kg, {default}) tracked at "
+                              f"{RATE_HZ:g} Hz with the rule's gains for the actuated robot; "
+                              f"errors {SETTLE_S:g} s after the motion ends; tolerance "
+                              f"{TOLERANCE_MM:g} mm and {TOLERANCE_DEG:g} deg; 'settled "
+                              "after': from when the position error stays within it",
+                              fmt="{:.4g}", units=[None, None, "mm", "deg", None, "s"],
+                              fine=track_rows(fine)))
+    wins = {r: sum(1 for row in cmap.records() if row["faster"] == r) for r in ROBOTS}
+    t0, t2 = ({r: times[(r, p)].cycle_time_s for r in ROBOTS} for p in (0.0, 2.0))
+    faster2 = min(t2, key=t2.get)
+    def limit_words(r, k):  # the k-th limit met on robot r, by joint role
+        d = times[(r, 2.0)].limited_by[k]
+        role = ROLE_ORDER[r][d["joint"] - 1]
+        what = "top speed" if d["limit"] == "speed" else \
+            ("force" if role == "lift" else "torque")
+        return f"the {role}'s {what} (joint {d['joint']} of {r})", (role, d["limit"])
+
+    first = {r: limit_words(r, 0) for r in ROBOTS}
+    second = {r: limit_words(r, 1) for r in ROBOTS}
+    lift_first = all(key == ("lift", "torque") for _, key in first.values())
+    settled = [f"{r['controller']} on {r['robot']}" for r in track.records()
+               if r["within tolerance"] == "yes"]
+    words = (
+        f"With {default} at the mid placement, the standard cycle takes {t0['rprr']:.3f} s "
+        f"on the variant and {t0['rrpr']:.3f} s on the standard SCARA at 0 kg, and "
+        f"{t2['rprr']:.3f} s against {t2['rrpr']:.3f} s at 2 kg: {NAMES[faster2]} is "
+        f"faster by {100 * (max(t2.values()) / min(t2.values()) - 1):.1f} %. The first limit "
+        f"met is {first['rprr'][0]} and {first['rrpr'][0]}"
+        + (": the variant's lift carries the elbow and forearm too, twice the standard's "
+           "mass" if lift_first else "")
+        + f"; then {second['rprr'][0]} and {second['rrpr'][0]}. Over payload and "
+        f"placement (table cycle_map) the variant is faster in {wins['rprr']} and the "
+        f"standard SCARA in {wins['rrpr']} of {len(map_rows)} cases. Tracking the motion "
+        f"at {RATE_HZ:g} Hz, {len(settled)} of {len(specs)} controller runs end within "
+        f"{TOLERANCE_MM:g} mm and {TOLERANCE_DEG:g} deg"
+        + (f" ({', '.join(settled)})" if settled else "") + " (table cycle_tracking).")
+    sec.add(Text("In words. " + words))
+    ctx.shared["cycle"] = {"words": words, "times": t2, "map_wins": wins,
+                           "cases": len(map_rows)}
+    ctx.finding(words + " (section 9)")
+    return sec

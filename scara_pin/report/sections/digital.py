@@ -1,0 +1,184 @@
+"""Gains a digital controller can run: zero-order hold at 1 and 4 kHz, two robots, every
+registered controller, gains by the rule at each rate."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scara_pin.control.controller import CONTROLLERS, THESIS_GAINS, Gains
+from scara_pin.core.document import Section, Text
+from scara_pin.core.errors import ScaraPinError
+from scara_pin.design.gain_rule import ERROR_BOUND, GAIN_MARGIN, MIN_DAMPING
+from scara_pin.dynamics.friction import Friction
+from scara_pin.dynamics.terms import mass_matrix
+from scara_pin.metrics.tracking import task_rms, torque, yaw_error
+from scara_pin.model.robot import load_robot
+from scara_pin.report import verdicts
+from scara_pin.report.sections.fair import bandwidth_of, gains, missed
+from scara_pin.report.verdicts import MISSED, RATE, RMS, YAW
+from scara_pin.sim.batch import Failure
+from scara_pin.sim.spec import RunSpec
+
+ROBOTS = ("rprr", "rrpr")
+RATES_HZ = (1000.0, 4000.0)
+#: Stated torque limits per joint role [N m for revolute joints, N for the slider].
+LIMITS = {"revolute": 30.0, "tool": 10.0, "slider": 200.0}
+FMT = "{:.4g}"
+
+
+def limits(robot_name: str) -> list[float]:
+    robot = load_robot(robot_name)
+    out = []
+    for j, kind in enumerate(robot.joint_kinds):
+        out.append(LIMITS["slider"] if kind == "prismatic" else
+                   LIMITS["tool"] if j == 3 else LIMITS["revolute"])
+    return out
+
+
+def digital_gains(robot_name: str, controller: str, rate: float) -> Gains | str:
+    """The rule's gains at ``rate``, or the rule's reason why none exist."""
+    try:
+        return gains(robot_name, controller, rate=rate)
+    except ScaraPinError as exc:
+        return str(exc)
+
+
+def study_step_bound(robot_name: str = "rprr") -> tuple[int, float, float, float]:
+    """(joint index, its inertia M_jj at q = 0, the study's Kd there, the largest step h
+    [s]) of the joint that limits a zero-order hold of the study's gains the most: Kd h /
+    I < 2, so h < 2 M_jj / Kd_j."""
+    M = mass_matrix(load_robot(robot_name), np.zeros(4))
+    bounds = 2.0 * np.diag(M) / THESIS_GAINS.kd
+    j = int(np.argmin(bounds))
+    return j, float(M[j, j]), float(THESIS_GAINS.kd[j]), float(bounds[j])
+
+
+def _bound_words(robot_name: str = "rprr") -> str:
+    j, inertia, kd, h = study_step_bound(robot_name)
+    units = load_robot(robot_name).joint_units[j]
+    i_unit, kd_unit = ("kg m^2", "N m s/rad") if units == "rad" else ("kg", "N s/m")
+    return (f"joint {j + 1} (I = {inertia:.2g} {i_unit}, Kd = {kd:g} {kd_unit}) would need "
+            f"h < {h * 1e6:.2g} us")
+
+
+def build(ctx) -> Section:
+    sec = Section("digital", "8. Gains a digital controller can run")
+    traj = "linear-1"
+    t_end = 1.0 if ctx.quick else None
+    designs = {(r, rate, c): digital_gains(r, c, rate)
+               for r in ROBOTS for rate in RATES_HZ for c in CONTROLLERS}
+    sec.add(Text(
+        "The study's gains are continuous-time gains: under a zero-order hold at rate 1/h "
+        "a joint with inertia I and derivative gain Kd needs Kd h / I < 2, and "
+        f"{_bound_words()}. Here the gains are "
+        "designed for the rate by the rule of section 7 (`sp.default_gains(robot, "
+        "controller, control_rate=RATE)`): the largest bandwidth whose gains, and the gains "
+        f"times {GAIN_MARGIN:g}, are stable at every scanned configuration, with each joint "
+        f"keeping {MIN_DAMPING:g} of critical damping and a static friction error of at "
+        f"most {ERROR_BOUND['rad']:g} rad ({ERROR_BOUND['m']:g} m); where none exist the "
+        "table says why. Torque limits of "
+        f"{LIMITS['revolute']:g} N m (base and elbow), {LIMITS['tool']:g} N m (tool) and "
+        f"{LIMITS['slider']:g} N (slider). Sampled-data control (the plant integrated by "
+        f"ROS2 between samples), physical conventions, {traj}, both robots, all "
+        f"{len(CONTROLLERS)} controllers; values at a quarter of the integration step, "
+        "checked against it. `scara-pin tune --control-rate 4000 --save gains.json` "
+        "searches scale factors of these gains, and `scara-pin simulate --control-rate "
+        "4000 --gains gains.json` runs them."))
+    runnable = [k for k, g in designs.items() if not isinstance(g, str)]
+    specs = [RunSpec(r, traj, c, "physical", t_end=t_end, control_rate=rate,
+                     gains=designs[r, rate, c], torque_limit=tuple(limits(r)))
+             for r, rate, c in runnable]
+    results, fine = ctx.checked_runs(specs, failures="record")
+    done = dict(zip(runnable, zip(results, fine, strict=True), strict=True))
+
+    def rows_of(which):
+        out = []
+        for key, g in designs.items():
+            r_name, rate, c = key
+            if isinstance(g, str):
+                out.append([r_name, rate, c, "no gains", None, None, None, None, None, g])
+                continue
+            r = done[key][which]
+            if isinstance(r, Failure):
+                out.append([r_name, rate, c, "diverged", bandwidth_of(g), None, None, None,
+                            None, "-"])
+                continue
+            slider = r.info.joint_units.index("m")
+            rev = [j for j, u in enumerate(r.info.joint_units) if u == "rad"]
+            out.append([r_name, rate, c, "ok", bandwidth_of(g), task_rms(r),
+                        yaw_error(r)["rms"], float(torque(r)["peak_abs"][rev].max()),
+                        float(torque(r)["peak_abs"][slider]), missed(r)])
+        return out
+
+    rows = rows_of(0)
+    table = ctx.table("digital", ["robot", RATE, "controller", "status", "bandwidth [Hz]",
+                                  RMS, YAW, "peak |u| revolute [N m]",
+                                  "peak |u| slider [N]", MISSED], rows,
+                      "zero-order-hold control with rate-designed gains and torque limits "
+                      "(status 'no gains': the rule's reason is in the last column)",
+                      fmt=FMT, units=[None, None, None, None, "Hz", "m", "rad", "N m", "N",
+                                      None],
+                      fine=rows_of(1))
+    sec.add(table)
+    # the study's continuous-time result beside it: the study's gains, continuous control
+    cont, cont_fine = ctx.checked_runs([RunSpec(r, traj, c, "physical", t_end=t_end)
+                                        for r in ROBOTS for c in CONTROLLERS])
+
+    def continuous_rows(results):
+        return [[r.info.robot, r.info.controller, task_rms(r)] for r in results]
+
+    sec.add(ctx.table("digital_continuous", ["robot", "controller",
+                                             "RMS task error, continuous [m]"],
+                      continuous_rows(cont),
+                      "beside it: continuous-time control with the study's gains (computed "
+                      "torque with its 5 Hz default), which no digital controller can run",
+                      fmt=FMT, units=[None, None, "m"], fine=continuous_rows(cont_fine)))
+    ctx.shared["digital"] = {"table": table}
+    ok = table.records(status="ok")
+    failed = [f"{r['controller']} on {r['robot']} at {r[RATE]:g} Hz ({r['status']})"
+              for r in table.records() if r["status"] != "ok"]
+    none = {(r["robot"], r[RATE]): r[MISSED] for r in table.records(status="no gains")}
+    best = {(rb, rate): verdicts.best(table, RMS, robot=rb, status="ok", **{RATE: rate})
+            for rb in ROBOTS for rate in RATES_HZ}
+
+    def named(b):
+        tied = " = ".join(t["controller"] for t in b["tied"])
+        return f"{tied}, {b[RMS]:.3g} m" + (" (a tie within the uncertainty)"
+                                             if len(b["tied"]) > 1 else "")
+
+    words = "; ".join(f"{rb} at {rate:g} Hz: {named(b)}"
+                      for (rb, rate), b in best.items() if b is not None)
+    # the tool against its torque limit: the friction alone at the reference's speed
+    run = next(r for r, _ in done.values() if not isinstance(r, Failure))
+    speed = float(np.abs(run.dq_ref[:, 3]).max())
+    needed = float(np.abs(Friction("dissipative").torque(np.full(4, speed)))[3])
+    tool_missed = [r for r in ok if "4" in str(r[MISSED]).split(", ")]
+    starved = needed > LIMITS["tool"]  # the friction alone needs more than the limit
+    if starved:
+        why_tool = (f"its {LIMITS['tool']:g} N m limit is below the {needed:.1f} N m that "
+                    f"the friction alone takes at the reference's peak speed of {speed:.2f} "
+                    "rad/s (k (fc + b |dq|)), so the yaw error is set by the limit, not by "
+                    "the controller")
+    else:
+        why_tool = (f"its {LIMITS['tool']:g} N m limit covers the {needed:.1f} N m that the "
+                    f"friction takes at the reference's peak speed of {speed:.2f} rad/s")
+    sec.add(Text(
+        "In words. With gains designed for the rate, "
+        f"{len(ok)} of {len(rows)} robot-rate-controller cases run"
+        + (f"; not run or failed: {len(failed)}" if failed else "") + ". "
+        + "".join(f"The rule finds no torque gains for {rb} at {rate:g} Hz: {why} "
+                  for (rb, rate), why in list(none.items())[:1])
+        + "The best RMS task error per robot and rate: " + words + ". The tool joint "
+        f"misses its reference in {len(tool_missed)} of {len(ok)} runs: {why_tool}."))
+    pairs = sorted({(r["robot"], r[RATE]) for r in ok})
+    ctx.finding(
+        "The study's gains diverge under any digital controller ("
+        + _bound_words().replace(" would need ", " needs ") + "). "
+        "The gain rule, verified over the workspace, finds gains for "
+        + ", ".join(f"{rb} at {rate:g} Hz" for rb, rate in pairs)
+        + (" but no torque gains for " + ", ".join(f"{rb} at {rate:g} Hz" for rb, rate in none)
+           + " (computed torque's acceleration gains exist there)" if none else "")
+        + f"; best per robot and rate: {words}"
+        + (f"; the tool's {LIMITS['tool']:g} N m limit cannot carry the {needed:.0f} N m "
+           "its friction takes" if starved else "") + " (section 8).")
+    return sec

@@ -1,0 +1,360 @@
+"""Variant versus standard with gains designed for each robot by one rule (verified over
+the workspace at the control rate), every registered controller, and the verdict
+rerun with each of its assumptions changed."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from scara_pin.control import REGISTRY
+from scara_pin.control.controller import CONTROLLERS, Gains
+from scara_pin.core.document import Section, Text
+from scara_pin.design.gain_rule import GAIN_MARGIN, MIN_DAMPING, default_gains
+from scara_pin.dynamics.friction import Friction
+from scara_pin.metrics.tracking import (
+    MISS_TOLERANCE,
+    contour_error,
+    missed_joints,
+    task_rms,
+    torque,
+    yaw_error,
+)
+from scara_pin.model.robot import load_robot
+from scara_pin.motion.trajectory import STUDY_TRAJECTORIES, linear
+from scara_pin.report import verdicts
+from scara_pin.report.verdicts import BASE, ENERGY, MISSED, RMS, SLIDER, YAW
+from scara_pin.sim.batch import Failure
+from scara_pin.sim.figures import CONTROLLER_COLORS
+from scara_pin.sim.spec import RunSpec
+
+ROBOTS = ("rprr", "rrpr")
+#: The hold both robots are compared under [Hz] (the rule finds no gains for rrpr at 1 kHz:
+#: section 8).
+RATE_HZ = 4000.0
+DAMPING = 1.0
+PAYLOADS = (0.0, 2.0)  # [kg] for the sensitivity (unmodelled: the nominal model has none)
+FMT = "{:.4g}"
+#: A path beyond r = L1 = 0.25 m all the way (published frame, planar radius 0.37-0.43 m),
+#: where the variant's lower planar inertia should matter.
+OUTER = linear((0.42, 0.10, 0.25), (0.10, 0.42, 0.40), frame="published", name="outer-reach")
+#: The controllers and paths the decision table reruns under each condition (the study path
+#: that spends 70 % of its time inside r = L1, and the outer one beyond it).
+DECISION_CONTROLLERS = ("pd-gravity", "apd-smc", "pd-gravity-ff")
+DECISION_PATHS = ("linear-1", OUTER.name)
+L1 = 0.25  # [m] the arm's length (both robots)
+
+
+def missed(r) -> str:
+    """The joints (1-based) a run leaves behind (:func:`~scara_pin.metrics.tracking.missed_joints`),
+    or "-"."""
+    return ", ".join(map(str, missed_joints(r))) or "-"
+
+
+@functools.cache
+def _designed(robot_name: str, acceleration: bool, rate: float | None,
+              bandwidth_hz: float | None, friction: str, actuators: str | None) -> Gains:
+    controller = "computed-torque" if acceleration else "pd"
+    return default_gains(load_robot(robot_name, actuators=actuators), controller,
+                         bandwidth_hz=bandwidth_hz, damping=DAMPING, control_rate=rate,
+                         friction=Friction(friction))
+
+
+def gains(robot_name: str, controller: str, *, rate: float | None = RATE_HZ,
+          bandwidth_hz: float | None = None, friction: str = "dissipative",
+          actuators: str | None = None) -> Gains:
+    """The rule's gains (:func:`~scara_pin.design.gain_rule.default_gains`) for one robot and
+    controller at ``rate`` against the plant's ``friction`` model, with ``actuators`` (a
+    set's name, or None for the bare plant); the bandwidth the rule picks unless one is
+    given (cached: the torque laws share one design)."""
+    return _designed(robot_name, REGISTRY[controller].acceleration_gains, rate, bandwidth_hz,
+                     friction, actuators)
+
+
+def bandwidth_of(g: Gains) -> float:
+    """The bandwidth [Hz] a rule's gains were placed at (lam = w; computed torque's
+    Kp = w^2)."""
+    w = g.lam[0] if g.lam[0] > 0 else np.sqrt(g.kp[0])
+    return float(w / (2 * np.pi))
+
+
+#: Joint order by role: both robots have base, then (rprr) slider, elbow or (rrpr)
+#: elbow, slider, then tool; the same permutation maps either robot's gains onto the other.
+ROLE_SWAP = [0, 2, 1, 3]
+
+
+def by_role(g: Gains, name: str) -> Gains:
+    """``g`` reordered for the other robot: each joint's gains go to the joint with the
+    same role (base, elbow, slider, tool)."""
+    return g.replace(kp=g.kp[ROLE_SWAP], kd=g.kd[ROLE_SWAP], ks=g.ks[ROLE_SWAP],
+                     lam=g.lam[ROLE_SWAP], phi=g.phi[ROLE_SWAP], sigma=g.sigma[ROLE_SWAP],
+                     name=name)
+
+
+def energy(r) -> float:
+    """Energy the actuators deliver, the integral of sum_j |u_j dq_j| dt [J]."""
+    power = np.abs(r.u * r.dq).sum(axis=1)
+    return float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(r.t)))
+
+
+def roles(r) -> dict[str, int]:
+    """Joint index by role: base, slider, elbow, tool (the two robots order them apart)."""
+    slider = r.info.joint_units.index("m")
+    elbow = 2 if r.info.robot == "rprr" else 1
+    return {"base": 0, "elbow": elbow, "slider": slider, "tool": 3}
+
+
+def trajectories(ctx):
+    """The paths of section 7: the study's (two in a quick report) and the outer one."""
+    study = ("linear-1", "circle-2") if ctx.quick else tuple(STUDY_TRAJECTORIES)
+    return (*(STUDY_TRAJECTORIES[t] for t in study), OUTER)
+
+
+def radii(traj) -> tuple[float, float, float]:
+    """(min, max) planar radius of the tool's path [m], and the fraction of its time
+    spent inside r = L1."""
+    t = np.linspace(0.0, traj.duration, 401)
+    p = traj.task(t)[0]
+    r = np.hypot(p[:, 0], p[:, 1])
+    return float(r.min()), float(r.max()), float(np.mean(r < L1))
+
+
+def metric_rows(results, condition: str | None = None) -> list[list]:
+    """One row per run: its labels, position and yaw errors, torques, energy, misses."""
+    out = []
+    for r in results:
+        ro = roles(r)
+        pk, rms = torque(r)["peak_abs"], torque(r)["rms"]
+        head = [condition] if condition is not None else []
+        out.append([*head, r.info.robot, r.info.trajectory, r.info.controller, task_rms(r),
+                    yaw_error(r)["rms"], contour_error(r)["mean"], float(pk[ro["base"]]),
+                    float(pk[ro["elbow"]]), float(pk[ro["slider"]]), float(rms[ro["base"]]),
+                    float(rms[ro["slider"]]), energy(r), missed(r)])
+    return out
+
+
+COLUMNS = ["robot", "trajectory", "controller", RMS, YAW, "mean contour [m]", BASE,
+           "peak |u| elbow [N m]", SLIDER, "RMS u base [N m]", "RMS u slider [N]", ENERGY,
+           MISSED]
+UNITS = [None, None, None, "m", "rad", "m", "N m", "N m", "N", "N m", "N", "J", None]
+
+
+def build(ctx) -> Section:
+    sec = Section("fair", "7. Variant versus standard, with gains designed by one rule")
+    t_end = 1.0 if ctx.quick else None
+    trajs = trajectories(ctx)
+    names = [t.name for t in trajs]
+    own = {r: gains(r, "pd") for r in ROBOTS}
+    bw = {r: bandwidth_of(g) for r, g in own.items()}
+    sec.add(Text(
+        "Section 5.2 runs the standard SCARA with the variant's gains, which is unfair: its "
+        "slider gets the variant's elbow gains. Here each robot gets its own gains from one "
+        f"rule, `sp.default_gains(robot, controller, control_rate={RATE_HZ:g})` "
+        "(`scara_pin.design.gain_rule`): per joint, Kp from the largest inertia at the bandwidth "
+        "or from the static friction and a static error bound (|e| <= fs / Kp at rest), "
+        "whichever is larger; Kd for critical damping with the plant's viscous friction "
+        "counted, lowered as the zero-order hold requires on the coupled plant; lam = w, "
+        "phi = lam e_bound, Ks = phi Kd / 2, sigma = Kp / 10; computed torque the same "
+        "poles as acceleration gains. The rule picks the largest bandwidth whose gains, "
+        f"and the gains times {GAIN_MARGIN:g} (a gain margin), have every closed-loop pole "
+        "inside the unit circle at every scanned configuration (full reach included) for "
+        f"every law, with each joint keeping at least {MIN_DAMPING:g} of the damping: "
+        + ", ".join(f"{r} {bw[r]:.3g} Hz" for r in ROBOTS) + f" at {RATE_HZ:g} Hz. "
+        "Sampled-data control at that rate, physical conventions (dissipative friction, "
+        "analytic reference, g = 9.81), both robots on the same paths under all "
+        f"{len(CONTROLLERS)} controllers ("
+        + "; ".join(f"`{c}`: u = {REGISTRY[c].equation}" for c in CONTROLLERS)
+        + "). The model-based laws use the nominal model (no payload). Values are at dt/4, "
+        "checked against dt; a robot or controller wins only by more than the combined "
+        "dt-to-dt/4 change of the two values (otherwise a tie)."))
+    rows = []
+    for name in ROBOTS:  # one row per distinct gain set, naming its controllers
+        sets: dict[tuple, list[str]] = {}
+        for c in CONTROLLERS:
+            g = gains(name, c)
+            sets.setdefault((bandwidth_of(g), *map(float, g.kp), *map(float, g.kd)),
+                            []).append(c)
+        rows += [[name, ", ".join(cs), *values] for values, cs in sets.items()]
+    sec.add(ctx.table("fair_gains", ["robot", "controllers", "bandwidth [Hz]",
+                                     *(f"Kp{j}" for j in range(1, 5)),
+                                     *(f"Kd{j}" for j in range(1, 5))], rows,
+                      f"the rule's gains at {RATE_HZ:g} Hz, joint order as each robot's q "
+                      "(torque gains in N m/rad, N/m, N m s/rad, N s/m; computed torque in "
+                      "1/s^2 and 1/s)", fmt=FMT))
+    sec.add(ctx.table("fair_paths", ["trajectory", "r min [m]", "r max [m]",
+                                     "time inside r < L1"],
+                      [[t.name, *radii(t)] for t in trajs],
+                      f"the paths' planar radius (L1 = {L1:g} m: the variant has the lower "
+                      "M11 only beyond it)", fmt="{:.3g}", units=[None, "m", "m", "1"]))
+
+    specs = [RunSpec(r, t, c, "physical", t_end=t_end, gains=gains(r, c),
+                     control_rate=RATE_HZ) for r in ROBOTS for t in trajs for c in CONTROLLERS]
+    runs, fine = ctx.checked_runs(specs)
+    table = ctx.table("fair_tracking", COLUMNS, metric_rows(runs),
+                      f"both robots, their own rule gains at {RATE_HZ:g} Hz, physical "
+                      "conventions; joints named by role (base, elbow, slider); the tool's "
+                      "yaw error is beside the position error, never added to it, and a "
+                      f"joint whose max |e| exceeds {MISS_TOLERANCE['rad']:g} rad "
+                      f"({MISS_TOLERANCE['m']:g} m) is listed as missing its reference",
+                      fmt=FMT, units=UNITS, fine=metric_rows(fine),
+                      reason="Cause: sign() friction under the physical conventions sticks "
+                      "and slips near zero velocity, which a fixed step resolves differently.")
+    sec.add(table)
+
+    # payload sensitivity (unmodelled: the nominal model has no payload)
+    pay_specs = [RunSpec(r, trajs[0], c, "physical", t_end=t_end, gains=gains(r, c),
+                         control_rate=RATE_HZ, payload=p)
+                 for r in ROBOTS for c in CONTROLLERS for p in PAYLOADS]
+    pay, pay_fine = ctx.checked_runs(pay_specs)
+
+    def pay_rows(results):
+        out = []
+        for i in range(0, len(results), len(PAYLOADS)):
+            a, b = results[i], results[i + len(PAYLOADS) - 1]
+            out.append([a.info.robot, a.info.controller, task_rms(a), task_rms(b),
+                        task_rms(b) - task_rms(a),
+                        float(torque(b)["peak_abs"][roles(b)["slider"]]
+                              - torque(a)["peak_abs"][roles(a)["slider"]])])
+        return out
+
+    pay_table = sec.add(ctx.table("fair_payload", ["robot", "controller",
+                                       f"RMS task error at {PAYLOADS[0]:g} kg [m]",
+                                       f"RMS task error at {PAYLOADS[-1]:g} kg [m]",
+                                       "change [m]", "change of the slider's peak [N]"],
+                      pay_rows(pay), f"payload sensitivity on {names[0]}, rule gains; the "
+                      "payload is unmodelled (the model-based laws' nominal model has none)",
+                      fmt=FMT, units=[None, None, "m", "m", "m", "N"],
+                      fine=pay_rows(pay_fine)))
+
+    def draw(fig):
+        axes = fig.subplots(1, 2)
+        x = np.arange(len(names))
+        width = 0.8 / len(CONTROLLERS)
+        for ax, name in zip(axes, ROBOTS, strict=True):
+            for k, c in enumerate(CONTROLLERS):
+                heights = [table.value(RMS, robot=name, trajectory=t, controller=c)
+                           for t in names]
+                ax.bar(x + (k - (len(CONTROLLERS) - 1) / 2) * width, heights, width,
+                       label=c, color=CONTROLLER_COLORS[c])
+            ax.set_yscale("log")
+            ax.set_xticks(x, names, fontsize=9)
+            ax.set_xlabel("trajectory", fontsize=9)
+            ax.set_ylabel("RMS task error [m]", fontsize=9)
+            ax.set_title(f"{name}, rule gains ({bw[name]:.3g} Hz)", fontsize=10)
+            ax.grid(axis="y", alpha=0.3)
+        axes[1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+        fig.tight_layout()
+
+    sec.add(ctx.figure("fair_tracking", draw, "RMS task-space error of both robots under the "
+                       f"{len(CONTROLLERS)} controllers with the rule's gains at "
+                       f"{RATE_HZ:g} Hz (physical conventions)", size=(12, 4.5)))
+
+    decision = decision_table(ctx, trajs, table, t_end)
+    sec.add(decision)
+
+    v = verdicts.robot_verdict(table, pay_table)
+    slider_v, slider_s = (v["slider"][r] for r in ROBOTS)
+    e_v, e_s = (v["energy"][r] for r in ROBOTS)
+    lead = {name: verdicts.leaders(table, RMS, by="controller", robot=name) for name in ROBOTS}
+    dropped = "; ".join(f"{c} on {r} ({why})" for r in ROBOTS for c, why in
+                        verdicts.disqualified(table, by="controller", robot=r).items())
+    ctx.shared["fair"] = {"tracking": table, "payload": pay_table, "trajs": names,
+                          "decision": decision, "bandwidth": bw}
+    n = len(names)
+    sec.add(Text(
+        "In words. With each robot's own rule gains, the variant tracks better than the "
+        "standard SCARA on " + ", ".join(f"{v['better'][c]} of {n} paths under {c}"
+                                         for c in CONTROLLERS)
+        + f" ({v['ties']} ties, {v['losses']} losses of {v['total']} pairs). Its slider's "
+        f"force peaks at {slider_v:.1f} N against {slider_s:.1f} N (it lifts twice the "
+        f"mass), and over all runs it delivers {e_v:.1f} J against {e_s:.1f} J. The best "
+        "controller by mean RMS task error (ties within the uncertainty named together): "
+        + "; ".join(f"{' = '.join(lead[r])} on {r}" for r in ROBOTS) + "."
+        + (f" Not ranked, for a joint left behind (column '{MISSED}'): {dropped}."
+           if dropped else "")))
+    ctx.finding(
+        f"With each robot's own rule gains at {RATE_HZ:g} Hz (the rule reaches "
+        + " and ".join(f"{bw[r]:.3g} Hz on {r}" for r in ROBOTS) + "), the variant tracks "
+        f"better on {v['wins']}, worse on {v['losses']} and ties on {v['ties']} of "
+        f"{v['total']} path-controller pairs; table fair_decision reruns the verdict with "
+        "each assumption changed (section 7).")
+    return sec
+
+
+def decision_table(ctx, trajs, table, t_end):
+    """The robot verdict under each condition: winner, margin and whether the margin
+    exceeds the dt-to-dt/4 uncertainty, on the study's paths and the outer one."""
+    common = min(bandwidth_of(gains(r, "pd")) for r in ROBOTS)
+    common = float(f"{common:.2g}")
+
+    def own(bandwidth, friction="dissipative"):
+        return {r: {c: gains(r, c, bandwidth_hz=bandwidth, friction=friction)
+                    for c in DECISION_CONTROLLERS} for r in ROBOTS}
+
+    def role(source):
+        g = own(common)[source]
+        other = ROBOTS[1 - ROBOTS.index(source)]
+        return {source: g, other: {c: by_role(x, f"{source}'s by role") for c, x in g.items()}}
+
+    conditions = {
+        "own gains, the rule's bandwidth (table fair_tracking)": None,
+        f"own gains, both at {common:g} Hz": (own(common), None),
+        f"rrpr's gains by role on both ({common:g} Hz)": (role("rrpr"), None),
+        f"rprr's gains by role on both ({common:g} Hz)": (role("rprr"), None),
+        f"friction off, own gains for it at {common:g} Hz": (own(common, "none"), "none"),
+    }
+    records = []
+    for cond, setup in conditions.items():
+        if setup is None:  # the main table's runs: its dt/4 rows and its dt rows
+            k = table.index("controller")
+            j = table.index("trajectory")
+            pairs = [(f, c) for f, c in zip(table.rows, table.coarse, strict=True)
+                     if f[k] in DECISION_CONTROLLERS and f[j] in DECISION_PATHS]
+            fine = [[cond, *f] for f, _ in pairs]
+            rows = [[cond, *c] for _, c in pairs]
+        else:
+            g, friction = setup
+            specs = [RunSpec(r, t, c, "physical", t_end=t_end, gains=g[r][c],
+                             control_rate=RATE_HZ, friction=friction)
+                     for r in ROBOTS for t in trajs if t.name in DECISION_PATHS
+                     for c in DECISION_CONTROLLERS]
+            runs, fine_runs = ctx.checked_runs(specs, failures="record")
+            rows, fine = (metric_rows_or_failures(x, specs, cond) for x in (runs, fine_runs))
+        records.append((cond, rows, fine))
+    runs_table = ctx.table("fair_conditions", ["condition", *COLUMNS],
+                           [r for _, rows, _ in records for r in rows],
+                           "the runs behind table fair_decision (controllers "
+                           f"{', '.join(DECISION_CONTROLLERS)}), at {RATE_HZ:g} Hz",
+                           fmt=FMT, units=[None, *UNITS],
+                           fine=[r for _, _, fine in records for r in fine])
+    groups = {"study paths": [t.name for t in trajs
+                              if t is not OUTER and t.name in DECISION_PATHS],
+              "outer reach": [OUTER.name]}
+    out = []
+    for cond, _, _ in records:
+        for group, paths in groups.items():
+            out.append([cond, group, *verdicts.robot_margin(runs_table, RMS, paths,
+                                                            condition=cond)])
+    return ctx.table("fair_decision", ["condition", "paths", "rprr [m]", "rrpr [m]",
+                                       "winner", "margin", "uncertainty",
+                                       "beyond the uncertainty"], out,
+                     "the robot verdict under each condition: the geometric mean of the RMS "
+                     f"task error over {', '.join(DECISION_CONTROLLERS)} and the paths "
+                     f"({', '.join(DECISION_PATHS)}), "
+                     "winner, margin (the loser's mean over the winner's, minus 1), and the "
+                     "relative dt-to-dt/4 uncertainty of the two means combined; a margin "
+                     "within it is a tie. Table fair_conditions holds every run",
+                     fmt="{:.3g}", units=[None, None, "m", "m", None, "1", "1", None])
+
+
+def metric_rows_or_failures(results, specs, condition):
+    """:func:`metric_rows`, with a row of Nones for a run that diverged."""
+    out = []
+    for s, r in zip(specs, results, strict=True):
+        if not isinstance(r, Failure):
+            out += metric_rows([r], condition)
+        else:
+            out.append([condition, s.robot_name, s.trajectory_name, s.controller,
+                        *([None] * (len(COLUMNS) - 4)), "diverged"])
+    return out

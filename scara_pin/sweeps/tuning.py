@@ -1,0 +1,164 @@
+"""Gain tuning: search scale factors of a controller's gains over a scenario.
+
+Objective: the mean, over the scenario's runs, of the pose error as a length [m]: the
+RMS tool position error sqrt(mean ||FK(q_ref) - FK(q)||^2) plus :data:`YAW_LENGTH_M`
+times the RMS yaw error [rad], i.e. the RMS error of a point that far off the tool axis
+(a gripper's finger) from the tool's rotation. Both parts are kept in each candidate.
+Constraint (optional): the peak of |u| averaged over 5 ms bins (a peak that converges
+with the step, unlike the raw one) stays at or below ``max_peak_torque`` [N m, N] on
+every joint; a run that violates it, diverges or fails makes the candidate infeasible
+(objective = inf). The search is a log-spaced grid over the chosen gains' scale
+factors (default) or Nelder-Mead on their logarithms; each point is evaluated once,
+and a best point on the search bound is flagged (``on_bound``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from ..control.controller import GAIN_NAMES, THESIS_GAINS
+from ..core.errors import ScaraPinError
+from ..metrics.tracking import bin_means, task_rms, yaw_error
+from ..model.robot import Robot, load_robot
+from ..sim.batch import run_many
+from ..sim.spec import RunSpec
+
+#: The yaw error's weight in the objective: the distance from the tool axis of a point
+#: whose error it becomes [m] (the objective is position RMS + YAW_LENGTH_M x yaw RMS).
+YAW_LENGTH_M = 0.05
+
+
+@dataclass(frozen=True)
+class Candidate:
+    scales: dict
+    objective: float  #: mean of RMS position + YAW_LENGTH_M x RMS yaw [m] (inf: infeasible)
+    peak_torque: float  #: largest peak |u| over the runs [N m, N]
+    note: str = ""
+    position_rms: float = math.inf  #: mean RMS tool position error [m]
+    yaw_rms: float = math.inf  #: mean RMS tool yaw error [rad]
+
+
+@dataclass(frozen=True)
+class TuningResult:
+    controller: str
+    parameters: tuple[str, ...]
+    max_peak_torque: float | None
+    thesis: Candidate  #: the base gains (all scales 1), as evaluated
+    best: Candidate
+    evaluated: list[Candidate]
+    base_gains: object = None  #: the Gains the scales multiply
+    bounds: tuple[float, float] = (0.1, 10.0)
+
+    @property
+    def on_bound(self) -> list[str]:
+        """The tuned gains whose best scale lies on the search bound (search wider)."""
+        lo, hi = self.bounds
+        return [k for k, v in self.best.scales.items()
+                if math.isclose(v, lo, rel_tol=1e-9) or math.isclose(v, hi, rel_tol=1e-9)]
+
+    @property
+    def feasible(self) -> bool:
+        return math.isfinite(self.best.objective)
+
+    def best_gains(self):
+        g = self.base_gains
+        if g is None:
+            g = THESIS_GAINS
+        return g.scaled(self.best.scales, name=f"tuned from {g.name}")
+
+
+def binned_peak(result, rate_hz: float = 200.0) -> np.ndarray:
+    """Peak |u| per joint of u averaged over bins of 1/rate_hz s [N m, N]: converges with
+    the step, where the raw peak of a stiff loop depends on it."""
+    means, counts, _ = bin_means(result.t, result.u, rate_hz)
+    return np.abs(means[counts > 0]).max(axis=0)
+
+
+def evaluate(scales: dict, base: Sequence[RunSpec], *, max_peak_torque: float | None,
+             workers: int | None) -> Candidate:
+    """Objective and constraint of one set of gain scale factors over ``base`` runs."""
+    specs = [dataclasses.replace(s, gain_scale=tuple(sorted(scales.items()))) for s in base]
+    try:
+        results = run_many(specs, workers=workers)
+    except ScaraPinError as exc:  # a diverging candidate
+        return Candidate(dict(scales), math.inf, math.inf, str(exc).split(";")[0])
+    peak = max(float(binned_peak(r).max()) for r in results)
+    position = float(np.mean([task_rms(r) for r in results]))
+    yaw = float(np.mean([yaw_error(r)["rms"] for r in results]))
+    if max_peak_torque is not None and peak > max_peak_torque:
+        return Candidate(dict(scales), math.inf, peak, f"peak |u| {peak:.3g} > limit",
+                         position, yaw)
+    return Candidate(dict(scales), position + YAW_LENGTH_M * yaw, peak, "", position, yaw)
+
+
+def tune(controller: str, base: Sequence[RunSpec], *, parameters: Sequence[str] = ("kp", "kd"),
+         bounds: tuple[float, float] = (0.1, 10.0), max_peak_torque: float | None = None,
+         method: str = "grid", points: int = 5, max_evals: int = 40,
+         workers: int | None = None,
+         progress: Callable[[str], None] | None = None) -> TuningResult:
+    """Search scale factors of ``parameters`` (of the thesis gains) for ``controller``.
+
+    base : the scenario, RunSpecs whose controller is replaced by ``controller``
+    bounds : range of each scale factor; grid: ``points`` log-spaced values each
+    """
+    note = progress or (lambda m: None)
+    for p in parameters:
+        if p not in GAIN_NAMES:
+            raise ScaraPinError(f"unknown gain {p!r}: expected one of {', '.join(GAIN_NAMES)}")
+    lo, hi = bounds
+    if not (0 < lo < hi and math.isfinite(hi)):
+        raise ScaraPinError(f"bounds must satisfy 0 < low < high, got {bounds}")
+    if method not in ("grid", "nelder-mead"):
+        raise ScaraPinError(f"unknown method {method!r}: expected grid or nelder-mead")
+    base = [dataclasses.replace(s, controller=controller) for s in base]
+    if not base:
+        raise ScaraPinError("the scenario has no runs")
+    for name, v in (("max_peak_torque", max_peak_torque),):
+        if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ScaraPinError(f"{name} must be a finite number > 0, got {v!r}")
+    if isinstance(points, bool) or not isinstance(points, int) or not 1 <= points <= 100:
+        raise ScaraPinError(f"points must be an integer from 1 to 100, got {points!r}")
+    if points ** len(parameters) > 10_000:
+        raise ScaraPinError(f"a grid of {points} points on {len(parameters)} gains has "
+                            f"{points ** len(parameters)} candidates (limit 10,000): use fewer "
+                            "points or Nelder-Mead")
+    evaluated: list[Candidate] = []
+    seen: dict[tuple, Candidate] = {}
+
+    def run(scales: dict) -> Candidate:
+        key = tuple(sorted((k, round(v, 12)) for k, v in scales.items()))
+        if key in seen:
+            return seen[key]
+        c = evaluate(scales, base, max_peak_torque=max_peak_torque, workers=workers)
+        seen[key] = c
+        evaluated.append(c)
+        note(f"  {len(evaluated):3d}: {', '.join(f'{k} x{v:.3g}' for k, v in scales.items())}"
+             f" -> {c.objective:.4e} m, peak |u| {c.peak_torque:.3g} {c.note}")
+        return c
+
+    thesis = run({p: 1.0 for p in parameters})
+    if method == "grid":
+        values = np.geomspace(lo, hi, points)
+        for combo in itertools.product(values, repeat=len(parameters)):
+            run(dict(zip(parameters, map(float, combo), strict=True)))
+    else:
+        def f(x):
+            scales = {p: float(np.clip(math.exp(v), lo, hi))
+                      for p, v in zip(parameters, x, strict=True)}
+            c = run(scales)
+            return c.objective if math.isfinite(c.objective) else 1e3
+
+        minimize(f, np.zeros(len(parameters)), method="Nelder-Mead",
+                 options={"maxfev": max_evals, "xatol": 0.05, "fatol": 1e-9})
+    best = min(evaluated, key=lambda c: c.objective)
+    first = base[0]
+    robot = first.robot if isinstance(first.robot, Robot) else load_robot(first.robot)
+    return TuningResult(controller, tuple(parameters), max_peak_torque, thesis, best,
+                        evaluated, first.gains_or_default(robot), (lo, hi))

@@ -1,0 +1,91 @@
+"""The simulation kernels compiled once, in this process, before runs are spread over
+processes.
+
+numba compiles each kernel on its first use and caches it on disk (``cache=True``): a
+fresh install compiles them all (about 40 s on two cores); after that a process loads
+them in well under a second. :func:`warm_up` makes one run of a few steps of each kind
+the engine has (the continuous ROS2 loop, sampled-data control, a model-based law, both
+together, RK4, sensor noise, the published closed-form plant; with the generated
+dynamics of both SCARAs, :mod:`scara_pin.dynamics.codegen`) and the metrics' kernels,
+before a pool forks: the forked workers inherit the compiled code instead of each
+compiling its own copy. When that takes a while (the cache is cold) it says so: one line
+at the start, then one for each kind of run.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import warnings
+from collections.abc import Callable
+
+from ..core.errors import ScaraPinError
+from ..metrics.tracking import contour_error
+from ..sim.simulate import run
+from ..sim.spec import RunSpec
+
+#: One short run of each kind of loop the engine has: (what it compiles, the spec).
+KINDS: tuple[tuple[str, RunSpec], ...] = (
+    ("the ROS2 loop", RunSpec("rprr", "linear-1", "apd-smc", "published", t_end=0.002)),
+    ("sampled-data control", RunSpec("rprr", "linear-1", "apd-smc", "physical",
+                                     t_end=0.002, control_rate=4000)),
+    ("model-based laws", RunSpec("rprr", "linear-1", "computed-torque", "physical",
+                                 t_end=0.002)),
+    ("model-based, sampled", RunSpec("rprr", "linear-1", "pd-gravity", "physical",
+                                     t_end=0.002, control_rate=4000)),
+    ("RK4", RunSpec("rprr", "linear-1", "pd", "physical", t_end=0.002, integrator="rk4")),
+    ("sensor noise", RunSpec("rprr", "linear-1", "pd-smc", "physical", t_end=0.002,
+                             noise_q=1e-5)),
+    ("the closed-form plant", RunSpec("rprr", "linear-1", "pd", "published", t_end=0.002,
+                                      plant="rprr-code")),
+    ("the standard SCARA's generated dynamics", RunSpec("rrpr", "linear-1", "pd", "published",
+                                                        t_end=0.002)),
+)
+#: After this long [s] without finishing, the kernels are being compiled: say so.
+ANNOUNCE_AFTER_S = 0.5
+
+_done = False
+
+
+def warm_up(note: Callable[[str], None] | None = None) -> float:
+    """Compile (or load) every simulation kernel in this process, once per process;
+    returns the time it took [s]. ``note`` receives the progress lines, printed only when
+    compiling (a cold cache)."""
+    global _done
+    if _done:
+        return 0.0
+    note = note or (lambda message: None)
+    t0 = time.perf_counter()
+    compiling = threading.Event()
+
+    def announce() -> None:
+        compiling.set()
+        note("compiling the simulation kernels, once (about 40 s; cached for later runs)")
+
+    timer = threading.Timer(ANNOUNCE_AFTER_S, announce)
+    timer.daemon = True
+    timer.start()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # a 2 ms run's step and path warnings
+            for i, (what, spec) in enumerate(KINDS):
+                t1 = time.perf_counter()
+                try:
+                    result = run(spec, warn=False)
+                except ScaraPinError:
+                    pass  # e.g. the study's gains under a 4 kHz hold: compiled all the same
+                else:
+                    contour_error(result)
+                if compiling.is_set():
+                    note(f"  compiled {i + 1}/{len(KINDS)}: {what} "
+                         f"({time.perf_counter() - t1:.1f} s)")
+    finally:
+        timer.cancel()
+    _done = True
+    elapsed = time.perf_counter() - t0
+    if compiling.is_set():
+        note(f"  kernels compiled in {elapsed:.1f} s")
+    return elapsed
+
+
+__all__ = ["KINDS", "warm_up"]
