@@ -94,8 +94,10 @@ def build(ctx) -> Section:
            f"reference): {dropped}. " if dropped else "") +
         "The model-based baselines, which the study did not test, are the references a "
         "sliding-mode design has to beat: the study's PD carries no gravity term, so most "
-        f"of its slider error is sag (section 4). Per robot and rate (table digital): "
-        f"{'; '.join(bests)}; the study's gains run on none of them (table sampled_data).")
+        "of its slider error is sag (section 4). Per robot and rate (table digital): "
+        + ("; ".join(bests) or "no run keeps every joint on its reference, so none is "
+           "ranked (section 8 says why)")
+        + "; the study's gains run on none of them (table sampled_data).")
     if tracking.marks:
         changes = ", ".join(f"{c} by up to {100 * x:.1f} %"
                             for c, x in tracking.largest_changes().items())

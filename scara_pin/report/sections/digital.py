@@ -147,7 +147,9 @@ def build(ctx) -> Section:
                                              if len(b["tied"]) > 1 else "")
 
     words = "; ".join(f"{rb} at {rate:g} Hz: {named(b)}"
-                      for (rb, rate), b in best.items() if b is not None)
+                      for (rb, rate), b in best.items() if b is not None) or (
+        f"none, since every run that ran leaves a joint behind (column '{MISSED}'), and a "
+        "run that misses a joint is not ranked")
     # the tool against its torque limit: the friction alone at the reference's speed
     run = next(r for r, _ in done.values() if not isinstance(r, Failure))
     speed = float(np.abs(run.dq_ref[:, 3]).max())
