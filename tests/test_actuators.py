@@ -82,10 +82,15 @@ def test_the_timing_replayed_through_inverse_dynamics_stays_within_the_limits(cy
     data = robot.model.createData()
     f = sp.Friction("dissipative")
     m = c.go
-    tau = np.array([pin.rnea(robot.model, data, q, v, a) + f.torque(v)
-                    for q, v, a in zip(m.q, m.dq, m.ddq, strict=True)])
+    # at the two stops (dq = 0) the static friction opposes the motion that starts or ends
+    # there: the direction of the neighbouring sample's velocity
+    v_f = m.dq.copy()
+    v_f[0], v_f[-1] = 1e-9 * np.sign(m.dq[1]), 1e-9 * np.sign(m.dq[-2])
+    tau = np.array([pin.rnea(robot.model, data, q, v, a) + f.torque(w)
+                    for q, v, a, w in zip(m.q, m.dq, m.ddq, v_f, strict=True)])
     np.testing.assert_allclose(tau, m.tau, rtol=1e-9, atol=1e-9)
     assert np.all(np.abs(tau).max(axis=0) <= m.torque_limit * (1 + LIMIT_TOLERANCE))
+    assert np.all(np.abs(tau) <= m.torque_bound * (1 + LIMIT_TOLERANCE))
     assert np.all(np.abs(m.dq).max(axis=0) <= m.speed_limit * (1 + LIMIT_TOLERANCE))
     assert m.limited_by and max(u for *_, u in m.limited_by) >= 0.98
     # the speed limit alone bounds the time from below: the base's travel / its top speed
