@@ -209,3 +209,22 @@ def imports_of_text(path: Path, me: str) -> list[tuple[str, list[str]]]:
             out.append((".".join(base + ([node.module] if node.module else [])),
                         [a.name for a in node.names]))
     return out
+
+
+#: The report's sections that compare the two robots as built: every robot they load and
+#: every run they make names its actuator set (``actuators=``), the ideal torque sources
+#: included (``actuators=None``, said outright).
+ONE_PLANT_SECTIONS = ("fair", "digital", "cycle", "conclusions")
+
+
+def test_the_comparison_sections_run_one_plant():
+    missing = []
+    for key in ONE_PLANT_SECTIONS:
+        path = PACKAGE / "report" / "sections" / f"{key}.py"
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Call) and getattr(node.func, "id", None) in (
+                    "RunSpec", "load_robot", "cycle_time"):
+                if not any(k.arg == "actuators" for k in node.keywords):
+                    missing.append(f"{path.name}:{node.lineno} {node.func.id}(...) without "
+                                   "actuators=")
+    assert not missing, "\n".join(missing)

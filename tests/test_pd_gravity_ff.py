@@ -72,13 +72,17 @@ def test_the_cli_runs_it_and_names_it():
     assert json.loads(out.stdout)["controller"] == "pd-gravity-ff"
 
 
-def test_the_feedforward_s_verdict_rests_on_the_plant_having_the_nominal_friction(rprr):
-    """Its assumption changed: on a plant without friction the feedforward pushes with
-    torque nothing resists, and PD + G alone tracks far better; the tool axis runs away."""
-    gains = sp.design_gains(rprr, friction=Friction("none"))
-    runs = {c: sp.simulate(rprr, "linear-1", c, gains=gains, friction="none", warn=False)
-            for c in ("pd-gravity", "pd-gravity-ff")}
-    rms = {c: float(np.sqrt(np.mean(np.sum((r.p - r.p_ref) ** 2, axis=1))))
-           for c, r in runs.items()}
-    assert rms["pd-gravity-ff"] > 10 * rms["pd-gravity"]
-    assert np.abs(runs["pd-gravity-ff"].q_ref[:, 3] - runs["pd-gravity-ff"].q[:, 3]).max() > 10
+@pytest.mark.parametrize("plant_friction, feeds", [("none", False), ("dissipative", True)])
+def test_the_feedforward_follows_the_plants_kind_of_friction(plant_friction, feeds):
+    """On a plant without friction the law feeds none forward: it is PD + G(q) to the last
+    digit (the model stays the plant's); on a plant with friction it feeds the nominal."""
+    gains = sp.default_gains(sp.load_robot("rprr"), "pd-gravity", control_rate=1000.0,
+                             friction=Friction(plant_friction))
+    kw = dict(t_end=0.2, friction=plant_friction, control_rate=1000.0, gains=gains)
+    ff = sp.simulate("rprr", "linear-1", "pd-gravity-ff", **kw)
+    plain = sp.simulate("rprr", "linear-1", "pd-gravity", **kw)
+    if feeds:
+        assert np.abs(ff.u - plain.u).max() > 1.0  # N m: the fed-forward friction
+    else:
+        np.testing.assert_array_equal(ff.u, plain.u)
+        np.testing.assert_array_equal(ff.q, plain.q)

@@ -305,9 +305,18 @@ def test_the_digital_sections_step_bound_is_computed_from_the_model_and_the_gain
     """Kd h / I < 2 at the joint that limits most: joint 4, the tool (I = Izz of the
     tool, the study's Kd = 7 * 175), by hand."""
     from scara_pin.model.params import get_preset
+    from scara_pin.model.robot import load_robot
     from scara_pin.report.sections.digital import study_step_bound
+    from scara_pin.report.sections.fair import PLANT_ACTUATORS
 
-    j, inertia, kd, h = study_step_bound()
+    j, inertia, kd, h = study_step_bound(actuators=None)  # the study's ideal torque source
     assert j == 3 and kd == 7 * 175
     assert inertia == pytest.approx(get_preset("thesis").tool.izz, rel=1e-12)
     assert h == pytest.approx(2 * get_preset("thesis").tool.izz / 1225.0, rel=1e-12)
+    # on the plant of sections 7-10 the tool's rotor adds J_m N^2 to its inertia
+    tool = load_robot("rprr", actuators=PLANT_ACTUATORS).actuators[3]
+    rotor = tool.motor.rotor_inertia * tool.transmission.n ** 2
+    j, inertia, kd, h = study_step_bound()
+    assert j == 3 and inertia == pytest.approx(get_preset("thesis").tool.izz + rotor,
+                                               rel=1e-12)
+    assert h == pytest.approx(2 * inertia / 1225.0, rel=1e-12)

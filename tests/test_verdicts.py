@@ -207,3 +207,20 @@ def test_a_table_whose_rows_do_not_fit_its_columns_is_refused(rows, units, needl
     with pytest.raises(ScaraPinError, match=needle.replace("(", r"\(").replace(")", r"\)")
                        .replace("[", r"\[").replace("]", r"\]")):
         Table("t", ["name", "x [m]"], rows, units=units)
+
+
+def test_a_pair_with_a_missed_joint_is_not_compared():
+    """decide says "missed" when the run of either robot misses a joint, and the robot
+    verdict counts that pair as not compared (neither a win nor a loss nor a tie)."""
+    t = tracking(True)
+    cols = [*t.columns, verdicts.MISSED]
+    rows = [[*r, "4" if (r[0], r[1], r[2]) == ("rrpr", "circle-1", "pd") else "-"]
+            for r in t.rows]
+    t2 = Table("fair_tracking", cols, rows)
+    a = {"robot": "rprr", "trajectory": "circle-1", "controller": "pd"}
+    b = {"robot": "rrpr", "trajectory": "circle-1", "controller": "pd"}
+    assert verdicts.decide(t, verdicts.RMS, a, b) == "a"
+    assert verdicts.decide(t2, verdicts.RMS, a, b) == "missed"
+    v = verdicts.robot_verdict(t2, payload(True))
+    assert (v["wins"], v["losses"], v["ties"], v["unjudged"]) == (2, 1, 0, 1)
+    assert verdicts.robot_verdict(t, payload(True))["unjudged"] == 0

@@ -42,7 +42,8 @@ def evaluate(name: str, gains, e, de, x=None, vd=None) -> dict[str, np.ndarray]:
     de = np.ascontiguousarray(de, dtype=float)
     x = z if x is None else np.ascontiguousarray(x, dtype=float)
     vd = z if vd is None else np.ascontiguousarray(vd, dtype=float)
-    G = np.ascontiguousarray(c.pack(gains), dtype=float)
+    G = np.ascontiguousarray(c.pack(gains, None) if c.feeds_friction else c.pack(gains),
+                             dtype=float)
     out = np.zeros(LAW_OUTPUTS)
     res = np.zeros((LAW_OUTPUTS, n))
     call = c.law.ctypes

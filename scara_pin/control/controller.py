@@ -44,12 +44,15 @@ class Controller:
     gains : :class:`~scara_pin.control.gains.Gains` (the study's by default)
     torque_limit : |u| limit per joint (one number or n) [N m, N], or None
     model : the nominal ``pinocchio.Model`` of a model-based law (not the plant)
+    friction : the friction a law that feeds it forward assumes (a ``Friction``; None: its
+        module's nominal; a run passes none when its plant has no friction)
     """
 
     kind: str
     gains: Gains = THESIS_GAINS
     torque_limit: np.ndarray | None = None
     model: object | None = field(default=None, compare=False, repr=False)
+    friction: object | None = None
 
     def __post_init__(self) -> None:
         law = control.get(self.kind)
@@ -83,8 +86,11 @@ class Controller:
         return self.law.model_based
 
     def parameters(self) -> np.ndarray:
-        """The law's parameter vector G (its module's ``pack`` of the gains)."""
-        return np.ascontiguousarray(self.law.pack(self.gains), dtype=float)
+        """The law's parameter vector G (its module's ``pack`` of the gains, and of the
+        nominal friction for a law that feeds it forward)."""
+        G = self.law.pack(self.gains, self.friction) if self.law.feeds_friction \
+            else self.law.pack(self.gains)
+        return np.ascontiguousarray(G, dtype=float)
 
 
 __all__ = ["CONTROLLERS", "GAIN_NAMES", "MODEL_BASED",

@@ -80,8 +80,10 @@ class ControllerLaw:
     model : the nominal model's term: "none", "gravity" (u + G(q)), "inverse-dynamics"
     stateful : the law carries a state x (its out[4] is integrated)
     gains_used : the :class:`~scara_pin.control.gains.Gains` fields the law reads
-    pack : Gains -> G, the law's parameters (default :func:`pack_gains`)
+    pack : Gains -> G, the law's parameters (default :func:`pack_gains`); with
+        ``feeds_friction``, (Gains, Friction or None) -> G
     acceleration_gains : kp [1/s^2] and kd [1/s] act through M (read by the gain rule)
+    feeds_friction : the law feeds a nominal friction forward (its model of the plant's)
     """
 
     name: str
@@ -94,6 +96,7 @@ class ControllerLaw:
     gains_used: tuple[str, ...] = ("kp", "kd")
     pack: Callable = field(default=pack_gains, repr=False)
     acceleration_gains: bool = False
+    feeds_friction: bool = False
 
     def __post_init__(self) -> None:
         if self.model not in MODEL_TERMS:

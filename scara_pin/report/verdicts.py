@@ -24,9 +24,12 @@ def row_key(table: Table, record: dict) -> dict:
 
 
 def decide(table: Table, metric: str, a: dict, b: dict) -> str:
-    """"a", "b" or "tie": which of the rows that ``a`` and ``b`` pick has the lower
-    ``metric``; a tie when the two differ by no more than their combined uncertainty
-    (:meth:`~scara_pin.core.document.Table.uncertainty`, the dt to dt/4 change)."""
+    """"a", "b", "tie" or "missed": which of the rows that ``a`` and ``b`` pick has the
+    lower ``metric``; a tie when the two differ by no more than their combined uncertainty
+    (:meth:`~scara_pin.core.document.Table.uncertainty`, the dt to dt/4 change); "missed"
+    when the run of either misses a joint (its :data:`MISSED` column): no comparison."""
+    if any(missed(r) is not None for w in (a, b) for r in table.records(**w)):
+        return "missed"
     x, y = table.value(metric, **a), table.value(metric, **b)
     if abs(x - y) <= table.uncertainty(metric, **a) + table.uncertainty(metric, **b):
         return "tie"
@@ -137,15 +140,18 @@ def robot_verdict(tracking: Table, payload: Table) -> dict:
     controller the paths on which the variant tracks better, worse, or ties (within the
     uncertainty, :func:`decide`), their totals and the pairs,
     the energy and slider peaks of each robot, and the controllers under which a payload
-    moves the variant's error more."""
+    moves the variant's error more; ``unjudged``: the pairs not compared because a run of
+    either robot misses a joint (:func:`decide`)."""
     kw = dict(over="robot", per="controller", each="trajectory")
     better = wins(tracking, RMS, a=VARIANT, b=STANDARD, **kw)
     worse = wins(tracking, RMS, a=STANDARD, b=VARIANT, **kw)
     tied = wins(tracking, RMS, a=VARIANT, b=STANDARD, ties=True, **kw)
     paths = len(dict.fromkeys(tracking.column("trajectory")))
+    pairs = paths * len(better)
     return {"better": better, "wins": sum(better.values()), "worse": worse,
             "losses": sum(worse.values()), "tied": tied, "ties": sum(tied.values()),
-            "total": paths * len(better),
+            "total": pairs, "unjudged": pairs - sum(better.values()) - sum(worse.values())
+            - sum(tied.values()),
             "energy": {r: total(tracking, ENERGY, robot=r) for r in (VARIANT, STANDARD)},
             "slider": {r: peak(tracking, SLIDER, robot=r) for r in (VARIANT, STANDARD)},
             "payload_worse": larger_change(payload, CHANGE, over="robot", a=VARIANT,

@@ -49,14 +49,21 @@ def build(ctx) -> Section:
             conds = "; ".join(dict.fromkeys(r["condition"] for r in won))
             parts.append(f"{names[w]} in {len(won)} of {len(rows)} (margin "
                          f"{100 * min(margins):.0f}-{100 * max(margins):.0f} %: {conds})")
-        other = [r for r in rows if r["winner"] not in names]
+        unjudged = [r for r in rows if str(r["winner"]).startswith("no verdict")]
+        if unjudged:
+            conds = "; ".join(dict.fromkeys(r["condition"] for r in unjudged))
+            parts.append(f"no verdict in {len(unjudged)} of {len(rows)}, where a run of either "
+                         f"robot leaves a joint behind ({conds})")
+        other = [r for r in rows if r["winner"] not in names and r not in unjudged]
         parts += [f"{r['winner']} under {r['condition']}" for r in other]
         verdict = ("which robot tracks better depends on the condition (table "
                    "fair_decision): " + ", ".join(parts))
     lines = [
         f"Variant or standard, for what? With each robot's own gains by the rule (table "
         f"fair_gains), the variant tracks better on {wins}, worse on {v['losses']} and "
-        f"ties on {v['ties']} of {total} path-controller pairs (table fair_tracking): "
+        f"ties on {v['ties']} of {total} path-controller pairs"
+        + (f", {v['unjudged']} not compared because a run misses a joint"
+           if v["unjudged"] else "") + " (table fair_tracking): "
         + ", ".join(f"{k}/{n} under {c}" for c, k in better.items()) + ". "
         f"On the vertical axis its slider lifts twice the mass and needs up "
         f"to {s_v:.0f} N against {s_s:.0f} N, and it delivers {e_v:.0f} J against "

@@ -14,25 +14,20 @@ from scara_pin.dynamics.terms import mass_matrix
 from scara_pin.metrics.tracking import task_rms, torque, yaw_error
 from scara_pin.model.robot import load_robot
 from scara_pin.report import verdicts
-from scara_pin.report.sections.fair import bandwidth_of, gains, missed
+from scara_pin.report.sections.fair import PLANT_ACTUATORS, bandwidth_of, gains, missed
 from scara_pin.report.verdicts import MISSED, RATE, RMS, YAW
 from scara_pin.sim.batch import Failure
 from scara_pin.sim.spec import RunSpec
 
 ROBOTS = ("rprr", "rrpr")
 RATES_HZ = (1000.0, 4000.0)
-#: Stated torque limits per joint role [N m for revolute joints, N for the slider].
-LIMITS = {"revolute": 30.0, "tool": 10.0, "slider": 200.0}
 FMT = "{:.4g}"
 
 
 def limits(robot_name: str) -> list[float]:
-    robot = load_robot(robot_name)
-    out = []
-    for j, kind in enumerate(robot.joint_kinds):
-        out.append(LIMITS["slider"] if kind == "prismatic" else
-                   LIMITS["tool"] if j == 3 else LIMITS["revolute"])
-    return out
+    """The peak torque of each joint's actuator in the plant of sections 7-10 [N m, N]."""
+    robot = load_robot(robot_name, actuators=PLANT_ACTUATORS)
+    return [a.torque_limit for a in robot.actuators]
 
 
 def digital_gains(robot_name: str, controller: str, rate: float) -> Gains | str:
@@ -43,11 +38,13 @@ def digital_gains(robot_name: str, controller: str, rate: float) -> Gains | str:
         return str(exc)
 
 
-def study_step_bound(robot_name: str = "rprr") -> tuple[int, float, float, float]:
+def study_step_bound(robot_name: str = "rprr", *, actuators: str | None = PLANT_ACTUATORS
+                     ) -> tuple[int, float, float, float]:
     """(joint index, its inertia M_jj at q = 0, the study's Kd there, the largest step h
     [s]) of the joint that limits a zero-order hold of the study's gains the most: Kd h /
-    I < 2, so h < 2 M_jj / Kd_j."""
-    M = mass_matrix(load_robot(robot_name), np.zeros(4))
+    I < 2, so h < 2 M_jj / Kd_j; on the plant of sections 7-10 (``actuators``: its rotor
+    inertia in M_jj), or on the study's ideal torque sources with ``actuators=None``."""
+    M = mass_matrix(load_robot(robot_name, actuators=actuators), np.zeros(4))
     bounds = 2.0 * np.diag(M) / THESIS_GAINS.kd
     j = int(np.argmin(bounds))
     return j, float(M[j, j]), float(THESIS_GAINS.kd[j]), float(bounds[j])
@@ -55,10 +52,12 @@ def study_step_bound(robot_name: str = "rprr") -> tuple[int, float, float, float
 
 def _bound_words(robot_name: str = "rprr") -> str:
     j, inertia, kd, h = study_step_bound(robot_name)
-    units = load_robot(robot_name).joint_units[j]
+    _, bare, _, h_bare = study_step_bound(robot_name, actuators=None)
+    units = load_robot(robot_name, actuators=None).joint_units[j]
     i_unit, kd_unit = ("kg m^2", "N m s/rad") if units == "rad" else ("kg", "N s/m")
-    return (f"joint {j + 1} (I = {inertia:.2g} {i_unit}, Kd = {kd:g} {kd_unit}) would need "
-            f"h < {h * 1e6:.2g} us")
+    return (f"joint {j + 1} (I = {inertia:.2g} {i_unit} with its rotor, {bare:.2g} "
+            f"{i_unit} on the study's ideal torque source; Kd = {kd:g} {kd_unit}) would need "
+            f"h < {h * 1e6:.2g} us ({h_bare * 1e6:.2g} us on the study's plant)")
 
 
 def build(ctx) -> Section:
@@ -76,9 +75,10 @@ def build(ctx) -> Section:
         f"times {GAIN_MARGIN:g}, are stable at every scanned configuration, with each joint "
         f"keeping {MIN_DAMPING:g} of critical damping and a static friction error of at "
         f"most {ERROR_BOUND['rad']:g} rad ({ERROR_BOUND['m']:g} m); where none exist the "
-        "table says why. Torque limits of "
-        f"{LIMITS['revolute']:g} N m (base and elbow), {LIMITS['tool']:g} N m (tool) and "
-        f"{LIMITS['slider']:g} N (slider). Sampled-data control (the plant integrated by "
+        "table says why. The plant is section 7's: each joint's actuator "
+        f"(`{PLANT_ACTUATORS}`) as armature, and its peak torque as the clamp ("
+        + "; ".join(f"{r}: " + ", ".join(f"{x:.4g}" for x in limits(r)) for r in ROBOTS)
+        + " N m, or N on the slider). Sampled-data control (the plant integrated by "
         f"ROS2 between samples), physical conventions, {traj}, both robots, all "
         f"{len(CONTROLLERS)} controllers; values at a quarter of the integration step, "
         "checked against it. `scara-pin tune --control-rate 4000 --save gains.json` "
@@ -86,7 +86,7 @@ def build(ctx) -> Section:
         "4000 --gains gains.json` runs them."))
     runnable = [k for k, g in designs.items() if not isinstance(g, str)]
     specs = [RunSpec(r, traj, c, "physical", t_end=t_end, control_rate=rate,
-                     gains=designs[r, rate, c], torque_limit=tuple(limits(r)))
+                     gains=designs[r, rate, c], actuators=PLANT_ACTUATORS)
              for r, rate, c in runnable]
     results, fine = ctx.checked_runs(specs, failures="record")
     done = dict(zip(runnable, zip(results, fine, strict=True), strict=True))
@@ -121,7 +121,8 @@ def build(ctx) -> Section:
                       fine=rows_of(1))
     sec.add(table)
     # the study's continuous-time result beside it: the study's gains, continuous control
-    cont, cont_fine = ctx.checked_runs([RunSpec(r, traj, c, "physical", t_end=t_end)
+    cont, cont_fine = ctx.checked_runs([RunSpec(r, traj, c, "physical", t_end=t_end,
+                                                actuators=PLANT_ACTUATORS)
                                         for r in ROBOTS for c in CONTROLLERS])
 
     def continuous_rows(results):
@@ -155,14 +156,15 @@ def build(ctx) -> Section:
     speed = float(np.abs(run.dq_ref[:, 3]).max())
     needed = float(np.abs(Friction("dissipative").torque(np.full(4, speed)))[3])
     tool_missed = [r for r in ok if "4" in str(r[MISSED]).split(", ")]
-    starved = needed > LIMITS["tool"]  # the friction alone needs more than the limit
+    tool_limit = limits(ROBOTS[0])[3]  # the tool's actuator, the same on both robots
+    starved = needed > tool_limit  # the friction alone needs more than the limit
     if starved:
-        why_tool = (f"its {LIMITS['tool']:g} N m limit is below the {needed:.1f} N m that "
+        why_tool = (f"its {tool_limit:.4g} N m limit is below the {needed:.1f} N m that "
                     f"the friction alone takes at the reference's peak speed of {speed:.2f} "
                     "rad/s (k (fc + b |dq|)), so the yaw error is set by the limit, not by "
                     "the controller")
     else:
-        why_tool = (f"its {LIMITS['tool']:g} N m limit covers the {needed:.1f} N m that the "
+        why_tool = (f"its {tool_limit:.4g} N m limit covers the {needed:.1f} N m that the "
                     f"friction takes at the reference's peak speed of {speed:.2f} rad/s")
     sec.add(Text(
         "In words. With gains designed for the rate, "
@@ -181,6 +183,6 @@ def build(ctx) -> Section:
         + (" but no torque gains for " + ", ".join(f"{rb} at {rate:g} Hz" for rb, rate in none)
            + " (computed torque's acceleration gains exist there)" if none else "")
         + f"; best per robot and rate: {words}"
-        + (f"; the tool's {LIMITS['tool']:g} N m limit cannot carry the {needed:.0f} N m "
+        + (f"; the tool's {tool_limit:.4g} N m limit cannot carry the {needed:.0f} N m "
            "its friction takes" if starved else "") + " (section 8).")
     return sec

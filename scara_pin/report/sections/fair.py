@@ -21,6 +21,7 @@ from scara_pin.metrics.tracking import (
     torque,
     yaw_error,
 )
+from scara_pin.model.actuators import ACTUATOR_SETS
 from scara_pin.model.robot import load_robot
 from scara_pin.motion.trajectory import STUDY_TRAJECTORIES, linear
 from scara_pin.report import verdicts
@@ -30,6 +31,10 @@ from scara_pin.sim.figures import CONTROLLER_COLORS
 from scara_pin.sim.spec import RunSpec
 
 ROBOTS = ("rprr", "rrpr")
+#: The plant of sections 7-10: both robots carry this actuator set (rotor inertia as
+#: armature, the peak torques as the engine's clamp); the study's ideal torque sources
+#: are one condition of table fair_decision.
+PLANT_ACTUATORS = next(iter(ACTUATOR_SETS))
 #: The hold both robots are compared under [Hz] (the rule finds no gains for rrpr at 1 kHz:
 #: section 8).
 RATE_HZ = 4000.0
@@ -63,11 +68,12 @@ def _designed(robot_name: str, acceleration: bool, rate: float | None,
 
 def gains(robot_name: str, controller: str, *, rate: float | None = RATE_HZ,
           bandwidth_hz: float | None = None, friction: str = "dissipative",
-          actuators: str | None = None) -> Gains:
+          actuators: str | None = PLANT_ACTUATORS) -> Gains:
     """The rule's gains (:func:`~scara_pin.design.gain_rule.default_gains`) for one robot and
     controller at ``rate`` against the plant's ``friction`` model, with ``actuators`` (a
-    set's name, or None for the bare plant); the bandwidth the rule picks unless one is
-    given (cached: the torque laws share one design)."""
+    set's name, :data:`PLANT_ACTUATORS` by default; None for the study's ideal torque
+    sources); the bandwidth the rule picks unless one is given (cached: the torque laws
+    share one design)."""
     return _designed(robot_name, REGISTRY[controller].acceleration_gains, rate, bandwidth_hz,
                      friction, actuators)
 
@@ -142,6 +148,7 @@ UNITS = [None, None, None, "m", "rad", "m", "N m", "N m", "N", "N m", "N", "J", 
 
 def build(ctx) -> Section:
     sec = Section("fair", "7. Variant versus standard, with gains designed by one rule")
+    plant = ACTUATOR_SETS[PLANT_ACTUATORS]
     t_end = 1.0 if ctx.quick else None
     trajs = trajectories(ctx)
     names = [t.name for t in trajs]
@@ -149,7 +156,11 @@ def build(ctx) -> Section:
     bw = {r: bandwidth_of(g) for r, g in own.items()}
     sec.add(Text(
         "Section 5.2 runs the standard SCARA with the variant's gains, which is unfair: its "
-        "slider gets the variant's elbow gains. Here each robot gets its own gains from one "
+        "slider gets the variant's elbow gains. From here on (sections 7-10) both robots are "
+        f"the built machine: each joint carries the actuator set `{PLANT_ACTUATORS}` "
+        f"({plant.source}), its motor's rotor inertia as armature and its peak torque as the "
+        "clamp, the same set as section 9's cycle; the study's ideal torque sources are one "
+        "condition of table fair_decision. Each robot gets its own gains from one "
         f"rule, `sp.default_gains(robot, controller, control_rate={RATE_HZ:g})` "
         "(`scara_pin.design.gain_rule`): per joint, Kp from the largest inertia at the bandwidth "
         "or from the static friction and a static error bound (|e| <= fs / Kp at rest), "
@@ -189,7 +200,8 @@ def build(ctx) -> Section:
                       "M11 only beyond it)", fmt="{:.3g}", units=[None, "m", "m", "1"]))
 
     specs = [RunSpec(r, t, c, "physical", t_end=t_end, gains=gains(r, c),
-                     control_rate=RATE_HZ) for r in ROBOTS for t in trajs for c in CONTROLLERS]
+                     control_rate=RATE_HZ, actuators=PLANT_ACTUATORS)
+             for r in ROBOTS for t in trajs for c in CONTROLLERS]
     runs, fine = ctx.checked_runs(specs)
     table = ctx.table("fair_tracking", COLUMNS, metric_rows(runs),
                       f"both robots, their own rule gains at {RATE_HZ:g} Hz, physical "
@@ -204,7 +216,7 @@ def build(ctx) -> Section:
 
     # payload sensitivity (unmodelled: the nominal model has no payload)
     pay_specs = [RunSpec(r, trajs[0], c, "physical", t_end=t_end, gains=gains(r, c),
-                         control_rate=RATE_HZ, payload=p)
+                         control_rate=RATE_HZ, payload=p, actuators=PLANT_ACTUATORS)
                  for r in ROBOTS for c in CONTROLLERS for p in PAYLOADS]
     pay, pay_fine = ctx.checked_runs(pay_specs)
 
@@ -266,18 +278,23 @@ def build(ctx) -> Section:
         "In words. With each robot's own rule gains, the variant tracks better than the "
         "standard SCARA on " + ", ".join(f"{v['better'][c]} of {n} paths under {c}"
                                          for c in CONTROLLERS)
-        + f" ({v['ties']} ties, {v['losses']} losses of {v['total']} pairs). Its slider's "
+        + f" ({v['ties']} ties, {v['losses']} losses"
+        + (f", {v['unjudged']} pairs not compared because a run misses a joint"
+           if v["unjudged"] else "") + f" of {v['total']} pairs). Its slider's "
         f"force peaks at {slider_v:.1f} N against {slider_s:.1f} N (it lifts twice the "
         f"mass), and over all runs it delivers {e_v:.1f} J against {e_s:.1f} J. The best "
         "controller by mean RMS task error (ties within the uncertainty named together): "
-        + "; ".join(f"{' = '.join(lead[r])} on {r}" for r in ROBOTS) + "."
+        + "; ".join(f"{' = '.join(lead[r]) or 'none (every one misses a joint)'} on {r}"
+                    for r in ROBOTS) + "."
         + (f" Not ranked, for a joint left behind (column '{MISSED}'): {dropped}."
            if dropped else "")))
     ctx.finding(
         f"With each robot's own rule gains at {RATE_HZ:g} Hz (the rule reaches "
         + " and ".join(f"{bw[r]:.3g} Hz on {r}" for r in ROBOTS) + "), the variant tracks "
         f"better on {v['wins']}, worse on {v['losses']} and ties on {v['ties']} of "
-        f"{v['total']} path-controller pairs; table fair_decision reruns the verdict with "
+        f"{v['total']} path-controller pairs"
+        + (f" ({v['unjudged']} not compared: a run misses a joint)" if v["unjudged"] else "")
+        + "; table fair_decision reruns the verdict with "
         "each assumption changed (section 7).")
     return sec
 
@@ -287,9 +304,13 @@ def decision_table(ctx, trajs, table, t_end):
     exceeds the dt-to-dt/4 uncertainty, on the study's paths and the outer one."""
     common = min(bandwidth_of(gains(r, "pd")) for r in ROBOTS)
     common = float(f"{common:.2g}")
+    # the study's ideal torque sources lack the rotors' inertia: the rule reaches less there
+    ideal = min(bandwidth_of(gains(r, "pd", actuators=None)) for r in ROBOTS)
+    ideal = float(f"{ideal:.2g}")
 
-    def own(bandwidth, friction="dissipative"):
-        return {r: {c: gains(r, c, bandwidth_hz=bandwidth, friction=friction)
+    def own(bandwidth, friction="dissipative", actuators=PLANT_ACTUATORS):
+        return {r: {c: gains(r, c, bandwidth_hz=bandwidth, friction=friction,
+                             actuators=actuators)
                     for c in DECISION_CONTROLLERS} for r in ROBOTS}
 
     def role(source):
@@ -297,12 +318,15 @@ def decision_table(ctx, trajs, table, t_end):
         other = ROBOTS[1 - ROBOTS.index(source)]
         return {source: g, other: {c: by_role(x, f"{source}'s by role") for c, x in g.items()}}
 
-    conditions = {
+    conditions = {  # (gains, plant friction, plant actuators)
         "own gains, the rule's bandwidth (table fair_tracking)": None,
-        f"own gains, both at {common:g} Hz": (own(common), None),
-        f"rrpr's gains by role on both ({common:g} Hz)": (role("rrpr"), None),
-        f"rprr's gains by role on both ({common:g} Hz)": (role("rprr"), None),
-        f"friction off, own gains for it at {common:g} Hz": (own(common, "none"), "none"),
+        f"own gains, both at {common:g} Hz": (own(common), None, PLANT_ACTUATORS),
+        f"rrpr's gains by role on both ({common:g} Hz)": (role("rrpr"), None, PLANT_ACTUATORS),
+        f"rprr's gains by role on both ({common:g} Hz)": (role("rprr"), None, PLANT_ACTUATORS),
+        f"friction off, own gains for it at {common:g} Hz": (own(common, "none"), "none",
+                                                            PLANT_ACTUATORS),
+        f"ideal torque sources (the study's plant), own gains for it at {ideal:g} Hz":
+            (own(ideal, actuators=None), None, None),
     }
     records = []
     for cond, setup in conditions.items():
@@ -314,9 +338,9 @@ def decision_table(ctx, trajs, table, t_end):
             fine = [[cond, *f] for f, _ in pairs]
             rows = [[cond, *c] for _, c in pairs]
         else:
-            g, friction = setup
+            g, friction, actuators = setup
             specs = [RunSpec(r, t, c, "physical", t_end=t_end, gains=g[r][c],
-                             control_rate=RATE_HZ, friction=friction)
+                             control_rate=RATE_HZ, friction=friction, actuators=actuators)
                      for r in ROBOTS for t in trajs if t.name in DECISION_PATHS
                      for c in DECISION_CONTROLLERS]
             runs, fine_runs = ctx.checked_runs(specs, failures="record")
