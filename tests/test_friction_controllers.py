@@ -149,3 +149,50 @@ def test_scaling_friction_scales_every_force_by_hand():
     v = np.array([1e-9])
     assert Friction("dissipative", p).torque(v)[0] == pytest.approx(
         2 * Friction("dissipative").torque(v)[0], rel=1e-9)
+
+
+def test_per_joint_friction_factors_scale_each_joint_by_hand():
+    """f_j = k_j f(dq_j): the library's torque and derivative by hand, and the engine's
+    recorded friction of a run equal to Friction.torque at the stored velocities, joint by
+    joint (so a factor reaches the compiled step and each joint its own)."""
+    scale = (1.0, 0.5, 0.25, 0.0)
+    fr = Friction("dissipative", joint_scale=scale)
+    v = np.array([[0.3, -0.2, 1.5, 4.0], [-2.0, 0.01, -0.7, -3.0]])
+    base = Friction("dissipative")
+    np.testing.assert_allclose(fr.torque(v), base.torque(v) * np.array(scale), rtol=1e-15)
+    np.testing.assert_allclose(fr.derivative(v), base.derivative(v) * np.array(scale),
+                               rtol=1e-15)
+    run = sp.simulate("rprr", "linear-1", "pd-gravity", friction=fr, t_end=0.2, dt=1e-3)
+    np.testing.assert_allclose(run.friction, fr.torque(run.dq), rtol=1e-12, atol=1e-12)
+    assert np.all(run.friction[:, 3] == 0.0) and np.abs(run.friction[:, 0]).max() > 1.0
+    same = sp.simulate("rprr", "linear-1", "pd-gravity", t_end=0.2, dt=1e-3,
+                       friction=Friction("dissipative", joint_scale=(1.0,) * 4))
+    plain = sp.simulate("rprr", "linear-1", "pd-gravity", t_end=0.2, dt=1e-3,
+                        friction="dissipative")
+    np.testing.assert_array_equal(same.q, plain.q)
+
+
+def test_friction_sized_to_the_actuators_by_hand():
+    """Each joint's factor is its actuator's rated torque over the base's."""
+    from scara_pin.dynamics.friction import sized_to_actuators
+    robot = sp.load_robot("rrpr", actuators="servo-400-200-100")
+    fr = sized_to_actuators(Friction("dissipative"), robot.actuators)
+    rated = [a.rated_torque for a in robot.actuators]
+    np.testing.assert_allclose(fr.joint_scale, np.array(rated) / rated[0], rtol=1e-15)
+    assert fr.joint_scale[0] == 1.0 and fr.joint_scale[3] < 0.1  # the tool's small motor
+    assert "13 %" in fr.source
+    with pytest.raises(sp.ScaraPinError, match="3 joint factors for a robot of 4"):
+        Friction("dissipative", joint_scale=(1.0, 1.0, 1.0)).scales(4)
+    with pytest.raises(sp.ScaraPinError, match=r"joint_scale\[1\]"):
+        Friction("dissipative", joint_scale=(1.0, -1.0))
+
+
+def test_a_run_with_a_friction_object_saves_and_loads_its_spec(tmp_path):
+    """A friction given as an object (per-joint factors, smoothing) is written whole with
+    the result and read back to the same spec, not as its model's name alone."""
+    fr = Friction("dissipative", joint_scale=(1.0, 0.5, 0.25, 0.1), smooth_eps=0.05,
+                  source="by hand")
+    run = sp.simulate("rprr", "linear-1", "pd", friction=fr, t_end=0.05, dt=1e-3)
+    path = run.save(tmp_path / "run.npz")
+    back = sp.SimulationResult.load(path)
+    assert back.spec is not None and back.spec.friction == fr and back.spec == run.spec

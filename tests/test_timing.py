@@ -122,3 +122,16 @@ def test_the_cycle_names_every_limit_it_meets_the_elbow_included():
 def test_a_grid_no_one_means_is_refused(grid):
     with pytest.raises(ScaraPinError, match="gridpoints must be a whole number from 2"):
         sp.cycle_time("rprr", gridpoints=grid)
+
+
+def test_a_warm_start_gives_the_same_cycle_and_a_bad_guess_is_refused():
+    cold = sp.cycle_time("rrpr", payload=2.0)
+    warm = sp.cycle_time("rrpr", payload=2.0, start_from=sp.cycle_time("rrpr", payload=1.0))
+    assert warm.cycle_time_s == pytest.approx(cold.cycle_time_s, rel=2e-3)
+    with pytest.raises(ScaraPinError, match="same robot and placement"):
+        sp.cycle_time("rprr", payload=2.0, start_from=cold)
+    robot = sp.load_robot("rrpr", payload=2.0, actuators="servo-400-200-100")
+    _, q = sp.standard_cycle(robot)
+    for bad in (np.zeros(10), np.full(1000, np.nan), -np.ones(1000)):
+        with pytest.raises(ScaraPinError, match="speed_guess must be 1000 finite"):
+            time_optimal(robot, q, speed_guess=bad)

@@ -29,11 +29,12 @@ NOMINAL_FRICTION = Friction("dissipative", smooth_eps=FEEDFORWARD_EPS)
 
 def pack(gains, friction: Friction | None = None) -> np.ndarray:
     """G = [the study's gains (:func:`pack_gains`), then the fed-forward friction's
-    coefficients (:meth:`Friction.coefficients`): ``friction`` with sign(v) smoothed as
-    :data:`NOMINAL_FRICTION` is, or :data:`NOMINAL_FRICTION` itself when None]."""
+    coefficients (:meth:`Friction.coefficients`) and its factor per joint: ``friction``
+    with sign(v) smoothed as :data:`NOMINAL_FRICTION` is, or :data:`NOMINAL_FRICTION`
+    itself when None]."""
     fed = NOMINAL_FRICTION if friction is None else Friction(
-        friction.model, friction.params, smooth_eps=FEEDFORWARD_EPS)
-    return np.concatenate((pack_gains(gains), fed.coefficients()))
+        friction.model, friction.params, FEEDFORWARD_EPS, friction.joint_scale)
+    return np.concatenate((pack_gains(gains), fed.coefficients(), fed.scales(gains.n)))
 
 
 @law
@@ -41,7 +42,8 @@ def pd_gravity_ff_law(G, n, j, e, de, x, vd, out):
     u, due, dude = pd_terms(G, n, j, e, de)
     c = PACKED_PER_JOINT * n  # the friction's coefficients after the gains
     f, _ = stribeck(vd, G[c + 1], G[c + 2], G[c + 3], G[c + 4], G[c + 5], G[c + 6], G[c + 7])
-    stateless(out, u + G[c] * f, due, dude)  # G[c]: 0 where the model has no friction
+    # G[c]: 0 where the model has no friction; G[c + 8 + j]: the joint's factor
+    stateless(out, u + G[c] * G[c + 8 + j] * f, due, dude)
 
 
 CONTROLLER = ControllerLaw(

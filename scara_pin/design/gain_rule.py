@@ -76,7 +76,7 @@ def inertia_bounds(robot, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def friction_bounds(friction: Friction, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(b, fc, fs) per joint as the plant applies them (k b, k fc, k max(fs, fc)), zeros
     without friction [N m s/rad, N m; N s/m, N]."""
-    return tuple(np.full(n, x) for x in friction.magnitudes())
+    return tuple(x * friction.scales(n) for x in friction.magnitudes())
 
 
 def derivative_limit(b: np.ndarray, inertia: np.ndarray, T: float | None) -> np.ndarray:

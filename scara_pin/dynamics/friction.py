@@ -6,7 +6,10 @@ The plant is ``M ddq = u - f - C dq - G`` (the appendix code), with
     published:    f = k [ -(fc + (fs - fc) exp(-(dq/ft)^2)) sign(dq) + b dq ]
     dissipative:  f = k [ +(fc + (fs - fc) exp(-(dq/ft)^2)) sign(dq) + b dq ]
 
-and k = 2 (the code's ``f = 2*f``). With the published sign the Coulomb/Stribeck
+and k = 2 (the code's ``f = 2*f``), the same on every joint as in the study, or times a
+factor per joint (``joint_scale``; :func:`sized_to_actuators` gives each joint the share of
+its actuator's rated torque that the study's friction is of the base's). With the
+published sign the Coulomb/Stribeck
 part pushes *along* the velocity (it adds energy); only the viscous part
 dissipates. ``dissipative`` resists motion in full and is the default for new
 studies. ``sign`` may be the discontinuous ``sign`` (as published) or a smooth
@@ -21,6 +24,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from ..core.errors import ScaraPinError
 from ..core.validation import choice, positive
 
 MODELS = ("published", "dissipative", "none")
@@ -59,16 +63,36 @@ class Friction:
     model : "published" | "dissipative" | "none"
     params : FrictionParams
     smooth_eps : None for sign(dq) (as published), or eps [rad/s] for tanh(dq / eps)
+    joint_scale : None (the study's: the same friction on every joint), or one factor >= 0
+        per joint on the whole of f (Coulomb, Stribeck and viscous), in the joints' order
+    source : where the per-joint factors come from, in words (for tables and reports)
     """
 
     model: str = "dissipative"
     params: FrictionParams = FrictionParams()
     smooth_eps: float | None = None
+    joint_scale: tuple[float, ...] | None = None
+    source: str = "the study's constants on every joint"
 
     def __post_init__(self) -> None:
         choice(self.model, MODELS, "friction model")
         if self.smooth_eps is not None:
             positive(self.smooth_eps, "smooth_eps")
+        if self.joint_scale is not None:
+            scale = tuple(positive(x, f"friction joint_scale[{j}]", allow_zero=True)
+                          for j, x in enumerate(self.joint_scale))
+            if not scale:
+                raise ScaraPinError("friction joint_scale must give one factor per joint")
+            object.__setattr__(self, "joint_scale", scale)
+
+    def scales(self, n: int) -> np.ndarray:
+        """The factor on f per joint, (n,): ones without ``joint_scale``."""
+        if self.joint_scale is None:
+            return np.ones(n)
+        if len(self.joint_scale) != n:
+            raise ScaraPinError(f"the friction gives {len(self.joint_scale)} joint factors "
+                                f"for a robot of {n} joints")
+        return np.array(self.joint_scale)
 
     def magnitudes(self) -> tuple[float, float, float]:
         """(k b, k fc, k max(fs, fc)): the viscous coefficient [N m s/rad] and the Coulomb
@@ -97,11 +121,31 @@ class Friction:
         return self.torque_and_derivative(dq)[1]
 
     def torque_and_derivative(self, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(f(dq), df/d(dq)), elementwise, by the engine's own :func:`stribeck`."""
+        """(f(dq), df/d(dq)), elementwise, by the engine's own :func:`stribeck`; with
+        ``joint_scale`` the last axis of dq is the joints'."""
         v = np.asarray(dq, dtype=float)
         f, df = np.empty_like(v), np.empty_like(v)
         _stribeck_many(v.reshape(-1), self.coefficients(), f.reshape(-1), df.reshape(-1))
+        if self.joint_scale is not None:
+            k = self.scales(v.shape[-1] if v.ndim else 1)
+            f, df = f * k, df * k
         return f, df
+
+
+def sized_to_actuators(friction: Friction, actuators) -> Friction:
+    """``friction`` on each joint in proportion to its actuator's rated torque: joint j
+    gets the factor T_rated,j / T_rated,1, so that its friction is the same share of what
+    its actuator gives continuously as the study's constants are of the base's (with the
+    default set, 10 N m static friction against the base's 76.2 N m: 13 %; a slider's
+    factor is a force over the base's torque, its friction in N). The study itself puts
+    the same 10 N m on every joint, a 2e-4 kg m^2 tool included: that is ``friction``
+    without this."""
+    rated = np.array([a.rated_torque for a in actuators])
+    return Friction(friction.model, friction.params, friction.smooth_eps,
+                    tuple(float(x) for x in rated / rated[0]),
+                    f"the study's constants on the base, and on each joint the same share of "
+                    f"its actuator's rated torque ({100 * friction.magnitudes()[2] / rated[0]:.0f}"
+                    " % of it at rest)")
 
 
 def or_dissipative(friction: Friction | None) -> Friction:

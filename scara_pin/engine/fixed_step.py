@@ -174,6 +174,7 @@ class Engine:
         v["lim"][:] = np.inf if ctrl.torque_limit is None else ctrl.torque_limit
         (S[K.FRICTION], S[K.KC], S[K.FC], S[K.FS], S[K.FT], S[K.KB], S[K.SMOOTH],
          S[K.EPS]) = self.friction.coefficients()
+        v["fscale"][:] = self.friction.scales(n)
         S[K.LIMIT] = DIVERGENCE_LIMIT
 
     def _inputs(self, noise: np.ndarray | None) -> np.ndarray:

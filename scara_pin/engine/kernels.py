@@ -80,7 +80,7 @@ _VECTORS = (("lim", 1), ("y", 3), ("y1", 3), ("tau", 1), ("tau2", 1), ("k1", 3),
             ("cft", 3), ("acc", 3), ("kst", 3), ("du_de", 1), ("du_dde", 1), ("du_dth", 1),
             ("df", 1), ("da_de", 1), ("da_dde", 1), ("dr_de", 1), ("dr_dde", 1),
             ("u_held", 1), ("u_rec", 1), ("f_rec", 1), ("rate", 1), ("rhs", 1), ("piv", 1),
-            ("qm", 1), ("vm", 1), ("am", 1), ("tm", 1), ("free", 1))
+            ("qm", 1), ("vm", 1), ("am", 1), ("tm", 1), ("free", 1), ("fscale", 1))
 #: n x n matrices after the vectors: the LU, the model term's partials (from Pinocchio's
 #: RNEA derivatives: dtau/dq, dtau/dv, M) and the closed-loop blocks Aq, Av; then the
 #: law's parameters G
@@ -119,6 +119,7 @@ _DAE, _DADE, _DRE, _DRDE = (_O[k] for k in ("da_de", "da_dde", "dr_de", "dr_dde"
 _UH, _UREC, _FREC, _RHS, _PIV = (_O[k] for k in ("u_held", "u_rec", "f_rec", "rhs", "piv"))
 _RATE = _O["rate"]
 _QM, _VM, _AM, _TM, _FREE = (_O[k] for k in ("qm", "vm", "am", "tm", "free"))
+_FSCALE = _O["fscale"]
 
 jit = numba.njit(cache=True, nogil=True)
 
@@ -187,11 +188,14 @@ def _errors(S, X, ys, side, i, k, j, n):
 
 
 @jit
-def _friction(S, v):
-    """(f, df/dv) of one joint (Eq. 4.11, with the sign and factor of S)."""
+def _friction(S, v, j, n):
+    """(f, df/dv) of joint j (Eq. 4.11, with the sign and factor of S, times the joint's
+    factor in the fscale slot)."""
     if S[FRICTION] == 0.0:
         return 0.0, 0.0
-    return stribeck(v, S[KC], S[FC], S[FS], S[FT], S[KB], S[SMOOTH], S[EPS])
+    f, df = stribeck(v, S[KC], S[FC], S[FS], S[FT], S[KB], S[SMOOTH], S[EPS])
+    k = S[_o(n, _FSCALE) + j]
+    return k * f, k * df
 
 
 @jit
@@ -208,7 +212,7 @@ def _torque(S, X, ys, side, i, k, out, partials, friction=True, record=False):
     model = S[MODEL]
     for j in range(n):
         v = S[ys + n + j]
-        f, df = _friction(S, v)
+        f, df = _friction(S, v, j, n)
         if held:
             u = S[_o(n, _UH) + j]
             due = 0.0

@@ -121,7 +121,8 @@ def standard_cycle(robot: Robot, *, placement: str = "mid") -> tuple[np.ndarray,
 
 def cycle_time(robot_name: str, *, payload: float = 2.0, actuators: str | None = None,
                placement: str = "mid", friction: Friction | None = None,
-               gridpoints: int = GRIDPOINTS) -> CycleResult:
+               gridpoints: int = GRIDPOINTS, start_from: CycleResult | None = None
+               ) -> CycleResult:
     """The minimum time of the standard cycle on one robot.
 
     robot_name : "rprr" or "rrpr"
@@ -130,6 +131,8 @@ def cycle_time(robot_name: str, *, payload: float = 2.0, actuators: str | None =
     placement : "inner", "mid" or "outer" (:data:`PLACEMENTS`)
     friction : the plant's friction (default: the study's, dissipative)
     gridpoints : the TOPP-RA grid over each leg
+    start_from : a cycle of the same robot, placement and grid (another payload or
+        friction) whose path speeds start each leg's fixed point (a warm start)
     """
     positive(payload, "payload [kg]", allow_zero=True)
     actuators = actuators or next(iter(ACTUATOR_SETS))
@@ -137,8 +140,14 @@ def cycle_time(robot_name: str, *, payload: float = 2.0, actuators: str | None =
     if not robot.is_scara:
         raise ScaraPinError("the standard cycle is for rprr and rrpr")
     _, q = standard_cycle(robot, placement=placement)
-    go = time_optimal(robot, q, friction=friction, gridpoints=gridpoints)
-    back = time_optimal(robot, q[::-1], friction=friction, gridpoints=gridpoints)
+    guess = (None, None)
+    if start_from is not None:
+        if (start_from.robot, start_from.placement) != (robot.name, placement):
+            raise ScaraPinError("start_from must be a cycle of the same robot and placement")
+        guess = (start_from.go.sd, start_from.back.sd)
+    go = time_optimal(robot, q, friction=friction, gridpoints=gridpoints, speed_guess=guess[0])
+    back = time_optimal(robot, q[::-1], friction=friction, gridpoints=gridpoints,
+                        speed_guess=guess[1])
     return CycleResult(robot.name, robot.actuator_set, placement, float(payload), go, back)
 
 

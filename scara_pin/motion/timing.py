@@ -35,6 +35,7 @@ from toppra.constraint import DiscretizationType
 from toppra.constraint.linear_constraint import LinearConstraint, canlinear_colloc_to_interpolate
 
 from ..core.errors import ScaraPinError
+from ..core.validation import as_float_array
 from ..dynamics.friction import Friction, or_dissipative
 from ..model.actuators import joint_limits
 from .trajectory import TimedJointTrajectory
@@ -66,6 +67,8 @@ class TimedMotion:
     torque_bound (N, n) : the torque limit at each sample's speed (the torque-speed curve;
     torque_limit where there is none) [N m, N]
     passes : TOPP-RA passes of the fixed point over the speed profile
+    sd (N,) : the path speed ds/dt at the grid points [1/s] (a warm start of another
+    timing of the same path: ``time_optimal(..., speed_guess=motion.sd)``)
     """
 
     t: np.ndarray
@@ -79,6 +82,7 @@ class TimedMotion:
     limited_by: list
     torque_bound: np.ndarray
     passes: int = 1
+    sd: np.ndarray | None = None
 
     @property
     def peak_torque_fraction(self) -> np.ndarray:
@@ -145,7 +149,7 @@ def replay(robot, friction: Friction, q, dq, ddq, *, direction=None) -> np.ndarr
 
 def time_optimal(robot, waypoints, *, friction: Friction | None = None,
                  torque_limit=None, speed_limit=None,
-                 gridpoints: int = GRIDPOINTS) -> TimedMotion:
+                 gridpoints: int = GRIDPOINTS, speed_guess=None) -> TimedMotion:
     """The fastest rest-to-rest timing of the joint path through ``waypoints`` (N, n)
     under the actuators' limits (``robot.actuators``: their torque-speed curves and speed
     limits, or a constant ``torque_limit`` and ``speed_limit`` per joint) and the plant's
@@ -157,6 +161,9 @@ def time_optimal(robot, waypoints, *, friction: Friction | None = None,
     torque_limit, speed_limit : per joint [N m, N; rad/s, m/s], instead of the actuators'
         (a torque_limit given here is constant: no torque-speed curve)
     gridpoints : the solver's grid over the path (2 to :data:`MAX_GRIDPOINTS`)
+    speed_guess : (gridpoints,) path speeds [1/s] where the fixed point starts, e.g. the
+        ``sd`` of a timing of the same path with another payload (default: at rest); the
+        result is the same to the fixed point's tolerance, in fewer passes
 
     Raises ScaraPinError when no timing exists (a limit below what the path needs at
     rest, e.g. a payload no actuator can hold), naming the joint.
@@ -212,6 +219,11 @@ def time_optimal(robot, waypoints, *, friction: Friction | None = None,
     pc_vel = constraint.JointVelocityConstraint(np.c_[-v_lim, v_lim])
     dynamics = _path_dynamics(robot, q, q1, q2)
     feed = feasible = np.zeros(gridpoints)  # the speed profile a pass assumes; pass 1 at rest
+    if speed_guess is not None:
+        feed = as_float_array(speed_guess, "speed_guess")
+        if feed.shape != (gridpoints,) or not np.all(np.isfinite(feed)) or np.any(feed < 0):
+            raise ScaraPinError(f"speed_guess must be {gridpoints} finite path speeds >= 0 "
+                                "[1/s] (a TimedMotion's sd on the same grid)")
     duration = previous = None
     passes = 0
     while True:
@@ -224,7 +236,7 @@ def time_optimal(robot, waypoints, *, friction: Friction | None = None,
         solved = _solve(path, grid, q1, feed, pc_vel, dynamics, friction, tau_lim,
                         available)
         if solved is None:
-            if not feed.any():
+            if not feed.any() or feed is feasible:
                 raise ScaraPinError("TOPP-RA finds no timing within the limits: a joint's "
                                     "torque limit is below what the path needs at some point")
             # the assumed speeds leave too little torque (the curve falls with speed): go
@@ -243,7 +255,7 @@ def time_optimal(robot, waypoints, *, friction: Friction | None = None,
     tau = replay(robot, friction, q, dq, ddq, direction=rest_direction(q1))
     bound = np.array(available(np.abs(dq)), dtype=float)
     motion = TimedMotion(t, q, dq, ddq, tau, duration, tau_lim, v_lim,
-                         active_limits(t, tau, dq, bound, v_lim), bound, passes)
+                         active_limits(t, tau, dq, bound, v_lim), bound, passes, sd)
     over = np.maximum(motion.peak_torque_fraction, motion.peak_speed_fraction)
     if np.any(over > 1 + LIMIT_TOLERANCE):
         j = int(np.argmax(over))

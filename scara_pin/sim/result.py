@@ -17,6 +17,7 @@ from ..core.errors import ScaraPinError
 from ..core.io import write_file
 from ..core.validation import choice
 from ..dynamics.closed_form import MODELS
+from ..dynamics.friction import Friction, FrictionParams
 from ..model.published_frame import to_published_frame
 from .figures import plot_result
 from .spec import SCALE_GROUPS, RunInfo, RunSpec
@@ -211,6 +212,16 @@ def _spec_from_dict(data) -> RunSpec | None:
         return None
     plain = dict(data)
     plain.pop("gains", None)
+    friction = plain.get("friction")
+    if isinstance(friction, dict):  # a friction model given as an object
+        try:
+            plain["friction"] = Friction(
+                friction["model"], FrictionParams(**friction["params"]),
+                friction.get("smooth_eps"),
+                None if friction.get("joint_scale") is None else tuple(friction["joint_scale"]),
+                friction.get("source", Friction.source))
+        except (KeyError, TypeError, ScaraPinError):
+            return None
     for k in SCALE_GROUPS:
         plain[k] = tuple(sorted(dict(plain.get(k) or {}).items()))
     try:

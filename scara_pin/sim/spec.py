@@ -32,6 +32,7 @@ from ..core.validation import is_number
 from ..design.gain_rule import default_gains
 from ..dynamics.closed_form import MODELS as PUBLISHED_MODELS
 from ..dynamics.friction import MODELS as FRICTION_MODELS
+from ..dynamics.friction import Friction
 from ..model.actuators import ACTUATOR_SETS
 from ..model.params import MAX_PAYLOAD_KG, PRESETS, PUBLISHED_GRAVITY, ROBOT_NAMES
 from ..model.robot import EXAMPLE_ROBOTS, force_unit
@@ -322,7 +323,11 @@ class RunSpec:
             elif f.name == "trajectory":
                 v = self.trajectory_name
             elif f.name == "friction" and v is not None and not isinstance(v, str):
-                v = v.model
+                v = v.model if v == Friction(v.model) else {  # a model other than by name
+                    "model": v.model, "params": dataclasses.asdict(v.params),
+                    "smooth_eps": v.smooth_eps,
+                    "joint_scale": None if v.joint_scale is None else list(v.joint_scale),
+                    "source": v.source}
             elif f.name == "plant" and not isinstance(v, str):
                 v = getattr(v, "name", type(v).__name__)
             elif isinstance(v, tuple):

@@ -10,7 +10,7 @@ from scara_pin.core.document import Section, Text
 from scara_pin.model.actuators import ACTUATOR_SETS, ROLE_ORDER
 from scara_pin.motion.cycle import ACROSS, BLEND_RADIUS, PLACEMENTS, RISE, Z_LOW, cycle_time
 from scara_pin.motion.timing import GRIDPOINTS
-from scara_pin.report.sections.fair import gains
+from scara_pin.report.sections.fair import gains, plant_friction
 from scara_pin.sim.spec import RunSpec
 
 ROBOTS = ("rprr", "rrpr")
@@ -56,14 +56,17 @@ def build(ctx) -> Section:
         f"down and back, corners blended with {1e3 * BLEND_RADIUS:g} mm, the segment along "
         "y at x = " + ", ".join(f"{v:g} m ({k})" for k, v in PLACEMENTS.items())
         + f", z = {Z_LOW:g}-{Z_LOW + RISE:g} m, the same for both robots. Its timing is "
-        "time-optimal under the torque (RNEA with armature, plus the plant's dissipative "
-        "friction) and speed limits by TOPP-RA, verified by replaying the solver's grid "
-        "through inverse dynamics (`scara-pin cycle`)."))
+        "time-optimal under the torque (RNEA with armature, plus the plant's friction of "
+        "section 7 at the speed the motion runs) within each motor's torque-speed curve, "
+        "and the speed limits, by TOPP-RA passes until the time settles to 0.1 %, verified "
+        "by replaying the solver's grid through inverse dynamics (`scara-pin cycle`; "
+        "`scara-pin cycle` alone times the study's friction on every joint)."))
     rows, fine, times = [], [], {}
     for name in ROBOTS:
         for p in (0.0, 2.0):
             for grid, out in ((GRIDPOINTS, rows), (4 * GRIDPOINTS, fine)):
-                c = cycle_time(name, payload=p, actuators=default, gridpoints=grid)
+                c = cycle_time(name, payload=p, actuators=default, gridpoints=grid,
+                               friction=plant_friction(name, default))
                 if grid != GRIDPOINTS:  # the words quote the finer grid's, as the table
                     times[(name, p)] = c
                 first = c.limited_by[0] if c.limited_by else None
@@ -86,9 +89,13 @@ def build(ctx) -> Section:
     map_rows = []
     for aset in ACTUATOR_SETS:
         for place in ("inner", "outer"):
-            for p in pays:
-                t = {r: cycle_time(r, payload=p, actuators=aset, placement=place).cycle_time_s
-                     for r in ROBOTS}
+            last = dict.fromkeys(ROBOTS)
+            for p in pays:  # each cycle starts from the last payload's speeds
+                for r in ROBOTS:
+                    last[r] = cycle_time(r, payload=p, actuators=aset, placement=place,
+                                         friction=plant_friction(r, aset),
+                                         start_from=last[r])
+                t = {r: last[r].cycle_time_s for r in ROBOTS}
                 grid[(aset, place, p)] = t
                 faster = min(t, key=t.get)
                 map_rows.append([aset, place, p, t["rprr"], t["rrpr"], faster,
@@ -130,6 +137,7 @@ def build(ctx) -> Section:
         for ctrl in CONTROLLERS:
             g = gains(name, ctrl, rate=RATE_HZ, actuators=default)
             specs.append(RunSpec(name, traj, ctrl, "physical", payload=2.0, actuators=default,
+                                 friction=plant_friction(name, default),
                                  gains=g, control_rate=RATE_HZ,
                                  t_end=c.go.duration + SETTLE_S))
     runs, fine = ctx.checked_runs(specs)

@@ -9,12 +9,17 @@ from scara_pin.control.controller import CONTROLLERS, THESIS_GAINS, Gains
 from scara_pin.core.document import Section, Text
 from scara_pin.core.errors import ScaraPinError
 from scara_pin.design.gain_rule import ERROR_BOUND, GAIN_MARGIN, MIN_DAMPING
-from scara_pin.dynamics.friction import Friction
 from scara_pin.dynamics.terms import mass_matrix
 from scara_pin.metrics.tracking import task_rms, torque, yaw_error
 from scara_pin.model.robot import load_robot
 from scara_pin.report import verdicts
-from scara_pin.report.sections.fair import PLANT_ACTUATORS, bandwidth_of, gains, missed
+from scara_pin.report.sections.fair import (
+    PLANT_ACTUATORS,
+    bandwidth_of,
+    gains,
+    missed,
+    plant_friction,
+)
 from scara_pin.report.verdicts import MISSED, RATE, RMS, YAW
 from scara_pin.sim.batch import Failure
 from scara_pin.sim.spec import RunSpec
@@ -86,7 +91,8 @@ def build(ctx) -> Section:
         "4000 --gains gains.json` runs them."))
     runnable = [k for k, g in designs.items() if not isinstance(g, str)]
     specs = [RunSpec(r, traj, c, "physical", t_end=t_end, control_rate=rate,
-                     gains=designs[r, rate, c], actuators=PLANT_ACTUATORS)
+                     gains=designs[r, rate, c], actuators=PLANT_ACTUATORS,
+                     friction=plant_friction(r))
              for r, rate, c in runnable]
     results, fine = ctx.checked_runs(specs, failures="record")
     done = dict(zip(runnable, zip(results, fine, strict=True), strict=True))
@@ -122,7 +128,8 @@ def build(ctx) -> Section:
     sec.add(table)
     # the study's continuous-time result beside it: the study's gains, continuous control
     cont, cont_fine = ctx.checked_runs([RunSpec(r, traj, c, "physical", t_end=t_end,
-                                                actuators=PLANT_ACTUATORS)
+                                                actuators=PLANT_ACTUATORS,
+                                                friction=plant_friction(r))
                                         for r in ROBOTS for c in CONTROLLERS])
 
     def continuous_rows(results):
@@ -154,7 +161,7 @@ def build(ctx) -> Section:
     # the tool against its torque limit: the friction alone at the reference's speed
     run = next(r for r, _ in done.values() if not isinstance(r, Failure))
     speed = float(np.abs(run.dq_ref[:, 3]).max())
-    needed = float(np.abs(Friction("dissipative").torque(np.full(4, speed)))[3])
+    needed = float(np.abs(plant_friction(ROBOTS[0]).torque(np.full(4, speed)))[3])
     tool_missed = [r for r in ok if "4" in str(r[MISSED]).split(", ")]
     tool_limit = limits(ROBOTS[0])[3]  # the tool's actuator, the same on both robots
     starved = needed > tool_limit  # the friction alone needs more than the limit

@@ -12,7 +12,7 @@ from scara_pin.control import REGISTRY
 from scara_pin.control.controller import CONTROLLERS, Gains
 from scara_pin.core.document import Section, Text
 from scara_pin.design.gain_rule import GAIN_MARGIN, MIN_DAMPING, default_gains
-from scara_pin.dynamics.friction import Friction
+from scara_pin.dynamics.friction import Friction, sized_to_actuators
 from scara_pin.metrics.tracking import (
     MISS_TOLERANCE,
     contour_error,
@@ -35,6 +35,9 @@ ROBOTS = ("rprr", "rrpr")
 #: armature, the peak torques as the engine's clamp); the study's ideal torque sources
 #: are one condition of table fair_decision.
 PLANT_ACTUATORS = next(iter(ACTUATOR_SETS))
+#: The study's friction (Eq. 4.11, dissipative sign): the same 10 N m static friction on
+#: every joint, a 2e-4 kg m^2 tool included; a condition of table fair_decision.
+STUDY_FRICTION = Friction("dissipative")
 #: The hold both robots are compared under [Hz] (the rule finds no gains for rrpr at 1 kHz:
 #: section 8).
 RATE_HZ = 4000.0
@@ -51,6 +54,18 @@ DECISION_PATHS = ("linear-1", OUTER.name)
 L1 = 0.25  # [m] the arm's length (both robots)
 
 
+@functools.cache
+def plant_friction(robot_name: str, actuators: str | None = PLANT_ACTUATORS) -> Friction:
+    """The friction of the plant of sections 7-10: the study's constants on the base, and on
+    each joint the same share of its actuator's rated torque
+    (:func:`~scara_pin.dynamics.friction.sized_to_actuators`); the study's own friction on
+    the ideal torque sources (``actuators=None``)."""
+    if actuators is None:
+        return STUDY_FRICTION
+    return sized_to_actuators(STUDY_FRICTION,
+                              load_robot(robot_name, actuators=actuators).actuators)
+
+
 def missed(r) -> str:
     """The joints (1-based) a run leaves behind (:func:`~scara_pin.metrics.tracking.missed_joints`),
     or "-"."""
@@ -59,21 +74,24 @@ def missed(r) -> str:
 
 @functools.cache
 def _designed(robot_name: str, acceleration: bool, rate: float | None,
-              bandwidth_hz: float | None, friction: str, actuators: str | None) -> Gains:
+              bandwidth_hz: float | None, friction: Friction, actuators: str | None) -> Gains:
     controller = "computed-torque" if acceleration else "pd"
     return default_gains(load_robot(robot_name, actuators=actuators), controller,
                          bandwidth_hz=bandwidth_hz, damping=DAMPING, control_rate=rate,
-                         friction=Friction(friction))
+                         friction=friction)
 
 
 def gains(robot_name: str, controller: str, *, rate: float | None = RATE_HZ,
-          bandwidth_hz: float | None = None, friction: str = "dissipative",
+          bandwidth_hz: float | None = None, friction: Friction | str | None = None,
           actuators: str | None = PLANT_ACTUATORS) -> Gains:
     """The rule's gains (:func:`~scara_pin.design.gain_rule.default_gains`) for one robot and
-    controller at ``rate`` against the plant's ``friction`` model, with ``actuators`` (a
-    set's name, :data:`PLANT_ACTUATORS` by default; None for the study's ideal torque
+    controller at ``rate`` against the plant's ``friction`` (default
+    :func:`plant_friction`; a model's name for the study's constants), with ``actuators``
+    (a set's name, :data:`PLANT_ACTUATORS` by default; None for the study's ideal torque
     sources); the bandwidth the rule picks unless one is given (cached: the torque laws
     share one design)."""
+    friction = plant_friction(robot_name, actuators) if friction is None else \
+        Friction(friction) if isinstance(friction, str) else friction
     return _designed(robot_name, REGISTRY[controller].acceleration_gains, rate, bandwidth_hz,
                      friction, actuators)
 
@@ -159,8 +177,10 @@ def build(ctx) -> Section:
         "slider gets the variant's elbow gains. From here on (sections 7-10) both robots are "
         f"the built machine: each joint carries the actuator set `{PLANT_ACTUATORS}` "
         f"({plant.source}), its motor's rotor inertia as armature and its peak torque as the "
-        "clamp, the same set as section 9's cycle; the study's ideal torque sources are one "
-        "condition of table fair_decision. Each robot gets its own gains from one "
+        "clamp, the same set as section 9's cycle, and a friction with a stated source: "
+        f"{plant_friction(ROBOTS[0]).source}. The study's friction on every joint, and its "
+        "ideal torque sources, are conditions of table fair_decision. Each robot gets its "
+        "own gains from one "
         f"rule, `sp.default_gains(robot, controller, control_rate={RATE_HZ:g})` "
         "(`scara_pin.design.gain_rule`): per joint, Kp from the largest inertia at the bandwidth "
         "or from the static friction and a static error bound (|e| <= fs / Kp at rest), "
@@ -200,7 +220,8 @@ def build(ctx) -> Section:
                       "M11 only beyond it)", fmt="{:.3g}", units=[None, "m", "m", "1"]))
 
     specs = [RunSpec(r, t, c, "physical", t_end=t_end, gains=gains(r, c),
-                     control_rate=RATE_HZ, actuators=PLANT_ACTUATORS)
+                     control_rate=RATE_HZ, actuators=PLANT_ACTUATORS,
+                     friction=plant_friction(r))
              for r in ROBOTS for t in trajs for c in CONTROLLERS]
     runs, fine = ctx.checked_runs(specs)
     table = ctx.table("fair_tracking", COLUMNS, metric_rows(runs),
@@ -216,7 +237,8 @@ def build(ctx) -> Section:
 
     # payload sensitivity (unmodelled: the nominal model has no payload)
     pay_specs = [RunSpec(r, trajs[0], c, "physical", t_end=t_end, gains=gains(r, c),
-                         control_rate=RATE_HZ, payload=p, actuators=PLANT_ACTUATORS)
+                         control_rate=RATE_HZ, payload=p, actuators=PLANT_ACTUATORS,
+                         friction=plant_friction(r))
                  for r in ROBOTS for c in CONTROLLERS for p in PAYLOADS]
     pay, pay_fine = ctx.checked_runs(pay_specs)
 
@@ -308,7 +330,7 @@ def decision_table(ctx, trajs, table, t_end):
     ideal = min(bandwidth_of(gains(r, "pd", actuators=None)) for r in ROBOTS)
     ideal = float(f"{ideal:.2g}")
 
-    def own(bandwidth, friction="dissipative", actuators=PLANT_ACTUATORS):
+    def own(bandwidth, friction=None, actuators=PLANT_ACTUATORS):
         return {r: {c: gains(r, c, bandwidth_hz=bandwidth, friction=friction,
                              actuators=actuators)
                     for c in DECISION_CONTROLLERS} for r in ROBOTS}
@@ -318,15 +340,24 @@ def decision_table(ctx, trajs, table, t_end):
         other = ROBOTS[1 - ROBOTS.index(source)]
         return {source: g, other: {c: by_role(x, f"{source}'s by role") for c, x in g.items()}}
 
-    conditions = {  # (gains, plant friction, plant actuators)
+    study = min(bandwidth_of(gains(r, "pd", friction=STUDY_FRICTION)) for r in ROBOTS)
+    study = float(f"{study:.2g}")
+    plant = {r: plant_friction(r) for r in ROBOTS}
+    conditions = {  # (gains, plant friction per robot, plant actuators)
         "own gains, the rule's bandwidth (table fair_tracking)": None,
-        f"own gains, both at {common:g} Hz": (own(common), None, PLANT_ACTUATORS),
-        f"rrpr's gains by role on both ({common:g} Hz)": (role("rrpr"), None, PLANT_ACTUATORS),
-        f"rprr's gains by role on both ({common:g} Hz)": (role("rprr"), None, PLANT_ACTUATORS),
-        f"friction off, own gains for it at {common:g} Hz": (own(common, "none"), "none",
-                                                            PLANT_ACTUATORS),
-        f"ideal torque sources (the study's plant), own gains for it at {ideal:g} Hz":
-            (own(ideal, actuators=None), None, None),
+        f"own gains, both at {common:g} Hz": (own(common), plant, PLANT_ACTUATORS),
+        f"rrpr's gains by role on both ({common:g} Hz)": (role("rrpr"), plant,
+                                                          PLANT_ACTUATORS),
+        f"rprr's gains by role on both ({common:g} Hz)": (role("rprr"), plant,
+                                                          PLANT_ACTUATORS),
+        f"friction off, own gains for it at {common:g} Hz":
+            (own(common, "none"), dict.fromkeys(ROBOTS, "none"), PLANT_ACTUATORS),
+        f"the study's friction on every joint (10 N m on the tool too), own gains for it "
+        f"at {study:g} Hz": (own(study, STUDY_FRICTION),
+                             dict.fromkeys(ROBOTS, STUDY_FRICTION), PLANT_ACTUATORS),
+        f"ideal torque sources and the study's friction (the study's plant), own gains for "
+        f"it at {ideal:g} Hz": (own(ideal, actuators=None),
+                                dict.fromkeys(ROBOTS, STUDY_FRICTION), None),
     }
     records = []
     for cond, setup in conditions.items():
@@ -340,7 +371,7 @@ def decision_table(ctx, trajs, table, t_end):
         else:
             g, friction, actuators = setup
             specs = [RunSpec(r, t, c, "physical", t_end=t_end, gains=g[r][c],
-                             control_rate=RATE_HZ, friction=friction, actuators=actuators)
+                             control_rate=RATE_HZ, friction=friction[r], actuators=actuators)
                      for r in ROBOTS for t in trajs if t.name in DECISION_PATHS
                      for c in DECISION_CONTROLLERS]
             runs, fine_runs = ctx.checked_runs(specs, failures="record")
