@@ -627,3 +627,62 @@ def test_gains_saved_with_the_defaults_load_on_a_robot_with_a_slider(tmp_path, c
     sp.Gains.for_computed_torque(4).save(ct, acceleration=True)
     assert json.loads(ct.read_text())["units"] == {"kp": "1/s^2", "kd": "1/s", "lam": "1/s"}
     assert sp.Gains.load(ct, acceleration=True, joint_units=("rad", "m", "rad", "rad")).n == 4
+
+
+# ------------------------------------------------ issue 30: new calls checked at the door
+@pytest.mark.parametrize("call, needle", [
+    (lambda r: sp.design_gains(r, control_rate=1e12), "control_rate [Hz] must be at most 1e+09"),
+    (lambda r: sp.design_gains(r, error_bound={"deg": 1}), "error_bound must map a joint kind"),
+    (lambda r: sp.design_gains(r, samples=0), "samples (configurations scanned) must be a whole"),
+    (lambda r: sp.design_gains(r, samples=-3), "must be a whole number from 1 to 100,000"),
+    (lambda r: sp.design_gains(r, samples=10**8), "must be a whole number from 1 to 100,000"),
+    (lambda r: sp.closed_loop_poles(r, sp.Gains(kp=[1.0] * 6, kd=[1.0] * 6, ks=[0.0] * 6,
+                                                lam=[1.0] * 6, phi=0.2, sigma=0.0), "pd",
+                                    np.zeros(4)), "the gains are for 6 joints, rprr has 4"),
+    (lambda r: sp.closed_loop_poles(r, None, "pd", np.zeros(4)), "gains must be a Gains"),
+    (lambda r: sp.stability_map(r, sp.THESIS_GAINS, "pd", n=0), "n (configurations to scan)"),
+    (lambda r: sp.stability_map(r, sp.THESIS_GAINS, "pd", n=-1), "n (configurations to scan)"),
+    (lambda r: sp.stability_map(r, sp.THESIS_GAINS, "pd", n=10**8), "from 1 to 100,000"),
+    (lambda r: sp.stability_map(r, sp.THESIS_GAINS, "pd", qs=np.full((2, 4), np.nan)),
+     "qs contains NaN or inf"),
+    (lambda r: sp.stability_map(r, sp.THESIS_GAINS, "pd", qs=np.zeros((0, 4))),
+     "qs must hold 1 to 100,000 configurations, got 0"),
+    (lambda r: sp.mass_matrix(r, np.full(4, 1e308)), "magnitude up to 1e+308, too large"),
+    (lambda r: sp.mass_matrix(None, np.zeros(4)), "robot must be a Robot from sp.load_robot"),
+    (lambda r: sp.mass_matrix("rprr", np.zeros(4)), "sp.load_robot('rprr')"),
+    (lambda r: sp.gravity("rprr", np.zeros(4)), "sp.load_robot('rprr')"),
+    (lambda r: sp.ik(r, np.zeros((3, 3)) + [0.3, 0.1, 0.3], theta4=[0.0, 1.0]),
+     "theta4 must be one angle [rad] or one per point (3)"),
+    (lambda r: sp.standard_cycle("rprr"), "sp.load_robot('rprr')"),
+    (lambda r: sp.default_gains("rprr", "pd"), "sp.load_robot('rprr')"),
+])
+def test_library_calls_refuse_values_no_engineer_means(call, needle):
+    with pytest.raises(sp.ScaraPinError) as info:
+        call(sp.load_robot("rprr"))
+    assert needle in str(info.value) and "\n" not in str(info.value)
+
+
+def test_the_actuator_sets_are_read_only_and_an_actuator_set_checks_its_roles():
+    from scara_pin.model.actuators import ActuatorSet
+    with pytest.raises(TypeError):
+        sp.ACTUATOR_SETS["mine"] = None
+    s = next(iter(sp.ACTUATOR_SETS.values()))
+    with pytest.raises(sp.ScaraPinError, match="its tool must be an Actuator"):
+        ActuatorSet("x", s.base, s.elbow, s.lift, None, "by hand")
+
+
+@pytest.mark.parametrize("kw, needle", [({"fps": -30}, "fps"), ({"fps": 0}, "fps"),
+                                         ({"fps": float("nan")}, "fps"),
+                                         ({"spacing": float("nan")}, "spacing [m]")])
+def test_show_refuses_a_frame_rate_or_spacing_no_one_means(kw, needle):
+    run = sp.simulate("rprr", "linear-1", "pd", t_end=0.01, dt=1e-3)
+    with pytest.raises(sp.ScaraPinError, match=needle.replace("[", r"\[").replace("]", r"\]")):
+        sp.show(run, **kw)
+
+
+def test_a_nominal_model_of_another_robot_and_a_part_named_twice_are_refused():
+    with pytest.raises(sp.ScaraPinError, match="needs a model of the same robot"):
+        sp.simulate("rprr", "linear-1", "pd-gravity", nominal=sp.load_robot("rrpr"),
+                    t_end=0.01)
+    with pytest.raises(sp.ScaraPinError, match="names 'tool' twice"):
+        sp.RunSpec(nominal_mass_scale=(("tool", 2.0), ("tool", 3.0)))

@@ -44,6 +44,10 @@ def as_state(x, n: int, name: str) -> np.ndarray:
     shape = a.shape
     if shape == (n,):
         if not math.isfinite(sum(a.tolist())):
+            if np.isfinite(a).all():  # finite, but their sum overflows
+                raise ScaraPinError(f"{name} has values of magnitude up to "
+                                    f"{np.abs(a).max():.3g}, too large to compute with: give "
+                                    "it in SI units (rad, m, /s)")
             raise ScaraPinError(f"{name} contains NaN or inf: {a.tolist()}")
         return a
     if a.ndim == 2 and shape[1] == n:
@@ -97,6 +101,29 @@ def positive(value: float, name: str, *, allow_zero: bool = False,
     if high is not None and v > high:
         raise ScaraPinError(f"{name} must be at most {high:g}, got {v:g}")
     return v
+
+
+#: The largest count a call takes of configurations to scan or samples to draw: one bound,
+#: so that a typo (10**8) is one clear line, not minutes of work and a MemoryError.
+MAX_COUNT = 100_000
+#: The highest control rate any call takes [Hz] (a 1 ns hold).
+MAX_RATE_HZ = 1e9
+
+
+def count(value, name: str, *, low: int = 1, high: int = MAX_COUNT) -> int:
+    """``value`` as a whole number in [low, high] (not a bool, not a float)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ScaraPinTypeError(f"{name} must be a whole number from {low:,} to {high:,}, "
+                                f"got {value!r:.60}")
+    if not low <= value <= high:
+        raise ScaraPinError(f"{name} must be a whole number from {low:,} to {high:,}, "
+                            f"got {value:,}")
+    return int(value)
+
+
+def rate(value, name: str = "control_rate") -> float:
+    """A control rate [Hz]: a finite number in (0, :data:`MAX_RATE_HZ`]."""
+    return positive(value, f"{name} [Hz]", high=MAX_RATE_HZ)
 
 
 def choice(value: str, options: Iterable[str], what: str) -> str:

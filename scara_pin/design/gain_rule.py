@@ -43,9 +43,11 @@ from scipy.linalg import expm
 from .. import control
 from ..control.gains import Gains
 from ..core.errors import ScaraPinError
-from ..core.validation import positive
+from ..core.validation import count, positive
+from ..core.validation import rate as rate_hz
 from ..dynamics.friction import Friction, or_dissipative
 from ..dynamics.terms import mass_matrix
+from ..model.robot import as_robot
 from .stability import configurations, stability_map
 
 #: The static error bound per joint kind (rad, m): Kp_j >= fs_j / e_j.
@@ -178,12 +180,18 @@ def design_gains(robot, *, control_rate: float | None = None,
 
     Raises ScaraPinError when no gains pass, naming the joint or the pole that fails.
     """
+    robot = as_robot(robot)
     positive(damping, "damping")
     if control_rate is not None:
-        positive(control_rate, "control_rate")
+        rate_hz(control_rate)
     if bandwidth_hz is not None:
         positive(bandwidth_hz, "bandwidth_hz")
+    count(samples, "samples (configurations scanned)")
     friction = or_dissipative(friction)
+    if error_bound is not None:
+        if not isinstance(error_bound, dict) or set(error_bound) - set(ERROR_BOUND):
+            raise ScaraPinError(f"error_bound must map a joint kind ({', '.join(ERROR_BOUND)}: "
+                                f"radians or metres) to a bound, got {error_bound!r:.80}")
     bounds = {**ERROR_BOUND, **(error_bound or {})}
     bound = np.array([positive(bounds[u], f"error_bound[{u!r}]") for u in robot.joint_units])
     qs = configurations(robot, samples, seed=seed)
@@ -249,14 +257,16 @@ def design_acceleration_gains(robot, *, control_rate: float | None = None,
     at the gains times :data:`GAIN_MARGIN`). Without ``bandwidth_hz``: the largest from
     :data:`MAX_BANDWIDTH_FRACTION` of ``control_rate`` down, by steps of
     :data:`STEP_DOWN`, that passes (:data:`CONTINUOUS_BANDWIDTH_HZ` without a rate)."""
+    robot = as_robot(robot)
     positive(damping, "damping")
+    count(samples, "samples (configurations scanned)")
     friction = or_dissipative(friction)
     if bandwidth_hz is not None:
         tries = [positive(bandwidth_hz, "bandwidth_hz")]
     elif control_rate is None:
         tries = [CONTINUOUS_BANDWIDTH_HZ]
     else:
-        top = MAX_BANDWIDTH_FRACTION * positive(control_rate, "control_rate")
+        top = MAX_BANDWIDTH_FRACTION * rate_hz(control_rate)
         tries = [float(f"{top * STEP_DOWN**k:.2g}") for k in range(TRIES)]
     qs = configurations(robot, samples, seed=seed)
     rate = "" if control_rate is None else f", {control_rate:g} Hz hold"
@@ -287,6 +297,7 @@ def default_gains(robot, controller: str, *, bandwidth_hz: float | None = None,
     control_rate : the hold's rate [Hz], or None (continuous)
     friction : the plant's friction the gains hold against (default the study's, dissipative)
     """
+    robot = as_robot(robot)
     design = design_acceleration_gains if control.get(controller).acceleration_gains \
         else design_gains
     return design(robot, bandwidth_hz=bandwidth_hz, damping=damping,

@@ -25,12 +25,13 @@ import numpy as np
 from scipy.linalg import expm
 
 from ..control.controller import Controller
-from ..core.errors import ScaraPinError
-from ..core.validation import as_vector, positive
+from ..control.gains import Gains
+from ..core.errors import ScaraPinError, ScaraPinTypeError
+from ..core.validation import MAX_COUNT, as_state, as_vector, count, rate
 from ..dynamics.friction import Friction, or_dissipative
 from ..dynamics.plant import PinocchioPlant
 from ..engine.fixed_step import Engine
-from ..model.robot import Robot, joint_range
+from ..model.robot import Robot, as_robot, joint_range
 
 
 class _HeldReference:
@@ -113,11 +114,23 @@ def closed_loop_poles(robot: Robot, gains, controller: str, q, *,
     Returns the 2n poles (3n for a law with a state), sorted by decreasing real part
     (continuous) or modulus (discrete).
     """
+    robot = as_robot(robot)
+    check_gains(gains, robot)
     q = as_vector(q, robot.nv, "q")
     if control_rate is not None:
-        positive(control_rate, "control_rate")
+        rate(control_rate)
     friction = or_dissipative(friction)
     return _Loop(robot, gains, controller, friction).poles(q, control_rate)
+
+
+def check_gains(gains, robot: Robot) -> Gains:
+    """``gains`` if it is a Gains for ``robot``'s joint count; one line otherwise."""
+    if not isinstance(gains, Gains):
+        raise ScaraPinTypeError(f"gains must be a Gains (sp.default_gains(robot, controller) "
+                                f"or sp.THESIS_GAINS), got {type(gains).__name__}")
+    if gains.n != robot.nv:
+        raise ScaraPinError(f"the gains are for {gains.n} joints, {robot.name} has {robot.nv}")
+    return gains
 
 
 @dataclass(frozen=True)
@@ -147,7 +160,8 @@ def configurations(robot: Robot, n: int, *, seed: int = 0) -> np.ndarray:
     """``n`` configurations to scan: seeded, uniform in the joint limits (revolute joints in
     [-pi, pi] where unset), with every joint also at each end and the middle of its
     range in turn (a SCARA's full reach, elbow 0, among them)."""
-    lo, hi = joint_range(robot.model)
+    count(n, "n (configurations to scan)")
+    lo, hi = joint_range(as_robot(robot).model)
     lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
     mid = 0.5 * (lo + hi)
     rows = [mid]
@@ -173,13 +187,16 @@ def stability_map(robot: Robot, gains, controller: str, control_rate: float | No
     n : configurations to scan; seed : their seed
     qs : the configurations themselves, instead
     """
+    robot = as_robot(robot)
+    check_gains(gains, robot)
     if qs is None:
         qs = configurations(robot, n, seed=seed)
-    qs = np.atleast_2d(np.asarray(qs, dtype=float))
-    if qs.shape[1] != robot.nv:
-        raise ScaraPinError(f"qs must have {robot.nv} columns, got {qs.shape}")
+    qs = as_state(qs, robot.nv, "qs")
+    qs = np.atleast_2d(qs)
+    if not 1 <= len(qs) <= MAX_COUNT:
+        raise ScaraPinError(f"qs must hold 1 to {MAX_COUNT:,} configurations, got {len(qs)}")
     if control_rate is not None:
-        positive(control_rate, "control_rate")
+        rate(control_rate)
     measure = (lambda p: float(np.abs(p).max())) if control_rate is not None else \
         (lambda p: float(p.real.max()))
     loop = _Loop(robot, gains, controller, or_dissipative(friction))
@@ -188,4 +205,4 @@ def stability_map(robot: Robot, gains, controller: str, control_rate: float | No
     return StabilityMap(float(margins[k]), qs[k].copy(), margins, qs, control_rate)
 
 
-__all__ = ["StabilityMap", "closed_loop_poles", "configurations", "stability_map"]
+__all__ = ["StabilityMap", "check_gains", "closed_loop_poles", "configurations", "stability_map"]

@@ -25,7 +25,7 @@ import pinocchio as pin
 
 from ..core.errors import ScaraPinError
 from ..core.validation import FLOAT64, as_state, same_batch
-from ..model.robot import Robot
+from ..model.robot import Robot, as_robot
 
 _ndarray = np.ndarray
 _isfinite = math.isfinite
@@ -33,7 +33,7 @@ _crba, _coriolis, _gravity = pin.crba, pin.computeCoriolisMatrix, pin.computeGen
 
 
 def _states(robot: Robot, **arrays) -> list[np.ndarray]:
-    n = robot.nq
+    n = as_robot(robot).nq
     out = [as_state(v, n, k) for k, v in arrays.items()]
     names = list(arrays)
     for name, a in zip(names[1:], out[1:], strict=True):
@@ -59,11 +59,11 @@ def mass_matrix(robot: Robot, q, *, check: bool = True) -> np.ndarray:
     if not check:
         return _crba(robot.model, robot.data, q)
     # fast path, checks inlined (a call costs 0.06 us): finite float64 vector of the right shape
-    if (type(q) is _ndarray and q.shape == robot.vector_shape and q.dtype is FLOAT64
-            and _isfinite(sum(q.tolist()))):
+    if (type(q) is _ndarray and type(robot) is Robot and q.shape == robot.vector_shape
+            and q.dtype is FLOAT64 and _isfinite(sum(q.tolist()))):
         return _crba(robot.model, robot.data, q)
-    m, d = robot.model, robot.data
     (q,) = _states(robot, q=q)
+    m, d = robot.model, robot.data
     if q.ndim == 1:
         return pin.crba(m, d, q)
     return _stack(lambda qi: pin.crba(m, d, qi), [q], (robot.nv, robot.nv))
@@ -78,13 +78,13 @@ def coriolis_matrix(robot: Robot, q, dq, *, check: bool = True) -> np.ndarray:
     """
     if not check:
         return _coriolis(robot.model, robot.data, q, dq)
-    shape = robot.vector_shape
+    shape = as_robot(robot).vector_shape
     if (type(q) is _ndarray and type(dq) is _ndarray and q.shape == shape and dq.shape == shape
             and q.dtype is FLOAT64 and dq.dtype is FLOAT64
             and _isfinite(sum(q.tolist()) + sum(dq.tolist()))):
         return _coriolis(robot.model, robot.data, q, dq)
-    m, d = robot.model, robot.data
     q, dq = _states(robot, q=q, dq=dq)
+    m, d = robot.model, robot.data
     if q.ndim == 1:
         return pin.computeCoriolisMatrix(m, d, q, dq)
     return _stack(lambda a, b: pin.computeCoriolisMatrix(m, d, a, b), [q, dq],
@@ -100,11 +100,11 @@ def gravity(robot: Robot, q, *, check: bool = True) -> np.ndarray:
     """
     if not check:
         return _gravity(robot.model, robot.data, q)
-    if (type(q) is _ndarray and q.shape == robot.vector_shape and q.dtype is FLOAT64
-            and _isfinite(sum(q.tolist()))):
+    if (type(q) is _ndarray and type(robot) is Robot and q.shape == robot.vector_shape
+            and q.dtype is FLOAT64 and _isfinite(sum(q.tolist()))):
         return _gravity(robot.model, robot.data, q)
-    m, d = robot.model, robot.data
     (q,) = _states(robot, q=q)
+    m, d = robot.model, robot.data
     if q.ndim == 1:
         return pin.computeGeneralizedGravity(m, d, q)
     return _stack(lambda a: pin.computeGeneralizedGravity(m, d, a), [q], (robot.nv,))

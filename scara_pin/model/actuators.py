@@ -21,11 +21,13 @@ a SCARA of 0.5 m reach (named with each set), not one product's datasheet.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 
-from ..core.errors import ScaraPinError
+from ..core.errors import ScaraPinError, ScaraPinTypeError
 from ..core.validation import positive
 
 
@@ -137,6 +139,13 @@ class ActuatorSet:
     tool: Actuator
     source: str
 
+    def __post_init__(self) -> None:
+        for role in ("base", "elbow", "lift", "tool"):
+            if not isinstance(getattr(self, role), Actuator):
+                raise ScaraPinTypeError(f"actuator set {self.name!r}: its {role} must be an "
+                                        f"Actuator(motor, transmission), got "
+                                        f"{type(getattr(self, role)).__name__}")
+
     def for_robot(self, robot) -> tuple[Actuator, ...]:
         """The actuators in ``robot``'s joint order (rprr: base, lift, elbow, tool; rrpr:
         base, elbow, lift, tool)."""
@@ -180,7 +189,7 @@ def _servo_set(name: str, watts: dict[str, int], source: str) -> ActuatorSet:
 
 
 #: The named sets; the first is the default of ``cycle``.
-ACTUATOR_SETS: dict[str, ActuatorSet] = {
+ACTUATOR_SETS: Mapping[str, ActuatorSet] = MappingProxyType({
     "servo-400-200-100": _servo_set(
         "servo-400-200-100", {"base": 400, "elbow": 200, "lift": 100, "tool": 100},
         "400/200/100/100 W AC servos (3000 rpm rated, 6000 max); harmonic drives "
@@ -189,7 +198,7 @@ ACTUATOR_SETS: dict[str, ActuatorSet] = {
     "servo-750-400-200": _servo_set(
         "servo-750-400-200", {"base": 750, "elbow": 400, "lift": 200, "tool": 100},
         "the same transmissions with the next motor size up: 750/400/200/100 W"),
-}
+})  # read-only: one caller cannot change every later caller's motors
 
 
 def get_actuator_set(name: str) -> ActuatorSet:

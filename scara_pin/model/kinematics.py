@@ -23,7 +23,7 @@ from scipy.optimize import brentq
 
 from ..core.errors import ScaraPinError
 from ..core.validation import as_float_array, as_state
-from .robot import Robot
+from .robot import Robot, as_robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: Rows of the 6-D frame Jacobian kept in the 4x4 task Jacobian: vx, vy, vz, wz.
@@ -100,10 +100,15 @@ def ik(robot: Robot, p, *, elbow: int = +1, theta4=0.0) -> np.ndarray:
     """
     if elbow not in (1, -1):
         raise ScaraPinError(f"elbow must be +1 or -1, got {elbow!r}")
+    robot = as_robot(robot)
     p = as_state(p, 3, "p")
     th4 = as_float_array(theta4, "theta4")
     if not np.all(np.isfinite(th4)):
         raise ScaraPinError(f"theta4 must be finite, got {theta4!r}")
+    points = 1 if p.ndim == 1 else len(p)
+    if th4.ndim > 1 or th4.ndim == 1 and th4.size not in (1, points):
+        raise ScaraPinError(f"theta4 must be one angle [rad] or one per point ({points}), "
+                            f"got shape {th4.shape}")
     if np.any(np.abs(p) > 1e3):
         raise ScaraPinError(f"the point {np.atleast_2d(p)[0].tolist()} m is far outside any "
                             "SCARA's reach (|coordinate| > 1 km)")

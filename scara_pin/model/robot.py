@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..core.errors import ScaraPinError
+from ..core.errors import ScaraPinError, ScaraPinTypeError
 from ..core.validation import positive
 from .actuators import get_actuator_set
 from .params import (
@@ -256,6 +256,16 @@ def _joint_kinds(model: pin.Model) -> tuple[str, ...]:
             )
         kinds.append("prismatic" if short.startswith("JointModelP") else "revolute")
     return tuple(kinds)
+
+
+def as_robot(robot, name: str = "robot") -> Robot:
+    """``robot`` if it is a :class:`Robot`; a name or anything else is refused with the
+    call that makes one."""
+    if isinstance(robot, Robot):
+        return robot
+    hint = f" (load it first: sp.load_robot({robot!r}))" if isinstance(robot, str) else ""
+    raise ScaraPinTypeError(f"{name} must be a Robot from sp.load_robot(...), got "
+                            f"{type(robot).__name__}{hint}")
 
 
 def load_robot(

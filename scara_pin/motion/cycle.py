@@ -20,7 +20,7 @@ from ..core.validation import choice, positive
 from ..dynamics.friction import Friction
 from ..model.actuators import ACTUATOR_SETS
 from ..model.kinematics import ik
-from ..model.robot import Robot, load_robot
+from ..model.robot import Robot, as_robot, load_robot
 from .timing import GRIDPOINTS, TimedMotion, time_optimal
 
 #: The cycle's dimensions [m]: up, across, down.
@@ -115,6 +115,7 @@ def standard_cycle(robot: Robot, *, placement: str = "mid") -> tuple[np.ndarray,
     robot : Robot (rprr or rrpr)
     placement : "inner", "mid" or "outer" (:data:`PLACEMENTS`)
     """
+    robot = as_robot(robot)
     pts = cycle_points(placement)
     return pts, ik(robot, pts, elbow=1)
 

@@ -76,6 +76,12 @@ def _nominal(spec: RunSpec, robot: Robot, gravity: float) -> Robot:
         if spec.nominal.nv != robot.nv:
             raise ScaraPinError(f"the nominal model has {spec.nominal.nv} joints, "
                                 f"{robot.name} has {robot.nv}")
+        if spec.nominal.joint_kinds != robot.joint_kinds:
+            raise ScaraPinError(f"the nominal model {spec.nominal.name!r} has joints "
+                                f"{'-'.join(spec.nominal.joint_kinds)}, the plant "
+                                f"{robot.name!r} {'-'.join(robot.joint_kinds)}: a model-based "
+                                "law needs a model of the same robot (its joints in the same "
+                                "order)")
         return spec.nominal
     if isinstance(spec.robot, str) and spec.robot in ROBOT_NAMES:
         params = get_preset(spec.preset).scaled(mass=dict(spec.nominal_mass_scale))

@@ -28,7 +28,7 @@ import numpy as np
 from ..control import get as get_law
 from ..control.controller import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
 from ..core.errors import ScaraPinError, ScaraPinTypeError
-from ..core.validation import is_number
+from ..core.validation import MAX_RATE_HZ, is_number
 from ..design.gain_rule import default_gains
 from ..dynamics.closed_form import MODELS as PUBLISHED_MODELS
 from ..dynamics.friction import MODELS as FRICTION_MODELS
@@ -58,7 +58,6 @@ MIN_STEPS_PER_SAMPLE = 4
 INTEGRATORS = ("ros2", "rk4", "scipy")
 #: Largest payload, horizon and control rate a spec accepts.
 MAX_T_END_S = 1e7
-MAX_RATE_HZ = 1e9
 PARTS = ("arm", "slider", "forearm", "tool")
 
 
@@ -170,6 +169,10 @@ def _scales(keys: tuple[str, ...], *, allow_zero: bool):
         except (TypeError, ValueError):
             raise ScaraPinError(f"{name} must be pairs (name, factor), got {value!r}") from None
         out = []
+        names = [k for k, _ in pairs]
+        twice = sorted({k for k in names if names.count(k) > 1})
+        if twice:
+            raise ScaraPinError(f"{name} names {twice[0]!r} twice: give each part once")
         for k, v in pairs:
             if k not in keys:
                 raise ScaraPinError(f"unknown {name} key {k!r}: expected one of "

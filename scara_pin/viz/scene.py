@@ -37,6 +37,7 @@ from pinocchio.visualize.meshcat_visualizer import loadPrimitive
 
 from ..core.errors import ScaraPinError
 from ..core.io import check_file_target, text_writer, write_file
+from ..core.validation import number, positive
 from ..model.robot import Robot, load_robot
 from ..sim.result import SimulationResult
 
@@ -149,6 +150,8 @@ def _label(vis, name: str, text: str, position) -> None:
 #: Most animation frames a scene holds (10 minutes at 30 frames/s), and most points of
 #: a drawn path: a longer run is shown at a lower frame rate, its paths thinned.
 MAX_FRAMES = 18_000
+#: The highest frame rate an animation takes [1/s].
+MAX_FPS = 240.0
 MAX_PATH_POINTS = 20_000
 
 
@@ -194,6 +197,7 @@ def build_scene(vis, items: Sequence[ViewItem], *, fps: float = 30.0):
     frames."""
     if not items:
         raise ScaraPinError("nothing to show: give at least one robot and run")
+    positive(fps, "fps (animation frames per second)", high=MAX_FPS)
     posed = []
     for item in items:
         p = _Posed(vis, item)
@@ -349,6 +353,8 @@ def render_static(results, *, spacing: float = 0.6, fps: float = 30.0):
     """The animation of one run or several, side by side along y, as meshcat's own
     notebook cell (``Visualizer.render_static``: an iframe holding the whole scene, so a
     notebook saved as HTML plays it without a server)."""
+    number(spacing, "spacing [m]")
+    positive(fps, "fps (animation frames per second)", high=MAX_FPS)
     runs = [results] if isinstance(results, SimulationResult) else list(results)
     if not runs or not all(isinstance(r, SimulationResult) for r in runs):
         raise ScaraPinError("show takes a SimulationResult or a list of them")
