@@ -8,50 +8,60 @@ Library entry points::
     C = sp.coriolis_matrix(robot, q, dq)
     G = sp.gravity(robot, q)
     run = sp.simulate("rprr", "linear-1", "apd-smc", conventions="published")
+
+Each name below loads its module when first used (``import scara_pin`` alone loads none
+of numba, Pinocchio or toppra); the modules are the package's floors (README: Package
+layout).
 """
 
+from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
 
-from .control.controller import CONTROLLERS, THESIS_GAINS, Controller, Gains
 from .core.errors import ScaraPinError
-from .design.gain_rule import default_gains, design_gains
-from .design.stability import StabilityMap, closed_loop_poles, stability_map
-from .dynamics.friction import Friction, FrictionParams
-from .dynamics.terms import (
-    aba_derivatives,
-    coriolis_matrix,
-    forward_dynamics,
-    gravity,
-    inverse_dynamics,
-    mass_matrix,
-    mcg,
-    nonlinear_effects,
-)
-from .model.actuators import ACTUATOR_SETS
-from .model.kinematics import analytic_fk, fk, ik, jacobian_det, manipulability, task_jacobian
-from .model.params import PRESETS, RobotParams, get_preset
-from .model.published_frame import from_published_frame, to_published_frame
-from .model.robot import Robot, load_robot
-from .motion.cycle import cycle_time, standard_cycle
-from .motion.timing import time_optimal
-from .motion.trajectory import JointTrajectory, Trajectory, circle, joint_trajectory, linear
-from .sim.result import SimulationResult
-from .sim.simulate import simulate
-from .sim.spec import RunInfo, RunSpec
-from .study.thesis import compare
-from .viz.notebook import show
 
-__all__ = [
-    "CONTROLLERS", "PRESETS", "THESIS_GAINS", "Controller", "Friction", "FrictionParams",
-    "Gains", "JointTrajectory", "Robot", "RobotParams", "RunInfo", "RunSpec", "ScaraPinError",
-    "SimulationResult", "Trajectory", "aba_derivatives", "analytic_fk", "circle", "compare",
-    "ACTUATOR_SETS", "show", "cycle_time", "standard_cycle", "time_optimal",
-    "default_gains", "design_gains", "closed_loop_poles", "stability_map", "StabilityMap",
-    "coriolis_matrix", "fk", "forward_dynamics", "from_published_frame", "get_preset",
-    "gravity", "ik", "inverse_dynamics", "jacobian_det", "joint_trajectory", "linear",
-    "load_robot", "manipulability", "mass_matrix", "mcg", "nonlinear_effects", "simulate",
-    "task_jacobian", "to_published_frame",
-]
+#: The public names, by the module that defines them.
+_EXPORTS = {
+    "control.controller": ("CONTROLLERS", "THESIS_GAINS", "Controller", "Gains"),
+    "design.gain_rule": ("default_gains", "design_gains"),
+    "design.stability": ("StabilityMap", "closed_loop_poles", "stability_map"),
+    "dynamics.friction": ("Friction", "FrictionParams"),
+    "dynamics.terms": ("aba_derivatives", "coriolis_matrix", "forward_dynamics", "gravity",
+                       "inverse_dynamics", "mass_matrix", "mcg", "nonlinear_effects"),
+    "model.actuators": ("ACTUATOR_SETS",),
+    "model.kinematics": ("analytic_fk", "fk", "ik", "jacobian_det", "manipulability",
+                         "task_jacobian"),
+    "model.params": ("PRESETS", "RobotParams", "get_preset"),
+    "model.published_frame": ("from_published_frame", "to_published_frame"),
+    "model.robot": ("Robot", "load_robot"),
+    "motion.cycle": ("cycle_time", "standard_cycle"),
+    "motion.timing": ("time_optimal",),
+    "motion.trajectory": ("JointTrajectory", "Trajectory", "circle", "joint_trajectory",
+                          "linear"),
+    "sim.result": ("SimulationResult",),
+    "sim.simulate": ("simulate",),
+    "sim.spec": ("RunInfo", "RunSpec"),
+    "study.thesis": ("compare",),
+    "viz.notebook": ("show",),
+}
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
+
+__all__ = ["ScaraPinError", *_MODULE_OF]
+
+
+def __getattr__(name: str):
+    """A public name, imported from its module on first use (PEP 562)."""
+    try:
+        module = _MODULE_OF[name]
+    except KeyError:
+        raise AttributeError(f"module 'scara_pin' has no attribute {name!r}") from None
+    value = getattr(import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
+
 
 try:
     __version__ = version("scara-pin")

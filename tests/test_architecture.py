@@ -108,6 +108,7 @@ LAZY = {
     "distributed": "the optional [dask] extra",
     "scara_pin.viz.scene": "the viewer stack (meshcat, tornado, zmq) costs 0.4 s to import",
     "scara_pin.viz.server": "as scara_pin.viz.scene",
+    "scara_pin.commands": "the CLI owns its signals before the library loads (seconds, cold)",
 }
 
 
@@ -152,7 +153,7 @@ def test_dependency_direction(module, forbidden):
 #: The public API (``scara_pin/__init__.py``) and the CLI sit on top of all of them.
 FLOORS = ("core", "model", "dynamics", "motion", "control", "engine", "design", "sim",
           "metrics", "sweeps", "study", "viz", "report")
-TOP = ("scara_pin", "scara_pin.cli")
+TOP = ("scara_pin", "scara_pin.cli", "scara_pin.commands")
 
 
 def floor_of(module: str) -> int:
@@ -164,7 +165,7 @@ def floor_of(module: str) -> int:
 
 def test_every_module_lives_on_a_floor_and_the_top_holds_at_most_five():
     top_level = sorted(p.stem for p in PACKAGE.glob("*.py"))
-    assert top_level == ["__init__", "cli"], top_level
+    assert top_level == ["__init__", "cli", "commands"], top_level
     assert len(top_level) <= 5
     folders = sorted(p.name for p in PACKAGE.iterdir()
                      if p.is_dir() and (p / "__init__.py").exists())

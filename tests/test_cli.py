@@ -253,7 +253,7 @@ def test_a_task_space_path_on_another_robot_points_to_the_joint_move(capsys):
 def test_help_shows_a_default_only_where_there_is_one():
     import argparse
 
-    from scara_pin.cli import build_parser
+    from scara_pin.commands import build_parser
     parser = build_parser()
     subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     for name, sub in subparsers.choices.items():

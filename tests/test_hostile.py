@@ -82,7 +82,7 @@ def test_a_huge_mass_urdf_is_refused_naming_the_link(tmp_path, capsys):
 
 
 def test_json_output_refuses_a_non_finite_number_by_key(capsys):
-    from scara_pin.cli import _print_json
+    from scara_pin.commands import _print_json
 
     with pytest.raises(sp.ScaraPinError, match=r"'M'\[1\] = inf"):
         _print_json({"M": [1.0, float("inf")]})
@@ -686,3 +686,35 @@ def test_a_nominal_model_of_another_robot_and_a_part_named_twice_are_refused():
                     t_end=0.01)
     with pytest.raises(sp.ScaraPinError, match="names 'tool' twice"):
         sp.RunSpec(nominal_mass_scale=(("tool", 2.0), ("tool", 3.0)))
+
+
+@pytest.mark.parametrize("signum, code, word", [(signal.SIGINT, 130, "interrupted"),
+                                                (signal.SIGTERM, 143, "terminated")])
+def test_a_signal_while_the_command_starts_is_one_line(signum, code, word):
+    """During the imports (the first second of a command): one line, exit 130 or 143."""
+    proc = subprocess.Popen([sys.executable, "-m", "scara_pin.cli", "cycle", "--robot",
+                             "rprr"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    time.sleep(0.4)
+    proc.send_signal(signum)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, (out, err)
+    assert err.count("\n") == 1 and word in err and "Traceback" not in err, err
+
+
+def test_a_reader_that_goes_away_ends_the_output_with_exit_0():
+    proc = subprocess.Popen([sys.executable, "-m", "scara_pin.cli", "dynamics", "--robot",
+                             "rprr", "--q", *Q], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    proc.stdout.close()  # `| head -0`: the reader is gone before anything is written
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 0, err
+    assert err == ""
+
+
+def test_a_closed_stderr_still_gives_the_json():
+    done = subprocess.run(["bash", "-c", f"{sys.executable} -m scara_pin.cli dynamics "
+                           f"--robot rprr --q {' '.join(Q)} --json 2>&-"],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0
+    assert "M" in json.loads(done.stdout)

@@ -1,0 +1,689 @@
+"""The ``scara-pin`` commands and their options, a thin layer over the library
+(:mod:`scara_pin.cli` is the entry point: it owns signals and exit status, then loads
+this module).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .control import REGISTRY
+from .control.controller import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
+from .core.errors import ScaraPinError
+from .core.io import check_distinct, check_file_target, write_files
+from .core.progress import Progress
+from .core.validation import positive
+from .design.gain_rule import default_gains
+from .design.stability import stability_map
+from .dynamics.friction import MODELS as FRICTION_MODELS
+from .dynamics.friction import Friction
+from .dynamics.terms import coriolis_matrix, gravity, mass_matrix
+from .metrics.tracking import MISS_TOLERANCE, summary
+from .model.actuators import ACTUATOR_SETS
+from .model.kinematics import fk, ik, jacobian_det, manipulability
+from .model.params import PRESETS, ROBOT_NAMES
+from .model.published_frame import from_published_frame
+from .model.robot import force_unit, load_robot
+from .motion.cycle import ACROSS, BLEND_RADIUS, PLACEMENTS, RISE, Z_LOW, cycle_time
+from .motion.trajectory import (
+    REFERENCE_MODES,
+    STUDY_TRAJECTORIES,
+    SingularPathWarning,
+    joint_trajectory,
+)
+from .report.build import write_report
+from .sim.result import SimulationResult
+from .sim.simulate import simulate
+from .sim.spec import CONVENTIONS, INTEGRATORS, MAX_RATE_HZ, RunSpec
+from .sweeps.scenario import MAX_RUNS
+from .sweeps.sweep import load_scenario, run_sweep
+from .sweeps.tuning import YAW_LENGTH_M, tune
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """argparse's "(default: X)", except on a required option, an option without a
+    default, or one whose help already names its default."""
+
+    def _get_help_string(self, action) -> str:
+        text = action.help or ""
+        if (action.required or action.default in (None, argparse.SUPPRESS)
+                or "default" in text):
+            return text
+        return super()._get_help_string(action)
+
+
+class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message: str):  # one line, exit 2 (argparse's own convention)
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def _positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {v}")
+    return v
+
+
+def _values(values: list[float] | None, n: int, name: str, default: float | None = None):
+    if values is None:
+        if default is None:
+            raise ScaraPinError(f"{name} is required")
+        return np.full(n, default)
+    if len(values) != n:
+        raise ScaraPinError(f"{name} takes exactly {n} values, got {len(values)}")
+    a = np.array(values, dtype=float)
+    if not np.isfinite(a).all():
+        raise ScaraPinError(f"{name} must be finite numbers, got {values}")
+    if np.any(np.abs(a) > 1e6):
+        raise ScaraPinError(f"{name} holds values beyond 1e6 (got {values}); joint positions "
+                            "are in rad or m and rates in rad/s or m/s")
+    return a
+
+
+def _first_non_finite(value, where: str = "") -> str | None:
+    """The JSON path of the first NaN or inf in ``value`` (nested dicts and lists)."""
+    if isinstance(value, float):
+        return None if np.isfinite(value) else f"{where or 'the value'} = {value}"
+    if isinstance(value, dict):
+        items = value.items()
+    elif isinstance(value, (list, tuple)):
+        items = enumerate(value)
+    else:
+        return None
+    for k, v in items:
+        found = _first_non_finite(v, f"{where}[{k!r}]" if where else repr(k))
+        if found:
+            return found
+    return None
+
+
+def _print_json(out: dict) -> None:
+    """Print ``out`` as one JSON object; a non-finite number is refused with its key
+    (JSON has no NaN or inf), never printed nor a traceback."""
+    bad = _first_non_finite(out)
+    if bad is not None:
+        raise ScaraPinError(f"the result holds a non-finite number ({bad}): the inputs are "
+                            "beyond what double precision holds; use smaller values")
+    print(json.dumps(out, allow_nan=False))
+
+
+def _format_matrix(name: str, A: np.ndarray) -> str:
+    rows = np.atleast_2d(A)
+    body = "\n".join("  [" + "  ".join(f"{v: .6g}".rjust(12) for v in row) + " ]" for row in rows)
+    return f"{name} =\n{body}"
+
+
+def _cmd_dynamics(args) -> int:
+    scara = args.robot in ROBOT_NAMES
+    if not scara and args.payload is not None:
+        raise ScaraPinError("--payload applies to rprr and rrpr only")
+    robot = load_robot(args.robot, **({"preset": args.preset, "payload": args.payload}
+                                      if scara else {}))
+    q = _values(args.q, robot.nq, "--q")
+    dq = _values(args.dq, robot.nv, "--dq", default=0.0)
+    M, C, G = mass_matrix(robot, q), coriolis_matrix(robot, q, dq), gravity(robot, q)
+    Cdq = C @ dq
+    if not all(np.isfinite(a).all() for a in (M, C, G, Cdq)):
+        raise ScaraPinError("M, C or G holds a non-finite number: the robot's masses or the "
+                            "inputs are beyond what double precision holds")
+    if args.json:
+        units = ["m" if k == "prismatic" else "rad" for k in robot.joint_kinds]
+        out = {"robot": robot.name, "preset": args.preset if scara else None,
+               "q": q.tolist(), "dq": dq.tolist(),
+               "M": M.tolist(), "C": C.tolist(), "G": G.tolist(), "C_dq": Cdq.tolist(),
+               "units": {"joints": units, "q": "rad or m per joint",
+                         "dq": "rad/s or m/s per joint",
+                         "M": "kg m^2 (revolute-revolute), kg m (mixed), kg (prismatic)",
+                         "C": "M's units per second", "G": "N m (revolute) or N (prismatic)",
+                         "C_dq": "as G"}}
+        _print_json(out)
+        return 0
+    origin = f" (preset {args.preset})" if scara else ""
+    print(f"robot {robot.name}{origin}, q = {q.tolist()}, dq = {dq.tolist()}")
+    print("joints: " + ", ".join(robot.joint_labels))
+    print(_format_matrix("M(q) [kg, kg m, kg m^2]", M))
+    print(_format_matrix("C(q, dq)", C))
+    print(_format_matrix("G(q) [N m, N]", G[None, :]))
+    print(_format_matrix("C(q, dq) dq [N m, N]", Cdq[None, :]))
+    return 0
+
+
+def _cmd_kinematics(args) -> int:
+    robot = load_robot(args.robot, preset=args.preset)
+    if (args.q is None) == (args.xyz is None):
+        raise ScaraPinError("give exactly one of --q (forward kinematics) or --xyz (inverse)")
+    if args.xyz is not None:
+        p = _values(args.xyz, 3, "--xyz")
+        p_urdf = from_published_frame(p) if args.frame == "published" else p
+        q = ik(robot, p_urdf, elbow=args.elbow, theta4=args.theta4)
+    else:
+        q = _values(args.q, robot.nq, "--q")
+    pose = fk(robot, q)
+    xyz = pose[:3] if args.frame == "urdf" else from_published_frame(pose[:3])
+    out = {"robot": robot.name, "frame": args.frame, "q": q.tolist(), "xyz": xyz.tolist(),
+           "yaw": float(pose[3]), "det_J": float(jacobian_det(robot, q)),
+           "manipulability": float(manipulability(robot, q)),
+           "units": {"q": "rad or m per joint", "xyz": "m", "yaw": "rad", "det_J": "m^2",
+                     "manipulability": "m^2"}}
+    if args.json:
+        _print_json(out)
+        return 0
+    names = robot.joint_labels
+    print(f"robot {robot.name}, task frame '{args.frame}'")
+    for name, v in zip(names, q, strict=True):
+        print(f"  {name:14s} {v: .6f}")
+    print(f"  end effector [m]  x {xyz[0]: .6f}  y {xyz[1]: .6f}  z {xyz[2]: .6f}  "
+          f"yaw {pose[3]: .6f} rad")
+    print(f"  det J {out['det_J']: .6g}   manipulability {out['manipulability']:.6g}")
+    return 0
+
+
+def _cmd_cycle(args) -> int:
+    robots = ("rprr", "rrpr") if args.robot == "both" else (args.robot,)
+    results = [cycle_time(r, payload=args.payload, actuators=args.actuators,
+                          placement=args.placement) for r in robots]
+    out = {"actuators": results[0].actuators, "placement": args.placement,
+           "placement_radius_m": PLACEMENTS[args.placement], "payload_kg": args.payload,
+           "cycle": f"{1e3 * RISE:g} mm up, {1e3 * ACROSS:g} mm across, {1e3 * RISE:g} mm "
+                    f"down and back, corners blended with {1e3 * BLEND_RADIUS:g} mm",
+           "robots": {c.robot: c.as_dict() for c in results}}
+    if args.json:
+        _print_json(out)
+        return 0
+    print(f"standard cycle ({out['cycle']}), segment along y at x = "
+          f"{PLACEMENTS[args.placement]:g} m ({args.placement}), z = {Z_LOW:g}-"
+          f"{Z_LOW + RISE:g} m; payload {args.payload:g} kg; actuators {out['actuators']}")
+    for c in results:
+        print(f"  {c.robot}: minimum cycle time {c.cycle_time_s:.4f} s (there "
+              f"{c.go.duration:.4f} s, back {c.back.duration:.4f} s), energy "
+              f"{c.energy():.1f} J")
+        first = {}
+        for d in c.limited_by:
+            first.setdefault((d["joint"], d["limit"]), d)
+        for (j, kind), d in first.items():
+            print(f"    limited by joint {j}'s {kind} limit from t = {d['time_s']:.3f} s "
+                  f"({d['leg']}, {100 * d['used']:.1f} % of it)")
+        pk = c.peak_torques()
+        print("    peak |torque| / limit: " + ", ".join(
+            f"joint {j + 1} {p:.4g}/{lim:.4g}" for j, (p, lim) in
+            enumerate(zip(pk["peak"], pk["limit"], strict=True))))
+    return 0
+
+
+def _cmd_simulate(args) -> int:
+    if args.save is not None and (not str(args.save).endswith(".npz")
+                                  or Path(args.save).name == ".npz"):
+        raise ScaraPinError(f"--save takes a .npz path with a file name, run.npz say, got "
+                            f"{args.save!r}")
+    check_distinct([args.save, args.csv])
+    for target in (args.save, args.csv):
+        if target is not None:
+            check_file_target(target, overwrite=args.force)
+    gains = None
+    if args.gains is not None:
+        gains = Gains.load(args.gains, joint_units=load_robot(args.robot).joint_units,
+                           acceleration=REGISTRY[args.controller].acceleration_gains)
+    progress = Progress(f"simulate {args.robot} {args.trajectory} {args.controller}",
+                        enabled=not args.quiet)
+    friction = args.friction
+    if args.smooth_friction is not None:
+        friction = Friction(args.friction or CONVENTIONS[args.conventions]["friction"],
+                            smooth_eps=args.smooth_friction)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SingularPathWarning)
+        result = simulate(args.robot, _trajectory(args), args.controller,
+                          conventions=args.conventions, preset=args.preset,
+                          payload=args.payload or 0.0, actuators=args.actuators,
+                          integrator=args.integrator,
+                          dt=args.dt, rk4_max_substeps=args.rk4_max_substeps,
+                          friction=friction, reference=args.reference, t_end=args.t_end,
+                          control_rate=args.control_rate, noise_q=args.noise_q,
+                          noise_dq=args.noise_dq, torque_limit=args.torque_limit,
+                          seed=args.seed, max_steps=args.max_steps, progress=progress,
+                          gains=gains)
+    for w in caught:
+        print(f"scara-pin simulate: warning: {w.message}", file=sys.stderr)
+    progress.done(f"{result.info.wall_time_s:.2f} s")
+    outputs = [(path, write) for path, write in ((args.save, result.npz_writer()),
+                                                 (args.csv, result.csv_writer()))
+               if path is not None]
+    write_files(outputs, overwrite=args.force)  # all of them or none
+    out = summary(result)
+    if args.json:
+        _print_json(out)
+        return 0
+    _print_summary(out)
+    return 0
+
+
+def _trajectory(args):
+    """The study trajectory named by --trajectory, or the joint quintic of --q-start,
+    --q-end and --duration (``--trajectory joint``)."""
+    if args.trajectory != "joint":
+        if args.q_start is not None or args.q_end is not None:
+            raise ScaraPinError("--q-start and --q-end go with --trajectory joint")
+        if args.robot not in ROBOT_NAMES:
+            n = load_robot(args.robot).nv
+            raise ScaraPinError(
+                f"--trajectory {args.trajectory} is a task-space path, defined for "
+                f"{' and '.join(ROBOT_NAMES)} only; for {args.robot} give a joint-space move: "
+                f"--trajectory joint --q-start Q1 ... Q{n} --q-end Q1 ... Q{n} "
+                "[--duration S] (rad or m, one value per joint)")
+        return args.trajectory
+    if args.q_start is None or args.q_end is None:
+        raise ScaraPinError("--trajectory joint needs --q-start and --q-end (one value "
+                            "per joint)")
+    q0 = _values(args.q_start, len(args.q_start), "--q-start")
+    q1 = _values(args.q_end, len(args.q_start), "--q-end")
+    return joint_trajectory(q0, q1, args.duration)
+
+
+def _print_summary(out: dict) -> None:
+    print(f"{out['robot']} / {out['trajectory']} / {out['controller']}  conventions "
+          f"{out['conventions']} (friction {out['friction']}, reference {out['reference']}, "
+          f"task frame {out['task_frame']}), {out['integrator']} dt {out['dt']:.4g} s, "
+          f"{out['wall_time_s']:.2f} s")
+    units = out["joint_units"]
+    forces = [force_unit(u) for u in units]
+    rows = [("joint error mean", out["joint_error"]["mean"], units),
+            ("joint error SD", out["joint_error"]["sd"], units),
+            ("max torque (signed)", out["max_torque"], forces),
+            ("peak |u|", out["peak_abs_torque"], forces)]
+    n = len(units)
+    print(f"  {'':22s}" + "".join(f"{'joint ' + str(j + 1):>17s}" for j in range(n)))
+    for name, vals, row_units in rows:  # each value with its unit: joints differ
+        print((f"  {name:22s}" + "".join(f"{v:13.4e} {u:<3s}" for v, u in
+                                         zip(vals, row_units, strict=True))).rstrip())
+    print(f"  {'':22s}" + "".join(f"{a:>17s}" for a in "xyz"))
+    for name, key in (("task error mean", "mean"), ("task error SD", "sd")):
+        print((f"  {name:22s}"
+               + "".join(f"{v:13.4e} {'m':<3s}" for v in out["task_error"][key])).rstrip())
+    c = out["contour_error"]
+    print(f"  contour error [m]: mean {c['mean']:.3e}, max {c['max']:.3e}")
+    y = out["yaw_error"]
+    print(f"  tool yaw error [rad]: mean {y['mean']:.3e}, RMS {y['rms']:.3e}, max "
+          f"{y['max_abs']:.3e}")
+    if out["missed_joints"]:
+        print(f"  warning: joint(s) {', '.join(map(str, out['missed_joints']))} miss their "
+              f"reference (max |e| > {MISS_TOLERANCE['rad']:g} rad or "
+              f"{MISS_TOLERANCE['m']:g} m)")
+
+
+def _cmd_view(args) -> int:
+    # the viewer stack (meshcat, tornado, zmq) costs 0.4 s to import: only `view` pays it
+    from .viz.scene import ViewItem, animation_rate, serve, write_html
+    from .viz.server import LOOPBACK
+
+    if args.html is not None:
+        check_file_target(args.html, overwrite=args.force)
+    names = ["rprr", "rrpr"] if args.robot == "both" else [args.robot]
+    if args.run is not None:
+        if args.robot == "both":
+            raise ScaraPinError("--run replays one saved run: give --robot rprr or rrpr")
+        run = SimulationResult.load(args.run)
+        source = run.info.robot_source or run.info.robot
+        if source != args.robot or run.info.n_joints != load_robot(args.robot).nv:
+            raise ScaraPinError(f"{args.run} is a run of {source!r} with "
+                                f"{run.info.n_joints} joints, not of {args.robot!r}; "
+                                "view replays runs of the SCARA it names")
+        runs = [run]
+    else:
+        if args.trajectory is None or args.controller is None:
+            raise ScaraPinError("give --trajectory and --controller, or --run RUN.npz")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SingularPathWarning)
+            runs = [simulate(n, args.trajectory, args.controller, conventions=args.conventions)
+                    for n in names]
+    spacing = 0.6 if len(names) > 1 else 0.0
+    items = [ViewItem(load_robot(n, gravity=r.info.gravity), r,
+                      (0.0, spacing * (i - (len(names) - 1) / 2), 0.0))
+             for i, (n, r) in enumerate(zip(names, runs, strict=True))]
+    duration = max(float(r.t[-1]) for r in runs)
+    if animation_rate(duration) < 30.0:
+        print(f"scara-pin view: note: the {duration:g} s run is animated at "
+              f"{animation_rate(duration):.3g} frames/s (real time), not 30, to hold the "
+              "animation's size", file=sys.stderr)
+    if args.html is not None:
+        path = write_html(args.html, items, overwrite=args.force)
+        print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB); open it in a browser")
+        return 0
+    def announce(url: str) -> None:  # after the server has bound its address
+        print(f"meshcat viewer: {url}  (Ctrl-C to stop)", flush=True)
+        if args.host not in LOOPBACK:
+            print(f"scara-pin view: warning: the viewer listens on {args.host}, not only on "
+                  "this machine: anyone who can reach that address sees the scene",
+                  file=sys.stderr)
+
+    serve(items, host=args.host, stop_after=args.serve_seconds, announce=announce)
+    return 0
+
+
+def _cmd_report(args) -> int:
+    t0 = time.perf_counter()
+
+    def note(message: str) -> None:
+        print(f"[{time.perf_counter() - t0:6.1f} s] {message}", file=sys.stderr, flush=True)
+
+    out = write_report(args.out, quick=args.quick, force=args.force, workers=args.workers,
+                       progress=note)
+    print(f"{out / 'report.html'}")
+    print(f"{out / 'report.md'}")
+    return 0
+
+
+def _cmd_sweep(args) -> int:
+    scenario = load_scenario(args.scenario, max_runs=args.max_runs)
+    out = Path(args.out) if args.out else Path("sweeps") / scenario.name
+    t0 = time.perf_counter()
+
+    def note(message: str) -> None:
+        if not args.quiet:
+            print(f"[{time.perf_counter() - t0:6.1f} s] {message}", file=sys.stderr, flush=True)
+
+    results = run_sweep(scenario, out, workers=args.workers, dask=args.dask, progress=note)
+    print(results.csv_path)
+    print(out / "summary.md")
+    return 0
+
+
+def base_gains(kind: str, robot, controller: str, control_rate: float | None):
+    """The gains ``tune`` scales: the study's, or the controller's rule
+    (:func:`~scara_pin.design.gain_rule.default_gains`: at the control rate, verified stable
+    over the workspace; 5 Hz for continuous control)."""
+    if kind == "thesis":
+        return THESIS_GAINS
+    return default_gains(robot, controller, control_rate=control_rate)
+
+
+def _cmd_tune(args) -> int:
+    if args.save is not None:
+        if len(args.robot) != 1:
+            raise ScaraPinError("--save writes the gains of one robot: give one --robot")
+        check_file_target(args.save, overwrite=args.force)
+    if args.control_rate is not None:
+        positive(args.control_rate, "--control-rate [Hz]", high=MAX_RATE_HZ)
+    acceleration = REGISTRY[args.controller].acceleration_gains
+    if args.base == "thesis" and acceleration:
+        raise ScaraPinError(f"--base thesis: the study's gains are torque gains, and "
+                            f"{args.controller} takes acceleration gains; use --base for-robot")
+    kind = args.base or ("for-robot" if args.control_rate is not None or acceleration
+                         else "thesis")
+    base = []
+    for r in args.robot:
+        gains = base_gains(kind, load_robot(r), args.controller, args.control_rate)
+        base += [RunSpec(r, t, args.controller, args.conventions, t_end=args.t_end,
+                         gains=gains, control_rate=args.control_rate,
+                         torque_limit=args.torque_limit) for t in args.trajectory]
+    t0 = time.perf_counter()
+    result = tune(args.controller, base, parameters=args.param or ["kp", "kd"],
+                  bounds=(args.low, args.high), max_peak_torque=args.max_peak_torque,
+                  method=args.method, points=args.points, max_evals=args.max_evals,
+                  workers=args.workers,
+                  progress=None if args.json else lambda m: print(m, file=sys.stderr))
+    best, thesis = result.best, result.thesis
+    finite = lambda x: x if np.isfinite(x) else None  # noqa: E731 - JSON has no inf
+    out = {"controller": result.controller, "parameters": list(result.parameters),
+           "objective": f"mean of RMS tool position error + {YAW_LENGTH_M:g} m x RMS tool "
+                        "yaw error [m]",
+           "base_gains": kind, "control_rate_hz": args.control_rate,
+           "constraint_max_peak_torque": result.max_peak_torque,
+           "units": {"objective": "m", "position_rms": "m", "yaw_rms": "rad",
+                     "peak_torque": "N m or N (5 ms means)"},
+           "base": {"scales": thesis.scales, "objective": finite(thesis.objective),
+                    "position_rms": finite(thesis.position_rms),
+                    "yaw_rms": finite(thesis.yaw_rms),
+                    "peak_torque": finite(thesis.peak_torque)},
+           "best": {"scales": best.scales, "objective": finite(best.objective),
+                    "position_rms": finite(best.position_rms),
+                    "yaw_rms": finite(best.yaw_rms),
+                    "peak_torque": finite(best.peak_torque),
+                    "gains": result.best_gains().as_dict()},
+           "on_bound": result.on_bound, "feasible": result.feasible,
+           "evaluations": len(result.evaluated), "wall_time_s": time.perf_counter() - t0}
+    if result.on_bound:
+        print(f"scara-pin tune: warning: the best {', '.join(result.on_bound)} lies on the "
+              f"search bound [{args.low:g}, {args.high:g}]: widen --low/--high",
+              file=sys.stderr)
+    if not result.feasible:
+        raise ScaraPinError("no candidate was feasible (all diverged or broke the torque "
+                            "limit); widen the bounds, lower the gains or raise the limit")
+    # the tuned paths are not the workspace: the best gains' worst pole elsewhere
+    out["stability"] = {}
+    for r in args.robot:
+        m = stability_map(load_robot(r), result.best_gains(), args.controller,
+                          args.control_rate)
+        out["stability"][r] = {"worst": m.worst, "stable": m.stable, "q": m.q.tolist(),
+                               "measure": "|z|" if args.control_rate else "Re s [1/s]"}
+        if not m.stable:
+            print(f"scara-pin tune: warning: the best gains are unstable on {r} at q = "
+                  f"{np.round(m.q, 3).tolist()} ({out['stability'][r]['measure']} = "
+                  f"{m.worst:.3g}): they hold on the tuned paths only; narrow --high, or "
+                  "start from the rule's gains (--base for-robot) and keep them",
+                  file=sys.stderr)
+    if args.save is not None:
+        result.best_gains().save(args.save, overwrite=args.force,
+                                 joint_units=load_robot(args.robot[0]).joint_units,
+                                 acceleration=REGISTRY[args.controller].acceleration_gains,
+                                 tuned_for={"robot": args.robot[0],
+                                            "controller": args.controller,
+                                            "control_rate_hz": args.control_rate,
+                                            "trajectories": args.trajectory})
+    if args.json:
+        _print_json(out)
+        return 0
+    print(f"tuned {', '.join(result.parameters)} of {result.controller} ({kind} gains) over "
+          f"{len(base)} run(s), {len(result.evaluated)} evaluations "
+          f"({out['wall_time_s']:.1f} s); objective: {out['objective']}")
+    limit = "" if result.max_peak_torque is None else f", peak |u| <= {result.max_peak_torque}"
+    print(f"  constraint: no divergence{limit}")
+    print(f"  base gains:  {thesis.objective:.4e} m (position {thesis.position_rms:.3e} m, "
+          f"yaw {thesis.yaw_rms:.3e} rad), peak |u| {thesis.peak_torque:.4g}")
+    scales = ", ".join(f"{k} x{v:.3g}" for k, v in best.scales.items())
+    print(f"  best:        {best.objective:.4e} m (position {best.position_rms:.3e} m, yaw "
+          f"{best.yaw_rms:.3e} rad), peak |u| {best.peak_torque:.4g} ({scales})")
+    g = result.best_gains()
+    print(f"  best gains: Kp {g.kp.tolist()}, Kd {g.kd.tolist()}, Ks {g.ks.tolist()}, "
+          f"lam {g.lam.tolist()}, phi {g.phi.tolist()}, sigma {g.sigma.tolist()}")
+    if args.save is not None:
+        print(f"  saved to {args.save}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="scara-pin", description=__doc__.splitlines()[0],
+                     epilog="Run 'scara-pin COMMAND --help' for a command's options.")
+    parser.add_argument("--version", action="version", version=f"scara-pin {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser,
+                                metavar="COMMAND")
+
+    def robot_args(p, *, any_urdf=False):
+        if any_urdf:
+            p.add_argument("--robot", required=True, metavar="{rprr,rrpr,ur5,...,PATH.urdf}",
+                           help="rprr = the R-P-R-R variant, rrpr = the standard SCARA, "
+                           "an example-robot-data robot (ur3, ur5, ur10, double_pendulum) "
+                           "or the path of any URDF")
+        else:
+            p.add_argument("--robot", required=True, choices=ROBOT_NAMES,
+                           help="rprr = the R-P-R-R variant, rrpr = the standard SCARA")
+        p.add_argument("--preset", default="thesis", choices=list(PRESETS),
+                       help="parameter preset (default: thesis, the appendix code values)")
+
+    p = sub.add_parser("dynamics", help="print M(q), C(q, dq), G(q) and C dq")
+    robot_args(p, any_urdf=True)
+    p.add_argument("--q", type=float, nargs="+", required=True, metavar="Q",
+                   help="joint positions [rad or m], one per joint")
+    p.add_argument("--dq", type=float, nargs="+", metavar="DQ",
+                   help="joint velocities [rad/s or m/s], one per joint (default 0)")
+    p.add_argument("--payload", type=float, default=None, help="point mass on the tool [kg]")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_dynamics)
+
+    p = sub.add_parser("kinematics", help="forward (--q) or inverse (--xyz) kinematics")
+    robot_args(p)
+    p.add_argument("--q", type=float, nargs="+", metavar="Q",
+                   help="joint positions for forward kinematics [rad or m], one per joint")
+    p.add_argument("--xyz", type=float, nargs="+", metavar="X", help="tool point [m]")
+    p.add_argument("--frame", choices=("urdf", "published"), default="urdf",
+                   help="task frame of --xyz and the output (published = the thesis code's)")
+    p.add_argument("--elbow", type=int, choices=(1, -1), default=1,
+                   help="IK branch: +1 (sin(elbow) >= 0, the published one) or -1")
+    p.add_argument("--theta4", type=float, default=0.0, help="tool angle for IK [rad]")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_kinematics)
+
+    p = sub.add_parser("simulate", help="simulate one robot, trajectory and controller")
+    robot_args(p, any_urdf=True)
+    p.add_argument("--trajectory", required=True, choices=[*STUDY_TRAJECTORIES, "joint"],
+                   help="a study trajectory, or 'joint': a joint-space quintic from "
+                   "--q-start to --q-end (any robot)")
+    p.add_argument("--q-start", type=float, nargs="+", metavar="Q",
+                   help="start of --trajectory joint [rad or m], one per joint")
+    p.add_argument("--q-end", type=float, nargs="+", metavar="Q",
+                   help="end of --trajectory joint [rad or m], one per joint")
+    p.add_argument("--duration", type=float, default=2.0,
+                   help="duration of --trajectory joint [s] (default 2)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
+    p.add_argument("--gains", metavar="GAINS.json",
+                   help="gains from a file (scara-pin tune --save); default: the study's "
+                   "for rprr and rrpr, the controller's rule (sp.default_gains) otherwise")
+    p.add_argument("--max-steps", type=_positive_int, default=20_000_000,
+                   help="refuse a run of more steps (default 2e7)")
+    p.add_argument("--controller", required=True, choices=CONTROLLERS,
+                   help="; ".join(f"{c}: {law.equation}" for c, law in REGISTRY.items()))
+    p.add_argument("--conventions", choices=list(CONVENTIONS), default="physical",
+                   help="published = the study's setup; physical = dissipative "
+                   "friction, analytic reference, g = 9.81")
+    p.add_argument("--integrator", choices=INTEGRATORS, default="ros2",
+                   help="ros2 (L-stable, default), rk4 (stability-checked) or scipy "
+                   "(solve_ivp Radau, for verification)")
+    p.add_argument("--dt", type=float, default=None, help="step [s]")
+    p.add_argument("--t-end", type=float, default=None, help="final time [s]")
+    p.add_argument("--control-rate", type=float, default=None,
+                   help="sampled-data control at this rate [Hz] (zero-order hold)")
+    p.add_argument("--noise-q", type=float, default=0.0, help="sensor noise SD on q")
+    p.add_argument("--noise-dq", type=float, default=0.0, help="sensor noise SD on dq")
+    p.add_argument("--torque-limit", type=float, default=None, help="|u| limit [N m, N]")
+    p.add_argument("--rk4-max-substeps", type=_positive_int, default=1,
+                   help="let RK4 split each step into up to this many substeps")
+    p.add_argument("--friction", choices=FRICTION_MODELS, default=None,
+                   help="friction model (default: the conventions'; none on other robots)")
+    p.add_argument("--smooth-friction", type=float, default=None, metavar="EPS",
+                   help="tanh(dq/EPS) instead of sign(dq) in the friction [rad/s]")
+    p.add_argument("--reference", choices=REFERENCE_MODES, default=None,
+                   help="joint reference (default: the conventions')")
+    p.add_argument("--payload", type=float, default=None, help="point mass on the tool [kg]")
+    p.add_argument("--actuators", choices=tuple(ACTUATOR_SETS), default=None,
+                   help="an actuator set (rprr, rrpr): armature, torque limits (default: "
+                   "ideal torque sources)")
+    p.add_argument("--save", metavar="RUN.npz", help="save the run (.npz)")
+    p.add_argument("--csv", metavar="RUN.csv", help="export the time series as CSV")
+    p.add_argument("--force", action="store_true", help="overwrite --save and --csv")
+    p.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress line on stderr")
+    p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("cycle", help="the standard cycle's minimum time with real actuators")
+    p.add_argument("--robot", choices=("rprr", "rrpr", "both"), default="both",
+                   help="which robot (default both)")
+    p.add_argument("--payload", type=float, default=2.0, help="payload [kg] (default 2)")
+    p.add_argument("--actuators", choices=tuple(ACTUATOR_SETS),
+                   default=next(iter(ACTUATOR_SETS)), help="the actuator set (default: "
+                   f"{next(iter(ACTUATOR_SETS))})")
+    p.add_argument("--placement", choices=tuple(PLACEMENTS), default="mid",
+                   help="the 305 mm segment's distance from the base axis: "
+                   + ", ".join(f"{k} {v:g} m" for k, v in PLACEMENTS.items())
+                   + " (default mid)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_cycle)
+
+    p = sub.add_parser("view", help="animate robots in Meshcat (server or HTML file)")
+    p.add_argument("--robot", required=True, choices=(*ROBOT_NAMES, "both"),
+                   help="the robot to show, or both side by side")
+    p.add_argument("--trajectory", choices=list(STUDY_TRAJECTORIES),
+                   help="simulate this trajectory (or give --run)")
+    p.add_argument("--controller", choices=CONTROLLERS, help="controller of the simulation")
+    p.add_argument("--conventions", choices=list(CONVENTIONS), default="physical",
+                   help="conventions of the simulation")
+    p.add_argument("--run", metavar="RUN.npz", help="replay a run saved by simulate --save")
+    p.add_argument("--html", metavar="FILE", help="write a self-contained HTML animation")
+    p.add_argument("--force", action="store_true", help="overwrite --html")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address the viewer listens on (default 127.0.0.1: this machine "
+                   "only; 0.0.0.0 exposes the scene to the network, with a warning)")
+    p.add_argument("--serve-seconds", type=float, default=None, help=argparse.SUPPRESS)
+    p.set_defaults(func=_cmd_view)
+
+    p = sub.add_parser("report", help="build the comparison report (the main job)")
+    p.add_argument("--out", default="report", help="output folder (default: ./report)")
+    p.add_argument("--quick", action="store_true", help="a reduced set (2 trajectories, 1 s)")
+    p.add_argument("--force", action="store_true", help="replace an existing --out folder")
+    p.add_argument("--workers", type=_positive_int, default=None,
+                   help="simulation processes (default: all cores; 1 = in process)")
+    p.set_defaults(func=_cmd_report)
+
+    p = sub.add_parser("sweep", help="run a parameter sweep from a scenario file (resumable)")
+    p.add_argument("scenario", metavar="SCENARIO.toml", help="the scenario file (TOML)")
+    p.add_argument("--out", default=None, help="output folder (default: sweeps/<name>); "
+                   "a folder of the same scenario resumes")
+    p.add_argument("--workers", type=_positive_int, default=None,
+                   help="local processes (default: all)")
+    p.add_argument("--dask", metavar="ADDRESS", default=None,
+                   help="run on an existing Dask cluster (scheduler address)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument("--max-runs", type=_positive_int, default=MAX_RUNS,
+                   help="refuse a scenario of more runs than this")
+    p.set_defaults(func=_cmd_sweep)
+
+    p = sub.add_parser("tune", help="search gain scale factors for one controller")
+    p.add_argument("--controller", required=True, choices=CONTROLLERS,
+                   help="the controller whose gains to tune")
+    p.add_argument("--robot", nargs="+", default=["rprr"], choices=ROBOT_NAMES,
+                   help="robots of the scenario")
+    p.add_argument("--trajectory", nargs="+", default=["linear-1"],
+                   choices=list(STUDY_TRAJECTORIES), help="trajectories of the scenario")
+    p.add_argument("--conventions", choices=list(CONVENTIONS), default="physical",
+                   help="conventions of the runs")
+    p.add_argument("--param", action="append", choices=GAIN_NAMES,
+                   help="a gain to scale (repeat; default kp and kd)")
+    p.add_argument("--low", type=float, default=0.1, help="lowest scale factor")
+    p.add_argument("--high", type=float, default=10.0, help="highest scale factor")
+    p.add_argument("--max-peak-torque", type=float, default=None,
+                   help="accept only gains whose peak |u| (5 ms bin means) stays at or "
+                   "below this on every joint [N m, N]")
+    p.add_argument("--method", choices=("grid", "nelder-mead"), default="grid",
+                   help="log-spaced grid or Nelder-Mead on the log scales")
+    p.add_argument("--points", type=_positive_int, default=5, help="grid points per gain")
+    p.add_argument("--max-evals", type=_positive_int, default=40,
+                   help="Nelder-Mead evaluations")
+    p.add_argument("--t-end", type=float, default=None, help="shorter horizon [s]")
+    p.add_argument("--control-rate", type=float, default=None, metavar="HZ",
+                   help="tune for sampled-data control at this rate [Hz] (zero-order hold)")
+    p.add_argument("--torque-limit", type=float, default=None,
+                   help="|u| limit of every joint during tuning [N m, N]")
+    p.add_argument("--base", choices=("thesis", "for-robot"), default=None,
+                   help="gains the scales multiply: the study's, or the gain rule's at the "
+                   "control rate (5 Hz without one) (default: for-robot with --control-rate "
+                   "or acceleration gains, else thesis)")
+    p.add_argument("--save", metavar="GAINS.json", help="write the best gains (JSON, units)")
+    p.add_argument("--force", action="store_true", help="overwrite --save")
+    p.add_argument("--workers", type=_positive_int, default=None,
+                   help="simulation processes (default: all cores)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_tune)
+    return parser
