@@ -320,3 +320,24 @@ def test_the_digital_sections_step_bound_is_computed_from_the_model_and_the_gain
     assert j == 3 and inertia == pytest.approx(get_preset("thesis").tool.izz + rotor,
                                                rel=1e-12)
     assert h == pytest.approx(2 * inertia / 1225.0, rel=1e-12)
+
+
+def test_the_first_screen_answers_three_questions_each_with_its_number(quick_report):
+    """The HTML opens with three answers, before the key findings: variant or standard,
+    which controller, which is faster; each one sentence with a number, its condition
+    and the section holding its evidence."""
+    import html as html_lib
+    import re
+    page = (quick_report / "report.html").read_text()
+    start = page.index("<h2 id='answers'>")
+    assert start < page.index("<h2 id='findings'>")
+    block = page[start:page.index("</ol>", start)]
+    items = [html_lib.unescape(re.sub("<[^>]+>", "", x))
+             for x in re.findall(r"<li>(.*?)</li>", block, flags=re.S)]
+    assert len(items) == 3, items
+    for question, item in zip(("Variant or standard?", "Which controller?",
+                               "Which is faster?"), items, strict=True):
+        assert item.startswith(question), item
+        assert re.search(r"\d", item) and re.search(r"\(.*section \d+\)\.$", item), item
+        assert "4000 Hz" in item or "2 kg" in item  # its condition
+    assert re.search(r"by \d+\.\d %", items[2])  # the margin

@@ -132,8 +132,9 @@ def cycle_time(robot_name: str, *, payload: float = 2.0, actuators: str | None =
     placement : "inner", "mid" or "outer" (:data:`PLACEMENTS`)
     friction : the plant's friction (default: the study's, dissipative)
     gridpoints : the TOPP-RA grid over each leg
-    start_from : a cycle of the same robot, placement and grid (another payload or
-        friction) whose path speeds start each leg's fixed point (a warm start)
+    start_from : a cycle of the same robot and placement (another payload, friction or
+        grid) whose path speeds, interpolated onto this grid, start each leg's fixed point
+        (a warm start: the same result to the fixed point's tolerance, in fewer passes)
     """
     positive(payload, "payload [kg]", allow_zero=True)
     actuators = actuators or next(iter(ACTUATOR_SETS))
@@ -145,7 +146,9 @@ def cycle_time(robot_name: str, *, payload: float = 2.0, actuators: str | None =
     if start_from is not None:
         if (start_from.robot, start_from.placement) != (robot.name, placement):
             raise ScaraPinError("start_from must be a cycle of the same robot and placement")
-        guess = (start_from.go.sd, start_from.back.sd)
+        s_new = np.linspace(0.0, 1.0, gridpoints)
+        guess = tuple(np.interp(s_new, np.linspace(0.0, 1.0, len(leg.sd)), leg.sd)
+                      for leg in (start_from.go, start_from.back))
     go = time_optimal(robot, q, friction=friction, gridpoints=gridpoints, speed_guess=guess[0])
     back = time_optimal(robot, q[::-1], friction=friction, gridpoints=gridpoints,
                         speed_guess=guess[1])

@@ -73,8 +73,14 @@ class ReportContext:
         self._runs: dict = {}
         self.tables: list[Table] = []
         self.findings: list[str] = []
+        self.answers: list[str] = []
         #: what a section computed for later ones (the conclusions read it)
         self.shared: dict[str, Any] = {}
+
+    def answer(self, text: str) -> None:
+        """One of the answers that open the report: one sentence with its number, its
+        condition and its margin, and the section that holds the evidence."""
+        self.answers.append(text)
 
     def finding(self, text: str) -> None:
         """A one-sentence key finding, listed at the top of the report."""
@@ -181,7 +187,8 @@ def write_report(out: str | Path, *, sections: Sequence[str] = SECTIONS, quick: 
                         "Every table is also in `tables/` as CSV and JSON; figures are in "
                         "`figures/`.")
             render([parts[k].section for k in order], tmp, title, preamble,
-                   [f for k in order for f in parts[k].findings])
+                   [f for k in order for f in parts[k].findings],
+                   [a for k in order for a in parts[k].answers])
             (tmp / "timings.json").write_text(json.dumps(
                 {"sections_s": {k: parts[k].seconds for k in order},
                  "sections_cpu_s": {k: parts[k].cpu_seconds for k in order},
@@ -204,6 +211,7 @@ class _Built:
     findings: list[str]
     seconds: float
     cpu_seconds: float
+    answers: list[str]
 
 
 def _build_part(ctx: ReportContext, keys: Sequence[str], order: Sequence[str]):
@@ -215,9 +223,10 @@ def _build_part(ctx: ReportContext, keys: Sequence[str], order: Sequence[str]):
         note = f"[{order.index(key) + 1}/{len(order)}] {key}: {module.__doc__.splitlines()[0]}"
         ctx.note(note)
         t1, c1, n_findings = time.perf_counter(), time.process_time(), len(ctx.findings)
+        n_answers = len(ctx.answers)
         section = module.build(ctx)
         parts[key] = _Built(section, ctx.findings[n_findings:], time.perf_counter() - t1,
-                            time.process_time() - c1)
+                            time.process_time() - c1, ctx.answers[n_answers:])
     shared = {k: v for k, v in ctx.shared.items() if k not in shared_before}
     return parts, shared, list(ctx.cached_runs())
 

@@ -67,9 +67,11 @@ code{background:#f4f4f4;padding:0 .2em}nav a{margin-right:1em}"""
 
 
 def render(sections: Sequence[Section], root: Path, title: str, preamble: str,
-           findings: Sequence[str] = ()) -> None:
+           findings: Sequence[str] = (), answers: Sequence[str] = ()) -> None:
     """Write ``report.md`` and ``report.html`` for ``sections`` into ``root``."""
     md = [f"# {title}", "", preamble, ""]
+    if answers:
+        md += ["## Answers", ""] + [f"{k}. {a}" for k, a in enumerate(answers, 1)] + [""]
     if findings:
         md += ["## Key findings", ""] + [f"- {f}" for f in findings] + [""]
     for s in sections:
@@ -77,6 +79,9 @@ def render(sections: Sequence[Section], root: Path, title: str, preamble: str,
     (root / "report.md").write_text("\n".join(md))
     nav = "".join(f"<a href='#{s.key}'>{html.escape(s.title)}</a>" for s in sections)
     body = [f"<h1>{html.escape(title)}</h1>", f"<p>{_inline(preamble)}</p>", f"<nav>{nav}</nav>"]
+    if answers:
+        items = "".join(f"<li>{_inline(a)}</li>" for a in answers)
+        body.append(f"<h2 id='answers'>Answers</h2><ol class='answers'>{items}</ol>")
     if findings:
         items = "".join(f"<li>{_inline(f)}</li>" for f in findings)
         body.append(f"<h2 id='findings'>Key findings</h2><ul>{items}</ul>")

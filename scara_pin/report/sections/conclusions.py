@@ -6,6 +6,7 @@ from __future__ import annotations
 from scara_pin.core.document import Section, Text
 from scara_pin.metrics.tracking import MISS_TOLERANCE
 from scara_pin.report import verdicts
+from scara_pin.report.sections.fair import DECISION_CONTROLLERS, PLANT_ACTUATORS, RATE_HZ
 from scara_pin.report.verdicts import RATE, RMS, STANDARD, VARIANT
 
 #: The miss tolerance in words, as :func:`~scara_pin.metrics.tracking.missed_joints` uses it.
@@ -119,4 +120,44 @@ def build(ctx) -> Section:
     for line in lines:
         sec.add(Text(line))
     ctx.finding(f"Variant or standard: {verdict} (section 10).")
+    for answer in answers(tracking, decision, v, out, cycle):
+        ctx.answer(answer)
     return sec
+
+
+def answers(tracking, decision, v: dict, dropped: dict, cycle: dict | None) -> list[str]:
+    """The three answers that open the report, each one sentence with its number, its
+    condition and its margin: variant or standard; which controller; which is faster."""
+    plant = (f"on the built robot ({PLANT_ACTUATORS} actuators, the friction sized to them, "
+             f"each robot's rule gains at {RATE_HZ:g} Hz)")
+    main = next((r for r in decision.records() if r["paths"] == "study paths"), None)
+    ratio = "" if main is None or main["rprr [m]"] is None else (
+        f"; its RMS task error is {main['rprr [m]'] / main['rrpr [m]']:.2f} times the "
+        f"standard's on the study paths (geometric mean over "
+        f"{', '.join(DECISION_CONTROLLERS)}, dt-to-dt/4 uncertainty "
+        f"{100 * main['uncertainty']:.1f} %)")
+    winners = [str(r["winner"]) for r in decision.records()]
+    tally = {VARIANT: winners.count(VARIANT), STANDARD: winners.count(STANDARD)}
+    first = (f"Variant or standard? {plant[0].upper()}{plant[1:]}, the variant tracks "
+             f"better on {v['wins']} of {v['total']} path-controller pairs and worse on "
+             f"{v['losses']} ({v['ties']} ties, {v['unjudged']} not compared because a run "
+             f"misses a joint){ratio}; "
+             f"rerun under each assumption changed, the variant wins {tally[VARIANT]}, the "
+             f"standard SCARA {tally[STANDARD]} and {len(winners) - sum(tally.values())} "
+             f"give no verdict of {len(winners)} rows (table fair_decision, section 7).")
+    parts = []
+    for robot, name in ((VARIANT, "the variant"), (STANDARD, "the standard SCARA")):
+        ranked = verdicts.ranking(tracking, RMS, by="controller", robot=robot)
+        if not ranked:
+            parts.append(f"none on {name} (every controller leaves a joint behind)")
+            continue
+        (c, m), rest = ranked[0], ranked[1:]
+        ahead = (f", {100 * (rest[0][1] / m - 1):.0f} % below {rest[0][0]}" if rest else "")
+        parts.append(f"{c} on {name} ({m:.2e} m mean RMS task error{ahead})")
+    n_out = sum(len(d) for d in dropped.values())
+    second = (f"Which controller? {' and '.join(parts)}, {plant}"
+              + (f"; {n_out} controller-robot pairs are not ranked, each leaving a joint "
+                 "behind" if n_out else "") + " (table fair_tracking, section 7).")
+    third = cycle["answer"] if cycle is not None and "answer" in cycle else (
+        "Which is faster? The cycle section was not built (run the whole report).")
+    return [first, second, third]

@@ -64,9 +64,10 @@ def build(ctx) -> Section:
     rows, fine, times = [], [], {}
     for name in ROBOTS:
         for p in (0.0, 2.0):
+            c = None
             for grid, out in ((GRIDPOINTS, rows), (4 * GRIDPOINTS, fine)):
                 c = cycle_time(name, payload=p, actuators=default, gridpoints=grid,
-                               friction=plant_friction(name, default))
+                               friction=plant_friction(name, default), start_from=c)
                 if grid != GRIDPOINTS:  # the words quote the finer grid's, as the table
                     times[(name, p)] = c
                 first = c.limited_by[0] if c.limited_by else None
@@ -87,7 +88,8 @@ def build(ctx) -> Section:
     pays = payloads(ctx)
     grid = {}
     map_rows = []
-    for aset in ACTUATOR_SETS:
+    sets = tuple(ACTUATOR_SETS)[:1] if ctx.quick else tuple(ACTUATOR_SETS)
+    for aset in sets:
         for place in ("inner", "outer"):
             last = dict.fromkeys(ROBOTS)
             for p in pays:  # each cycle starts from the last payload's speeds
@@ -104,7 +106,7 @@ def build(ctx) -> Section:
     cmap = sec.add(ctx.table("cycle_map", ["actuators", "placement", "payload [kg]",
                                            "rprr [s]", "rrpr [s]", "faster", "margin"],
                              map_rows, "which design is faster over payload and placement, "
-                             "for two actuator sets (margin: the slower's time over the "
+                             f"for {len(sets)} actuator set(s) (margin: the slower's time over the "
                              f"faster's, minus 1), on a TOPP-RA grid of {GRIDPOINTS} points, "
                              "not rerun on a finer grid here: in table cycle_times the 4x "
                              f"finer grid moves a cycle time by at most {100 * grid_change:.2g}"
@@ -114,8 +116,8 @@ def build(ctx) -> Section:
                              units=[None, None, "kg", "s", "s", None, "1"]))
 
     def draw(fig):
-        axes = fig.subplots(1, len(ACTUATOR_SETS), sharey=True)
-        for ax, aset in zip(np.atleast_1d(axes), ACTUATOR_SETS, strict=True):
+        axes = fig.subplots(1, len(sets), sharey=True)
+        for ax, aset in zip(np.atleast_1d(axes), sets, strict=True):
             for place, style in (("inner", "-"), ("outer", "--")):
                 for name, colour in (("rprr", "tab:blue"), ("rrpr", "tab:red")):
                     ax.plot(pays, [grid[(aset, place, p)][name] for p in pays], style,
@@ -128,7 +130,8 @@ def build(ctx) -> Section:
         fig.tight_layout()
 
     sec.add(ctx.figure("cycle_map", draw, "minimum standard-cycle time of both robots over "
-                       "payload, inner and outer placement, two actuator sets", size=(11, 4)))
+                       f"payload, inner and outer placement, {len(sets)} actuator set(s)",
+                       size=(11, 4)))
     # tracking the time-optimal motion there, at 2 kg, under every controller
     specs = []
     for name in ROBOTS:
@@ -175,6 +178,14 @@ def build(ctx) -> Section:
 
     first = {r: limit_words(r, 0) for r in ROBOTS}
     second = {r: limit_words(r, 1) for r in ROBOTS}
+
+    def both(limits):  # one phrase when both robots meet the same role's limit
+        (a, ka), (b, kb) = limits["rprr"], limits["rrpr"]
+        if ka != kb:
+            return f"{a} and {b}"
+        return a.split(" (joint")[0] + " on both (" + a.split(" (")[1][:-1] + ", " + \
+            b.split(" (")[1][:-1] + ")"
+
     lift_first = all(key == ("lift", "torque") for _, key in first.values())
     settled = [f"{r['controller']} on {r['robot']}" for r in track.records()
                if r["within tolerance"] == "yes"]
@@ -183,17 +194,25 @@ def build(ctx) -> Section:
         f"on the variant and {t0['rrpr']:.3f} s on the standard SCARA at 0 kg, and "
         f"{t2['rprr']:.3f} s against {t2['rrpr']:.3f} s at 2 kg: {NAMES[faster2]} is "
         f"faster by {100 * (max(t2.values()) / min(t2.values()) - 1):.1f} %. The first limit "
-        f"met is {first['rprr'][0]} and {first['rrpr'][0]}"
+        f"met is {both(first)}"
         + (": the variant's lift carries the elbow and forearm too, twice the standard's "
            "mass" if lift_first else "")
-        + f"; then {second['rprr'][0]} and {second['rrpr'][0]}. Over payload and "
+        + f"; then {both(second)}. Over payload and "
         f"placement (table cycle_map) the variant is faster in {wins['rprr']} and the "
         f"standard SCARA in {wins['rrpr']} of {len(map_rows)} cases. Tracking the motion "
         f"at {RATE_HZ:g} Hz, {len(settled)} of {len(specs)} controller runs end within "
         f"{TOLERANCE_MM:g} mm and {TOLERANCE_DEG:g} deg"
         + (f" ({', '.join(settled)})" if settled else "") + " (table cycle_tracking).")
     sec.add(Text("In words. " + words))
+    margin = max(t2.values()) / min(t2.values()) - 1
+    answer = (
+        f"Which is faster? {NAMES[faster2].capitalize()}, by {100 * margin:.1f} %: the "
+        f"standard cycle with 2 kg at the mid placement takes {t2[faster2]:.3f} s against "
+        f"{max(t2.values()):.3f} s (time-optimal, {default} actuators, the friction of "
+        f"section 7; a 4x finer grid moves a time by at most {100 * grid_change:.2g} %), and "
+        f"it is faster in {wins[faster2]} of {len(map_rows)} payload-placement cases "
+        "(section 9).")
     ctx.shared["cycle"] = {"words": words, "times": t2, "map_wins": wins,
-                           "cases": len(map_rows)}
+                           "cases": len(map_rows), "answer": answer}
     ctx.finding(words + " (section 9)")
     return sec
