@@ -135,3 +135,26 @@ def test_a_warm_start_gives_the_same_cycle_and_a_bad_guess_is_refused():
     for bad in (np.zeros(10), np.full(1000, np.nan), -np.ones(1000)):
         with pytest.raises(ScaraPinError, match="speed_guess must be 1000 finite"):
             time_optimal(robot, q, speed_guess=bad)
+
+
+def test_the_time_at_each_limit_of_a_bang_coast_bang_move():
+    """Accelerate at the torque limit for v/a, coast at the speed limit for delta/v - v/a,
+    brake for v/a: the time at each limit by hand."""
+    robot = sp.load_robot("rprr")
+    tau, v, delta = 30.0, 2.0, 1.0
+    m = time_optimal(robot, base_move(delta), friction=Friction("none"),
+                     torque_limit=[tau, BIG, BIG, BIG], speed_limit=[v, BIG, BIG, BIG])
+    a = tau / inertia(robot)
+    at = m.time_at_limits()
+    assert at[0, 0] == pytest.approx(2 * v / a, rel=0.02)
+    assert at[0, 1] == pytest.approx(delta / v - v / a, rel=0.02)
+    assert np.all(at[1:] == 0.0)
+
+
+def test_the_speed_bound_of_a_one_joint_move_is_its_travel_over_its_top_speed():
+    from scara_pin.motion.cycle import speed_bound
+    robot = sp.load_robot("rprr")
+    m = time_optimal(robot, base_move(1.0), friction=Friction("none"),
+                     torque_limit=[30.0, BIG, BIG, BIG], speed_limit=[2.0, BIG, BIG, BIG])
+    assert speed_bound(m) == pytest.approx(1.0 / 2.0, rel=1e-6)
+    assert m.duration > speed_bound(m)

@@ -37,6 +37,39 @@ POINTS_PER_M = 1000
 
 
 @dataclass(frozen=True)
+class CatalogueCycle:
+    """A maker's standard-cycle figure, to hold a modelled cycle time against.
+
+    name, reach_m [m], payload_kg [kg], cycle_time_s [s]; speeds : the joint speed limits
+    it quotes (as printed); source : where the figures come from
+    """
+
+    name: str
+    reach_m: float
+    payload_kg: float
+    cycle_time_s: float
+    speeds: tuple[tuple[str, str], ...]
+    source: str
+
+
+#: A catalogue SCARA of like reach and payload: its speed limits are the default set's
+#: (J1 450 deg/s = 7.85 rad/s, J2 720 deg/s = 12.6 rad/s, Z 2.05 m/s, T 2400 deg/s).
+CATALOGUE = CatalogueCycle(
+    "Denso HS-4555G class", 0.55, 2.0, 0.35,
+    (("J1", "450 deg/s"), ("J2", "720 deg/s"), ("Z", "2050 mm/s"), ("T", "2400 deg/s")),
+    "the maker's catalogue class of a 550 mm-reach SCARA: standard cycle (25 mm up, "
+    "300 mm across, 25 mm down and back) 0.35 s with 2 kg")
+
+
+def speed_bound(motion: TimedMotion) -> float:
+    """The least time of a timed leg under its speed limits alone [s]: each joint's travel
+    (the sum of |dq| dt) over its top speed, the largest over the joints; what instant
+    acceleration would leave."""
+    travel = np.abs(np.diff(motion.q, axis=0)).sum(axis=0)
+    return float((travel / motion.speed_limit).max())
+
+
+@dataclass(frozen=True)
 class CycleResult:
     """The standard cycle's minimum time on one robot.
 
@@ -155,5 +188,6 @@ def cycle_time(robot_name: str, *, payload: float = 2.0, actuators: str | None =
     return CycleResult(robot.name, robot.actuator_set, placement, float(payload), go, back)
 
 
-__all__ = ["ACROSS", "BLEND_RADIUS", "CycleResult", "PLACEMENTS", "RISE", "Z_LOW",
-           "cycle_points", "cycle_time", "standard_cycle"]
+__all__ = ["ACROSS", "BLEND_RADIUS", "CATALOGUE", "CatalogueCycle", "CycleResult",
+           "PLACEMENTS", "RISE", "Z_LOW", "cycle_points", "cycle_time", "speed_bound",
+           "standard_cycle"]

@@ -94,6 +94,16 @@ class TimedMotion:
     def peak_speed_fraction(self) -> np.ndarray:
         return np.abs(self.dq).max(axis=0) / self.speed_limit
 
+    def time_at_limits(self, used: float = ACTIVE) -> np.ndarray:
+        """(n, 2): per joint the time [s] spent at its torque limit (column 0: |tau| at
+        least ``used`` of the torque available at its speed) and at its speed limit
+        (column 1), over the solver's intervals (each counted by its start): what a
+        cycle's time is made of."""
+        dt = np.diff(self.t)[:, None]
+        torque = (np.abs(self.tau) / self.torque_bound)[:-1] >= used
+        speed = (np.abs(self.dq) / self.speed_limit)[:-1] >= used
+        return np.column_stack([(dt * torque).sum(axis=0), (dt * speed).sum(axis=0)])
+
     def as_trajectory(self, name: str = "time-optimal") -> TimedJointTrajectory:
         """This motion as a joint reference that ``simulate`` can track."""
         return TimedJointTrajectory(tuple(self.q[0]), tuple(self.q[-1]), self.duration, name,

@@ -8,7 +8,16 @@ import numpy as np
 from scara_pin.control.controller import CONTROLLERS
 from scara_pin.core.document import Section, Text
 from scara_pin.model.actuators import ACTUATOR_SETS, ROLE_ORDER
-from scara_pin.motion.cycle import ACROSS, BLEND_RADIUS, PLACEMENTS, RISE, Z_LOW, cycle_time
+from scara_pin.motion.cycle import (
+    ACROSS,
+    BLEND_RADIUS,
+    CATALOGUE,
+    PLACEMENTS,
+    RISE,
+    Z_LOW,
+    cycle_time,
+    speed_bound,
+)
 from scara_pin.motion.timing import GRIDPOINTS
 from scara_pin.report.sections.fair import gains, plant_friction
 from scara_pin.sim.spec import RunSpec
@@ -204,6 +213,40 @@ def build(ctx) -> Section:
         f"{TOLERANCE_MM:g} mm and {TOLERANCE_DEG:g} deg"
         + (f" ({', '.join(settled)})" if settled else "") + " (table cycle_tracking).")
     sec.add(Text("In words. " + words))
+    gap_rows = []
+    for r in ROBOTS:
+        c = times[(r, 2.0)]
+        for leg_name, leg in (("there", c.go), ("back", c.back)):
+            at = leg.time_at_limits()
+            for j, role in enumerate(ROLE_ORDER[r]):
+                gap_rows.append([r, leg_name, f"{role} (joint {j + 1})", leg.duration,
+                                 speed_bound(leg), float(at[j, 0]), float(at[j, 1])])
+    sec.add(ctx.table(
+        "cycle_catalogue", ["robot", "leg", "joint", "leg time [s]",
+                            "speed limits alone [s]", "at its torque limit [s]",
+                            "at its speed limit [s]"], gap_rows,
+        f"the model's cycle (2 kg, mid placement, {default}, on the TOPP-RA grid of "
+        f"{4 * GRIDPOINTS} points) beside a catalogue SCARA of like reach and payload: "
+        f"{CATALOGUE.name}, {CATALOGUE.cycle_time_s:g} s with {CATALOGUE.payload_kg:g} kg "
+        f"({CATALOGUE.source}; speeds "
+        + ", ".join(f"{k} {x}" for k, x in CATALOGUE.speeds)
+        + ", the default set's too). Per leg: its time, the least time its speed limits "
+        "alone allow (each joint's travel over its top speed), and the time each joint "
+        "spends at its torque limit (98 % of the torque available at its speed) and at its "
+        "speed limit", fmt="{:.4g}", units=[None, None, None, "s", "s", "s", "s"]))
+    bound = {r: speed_bound(times[(r, 2.0)].go) + speed_bound(times[(r, 2.0)].back)
+             for r in ROBOTS}
+    sec.add(Text(
+        f"Held against the catalogue. The model's cycle at 2 kg ({t2['rprr']:.3f} s on the "
+        f"variant, {t2['rrpr']:.3f} s on the standard SCARA) is "
+        f"{t2['rrpr'] / CATALOGUE.cycle_time_s:.2f}-{t2['rprr'] / CATALOGUE.cycle_time_s:.2f}"
+        f" times the {CATALOGUE.cycle_time_s:g} s that {CATALOGUE.name} quotes with the same "
+        "joint speed limits. Those limits alone would allow "
+        + " and ".join(f"{bound[r]:.3f} s on {r}" for r in ROBOTS)
+        + "; the rest is time spent accelerating at a torque limit (table cycle_catalogue). "
+        "With the same top speeds, the catalogue arm must reach them sooner: more torque "
+        f"per unit of inertia than `{default}` gives the study's parts (section 1); its "
+        f"cycle is also 300 mm across where this one is {1e3 * ACROSS:g} mm."))
     margin = max(t2.values()) / min(t2.values()) - 1
     answer = (
         f"Which is faster? {NAMES[faster2].capitalize()}, by {100 * margin:.1f} %: the "
