@@ -515,7 +515,9 @@ def test_a_killed_dask_scheduler_gives_our_one_line_only(tmp_path):
             time.sleep(0.1)
         time.sleep(2.0)  # the tasks are on the worker
         sched.kill()
+        killed = time.monotonic()
         _, err = sweep.communicate(timeout=120)
+        gave_up = time.monotonic() - killed
     finally:
         for p in (sched, worker):
             p.kill()
@@ -524,6 +526,9 @@ def test_a_killed_dask_scheduler_gives_our_one_line_only(tmp_path):
     lines = [x for x in err.splitlines() if "error" in x.lower()]
     assert len(lines) == 1 and lines[0].startswith("scara-pin sweep: error:"), err
     assert "Traceback" not in err and "distributed." not in err, err
+    # it says so within about 15 s of the scheduler's end (distributed alone took up to
+    # about 50 s: the watchdog closes the client after DASK_LOST_S without an answer)
+    assert gave_up < 25.0, (gave_up, err)
 
 
 def test_gains_saved_for_a_slider_first_robot_load_back(tmp_path):

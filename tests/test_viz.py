@@ -263,3 +263,29 @@ def test_a_reused_viewer_writes_the_same_file_as_a_fresh_one(tmp_path):
                 next(c for c in cmds if c["type"] == "set_animation")["animations"])
     assert scene(reused) == scene(fresh)
     assert scene(reused)[1] != scene(tmp_path / "a.html")[1]
+
+
+def test_an_idle_connection_to_the_viewer_is_closed():
+    """A client that connects to the viewer's web server and sends nothing is dropped
+    after IDLE_CONNECTION_S, not kept open."""
+    import socket
+    import subprocess
+    import sys
+    import time
+    from urllib.parse import urlparse
+
+    from scara_pin.viz.server import IDLE_CONNECTION_S
+    server = subprocess.Popen([sys.executable, "-m", "scara_pin.viz.server", "--host",
+                               "127.0.0.1"], stdout=subprocess.PIPE, text=True)
+    try:
+        url = next(line.split("=", 1)[1].strip() for line in server.stdout
+                   if line.startswith("web_url="))
+        port = urlparse(url).port
+        with socket.create_connection(("127.0.0.1", port), timeout=60) as s:
+            t0 = time.monotonic()
+            assert s.recv(1) == b""  # the server closed it
+            waited = time.monotonic() - t0
+        assert IDLE_CONNECTION_S - 1 <= waited <= IDLE_CONNECTION_S + 10, waited
+    finally:
+        server.kill()
+        server.wait()

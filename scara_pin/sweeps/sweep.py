@@ -19,6 +19,7 @@ import math
 import os
 import shutil
 import sys
+import threading
 import time
 import warnings
 from collections.abc import Callable
@@ -153,6 +154,24 @@ def read_records(path: Path, *, note: Callable[[str], None] | None = None
 #: How long to wait for a Dask scheduler to answer, and for its first worker [s].
 DASK_CONNECT_S = 10.0
 DASK_WORKERS_S = 60.0
+#: How long a sweep waits for a scheduler that stopped answering mid-sweep [s].
+DASK_LOST_S = 10.0
+
+
+def _watch_scheduler(client, stop: threading.Event, lost: threading.Event) -> None:
+    """Close ``client`` (waking the sweep's wait) once its scheduler has not answered for
+    :data:`DASK_LOST_S`, instead of distributed's own, minute-long reconnection."""
+    since = None
+    while not stop.wait(0.25):
+        if client.status == "running":
+            since = None
+            continue
+        since = time.monotonic() if since is None else since
+        if time.monotonic() - since > DASK_LOST_S:
+            lost.set()
+            with contextlib.suppress(Exception):
+                client.close(timeout=1)
+            return
 
 
 def _probe(address: str, timeout: float) -> None:
@@ -223,17 +242,23 @@ def _executor(workers: int | None, dask: str | None):
             levels = [q.level for q in quiet]
             for q in quiet:
                 q.setLevel(logging.CRITICAL + 1)
+            stop, lost = threading.Event(), threading.Event()
+            threading.Thread(target=_watch_scheduler, args=(client, stop, lost),
+                             name="dask-watch", daemon=True).start()
             try:
                 for fut in as_completed(futures):
                     try:
                         yield fut.result()
                     except Exception as exc:  # noqa: BLE001 - the cluster, not a run
+                        why = (f"its scheduler stopped answering for {DASK_LOST_S:g} s"
+                               if lost.is_set() else
+                               f"{type(exc).__name__}: {' '.join(str(exc).split())}")
                         raise ScaraPinError(
-                            f"the Dask cluster at {dask!r} failed mid-sweep "
-                            f"({type(exc).__name__}: {' '.join(str(exc).split())}); the "
+                            f"the Dask cluster at {dask!r} failed mid-sweep ({why}); the "
                             "finished runs are kept, "
                             "run the sweep again to resume") from None
             finally:
+                stop.set()
                 with contextlib.suppress(Exception):
                     client.close(timeout=5)
                 for q, level in zip(quiet, levels, strict=True):

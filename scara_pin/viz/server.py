@@ -55,6 +55,11 @@ def origin_allowed(origin: str | None, host_header: str, allowed: frozenset[str]
     return parsed.scheme == "http" and parsed.netloc.lower() in allowed
 
 
+#: How long the viewer's web server keeps a connection that sends no request [s] (a
+#: websocket, once open, is not idle: it stays).
+IDLE_CONNECTION_S = 10.0
+
+
 def make_bridge(host: str):
     """A meshcat ZMQWebSocketBridge whose web server listens on ``host`` only."""
     class OriginCheckedHandler(zs.WebSocketHandler):
@@ -79,6 +84,9 @@ def make_bridge(host: str):
             listen = app.listen
 
             def listen_on_host(port, **kwargs):
+                # a connection that sends no request (or idles between requests) is
+                # closed after IDLE_CONNECTION_S, not kept for tornado's hour
+                kwargs.setdefault("idle_connection_timeout", IDLE_CONNECTION_S)
                 return listen(port, address=host, **kwargs)
 
             app.listen = listen_on_host

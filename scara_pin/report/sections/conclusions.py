@@ -140,7 +140,8 @@ def answers(tracking, decision, v: dict, dropped: dict, cycle: dict | None) -> l
     tally = {VARIANT: winners.count(VARIANT), STANDARD: winners.count(STANDARD)}
     first = (f"Variant or standard? {plant[0].upper()}{plant[1:]}, the variant tracks "
              f"better on {v['wins']} of {v['total']} path-controller pairs and worse on "
-             f"{v['losses']} ({v['ties']} ties, {v['unjudged']} not compared because a run "
+             f"{v['losses']} ({v['ties']} tie{'' if v['ties'] == 1 else 's'}, "
+             f"{v['unjudged']} not compared because a run "
              f"misses a joint){ratio}; "
              f"rerun under each assumption changed, the variant wins {tally[VARIANT]}, the "
              f"standard SCARA {tally[STANDARD]} and {len(winners) - sum(tally.values())} "
@@ -152,12 +153,13 @@ def answers(tracking, decision, v: dict, dropped: dict, cycle: dict | None) -> l
             parts.append(f"none on {name} (every controller leaves a joint behind)")
             continue
         (c, m), rest = ranked[0], ranked[1:]
-        ahead = (f", {100 * (rest[0][1] / m - 1):.0f} % below {rest[0][0]}" if rest else "")
+        ahead = (f"; the next, {rest[0][0]}, has {rest[0][1] / m:.2f} times it" if rest else "")
         parts.append(f"{c} on {name} ({m:.2e} m mean RMS task error{ahead})")
     n_out = sum(len(d) for d in dropped.values())
     second = (f"Which controller? {' and '.join(parts)}, {plant}"
-              + (f"; {n_out} controller-robot pairs are not ranked, each leaving a joint "
-                 "behind" if n_out else "") + " (table fair_tracking, section 7).")
+              + (f"; not ranked, for a joint left behind: {n_out} controller-robot "
+                 f"pair{'' if n_out == 1 else 's'}" if n_out else "")
+              + " (table fair_tracking, section 7).")
     third = cycle["answer"] if cycle is not None and "answer" in cycle else (
         "Which is faster? The cycle section was not built (run the whole report).")
     return [first, second, third]

@@ -249,7 +249,8 @@ def build(ctx) -> Section:
         f"cycle is also 300 mm across where this one is {1e3 * ACROSS:g} mm."))
     margin = max(t2.values()) / min(t2.values()) - 1
     answer = (
-        f"Which is faster? {NAMES[faster2].capitalize()}, by {100 * margin:.1f} %: the "
+        f"Which is faster? {NAMES[faster2][0].upper()}{NAMES[faster2][1:]}, by "
+        f"{100 * margin:.1f} %: the "
         f"standard cycle with 2 kg at the mid placement takes {t2[faster2]:.3f} s against "
         f"{max(t2.values()):.3f} s (time-optimal, {default} actuators, the friction of "
         f"section 7; a 4x finer grid moves a time by at most {100 * grid_change:.2g} %), and "
