@@ -88,9 +88,13 @@ class FakeContext:
                                                               "RMS task error [m]"],
                                                   [["rprr", 1000.0, "pd", "ok", 1e-3]])}}
         self.findings = []
+        self.answers = []
 
     def finding(self, text):
         self.findings.append(text)
+
+    def answer(self, text):
+        self.answers.append(text)
 
 
 @pytest.mark.parametrize("variant_better, says", [
@@ -224,3 +228,18 @@ def test_a_pair_with_a_missed_joint_is_not_compared():
     v = verdicts.robot_verdict(t2, payload(True))
     assert (v["wins"], v["losses"], v["ties"], v["unjudged"]) == (2, 1, 0, 1)
     assert verdicts.robot_verdict(t, payload(True))["unjudged"] == 0
+
+
+@pytest.mark.parametrize("variant_better, says", [(True, "better on 3 of 4"),
+                                                  (False, "better on 1 of 4")])
+def test_the_answers_follow_the_tables(variant_better, says):
+    """The three answers read the same tables as the text: the pairs, the first-ranked
+    controller of each robot, and the cycle's answer passed through."""
+    ctx = FakeContext(variant_better)
+    ctx.shared["cycle"] = {"answer": "Which is faster? By hand (section 9).", "words": "x"}
+    conclusions.build(ctx)
+    first, second, third = ctx.answers
+    assert first.startswith("Variant or standard?") and says in first
+    best = "pd" if variant_better else "pd-smc"  # lowest mean RMS on rprr (by hand)
+    assert second.startswith(f"Which controller? {best} on the variant")
+    assert third == "Which is faster? By hand (section 9)."

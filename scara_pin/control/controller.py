@@ -45,7 +45,7 @@ class Controller:
     torque_limit : |u| limit per joint (one number or n) [N m, N], or None
     model : the nominal ``pinocchio.Model`` of a model-based law (not the plant)
     friction : the friction a law that feeds it forward assumes (a ``Friction``; None: its
-        module's nominal; a run passes none when its plant has no friction)
+    module's nominal; a run passes none when its plant has no friction)
     """
 
     kind: str

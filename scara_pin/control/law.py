@@ -81,7 +81,7 @@ class ControllerLaw:
     stateful : the law carries a state x (its out[4] is integrated)
     gains_used : the :class:`~scara_pin.control.gains.Gains` fields the law reads
     pack : Gains -> G, the law's parameters (default :func:`pack_gains`); with
-        ``feeds_friction``, (Gains, Friction or None) -> G
+    ``feeds_friction``, (Gains, Friction or None) -> G
     acceleration_gains : kp [1/s^2] and kd [1/s] act through M (read by the gain rule)
     feeds_friction : the law feeds a nominal friction forward (its model of the plant's)
     """

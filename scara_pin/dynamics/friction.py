@@ -64,7 +64,7 @@ class Friction:
     params : FrictionParams
     smooth_eps : None for sign(dq) (as published), or eps [rad/s] for tanh(dq / eps)
     joint_scale : None (the study's: the same friction on every joint), or one factor >= 0
-        per joint on the whole of f (Coulomb, Stribeck and viscous), in the joints' order
+    per joint on the whole of f (Coulomb, Stribeck and viscous), in the joints' order
     source : where the per-joint factors come from, in words (for tables and reports)
     """
 

@@ -166,8 +166,8 @@ def cycle_time(robot_name: str, *, payload: float = 2.0, actuators: str | None =
     friction : the plant's friction (default: the study's, dissipative)
     gridpoints : the TOPP-RA grid over each leg
     start_from : a cycle of the same robot and placement (another payload, friction or
-        grid) whose path speeds, interpolated onto this grid, start each leg's fixed point
-        (a warm start: the same result to the fixed point's tolerance, in fewer passes)
+    grid) whose path speeds, interpolated onto this grid, start each leg's fixed point
+    (a warm start: the same result to the fixed point's tolerance, in fewer passes)
     """
     positive(payload, "payload [kg]", allow_zero=True)
     actuators = actuators or next(iter(ACTUATOR_SETS))

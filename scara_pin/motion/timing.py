@@ -169,11 +169,11 @@ def time_optimal(robot, waypoints, *, friction: Friction | None = None,
     waypoints : (N, n) the joint path [rad, m], splined through
     friction : the plant's friction (default: the study's, dissipative)
     torque_limit, speed_limit : per joint [N m, N; rad/s, m/s], instead of the actuators'
-        (a torque_limit given here is constant: no torque-speed curve)
+    (a torque_limit given here is constant: no torque-speed curve)
     gridpoints : the solver's grid over the path (2 to :data:`MAX_GRIDPOINTS`)
     speed_guess : (gridpoints,) path speeds [1/s] where the fixed point starts, e.g. the
-        ``sd`` of a timing of the same path with another payload (default: at rest); the
-        result is the same to the fixed point's tolerance, in fewer passes
+    ``sd`` of a timing of the same path with another payload (default: at rest); the
+    result is the same to the fixed point's tolerance, in fewer passes
 
     Raises ScaraPinError when no timing exists (a limit below what the path needs at
     rest, e.g. a payload no actuator can hold), naming the joint.
