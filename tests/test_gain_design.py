@@ -111,3 +111,31 @@ def test_a_map_is_stable_only_inside_the_unit_circle():
     assert not StabilityMap(1.05, q[0], np.array([1.05]), q, 1000.0).stable
     assert StabilityMap(-0.1, q[0], np.array([-0.1]), q, None).stable
     assert not StabilityMap(0.0, q[0], np.array([0.0]), q, None).stable
+
+
+def test_the_constraint_that_set_each_gain_is_named():
+    """Continuous control at 0.5 Hz: every Kp is the friction bound fs / e (I w^2 is far
+    below it), the tool's viscous friction alone damps it (Kd 0), the others get the damping
+    asked for; at a 4 kHz hold on the actuated rprr the rule's bandwidth is its cap."""
+    from scara_pin.design.gain_rule import MAX_BANDWIDTH_FRACTION, limiting_constraints
+    robot = sp.load_robot("rprr")
+    g = sp.design_gains(robot, bandwidth_hz=0.5)
+    why = limiting_constraints(robot, g)
+    assert why["kp"] == ["friction bound"] * 4
+    assert why["kd"] == ["damping", "damping", "damping", "viscous friction"]
+    assert g.kd[3] == 0.0 and np.all(g.kp == np.array([500.0, 5000.0, 500.0, 500.0]))
+    actuated = sp.load_robot("rprr", actuators="servo-400-200-100")
+    g = sp.design_gains(actuated, control_rate=4000.0)
+    why = limiting_constraints(actuated, g, control_rate=4000.0)
+    assert g.lam[0] / (2 * np.pi) == pytest.approx(MAX_BANDWIDTH_FRACTION * 4000.0)
+    assert why["bandwidth"].startswith("capped at 2 %")
+    assert "hold limit" in why["kd"]  # the hold lowers the derivative gains there
+
+
+def test_the_rule_finds_gains_for_the_actuated_standard_scara_at_1_khz():
+    """On the bare plant the rule found no torque gains for rrpr at 1 kHz; with the
+    actuators' rotor inertia it does (issue: 'an artefact of the bare plant')."""
+    robot = sp.load_robot("rrpr", actuators="servo-400-200-100")
+    g = sp.design_gains(robot, control_rate=1000.0)
+    assert 5.0 <= g.lam[0] / (2 * np.pi) <= 20.0  # Hz: below the 2 % cap
+    assert stability_map(robot, g, "pd", 1000.0).worst < 1.0

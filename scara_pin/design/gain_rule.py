@@ -284,6 +284,41 @@ def design_acceleration_gains(robot, *, control_rate: float | None = None,
                         f"{why}; lower bandwidth_hz, or raise control_rate")
 
 
+def limiting_constraints(robot, gains: Gains, *, control_rate: float | None = None,
+                         damping: float = 1.0, friction: Friction | None = None,
+                         error_bound: dict | None = None, samples: int = SAMPLES,
+                         seed: int = 0) -> dict:
+    """What set each of the rule's torque gains (:func:`design_gains`), read back from
+    the gains against the rule's bounds: {"bandwidth": why the rule stopped at its
+    bandwidth, "kp": per joint "bandwidth" (I_j w^2) or "friction bound" (fs_j / e_j),
+    "kd": per joint "damping" (2 zeta sqrt(Kp_j I_j) - b_j), "viscous friction" (b_j alone
+    damps enough: Kd_j = 0) or "hold limit" (lowered for the zero-order hold and the gain
+    margin)}."""
+    robot = as_robot(robot)
+    friction = or_dissipative(friction)
+    bounds = {**ERROR_BOUND, **(error_bound or {})}
+    bound = np.array([bounds[u] for u in robot.joint_units])
+    inertia, _ = inertia_bounds(robot, configurations(robot, samples, seed=seed))
+    b, _, fs = friction_bounds(friction, robot.nv)
+    w = gains.lam
+    kp = ["friction bound" if fs[j] / bound[j] > inertia[j] * w[j] ** 2 else "bandwidth"
+          for j in range(robot.nv)]
+    free = np.maximum(2 * damping * np.sqrt(gains.kp * inertia) - b, 0.0)
+    kd = ["viscous friction" if free[j] == 0.0 else
+          "hold limit" if gains.kd[j] < free[j] * (1 - 1e-9) else "damping"
+          for j in range(robot.nv)]
+    hz = float(w[0] / (2 * np.pi))
+    if control_rate is None:
+        why = "continuous control: the rule's fixed bandwidth"
+    elif abs(hz - float(f"{MAX_BANDWIDTH_FRACTION * control_rate:.2g}")) <= 1e-9 * hz:
+        why = (f"capped at {100 * MAX_BANDWIDTH_FRACTION:g} % of the rate (the rule looks "
+               "no higher)")
+    else:
+        why = ("the highest that passes: the next step up fails the damping acceptance or a "
+               "pole (with the gain margin)")
+    return {"bandwidth": why, "kp": kp, "kd": kd}
+
+
 def default_gains(robot, controller: str, *, bandwidth_hz: float | None = None,
                   damping: float = 1.0, control_rate: float | None = None,
                   friction: Friction | None = None) -> Gains:
@@ -305,5 +340,6 @@ def default_gains(robot, controller: str, *, bandwidth_hz: float | None = None,
 
 
 __all__ = ["default_gains", "ERROR_BOUND", "GAIN_MARGIN", "damping_ratio", "derivative_limit",
+           "limiting_constraints",
            "derivative_scale", "design_acceleration_gains", "design_gains",
            "friction_bounds", "inertia_bounds", "verify"]

@@ -11,7 +11,12 @@ import numpy as np
 from scara_pin.control import REGISTRY
 from scara_pin.control.controller import CONTROLLERS, Gains
 from scara_pin.core.document import Section, Text
-from scara_pin.design.gain_rule import GAIN_MARGIN, MIN_DAMPING, default_gains
+from scara_pin.design.gain_rule import (
+    GAIN_MARGIN,
+    MIN_DAMPING,
+    default_gains,
+    limiting_constraints,
+)
 from scara_pin.dynamics.friction import Friction, sized_to_actuators
 from scara_pin.metrics.tracking import (
     MISS_TOLERANCE,
@@ -202,17 +207,30 @@ def build(ctx) -> Section:
     rows = []
     for name in ROBOTS:  # one row per distinct gain set, naming its controllers
         sets: dict[tuple, list[str]] = {}
+        limits: dict[tuple, list[str]] = {}
         for c in CONTROLLERS:
             g = gains(name, c)
-            sets.setdefault((bandwidth_of(g), *map(float, g.kp), *map(float, g.kd)),
-                            []).append(c)
-        rows += [[name, ", ".join(cs), *values] for values, cs in sets.items()]
+            key = (bandwidth_of(g), *map(float, g.kp), *map(float, g.kd))
+            sets.setdefault(key, []).append(c)
+            if not REGISTRY[c].acceleration_gains and key not in limits:
+                why = limiting_constraints(
+                    load_robot(name, actuators=PLANT_ACTUATORS), g, control_rate=RATE_HZ,
+                    damping=DAMPING, friction=plant_friction(name))
+                limits[key] = [why["bandwidth"], "; ".join(
+                    f"{j + 1}: Kp {p}, Kd {d}"
+                    for j, (p, d) in enumerate(zip(why["kp"], why["kd"], strict=True)))]
+        rows += [[name, ", ".join(cs), *values, *limits.get(values, ["-", "-"])]
+                 for values, cs in sets.items()]
     sec.add(ctx.table("fair_gains", ["robot", "controllers", "bandwidth [Hz]",
                                      *(f"Kp{j}" for j in range(1, 5)),
-                                     *(f"Kd{j}" for j in range(1, 5))], rows,
+                                     *(f"Kd{j}" for j in range(1, 5)),
+                                     "bandwidth set by", "each joint's gains set by"], rows,
                       f"the rule's gains at {RATE_HZ:g} Hz, joint order as each robot's q "
                       "(torque gains in N m/rad, N/m, N m s/rad, N s/m; computed torque in "
-                      "1/s^2 and 1/s)", fmt=FMT))
+                      "1/s^2 and 1/s), and the constraint that set each: the bandwidth "
+                      "(capped, or the highest that passes), Kp (the bandwidth or the friction "
+                      "bound fs / e), Kd (the damping asked for, the viscous friction alone, "
+                      "or lowered for the hold: `limiting_constraints`)", fmt=FMT))
     sec.add(ctx.table("fair_paths", ["trajectory", "r min [m]", "r max [m]",
                                      "time inside r < L1"],
                       [[t.name, *radii(t)] for t in trajs],
