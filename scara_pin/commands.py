@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import time
 import warnings
@@ -20,7 +21,7 @@ from .control.controller import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
 from .core.errors import ScaraPinError
 from .core.io import check_distinct, check_file_target, write_files
 from .core.progress import Progress
-from .core.validation import positive
+from .core.validation import positive, suggestion
 from .design.gain_rule import default_gains
 from .design.stability import stability_map
 from .dynamics.friction import MODELS as FRICTION_MODELS
@@ -66,6 +67,10 @@ class _Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
 
     def error(self, message: str):  # one line, exit 2 (argparse's own convention)
+        bad = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if bad:  # argparse names the choices; add the nearest
+            options = re.findall(r"'([^']*)'", bad.group(2))
+            message += suggestion(bad.group(1), options)
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
 
@@ -259,7 +264,7 @@ def _cmd_simulate(args) -> int:
                           gains=gains)
     for w in caught:
         print(f"scara-pin simulate: warning: {w.message}", file=sys.stderr)
-    progress.done(f"{result.info.wall_time_s:.2f} s")
+    progress.done(f"the integration itself {result.info.wall_time_s:.2f} s")
     outputs = [(path, write) for path, write in ((args.save, result.npz_writer()),
                                                  (args.csv, result.csv_writer()))
                if path is not None]

@@ -723,3 +723,27 @@ def test_a_closed_stderr_still_gives_the_json():
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 0
     assert "M" in json.loads(done.stdout)
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["simulate", "--robot", "rprr", "--trajectory", "linear-1", "--controller", "apd-smcc"],
+     "(did you mean 'apd-smc'?)"),
+    (["simulate", "--robot", "rprr", "--trajectory", "circle", "--controller", "pd"],
+     "(did you mean 'circle-2'?)"),
+    (["simulate", "--robot", "rppr", "--trajectory", "linear-1", "--controller", "pd"],
+     "(did you mean 'rrpr'?)"),
+    (["simulate", "--robot", "rprr", "--trajectory", "linear-1", "--controller", "pd",
+      "--t-end", "0.0001", "--dt", "0.001"], "shorter than one step"),
+])
+def test_a_mistyped_name_gets_the_nearest_and_a_run_shorter_than_a_step_is_refused(
+        argv, needle):
+    done = subprocess.run([sys.executable, "-m", "scara_pin.cli", *argv], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 2, done
+    assert done.stderr.count("\n") == 1 and needle in done.stderr, done.stderr
+
+
+def test_a_mistyped_scenario_key_gets_the_nearest(tmp_path):
+    with pytest.raises(ScenarioError, match=r"unknown parameter 'trajectry' \(did you mean "
+                                            r"'trajectory'\?\)"):
+        parse_scenario({"base": {"trajectry": "linear-1"}}, source="s.toml")

@@ -341,3 +341,17 @@ def test_the_first_screen_answers_three_questions_each_with_its_number(quick_rep
         assert re.search(r"\d", item) and re.search(r"\(.*section \d+\)\.$", item), item
         assert "4000 Hz" in item or "2 kg" in item  # its condition
     assert re.search(r"by \d+\.\d %", items[2])  # the margin
+
+
+def test_the_digital_status_names_a_missed_joint(quick_report):
+    """No 'ok' beside a joint left behind: the status says which joint missed."""
+    import csv
+    with open(quick_report / "tables" / "digital.csv") as f:
+        rows = list(csv.DictReader(f))
+    missed = [c for c in rows[0] if c.startswith("joints missing")][0]
+    for r in rows:
+        if r["status"] in ("no gains", "diverged"):
+            continue
+        assert (r["status"] == "ok") == (r[missed] in ("-", "")), r
+        if r["status"] != "ok":
+            assert r["status"] == f"missed joint {r[missed]}"

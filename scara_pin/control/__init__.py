@@ -13,6 +13,7 @@ import ctypes
 import numpy as np
 
 from ..core.errors import ScaraPinError
+from ..core.validation import suggestion
 from . import apd_smc, computed_torque, pd, pd_gravity, pd_gravity_ff, pd_smc
 from .law import LAW_OUTPUTS, ControllerLaw
 
@@ -26,7 +27,8 @@ def get(name: str) -> ControllerLaw:
     try:
         return REGISTRY[name]
     except (KeyError, TypeError):
-        raise ScaraPinError(f"unknown controller {name!r}: expected one of "
+        raise ScaraPinError(f"unknown controller {name!r}{suggestion(name, REGISTRY)}: "
+                            "expected one of "
                             f"{', '.join(REGISTRY)}") from None
 
 

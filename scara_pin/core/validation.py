@@ -7,6 +7,7 @@ boundary instead of a traceback from inside Pinocchio or a silent NaN result.
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Iterable
 
@@ -126,9 +127,17 @@ def rate(value, name: str = "control_rate") -> float:
     return positive(value, f"{name} [Hz]", high=MAX_RATE_HZ)
 
 
+def suggestion(value, options: Iterable[str]) -> str:
+    """" (did you mean 'x'?)" for the option nearest ``value`` (difflib), or ""."""
+    near = difflib.get_close_matches(str(value), [str(o) for o in options], n=1, cutoff=0.6)
+    return f" (did you mean {near[0]!r}?)" if near else ""
+
+
 def choice(value: str, options: Iterable[str], what: str) -> str:
-    """``value`` if it is one of ``options``; otherwise an error that lists them."""
+    """``value`` if it is one of ``options``; otherwise an error that lists them and
+    suggests the nearest."""
     options = tuple(options)
     if value not in options:
-        raise ScaraPinError(f"unknown {what} {value!r}: expected one of {', '.join(options)}")
+        raise ScaraPinError(f"unknown {what} {value!r}{suggestion(value, options)}: expected "
+                            f"one of {', '.join(options)}")
     return value

@@ -28,7 +28,7 @@ from types import MappingProxyType
 import numpy as np
 
 from ..core.errors import ScaraPinError, ScaraPinTypeError
-from ..core.validation import positive
+from ..core.validation import positive, suggestion
 
 
 @dataclass(frozen=True)
@@ -206,7 +206,8 @@ def get_actuator_set(name: str) -> ActuatorSet:
     if isinstance(name, ActuatorSet):
         return name
     if name not in ACTUATOR_SETS:
-        raise ScaraPinError(f"unknown actuator set {name!r}: expected one of "
+        raise ScaraPinError(f"unknown actuator set {name!r}{suggestion(name, ACTUATOR_SETS)}: "
+                            "expected one of "
                             f"{', '.join(ACTUATOR_SETS)}")
     return ACTUATOR_SETS[name]
 

@@ -25,7 +25,7 @@ import dataclasses
 from dataclasses import dataclass
 
 from ..core.errors import ScaraPinError
-from ..core.validation import positive
+from ..core.validation import positive, suggestion
 
 ROBOT_NAMES = ("rprr", "rrpr")
 #: Largest payload [kg], gravity [m/s^2] and length [m] a robot accepts (beyond them the
@@ -163,5 +163,6 @@ def get_preset(name: str) -> RobotParams:
         return PRESETS[name]
     except KeyError:
         raise ScaraPinError(
-            f"unknown preset {name!r}: expected one of {', '.join(PRESETS)}"
+            f"unknown preset {name!r}{suggestion(name, PRESETS)}: expected one of "
+            f"{', '.join(PRESETS)}"
         ) from None

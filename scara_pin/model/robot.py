@@ -19,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..core.errors import ScaraPinError, ScaraPinTypeError
-from ..core.validation import positive
+from ..core.validation import positive, suggestion
 from .actuators import get_actuator_set
 from .params import (
     MAX_GRAVITY,
@@ -324,7 +324,9 @@ def load_robot(
         path = Path(name)
         if path.suffix.lower() != ".urdf" or not path.is_file():
             raise ScaraPinError(
-                f"unknown robot {str(name)!r}: expected 'rprr', 'rrpr', one of "
+                f"unknown robot {str(name)!r}"
+                f"{suggestion(name, ('rprr', 'rrpr', *EXAMPLE_ROBOTS))}: expected 'rprr', "
+                "'rrpr', one of "
                 f"{', '.join(EXAMPLE_ROBOTS)} (example-robot-data) or the path of an "
                 "existing .urdf file"
             )

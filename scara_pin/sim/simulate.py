@@ -232,7 +232,7 @@ def plan_run(spec: RunSpec, *, warn: bool = True, max_steps: int = MAX_STEPS) ->
         _check_work(int(min(steps_f, 1e300)), int(min(steps_f, 1e300)), 0, n,
                     max_steps=max_steps, what=f"t_end {T:g} s at dt {h:g} s")
     n_steps = int(math.ceil(steps_f - 1e-9))
-    if n_steps < 1:
+    if n_steps < 1 or T < h * (1 - 1e-9):
         raise ScaraPinError(f"t_end {T:g} s is shorter than one step ({h:g} s): the run would "
                             "take no step; give t_end >= dt, or a smaller dt")
 

@@ -28,7 +28,7 @@ import numpy as np
 from ..control import get as get_law
 from ..control.controller import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
 from ..core.errors import ScaraPinError, ScaraPinTypeError
-from ..core.validation import MAX_RATE_HZ, is_number
+from ..core.validation import MAX_RATE_HZ, is_number, suggestion
 from ..design.gain_rule import default_gains
 from ..dynamics.closed_form import MODELS as PUBLISHED_MODELS
 from ..dynamics.friction import MODELS as FRICTION_MODELS
@@ -136,7 +136,8 @@ def _choice(kind: str, *, optional: bool = False, objects: tuple[str, ...] = ())
             return value
         options = _names(kind)
         if value not in options:
-            raise ScaraPinError(f"unknown {name} {value!r}: expected one of "
+            raise ScaraPinError(f"unknown {name} {value!r}{suggestion(value, options)}: "
+                                "expected one of "
                                 f"{', '.join(map(str, options))}")
         return value
     return check
@@ -175,7 +176,8 @@ def _scales(keys: tuple[str, ...], *, allow_zero: bool):
             raise ScaraPinError(f"{name} names {twice[0]!r} twice: give each part once")
         for k, v in pairs:
             if k not in keys:
-                raise ScaraPinError(f"unknown {name} key {k!r}: expected one of "
+                raise ScaraPinError(f"unknown {name} key {k!r}{suggestion(k, keys)}: "
+                                    "expected one of "
                                     f"{', '.join(keys)}")
             out.append((k, _number(v, f"{name}.{k}", low=0.0, positive=not allow_zero)))
         return tuple(out)

@@ -39,6 +39,7 @@ import numpy as np
 
 from ..core.errors import ScaraPinError
 from ..core.io import read_input
+from ..core.validation import suggestion
 from ..sim.spec import SCALE_GROUPS, SWEEP_PARAMETERS
 
 
@@ -120,7 +121,8 @@ def _check_params(table: dict, where: str, *, lists: bool) -> dict:
     out = {}
     for key, value in _flatten(table).items():
         if key not in PARAMETERS:
-            raise ScenarioError(f"{where}: unknown parameter '{key}' (known: "
+            raise ScenarioError(f"{where}: unknown parameter '{key}'"
+                                f"{suggestion(key, PARAMETERS)} (known: "
                                 f"{', '.join(sorted(PARAMETERS))})")
         values = value if lists else [value]
         if lists and (not isinstance(value, list) or not value):
@@ -185,7 +187,8 @@ def parse_scenario(data: dict, *, source: str = "scenario",
     known = {"name", "base", "grid", "monte_carlo"}
     for key in data:
         if key not in known:
-            raise ScenarioError(f"{source}: unknown section or key '{key}' (expected "
+            raise ScenarioError(f"{source}: unknown section or key '{key}'"
+                                f"{suggestion(key, known)} (expected "
                                 f"{', '.join(sorted(known))})")
     name = data.get("name", Path(source).stem)
     if not isinstance(name, str) or not _PLAIN_NAME.fullmatch(name) or name in (".", ".."):

@@ -111,7 +111,8 @@ def build(ctx) -> Section:
                 continue
             slider = r.info.joint_units.index("m")
             rev = [j for j, u in enumerate(r.info.joint_units) if u == "rad"]
-            out.append([r_name, rate, c, "ok", bandwidth_of(g), task_rms(r),
+            status = "ok" if missed(r) == "-" else f"missed joint {missed(r)}"
+            out.append([r_name, rate, c, status, bandwidth_of(g), task_rms(r),
                         yaw_error(r)["rms"], float(torque(r)["peak_abs"][rev].max()),
                         float(torque(r)["peak_abs"][slider]), missed(r)])
         return out
@@ -121,7 +122,8 @@ def build(ctx) -> Section:
                                   RMS, YAW, "peak |u| revolute [N m]",
                                   "peak |u| slider [N]", MISSED], rows,
                       "zero-order-hold control with rate-designed gains and torque limits "
-                      "(status 'no gains': the rule's reason is in the last column)",
+                      "(status 'no gains': the rule's reason is in the last column; 'missed "
+                      "joint j': the run left joint j more than 0.1 rad or 0.01 m behind)",
                       fmt=FMT, units=[None, None, None, None, "Hz", "m", "rad", "N m", "N",
                                       None],
                       fine=rows_of(1))
@@ -142,9 +144,9 @@ def build(ctx) -> Section:
                       "torque with its 5 Hz default), which no digital controller can run",
                       fmt=FMT, units=[None, None, "m"], fine=continuous_rows(cont_fine)))
     ctx.shared["digital"] = {"table": table}
-    ok = table.records(status="ok")
+    ok = [r for r in table.records() if r["status"] not in ("no gains", "diverged")]  # ran
     failed = [f"{r['controller']} on {r['robot']} at {r[RATE]:g} Hz ({r['status']})"
-              for r in table.records() if r["status"] != "ok"]
+              for r in table.records() if r["status"] in ("no gains", "diverged")]
     none = {(r["robot"], r[RATE]): r[MISSED] for r in table.records(status="no gains")}
     best = {(rb, rate): verdicts.best(table, RMS, robot=rb, status="ok", **{RATE: rate})
             for rb in ROBOTS for rate in RATES_HZ}
