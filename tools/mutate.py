@@ -70,7 +70,11 @@ def run_one(mutant, timeout: float) -> dict:
         work = Path(tmp) / "repo"
         shutil.copytree(ROOT, work, ignore=IGNORE)
         path = work / rel
-        text = path.read_text()
+        try:
+            text = path.read_text()
+        except OSError as exc:  # the fault names a file the copy lacks
+            return {"id": mid, "file": rel, "status": "error",
+                    "detail": f"cannot read {rel}: {exc.strerror or exc}"}
         if text.count(old) != 1:
             return {"id": mid, "status": "error", "detail": "the fault does not apply once"}
         path.write_text(text.replace(old, new))
