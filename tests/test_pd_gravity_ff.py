@@ -86,3 +86,21 @@ def test_the_feedforward_follows_the_plants_kind_of_friction(plant_friction, fee
     else:
         np.testing.assert_array_equal(ff.u, plain.u)
         np.testing.assert_array_equal(ff.q, plain.q)
+
+
+def test_the_feedforward_takes_the_plants_share_of_friction_per_joint():
+    """With per-joint factors the fed-forward friction of joint j is k_j times the
+    nominal (by hand), and a run on such a plant feeds that, not the study's friction on
+    every joint."""
+    e, de = np.zeros(4), np.zeros(4)
+    vd = np.array([0.5, -0.3, 1.0, 3.0])
+    k = (1.0, 0.5, 0.25, 0.05)
+    plain = control.evaluate("pd-gravity-ff", THESIS_GAINS, e, de, vd=vd)["u"]
+    shared = control.evaluate("pd-gravity-ff", THESIS_GAINS, e, de, vd=vd,
+                              friction=Friction("dissipative", joint_scale=k))["u"]
+    np.testing.assert_allclose(shared, plain * np.array(k), rtol=1e-13)
+    np.testing.assert_allclose(plain, friction_by_hand(vd), rtol=1e-13)
+    from scara_pin.sim.simulate import plan_run
+    plan = plan_run(sp.RunSpec("rprr", "linear-1", "pd-gravity-ff",
+                               friction=Friction("dissipative", joint_scale=k)))
+    assert plan.controller.friction.joint_scale == k

@@ -33,8 +33,17 @@ from scara_pin.core.io import text_writer, write_file  # noqa: E402
 
 #: Faults judged equivalent (no observable behaviour changes), with the reason.
 EQUIVALENT: dict[str, str] = {}
-IGNORE = shutil.ignore_patterns(".venv", ".git", "build", "__pycache__", "*.nbi", "*.nbc",
-                                "report", "docs/_build", "sweeps", "*.egg-info")
+_IGNORE_ANYWHERE = shutil.ignore_patterns(".venv", ".git", "build", "__pycache__", "*.nbi",
+                                         "*.nbc", "*.egg-info")
+#: Output folders at the repository's top only (scara_pin/report is the package's floor).
+_IGNORE_AT_TOP = {"report", "sweeps", "docs/_build"}
+
+
+def IGNORE(folder: str, names: list[str]) -> set[str]:
+    """What the copy leaves out: caches and builds anywhere, output folders at the top."""
+    rel = Path(folder).resolve().relative_to(ROOT)
+    top = {n for n in names if (str(rel / n) if str(rel) != "." else n) in _IGNORE_AT_TOP}
+    return set(_IGNORE_ANYWHERE(folder, names)) | top
 
 
 class Stopped(BaseException):

@@ -32,11 +32,13 @@ def get(name: str) -> ControllerLaw:
                             f"{', '.join(REGISTRY)}") from None
 
 
-def evaluate(name: str, gains, e, de, x=None, vd=None) -> dict[str, np.ndarray]:
+def evaluate(name: str, gains, e, de, x=None, vd=None,
+             friction=None) -> dict[str, np.ndarray]:
     """The compiled law of controller ``name`` at errors e, de (n,), state x and reference
     velocity vd (zeros by default), as the engine sees it: u (or the feedback
     acceleration of an inverse-dynamics law) and its partials, without the model term
-    or a torque limit. Keys: u, du_de, du_dde, du_dx, dx_dt, dxdot_de, dxdot_dde."""
+    or a torque limit (``friction``: what a law that feeds friction forward assumes; None,
+    its module's nominal). Keys: u, du_de, du_dde, du_dx, dx_dt, dxdot_de, dxdot_dde."""
     c = get(name)
     e = np.ascontiguousarray(e, dtype=float)
     n = e.size
@@ -44,7 +46,7 @@ def evaluate(name: str, gains, e, de, x=None, vd=None) -> dict[str, np.ndarray]:
     de = np.ascontiguousarray(de, dtype=float)
     x = z if x is None else np.ascontiguousarray(x, dtype=float)
     vd = z if vd is None else np.ascontiguousarray(vd, dtype=float)
-    G = np.ascontiguousarray(c.pack(gains, None) if c.feeds_friction else c.pack(gains),
+    G = np.ascontiguousarray(c.pack(gains, friction) if c.feeds_friction else c.pack(gains),
                              dtype=float)
     out = np.zeros(LAW_OUTPUTS)
     res = np.zeros((LAW_OUTPUTS, n))

@@ -202,11 +202,14 @@ def plan_run(spec: RunSpec, *, warn: bool = True, max_steps: int = MAX_STEPS) ->
     if limit is None and robot.actuators:  # the actuators' peak torques, at the joint
         limit = tuple(a.torque_limit for a in robot.actuators)
     fric = _friction(spec, conv, robot)
-    # a law that feeds friction forward assumes the plant's kind: none on a plant without
-    # friction (a mismatch of the friction's size stays a condition of its own)
+    # a law that feeds friction forward assumes the plant's kind and its share per joint
+    # (none on a plant without friction), with the nominal constants: a mismatch of the
+    # friction's size (friction_scale) stays a condition of its own
     ctrl = Controller(spec.controller, gains, limit,
                       model=None if nominal is None else nominal.model,
-                      friction=Friction("none") if fric.model == "none" else None)
+                      friction=Friction("none") if fric.model == "none" else
+                      None if fric.joint_scale is None else
+                      Friction(fric.model, joint_scale=fric.joint_scale))
     ref_mode = spec.reference or conv["reference"]
     ref = make_reference(robot, spec.trajectory, ref_mode, elbow=spec.elbow, warn=warn)
     plant = _plant(spec, robot)
