@@ -192,7 +192,8 @@ def test_existing_folder_of_another_scenario_is_refused(tmp_path):
     ("[base]\nrobot = 'rprr'\ntrajectory = 'linear-1'\ncontroller = 'pd'\npayload = -1",
      r"\[base\]: parameter 'payload': payload must be >= 0"),
     ("[base]\nrobot = 'rppr'",
-     r"parameter 'robot': unknown robot 'rppr': expected one of rprr, rrpr"),
+     r"parameter 'robot': unknown robot 'rppr' \(did you mean 'rrpr'\?\): expected one of "
+     r"rprr, rrpr"),
     ("[grid]\ncontroller = 'pd'", r"parameter 'controller' must be a non-empty list"),
     ("[base]\nrobot = 'rprr'\n[grid]\ncontroller = ['pd']", r"'trajectory' is set in neither"),
     ("[monte_carlo]\nn = 0", r"\[monte_carlo\]: 'n' must be an integer >= 1"),
