@@ -21,7 +21,7 @@ from .control.controller import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
 from .core.errors import ScaraPinError
 from .core.io import check_distinct, check_file_target, write_files
 from .core.progress import Progress
-from .core.validation import positive, suggestion
+from .core.validation import rate, suggestion
 from .design.gain_rule import default_gains
 from .design.stability import stability_map
 from .dynamics.friction import MODELS as FRICTION_MODELS
@@ -43,7 +43,7 @@ from .motion.trajectory import (
 from .report.build import write_report
 from .sim.result import SimulationResult
 from .sim.simulate import simulate
-from .sim.spec import CONVENTIONS, INTEGRATORS, MAX_RATE_HZ, RunSpec
+from .sim.spec import CONVENTIONS, INTEGRATORS, RunSpec
 from .sweeps.scenario import MAX_RUNS
 from .sweeps.sweep import load_scenario, run_sweep
 from .sweeps.tuning import YAW_LENGTH_M, tune
@@ -422,7 +422,7 @@ def _cmd_tune(args) -> int:
             raise ScaraPinError("--save writes the gains of one robot: give one --robot")
         check_file_target(args.save, overwrite=args.force)
     if args.control_rate is not None:
-        positive(args.control_rate, "--control-rate [Hz]", high=MAX_RATE_HZ)
+        rate(args.control_rate, "--control-rate")
     acceleration = REGISTRY[args.controller].acceleration_gains
     if args.base == "thesis" and acceleration:
         raise ScaraPinError(f"--base thesis: the study's gains are torque gains, and "

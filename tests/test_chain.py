@@ -302,16 +302,15 @@ def test_a_full_filesystem_leaves_no_temporary_file_in_the_cache(tmp_path, monke
     """Writing the generated source fails half way (ENOSPC): one clear error, and the
     temporary file beside the cache entry is removed, not left behind."""
     import errno
-    import pathlib
+
+    import scara_pin.core.io as io
     monkeypatch.setenv("SCARA_PIN_CACHE_DIR", str(tmp_path))
     monkeypatch.setattr(codegen, "_FUNCTIONS", {})
-    honest = pathlib.Path.write_text
 
-    def full_disk(self, text, *args, **kwargs):
-        honest(self, text[: len(text) // 2])
+    def full_disk(fd):  # the staged file is half written when the disk fills
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(pathlib.Path, "write_text", full_disk)
+    monkeypatch.setattr(io.os, "fsync", full_disk)
     with pytest.raises(ScaraPinError, match="No space left on device.*SCARA_PIN_CACHE_DIR"):
         codegen.CompiledDynamics(_small_model())
     assert sorted(p.name for p in (tmp_path / "codegen").iterdir()) == []

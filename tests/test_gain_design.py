@@ -139,3 +139,13 @@ def test_the_rule_finds_gains_for_the_actuated_standard_scara_at_1_khz():
     g = sp.design_gains(robot, control_rate=1000.0)
     assert 5.0 <= g.lam[0] / (2 * np.pi) <= 20.0  # Hz: below the 2 % cap
     assert stability_map(robot, g, "pd", 1000.0).worst < 1.0
+
+
+def test_the_rules_friction_bounds_carry_each_joints_factor():
+    """b, fc, fs per joint are the shared magnitudes times the joint's factor (by hand:
+    k b = 3, k fc = 6, k fs = 10 on the study's constants)."""
+    k = (1.0, 0.5, 0.25, 0.0)
+    b, fc, fs = friction_bounds(Friction("dissipative", joint_scale=k), 4)
+    np.testing.assert_allclose(b, 3.0 * np.array(k), rtol=1e-15)
+    np.testing.assert_allclose(fc, 6.0 * np.array(k), rtol=1e-15)
+    np.testing.assert_allclose(fs, 10.0 * np.array(k), rtol=1e-15)

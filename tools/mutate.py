@@ -12,7 +12,6 @@ fault, so the working tree is never changed.
 from __future__ import annotations
 
 import argparse
-import difflib
 import json
 import math
 import os
@@ -30,6 +29,7 @@ from mutants import MUTANTS  # noqa: E402
 
 from scara_pin.core.errors import ScaraPinError  # noqa: E402
 from scara_pin.core.io import text_writer, write_file  # noqa: E402
+from scara_pin.core.validation import suggestion  # noqa: E402
 
 #: Faults judged equivalent (no observable behaviour changes), with the reason.
 EQUIVALENT: dict[str, str] = {}
@@ -123,10 +123,8 @@ def main(argv=None) -> int:
     known = {m[0] for m in MUTANTS}
     unknown = [m for m in args.only or () if m not in known]
     if unknown:
-        near = difflib.get_close_matches(unknown[0], known, n=1)
-        ap.error(f"unknown fault id {unknown[0]!r}"
-                 + (f" (did you mean {near[0]!r}?)" if near else "")
-                 + "; the ids are the first field of each fault in tools/mutants.py")
+        ap.error(f"unknown fault id {unknown[0]!r}{suggestion(unknown[0], known)}; the ids "
+                 "are the first field of each fault in tools/mutants.py")
     todo = [m for m in MUTANTS if not args.only or m[0] in args.only]
     previous = {sig: signal.signal(sig, _stop) for sig in (signal.SIGTERM, signal.SIGINT)}
     results = []

@@ -42,6 +42,7 @@ import pinocchio as pin
 from numba import types
 
 from ..core.errors import ScaraPinError
+from ..core.io import write_text
 from . import chain
 
 #: Above this many operations the generated code costs more to compile than it saves
@@ -315,17 +316,6 @@ _DAMAGED_CACHE = (pickle.UnpicklingError, EOFError, ValueError, TypeError, KeyEr
                   AttributeError, ImportError, IndexError, zlib.error, OSError)
 
 
-def _write_whole(path: Path, text: str) -> None:
-    """``text`` into ``path`` through a temporary file beside it, which is removed when
-    the write fails (a full filesystem): whole or not at all."""
-    tmp = path.with_suffix(f".{os.getpid()}.tmp")
-    try:
-        tmp.write_text(text)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
 class _Compiled:
     """The four compiled functions of one structure's generated source."""
 
@@ -334,10 +324,11 @@ class _Compiled:
         path = cache_dir() / f"dynamics_{digest}.py"
         try:
             if not path.exists() or path.read_text() != source:
-                _write_whole(path, source)
-        except OSError as error:
+                write_text(path, source)  # whole or not at all, no temporary file left
+        except (OSError, ScaraPinError) as error:
+            why = error.strerror if isinstance(error, OSError) else str(error)
             raise ScaraPinError(f"cannot write the generated dynamics to {path}: "
-                                f"{error.strerror or error}; set SCARA_PIN_CACHE_DIR to a "
+                                f"{why or error}; set SCARA_PIN_CACHE_DIR to a "
                                 "writable folder with space") from None
         name = f"scara_pin_generated_{digest}"
         spec = importlib.util.spec_from_file_location(name, path)

@@ -21,6 +21,7 @@ import numpy as np
 from ..control import get as get_law
 from ..control.controller import Controller
 from ..core.errors import ScaraPinError
+from ..design.stability import check_gains
 from ..dynamics.friction import Friction, FrictionParams
 from ..dynamics.plant import ClosedFormPlant, PinocchioPlant
 from ..engine.fixed_step import Engine
@@ -193,9 +194,7 @@ def plan_run(spec: RunSpec, *, warn: bool = True, max_steps: int = MAX_STEPS) ->
     if robot.nq != n:
         raise ScaraPinError(f"{robot.name} has nq = {robot.nq} != nv = {n}; the engine "
                             "runs robots of 1-DOF joints")
-    gains = spec.gains_or_default(robot)
-    if gains.n != n:
-        raise ScaraPinError(f"the gains are for {gains.n} joints, {robot.name} has {n}")
+    gains = check_gains(spec.gains_or_default(robot), robot)
     nominal = _nominal(spec, robot, conv["gravity"]) if get_law(spec.controller).model_based \
         else None
     limit = spec.torque_limit
