@@ -21,7 +21,7 @@ from .control.controller import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
 from .core.errors import ScaraPinError
 from .core.io import check_distinct, check_file_target, write_files
 from .core.progress import Progress
-from .core.validation import rate, suggestion
+from .core.validation import MAX_DELAY_SAMPLES, delay, rate, suggestion
 from .design.gain_rule import default_gains
 from .design.stability import stability_map
 from .dynamics.friction import MODELS as FRICTION_MODELS
@@ -83,6 +83,16 @@ def _positive_int(text: str) -> int:
     if v < 1:
         raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {v}")
     return v
+
+
+def _delay_samples(text: str) -> int:
+    """argparse type: a computation delay, a whole number of control samples >= 0."""
+    try:
+        return delay(int(text))
+    except (ValueError, ScaraPinError):
+        raise argparse.ArgumentTypeError(
+            f"expected a whole number of control samples from 0 to {MAX_DELAY_SAMPLES}, "
+            f"got {text!r}") from None
 
 
 def _values(values: list[float] | None, n: int, name: str, default: float | None = None):
@@ -258,7 +268,8 @@ def _cmd_simulate(args) -> int:
                           integrator=args.integrator,
                           dt=args.dt, rk4_max_substeps=args.rk4_max_substeps,
                           friction=friction, reference=args.reference, t_end=args.t_end,
-                          control_rate=args.control_rate, noise_q=args.noise_q,
+                          control_rate=args.control_rate, control_delay=args.control_delay,
+                          noise_q=args.noise_q,
                           noise_dq=args.noise_dq, torque_limit=args.torque_limit,
                           seed=args.seed, max_steps=args.max_steps, progress=progress,
                           gains=gains)
@@ -407,13 +418,15 @@ def _cmd_sweep(args) -> int:
     return 0
 
 
-def base_gains(kind: str, robot, controller: str, control_rate: float | None):
+def base_gains(kind: str, robot, controller: str, control_rate: float | None,
+               control_delay: int = 0):
     """The gains ``tune`` scales: the study's, or the controller's rule
-    (:func:`~scara_pin.design.gain_rule.default_gains`: at the control rate, verified stable
-    over the workspace; 5 Hz for continuous control)."""
+    (:func:`~scara_pin.design.gain_rule.default_gains`: at the control rate and delay,
+    verified stable over the workspace; 5 Hz for continuous control)."""
     if kind == "thesis":
         return THESIS_GAINS
-    return default_gains(robot, controller, control_rate=control_rate)
+    return default_gains(robot, controller, control_rate=control_rate,
+                         control_delay=control_delay)
 
 
 def _cmd_tune(args) -> int:
@@ -423,6 +436,8 @@ def _cmd_tune(args) -> int:
         check_file_target(args.save, overwrite=args.force)
     if args.control_rate is not None:
         rate(args.control_rate, "--control-rate")
+    elif args.control_delay:
+        raise ScaraPinError("--control-delay needs sampled-data control: give --control-rate")
     acceleration = REGISTRY[args.controller].acceleration_gains
     if args.base == "thesis" and acceleration:
         raise ScaraPinError(f"--base thesis: the study's gains are torque gains, and "
@@ -431,9 +446,11 @@ def _cmd_tune(args) -> int:
                          else "thesis")
     base = []
     for r in args.robot:
-        gains = base_gains(kind, load_robot(r), args.controller, args.control_rate)
+        gains = base_gains(kind, load_robot(r), args.controller, args.control_rate,
+                           args.control_delay)
         base += [RunSpec(r, t, args.controller, args.conventions, t_end=args.t_end,
                          gains=gains, control_rate=args.control_rate,
+                         control_delay=args.control_delay,
                          torque_limit=args.torque_limit) for t in args.trajectory]
     t0 = time.perf_counter()
     result = tune(args.controller, base, parameters=args.param or ["kp", "kd"],
@@ -447,6 +464,7 @@ def _cmd_tune(args) -> int:
            "objective": f"mean of RMS tool position error + {YAW_LENGTH_M:g} m x RMS tool "
                         "yaw error [m]",
            "base_gains": kind, "control_rate_hz": args.control_rate,
+           "control_delay_samples": args.control_delay,
            "constraint_max_peak_torque": result.max_peak_torque,
            "units": {"objective": "m", "position_rms": "m", "yaw_rms": "rad",
                      "peak_torque": "N m or N (5 ms means)"},
@@ -472,7 +490,7 @@ def _cmd_tune(args) -> int:
     out["stability"] = {}
     for r in args.robot:
         m = stability_map(load_robot(r), result.best_gains(), args.controller,
-                          args.control_rate)
+                          args.control_rate, control_delay=args.control_delay)
         out["stability"][r] = {"worst": m.worst, "stable": m.stable, "q": m.q.tolist(),
                                "measure": "|z|" if args.control_rate else "Re s [1/s]"}
         if not m.stable:
@@ -581,6 +599,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--t-end", type=float, default=None, help="final time [s]")
     p.add_argument("--control-rate", type=float, default=None,
                    help="sampled-data control at this rate [Hz] (zero-order hold)")
+    p.add_argument("--control-delay", type=_delay_samples, default=0, metavar="SAMPLES",
+                   help="computation delay: each command acts this many control samples "
+                   "after its measurement [samples] (default 0; a servo drive: 1)")
     p.add_argument("--noise-q", type=float, default=0.0, help="sensor noise SD on q")
     p.add_argument("--noise-dq", type=float, default=0.0, help="sensor noise SD on dq")
     p.add_argument("--torque-limit", type=float, default=None, help="|u| limit [N m, N]")
@@ -679,6 +700,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--t-end", type=float, default=None, help="shorter horizon [s]")
     p.add_argument("--control-rate", type=float, default=None, metavar="HZ",
                    help="tune for sampled-data control at this rate [Hz] (zero-order hold)")
+    p.add_argument("--control-delay", type=_delay_samples, default=0, metavar="SAMPLES",
+                   help="computation delay of the sampled-data control [samples] "
+                   "(default 0)")
     p.add_argument("--torque-limit", type=float, default=None,
                    help="|u| limit of every joint during tuning [N m, N]")
     p.add_argument("--base", choices=("thesis", "for-robot"), default=None,

@@ -228,4 +228,8 @@ def test_the_comparison_sections_run_one_plant():
                 if not any(k.arg == "actuators" for k in node.keywords):
                     missing.append(f"{path.name}:{node.lineno} {node.func.id}(...) without "
                                    "actuators=")
+                words = {k.arg for k in node.keywords}
+                if "control_rate" in words and "control_delay" not in words:
+                    missing.append(f"{path.name}:{node.lineno} {node.func.id}(...) sampled "
+                                   "without control_delay= (the digital comparisons' delay)")
     assert not missing, "\n".join(missing)

@@ -145,7 +145,10 @@ def test_a_difference_within_the_uncertainty_is_a_tie():
     assert [r["robot"] for r in verdicts.best(near, verdicts.RMS)["tied"]] == ["rprr", "rrpr"]
     assert [r["robot"] for r in verdicts.best(far, verdicts.RMS)["tied"]] == ["rprr"]
     assert verdicts.robot_margin(near, verdicts.RMS, ["l"])[2] == "tie"
+    # a margin the dt-to-dt/4 change covers: a tie of values not converged
+    assert verdicts.robot_margin(near, verdicts.RMS, ["l"])[5] == "no: not converged"
     assert verdicts.robot_margin(far, verdicts.RMS, ["l"])[2:4] == ["rprr", pytest.approx(0.2)]
+    assert verdicts.robot_margin(far, verdicts.RMS, ["l"])[5] == "yes"
 
 
 def test_the_robot_margin_is_on_the_geometric_mean():

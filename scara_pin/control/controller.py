@@ -46,6 +46,10 @@ class Controller:
     model : the nominal ``pinocchio.Model`` of a model-based law (not the plant)
     friction : the friction a law that feeds it forward assumes (a ``Friction``; None: its
     module's nominal; a run passes none when its plant has no friction)
+    torque_curve : None (the limit holds at every speed), or per joint (knee speed, droop,
+    top speed) [rad/s or m/s, N m s/rad or N s/m, rad/s or m/s]: the limit falls from
+    ``torque_limit`` at the knee speed by ``droop`` per unit speed, and is 0 beyond the
+    top speed (an actuator's torque-speed curve, :func:`torque_curve`)
     """
 
     kind: str
@@ -53,6 +57,7 @@ class Controller:
     torque_limit: np.ndarray | None = None
     model: object | None = field(default=None, compare=False, repr=False)
     friction: object | None = None
+    torque_curve: tuple | None = None
 
     def __post_init__(self) -> None:
         law = control.get(self.kind)
@@ -70,6 +75,21 @@ class Controller:
             if not np.all(np.isfinite(lim)) or np.any(lim <= 0):
                 raise ScaraPinError(f"torque_limit must be positive and finite, got {lim}")
             object.__setattr__(self, "torque_limit", lim)
+        if self.torque_curve is not None:
+            if self.torque_limit is None:
+                raise ScaraPinError("a torque_curve needs the torque_limit it falls from")
+            try:
+                knee, droop, top = (np.broadcast_to(np.asarray(x, dtype=float), (g.n,)).copy()
+                                    for x in self.torque_curve)
+            except (ValueError, TypeError):
+                raise ScaraPinError(f"torque_curve must be (knee speed, droop, top speed), "
+                                    f"each one number or {g.n}, got "
+                                    f"{self.torque_curve!r:.80}") from None
+            if np.any(np.isnan(knee + droop + top)) or np.any(knee < 0) or \
+                    np.any(droop < 0) or np.any(top < knee):
+                raise ScaraPinError("torque_curve must have knee speed >= 0, droop >= 0 and "
+                                    f"top speed >= knee speed, got {knee}, {droop}, {top}")
+            object.__setattr__(self, "torque_curve", (knee, droop, top))
 
     @property
     def law(self) -> ControllerLaw:
@@ -93,6 +113,21 @@ class Controller:
         return np.ascontiguousarray(G, dtype=float)
 
 
+def torque_curve(actuators) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(knee speed, droop, top speed) per joint of ``actuators`` (a tuple of
+    :class:`~scara_pin.model.actuators.Actuator`), at the joint: the motor's rated speed
+    / N, (peak - rated) eta N / (speed span / N), and its maximum speed / N [rad/s,
+    N m s/rad; m/s, N s/m for a screw]."""
+    knee, droop, top = [], [], []
+    for a in actuators:
+        t, m = a.transmission, a.motor
+        span = (m.max_speed - m.rated_speed) / t.n
+        knee.append(m.rated_speed / t.n)
+        top.append(m.max_speed / t.n)
+        droop.append((a.torque_limit - a.rated_torque) / span if span > 0 else 0.0)
+    return np.array(knee), np.array(droop), np.array(top)
+
+
 __all__ = ["CONTROLLERS", "GAIN_NAMES", "MODEL_BASED",
            "PER_JOINT_GAINS", "PRISMATIC_UNITS", "SCALAR_GAINS", "STUDY_CONTROLLERS",
-           "THESIS_GAINS", "Controller", "Gains"]
+           "THESIS_GAINS", "Controller", "Gains", "torque_curve"]

@@ -109,6 +109,8 @@ def positive(value: float, name: str, *, allow_zero: bool = False,
 MAX_COUNT = 100_000
 #: The highest control rate any call takes [Hz] (a 1 ns hold).
 MAX_RATE_HZ = 1e9
+#: The longest computation delay any call takes [control samples].
+MAX_DELAY_SAMPLES = 1000
 
 
 def count(value, name: str, *, low: int = 1, high: int = MAX_COUNT) -> int:
@@ -125,6 +127,15 @@ def count(value, name: str, *, low: int = 1, high: int = MAX_COUNT) -> int:
 def rate(value, name: str = "control_rate") -> float:
     """A control rate [Hz]: a finite number in (0, :data:`MAX_RATE_HZ`]."""
     return positive(value, f"{name} [Hz]", high=MAX_RATE_HZ)
+
+
+def delay(value, name: str = "control_delay") -> int:
+    """A computation delay [control samples]: a whole number in [0,
+    :data:`MAX_DELAY_SAMPLES`] (0: the command acts at its own instant)."""
+    if isinstance(value, (float, np.floating)) and math.isfinite(value) and \
+            float(value).is_integer():
+        value = int(value)
+    return count(value, f"{name} [control samples]", low=0, high=MAX_DELAY_SAMPLES)
 
 
 def suggestion(value, options: Iterable[str]) -> str:

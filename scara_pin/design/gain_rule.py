@@ -22,7 +22,10 @@ With w = 2 pi ``bandwidth_hz``, zeta = ``damping`` and e_j the stated static err
 is the surface s = de + lam e of an error e_j; sigma: tau_hat is an integral action
 sigma lam e of time constant about 10 / w.) Under a zero-order hold at the rate f
 (T = 1/f) a sampled velocity feedback D on I s + b is stable only for
-D < b coth(b T / (2 I)) (-> 2 I / T without friction), taken at I_j,eff; the rule keeps
+D < b coth(b T / (2 I)) (-> 2 I / T without friction), and with a computation delay of
+one sample (the command of an instant acts from the next) only for
+D < b / (1 - exp(-b T / I)) (-> I / T; longer delays: the roots of z^d (z - a) + g D,
+a = exp(-b T / I), g = (1 - a) / b, found numerically), taken at I_j,eff; the rule keeps
 Kd_j (1 + 1/2 for the layer) below that limit divided by :data:`GAIN_MARGIN`, D_j. The
 viscous friction counts as damping, and the damping ratio each joint reaches at I_j,
 (Kd_j + b_j) / (2 sqrt(Kp_j I_j)), must be at least zeta / 2 (a joint whose Kp the
@@ -48,7 +51,7 @@ from ..core.validation import rate as rate_hz
 from ..dynamics.friction import Friction, or_dissipative
 from ..dynamics.terms import mass_matrix
 from ..model.robot import as_robot
-from .stability import configurations, stability_map
+from .stability import check_delay, configurations, stability_map
 
 #: The static error bound per joint kind (rad, m): Kp_j >= fs_j / e_j.
 ERROR_BOUND = {"rad": 0.02, "m": 0.002}
@@ -81,23 +84,50 @@ def friction_bounds(friction: Friction, n: int) -> tuple[np.ndarray, np.ndarray,
     return tuple(x * friction.scales(n) for x in friction.magnitudes())
 
 
-def derivative_limit(b: np.ndarray, inertia: np.ndarray, T: float | None) -> np.ndarray:
+def derivative_limit(b: np.ndarray, inertia: np.ndarray, T: float | None,
+                     control_delay: int = 0) -> np.ndarray:
     """Per joint, the largest sampled velocity gain D on I s + b that a hold of period T
-    keeps stable, b coth(b T / (2 I)) (2 I / T for b = 0); inf for continuous control."""
+    keeps stable: b coth(b T / (2 I)) (2 I / T for b = 0) without delay, b / (1 -
+    exp(-b T / I)) (I / T for b = 0) with one sample of computation delay, and for d
+    samples the D at which a root of z^d (z - a) + g D leaves the unit circle (a =
+    exp(-b T / I), g = (1 - a) / b); inf for continuous control."""
     if T is None:
         return np.full(b.shape, np.inf)
-    x = b * T / (2 * inertia)
+    b, inertia = np.broadcast_arrays(np.asarray(b, float), np.asarray(inertia, float))
+    if control_delay == 0:
+        x = b * T / (2 * inertia)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(x > 1e-12, b / np.tanh(x), 2 * inertia / T)
+    x = b * T / inertia
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(x > 1e-12, b / np.tanh(x), 2 * inertia / T)
+        one = np.where(x > 1e-12, b / -np.expm1(-x), inertia / T)
+    if control_delay == 1:
+        return one
+    out = np.empty(b.shape)
+    for j in np.ndindex(b.shape):
+        a = np.exp(-x[j])
+        g = T / inertia[j] if x[j] <= 1e-12 else -np.expm1(-x[j]) / b[j]
+        poly = np.zeros(control_delay + 2)
+        poly[0], poly[1] = 1.0, -a
+
+        lo, hi = 0.0, one[j]  # a longer delay only lowers the one-sample limit
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            poly[-1] = g * mid
+            stable = np.abs(np.roots(poly)).max() < 1.0
+            lo, hi = (mid, hi) if stable else (lo, mid)
+        out[j] = lo
+    return out
 
 
 def derivative_scale(robot, qs: np.ndarray, D: np.ndarray, b: np.ndarray,
-                     T: float | None) -> float:
+                     T: float | None, control_delay: int = 0) -> float:
     """The largest factor a for which the sampled velocity feedback a D (diagonal, per
     joint) on the coupled plant M(q) ddq = u - b dq stays stable under a hold of period
     T at every q of ``qs``: rho(Phi - a Gamma D) < 1 with Phi = exp(-M^-1 b T),
     Gamma = int_0^T exp(-M^-1 b s) ds M^-1 (b -> 0: a < 2 / (T lambda_max(M^-1 D)));
-    inf for continuous control (T None)."""
+    with a delay of d samples, the spectral radius of the loop with the d commands in
+    flight (:mod:`~scara_pin.design.stability`); inf for continuous control (T None)."""
     if T is None or not np.any(D > 0):
         return np.inf
     n = len(D)
@@ -107,9 +137,19 @@ def derivative_scale(robot, qs: np.ndarray, D: np.ndarray, b: np.ndarray,
     aug[:, :n, n:] = Minv
     E = expm(aug * T)
     Phi, GD = E[:, :n, :n], E[:, :n, n:] * D
+    d = control_delay
+    W = np.zeros((len(Minv), n * (1 + d), n * (1 + d)))
+    if d:  # v+ = Phi v + Gamma w_d; w_1+ = -a D v; w_i+ = w_(i-1)
+        W[:, :n, :n] = Phi
+        W[:, :n, d * n:] = E[:, :n, n:]
+        for i in range(1, d):
+            W[:, (i + 1) * n:(i + 2) * n, i * n:(i + 1) * n] = np.eye(n)
 
     def stable(a):  # at every configuration
-        return np.abs(np.linalg.eigvals(Phi - a * GD)).max() < 1.0
+        if not d:
+            return np.abs(np.linalg.eigvals(Phi - a * GD)).max() < 1.0
+        W[:, n:2 * n, :n] = -a * np.diag(D)
+        return np.abs(np.linalg.eigvals(W)).max() < 1.0
 
     # one bisection for all configurations: stability is lost with a at each q, so the
     # first a lost anywhere is the smallest of the per-q thresholds (the same bisection
@@ -128,19 +168,22 @@ def damping_ratio(gains, inertia: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (gains.kd + b) / (2 * np.sqrt(gains.kp * inertia))
 
 
-def _gains(robot, qs, w, zeta, inertia, effective, b, fs, bound, T, name, derivative=1.0):
+def _gains(robot, qs, w, zeta, inertia, effective, b, fs, bound, T, name, derivative=1.0,
+           control_delay=0):
     kp = np.maximum(inertia * w**2, fs / bound)
     kd = np.maximum(2 * zeta * np.sqrt(kp * inertia) - b, 0.0)
     # Kd and the layer's Ks / phi = Kd / 2, with the gain margin, under the hold: each
     # joint's own limit, then one factor for the coupling
-    kd = derivative * np.minimum(kd, derivative_limit(b, effective, T) / (1.5 * GAIN_MARGIN))
-    kd = kd * min(1.0, derivative_scale(robot, qs, 1.5 * kd, b, T) / GAIN_MARGIN)
+    kd = derivative * np.minimum(
+        kd, derivative_limit(b, effective, T, control_delay) / (1.5 * GAIN_MARGIN))
+    kd = kd * min(1.0, derivative_scale(robot, qs, 1.5 * kd, b, T, control_delay)
+                  / GAIN_MARGIN)
     lam = np.full(inertia.shape, w)
     phi = lam * bound
     return Gains(kp=kp, kd=kd, ks=phi * kd / 2, lam=lam, phi=phi, sigma=kp / 10, name=name)
 
 
-def verify(robot, gains, control_rate, friction, qs, controllers=None):
+def verify(robot, gains, control_rate, friction, qs, controllers=None, control_delay=0):
     """The worst pole (``|z|`` under the hold, or Re s) over ``qs`` for each law that uses
     torque gains, at ``gains`` times :data:`GAIN_MARGIN` and at ``gains``:
     ``(worst, controller, q)``; it stops at the first unstable one (the stateful and
@@ -155,7 +198,8 @@ def verify(robot, gains, control_rate, friction, qs, controllers=None):
     worst = (-np.inf, None, None)
     for c in controllers:
         for g in (margin, gains):
-            m = stability_map(robot, g, c, control_rate, qs=qs, friction=friction)
+            m = stability_map(robot, g, c, control_rate, qs=qs, friction=friction,
+                              control_delay=control_delay)
             if m.worst > worst[0]:
                 worst = (m.worst, c, m.q)
             if m.worst >= limit:
@@ -163,7 +207,7 @@ def verify(robot, gains, control_rate, friction, qs, controllers=None):
     return worst
 
 
-def design_gains(robot, *, control_rate: float | None = None,
+def design_gains(robot, *, control_rate: float | None = None, control_delay: int = 0,
                  bandwidth_hz: float | None = None, damping: float = 1.0,
                  friction: Friction | None = None, error_bound: dict | None = None,
                  samples: int = SAMPLES, seed: int = 0) -> Gains:
@@ -172,6 +216,7 @@ def design_gains(robot, *, control_rate: float | None = None,
 
     robot : Robot
     control_rate : the hold's rate [Hz], or None (continuous control)
+    control_delay : the computation delay the gains must hold with [control samples]
     bandwidth_hz : the bandwidth [Hz]; None: the largest that passes at the rate
     damping : the damping ratio asked for (each joint keeps at least MIN_DAMPING of it)
     friction : the plant's friction (default the study's, dissipative)
@@ -182,8 +227,7 @@ def design_gains(robot, *, control_rate: float | None = None,
     """
     robot = as_robot(robot)
     positive(damping, "damping")
-    if control_rate is not None:
-        rate_hz(control_rate)
+    control_delay = check_delay(control_rate, control_delay)
     if bandwidth_hz is not None:
         positive(bandwidth_hz, "bandwidth_hz")
     count(samples, "samples (configurations scanned)")
@@ -198,12 +242,12 @@ def design_gains(robot, *, control_rate: float | None = None,
     inertia, effective = inertia_bounds(robot, qs)
     b, _, fs = friction_bounds(friction, robot.nv)
     T = None if control_rate is None else 1.0 / control_rate
-    rate = "" if control_rate is None else f", {control_rate:g} Hz hold"
+    rate = _hold(control_rate, control_delay)
     names = robot.joint_names
 
     def underdamped(w, derivative):
         g = _gains(robot, qs, w, damping, inertia, effective, b, fs, bound, T, "",
-                   derivative)
+                   derivative, control_delay)
         return [j for j in range(robot.nv)
                 if damping_ratio(g, inertia, b)[j] < MIN_DAMPING * damping - 1e-12], g
 
@@ -228,12 +272,14 @@ def design_gains(robot, *, control_rate: float | None = None,
                 why = (f"at {w / (2 * np.pi):.3g} Hz joint {j + 1} ({names[j]}, Kp = "
                        f"{g.kp[j]:.4g}) keeps a damping ratio of "
                        f"{damping_ratio(g, inertia, b)[j]:.3g} < {MIN_DAMPING * damping:g} "
-                       f"after the hold at {control_rate:g} Hz limits the derivative gains "
+                       f"after the hold at {control_rate:g} Hz{_delayed(control_delay)} "
+                       "limits the derivative gains "
                        f"(with a gain margin of {GAIN_MARGIN:g}; its coupled inertia falls "
                        f"to {effective[j]:.3g})")
                 break
             g = g.replace(name=f"for_robot({w / (2 * np.pi):.3g} Hz, zeta {damping:g}{rate})")
-            worst, c, q = verify(robot, g, control_rate, friction, qs)
+            worst, c, q = verify(robot, g, control_rate, friction, qs,
+                                 control_delay=control_delay)
             if worst < (1.0 if control_rate is not None else 0.0):
                 return g
             why = (f"at {w / (2 * np.pi):.3g} Hz {c} has a pole "
@@ -249,6 +295,7 @@ def design_gains(robot, *, control_rate: float | None = None,
 
 
 def design_acceleration_gains(robot, *, control_rate: float | None = None,
+                              control_delay: int = 0,
                               bandwidth_hz: float | None = None, damping: float = 1.0,
                               friction: Friction | None = None, samples: int = SAMPLES,
                               seed: int = 0):
@@ -259,6 +306,7 @@ def design_acceleration_gains(robot, *, control_rate: float | None = None,
     :data:`STEP_DOWN`, that passes (:data:`CONTINUOUS_BANDWIDTH_HZ` without a rate)."""
     robot = as_robot(robot)
     positive(damping, "damping")
+    control_delay = check_delay(control_rate, control_delay)
     count(samples, "samples (configurations scanned)")
     friction = or_dissipative(friction)
     if bandwidth_hz is not None:
@@ -269,13 +317,14 @@ def design_acceleration_gains(robot, *, control_rate: float | None = None,
         top = MAX_BANDWIDTH_FRACTION * rate_hz(control_rate)
         tries = [float(f"{top * STEP_DOWN**k:.2g}") for k in range(TRIES)]
     qs = configurations(robot, samples, seed=seed)
-    rate = "" if control_rate is None else f", {control_rate:g} Hz hold"
+    rate = _hold(control_rate, control_delay)
     why = ""
     for f in tries:
         g = Gains.for_computed_torque(robot.nv, bandwidth_hz=f, damping=damping)
         if control_rate is not None:
             g = g.replace(name=f"{g.name[:-1]}{rate})")
-        worst, c, q = verify(robot, g, control_rate, friction, qs, ["computed-torque"])
+        worst, c, q = verify(robot, g, control_rate, friction, qs, ["computed-torque"],
+                             control_delay)
         if worst < (1.0 if control_rate is not None else 0.0):
             return g
         why = (f"at {f:.3g} Hz a pole {'|z|' if control_rate else 'Re s'} = {worst:.4g} "
@@ -284,17 +333,29 @@ def design_acceleration_gains(robot, *, control_rate: float | None = None,
                         f"{why}; lower bandwidth_hz, or raise control_rate")
 
 
+def _hold(control_rate: float | None, control_delay: int) -> str:
+    """The hold in a gains name: ", 4000 Hz hold" (", 4000 Hz hold, 1-sample delay")."""
+    return "" if control_rate is None else \
+        f", {control_rate:g} Hz hold{_delayed(control_delay).replace(' with', ',')}"
+
+
+def _delayed(control_delay: int) -> str:
+    return f" with a {control_delay}-sample delay" if control_delay else ""
+
+
 def limiting_constraints(robot, gains: Gains, *, control_rate: float | None = None,
-                         damping: float = 1.0, friction: Friction | None = None,
-                         error_bound: dict | None = None, samples: int = SAMPLES,
-                         seed: int = 0) -> dict:
+                         control_delay: int = 0, damping: float = 1.0,
+                         friction: Friction | None = None, error_bound: dict | None = None,
+                         samples: int = SAMPLES, seed: int = 0) -> dict:
     """What set each of the rule's torque gains (:func:`design_gains`), read back from
     the gains against the rule's bounds: {"bandwidth": why the rule stopped at its
-    bandwidth, "kp": per joint "bandwidth" (I_j w^2) or "friction bound" (fs_j / e_j),
-    "kd": per joint "damping" (2 zeta sqrt(Kp_j I_j) - b_j), "viscous friction" (b_j alone
-    damps enough: Kd_j = 0) or "hold limit" (lowered for the zero-order hold and the gain
-    margin)}."""
+    bandwidth (its cap, or the check the next step up fails, found by trying it),
+    "kp": per joint "bandwidth" (I_j w^2) or "friction bound" (fs_j / e_j), "kd": per
+    joint "damping" (2 zeta sqrt(Kp_j I_j) - b_j), "viscous friction" (b_j alone damps
+    enough: Kd_j = 0) or "hold limit" (lowered for the zero-order hold, its delay and the
+    gain margin)}."""
     robot = as_robot(robot)
+    control_delay = check_delay(control_rate, control_delay)
     friction = or_dissipative(friction)
     bounds = {**ERROR_BOUND, **(error_bound or {})}
     bound = np.array([bounds[u] for u in robot.joint_units])
@@ -314,14 +375,23 @@ def limiting_constraints(robot, gains: Gains, *, control_rate: float | None = No
         why = (f"capped at {100 * MAX_BANDWIDTH_FRACTION:g} % of the rate (the rule looks "
                "no higher)")
     else:
-        why = ("the highest that passes: the next step up fails the damping acceptance or a "
-               "pole (with the gain margin)")
+        up = float(f"{hz / STEP_DOWN:.2g}")
+        try:
+            design_gains(robot, control_rate=control_rate, control_delay=control_delay,
+                         bandwidth_hz=up, damping=damping, friction=friction,
+                         error_bound=error_bound, samples=samples, seed=seed)
+            why = f"the highest that passes ({up:g} Hz passes alone)"
+        except ScaraPinError as e:
+            check = ("the damping acceptance" if "damping ratio" in str(e) else
+                     f"a pole with the gain margin {GAIN_MARGIN:g}")
+            why = (f"the highest that passes: {up:g} Hz fails {check} under the hold"
+                   f"{_delayed(control_delay)}")
     return {"bandwidth": why, "kp": kp, "kd": kd}
 
 
 def default_gains(robot, controller: str, *, bandwidth_hz: float | None = None,
                   damping: float = 1.0, control_rate: float | None = None,
-                  friction: Friction | None = None) -> Gains:
+                  control_delay: int = 0, friction: Friction | None = None) -> Gains:
     """The rule's gains for ``controller`` on ``robot``: :func:`design_gains` (torque
     gains), or :func:`design_acceleration_gains` for a law whose gains act through M.
 
@@ -330,13 +400,14 @@ def default_gains(robot, controller: str, *, bandwidth_hz: float | None = None,
     bandwidth_hz : the bandwidth [Hz]; None: the largest that passes at the rate (or 5 Hz)
     damping : the damping ratio
     control_rate : the hold's rate [Hz], or None (continuous)
+    control_delay : the computation delay [control samples] the gains must hold with
     friction : the plant's friction the gains hold against (default the study's, dissipative)
     """
     robot = as_robot(robot)
     design = design_acceleration_gains if control.get(controller).acceleration_gains \
         else design_gains
     return design(robot, bandwidth_hz=bandwidth_hz, damping=damping,
-                  control_rate=control_rate, friction=friction)
+                  control_rate=control_rate, control_delay=control_delay, friction=friction)
 
 
 __all__ = ["default_gains", "ERROR_BOUND", "GAIN_MARGIN", "damping_ratio", "derivative_limit",

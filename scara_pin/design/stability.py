@@ -12,9 +12,15 @@ included) and B_p = [0; M^-1],
     Phi = exp(A_p T),  Gamma = int_0^T exp(A_p s) ds B_p,
 
 where K_z = du/d[q, dq] and K_x = du/dx are the law's partials (read off the closed
-loop: M (J_cl - A_p)), and D = d(dx/dt)/d[q, dq]. The loop is stable when every
-continuous pole has a negative real part, or every discrete one lies inside the unit
-circle. The law's state x is included only for a law that carries one.
+loop: M (J_cl - A_p)), and D = d(dx/dt)/d[q, dq]. With a computation delay of d samples
+(the command of instant k acts from instant k + d, as the engine's ``control_delay``)
+the state also holds the d commands in flight, w_1 (newest) to w_d (the one applied):
+
+    z+ = Phi z + Gamma w_d,   w_1+ = K_z z + K_x x,   w_i+ = w_(i-1),   x+ = x - T D z.
+
+The loop is stable when every continuous pole has a negative real part, or every
+discrete one lies inside the unit circle. The law's state x is included only for a law
+that carries one.
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ from scipy.linalg import expm
 from ..control.controller import Controller
 from ..control.gains import Gains
 from ..core.errors import ScaraPinError, ScaraPinTypeError
-from ..core.validation import MAX_COUNT, as_state, as_vector, count, rate
+from ..core.validation import MAX_COUNT, as_state, as_vector, count, delay, rate
 from ..dynamics.friction import Friction, or_dissipative
 from ..dynamics.plant import PinocchioPlant
 from ..engine.fixed_step import Engine
@@ -59,7 +65,8 @@ class _Loop:
         self.engine = Engine(PinocchioPlant(robot), self.ctrl, friction, self.ref, n=self.n,
                              rates=False)
 
-    def poles(self, q: np.ndarray, control_rate: float | None) -> np.ndarray:
+    def poles(self, q: np.ndarray, control_rate: float | None, delay: int = 0
+              ) -> np.ndarray:
         """The poles at q (see :func:`closed_loop_poles`)."""
         n, ctrl, engine = self.n, self.ctrl, self.engine
         self.ref.q = q
@@ -86,19 +93,27 @@ class _Loop:
         aug[n:2 * n, 2 * n:] = Minv  # B_p = [0; M^-1]
         E = expm(aug * T)
         Phi, Gamma = E[:2 * n, :2 * n], E[:2 * n, 2 * n:]
-        W = np.zeros((m, m))
-        W[:2 * n, :2 * n] = Phi + Gamma @ K
+        Kx = M @ J[n:2 * n, 2 * n:] if ctrl.adaptive else np.zeros((n, 0))
+        W = np.zeros((m + delay * n, m + delay * n))
+        if delay == 0:  # the command acts at its own instant
+            W[:2 * n, :2 * n] = Phi + Gamma @ K
+            W[:2 * n, 2 * n:m] = Gamma @ Kx
+        else:  # z+ = Phi z + Gamma w_d; w_1+ = K z + Kx x; w_i+ = w_(i-1)
+            W[:2 * n, :2 * n] = Phi
+            W[:2 * n, m + (delay - 1) * n:] = Gamma
+            W[m:m + n, :2 * n] = K
+            W[m:m + n, 2 * n:m] = Kx
+            for i in range(1, delay):
+                W[m + i * n:m + (i + 1) * n, m + (i - 1) * n:m + i * n] = np.eye(n)
         if ctrl.adaptive:
-            Kx = M @ J[n:2 * n, 2 * n:]
-            W[:2 * n, 2 * n:] = Gamma @ Kx
-            W[2 * n:, :2 * n] = T * J[2 * n:, :2 * n]
-            W[2 * n:, 2 * n:] = np.eye(n)
+            W[2 * n:m, :2 * n] = T * J[2 * n:, :2 * n]
+            W[2 * n:m, 2 * n:m] = np.eye(n)
         poles = np.linalg.eigvals(W)
         return poles[np.argsort(-np.abs(poles))]
 
 
 def closed_loop_poles(robot: Robot, gains, controller: str, q, *,
-                      control_rate: float | None = None,
+                      control_rate: float | None = None, control_delay: int = 0,
                       friction: Friction | None = None) -> np.ndarray:
     """The poles of the closed loop linearised at rest at ``q``.
 
@@ -107,20 +122,31 @@ def closed_loop_poles(robot: Robot, gains, controller: str, q, *,
     controller : one of :data:`~scara_pin.control.controller.CONTROLLERS`
     q : (n,) the configuration [rad, m], held as the reference
     control_rate : None (continuous control: poles s [1/s]) or a hold's rate [Hz] (poles z)
+    control_delay : the computation delay [control samples] (sampled-data control only)
     friction : the plant's friction (default: the study's, dissipative)
 
     Friction's viscous part damps; its Coulomb part has no slope at rest.
 
-    Returns the 2n poles (3n for a law with a state), sorted by decreasing real part
-    (continuous) or modulus (discrete).
+    Returns the 2n poles (3n for a law with a state; n more per sample of delay), sorted
+    by decreasing real part (continuous) or modulus (discrete).
     """
     robot = as_robot(robot)
     check_gains(gains, robot)
     q = as_vector(q, robot.nv, "q")
+    control_delay = check_delay(control_rate, control_delay)
+    friction = or_dissipative(friction)
+    return _Loop(robot, gains, controller, friction).poles(q, control_rate, control_delay)
+
+
+def check_delay(control_rate, control_delay) -> int:
+    """The checked rate and delay: a delay needs a rate."""
     if control_rate is not None:
         rate(control_rate)
-    friction = or_dissipative(friction)
-    return _Loop(robot, gains, controller, friction).poles(q, control_rate)
+    control_delay = delay(control_delay)
+    if control_delay and control_rate is None:
+        raise ScaraPinError(f"control_delay = {control_delay} needs sampled-data control: "
+                            "give control_rate [Hz], or control_delay = 0")
+    return control_delay
 
 
 def check_gains(gains, robot: Robot) -> Gains:
@@ -142,6 +168,7 @@ class StabilityMap:
     margins : (N,) the same figure at every configuration of ``qs``
     qs : (N, n) the configurations scanned
     control_rate : the rate [Hz], or None (continuous)
+    control_delay : the computation delay [control samples]
     """
 
     worst: float
@@ -149,6 +176,7 @@ class StabilityMap:
     margins: np.ndarray
     qs: np.ndarray
     control_rate: float | None
+    control_delay: int = 0
 
     @property
     def stable(self) -> bool:
@@ -177,13 +205,14 @@ def configurations(robot: Robot, n: int, *, seed: int = 0) -> np.ndarray:
 
 
 def stability_map(robot: Robot, gains, controller: str, control_rate: float | None = None,
-                  *, n: int = 64, seed: int = 0, qs=None,
+                  *, control_delay: int = 0, n: int = 64, seed: int = 0, qs=None,
                   friction: Friction | None = None) -> StabilityMap:
     """The worst closed-loop pole over ``n`` configurations (:func:`configurations`, or
     ``qs`` (N, n_joints)) of ``controller`` with ``gains`` on ``robot``, continuous
     (``control_rate`` None) or under zero-order hold at ``control_rate`` [Hz].
 
-    robot, gains, controller, control_rate, friction : as :func:`closed_loop_poles`
+    robot, gains, controller, control_rate, control_delay, friction : as
+    :func:`closed_loop_poles`
     n : configurations to scan; seed : their seed
     qs : the configurations themselves, instead
     """
@@ -195,14 +224,15 @@ def stability_map(robot: Robot, gains, controller: str, control_rate: float | No
     qs = np.atleast_2d(qs)
     if not 1 <= len(qs) <= MAX_COUNT:
         raise ScaraPinError(f"qs must hold 1 to {MAX_COUNT:,} configurations, got {len(qs)}")
-    if control_rate is not None:
-        rate(control_rate)
+    control_delay = check_delay(control_rate, control_delay)
     measure = (lambda p: float(np.abs(p).max())) if control_rate is not None else \
         (lambda p: float(p.real.max()))
     loop = _Loop(robot, gains, controller, or_dissipative(friction))
-    margins = np.array([measure(loop.poles(q, control_rate)) for q in qs])
+    margins = np.array([measure(loop.poles(q, control_rate, control_delay)) for q in qs])
     k = int(np.argmax(margins))
-    return StabilityMap(float(margins[k]), qs[k].copy(), margins, qs, control_rate)
+    return StabilityMap(float(margins[k]), qs[k].copy(), margins, qs, control_rate,
+                        control_delay)
 
 
-__all__ = ["StabilityMap", "check_gains", "closed_loop_poles", "configurations", "stability_map"]
+__all__ = ["StabilityMap", "check_delay", "check_gains", "closed_loop_poles", "configurations",
+           "stability_map"]

@@ -25,6 +25,7 @@ import pinocchio as pin
 
 from ..core.errors import ScaraPinError
 from ..core.validation import FLOAT64, as_state, same_batch
+from ..model.actuators import ROLE_ORDER
 from ..model.robot import Robot, as_robot
 
 _ndarray = np.ndarray
@@ -108,6 +109,27 @@ def gravity(robot: Robot, q, *, check: bool = True) -> np.ndarray:
     if q.ndim == 1:
         return pin.computeGeneralizedGravity(m, d, q)
     return _stack(lambda a: pin.computeGeneralizedGravity(m, d, a), [q], (robot.nv,))
+
+
+def check_actuators_hold(robot: Robot, q) -> None:
+    """Refuse, in one line, a robot whose actuators cannot hold it against gravity at rest
+    at any configuration of ``q`` ((n,) or (N, n)): |G_j(q)| above joint j's peak torque
+    (:attr:`~scara_pin.model.actuators.Actuator.torque_limit`), naming the joint, the
+    torque needed and the limit. A robot without actuators (ideal sources) passes."""
+    if not robot.actuators:
+        return
+    G = np.atleast_2d(gravity(robot, q))
+    limit = np.array([a.torque_limit for a in robot.actuators])
+    need = np.abs(G).max(axis=0)
+    for j in np.flatnonzero(need > limit):
+        unit = "N" if robot.joint_units[j] == "m" else "N m"
+        payload = f" with {robot.params.payload:g} kg of payload" if robot.params else ""
+        role = ROLE_ORDER.get(robot.name, robot.joint_names)[j]
+        raise ScaraPinError(
+            f"the actuators ({robot.actuator_set}) cannot hold {robot.name}{payload} at "
+            f"rest: joint {j + 1} (the {role}) needs {need[j]:.4g} {unit} "
+            f"against gravity, its actuator gives at most {limit[j]:.4g} {unit}; take a "
+            "larger actuator set or a lighter payload")
 
 
 def nonlinear_effects(robot: Robot, q, dq) -> np.ndarray:

@@ -172,6 +172,9 @@ class Engine:
         v["gains"][:] = G
         S[K.HAS_LIMIT] = ctrl.torque_limit is not None
         v["lim"][:] = np.inf if ctrl.torque_limit is None else ctrl.torque_limit
+        knee, droop, top = ((np.inf, 0.0, np.inf) if ctrl.torque_curve is None
+                            else ctrl.torque_curve)
+        v["knee"][:], v["droop"][:], v["vmax"][:] = knee, droop, top
         (S[K.FRICTION], S[K.KC], S[K.FC], S[K.FS], S[K.FT], S[K.KB], S[K.SMOOTH],
          S[K.EPS]) = self.friction.coefficients()
         v["fscale"][:] = self.friction.scales(n)
@@ -187,7 +190,7 @@ class Engine:
 
     def run(self, y0: np.ndarray, h: float, n_steps: int, *, integrator: str = "ros2",
             substeps: int = 1, store_every: int = 1, noise: np.ndarray | None = None,
-            control_every: int | None = None, label: str = "",
+            control_every: int | None = None, control_delay: int = 0, label: str = "",
             progress: Callable[[float], None] | None = None) -> Integration:
         """Integrate ``n_steps`` steps of ``h`` [s] from ``y0`` (3n).
 
@@ -197,6 +200,8 @@ class Engine:
             spacing is h/substeps for ROS2 and half that for RK4)
         noise : (steps or control samples, 2, n) measurement noise on q and dq, or None
         control_every : sampled-data control every this many steps (ROS2 only)
+        control_delay : the computation delay [control samples]: the command computed at
+            an instant is applied that many instants later (sampled-data control only)
 
         The stored u and f at a sample are those of the stage that starts there (the
         noise of that step; the last draw at the end). Raises DivergenceError naming the
@@ -214,6 +219,8 @@ class Engine:
             raise ScaraPinError("sampled-data control runs with integrator 'ros2'")
         if integrator == "ros2" and substeps != 1:
             raise ScaraPinError("ROS2 takes one step per dt (substeps are for RK4)")
+        if control_delay and control_every is None:
+            raise ScaraPinError("a control delay needs sampled-data control (control_rate)")
         if noise is not None:
             draws = -(-n_steps // control_every) if control_every else n_steps * substeps
             if noise.shape != (draws, 2, n):
@@ -226,6 +233,7 @@ class Engine:
         hs = h / substeps
         S[K.H], S[K.C] = hs, GAMMA * hs
         S[K.HELD] = 0.0
+        S[K.DELAY] = control_delay
         report = max(1, n_steps // 50)
         u_log = None
         if control_every is not None:

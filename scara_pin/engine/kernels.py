@@ -74,13 +74,16 @@ MODEL, LAW, GAINS_AT = 20, 21, 22
 TC = 23
 #: the law's outputs (out[0:7] of :mod:`scara_pin.control.law`)
 OUT = 24
-HEADER = OUT + LAW_OUTPUTS + 1
+#: DELAY: the computation delay of sampled-data control [control samples]
+DELAY = OUT + LAW_OUTPUTS + 1
+HEADER = DELAY + 1
 # vector slots, in units of n from HEADER: name -> (index, length in n)
 _VECTORS = (("lim", 1), ("y", 3), ("y1", 3), ("tau", 1), ("tau2", 1), ("k1", 3),
             ("cft", 3), ("acc", 3), ("kst", 3), ("du_de", 1), ("du_dde", 1), ("du_dth", 1),
             ("df", 1), ("da_de", 1), ("da_dde", 1), ("dr_de", 1), ("dr_dde", 1),
             ("u_held", 1), ("u_rec", 1), ("f_rec", 1), ("rate", 1), ("rhs", 1), ("piv", 1),
-            ("qm", 1), ("vm", 1), ("am", 1), ("tm", 1), ("free", 1), ("fscale", 1))
+            ("qm", 1), ("vm", 1), ("am", 1), ("tm", 1), ("free", 1), ("fscale", 1),
+            ("knee", 1), ("droop", 1), ("vmax", 1))
 #: n x n matrices after the vectors: the LU, the model term's partials (from Pinocchio's
 #: RNEA derivatives: dtau/dq, dtau/dv, M) and the closed-loop blocks Aq, Av; then the
 #: law's parameters G
@@ -120,6 +123,7 @@ _UH, _UREC, _FREC, _RHS, _PIV = (_O[k] for k in ("u_held", "u_rec", "f_rec", "rh
 _RATE = _O["rate"]
 _QM, _VM, _AM, _TM, _FREE = (_O[k] for k in ("qm", "vm", "am", "tm", "free"))
 _FSCALE = _O["fscale"]
+_KNEE, _DROOP, _VMAX = _O["knee"], _O["droop"], _O["vmax"]
 
 jit = numba.njit(cache=True, nogil=True)
 
@@ -199,6 +203,23 @@ def _friction(S, v, j, n):
 
 
 @jit
+def _limit_at(S, j, n, v):
+    """Joint j's torque limit at joint speed v and the limit's fall per unit speed
+    (-d lim / d|v| >= 0): the peak S[lim] up to the knee speed, then falling by S[droop]
+    per rad/s (m/s) to the top speed S[vmax], and 0 beyond (an actuator's torque-speed
+    curve, :meth:`~scara_pin.model.actuators.Actuator.torque_available`)."""
+    lim = S[_o(n, _LIM) + j]
+    w = abs(v)
+    knee = S[_o(n, _KNEE) + j]
+    if w <= knee:
+        return lim, 0.0
+    if w > S[_o(n, _VMAX) + j]:
+        return 0.0, 0.0
+    droop = S[_o(n, _DROOP) + j]
+    return max(lim - droop * (w - knee), 0.0), droop
+
+
+@jit
 def _torque(S, X, ys, side, i, k, out, partials, friction=True, record=False):
     """tau = u - f at the state S[ys:ys+3n] and reference (side, i); noise of draw k
     (u alone without ``friction``), into S[out:out+n].
@@ -241,8 +262,15 @@ def _torque(S, X, ys, side, i, k, out, partials, friction=True, record=False):
                     u += S[_o(n, _TM) + j]
             free = 1.0
             if S[HAS_LIMIT] != 0.0:
-                lim = S[_o(n, _LIM) + j]
+                # the limit along the torque-speed curve at the joint speed v: the peak
+                # up to the knee, falling by `droop` per unit speed beyond it, 0 past
+                # the top speed
+                lim, slope = _limit_at(S, j, n, v)
                 free = 1.0 if abs(u) < lim else 0.0
+                if free == 0.0 and slope != 0.0:
+                    # on the curve u = sign(u) lim(|v|): d tau / d dq gains
+                    # sign(u) lim'(|v|) sign(v), kept with the friction's slope
+                    df += (1.0 if u > 0 else -1.0) * slope * (1.0 if v > 0 else -1.0)
                 u = min(max(u, -lim), lim)
                 due *= free
                 dude *= free
@@ -843,8 +871,10 @@ def check(S):
 
 @jit
 def control_sample(S, X, i, k, Tc, log, row):
-    """A sampled-data control instant at reference index i with noise draw k: the held
-    torque u (logged at ``log[row]``) and x += Tc r (forward Euler: tau_hat[k+1] =
+    """A sampled-data control instant at reference index i with noise draw k: the
+    command u (logged at ``log[row]``), held from now on, or with a computation delay of
+    d = S[DELAY] samples the command of instant row - d (the first one before that: the
+    loop ran at rest before t = 0); and x += Tc r (forward Euler: tau_hat[k+1] =
     tau_hat[k] + Tc sigma s[k] for APD-SMC)."""
     n = int(S[N])
     y = _o(n, _Y)
@@ -852,6 +882,11 @@ def control_sample(S, X, i, k, Tc, log, row):
     _torque(S, X, y, 0, i, k, _o(n, _UH), False, False)
     for j in range(n):
         log[row * n + j] = S[_o(n, _UH) + j]
+    d = int(S[DELAY])
+    if d > 0:  # the command of d instants ago is the one applied now (the first before)
+        late = max(row - d, 0)
+        for j in range(n):
+            S[_o(n, _UH) + j] = log[late * n + j]
     if S[STATEFUL] != 0.0:
         for j in range(n):
             S[y + 2 * n + j] += Tc * _rate(S, j, n)

@@ -163,7 +163,8 @@ def robot_margin(table: Table, metric: str, paths, **where) -> list:
     ``paths``: [variant's geometric mean of ``metric``, standard's, winner ("rprr",
     "rrpr", "tie", or "diverged: ROBOT"), margin (the loser's mean over the winner's,
     minus 1), the relative uncertainty of the two means combined (each the mean of its
-    rows' uncertainty over value), "yes" if the margin exceeds it]. Where a run of either
+    rows' uncertainty over value), "yes" if the margin exceeds it ("no: not converged"
+    for a tie whose margin the uncertainty covers)]. Where a run of either
     robot misses a joint (its :data:`MISSED` column) the winner is "no verdict: ..." naming
     the robot and how many of its runs miss one: a robot wins nothing with a joint left
     behind, and the other is not compared against a run that failed."""
@@ -186,7 +187,10 @@ def robot_margin(table: Table, metric: str, paths, **where) -> list:
         winner = "no verdict: " + ", ".join(f"{r} misses a joint in {k} runs"
                                             for r, k in misses.items() if k)
         beyond = False
-    return [a, b, winner, margin, uncertainty, "yes" if beyond else "no"]
+    # a margin the dt-to-dt/4 change covers is a tie of values that have not converged
+    verdict = "yes" if beyond else "no" if winner != "tie" or margin == 0.0 else \
+        "no: not converged"
+    return [a, b, winner, margin, uncertainty, verdict]
 
 
 def controller_costs(tracking: Table, robot: str) -> list[tuple[str, float, float, float]]:

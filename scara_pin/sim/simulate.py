@@ -19,11 +19,12 @@ from typing import Any
 import numpy as np
 
 from ..control import get as get_law
-from ..control.controller import Controller
+from ..control.controller import Controller, torque_curve
 from ..core.errors import ScaraPinError
 from ..design.stability import check_gains
 from ..dynamics.friction import Friction, FrictionParams
 from ..dynamics.plant import ClosedFormPlant, PinocchioPlant
+from ..dynamics.terms import check_actuators_hold
 from ..engine.fixed_step import Engine
 from ..engine.integrators import StepCheck, integrate_scipy, rk4_substeps
 from ..engine.reference import ReferenceTable
@@ -197,9 +198,10 @@ def plan_run(spec: RunSpec, *, warn: bool = True, max_steps: int = MAX_STEPS) ->
     gains = check_gains(spec.gains_or_default(robot), robot)
     nominal = _nominal(spec, robot, conv["gravity"]) if get_law(spec.controller).model_based \
         else None
-    limit = spec.torque_limit
-    if limit is None and robot.actuators:  # the actuators' peak torques, at the joint
+    limit, curve = spec.torque_limit, None
+    if limit is None and robot.actuators:  # the actuators' torque-speed curves, at the joint
         limit = tuple(a.torque_limit for a in robot.actuators)
+        curve = torque_curve(robot.actuators)
     fric = _friction(spec, conv, robot)
     # a law that feeds friction forward assumes the plant's kind and its share per joint
     # (none on a plant without friction), with the nominal constants: a mismatch of the
@@ -208,7 +210,8 @@ def plan_run(spec: RunSpec, *, warn: bool = True, max_steps: int = MAX_STEPS) ->
                       model=None if nominal is None else nominal.model,
                       friction=Friction("none") if fric.model == "none" else
                       None if fric.joint_scale is None else
-                      Friction(fric.model, joint_scale=fric.joint_scale))
+                      Friction(fric.model, joint_scale=fric.joint_scale),
+                      torque_curve=curve)
     ref_mode = spec.reference or conv["reference"]
     ref = make_reference(robot, spec.trajectory, ref_mode, elbow=spec.elbow, warn=warn)
     plant = _plant(spec, robot)
@@ -262,6 +265,7 @@ def plan_run(spec: RunSpec, *, warn: bool = True, max_steps: int = MAX_STEPS) ->
     y0 = np.zeros(3 * n)
     qd0, dqd0, _ = ref.evaluate([0.0])
     y0[:n], y0[n:2 * n] = qd0[0], dqd0[0]
+    check_actuators_hold(robot, y0[:n])  # before any run
 
     step_check: StepCheck | None = None
     substeps = 1
@@ -311,7 +315,7 @@ def execute(plan: RunPlan, *, progress=None, scipy_options: dict | None = None
             if noisy:
                 noise = rng.normal(0.0, 1.0, (-(-n_steps // control_every), 2, n)) * scale
             out = engine.run(y0, h, n_steps, store_every=store_every, noise=noise,
-                             control_every=control_every,
+                             control_every=control_every, control_delay=spec.control_delay,
                              label=f"sampled-data control at {spec.control_rate:g} Hz",
                              progress=progress)
         else:
@@ -351,6 +355,7 @@ def execute(plan: RunPlan, *, progress=None, scipy_options: dict | None = None
         store_every=store_every,
         steps=n_steps,
         control_rate=spec.control_rate,
+        control_delay=spec.control_delay,
         noise_q=sq.tolist(),
         noise_dq=sdq.tolist(),
         seed=spec.seed,
@@ -402,6 +407,7 @@ def simulate(
     t_end: float | None = _D.t_end,
     rk4_max_substeps: int = _D.rk4_max_substeps,
     control_rate: float | None = _D.control_rate,
+    control_delay: int = _D.control_delay,
     noise_q=_D.noise_q,
     noise_dq=_D.noise_dq,
     seed: int = _D.seed,
@@ -464,6 +470,8 @@ def simulate(
     rk4_max_substeps : most RK4 substeps per dt
     control_rate : sampled-data control at this rate [Hz] (zero-order hold); None =
         continuous control
+    control_delay : the computation delay [control samples]: the command computed at an
+        instant acts from that many instants later (a digital drive's one sample: 1)
     noise_q, noise_dq : SD of Gaussian measurement noise on q and dq [rad, m, rad/s,
         m/s], one number or one per joint; drawn per control sample (sampled-data) or
         per step (continuous), seeded by ``seed``
@@ -496,7 +504,8 @@ def simulate(
                   friction_scale=friction_scale, smooth_eps=smooth_eps, reference=reference,
                   plant=plant, integrator=integrator, dt=dt, t_end=t_end,
                   rk4_max_substeps=rk4_max_substeps, control_rate=control_rate,
-                  noise_q=noise_q, noise_dq=noise_dq, seed=seed, elbow=elbow)
+                  control_delay=control_delay, noise_q=noise_q, noise_dq=noise_dq, seed=seed,
+                  elbow=elbow)
     if spec is not None:
         changed = [k for k, v in fields.items() if not _same(v, getattr(_D, k))]
         if changed:

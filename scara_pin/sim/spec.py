@@ -28,7 +28,7 @@ import numpy as np
 from ..control import get as get_law
 from ..control.controller import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
 from ..core.errors import ScaraPinError, ScaraPinTypeError
-from ..core.validation import MAX_RATE_HZ, is_number, suggestion
+from ..core.validation import MAX_DELAY_SAMPLES, MAX_RATE_HZ, is_number, suggestion
 from ..design.gain_rule import default_gains
 from ..dynamics.closed_form import MODELS as PUBLISHED_MODELS
 from ..dynamics.friction import MODELS as FRICTION_MODELS
@@ -281,6 +281,9 @@ class RunSpec:
     control_rate: float | None = field(default=None, metadata=_rule(
         _num(positive=True, high=MAX_RATE_HZ, optional=True),
         help="sampled-data control rate [Hz]"))
+    control_delay: int = field(default=0, metadata=_rule(
+        _num(low=0, integer=True, high=MAX_DELAY_SAMPLES),
+        help="computation delay of sampled-data control [samples]"))
     noise_q: Any = field(default=0.0, metadata=_rule(
         _joint_values(), help="sensor noise SD on q [rad, m]"))
     noise_dq: Any = field(default=0.0, metadata=_rule(
@@ -294,6 +297,10 @@ class RunSpec:
         for f in dataclasses.fields(self):
             value = f.metadata["check"](getattr(self, f.name), f.name)
             object.__setattr__(self, f.name, value)
+
+        if self.control_delay and self.control_rate is None:
+            raise ScaraPinError(f"control_delay = {self.control_delay} needs sampled-data "
+                                "control: give control_rate [Hz], or control_delay = 0")
 
     def replace(self, **changes) -> RunSpec:
         """A copy with some fields changed (checked again)."""
@@ -363,7 +370,8 @@ class RunSpec:
         g = self.gains
         if g is None:
             g = THESIS_GAINS if robot.is_scara and not get_law(self.controller).acceleration_gains \
-                else default_gains(robot, self.controller, control_rate=self.control_rate)
+                else default_gains(robot, self.controller, control_rate=self.control_rate,
+                                   control_delay=self.control_delay)
         return g.scaled(dict(self.gain_scale))
 
 
@@ -412,7 +420,8 @@ class RunInfo:
     integrator, plant : the scheme and the plant's name
     dt [s], substeps, store_every, steps : the step taken, RK4 substeps per step, steps per
     stored sample, and steps in all
-    control_rate [Hz], noise_q, noise_dq [rad, m, rad/s, m/s], seed : sampling and noise
+    control_rate [Hz], control_delay [samples], noise_q, noise_dq [rad, m, rad/s, m/s],
+    seed : sampling, its computation delay, and noise
     wall_time_s [s] : time of the integration (without compiling the kernels)
     compile_s [s] : time to compile or load the kernels the run uses (about 0 when loaded)
     closest_sin_elbow : the path's closest approach to the elbow singularity
@@ -454,6 +463,7 @@ class RunInfo:
     robot_source: str = ""
     compile_s: float = 0.0
     nominal: dict | None = None
+    control_delay: int = 0
 
     @property
     def n_joints(self) -> int:

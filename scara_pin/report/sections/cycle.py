@@ -19,7 +19,7 @@ from scara_pin.motion.cycle import (
     speed_bound,
 )
 from scara_pin.motion.timing import GRIDPOINTS
-from scara_pin.report.sections.fair import gains, plant_friction
+from scara_pin.report.sections.fair import CONTROL_DELAY, gains, plant_friction
 from scara_pin.sim.spec import RunSpec
 
 ROBOTS = ("rprr", "rrpr")
@@ -151,6 +151,7 @@ def build(ctx) -> Section:
             specs.append(RunSpec(name, traj, ctrl, "physical", payload=2.0, actuators=default,
                                  friction=plant_friction(name, default),
                                  gains=g, control_rate=RATE_HZ,
+                                 control_delay=CONTROL_DELAY,
                                  t_end=c.go.duration + SETTLE_S))
     runs, fine = ctx.checked_runs(specs)
 

@@ -14,6 +14,7 @@ from scara_pin.metrics.tracking import task_rms, torque, yaw_error
 from scara_pin.model.robot import load_robot
 from scara_pin.report import verdicts
 from scara_pin.report.sections.fair import (
+    CONTROL_DELAY,
     PLANT_ACTUATORS,
     bandwidth_of,
     gains,
@@ -76,12 +77,15 @@ def build(ctx) -> Section:
         "a joint with inertia I and derivative gain Kd needs Kd h / I < 2, and "
         f"{_bound_words()}. Here the gains are "
         "designed for the rate by the rule of section 7 (`sp.default_gains(robot, "
-        "controller, control_rate=RATE)`): the largest bandwidth whose gains, and the gains "
+        f"controller, control_rate=RATE, control_delay={CONTROL_DELAY})`, a "
+        f"{CONTROL_DELAY}-sample computation delay as in section 7): the largest bandwidth "
+        "whose gains, and the gains "
         f"times {GAIN_MARGIN:g}, are stable at every scanned configuration, with each joint "
         f"keeping {MIN_DAMPING:g} of critical damping and a static friction error of at "
         f"most {ERROR_BOUND['rad']:g} rad ({ERROR_BOUND['m']:g} m); where none exist the "
         "table says why. The plant is section 7's: each joint's actuator "
-        f"(`{PLANT_ACTUATORS}`) as armature, and its peak torque as the clamp ("
+        f"(`{PLANT_ACTUATORS}`) as armature, and its torque-speed curve as the clamp "
+        "(peak torques, up to the knee speed: "
         + "; ".join(f"{r}: " + ", ".join(f"{x:.4g}" for x in limits(r)) for r in ROBOTS)
         + " N m, or N on the slider). Sampled-data control (the plant integrated by "
         f"ROS2 between samples), physical conventions, {traj}, both robots, all "
@@ -91,7 +95,8 @@ def build(ctx) -> Section:
         "4000 --gains gains.json` runs them."))
     runnable = [k for k, g in designs.items() if not isinstance(g, str)]
     specs = [RunSpec(r, traj, c, "physical", t_end=t_end, control_rate=rate,
-                     gains=designs[r, rate, c], actuators=PLANT_ACTUATORS,
+                     control_delay=CONTROL_DELAY, gains=designs[r, rate, c],
+                     actuators=PLANT_ACTUATORS,
                      friction=plant_friction(r))
              for r, rate, c in runnable]
     results, fine = ctx.checked_runs(specs, failures="record")

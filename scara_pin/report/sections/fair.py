@@ -37,15 +37,18 @@ from scara_pin.sim.spec import RunSpec
 
 ROBOTS = ("rprr", "rrpr")
 #: The plant of sections 7-10: both robots carry this actuator set (rotor inertia as
-#: armature, the peak torques as the engine's clamp); the study's ideal torque sources
+#: armature, the torque-speed curves as the engine's clamp); the study's ideal torque sources
 #: are one condition of table fair_decision.
 PLANT_ACTUATORS = next(iter(ACTUATOR_SETS))
 #: The study's friction (Eq. 4.11, dissipative sign): the same 10 N m static friction on
 #: every joint, a 2e-4 kg m^2 tool included; a condition of table fair_decision.
 STUDY_FRICTION = Friction("dissipative")
-#: The hold both robots are compared under [Hz] (the rule finds no gains for rrpr at 1 kHz:
-#: section 8).
+#: The hold both robots are compared under [Hz].
 RATE_HZ = 4000.0
+#: The computation delay of the digital comparisons [control samples]: a servo drive
+#: applies the command one sample after the measurement it comes from (the study's runs,
+#: sections 2-6, have none); table fair_decision reruns the verdict without it.
+CONTROL_DELAY = 1
 DAMPING = 1.0
 PAYLOADS = (0.0, 2.0)  # [kg] for the sensitivity (unmodelled: the nominal model has none)
 FMT = "{:.4g}"
@@ -79,26 +82,27 @@ def missed(r) -> str:
 
 @functools.cache
 def _designed(robot_name: str, acceleration: bool, rate: float | None,
-              bandwidth_hz: float | None, friction: Friction, actuators: str | None) -> Gains:
+              bandwidth_hz: float | None, friction: Friction, actuators: str | None,
+              delay: int) -> Gains:
     controller = "computed-torque" if acceleration else "pd"
     return default_gains(load_robot(robot_name, actuators=actuators), controller,
                          bandwidth_hz=bandwidth_hz, damping=DAMPING, control_rate=rate,
-                         friction=friction)
+                         control_delay=delay if rate is not None else 0, friction=friction)
 
 
 def gains(robot_name: str, controller: str, *, rate: float | None = RATE_HZ,
           bandwidth_hz: float | None = None, friction: Friction | str | None = None,
-          actuators: str | None = PLANT_ACTUATORS) -> Gains:
+          actuators: str | None = PLANT_ACTUATORS, delay: int = CONTROL_DELAY) -> Gains:
     """The rule's gains (:func:`~scara_pin.design.gain_rule.default_gains`) for one robot and
     controller at ``rate`` against the plant's ``friction`` (default
     :func:`plant_friction`; a model's name for the study's constants), with ``actuators``
     (a set's name, :data:`PLANT_ACTUATORS` by default; None for the study's ideal torque
-    sources); the bandwidth the rule picks unless one is given (cached: the torque laws
-    share one design)."""
+    sources), for a computation delay of ``delay`` control samples; the bandwidth the
+    rule picks unless one is given (cached: the torque laws share one design)."""
     friction = plant_friction(robot_name, actuators) if friction is None else \
         Friction(friction) if isinstance(friction, str) else friction
     return _designed(robot_name, REGISTRY[controller].acceleration_gains, rate, bandwidth_hz,
-                     friction, actuators)
+                     friction, actuators, delay)
 
 
 def bandwidth_of(g: Gains) -> float:
@@ -181,12 +185,14 @@ def build(ctx) -> Section:
         "Section 5.2 runs the standard SCARA with the variant's gains, which is unfair: its "
         "slider gets the variant's elbow gains. From here on (sections 7-10) both robots are "
         f"the built machine: each joint carries the actuator set `{PLANT_ACTUATORS}` "
-        f"({plant.source}), its motor's rotor inertia as armature and its peak torque as the "
-        "clamp, the same set as section 9's cycle, and a friction with a stated source: "
+        f"({plant.source}), its motor's rotor inertia as armature and its torque-speed curve as "
+        "the clamp (the peak torque up to the knee speed, falling to the rated torque at the "
+        "top speed), the same set as section 9's cycle, and a friction with a stated source: "
         f"{plant_friction(ROBOTS[0]).source}. The study's friction on every joint, and its "
         "ideal torque sources, are conditions of table fair_decision. Each robot gets its "
         "own gains from one "
-        f"rule, `sp.default_gains(robot, controller, control_rate={RATE_HZ:g})` "
+        f"rule, `sp.default_gains(robot, controller, control_rate={RATE_HZ:g}, "
+        f"control_delay={CONTROL_DELAY})` "
         "(`scara_pin.design.gain_rule`): per joint, Kp from the largest inertia at the bandwidth "
         "or from the static friction and a static error bound (|e| <= fs / Kp at rest), "
         "whichever is larger; Kd for critical damping with the plant's viscous friction "
@@ -196,8 +202,11 @@ def build(ctx) -> Section:
         f"and the gains times {GAIN_MARGIN:g} (a gain margin), have every closed-loop pole "
         "inside the unit circle at every scanned configuration (full reach included) for "
         f"every law, with each joint keeping at least {MIN_DAMPING:g} of the damping: "
-        + ", ".join(f"{r} {bw[r]:.3g} Hz" for r in ROBOTS) + f" at {RATE_HZ:g} Hz. "
-        "Sampled-data control at that rate, physical conventions (dissipative friction, "
+        + ", ".join(f"{r} {bw[r]:.3g} Hz" for r in ROBOTS) + f" at {RATE_HZ:g} Hz with a "
+        f"{CONTROL_DELAY}-sample computation delay (a servo drive applies each command one "
+        "sample after the measurement it comes from; the poles are those of the delayed "
+        "loop). Sampled-data control at that rate and delay, physical conventions "
+        "(dissipative friction, "
         "analytic reference, g = 9.81), both robots on the same paths under all "
         f"{len(CONTROLLERS)} controllers ("
         + "; ".join(f"`{c}`: u = {REGISTRY[c].equation}" for c in CONTROLLERS)
@@ -215,7 +224,8 @@ def build(ctx) -> Section:
             if not REGISTRY[c].acceleration_gains and key not in limits:
                 why = limiting_constraints(
                     load_robot(name, actuators=PLANT_ACTUATORS), g, control_rate=RATE_HZ,
-                    damping=DAMPING, friction=plant_friction(name))
+                    control_delay=CONTROL_DELAY, damping=DAMPING,
+                    friction=plant_friction(name))
                 limits[key] = [why["bandwidth"], "; ".join(
                     f"{j + 1}: Kp {p}, Kd {d}"
                     for j, (p, d) in enumerate(zip(why["kp"], why["kd"], strict=True)))]
@@ -238,7 +248,8 @@ def build(ctx) -> Section:
                       "M11 only beyond it)", fmt="{:.3g}", units=[None, "m", "m", "1"]))
 
     specs = [RunSpec(r, t, c, "physical", t_end=t_end, gains=gains(r, c),
-                     control_rate=RATE_HZ, actuators=PLANT_ACTUATORS,
+                     control_rate=RATE_HZ, control_delay=CONTROL_DELAY,
+                     actuators=PLANT_ACTUATORS,
                      friction=plant_friction(r))
              for r in ROBOTS for t in trajs for c in CONTROLLERS]
     runs, fine = ctx.checked_runs(specs)
@@ -255,7 +266,8 @@ def build(ctx) -> Section:
 
     # payload sensitivity (unmodelled: the nominal model has no payload)
     pay_specs = [RunSpec(r, trajs[0], c, "physical", t_end=t_end, gains=gains(r, c),
-                         control_rate=RATE_HZ, payload=p, actuators=PLANT_ACTUATORS,
+                         control_rate=RATE_HZ, control_delay=CONTROL_DELAY, payload=p,
+                         actuators=PLANT_ACTUATORS,
                          friction=plant_friction(r))
                  for r in ROBOTS for c in CONTROLLERS for p in PAYLOADS]
     pay, pay_fine = ctx.checked_runs(pay_specs)
@@ -348,9 +360,9 @@ def decision_table(ctx, trajs, table, t_end):
     ideal = min(bandwidth_of(gains(r, "pd", actuators=None)) for r in ROBOTS)
     ideal = float(f"{ideal:.2g}")
 
-    def own(bandwidth, friction=None, actuators=PLANT_ACTUATORS):
+    def own(bandwidth, friction=None, actuators=PLANT_ACTUATORS, delay=CONTROL_DELAY):
         return {r: {c: gains(r, c, bandwidth_hz=bandwidth, friction=friction,
-                             actuators=actuators)
+                             actuators=actuators, delay=delay)
                     for c in DECISION_CONTROLLERS} for r in ROBOTS}
 
     def role(source):
@@ -361,8 +373,10 @@ def decision_table(ctx, trajs, table, t_end):
     study = min(bandwidth_of(gains(r, "pd", friction=STUDY_FRICTION)) for r in ROBOTS)
     study = float(f"{study:.2g}")
     plant = {r: plant_friction(r) for r in ROBOTS}
-    conditions = {  # (gains, plant friction per robot, plant actuators)
+    conditions = {  # (gains, plant friction per robot, plant actuators[, delay])
         "own gains, the rule's bandwidth (table fair_tracking)": None,
+        "no computation delay (the command acts at its own sample), own gains for it at "
+        "the rule's bandwidth": (own(None, delay=0), plant, PLANT_ACTUATORS, 0),
         f"own gains, both at {common:g} Hz": (own(common), plant, PLANT_ACTUATORS),
         f"rrpr's gains by role on both ({common:g} Hz)": (role("rrpr"), plant,
                                                           PLANT_ACTUATORS),
@@ -387,9 +401,10 @@ def decision_table(ctx, trajs, table, t_end):
             fine = [[cond, *f] for f, _ in pairs]
             rows = [[cond, *c] for _, c in pairs]
         else:
-            g, friction, actuators = setup
+            g, friction, actuators, *delay = setup
             specs = [RunSpec(r, t, c, "physical", t_end=t_end, gains=g[r][c],
-                             control_rate=RATE_HZ, friction=friction[r], actuators=actuators)
+                             control_rate=RATE_HZ, control_delay=(delay or [CONTROL_DELAY])[0],
+                             friction=friction[r], actuators=actuators)
                      for r in ROBOTS for t in trajs if t.name in DECISION_PATHS
                      for c in DECISION_CONTROLLERS]
             runs, fine_runs = ctx.checked_runs(specs, failures="record")
