@@ -207,6 +207,6 @@ def test_actuators_too_weak_to_hold_the_robot_are_refused_before_any_run():
                                             rf"{lift:.4g} N"):
         sp.simulate("rprr", "linear-1", "pd", actuators=SET, payload=30.0, t_end=0.01)
     from scara_pin.motion.cycle import cycle_time
-    with pytest.raises(ScaraPinError, match=r"cannot hold rrpr .* \(the lift\)"):
-        cycle_time("rrpr", payload=30.0)
+    with pytest.raises(ScaraPinError, match=r"joint 3 needs .* to hold the robot at rest"):
+        cycle_time("rrpr", payload=30.0)  # the timing's own check, before any timing
     sp.simulate("rprr", "linear-1", "pd", actuators=SET, payload=20.0, t_end=0.002)

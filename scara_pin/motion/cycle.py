@@ -18,7 +18,6 @@ import numpy as np
 from ..core.errors import ScaraPinError
 from ..core.validation import choice, positive
 from ..dynamics.friction import Friction
-from ..dynamics.terms import check_actuators_hold
 from ..model.actuators import ACTUATOR_SETS
 from ..model.kinematics import ik
 from ..model.robot import Robot, as_robot, load_robot
@@ -176,7 +175,6 @@ def cycle_time(robot_name: str, *, payload: float = 2.0, actuators: str | None =
     if not robot.is_scara:
         raise ScaraPinError("the standard cycle is for rprr and rrpr")
     _, q = standard_cycle(robot, placement=placement)
-    check_actuators_hold(robot, q)
     guess = (None, None)
     if start_from is not None:
         if (start_from.robot, start_from.placement) != (robot.name, placement):
