@@ -420,8 +420,8 @@ class RunInfo:
     integrator, plant : the scheme and the plant's name
     dt [s], substeps, store_every, steps : the step taken, RK4 substeps per step, steps per
     stored sample, and steps in all
-    control_rate [Hz], control_delay [samples], noise_q, noise_dq [rad, m, rad/s, m/s],
-    seed : sampling, its computation delay, and noise
+    control_rate [Hz], noise_q, noise_dq [rad, m, rad/s, m/s], seed : sampling and noise
+    control_delay : the computation delay of sampled-data control [control samples]
     wall_time_s [s] : time of the integration (without compiling the kernels)
     compile_s [s] : time to compile or load the kernels the run uses (about 0 when loaded)
     closest_sin_elbow : the path's closest approach to the elbow singularity

@@ -357,7 +357,8 @@ def decision_table(ctx, trajs, table, t_end):
     common = min(bandwidth_of(gains(r, "pd")) for r in ROBOTS)
     common = float(f"{common:.2g}")
     # the study's ideal torque sources lack the rotors' inertia: the rule reaches less there
-    ideal = min(bandwidth_of(gains(r, "pd", actuators=None)) for r in ROBOTS)
+    # (and with a one-sample delay nothing at all on rrpr: the study's plant has none)
+    ideal = min(bandwidth_of(gains(r, "pd", actuators=None, delay=0)) for r in ROBOTS)
     ideal = float(f"{ideal:.2g}")
 
     def own(bandwidth, friction=None, actuators=PLANT_ACTUATORS, delay=CONTROL_DELAY):
@@ -387,9 +388,9 @@ def decision_table(ctx, trajs, table, t_end):
         f"the study's friction on every joint (10 N m on the tool too), own gains for it "
         f"at {study:g} Hz": (own(study, STUDY_FRICTION),
                              dict.fromkeys(ROBOTS, STUDY_FRICTION), PLANT_ACTUATORS),
-        f"ideal torque sources and the study's friction (the study's plant), own gains for "
-        f"it at {ideal:g} Hz": (own(ideal, actuators=None),
-                                dict.fromkeys(ROBOTS, STUDY_FRICTION), None),
+        f"ideal torque sources and the study's friction, no delay (the study's plant), own "
+        f"gains for it at {ideal:g} Hz": (own(ideal, actuators=None, delay=0),
+                                          dict.fromkeys(ROBOTS, STUDY_FRICTION), None, 0),
     }
     records = []
     for cond, setup in conditions.items():
