@@ -34,13 +34,14 @@ _DEFER_S = 0.05
 
 
 def _terminate(signum, frame):
+    """SIGTERM (Terminated) and SIGINT (KeyboardInterrupt), deferred out of numba."""
     f = frame
     while f is not None:
         if f.f_globals.get("__name__", "").startswith(_DEFER_IN):
             threading.Timer(_DEFER_S, os.kill, (os.getpid(), signum)).start()
             return
         f = f.f_back
-    raise Terminated
+    raise KeyboardInterrupt if signum == signal.SIGINT else Terminated
 
 
 #: Longest error message printed [characters]; a longer one is cut, saying so.
@@ -61,6 +62,9 @@ def _drop_stdout() -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     previous = signal.signal(signal.SIGTERM, _terminate)
+    # SIGINT too: Python's own handler would raise inside numba's C callbacks, where the
+    # exception is printed and lost and the process may still die of the signal
+    previous_int = signal.signal(signal.SIGINT, _terminate)
     if sys.stderr is None:  # started with stderr closed (2>&-): its lines go nowhere
         sys.stderr = open(os.devnull, "w")  # noqa: SIM115 - for the process's life
     shown = warnings.showwarning
@@ -97,6 +101,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     finally:
         signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGINT, previous_int)
         warnings.showwarning = shown
 
 
