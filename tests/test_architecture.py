@@ -152,7 +152,7 @@ def test_dependency_direction(module, forbidden):
 #: The floors, lowest first: a module imports only from its own floor and those below.
 #: The public API (``scara_pin/__init__.py``) and the CLI sit on top of all of them.
 FLOORS = ("core", "model", "dynamics", "motion", "control", "engine", "design", "sim",
-          "metrics", "sweeps", "study", "viz", "report")
+          "metrics", "sweeps", "engineering", "study", "viz", "report")
 TOP = ("scara_pin", "scara_pin.cli", "scara_pin.commands")
 
 

@@ -161,15 +161,22 @@ ROLE_ORDER = {"rprr": ("base", "lift", "elbow", "tool"),
               "rrpr": ("base", "elbow", "lift", "tool")}
 
 
-def _servo(watts: float) -> Motor:
-    """Catalogue-typical low-inertia 3000/6000 rpm AC servo motors (e.g. the 200 V
-    Yaskawa Sigma-7 SGM7J, Panasonic MINAS A6 MSMF and Mitsubishi HG-KR ranges)."""
-    table = {  # W: rotor inertia [kg m^2], rated, peak [N m]
-        50: (0.0395e-4, 0.159, 0.557), 100: (0.0659e-4, 0.318, 1.11),
-        200: (0.263e-4, 0.637, 2.23), 400: (0.486e-4, 1.27, 4.46),
-        750: (1.59e-4, 2.39, 8.36),
-    }
-    J, rated, peak = table[watts]
+#: Catalogue-typical low-inertia 3000/6000 rpm AC servo motors by rated power [W]: rotor
+#: inertia [kg m^2], rated and peak torque [N m] (the 200 V Yaskawa Sigma-7 SGM7J,
+#: Panasonic MINAS A6 MSMF and Mitsubishi HG-KR ranges; 1 kW: the SGM7A-10 class).
+SERVO_SIZES = MappingProxyType({
+    50: (0.0395e-4, 0.159, 0.557), 100: (0.0659e-4, 0.318, 1.11),
+    200: (0.263e-4, 0.637, 2.23), 400: (0.486e-4, 1.27, 4.46),
+    750: (1.59e-4, 2.39, 8.36), 1000: (2.0e-4, 3.18, 9.55),
+})
+
+
+def servo_motor(watts: int) -> Motor:
+    """The servo of :data:`SERVO_SIZES` of ``watts`` W (3000 rpm rated, 6000 max)."""
+    if watts not in SERVO_SIZES:
+        raise ScaraPinError(f"no servo of {watts!r} W: the sizes are "
+                            f"{', '.join(map(str, SERVO_SIZES))} W")
+    J, rated, peak = SERVO_SIZES[watts]
     return Motor(J, rated, peak, 3000 * RPM, 6000 * RPM)
 
 
@@ -184,7 +191,7 @@ TRANSMISSIONS = {"base": Transmission(ratio=80, efficiency=0.75),
 
 def _servo_set(name: str, watts: dict[str, int], source: str) -> ActuatorSet:
     """The servo of ``watts[role]`` W on each role's :data:`TRANSMISSIONS`."""
-    return ActuatorSet(name, **{role: Actuator(_servo(watts[role]), t)
+    return ActuatorSet(name, **{role: Actuator(servo_motor(watts[role]), t)
                                 for role, t in TRANSMISSIONS.items()}, source=source)
 
 
@@ -220,5 +227,5 @@ def joint_limits(actuators) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             np.array([a.speed_limit for a in actuators]))
 
 
-__all__ = ["ACTUATOR_SETS", "Actuator", "ActuatorSet", "Motor", "Transmission",
-           "get_actuator_set", "joint_limits"]
+__all__ = ["ACTUATOR_SETS", "Actuator", "ActuatorSet", "Motor", "SERVO_SIZES", "Transmission",
+           "get_actuator_set", "joint_limits", "servo_motor"]

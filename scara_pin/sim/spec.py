@@ -124,7 +124,7 @@ def _choice(kind: str, *, optional: bool = False, objects: tuple[str, ...] = ())
         if value is None and optional:
             return None
         if not isinstance(value, (str, int)) or isinstance(value, bool):
-            if type(value).__name__ in objects:
+            if any(c.__name__ in objects for c in type(value).__mro__):  # or a subclass
                 return value
             if kind == "plant" and hasattr(value, "aba") and hasattr(value, "aba_derivatives"):
                 return value

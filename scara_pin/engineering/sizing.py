@@ -1,0 +1,277 @@
+"""The smallest motors and transmissions that run the standard cycle in a target time.
+
+Cost: the total rated power [W] of the four motors. A servo's price, frame size, drive
+rating and cabinet cooling all grow with its rated power, and catalogues are ordered by it;
+the transmissions are taken as costing alike within a role.
+
+Constraints, per candidate set (a motor and a transmission per role, from a
+:class:`~scara_pin.engineering.catalogue.Catalogue`):
+
+1. the time-optimal standard cycle (:func:`~scara_pin.motion.cycle.cycle_time`: TOPP-RA
+   with each actuator's torque-speed curve and speed limit, the friction sized to the
+   candidates' rated torques as in the comparison's plant) takes at most ``cycle_time``;
+   its timing keeps every joint's torque within the curve at the speed it runs and every
+   speed within the limit by construction;
+2. with ``continuous``: each motor's RMS torque over the repeated cycle, tau_j / (eta N)
+   at the motor, at most its rated torque (the thermal check of motor sizing).
+
+The search (no timing is spent on a candidate the pruning cuts):
+
+- prune, per role: a pair whose peak torque at the joint cannot hold the robot against
+  gravity anywhere on the cycle's path, or whose top speed is below the path's joint travel
+  over half the target (the average speed any timing of a leg needs);
+- keep, per motor, the two transmissions nearest the inertia-matching ratio
+  N* = sqrt(J_load / J_m) (J_load: the joint's largest M_jj on the path), which maximises
+  the acceleration a motor can give its load;
+- start from each role's largest motor; then coordinate descent: role by role, the
+  cheapest candidate that keeps the set feasible with the other roles fixed, until a pass
+  changes nothing. The result is a local optimum: every single-role step down fails a
+  constraint (:attr:`Sizing.smaller` says which), checked with one timing each.
+
+Every timing is counted (:attr:`Sizing.timings`); timings of the same set are cached.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core.errors import ScaraPinError
+from ..core.validation import choice, count, positive
+from ..dynamics.friction import Friction, sized_to_actuators
+from ..dynamics.terms import gravity, mass_matrix
+from ..model.actuators import ROLE_ORDER, Actuator, ActuatorSet
+from ..model.params import ROBOT_NAMES
+from ..model.robot import load_robot
+from ..motion.cycle import PLACEMENTS, CycleResult, cycle_time, standard_cycle
+from ..motion.timing import GRIDPOINTS
+from .catalogue import CATALOGUE, ROLES, Catalogue
+
+#: The cost minimised, in words.
+COST = "total rated power of the four motors [W]"
+#: Transmissions kept per motor (nearest the inertia-matching ratio).
+PER_MOTOR = 2
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One motor through one transmission for one role."""
+
+    role: str
+    motor: str
+    transmission: str
+    power_w: float
+    actuator: Actuator
+
+
+@dataclass(frozen=True)
+class Sizing:
+    """The chosen set for one robot and target.
+
+    robot, target_s, payload_kg, placement, continuous : what was asked
+    chosen : {role: Candidate} (None where the target cannot be met)
+    cycle : the chosen set's CycleResult (or the fastest set's when unreachable)
+    reached : the target is met; fastest_s : the fastest cycle the catalogue's largest
+    entries reach (when not reached) [s]
+    joints : per joint {role, binding, margin, torque, speed, rms}: the constraint closest
+    to its limit and 1 - its use (torque: peak |tau| over the curve; speed: peak |dq| over
+    the limit; rms: RMS motor torque over rated, with ``continuous``)
+    smaller : {role: what one size smaller fails}
+    timings : cycle timings spent; pruned : candidates cut before any timing
+    """
+
+    robot: str
+    target_s: float
+    payload_kg: float
+    placement: str
+    continuous: bool
+    chosen: dict | None
+    cycle: CycleResult | None
+    reached: bool
+    fastest_s: float | None
+    joints: list = field(default_factory=list)
+    smaller: dict = field(default_factory=dict)
+    timings: int = 0
+    pruned: int = 0
+    wall_time_s: float = 0.0
+
+    @property
+    def total_power_w(self) -> float | None:
+        return None if self.chosen is None else sum(c.power_w for c in self.chosen.values())
+
+    def as_dict(self) -> dict:
+        return {"robot": self.robot, "target_s": self.target_s, "payload_kg": self.payload_kg,
+                "placement": self.placement, "continuous": self.continuous,
+                "reached": self.reached, "fastest_s": self.fastest_s,
+                "cost": COST, "total_power_w": self.total_power_w,
+                "chosen": None if self.chosen is None else {
+                    r: {"motor": c.motor, "transmission": c.transmission, "power_w": c.power_w}
+                    for r, c in self.chosen.items()},
+                "cycle_time_s": None if self.cycle is None else self.cycle.cycle_time_s,
+                "joints": self.joints, "one_size_smaller": self.smaller,
+                "timings": self.timings, "pruned": self.pruned,
+                "wall_time_s": self.wall_time_s,
+                "units": {"target_s": "s", "cycle_time_s": "s", "total_power_w": "W",
+                          "margin": "1 (1 - the constraint's use)"}}
+
+
+def _actuator_set(chosen: dict, name: str) -> ActuatorSet:
+    return ActuatorSet(name, **{r: chosen[r].actuator for r in ROLES},
+                       source="; ".join(f"{r}: {c.motor} on {c.transmission}"
+                                        for r, c in chosen.items()))
+
+
+def rms_motor_torque(cycle: CycleResult, actuators) -> np.ndarray:
+    """Per joint, the RMS motor torque over the repeated cycle [N m]: tau_j / (eta N)
+    integrated (trapezoids) over both legs."""
+    sq, T = 0.0, 0.0
+    for leg in (cycle.go, cycle.back):
+        m = leg.tau / np.array([a.transmission.efficiency * a.transmission.n
+                                for a in actuators])
+        sq = sq + np.trapezoid(m**2, leg.t, axis=0)
+        T += leg.duration
+    return np.sqrt(sq / T)
+
+
+def size_actuators(robot: str, *, cycle_time_s: float = 0.5, payload: float = 2.0,
+                   placement: str = "mid", catalogue: Catalogue = CATALOGUE,
+                   continuous: bool = False, gridpoints: int = GRIDPOINTS,
+                   progress: Callable[[str], None] | None = None) -> Sizing:
+    """The set of least :data:`COST` from ``catalogue`` that runs the standard cycle of
+    ``robot`` ("rprr" or "rrpr") with ``payload`` [kg] at ``placement`` in at most
+    ``cycle_time_s`` [s] (module docstring: constraints and search)."""
+    name = choice(getattr(robot, "name", robot), ROBOT_NAMES, "robot")
+    target = positive(cycle_time_s, "cycle_time [s]", high=60.0)
+    payload = positive(payload, "payload [kg]", allow_zero=True, high=100.0)
+    choice(placement, PLACEMENTS, "placement")
+    count(gridpoints, "gridpoints", low=20, high=20_000)
+    if not isinstance(catalogue, Catalogue):
+        raise ScaraPinError("catalogue must be a Catalogue (sp.CATALOGUE or "
+                            "sp.read_catalogue(path))")
+    t0 = time.perf_counter()
+    bare = load_robot(name, payload=payload)
+    _, q = standard_cycle(bare, placement=placement)
+    hold = np.abs(gravity(bare, q)).max(axis=0)
+    travel = np.abs(np.diff(q, axis=0)).sum(axis=0)
+    need_speed = travel / (0.5 * target)
+    load = np.diagonal(mass_matrix(bare, q), axis1=1, axis2=2).max(axis=0)
+    roles = ROLE_ORDER[name]
+    candidates: dict[str, list[Candidate]] = {}
+    pruned = 0
+    for j, role in enumerate(roles):
+        kept = []
+        for mname, motor in catalogue.motors.items():
+            pairs = []
+            for tname, tr in catalogue.transmissions[role].items():
+                a = Actuator(motor, tr)
+                if a.torque_limit < hold[j] or a.speed_limit < need_speed[j]:
+                    pruned += 1
+                    continue
+                matched = math.sqrt(load[j] / motor.rotor_inertia)
+                pairs.append((abs(math.log(tr.n / matched)), tname, a))
+            pairs.sort(key=lambda p: p[0])
+            pruned += max(0, len(pairs) - PER_MOTOR)
+            kept += [Candidate(role, mname, tname, catalogue.power_w[mname], a)
+                     for _, tname, a in pairs[:PER_MOTOR]]
+        if not kept:
+            raise ScaraPinError(
+                f"no {role} actuator of the catalogue can run the cycle: it needs "
+                f"{hold[j]:.4g} at rest against gravity and {need_speed[j]:.3g} on average "
+                f"(joint {j + 1} units) for {target:g} s; give a larger catalogue or a longer "
+                "cycle time")
+        candidates[role] = sorted(kept, key=lambda c: (c.power_w, c.motor, c.transmission))
+
+    cache: dict[tuple, tuple[float, CycleResult | None, str]] = {}
+
+    def timed(chosen: dict) -> tuple[float, CycleResult | None, str]:
+        """(cycle time or inf, the result, why it fails or "")."""
+        key = tuple((chosen[r].motor, chosen[r].transmission) for r in ROLES)
+        if key in cache:
+            return cache[key]
+        aset = _actuator_set(chosen, f"sized-{len(cache)}")
+        acts = aset.for_robot(bare)
+        fric = sized_to_actuators(Friction("dissipative"), acts)
+        try:
+            c = cycle_time(name, payload=payload, actuators=aset, placement=placement,
+                           friction=fric, gridpoints=gridpoints)
+        except ScaraPinError as exc:
+            cache[key] = (math.inf, None, str(exc))
+            return cache[key]
+        why = ""
+        if c.cycle_time_s > target:
+            why = f"cycle {c.cycle_time_s:.4g} s > {target:g} s"
+        elif continuous:
+            rms = rms_motor_torque(c, acts)
+            rated = np.array([a.motor.rated_torque for a in acts])
+            over = np.flatnonzero(rms > rated)
+            if over.size:
+                j = int(over[0])
+                why = (f"RMS torque of joint {j + 1} {rms[j]:.3g} N m > rated "
+                       f"{rated[j]:.3g} N m")
+        cache[key] = (c.cycle_time_s, c, why)
+        if progress is not None:
+            progress(f"timing {len(cache)}: {', '.join(f'{m}/{t}' for m, t in key)} -> "
+                     f"{c.cycle_time_s:.4g} s{' (' + why + ')' if why else ''}")
+        return cache[key]
+
+    def feasible(chosen):
+        return timed(chosen)[2] == ""
+
+    chosen = {r: candidates[r][-1] for r in ROLES}  # each role's largest
+    if not feasible(chosen):
+        # the fastest the catalogue reaches: each role's largest motor, its best transmission
+        for r in ROLES:
+            top = [c for c in candidates[r] if c.power_w == candidates[r][-1].power_w]
+            chosen[r] = min(top, key=lambda c: timed({**chosen, r: c})[0])
+        if not feasible(chosen):
+            best = timed(chosen)
+            return Sizing(name, target, payload, placement, continuous, None, best[1], False,
+                          best[0], timings=len(cache), pruned=pruned,
+                          wall_time_s=time.perf_counter() - t0)
+    changed = True
+    while changed:
+        changed = False
+        for r in ROLES:
+            for c in candidates[r]:
+                if c is chosen[r] or c.power_w > chosen[r].power_w:
+                    break
+                if feasible({**chosen, r: c}):
+                    chosen[r], changed = c, True
+                    break
+    # the optimality check: one motor size smaller on each role, any of its transmissions
+    smaller = {}
+    for r in ROLES:
+        below = [c for c in candidates[r] if c.power_w < chosen[r].power_w]
+        if not below:
+            smaller[r] = ("the catalogue's smallest motor" if chosen[r].power_w ==
+                          min(catalogue.power_w.values()) else
+                          "every smaller motor is cut by the pruning (gravity or path speed)")
+            continue
+        size = max(c.power_w for c in below)
+        fails = [f"{c.motor}/{c.transmission}: {timed({**chosen, r: c})[2]}"
+                 for c in below if c.power_w == size]
+        smaller[r] = "; ".join(fails)
+    _, cycle, _ = timed(chosen)
+    acts = _actuator_set(chosen, "sized").for_robot(bare)
+    rms = rms_motor_torque(cycle, acts)
+    joints = []
+    for j, role in enumerate(roles):
+        use = {"torque": float(max(cycle.go.peak_torque_fraction[j],
+                                   cycle.back.peak_torque_fraction[j])),
+               "speed": float(max(cycle.go.peak_speed_fraction[j],
+                                  cycle.back.peak_speed_fraction[j]))}
+        if continuous:
+            use["rms"] = float(rms[j] / acts[j].motor.rated_torque)
+        binding = max(use, key=use.get)
+        # a time-optimal cycle runs its binding joints at their limits: margin 0 there
+        joints.append({"joint": j + 1, "role": role, "binding": binding,
+                       "margin": max(0.0, 1.0 - use[binding]), **use})
+    return Sizing(name, target, payload, placement, continuous, chosen, cycle, True, None,
+                  joints, smaller, len(cache), pruned, time.perf_counter() - t0)
+
+
+__all__ = ["COST", "Candidate", "Sizing", "rms_motor_torque", "size_actuators"]
