@@ -27,6 +27,9 @@ from .design.stability import stability_map
 from .dynamics.friction import MODELS as FRICTION_MODELS
 from .dynamics.friction import Friction
 from .dynamics.terms import coriolis_matrix, gravity, mass_matrix
+from .engineering.catalogue import CATALOGUE, read_catalogue
+from .engineering.identification import control_with, run_identification
+from .engineering.sizing import COST, size_actuators
 from .metrics.tracking import MISS_TOLERANCE, summary
 from .model.actuators import ACTUATOR_SETS
 from .model.kinematics import fk, ik, jacobian_det, manipulability
@@ -238,6 +241,68 @@ def _cmd_cycle(args) -> int:
         print("    peak |torque| / limit: " + ", ".join(
             f"joint {j + 1} {p:.4g}/{lim:.4g}" for j, (p, lim) in
             enumerate(zip(pk["peak"], pk["limit"], strict=True))))
+    return 0
+
+
+def _cmd_size(args) -> int:
+    catalogue = CATALOGUE if args.catalogue is None else read_catalogue(args.catalogue)
+    robots = ("rprr", "rrpr") if args.robot == "both" else (args.robot,)
+    def progress(message: str) -> None:  # one line per timing: the search is long
+        print(f"scara-pin size: {message}", file=sys.stderr, flush=True)
+
+    found = [size_actuators(r, cycle_time_s=args.cycle_time, payload=args.payload,
+                            placement=args.placement, catalogue=catalogue,
+                            continuous=args.continuous,
+                            progress=None if args.quiet else progress)
+             for r in robots]
+    out = {"catalogue": catalogue.source, "cost": COST,
+           "search": "prune (gravity at rest, the path's average speed), two transmissions "
+                     "per motor nearest the inertia-matching ratio, coordinate descent "
+                     "from the largest motors; every timing counted",
+           "robots": {s.robot: s.as_dict() for s in found}}
+    if args.json:
+        _print_json(out)
+        return 0
+    print(f"the smallest {COST} for the standard cycle in {args.cycle_time:g} s with "
+          f"{args.payload:g} kg ({args.placement}); catalogue: {catalogue.source}")
+    for s in found:
+        if not s.reached:
+            print(f"  {s.robot}: not reachable with this catalogue: the fastest cycle of its "
+                  f"largest entries is {s.fastest_s:.4g} s ({s.timings} timings)")
+            continue
+        print(f"  {s.robot}: {s.total_power_w:g} W, cycle {s.cycle.cycle_time_s:.4f} s "
+              f"({s.timings} timings, {s.pruned} candidates pruned, {s.wall_time_s:.1f} s)")
+        for j, (role, c) in zip(s.joints, s.chosen.items(), strict=False):
+            print(f"    {role:5s} {c.motor} on {c.transmission}: binding {j['binding']}, "
+                  f"margin {100 * j['margin']:.1f} %; one size smaller: {s.smaller[role]}")
+    return 0
+
+
+def _cmd_identify(args) -> int:
+    tau_sd, q_sd = args.noise
+    run, _ = run_identification(args.robot, payload=args.payload, noise_tau=tau_sd,
+                                noise_q=q_sd, seed=args.seed, friction=not args.rigid)
+    out = run.as_dict()
+    if args.control:
+        out["control"] = [dict(zip(("controller", "model", "rms_task_error_m",
+                                    "rms_yaw_error_rad", "missed_joints"), row, strict=True))
+                          for row in control_with(run)]
+    if args.json:
+        _print_json(out)
+        return 0
+    i = run.identification
+    print(f"{args.robot} with {args.payload:g} kg, torque noise {tau_sd:g} N m (N), encoder "
+          f"noise {q_sd:g} rad (m): {len(i.estimate)} base parameters from {i.samples} "
+          f"equations, condition number {i.condition:.4g}")
+    for row in out["parameters"]:
+        print(f"  {row['combination']:58s} {row['estimate']:11.5g} +- {row['std']:.2g} "
+              f"{row['unit']:9s} (true {row['true']:.5g})")
+    print(f"  payload identified: {run.payload_estimate_kg:.4f} kg (carried "
+          f"{run.payload_kg:g} kg); residual RMS "
+          + ", ".join(f"{x:.3g}" for x in i.residual_rms) + " N m (N)")
+    for row in out.get("control", []):
+        print(f"  {row['controller']:16s} with the {row['model']:24s} model: RMS task error "
+              f"{row['rms_task_error_m']:.3e} m")
     return 0
 
 
@@ -637,6 +702,41 @@ def build_parser() -> argparse.ArgumentParser:
                    + " (default mid)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_cycle)
+
+    p = sub.add_parser("size", help="the smallest motors and gears for a cycle time")
+    p.add_argument("--robot", choices=("rprr", "rrpr", "both"), default="both",
+                   help="which robot (default both)")
+    p.add_argument("--cycle-time", type=float, default=0.5, metavar="S",
+                   help="the standard cycle's target time [s] (default 0.5)")
+    p.add_argument("--payload", type=float, default=2.0, help="payload [kg] (default 2)")
+    p.add_argument("--placement", choices=tuple(PLACEMENTS), default="mid",
+                   help="the cycle's placement (default mid)")
+    p.add_argument("--catalogue", metavar="FILE", default=None,
+                   help="a TOML or JSON catalogue of motors and transmissions (default: the "
+                   "built-in one, 50 W to 1 kW)")
+    p.add_argument("--continuous", action="store_true",
+                   help="also hold each motor's RMS torque over the repeated cycle within "
+                   "its rated torque")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_size)
+
+    p = sub.add_parser("identify", help="excite, record and identify the simulated robot")
+    p.add_argument("--robot", choices=ROBOT_NAMES, default="rprr",
+                   help="which robot (default rprr)")
+    p.add_argument("--payload", type=float, default=2.0, help="payload [kg] (default 2)")
+    p.add_argument("--noise", type=float, nargs=2, default=(0.0, 0.0),
+                   metavar=("TORQUE", "ENCODER"),
+                   help="SD of the recorded torque's noise [N m, N] and of the encoders' "
+                   "[rad, m] (default 0 0)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the noise and excitation")
+    p.add_argument("--rigid", action="store_true",
+                   help="identify the rigid body alone (no friction columns)")
+    p.add_argument("--control", action="store_true",
+                   help="then track linear-1 with the identified model as the nominal of "
+                   "computed-torque and pd-gravity, beside the true and the no-payload one")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_identify)
 
     p = sub.add_parser("view", help="animate robots in Meshcat (server or HTML file)")
     p.add_argument("--robot", required=True, choices=(*ROBOT_NAMES, "both"),

@@ -43,7 +43,7 @@ from .errors import ScaraPinError
 #: Name of the marker file in every folder scara-pin writes (report, sweep).
 MARKER = ".scara-pin-output"
 #: Folder kinds that carry a marker.
-FOLDER_KINDS = ("report", "sweep")
+FOLDER_KINDS = ("report", "sweep", "design-map")
 
 
 def _umask() -> int:

@@ -155,8 +155,8 @@ def standard_cycle(robot: Robot, *, placement: str = "mid") -> tuple[np.ndarray,
 
 def cycle_time(robot_name: str, *, payload: float = 2.0, actuators: str | None = None,
                placement: str = "mid", friction: Friction | None = None,
-               gridpoints: int = GRIDPOINTS, start_from: CycleResult | None = None
-               ) -> CycleResult:
+               gridpoints: int = GRIDPOINTS, start_from: CycleResult | None = None,
+               params=None) -> CycleResult:
     """The minimum time of the standard cycle on one robot.
 
     robot_name : "rprr" or "rrpr"
@@ -168,10 +168,12 @@ def cycle_time(robot_name: str, *, payload: float = 2.0, actuators: str | None =
     start_from : a cycle of the same robot and placement (another payload, friction or
     grid) whose path speeds, interpolated onto this grid, start each leg's fixed point
     (a warm start: the same result to the fixed point's tolerance, in fewer passes)
+    params : the robot's RobotParams (other link lengths or masses; default the preset's),
+    built into its URDF and loaded through Pinocchio as ``load_robot`` does
     """
     positive(payload, "payload [kg]", allow_zero=True)
     actuators = actuators or next(iter(ACTUATOR_SETS))
-    robot = load_robot(robot_name, payload=payload, actuators=actuators)
+    robot = load_robot(robot_name, payload=payload, actuators=actuators, params=params)
     if not robot.is_scara:
         raise ScaraPinError("the standard cycle is for rprr and rrpr")
     _, q = standard_cycle(robot, placement=placement)

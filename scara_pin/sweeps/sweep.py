@@ -222,9 +222,12 @@ def _connect(Client, address: str):
     return client
 
 
-def _executor(workers: int | None, dask: str | None):
+def point_executor(workers: int | None, dask: str | None,
+                   task: Callable[[dict], dict] | None = None):
     """A function mapping sweep points to an iterator of records (as they complete), on
-    a local process pool or a Dask cluster."""
+    a local process pool or a Dask cluster; each point is ``task(point)`` (default
+    :func:`sweep_task`: one run; a picklable module-level function that never raises)."""
+    task = sweep_task if task is None else task
     if dask is not None:
         try:
             from distributed import Client, as_completed
@@ -234,7 +237,7 @@ def _executor(workers: int | None, dask: str | None):
         client = _connect(Client, dask)
 
         def run(tasks):
-            futures = client.map(sweep_task, tasks, pure=False)
+            futures = client.map(task, tasks, pure=False)
             # a lost scheduler: our one line, not distributed's ERROR lines
             quiet = [logging.getLogger(name) for name in
                      {"distributed", *logging.root.manager.loggerDict}
@@ -269,10 +272,10 @@ def _executor(workers: int | None, dask: str | None):
     def run(tasks):
         if n <= 1:
             for params in tasks:
-                yield sweep_task(params)
+                yield task(params)
             return
         with worker_pool(n) as pool:
-            for fut in done([pool.submit(sweep_task, p) for p in tasks]):
+            for fut in done([pool.submit(task, p) for p in tasks]):
                 yield fut.result()
     return run
 
@@ -300,7 +303,7 @@ def run_sweep(scenario: Scenario, out: str | Path, *, workers: int | None = None
         if found != fingerprint:
             raise ScaraPinError(f"{out} holds the sweep of another scenario; choose another "
                                 "--out (a folder of this scenario resumes)")
-    executor = _executor(workers, dask)  # contacts the scheduler before any folder exists
+    executor = point_executor(workers, dask)  # contacts the scheduler before any folder exists
     created = not out.exists()
     with os_errors(out):
         out.mkdir(exist_ok=True)
