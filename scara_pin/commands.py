@@ -28,6 +28,7 @@ from .dynamics.friction import MODELS as FRICTION_MODELS
 from .dynamics.friction import Friction
 from .dynamics.terms import coriolis_matrix, gravity, mass_matrix
 from .engineering.catalogue import CATALOGUE, read_catalogue
+from .engineering.design_map import PAYLOADS, SPLITS, design_map
 from .engineering.identification import control_with, run_identification
 from .engineering.sizing import COST, size_actuators
 from .metrics.tracking import MISS_TOLERANCE, summary
@@ -306,6 +307,33 @@ def _cmd_identify(args) -> int:
     return 0
 
 
+def _cmd_design_map(args) -> int:
+    def note(message: str) -> None:
+        print(f"scara-pin design-map: {message}", file=sys.stderr, flush=True)
+
+    result = design_map(splits=args.splits or SPLITS, payloads=args.payloads or PAYLOADS,
+                        actuators=args.actuators, out=args.out, workers=args.workers,
+                        dask=args.dask, progress=None if args.quiet else note)
+    out = result.as_dict()
+    if args.json:
+        _print_json(out)
+        return 0
+    wins = result.variant_wins()
+    print(f"cycle time rprr / rrpr over split L1/(L1+L3) and payload ({args.actuators}, "
+          f"reach {out['reach_m']:g} m, {out['placement']} placement); below 1 the variant "
+          "is faster")
+    z = result.grid()
+    print("  payload \\ split " + " ".join(f"{s:6.2f}" for s in result.splits))
+    for p, row in zip(result.payloads, z, strict=True):
+        print(f"  {p:8.1f} kg     " + " ".join("   -  " if np.isnan(v) else f"{v:6.3f}"
+                                             for v in row))
+    print(f"  the variant is faster at {len(wins)} of {z.size} points"
+          + (f": {wins}" if wins else ""))
+    if args.out:
+        print(Path(args.out) / "design_map.csv")
+    return 0
+
+
 def _cmd_simulate(args) -> int:
     if args.save is not None and (not str(args.save).endswith(".npz")
                                   or Path(args.save).name == ".npz"):
@@ -462,7 +490,7 @@ def _cmd_report(args) -> int:
         print(f"[{time.perf_counter() - t0:6.1f} s] {message}", file=sys.stderr, flush=True)
 
     out = write_report(args.out, quick=args.quick, force=args.force, workers=args.workers,
-                       progress=note)
+                       design=args.design, progress=note)
     print(f"{out / 'report.html'}")
     print(f"{out / 'report.md'}")
     return 0
@@ -738,6 +766,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_identify)
 
+    p = sub.add_parser("design-map", help="where the variant is the faster machine: cycle "
+                       "time over link split and payload")
+    p.add_argument("--splits", type=float, nargs="+", metavar="S", default=None,
+                   help="L1 / (L1 + L3) values in (0, 1) (default 0.3 to 0.7 by 0.05)")
+    p.add_argument("--payloads", type=float, nargs="+", metavar="KG", default=None,
+                   help="payloads [kg] (default 0 to 5 by 1)")
+    p.add_argument("--actuators", choices=tuple(ACTUATOR_SETS),
+                   default=next(iter(ACTUATOR_SETS)), help="the actuator set of both designs "
+                   f"(default {next(iter(ACTUATOR_SETS))})")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="write points.jsonl as points finish (an interrupted map resumes "
+                   "there), then design_map.csv, .json and .png")
+    p.add_argument("--workers", type=_positive_int, default=None,
+                   help="processes (default: all cores)")
+    p.add_argument("--dask", metavar="ADDRESS", default=None,
+                   help="run the points on a Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=_cmd_design_map)
+
     p = sub.add_parser("view", help="animate robots in Meshcat (server or HTML file)")
     p.add_argument("--robot", required=True, choices=(*ROBOT_NAMES, "both"),
                    help="the robot to show, or both side by side")
@@ -758,6 +806,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("report", help="build the comparison report (the main job)")
     p.add_argument("--out", default="report", help="output folder (default: ./report)")
     p.add_argument("--quick", action="store_true", help="a reduced set (2 trajectories, 1 s)")
+    p.add_argument("--design", action="store_true",
+                   help="section 11 in full: motor sizing for 0.5 s and 0.35 s on both designs "
+                   "and the full design map (adds about 4 minutes)")
     p.add_argument("--force", action="store_true", help="replace an existing --out folder")
     p.add_argument("--workers", type=_positive_int, default=None,
                    help="simulation processes (default: all cores; 1 = in process)")

@@ -50,7 +50,7 @@ from .render import render
 
 #: The sections of the default report, in order (files in comparisons/).
 SECTIONS = ("models", "equations", "dynamics_comparison", "study", "beyond", "robustness",
-            "fair", "digital", "cycle", "conclusions")
+            "fair", "digital", "cycle", "conclusions", "design")
 #: Sections built in a second process beside the others (each half then keeps both cores
 #: busy while the other draws, writes or designs gains): they share no run with the rest,
 #: so each distinct run is still simulated once (``timings.json`` counts any run
@@ -65,9 +65,11 @@ class ReportContext:
     """What a section script gets: the output folder, the mode, and helpers."""
 
     def __init__(self, out: Path, *, quick: bool = False, workers: int | None = None,
-                 progress: Callable[[str], None] | None = None) -> None:
+                 progress: Callable[[str], None] | None = None, design: bool = False) -> None:
         self.out = out
         self.quick = quick
+        #: the design studies' heavier parts (sizing, the full design map): ``--design``
+        self.design = design
         self.workers = workers
         self._progress = progress or (lambda msg: None)
         self._runs: dict = {}
@@ -149,7 +151,7 @@ def load_section(key: str):
 
 
 def write_report(out: str | Path, *, sections: Sequence[str] = SECTIONS, quick: bool = False,
-                 force: bool = False, workers: int | None = None,
+                 force: bool = False, workers: int | None = None, design: bool = False,
                  progress: Callable[[str], None] | None = None,
                  title: str = "scara-pin: the R-P-R-R SCARA variant versus the standard SCARA"
                  ) -> Path:
@@ -160,7 +162,8 @@ def write_report(out: str | Path, *, sections: Sequence[str] = SECTIONS, quick: 
 
     def build(tmp: Path) -> None:
         with os_errors(out):  # a full disk or a vanished folder: one line
-            ctx = ReportContext(tmp, quick=quick, workers=workers, progress=note)
+            ctx = ReportContext(tmp, quick=quick, workers=workers, progress=note,
+                                design=design)
             warm_up(note)  # before any fork: every process inherits the compiled kernels
             order = list(sections)
             second = [k for k in order if k in SECOND_PROCESS]
@@ -237,9 +240,12 @@ def section_main(key: str, argv=None) -> int:
     ap.add_argument("--out", required=True, help="output folder (must not exist)")
     ap.add_argument("--quick", action="store_true", help="reduced set")
     ap.add_argument("--force", action="store_true", help="replace an existing --out")
+    ap.add_argument("--design", action="store_true",
+                    help="the design studies in full (section 11: sizing, the full map)")
     args = ap.parse_args(argv)
     try:
         write_report(args.out, sections=[key], quick=args.quick, force=args.force,
+                     design=args.design,
                      progress=lambda m: print(m, file=sys.stderr),
                      title=f"scara-pin report section: {key}")
     except ScaraPinError as exc:
