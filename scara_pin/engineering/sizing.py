@@ -13,7 +13,9 @@ Constraints, per candidate set (a motor and a transmission per role, from a
    its timing keeps every joint's torque within the curve at the speed it runs and every
    speed within the limit by construction;
 2. with ``continuous``: each motor's RMS torque over the repeated cycle, tau_j / (eta N)
-   at the motor, at most its rated torque (the thermal check of motor sizing).
+   at the motor, at most its rated torque (the thermal check of motor sizing), on the
+   cycle run at the target time (:func:`at_cycle_time`: the minimum-time motion stretched
+   to it, torques recomputed), since a time-optimal motion uses the peak torque throughout.
 
 The search (no timing is spent on a candidate the pruning cuts):
 
@@ -78,8 +80,9 @@ class Sizing:
     reached : the target is met; fastest_s : the fastest cycle the catalogue's largest
     entries reach (when not reached) [s]
     joints : per joint {role, binding, margin, torque, speed, rms}: the constraint closest
-    to its limit and 1 - its use (torque: peak |tau| over the curve; speed: peak |dq| over
-    the limit; rms: RMS motor torque over rated, with ``continuous``)
+    to its limit and 1 - its use, on the cycle run at the target time (:func:`at_cycle_time`;
+    torque: peak |tau| over the curve at the speed; speed: peak |dq| over the limit; rms:
+    RMS motor torque over rated, with ``continuous``)
     smaller : {role: what one size smaller fails}
     timings : cycle timings spent; pruned : candidates cut before any timing
     """
@@ -98,6 +101,11 @@ class Sizing:
     timings: int = 0
     pruned: int = 0
     wall_time_s: float = 0.0
+
+    @property
+    def actuator_set(self) -> ActuatorSet | None:
+        """The chosen set, to load a robot with (``sp.load_robot(name, actuators=...)``)."""
+        return None if self.chosen is None else _actuator_set(self.chosen, "sized")
 
     @property
     def total_power_w(self) -> float | None:
@@ -135,6 +143,26 @@ def rms_motor_torque(cycle: CycleResult, actuators) -> np.ndarray:
         sq = sq + np.trapezoid(m**2, leg.t, axis=0)
         T += leg.duration
     return np.sqrt(sq / T)
+
+
+def at_cycle_time(cycle: CycleResult, robot, friction: Friction, target: float):
+    """The cycle run in ``target`` [s] instead of its minimum: each leg's time stretched by
+    k = target / cycle time (t' = k t, dq' = dq / k, ddq' = ddq / k^2), its torque
+    recomputed (RNEA with armature, plus the friction at the new speeds). A machine runs
+    its cycle at the time asked, not faster: the thermal check belongs to that motion."""
+    from types import SimpleNamespace
+
+    from ..motion.timing import inverse_dynamics
+
+    k = target / cycle.cycle_time_s
+    inv = inverse_dynamics(robot)
+    legs = []
+    for leg in (cycle.go, cycle.back):
+        dq, ddq = leg.dq / k, leg.ddq / k**2
+        tau = np.array([inv(a, b, c) for a, b, c in zip(leg.q, dq, ddq, strict=True)]) \
+            + friction.torque(dq)
+        legs.append(SimpleNamespace(t=leg.t * k, dq=dq, tau=tau, duration=leg.duration * k))
+    return SimpleNamespace(go=legs[0], back=legs[1])
 
 
 def size_actuators(robot: str, *, cycle_time_s: float = 0.5, payload: float = 2.0,
@@ -205,7 +233,8 @@ def size_actuators(robot: str, *, cycle_time_s: float = 0.5, payload: float = 2.
         if c.cycle_time_s > target:
             why = f"cycle {c.cycle_time_s:.4g} s > {target:g} s"
         elif continuous:
-            rms = rms_motor_torque(c, acts)
+            robot = load_robot(name, payload=payload, actuators=aset)
+            rms = rms_motor_torque(at_cycle_time(c, robot, fric, target), acts)
             rated = np.array([a.motor.rated_torque for a in acts])
             over = np.flatnonzero(rms > rated)
             if over.size:
@@ -256,22 +285,28 @@ def size_actuators(robot: str, *, cycle_time_s: float = 0.5, payload: float = 2.
                  for c in below if c.power_w == size]
         smaller[r] = "; ".join(fails)
     _, cycle, _ = timed(chosen)
-    acts = _actuator_set(chosen, "sized").for_robot(bare)
-    rms = rms_motor_torque(cycle, acts)
+    aset = _actuator_set(chosen, "sized")
+    acts = aset.for_robot(bare)
+    run = at_cycle_time(cycle, load_robot(name, payload=payload, actuators=aset),
+                        sized_to_actuators(Friction("dissipative"), acts), target)
+    rms = rms_motor_torque(run, acts)
     joints = []
-    for j, role in enumerate(roles):
-        use = {"torque": float(max(cycle.go.peak_torque_fraction[j],
-                                   cycle.back.peak_torque_fraction[j])),
-               "speed": float(max(cycle.go.peak_speed_fraction[j],
-                                  cycle.back.peak_speed_fraction[j]))}
+    for j, role in enumerate(roles):  # the uses on the cycle run at the target time
+        a = acts[j]
+        use = {"torque": float(max((np.abs(leg.tau[:, j])
+                                    / a.torque_available(np.minimum(np.abs(leg.dq[:, j]),
+                                                                    a.speed_limit))).max()
+                                   for leg in (run.go, run.back))),
+               "speed": float(max(np.abs(leg.dq[:, j]).max() for leg in (run.go, run.back))
+                              / a.speed_limit)}
         if continuous:
             use["rms"] = float(rms[j] / acts[j].motor.rated_torque)
         binding = max(use, key=use.get)
-        # a time-optimal cycle runs its binding joints at their limits: margin 0 there
         joints.append({"joint": j + 1, "role": role, "binding": binding,
                        "margin": max(0.0, 1.0 - use[binding]), **use})
     return Sizing(name, target, payload, placement, continuous, chosen, cycle, True, None,
                   joints, smaller, len(cache), pruned, time.perf_counter() - t0)
 
 
-__all__ = ["COST", "Candidate", "Sizing", "rms_motor_torque", "size_actuators"]
+__all__ = ["COST", "Candidate", "Sizing", "at_cycle_time", "rms_motor_torque",
+           "size_actuators"]

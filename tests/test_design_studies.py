@@ -1,0 +1,198 @@
+"""Motor sizing and the design map: the search's result against direct timings, its
+optimality check, catalogue files, the map's robots and its resumable records, bad
+input."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import scara_pin as sp
+from scara_pin.core.errors import ScaraPinError
+from scara_pin.dynamics.friction import sized_to_actuators
+from scara_pin.engineering.catalogue import Catalogue, read_catalogue
+from scara_pin.engineering.design_map import design_map, params_for
+from scara_pin.engineering.sizing import at_cycle_time, rms_motor_torque, size_actuators
+from scara_pin.model.actuators import Transmission, servo_motor
+from scara_pin.motion.cycle import cycle_time
+
+#: A small catalogue, so that a sizing takes seconds: three motors, two transmissions a role.
+SMALL = Catalogue(
+    {f"servo-{w}": servo_motor(w) for w in (100, 200, 400, 750)},
+    {f"servo-{w}": float(w) for w in (100, 200, 400, 750)},
+    {"base": {"hd-80": Transmission(ratio=80, efficiency=0.75),
+              "hd-120": Transmission(ratio=120, efficiency=0.75)},
+     "elbow": {"hd-50": Transmission(ratio=50, efficiency=0.75),
+               "hd-120": Transmission(ratio=120, efficiency=0.75)},
+     "lift": {"screw-20": Transmission(lead=0.02, efficiency=0.9)},
+     "tool": {"belt-15": Transmission(ratio=15, efficiency=0.8)}},
+    "a test catalogue")
+
+
+@pytest.fixture(scope="module")
+def sized():
+    return size_actuators("rrpr", cycle_time_s=0.55, payload=2.0, catalogue=SMALL,
+                          gridpoints=400)
+
+
+def _time(chosen, **changes):
+    """The cycle of ``chosen`` with some roles changed, timed directly (not by the search)."""
+    from scara_pin.dynamics.friction import Friction
+    from scara_pin.model.actuators import Actuator, ActuatorSet
+    picks = {r: (c.motor, c.transmission) for r, c in chosen.items()} | changes
+    aset = ActuatorSet("check", **{r: Actuator(SMALL.motors[m], SMALL.transmissions[r][t])
+                                   for r, (m, t) in picks.items()}, source="test")
+    robot = sp.load_robot("rrpr", actuators=aset, payload=2.0)
+    fric = sized_to_actuators(Friction("dissipative"), robot.actuators)
+    return cycle_time("rrpr", payload=2.0, actuators=aset, friction=fric, gridpoints=400)
+
+
+def test_the_sizing_meets_its_target_and_one_size_smaller_does_not(sized):
+    assert sized.reached and sized.cycle.cycle_time_s <= 0.55
+    assert _time(sized.chosen).cycle_time_s == pytest.approx(sized.cycle.cycle_time_s,
+                                                             rel=1e-9)
+    sizes = sorted(SMALL.power_w.values())
+    for role, c in sized.chosen.items():
+        k = sizes.index(c.power_w)
+        if k == 0:
+            assert "smallest" in sized.smaller[role]
+            continue
+        smaller = f"servo-{int(sizes[k - 1])}"
+        for t in SMALL.transmissions[role]:  # every transmission of the next size fails
+            try:
+                slower = _time(sized.chosen, **{role: (smaller, t)}).cycle_time_s
+            except ScaraPinError:
+                continue  # cannot hold the robot: fails too
+            if f"{smaller}/{t}" in sized.smaller[role]:
+                assert slower > 0.55, (role, smaller, t, slower)
+    assert sized.timings >= 1 and sized.total_power_w == sum(
+        c.power_w for c in sized.chosen.values())
+    assert {j["binding"] for j in sized.joints} <= {"torque", "speed"}
+
+
+def test_an_unreachable_target_gives_the_catalogues_fastest_time():
+    s = size_actuators("rrpr", cycle_time_s=0.3, payload=2.0, catalogue=SMALL,
+                       gridpoints=200)
+    assert not s.reached and s.chosen is None and s.fastest_s > 0.3
+    assert json.loads(json.dumps(s.as_dict()))["fastest_s"] == s.fastest_s
+
+
+def test_the_continuous_check_holds_the_rms_torque_within_rated():
+    s = size_actuators("rrpr", cycle_time_s=0.8, payload=2.0, catalogue=SMALL,
+                       continuous=True, gridpoints=200)
+    assert s.reached
+    acts = [s.chosen[r].actuator for r in ("base", "elbow", "lift", "tool")]  # rrpr's order
+    robot = sp.load_robot("rrpr", payload=2.0, actuators=s.actuator_set)
+    fric = sized_to_actuators(sp.Friction("dissipative"), robot.actuators)
+    run = at_cycle_time(s.cycle, robot, fric, 0.8)
+    assert run.go.duration + run.back.duration == pytest.approx(0.8)
+    rms = rms_motor_torque(run, acts)
+    assert np.all(rms <= [a.motor.rated_torque for a in acts])
+    assert np.all(rms_motor_torque(s.cycle, acts)[:3] > rms[:3])  # the minimum-time motion
+    assert all("rms" in j for j in s.joints)
+
+
+def test_the_rms_torque_of_a_constant_torque_is_that_torque():
+    """rms_motor_torque by hand: a leg at a constant joint torque tau gives tau / (eta N)."""
+    from types import SimpleNamespace
+    leg = SimpleNamespace(t=np.linspace(0, 0.2, 50), tau=np.full((50, 4), 12.0),
+                          duration=0.2)
+    acts = [sp.load_robot("rrpr", actuators="servo-400-200-100").actuators[j]
+            for j in range(4)]
+    rms = rms_motor_torque(SimpleNamespace(go=leg, back=leg), acts)
+    expected = [12.0 / (a.transmission.efficiency * a.transmission.n) for a in acts]
+    np.testing.assert_allclose(rms, expected, rtol=1e-12)
+
+
+def test_catalogue_files(tmp_path):
+    good = tmp_path / "c.toml"
+    good.write_text('source = "mine"\n[motors.m1]\npower_W = 200\nrotor_inertia_kg_m2 = 2.6e-5'
+                    '\nrated_torque_N_m = 0.637\npeak_torque_N_m = 2.23\nrated_speed_rpm = 3000'
+                    '\nmax_speed_rpm = 6000\n'
+                    + "".join(f'[transmissions.{r}.g]\nratio = 50\nefficiency = 0.8\n'
+                              for r in ("base", "elbow", "tool"))
+                    + '[transmissions.lift.s]\nlead_mm = 20\nefficiency = 0.9\n')
+    c = read_catalogue(good)
+    assert c.source == "mine" and c.motors["m1"].rated_speed == pytest.approx(100 * np.pi)
+    assert c.transmissions["lift"]["s"].lead == pytest.approx(0.02)
+    js = tmp_path / "c.json"
+    js.write_text(json.dumps({"motors": {}, "transmissions": {}}))
+    with pytest.raises(ScaraPinError, match="at least one motor"):
+        read_catalogue(js)
+    unitless = tmp_path / "u.toml"
+    unitless.write_text(good.read_text().replace("rated_torque_N_m", "rated_torque"))
+    with pytest.raises(ScaraPinError, match=r"unknown key 'rated_torque' \(did you mean "
+                                            r"'rated_torque_N_m'\?\)"):
+        read_catalogue(unitless)
+    broken = tmp_path / "b.toml"
+    broken.write_text("[motors\n")
+    with pytest.raises(ScaraPinError, match="not valid TOML"):
+        read_catalogue(broken)
+    norole = tmp_path / "n.toml"
+    norole.write_text(good.read_text().replace("[transmissions.base", "[transmissions.x"))
+    with pytest.raises(ScaraPinError, match="unknown role 'x'"):
+        read_catalogue(norole)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, float("nan")])
+def test_bad_cycle_times_and_payloads_are_refused(bad):
+    with pytest.raises(ScaraPinError, match="cycle_time"):
+        size_actuators("rrpr", cycle_time_s=bad, catalogue=SMALL)
+    if bad != 0.0:
+        with pytest.raises(ScaraPinError, match="payload"):
+            size_actuators("rrpr", payload=bad, catalogue=SMALL)
+    with pytest.raises(ScaraPinError, match="unknown robot"):
+        size_actuators("scara", catalogue=SMALL)
+
+
+def test_the_cli_refuses_bad_sizing_input_and_writes_nothing(tmp_path):
+    for argv in (["--cycle-time", "0"], ["--payload", "nan"],
+                 ["--catalogue", str(tmp_path / "none.toml")]):
+        out = subprocess.run([sys.executable, "-m", "scara_pin.cli", "size", "--quiet", *argv],
+                             capture_output=True, text=True, cwd=tmp_path)
+        assert out.returncode == 2 and out.stdout == "" and "Traceback" not in out.stderr
+        assert out.stderr.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_split_robots_are_the_study_robot_at_half_and_reach_half_a_metre():
+    base = sp.load_robot("rprr")
+    half = sp.load_robot("rprr", params=params_for(0.5))
+    q = np.array([0.3, 0.05, 1.1, 0.2])
+    np.testing.assert_allclose(sp.mass_matrix(half, q), sp.mass_matrix(base, q), atol=1e-12)
+    for s in (0.3, 0.7):
+        r = sp.load_robot("rrpr", params=params_for(s))
+        p = sp.fk(r, np.zeros(4))
+        assert np.hypot(p[0], p[1]) == pytest.approx(0.5, abs=1e-12)
+        assert r.params.L1 == pytest.approx(0.5 * s)
+    for bad in (0.0, 1.0, -0.1, float("nan")):
+        with pytest.raises(ScaraPinError, match="split"):
+            params_for(bad)
+
+
+def test_the_map_writes_records_as_it_goes_and_resumes(tmp_path):
+    out = tmp_path / "map"
+    m = design_map(splits=(0.4, 0.6), payloads=(0.0,), out=out, workers=1)
+    assert [r["status"] for r in m.records] == ["ok", "ok"]
+    for r in m.records:
+        assert r["ratio"] == pytest.approx(r["rprr_s"] / r["rrpr_s"])
+    plant = sized_to_actuators(sp.Friction("dissipative"),
+                               sp.load_robot("rprr", actuators="servo-400-200-100").actuators)
+    direct = cycle_time("rprr", payload=0.0, params=params_for(0.4),
+                        actuators="servo-400-200-100", friction=plant).cycle_time_s
+    assert m.records[0]["rprr_s"] == pytest.approx(direct, rel=1e-12)
+    lines = (out / "points.jsonl").read_text().splitlines()
+    assert len(lines) == 2
+    (out / "points.jsonl").write_text(lines[0] + "\n" + lines[1][:20])  # a kill mid-write
+    notes = []
+    again = design_map(splits=(0.4, 0.6), payloads=(0.0,), out=out, workers=1,
+                       progress=notes.append)
+    assert any("1 already done, 1 to run" in n for n in notes)
+    assert any("damaged" in n for n in notes)
+    assert again.rows() == m.rows()
+    assert {p.name for p in out.iterdir()} >= {"points.jsonl", "design_map.csv",
+                                               "design_map.json", "design_map.png"}
+    with pytest.raises(ScaraPinError, match="splits"):
+        design_map(splits=(0.5, 1.5), payloads=(0.0,))
