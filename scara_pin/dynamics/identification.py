@@ -213,6 +213,7 @@ def derivatives(t: np.ndarray, q: np.ndarray, tau: np.ndarray, cutoff_hz: float
 class Identification:
     """The identified base parameters of one robot.
 
+    robot : the Robot identified (its structure; the model predict evaluates)
     base : the :class:`BaseParameters` (names, combinations, units)
     estimate, std : (r,) the estimates and their standard deviations, in ``base.units``
     of each combination's first column
@@ -324,6 +325,7 @@ def identify(robot: Robot, data: dict, *, friction: bool = True,
     data : {"q", "dq", "ddq", "tau"} time-first (N, n) arrays [rad, m; /s; /s^2; N m, N],
         or {"t", "q", "tau"}: dq and ddq then from the zero-phase filter at ``cutoff_hz``
         (:func:`derivatives`)
+    cutoff_hz : the filter's cutoff [Hz] (:data:`DEFAULT_CUTOFF_HZ`)
     friction : identify Coulomb and viscous friction per joint beside the rigid body
     still_fraction : with friction, a joint's rows slower than this share of its peak
         speed are left out (:data:`STILL_FRACTION`; 0 keeps every row)

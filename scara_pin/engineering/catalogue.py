@@ -112,7 +112,10 @@ def _entry_number(entry: dict, key: str, where: str) -> float:
 
 def read_catalogue(path: str | Path) -> Catalogue:
     """A :class:`Catalogue` from a TOML (.toml) or JSON (.json) file (module docstring);
-    one line naming the entry and the key for anything malformed or without its unit."""
+    one line naming the entry and the key for anything malformed or without its unit.
+
+    path : the file
+    """
     path = Path(path)
     if not path.is_file():
         raise ScaraPinError(f"no catalogue file {str(path)!r}")

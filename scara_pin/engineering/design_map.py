@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import hashlib
+import io
 import json
 import os
 import time
@@ -105,7 +106,12 @@ def point_task(point: dict) -> dict:
 
 @dataclass(frozen=True)
 class DesignMap:
-    """The map's records (each a dict of :data:`COLUMNS`) on its grid."""
+    """The map's records on its grid.
+
+    splits, payloads : the grid's L1 / (L1 + L3) values and payloads [kg]
+    actuators : the actuator set's name
+    records : one dict per point (:data:`COLUMNS`, its id, error and wall time)
+    """
 
     splits: tuple[float, ...]
     payloads: tuple[float, ...]
@@ -164,10 +170,16 @@ def design_map(*, splits: Sequence[float] = SPLITS, payloads: Sequence[float] = 
                actuators: str = next(iter(ACTUATOR_SETS)), out: str | Path | None = None,
                workers: int | None = None, dask: str | None = None,
                progress: Callable[[str], None] | None = None) -> DesignMap:
-    """The map (module docstring) over ``splits`` (each in (0, 1)) and ``payloads`` [kg],
-    with ``actuators``; with ``out`` its records go to ``out/points.jsonl`` as they
-    complete (an interrupted map resumes there) and the table, JSON and figure are
-    written whole at the end."""
+    """The map of the module docstring.
+
+    splits : L1 / (L1 + L3) values, each in (0, 1)
+    payloads : payloads [kg]
+    actuators : the actuator set of both designs (a name of ACTUATOR_SETS)
+    out : a folder: its records go to ``out/points.jsonl`` as they complete (an
+        interrupted map resumes there), then the table, JSON and figure, written whole
+    workers : local processes (default all cores); dask : a scheduler's address instead
+    progress : callable(message) for a line per point, or None
+    """
     splits = _grid(splits, "splits (L1 / (L1 + L3))", 0.0, 1.0)
     payloads = _grid(payloads, "payloads [kg]", -1e-12, 100.0)
     actuators = get_actuator_set(actuators).name
@@ -236,8 +248,6 @@ def _read(path: Path, note) -> dict[str, dict]:
 
 
 def _write(result: DesignMap, out: Path) -> None:
-    import io
-
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(7, 4.5))

@@ -99,8 +99,17 @@ def run_identification(robot_name: str = "rprr", *, payload: float = 2.0,
                        noise_tau: float = 0.0, noise_q: float = 0.0, seed: int = 0,
                        cutoff_hz: float = DEFAULT_CUTOFF_HZ,
                        friction: bool = True) -> tuple[IdentificationRun, object]:
-    """Excite, record and identify ``robot_name`` carrying ``payload`` [kg]
-    (module docstring); returns the run and the recording's SimulationResult."""
+    """Excite, record and identify (module docstring); returns the run and the
+    recording's SimulationResult.
+
+    robot_name : "rprr" or "rrpr"
+    payload : the payload carried [kg]
+    noise_tau, noise_q : SDs of the recorded torque's and the encoders' noise [N m or N;
+        rad or m]
+    seed : the noise's and the excitation's seed
+    cutoff_hz : the zero-phase filter's cutoff [Hz]
+    friction : identify Coulomb and viscous friction beside the rigid body
+    """
     positive(payload, "payload [kg]", allow_zero=True)
     positive(noise_tau, "torque noise [N m, N]", allow_zero=True)
     positive(noise_q, "encoder noise [rad, m]", allow_zero=True)

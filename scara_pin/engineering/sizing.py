@@ -39,6 +39,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -51,6 +52,7 @@ from ..model.params import ROBOT_NAMES
 from ..model.robot import load_robot
 from ..motion.cycle import PLACEMENTS, CycleResult, cycle_time, standard_cycle
 from ..motion.timing import GRIDPOINTS
+from ..motion.timing import inverse_dynamics as rigid_inverse_dynamics
 from .catalogue import CATALOGUE, ROLES, Catalogue
 
 #: The cost minimised, in words.
@@ -85,6 +87,7 @@ class Sizing:
     RMS motor torque over rated, with ``continuous``)
     smaller : {role: what one size smaller fails}
     timings : cycle timings spent; pruned : candidates cut before any timing
+    wall_time_s : the sizing's time [s]
     """
 
     robot: str
@@ -150,12 +153,8 @@ def at_cycle_time(cycle: CycleResult, robot, friction: Friction, target: float):
     k = target / cycle time (t' = k t, dq' = dq / k, ddq' = ddq / k^2), its torque
     recomputed (RNEA with armature, plus the friction at the new speeds). A machine runs
     its cycle at the time asked, not faster: the thermal check belongs to that motion."""
-    from types import SimpleNamespace
-
-    from ..motion.timing import inverse_dynamics
-
     k = target / cycle.cycle_time_s
-    inv = inverse_dynamics(robot)
+    inv = rigid_inverse_dynamics(robot)
     legs = []
     for leg in (cycle.go, cycle.back):
         dq, ddq = leg.dq / k, leg.ddq / k**2
@@ -169,9 +168,18 @@ def size_actuators(robot: str, *, cycle_time_s: float = 0.5, payload: float = 2.
                    placement: str = "mid", catalogue: Catalogue = CATALOGUE,
                    continuous: bool = False, gridpoints: int = GRIDPOINTS,
                    progress: Callable[[str], None] | None = None) -> Sizing:
-    """The set of least :data:`COST` from ``catalogue`` that runs the standard cycle of
-    ``robot`` ("rprr" or "rrpr") with ``payload`` [kg] at ``placement`` in at most
-    ``cycle_time_s`` [s] (module docstring: constraints and search)."""
+    """The set of least :data:`COST` that runs the standard cycle in a target time (module
+    docstring: constraints and search).
+
+    robot : "rprr" or "rrpr"
+    cycle_time_s : the target [s]
+    payload : the payload [kg]
+    placement : "inner", "mid" or "outer"
+    catalogue : a :class:`~scara_pin.engineering.catalogue.Catalogue` (default the built-in)
+    continuous : also hold each motor's RMS torque within its rated torque
+    gridpoints : the TOPP-RA grid of each timing
+    progress : callable(message), a line per timing, or None
+    """
     name = choice(getattr(robot, "name", robot), ROBOT_NAMES, "robot")
     target = positive(cycle_time_s, "cycle_time [s]", high=60.0)
     payload = positive(payload, "payload [kg]", allow_zero=True, high=100.0)

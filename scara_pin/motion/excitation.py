@@ -91,6 +91,8 @@ def exciting_trajectory(robot: Robot, *, q0=None, harmonics: int = HARMONICS,
     periods : whole periods to run
     samples : instants per period at which the objective and the constraints are taken
     speed_fraction, torque_fraction : the shares of the actuators' limits it may use
+    seed : the seed of the optimiser's start
+    max_iterations : SLSQP's iteration limit
     """
     robot = as_robot(robot)
     L = count(harmonics, "harmonics", high=20)
