@@ -323,12 +323,12 @@ def identify(robot: Robot, data: dict, *, friction: bool = True,
 
     robot : Robot (its kinematics; its inertial values are not used)
     data : {"q", "dq", "ddq", "tau"} time-first (N, n) arrays [rad, m; /s; /s^2; N m, N],
-        or {"t", "q", "tau"}: dq and ddq then from the zero-phase filter at ``cutoff_hz``
-        (:func:`derivatives`)
+    or {"t", "q", "tau"}: dq and ddq then from the zero-phase filter at ``cutoff_hz``
+    (:func:`derivatives`)
     cutoff_hz : the filter's cutoff [Hz] (:data:`DEFAULT_CUTOFF_HZ`)
     friction : identify Coulomb and viscous friction per joint beside the rigid body
     still_fraction : with friction, a joint's rows slower than this share of its peak
-        speed are left out (:data:`STILL_FRACTION`; 0 keeps every row)
+    speed are left out (:data:`STILL_FRACTION`; 0 keeps every row)
     tol : the rank tolerance of the base parameters (:data:`RANK_TOLERANCE`)
 
     Raises ScaraPinError for NaN, mismatched lengths, fewer samples than parameters, or an

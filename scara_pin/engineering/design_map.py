@@ -176,7 +176,7 @@ def design_map(*, splits: Sequence[float] = SPLITS, payloads: Sequence[float] = 
     payloads : payloads [kg]
     actuators : the actuator set of both designs (a name of ACTUATOR_SETS)
     out : a folder: its records go to ``out/points.jsonl`` as they complete (an
-        interrupted map resumes there), then the table, JSON and figure, written whole
+    interrupted map resumes there), then the table, JSON and figure, written whole
     workers : local processes (default all cores); dask : a scheduler's address instead
     progress : callable(message) for a line per point, or None
     """

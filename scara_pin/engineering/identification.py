@@ -105,7 +105,7 @@ def run_identification(robot_name: str = "rprr", *, payload: float = 2.0,
     robot_name : "rprr" or "rrpr"
     payload : the payload carried [kg]
     noise_tau, noise_q : SDs of the recorded torque's and the encoders' noise [N m or N;
-        rad or m]
+    rad or m]
     seed : the noise's and the excitation's seed
     cutoff_hz : the zero-phase filter's cutoff [Hz]
     friction : identify Coulomb and viscous friction beside the rigid body

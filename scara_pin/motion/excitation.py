@@ -86,7 +86,7 @@ def exciting_trajectory(robot: Robot, *, q0=None, harmonics: int = HARMONICS,
     ``robot`` (module docstring); its ``condition`` is the condition number reached.
 
     q0 : (n,) the centre and start [rad, m] (default: the middle of each joint's range,
-        0 for an unlimited revolute joint)
+    0 for an unlimited revolute joint)
     harmonics, base_hz : L and the fundamental [Hz]; the period is 1 / base_hz
     periods : whole periods to run
     samples : instants per period at which the objective and the constraints are taken
