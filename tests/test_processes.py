@@ -5,6 +5,7 @@ Each test drives the real CLI in a subprocess and looks for orphans in /proc.
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -303,7 +304,7 @@ def test_sigterm_while_both_halves_of_a_report_run_stops_every_process(tmp_path)
 
     def watch():
         for line in proc.stderr:
-            if "[7/10] fair" in line:
+            if re.search(r"\[7/\d+\] fair", line):  # 7 of however many sections
                 seen.set()
 
     threading.Thread(target=watch, daemon=True).start()
