@@ -6,7 +6,12 @@ from __future__ import annotations
 from scara_pin.core.document import Section, Text
 from scara_pin.metrics.tracking import MISS_TOLERANCE
 from scara_pin.report import verdicts
-from scara_pin.report.sections.fair import DECISION_CONTROLLERS, PLANT_ACTUATORS, RATE_HZ
+from scara_pin.report.sections.fair import (
+    CONTROL_DELAY,
+    DECISION_CONTROLLERS,
+    PLANT_ACTUATORS,
+    RATE_HZ,
+)
 from scara_pin.report.verdicts import RATE, RMS, STANDARD, VARIANT
 
 #: The miss tolerance in words, as :func:`~scara_pin.metrics.tracking.missed_joints` uses it.
@@ -129,7 +134,8 @@ def answers(tracking, decision, v: dict, dropped: dict, cycle: dict | None) -> l
     """The three answers that open the report, each one sentence with its number, its
     condition and its margin: variant or standard; which controller; which is faster."""
     plant = (f"on the built robot ({PLANT_ACTUATORS} actuators, the friction sized to them, "
-             f"each robot's rule gains at {RATE_HZ:g} Hz)")
+             f"each robot's rule gains at {RATE_HZ:g} Hz with a {CONTROL_DELAY}-sample "
+             "computation delay)")
     main = next((r for r in decision.records() if r["paths"] == "study paths"), None)
     ratio = "" if main is None or main["rprr [m]"] is None else (
         f"; its RMS task error is {main['rprr [m]'] / main['rrpr [m]']:.2f} times the "
