@@ -28,7 +28,14 @@ from .dynamics.friction import MODELS as FRICTION_MODELS
 from .dynamics.friction import Friction
 from .dynamics.terms import coriolis_matrix, gravity, mass_matrix
 from .engineering.catalogue import CATALOGUE, read_catalogue
-from .engineering.design_map import PAYLOADS, SPLITS, design_map
+from .engineering.design_map import (
+    PAYLOADS,
+    SIZING_PAYLOADS,
+    SIZING_SPLITS,
+    SIZING_TARGET_S,
+    SPLITS,
+    design_map,
+)
 from .engineering.identification import control_with, run_identification
 from .engineering.sizing import COST, size_actuators
 from .metrics.tracking import MISS_TOLERANCE, summary
@@ -311,9 +318,12 @@ def _cmd_design_map(args) -> int:
     def note(message: str) -> None:
         print(f"scara-pin design-map: {message}", file=sys.stderr, flush=True)
 
-    result = design_map(splits=args.splits or SPLITS, payloads=args.payloads or PAYLOADS,
+    coarse = args.sizing is not None  # a sizing a point: the coarse grid by default
+    result = design_map(splits=args.splits or (SIZING_SPLITS if coarse else SPLITS),
+                        payloads=args.payloads or (SIZING_PAYLOADS if coarse else PAYLOADS),
                         actuators=args.actuators, out=args.out, workers=args.workers,
-                        dask=args.dask, progress=None if args.quiet else note)
+                        dask=args.dask, progress=None if args.quiet else note,
+                        sizing=args.sizing)
     out = result.as_dict()
     if args.json:
         _print_json(out)
@@ -329,6 +339,11 @@ def _cmd_design_map(args) -> int:
                                              for v in row))
     print(f"  the variant is faster at {len(wins)} of {z.size} points"
           + (f": {wins}" if wins else ""))
+    if args.sizing is not None:
+        print(f"  least total rated power for a {args.sizing:g} s cycle [W], rprr / rrpr:")
+        for r in result.records:
+            print(f"    split {r['split']:g}, {r['payload_kg']:g} kg: {r.get('rprr_w')} / "
+                  f"{r.get('rrpr_w')} (None: not reachable with the catalogue)")
     if args.out:
         print(Path(args.out) / "design_map.csv")
     return 0
@@ -782,6 +797,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="processes (default: all cores)")
     p.add_argument("--dask", metavar="ADDRESS", default=None,
                    help="run the points on a Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--sizing", type=float, nargs="?", const=SIZING_TARGET_S, default=None,
+                   metavar="S", help="also size both designs for this cycle time at every "
+                   f"point [s] (default {SIZING_TARGET_S:g}; about a minute a point, so the "
+                   f"grid defaults to splits {SIZING_SPLITS} x payloads {SIZING_PAYLOADS} kg)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_cmd_design_map)
@@ -807,8 +826,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="report", help="output folder (default: ./report)")
     p.add_argument("--quick", action="store_true", help="a reduced set (2 trajectories, 1 s)")
     p.add_argument("--design", action="store_true",
-                   help="section 11 in full: motor sizing for 0.5 s and 0.35 s on both designs "
-                   "and the full design map (adds about 4 minutes)")
+                   help="section 11 in full: motor sizing for 0.5 s and 0.35 s on both designs, "
+                   "the full design map and the sizing map (adds about 8 minutes)")
     p.add_argument("--force", action="store_true", help="replace an existing --out folder")
     p.add_argument("--workers", type=_positive_int, default=None,
                    help="simulation processes (default: all cores; 1 = in process)")

@@ -196,3 +196,23 @@ def test_the_map_writes_records_as_it_goes_and_resumes(tmp_path):
                                                "design_map.json", "design_map.png"}
     with pytest.raises(ScaraPinError, match="splits"):
         design_map(splits=(0.5, 1.5), payloads=(0.0,))
+
+
+def test_the_map_runs_on_dask_as_on_the_pool():
+    """The same point on a local Dask cluster (the sweeps' executor) and in process."""
+    from distributed import LocalCluster
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        on_dask = design_map(splits=(0.45,), payloads=(1.0,), dask=cluster.scheduler_address)
+    here = design_map(splits=(0.45,), payloads=(1.0,), workers=1)
+    assert on_dask.rows() == here.rows()
+
+
+def test_a_sizing_of_the_split_robot_at_half_is_the_study_robots(sized):
+    """size_actuators(params=...) builds the robot from those parameters: at a split of 0.5
+    they are the study's, and the result is the same set."""
+    again = size_actuators("rrpr", cycle_time_s=0.55, payload=2.0, catalogue=SMALL,
+                           gridpoints=400, params=params_for(0.5))
+    assert {r: (c.motor, c.transmission) for r, c in again.chosen.items()} == \
+        {r: (c.motor, c.transmission) for r, c in sized.chosen.items()}
+    assert again.cycle.cycle_time_s == pytest.approx(sized.cycle.cycle_time_s, rel=1e-9)

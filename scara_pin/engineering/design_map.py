@@ -47,6 +47,7 @@ from ..model.params import RobotParams, get_preset
 from ..model.robot import load_robot
 from ..motion.cycle import cycle_time
 from ..sweeps.sweep import point_executor
+from .sizing import size_actuators
 
 REACH_M = 0.5
 MASS_PER_M = 16.0
@@ -55,6 +56,12 @@ SPLITS = tuple(round(0.3 + 0.05 * k, 2) for k in range(9))
 PAYLOADS = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0)
 PLACEMENT = "mid"
 COLUMNS = ("split", "payload_kg", "L1_m", "L3_m", "rprr_s", "rrpr_s", "ratio", "status")
+#: With ``sizing``: the least total rated power [W] each design needs for the target.
+SIZING_COLUMNS = ("rprr_w", "rrpr_w", "power_ratio")
+#: The cycle-time target of the sizing map [s], and its coarse default grid.
+SIZING_TARGET_S = 0.5
+SIZING_SPLITS = (0.3, 0.5, 0.7)
+SIZING_PAYLOADS = (0.0, 4.0)
 FILES = ("points.jsonl", "design_map.csv", "design_map.json", "design_map.png")
 
 
@@ -98,6 +105,15 @@ def point_task(point: dict) -> dict:
                                      friction=fric).cycle_time_s
         rec.update(rprr_s=times["rprr"], rrpr_s=times["rrpr"],
                    ratio=times["rprr"] / times["rrpr"])
+        if point.get("sizing"):
+            watts = {}
+            for name in ("rprr", "rrpr"):
+                s = size_actuators(name, cycle_time_s=point["sizing"], payload=point["payload_kg"],
+                                   params=params)
+                watts[name] = s.total_power_w  # None: not reachable with the catalogue
+            rec.update(rprr_w=watts["rprr"], rrpr_w=watts["rrpr"],
+                       power_ratio=None if None in watts.values() else
+                       watts["rprr"] / watts["rrpr"])
     except ScaraPinError as exc:  # unreachable placement, actuators too weak, ...
         rec.update(status="failed", error=" ".join(str(exc).split()))
     rec["wall_time_s"] = time.perf_counter() - t0
@@ -128,8 +144,13 @@ class DesignMap:
                 out[i, j] = r[column]
         return out
 
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """:data:`COLUMNS`, and :data:`SIZING_COLUMNS` when the points were sized."""
+        return COLUMNS + (SIZING_COLUMNS if any("rprr_w" in r for r in self.records) else ())
+
     def rows(self) -> list[list]:
-        return [[r[c] for c in COLUMNS] for r in sorted(
+        return [[r.get(c) for c in self.columns] for r in sorted(
             self.records, key=lambda r: (r["payload_kg"], r["split"]))]
 
     def variant_wins(self) -> list[tuple[float, float]]:
@@ -152,10 +173,11 @@ class DesignMap:
     def as_dict(self) -> dict:
         return {"reach_m": REACH_M, "mass_per_m": MASS_PER_M, "placement": PLACEMENT,
                 "actuators": self.actuators, "splits": list(self.splits),
-                "payloads_kg": list(self.payloads), "columns": list(COLUMNS),
+                "payloads_kg": list(self.payloads), "columns": list(self.columns),
                 "rows": self.rows(),
                 "units": {"L1_m": "m", "L3_m": "m", "rprr_s": "s", "rrpr_s": "s",
-                          "ratio": "1 (rprr / rrpr)"}}
+                          "ratio": "1 (rprr / rrpr)", "rprr_w": "W", "rrpr_w": "W",
+                          "power_ratio": "1 (rprr / rrpr)"}}
 
 
 def _grid(values, name, low, high) -> tuple[float, ...]:
@@ -169,7 +191,8 @@ def _grid(values, name, low, high) -> tuple[float, ...]:
 def design_map(*, splits: Sequence[float] = SPLITS, payloads: Sequence[float] = PAYLOADS,
                actuators: str = next(iter(ACTUATOR_SETS)), out: str | Path | None = None,
                workers: int | None = None, dask: str | None = None,
-               progress: Callable[[str], None] | None = None) -> DesignMap:
+               progress: Callable[[str], None] | None = None,
+               sizing: float | None = None) -> DesignMap:
     """The map of the module docstring.
 
     splits : L1 / (L1 + L3) values, each in (0, 1)
@@ -179,12 +202,21 @@ def design_map(*, splits: Sequence[float] = SPLITS, payloads: Sequence[float] = 
     interrupted map resumes there), then the table, JSON and figure, written whole
     workers : local processes (default all cores); dask : a scheduler's address instead
     progress : callable(message) for a line per point, or None
+    sizing : a cycle-time target [s]: each point also sizes both designs for it
+    (:func:`~scara_pin.engineering.sizing.size_actuators`, about a minute a point: give a
+    coarse grid, e.g. :data:`SIZING_SPLITS` x :data:`SIZING_PAYLOADS`)
     """
     splits = _grid(splits, "splits (L1 / (L1 + L3))", 0.0, 1.0)
     payloads = _grid(payloads, "payloads [kg]", -1e-12, 100.0)
     actuators = get_actuator_set(actuators).name
     note = progress or (lambda m: None)
+    if sizing is not None:
+        sizing = float(number(sizing, "sizing (the target cycle time [s])"))
+        if not 0 < sizing <= 60:
+            raise ScaraPinError(f"sizing (the target cycle time [s]) must lie in (0, 60], got "
+                                f"{sizing:g}")
     points = [{"split": s, "payload_kg": p, "actuators": actuators}
+              | ({"sizing": sizing} if sizing is not None else {})
               for p in payloads for s in splits]
     executor = point_executor(workers, dask, point_task)
     if out is None:
@@ -255,7 +287,7 @@ def _write(result: DesignMap, out: Path) -> None:
     fig.tight_layout()
     png = io.BytesIO()
     fig.savefig(png, format="png", dpi=120)
-    csv = ",".join(COLUMNS) + "\n" + "".join(
+    csv = ",".join(result.columns) + "\n" + "".join(
         ",".join("" if v is None else (f"{v:.6g}" if isinstance(v, float) else str(v))
                  for v in row) + "\n" for row in result.rows())
     write_files([(out / "design_map.csv", text_writer(csv)),

@@ -48,7 +48,7 @@ from ..core.validation import choice, count, positive
 from ..dynamics.friction import Friction, sized_to_actuators
 from ..dynamics.terms import gravity, mass_matrix
 from ..model.actuators import ROLE_ORDER, Actuator, ActuatorSet
-from ..model.params import ROBOT_NAMES
+from ..model.params import ROBOT_NAMES, RobotParams
 from ..model.robot import load_robot
 from ..motion.cycle import PLACEMENTS, CycleResult, cycle_time, standard_cycle
 from ..motion.timing import GRIDPOINTS
@@ -167,7 +167,8 @@ def at_cycle_time(cycle: CycleResult, robot, friction: Friction, target: float):
 def size_actuators(robot: str, *, cycle_time_s: float = 0.5, payload: float = 2.0,
                    placement: str = "mid", catalogue: Catalogue = CATALOGUE,
                    continuous: bool = False, gridpoints: int = GRIDPOINTS,
-                   progress: Callable[[str], None] | None = None) -> Sizing:
+                   progress: Callable[[str], None] | None = None,
+                   params: RobotParams | None = None) -> Sizing:
     """The set of least :data:`COST` that runs the standard cycle in a target time (module
     docstring: constraints and search).
 
@@ -179,6 +180,8 @@ def size_actuators(robot: str, *, cycle_time_s: float = 0.5, payload: float = 2.
     continuous : also hold each motor's RMS torque within its rated torque
     gridpoints : the TOPP-RA grid of each timing
     progress : callable(message), a line per timing, or None
+    params : the robot's RobotParams (other links, :mod:`~scara_pin.engineering.design_map`;
+    default the preset's)
     """
     name = choice(getattr(robot, "name", robot), ROBOT_NAMES, "robot")
     target = positive(cycle_time_s, "cycle_time [s]", high=60.0)
@@ -189,7 +192,7 @@ def size_actuators(robot: str, *, cycle_time_s: float = 0.5, payload: float = 2.
         raise ScaraPinError("catalogue must be a Catalogue (sp.CATALOGUE or "
                             "sp.read_catalogue(path))")
     t0 = time.perf_counter()
-    bare = load_robot(name, payload=payload)
+    bare = load_robot(name, payload=payload, params=params)
     _, q = standard_cycle(bare, placement=placement)
     hold = np.abs(gravity(bare, q)).max(axis=0)
     travel = np.abs(np.diff(q, axis=0)).sum(axis=0)
@@ -233,6 +236,7 @@ def size_actuators(robot: str, *, cycle_time_s: float = 0.5, payload: float = 2.
         fric = sized_to_actuators(Friction("dissipative"), acts)
         try:
             c = cycle_time(name, payload=payload, actuators=aset, placement=placement,
+                           params=params,
                            friction=fric, gridpoints=gridpoints)
         except ScaraPinError as exc:
             cache[key] = (math.inf, None, str(exc))
@@ -241,7 +245,7 @@ def size_actuators(robot: str, *, cycle_time_s: float = 0.5, payload: float = 2.
         if c.cycle_time_s > target:
             why = f"cycle {c.cycle_time_s:.4g} s > {target:g} s"
         elif continuous:
-            robot = load_robot(name, payload=payload, actuators=aset)
+            robot = load_robot(name, payload=payload, actuators=aset, params=params)
             rms = rms_motor_torque(at_cycle_time(c, robot, fric, target), acts)
             rated = np.array([a.motor.rated_torque for a in acts])
             over = np.flatnonzero(rms > rated)
@@ -295,7 +299,8 @@ def size_actuators(robot: str, *, cycle_time_s: float = 0.5, payload: float = 2.
     _, cycle, _ = timed(chosen)
     aset = _actuator_set(chosen, "sized")
     acts = aset.for_robot(bare)
-    run = at_cycle_time(cycle, load_robot(name, payload=payload, actuators=aset),
+    run = at_cycle_time(cycle, load_robot(name, payload=payload, actuators=aset,
+                                          params=params),
                         sized_to_actuators(Friction("dissipative"), acts), target)
     rms = rms_motor_torque(run, acts)
     joints = []

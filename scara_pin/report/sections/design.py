@@ -105,6 +105,17 @@ def _map(ctx, sec, full: bool) -> None:
     sec.add(ctx.figure("design_map", lambda fig: result.draw(fig.add_subplot()),
                        "cycle time rprr / rrpr over link split and payload (the 1.0 contour "
                        "where the variant is faster, if anywhere)", size=(7, 4.5)))
+    if full:
+        ctx.note(f"  sizing map: {len(dm.SIZING_SPLITS)} x {len(dm.SIZING_PAYLOADS)} points")
+        sized = dm.design_map(splits=dm.SIZING_SPLITS, payloads=dm.SIZING_PAYLOADS,
+                              workers=ctx.workers, sizing=dm.SIZING_TARGET_S)
+        sec.add(ctx.table("design_sizing_map", list(sized.columns), sized.rows(),
+                          f"the least total rated power each design needs for a "
+                          f"{dm.SIZING_TARGET_S:g} s standard cycle (`sp.size_actuators`) over "
+                          "a coarse grid of splits and payloads, beside the cycle times with "
+                          "the default set (None: not reachable with the catalogue)",
+                          fmt="{:.4g}", units=[None, "kg", "m", "m", "s", "s", "1", None, "W",
+                                               "W", "1"]))
     z = result.grid()
     wins = result.variant_wins()
     ctx.finding(f"Over link splits {min(splits):g}-{max(splits):g} and payloads "
