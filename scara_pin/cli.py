@@ -75,11 +75,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     warnings.showwarning = one_line
     try:
-        from .commands import build_parser  # the library: numba, Pinocchio, toppra
+        from .parser import build_parser  # light: --help and a bad option answer at once
 
         args = build_parser().parse_args(argv)
         name = f"scara-pin {args.command}"
-        status = args.func(args)
+        from .commands import run  # the library: numba, Pinocchio, toppra
+
+        status = run(args)
         sys.stdout.flush()  # a full disk or a closed pipe shows here, not at exit
         return status
     except ScaraPinError as exc:

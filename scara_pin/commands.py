@@ -1,13 +1,11 @@
-"""The ``scara-pin`` commands and their options, a thin layer over the library
-(:mod:`scara_pin.cli` is the entry point: it owns signals and exit status, then loads
-this module).
+"""The ``scara-pin`` commands, a thin layer over the library (:mod:`scara_pin.cli` is the
+entry point: it owns signals and exit status, parses with :mod:`scara_pin.parser`, then
+loads this module and runs the command).
 """
 
 from __future__ import annotations
 
-import argparse
 import json
-import re
 import sys
 import time
 import warnings
@@ -15,16 +13,14 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
 from .control import REGISTRY
-from .control.controller import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
+from .control.controller import THESIS_GAINS, Gains
 from .core.errors import ScaraPinError
 from .core.io import check_distinct, check_file_target, write_files
 from .core.progress import Progress
-from .core.validation import MAX_DELAY_SAMPLES, delay, rate, suggestion
+from .core.validation import rate
 from .design.gain_rule import default_gains
 from .design.stability import stability_map
-from .dynamics.friction import MODELS as FRICTION_MODELS
 from .dynamics.friction import Friction
 from .dynamics.terms import coriolis_matrix, gravity, mass_matrix
 from .engineering.catalogue import CATALOGUE, read_catalogue
@@ -39,71 +35,22 @@ from .engineering.design_map import (
 from .engineering.identification import control_with, run_identification
 from .engineering.sizing import COST, size_actuators
 from .metrics.tracking import MISS_TOLERANCE, summary
-from .model.actuators import ACTUATOR_SETS
 from .model.kinematics import fk, ik, jacobian_det, manipulability
-from .model.params import PRESETS, ROBOT_NAMES
+from .model.params import ROBOT_NAMES
 from .model.published_frame import from_published_frame
 from .model.robot import force_unit, load_robot
 from .motion.cycle import ACROSS, BLEND_RADIUS, PLACEMENTS, RISE, Z_LOW, cycle_time
 from .motion.trajectory import (
-    REFERENCE_MODES,
-    STUDY_TRAJECTORIES,
     SingularPathWarning,
     joint_trajectory,
 )
+from .parser import SIZING_DEFAULT
 from .report.build import write_report
 from .sim.result import SimulationResult
 from .sim.simulate import simulate
-from .sim.spec import CONVENTIONS, INTEGRATORS, RunSpec
-from .sweeps.scenario import MAX_RUNS
+from .sim.spec import CONVENTIONS, RunSpec
 from .sweeps.sweep import load_scenario, run_sweep
 from .sweeps.tuning import YAW_LENGTH_M, tune
-
-
-class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
-    """argparse's "(default: X)", except on a required option, an option without a
-    default, or one whose help already names its default."""
-
-    def _get_help_string(self, action) -> str:
-        text = action.help or ""
-        if (action.required or action.default in (None, argparse.SUPPRESS)
-                or "default" in text):
-            return text
-        return super()._get_help_string(action)
-
-
-class _Parser(argparse.ArgumentParser):
-    def __init__(self, *args, **kwargs) -> None:
-        kwargs.setdefault("formatter_class", _HelpFormatter)
-        super().__init__(*args, **kwargs)
-
-    def error(self, message: str):  # one line, exit 2 (argparse's own convention)
-        bad = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
-        if bad:  # argparse names the choices; add the nearest
-            options = re.findall(r"'([^']*)'", bad.group(2))
-            message += suggestion(bad.group(1), options)
-        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
-
-
-def _positive_int(text: str) -> int:
-    """argparse type: an integer >= 1."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {v}")
-    return v
-
-
-def _delay_samples(text: str) -> int:
-    """argparse type: a computation delay, a whole number of control samples >= 0."""
-    try:
-        return delay(int(text))
-    except (ValueError, ScaraPinError):
-        raise argparse.ArgumentTypeError(
-            f"expected a whole number of control samples from 0 to {MAX_DELAY_SAMPLES}, "
-            f"got {text!r}") from None
 
 
 def _values(values: list[float] | None, n: int, name: str, default: float | None = None):
@@ -318,6 +265,8 @@ def _cmd_design_map(args) -> int:
     def note(message: str) -> None:
         print(f"scara-pin design-map: {message}", file=sys.stderr, flush=True)
 
+    if args.sizing == SIZING_DEFAULT:  # --sizing without a value: the map's own target
+        args.sizing = SIZING_TARGET_S
     coarse = args.sizing is not None  # a sizing a point: the coarse grid by default
     result = design_map(splits=args.splits or (SIZING_SPLITS if coarse else SPLITS),
                         payloads=args.payloads or (SIZING_PAYLOADS if coarse else PAYLOADS),
@@ -636,253 +585,9 @@ def _cmd_tune(args) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="scara-pin", description=__doc__.splitlines()[0],
-                     epilog="Run 'scara-pin COMMAND --help' for a command's options.")
-    parser.add_argument("--version", action="version", version=f"scara-pin {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser,
-                                metavar="COMMAND")
+def run(args) -> int:
+    """Run the command ``args`` names (parsed by :func:`scara_pin.parser.build_parser`)."""
+    return globals()[args.func](args)
 
-    def robot_args(p, *, any_urdf=False):
-        if any_urdf:
-            p.add_argument("--robot", required=True, metavar="{rprr,rrpr,ur5,...,PATH.urdf}",
-                           help="rprr = the R-P-R-R variant, rrpr = the standard SCARA, "
-                           "an example-robot-data robot (ur3, ur5, ur10, double_pendulum) "
-                           "or the path of any URDF")
-        else:
-            p.add_argument("--robot", required=True, choices=ROBOT_NAMES,
-                           help="rprr = the R-P-R-R variant, rrpr = the standard SCARA")
-        p.add_argument("--preset", default="thesis", choices=list(PRESETS),
-                       help="parameter preset (default: thesis, the appendix code values)")
 
-    p = sub.add_parser("dynamics", help="print M(q), C(q, dq), G(q) and C dq")
-    robot_args(p, any_urdf=True)
-    p.add_argument("--q", type=float, nargs="+", required=True, metavar="Q",
-                   help="joint positions [rad or m], one per joint")
-    p.add_argument("--dq", type=float, nargs="+", metavar="DQ",
-                   help="joint velocities [rad/s or m/s], one per joint (default 0)")
-    p.add_argument("--payload", type=float, default=None, help="point mass on the tool [kg]")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=_cmd_dynamics)
-
-    p = sub.add_parser("kinematics", help="forward (--q) or inverse (--xyz) kinematics")
-    robot_args(p)
-    p.add_argument("--q", type=float, nargs="+", metavar="Q",
-                   help="joint positions for forward kinematics [rad or m], one per joint")
-    p.add_argument("--xyz", type=float, nargs="+", metavar="X", help="tool point [m]")
-    p.add_argument("--frame", choices=("urdf", "published"), default="urdf",
-                   help="task frame of --xyz and the output (published = the thesis code's)")
-    p.add_argument("--elbow", type=int, choices=(1, -1), default=1,
-                   help="IK branch: +1 (sin(elbow) >= 0, the published one) or -1")
-    p.add_argument("--theta4", type=float, default=0.0, help="tool angle for IK [rad]")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=_cmd_kinematics)
-
-    p = sub.add_parser("simulate", help="simulate one robot, trajectory and controller")
-    robot_args(p, any_urdf=True)
-    p.add_argument("--trajectory", required=True, choices=[*STUDY_TRAJECTORIES, "joint"],
-                   help="a study trajectory, or 'joint': a joint-space quintic from "
-                   "--q-start to --q-end (any robot)")
-    p.add_argument("--q-start", type=float, nargs="+", metavar="Q",
-                   help="start of --trajectory joint [rad or m], one per joint")
-    p.add_argument("--q-end", type=float, nargs="+", metavar="Q",
-                   help="end of --trajectory joint [rad or m], one per joint")
-    p.add_argument("--duration", type=float, default=2.0,
-                   help="duration of --trajectory joint [s] (default 2)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
-    p.add_argument("--gains", metavar="GAINS.json",
-                   help="gains from a file (scara-pin tune --save); default: the study's "
-                   "for rprr and rrpr, the controller's rule (sp.default_gains) otherwise")
-    p.add_argument("--max-steps", type=_positive_int, default=20_000_000,
-                   help="refuse a run of more steps (default 2e7)")
-    p.add_argument("--controller", required=True, choices=CONTROLLERS,
-                   help="; ".join(f"{c}: {law.equation}" for c, law in REGISTRY.items()))
-    p.add_argument("--conventions", choices=list(CONVENTIONS), default="physical",
-                   help="published = the study's setup; physical = dissipative "
-                   "friction, analytic reference, g = 9.81")
-    p.add_argument("--integrator", choices=INTEGRATORS, default="ros2",
-                   help="ros2 (L-stable, default), rk4 (stability-checked) or scipy "
-                   "(solve_ivp Radau, for verification)")
-    p.add_argument("--dt", type=float, default=None, help="step [s]")
-    p.add_argument("--t-end", type=float, default=None, help="final time [s]")
-    p.add_argument("--control-rate", type=float, default=None,
-                   help="sampled-data control at this rate [Hz] (zero-order hold)")
-    p.add_argument("--control-delay", type=_delay_samples, default=0, metavar="SAMPLES",
-                   help="computation delay: each command acts this many control samples "
-                   "after its measurement [samples] (default 0; a servo drive: 1)")
-    p.add_argument("--noise-q", type=float, default=0.0, help="sensor noise SD on q")
-    p.add_argument("--noise-dq", type=float, default=0.0, help="sensor noise SD on dq")
-    p.add_argument("--torque-limit", type=float, default=None, help="|u| limit [N m, N]")
-    p.add_argument("--rk4-max-substeps", type=_positive_int, default=1,
-                   help="let RK4 split each step into up to this many substeps")
-    p.add_argument("--friction", choices=FRICTION_MODELS, default=None,
-                   help="friction model (default: the conventions'; none on other robots)")
-    p.add_argument("--smooth-friction", type=float, default=None, metavar="EPS",
-                   help="tanh(dq/EPS) instead of sign(dq) in the friction [rad/s]")
-    p.add_argument("--reference", choices=REFERENCE_MODES, default=None,
-                   help="joint reference (default: the conventions')")
-    p.add_argument("--payload", type=float, default=None, help="point mass on the tool [kg]")
-    p.add_argument("--actuators", choices=tuple(ACTUATOR_SETS), default=None,
-                   help="an actuator set (rprr, rrpr): armature, torque limits (default: "
-                   "ideal torque sources)")
-    p.add_argument("--save", metavar="RUN.npz", help="save the run (.npz)")
-    p.add_argument("--csv", metavar="RUN.csv", help="export the time series as CSV")
-    p.add_argument("--force", action="store_true", help="overwrite --save and --csv")
-    p.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
-    p.add_argument("--quiet", action="store_true", help="no progress line on stderr")
-    p.set_defaults(func=_cmd_simulate)
-
-    p = sub.add_parser("cycle", help="the standard cycle's minimum time with real actuators")
-    p.add_argument("--robot", choices=("rprr", "rrpr", "both"), default="both",
-                   help="which robot (default both)")
-    p.add_argument("--payload", type=float, default=2.0, help="payload [kg] (default 2)")
-    p.add_argument("--actuators", choices=tuple(ACTUATOR_SETS),
-                   default=next(iter(ACTUATOR_SETS)), help="the actuator set (default: "
-                   f"{next(iter(ACTUATOR_SETS))})")
-    p.add_argument("--placement", choices=tuple(PLACEMENTS), default="mid",
-                   help="the 305 mm segment's distance from the base axis: "
-                   + ", ".join(f"{k} {v:g} m" for k, v in PLACEMENTS.items())
-                   + " (default mid)")
-    p.add_argument("--json", action="store_true", help="print JSON")
-    p.set_defaults(func=_cmd_cycle)
-
-    p = sub.add_parser("size", help="the smallest motors and gears for a cycle time")
-    p.add_argument("--robot", choices=("rprr", "rrpr", "both"), default="both",
-                   help="which robot (default both)")
-    p.add_argument("--cycle-time", type=float, default=0.5, metavar="S",
-                   help="the standard cycle's target time [s] (default 0.5)")
-    p.add_argument("--payload", type=float, default=2.0, help="payload [kg] (default 2)")
-    p.add_argument("--placement", choices=tuple(PLACEMENTS), default="mid",
-                   help="the cycle's placement (default mid)")
-    p.add_argument("--catalogue", metavar="FILE", default=None,
-                   help="a TOML or JSON catalogue of motors and transmissions (default: the "
-                   "built-in one, 50 W to 1 kW)")
-    p.add_argument("--continuous", action="store_true",
-                   help="also hold each motor's RMS torque over the repeated cycle within "
-                   "its rated torque")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    p.add_argument("--json", action="store_true", help="print JSON")
-    p.set_defaults(func=_cmd_size)
-
-    p = sub.add_parser("identify", help="excite, record and identify the simulated robot")
-    p.add_argument("--robot", choices=ROBOT_NAMES, default="rprr",
-                   help="which robot (default rprr)")
-    p.add_argument("--payload", type=float, default=2.0, help="payload [kg] (default 2)")
-    p.add_argument("--noise", type=float, nargs=2, default=(0.0, 0.0),
-                   metavar=("TORQUE", "ENCODER"),
-                   help="SD of the recorded torque's noise [N m, N] and of the encoders' "
-                   "[rad, m] (default 0 0)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the noise and excitation")
-    p.add_argument("--rigid", action="store_true",
-                   help="identify the rigid body alone (no friction columns)")
-    p.add_argument("--control", action="store_true",
-                   help="then track linear-1 with the identified model as the nominal of "
-                   "computed-torque and pd-gravity, beside the true and the no-payload one")
-    p.add_argument("--json", action="store_true", help="print JSON")
-    p.set_defaults(func=_cmd_identify)
-
-    p = sub.add_parser("design-map", help="where the variant is the faster machine: cycle "
-                       "time over link split and payload")
-    p.add_argument("--splits", type=float, nargs="+", metavar="S", default=None,
-                   help="L1 / (L1 + L3) values in (0, 1) (default 0.3 to 0.7 by 0.05)")
-    p.add_argument("--payloads", type=float, nargs="+", metavar="KG", default=None,
-                   help="payloads [kg] (default 0 to 5 by 1)")
-    p.add_argument("--actuators", choices=tuple(ACTUATOR_SETS),
-                   default=next(iter(ACTUATOR_SETS)), help="the actuator set of both designs "
-                   f"(default {next(iter(ACTUATOR_SETS))})")
-    p.add_argument("--out", metavar="DIR", default=None,
-                   help="write points.jsonl as points finish (an interrupted map resumes "
-                   "there), then design_map.csv, .json and .png")
-    p.add_argument("--workers", type=_positive_int, default=None,
-                   help="processes (default: all cores)")
-    p.add_argument("--dask", metavar="ADDRESS", default=None,
-                   help="run the points on a Dask scheduler, e.g. tcp://host:8786")
-    p.add_argument("--sizing", type=float, nargs="?", const=SIZING_TARGET_S, default=None,
-                   metavar="S", help="also size both designs for this cycle time at every "
-                   f"point [s] (default {SIZING_TARGET_S:g}; about a minute a point, so the "
-                   f"grid defaults to splits {SIZING_SPLITS} x payloads {SIZING_PAYLOADS} kg)")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    p.add_argument("--json", action="store_true", help="print JSON")
-    p.set_defaults(func=_cmd_design_map)
-
-    p = sub.add_parser("view", help="animate robots in Meshcat (server or HTML file)")
-    p.add_argument("--robot", required=True, choices=(*ROBOT_NAMES, "both"),
-                   help="the robot to show, or both side by side")
-    p.add_argument("--trajectory", choices=list(STUDY_TRAJECTORIES),
-                   help="simulate this trajectory (or give --run)")
-    p.add_argument("--controller", choices=CONTROLLERS, help="controller of the simulation")
-    p.add_argument("--conventions", choices=list(CONVENTIONS), default="physical",
-                   help="conventions of the simulation")
-    p.add_argument("--run", metavar="RUN.npz", help="replay a run saved by simulate --save")
-    p.add_argument("--html", metavar="FILE", help="write a self-contained HTML animation")
-    p.add_argument("--force", action="store_true", help="overwrite --html")
-    p.add_argument("--host", default="127.0.0.1",
-                   help="address the viewer listens on (default 127.0.0.1: this machine "
-                   "only; 0.0.0.0 exposes the scene to the network, with a warning)")
-    p.add_argument("--serve-seconds", type=float, default=None, help=argparse.SUPPRESS)
-    p.set_defaults(func=_cmd_view)
-
-    p = sub.add_parser("report", help="build the comparison report (the main job)")
-    p.add_argument("--out", default="report", help="output folder (default: ./report)")
-    p.add_argument("--quick", action="store_true", help="a reduced set (2 trajectories, 1 s)")
-    p.add_argument("--design", action="store_true",
-                   help="section 11 in full: motor sizing for 0.5 s and 0.35 s on both designs, "
-                   "the full design map and the sizing map (adds about 8 minutes)")
-    p.add_argument("--force", action="store_true", help="replace an existing --out folder")
-    p.add_argument("--workers", type=_positive_int, default=None,
-                   help="simulation processes (default: all cores; 1 = in process)")
-    p.set_defaults(func=_cmd_report)
-
-    p = sub.add_parser("sweep", help="run a parameter sweep from a scenario file (resumable)")
-    p.add_argument("scenario", metavar="SCENARIO.toml", help="the scenario file (TOML)")
-    p.add_argument("--out", default=None, help="output folder (default: sweeps/<name>); "
-                   "a folder of the same scenario resumes")
-    p.add_argument("--workers", type=_positive_int, default=None,
-                   help="local processes (default: all)")
-    p.add_argument("--dask", metavar="ADDRESS", default=None,
-                   help="run on an existing Dask cluster (scheduler address)")
-    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
-    p.add_argument("--max-runs", type=_positive_int, default=MAX_RUNS,
-                   help="refuse a scenario of more runs than this")
-    p.set_defaults(func=_cmd_sweep)
-
-    p = sub.add_parser("tune", help="search gain scale factors for one controller")
-    p.add_argument("--controller", required=True, choices=CONTROLLERS,
-                   help="the controller whose gains to tune")
-    p.add_argument("--robot", nargs="+", default=["rprr"], choices=ROBOT_NAMES,
-                   help="robots of the scenario")
-    p.add_argument("--trajectory", nargs="+", default=["linear-1"],
-                   choices=list(STUDY_TRAJECTORIES), help="trajectories of the scenario")
-    p.add_argument("--conventions", choices=list(CONVENTIONS), default="physical",
-                   help="conventions of the runs")
-    p.add_argument("--param", action="append", choices=GAIN_NAMES,
-                   help="a gain to scale (repeat; default kp and kd)")
-    p.add_argument("--low", type=float, default=0.1, help="lowest scale factor")
-    p.add_argument("--high", type=float, default=10.0, help="highest scale factor")
-    p.add_argument("--max-peak-torque", type=float, default=None,
-                   help="accept only gains whose peak |u| (5 ms bin means) stays at or "
-                   "below this on every joint [N m, N]")
-    p.add_argument("--method", choices=("grid", "nelder-mead"), default="grid",
-                   help="log-spaced grid or Nelder-Mead on the log scales")
-    p.add_argument("--points", type=_positive_int, default=5, help="grid points per gain")
-    p.add_argument("--max-evals", type=_positive_int, default=40,
-                   help="Nelder-Mead evaluations")
-    p.add_argument("--t-end", type=float, default=None, help="shorter horizon [s]")
-    p.add_argument("--control-rate", type=float, default=None, metavar="HZ",
-                   help="tune for sampled-data control at this rate [Hz] (zero-order hold)")
-    p.add_argument("--control-delay", type=_delay_samples, default=0, metavar="SAMPLES",
-                   help="computation delay of the sampled-data control [samples] "
-                   "(default 0)")
-    p.add_argument("--torque-limit", type=float, default=None,
-                   help="|u| limit of every joint during tuning [N m, N]")
-    p.add_argument("--base", choices=("thesis", "for-robot"), default=None,
-                   help="gains the scales multiply: the study's, or the gain rule's at the "
-                   "control rate (5 Hz without one) (default: for-robot with --control-rate "
-                   "or acceleration gains, else thesis)")
-    p.add_argument("--save", metavar="GAINS.json", help="write the best gains (JSON, units)")
-    p.add_argument("--force", action="store_true", help="overwrite --save")
-    p.add_argument("--workers", type=_positive_int, default=None,
-                   help="simulation processes (default: all cores)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=_cmd_tune)
-    return parser
+__all__ = ["run"]

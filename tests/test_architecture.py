@@ -109,6 +109,7 @@ LAZY = {
     "scara_pin.viz.scene": "the viewer stack (meshcat, tornado, zmq) costs 0.4 s to import",
     "scara_pin.viz.server": "as scara_pin.viz.scene",
     "scara_pin.commands": "the CLI owns its signals before the library loads (seconds, cold)",
+    "scara_pin.parser": "the CLI owns its signals before its options are built",
 }
 
 
@@ -153,7 +154,7 @@ def test_dependency_direction(module, forbidden):
 #: The public API (``scara_pin/__init__.py``) and the CLI sit on top of all of them.
 FLOORS = ("core", "model", "dynamics", "motion", "control", "engine", "design", "sim",
           "metrics", "sweeps", "engineering", "study", "viz", "report")
-TOP = ("scara_pin", "scara_pin.cli", "scara_pin.commands")
+TOP = ("scara_pin", "scara_pin.cli", "scara_pin.commands", "scara_pin.parser")
 
 
 def floor_of(module: str) -> int:
@@ -165,7 +166,7 @@ def floor_of(module: str) -> int:
 
 def test_every_module_lives_on_a_floor_and_the_top_holds_at_most_five():
     top_level = sorted(p.stem for p in PACKAGE.glob("*.py"))
-    assert top_level == ["__init__", "cli", "commands"], top_level
+    assert top_level == ["__init__", "cli", "commands", "parser"], top_level
     assert len(top_level) <= 5
     folders = sorted(p.name for p in PACKAGE.iterdir()
                      if p.is_dir() and (p / "__init__.py").exists())

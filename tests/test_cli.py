@@ -1,6 +1,8 @@
 """The CLI: JSON output equals the library; bad input exits 2 with one clear line."""
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -253,7 +255,7 @@ def test_a_task_space_path_on_another_robot_points_to_the_joint_move(capsys):
 def test_help_shows_a_default_only_where_there_is_one():
     import argparse
 
-    from scara_pin.commands import build_parser
+    from scara_pin.parser import build_parser
     parser = build_parser()
     subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     for name, sub in subparsers.choices.items():
@@ -280,3 +282,25 @@ def test_the_joint_table_gives_every_value_its_unit(capsys):
     units = re.findall(r"e[+-]\d\d (N m|N)(?= |$)", " ".join(rows["peak |u|"]))
     assert units == ["N m", "N", "N m", "N m"]
     assert rows["task error mean"][1::2] == ["m", "m", "m"]
+
+
+def test_the_options_are_built_without_the_library():
+    """``scara-pin --help`` and a mistyped option answer before numba, Pinocchio or toppra
+    load: building the parser imports none of them (bench_start.py times it)."""
+    code = ("import sys\nfrom scara_pin.parser import build_parser\n"
+            "p = build_parser()\n"
+            "for a in p._actions:\n"
+            "    if hasattr(a, 'choices') and isinstance(a.choices, dict):\n"
+            "        for sub in a.choices.values():\n"
+            "            sub.format_usage()\n"
+            "heavy = [m for m in ('numba', 'pinocchio', 'toppra', 'scipy', 'matplotlib')\n"
+            "         if m in sys.modules]\n"
+            "print(heavy)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
+    # the lazy choices still refuse a wrong name with the nearest one
+    bad = subprocess.run([sys.executable, "-m", "scara_pin.cli", "simulate", "--robot",
+                          "rprr", "--trajectory", "linear-1", "--controller", "pd-smcc"],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "did you mean 'pd-smc'" in bad.stderr

@@ -107,6 +107,8 @@ def positive(value: float, name: str, *, allow_zero: bool = False,
 #: The largest count a call takes of configurations to scan or samples to draw: one bound,
 #: so that a typo (10**8) is one clear line, not minutes of work and a MemoryError.
 MAX_COUNT = 100_000
+#: The most runs a sweep scenario may expand to.
+MAX_RUNS = 100_000
 #: The highest control rate any call takes [Hz] (a 1 ns hold).
 MAX_RATE_HZ = 1e9
 #: The longest computation delay any call takes [control samples].

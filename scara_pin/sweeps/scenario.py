@@ -39,7 +39,7 @@ import numpy as np
 
 from ..core.errors import ScaraPinError
 from ..core.io import read_input
-from ..core.validation import suggestion
+from ..core.validation import MAX_RUNS, suggestion
 from ..sim.spec import SCALE_GROUPS, SWEEP_PARAMETERS
 
 
@@ -52,7 +52,6 @@ class ScenarioError(ScaraPinError):
 PARAMETERS = SWEEP_PARAMETERS
 REQUIRED = ("robot", "trajectory", "controller")
 #: Most runs a scenario may hold, unless ``max_runs`` (CLI ``--max-runs``) says more.
-MAX_RUNS = 100_000
 #: Largest scenario file read [bytes].
 MAX_SCENARIO_BYTES = 2**20
 
