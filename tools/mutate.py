@@ -90,7 +90,7 @@ def run_one(mutant, timeout: float) -> dict:
         env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba"),
                "SCARA_PIN_CACHE_DIR": str(Path(tmp) / "cache"), "PYTHONPATH": str(work)}
         t0 = time.perf_counter()
-        code, tail = _run_tests([sys.executable, "-m", "pytest", "-x", "-q",
+        code, tail = _run_tests([sys.executable, "-m", "pytest", "-x", "-q", "-n", "0",
                                  "-p", "no:cacheprovider", *tests.split()],
                                 cwd=work, env=env, timeout=timeout)
         status = "killed" if code == 1 else "survived" if code == 0 else "error"
