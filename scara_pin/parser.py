@@ -157,15 +157,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="joint positions [rad or m], one per joint")
     p.add_argument("--dq", type=float, nargs="+", metavar="DQ",
                    help="joint velocities [rad/s or m/s], one per joint (default 0)")
-    p.add_argument("--payload", type=float, default=None, help="point mass on the tool [kg]")
+    p.add_argument("--payload", type=float, default=None,
+                   help="point mass on the tool [kg] (default: none)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func="_cmd_dynamics")
 
     p = sub.add_parser("kinematics", help="forward (--q) or inverse (--xyz) kinematics")
     robot_args(p)
     p.add_argument("--q", type=float, nargs="+", metavar="Q",
-                   help="joint positions for forward kinematics [rad or m], one per joint")
-    p.add_argument("--xyz", type=float, nargs="+", metavar="X", help="tool point [m]")
+                   help="joint positions for forward kinematics [rad or m], one per joint (give "
+                   "--q or --xyz; no default)")
+    p.add_argument("--xyz", type=float, nargs="+", metavar="X",
+                   help="tool point for inverse kinematics [m] (no default)")
     p.add_argument("--frame", choices=("urdf", "published"), default="urdf",
                    help="task frame of --xyz and the output (published = the thesis code's)")
     p.add_argument("--elbow", type=int, choices=(1, -1), default=1,
@@ -182,9 +185,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a study trajectory (%(choices)s; 'joint': a joint-space quintic from "
                    "--q-start to --q-end, any robot)")
     p.add_argument("--q-start", type=float, nargs="+", metavar="Q",
-                   help="start of --trajectory joint [rad or m], one per joint")
+                   help="start of --trajectory joint [rad or m], one per joint (no default)")
     p.add_argument("--q-end", type=float, nargs="+", metavar="Q",
-                   help="end of --trajectory joint [rad or m], one per joint")
+                   help="end of --trajectory joint [rad or m], one per joint (no default)")
     p.add_argument("--duration", type=float, default=2.0,
                    help="duration of --trajectory joint [s] (default 2)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
@@ -201,31 +204,41 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--integrator", choices=_INTEGRATORS, metavar="INTEGRATOR", default="ros2",
                    help="ros2 (L-stable, default), rk4 (stability-checked) or scipy "
                    "(solve_ivp Radau, for verification)")
-    p.add_argument("--dt", type=float, default=None, help="step [s]")
-    p.add_argument("--t-end", type=float, default=None, help="final time [s]")
+    p.add_argument("--dt", type=float, default=None,
+                   help="step [s] (default: the conventions', 0.5/1999 s published, 0.5 ms "
+                   "physical)")
+    p.add_argument("--t-end", type=float, default=None,
+                   help="final time [s] (default: the trajectory's duration)")
     p.add_argument("--control-rate", type=float, default=None,
-                   help="sampled-data control at this rate [Hz] (zero-order hold)")
+                   help="sampled-data control at this rate [Hz] (zero-order hold; default: "
+                   "continuous control)")
     p.add_argument("--control-delay", type=_delay_samples, default=0, metavar="SAMPLES",
                    help="computation delay: each command acts this many control samples "
                    "after its measurement [samples] (default 0; a servo drive: 1)")
-    p.add_argument("--noise-q", type=float, default=0.0, help="sensor noise SD on q")
-    p.add_argument("--noise-dq", type=float, default=0.0, help="sensor noise SD on dq")
-    p.add_argument("--torque-limit", type=float, default=None, help="|u| limit [N m, N]")
+    p.add_argument("--noise-q", type=float, default=0.0,
+                   help="sensor noise SD on q [rad, m]")
+    p.add_argument("--noise-dq", type=float, default=0.0,
+                   help="sensor noise SD on dq [rad/s, m/s]")
+    p.add_argument("--torque-limit", type=float, default=None,
+                   help="|u| limit [N m, N] (default: the actuators' curves, or none)")
     p.add_argument("--rk4-max-substeps", type=_positive_int, default=1,
                    help="let RK4 split each step into up to this many substeps")
     p.add_argument("--friction", choices=_FRICTION_MODELS, metavar="MODEL", default=None,
                    help="friction model: %(choices)s (default: the conventions'; none on "
                    "other robots)")
     p.add_argument("--smooth-friction", type=float, default=None, metavar="EPS",
-                   help="tanh(dq/EPS) instead of sign(dq) in the friction [rad/s]")
+                   help="tanh(dq/EPS) instead of sign(dq) in the friction [rad/s] (default: "
+                   "sign)")
     p.add_argument("--reference", choices=_REFERENCE_MODES, metavar="MODE", default=None,
                    help="joint reference: %(choices)s (default: the conventions')")
-    p.add_argument("--payload", type=float, default=None, help="point mass on the tool [kg]")
+    p.add_argument("--payload", type=float, default=None,
+                   help="point mass on the tool [kg] (default: none)")
     p.add_argument("--actuators", choices=tuple(ACTUATOR_SETS), default=None,
                    help="an actuator set (rprr, rrpr): armature, torque limits (default: "
                    "ideal torque sources)")
-    p.add_argument("--save", metavar="RUN.npz", help="save the run (.npz)")
-    p.add_argument("--csv", metavar="RUN.csv", help="export the time series as CSV")
+    p.add_argument("--save", metavar="RUN.npz", help="save the run (.npz; default: not saved)")
+    p.add_argument("--csv", metavar="RUN.csv",
+                   help="export the time series as CSV (default: not exported)")
     p.add_argument("--force", action="store_true", help="overwrite --save and --csv")
     p.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress line on stderr")
@@ -284,7 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("design-map", help="where the variant is the faster machine: cycle "
                        "time over link split and payload")
     p.add_argument("--splits", type=float, nargs="+", metavar="S", default=None,
-                   help="L1 / (L1 + L3) values in (0, 1) (default 0.3 to 0.7 by 0.05)")
+                   help="L1 / (L1 + L3) values in (0, 1) [1] (default 0.3 to 0.7 by 0.05)")
     p.add_argument("--payloads", type=float, nargs="+", metavar="KG", default=None,
                    help="payloads [kg] (default 0 to 5 by 1)")
     p.add_argument("--actuators", choices=tuple(ACTUATOR_SETS),
@@ -292,11 +305,12 @@ def build_parser() -> argparse.ArgumentParser:
                    f"(default {next(iter(ACTUATOR_SETS))})")
     p.add_argument("--out", metavar="DIR", default=None,
                    help="write points.jsonl as points finish (an interrupted map resumes "
-                   "there), then design_map.csv, .json and .png")
+                   "there), then design_map.csv, .json and .png (default: nothing written)")
     p.add_argument("--workers", type=_positive_int, default=None,
                    help="processes (default: all cores)")
     p.add_argument("--dask", metavar="ADDRESS", default=None,
-                   help="run the points on a Dask scheduler, e.g. tcp://host:8786")
+                   help="run the points on a Dask scheduler, e.g. tcp://host:8786 (default: "
+                   "the local pool)")
     p.add_argument("--sizing", type=float, nargs="?", const=SIZING_DEFAULT, default=None,
                    metavar="S", help=_Lazy(lambda: (
                        "also size both designs for this cycle time at every point [s] "
@@ -313,13 +327,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the robot to show, or both side by side")
     p.add_argument("--trajectory", choices=_TRAJECTORIES,
                    metavar="TRAJECTORY",
-                   help="simulate this trajectory (or give --run)")
+                   help="simulate this trajectory (or give --run; no default)")
     p.add_argument("--controller", choices=_CONTROLLERS, metavar="CONTROLLER",
-                   help="controller of the simulation: %(choices)s")
+                   help="controller of the simulation: %(choices)s (with --trajectory; no default)")
     p.add_argument("--conventions", choices=_CONVENTIONS, metavar="CONVENTIONS", default="physical",
                    help="conventions of the simulation: %(choices)s")
-    p.add_argument("--run", metavar="RUN.npz", help="replay a run saved by simulate --save")
-    p.add_argument("--html", metavar="FILE", help="write a self-contained HTML animation")
+    p.add_argument("--run", metavar="RUN.npz",
+                   help="replay a run saved by simulate --save (no default)")
+    p.add_argument("--html", metavar="FILE",
+                   help="write a self-contained HTML animation (default: a live viewer)")
     p.add_argument("--force", action="store_true", help="overwrite --html")
     p.add_argument("--host", default="127.0.0.1",
                    help="address the viewer listens on (default 127.0.0.1: this machine "
@@ -345,7 +361,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=_positive_int, default=None,
                    help="local processes (default: all)")
     p.add_argument("--dask", metavar="ADDRESS", default=None,
-                   help="run on an existing Dask cluster (scheduler address)")
+                   help="run on an existing Dask cluster (scheduler address; default: the local "
+                   "pool)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.add_argument("--max-runs", type=_positive_int, default=MAX_RUNS,
                    help="refuse a scenario of more runs than this")
@@ -363,29 +380,32 @@ def build_parser() -> argparse.ArgumentParser:
                    help="conventions of the runs: %(choices)s")
     p.add_argument("--param", action="append", choices=_GAIN_NAMES, metavar="GAIN",
                    help="a gain to scale: %(choices)s (repeat; default kp and kd)")
-    p.add_argument("--low", type=float, default=0.1, help="lowest scale factor")
-    p.add_argument("--high", type=float, default=10.0, help="highest scale factor")
+    p.add_argument("--low", type=float, default=0.1, help="lowest scale factor [1]")
+    p.add_argument("--high", type=float, default=10.0, help="highest scale factor [1]")
     p.add_argument("--max-peak-torque", type=float, default=None,
                    help="accept only gains whose peak |u| (5 ms bin means) stays at or "
-                   "below this on every joint [N m, N]")
+                   "below this on every joint [N m, N] (default: no limit)")
     p.add_argument("--method", choices=("grid", "nelder-mead"), default="grid",
                    help="log-spaced grid or Nelder-Mead on the log scales")
     p.add_argument("--points", type=_positive_int, default=5, help="grid points per gain")
     p.add_argument("--max-evals", type=_positive_int, default=40,
                    help="Nelder-Mead evaluations")
-    p.add_argument("--t-end", type=float, default=None, help="shorter horizon [s]")
+    p.add_argument("--t-end", type=float, default=None,
+                   help="shorter horizon [s] (default: the trajectory's duration)")
     p.add_argument("--control-rate", type=float, default=None, metavar="HZ",
-                   help="tune for sampled-data control at this rate [Hz] (zero-order hold)")
+                   help="tune for sampled-data control at this rate [Hz] (zero-order hold; "
+                   "default: continuous)")
     p.add_argument("--control-delay", type=_delay_samples, default=0, metavar="SAMPLES",
                    help="computation delay of the sampled-data control [samples] "
                    "(default 0)")
     p.add_argument("--torque-limit", type=float, default=None,
-                   help="|u| limit of every joint during tuning [N m, N]")
+                   help="|u| limit of every joint during tuning [N m, N] (default: none)")
     p.add_argument("--base", choices=("thesis", "for-robot"), default=None,
                    help="gains the scales multiply: the study's, or the gain rule's at the "
                    "control rate (5 Hz without one) (default: for-robot with --control-rate "
                    "or acceleration gains, else thesis)")
-    p.add_argument("--save", metavar="GAINS.json", help="write the best gains (JSON, units)")
+    p.add_argument("--save", metavar="GAINS.json",
+                   help="write the best gains (JSON, units; default: not written)")
     p.add_argument("--force", action="store_true", help="overwrite --save")
     p.add_argument("--workers", type=_positive_int, default=None,
                    help="simulation processes (default: all cores)")

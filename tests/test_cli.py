@@ -304,3 +304,25 @@ def test_the_options_are_built_without_the_library():
                           "rprr", "--trajectory", "linear-1", "--controller", "pd-smcc"],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "did you mean 'pd-smc'" in bad.stderr
+
+
+def test_every_option_states_its_unit_and_its_default():
+    """Each subcommand's options: a number carries its unit in brackets ([1] when it has
+    none), and an option that is not required shows its default or says it has none."""
+    import argparse
+
+    from scara_pin.parser import build_parser
+    parser = build_parser()
+    subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    bad = []
+    for name, sub in subs.choices.items():
+        for a in sub._actions:
+            if not a.option_strings or a.help == argparse.SUPPRESS or isinstance(
+                    a, (argparse._HelpAction, argparse._StoreTrueAction)):
+                continue
+            text = str(a.help or "")
+            if a.type is float and "[" not in text:
+                bad.append(f"{name} {a.option_strings[0]}: no unit")
+            if not a.required and a.default is None and "default" not in text:
+                bad.append(f"{name} {a.option_strings[0]}: no default")
+    assert not bad, bad
