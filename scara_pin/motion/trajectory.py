@@ -37,7 +37,10 @@ QUINTIC_PEAK_ACCELERATION = 10.0 / np.sqrt(3.0)
 #: [rad/s^2 or m/s^2] one may ask for (beyond it the reference overflows or means nothing).
 MAX_DURATION_S = 1e7
 MAX_JOINT_ACCELERATION = 1e9
-#: Elbow conditioning below which a path is said to pass near a singularity.
+#: The planar arm's manipulability, |det J| = L1 L3 |sin(elbow)|, as a share of its best
+#: (elbow at a right angle), below which a path is said to pass near the singularity: below
+#: half, a tool speed needs joint rates more than twice those of the best posture, growing
+#: as 1 / |sin(elbow)|.
 NEAR_SINGULAR_SIN = 0.5
 #: Elbow conditioning below which a path is refused (joint rates become unbounded).
 SINGULAR_SIN = 1e-3
@@ -433,7 +436,10 @@ def make_reference(robot: Robot, trajectory: Trajectory | JointTrajectory | str,
         warnings.warn(
             f"trajectory {traj.name!r} on {robot.name} passes near the elbow singularity: "
             f"closest at t = {closest.t:.3f} s, point {np.round(closest.point, 4).tolist()} m, "
-            f"sin(elbow) = {closest.sin_elbow:.3f}",
+            f"where the manipulability is {abs(closest.sin_elbow):.0%} of its best "
+            f"(sin(elbow) = {closest.sin_elbow:.3f}; warned below {NEAR_SINGULAR_SIN:.0%}): "
+            f"a tool speed there needs joint rates up to {1 / abs(closest.sin_elbow):.1f} "
+            "times those at a right-angled elbow",
             SingularPathWarning, stacklevel=2,
         )
     if mode == "analytic":

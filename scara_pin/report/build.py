@@ -217,13 +217,21 @@ class _Built:
     answers: list[str]
 
 
+def headline(doc: str) -> str:
+    """A docstring's first sentence, whole (its lines joined): a progress line that ends
+    where its sentence does."""
+    text = " ".join((doc or "").split())
+    end = text.find(". ")
+    return text if end < 0 else text[:end + 1]
+
+
 def _build_part(ctx: ReportContext, keys: Sequence[str], order: Sequence[str]):
     """Build ``keys`` in order into ``ctx``; returns ({key: _Built}, what they left in
     ``ctx.shared``, the specs simulated), the value a second process sends back."""
     parts, shared_before = {}, set(ctx.shared)
     for key in keys:
         module = load_section(key)
-        note = f"[{order.index(key) + 1}/{len(order)}] {key}: {module.__doc__.splitlines()[0]}"
+        note = f"[{order.index(key) + 1}/{len(order)}] {key}: {headline(module.__doc__)}"
         ctx.note(note)
         t1, c1, n_findings = time.perf_counter(), time.process_time(), len(ctx.findings)
         n_answers = len(ctx.answers)

@@ -71,6 +71,7 @@ def build(ctx) -> Section:
         "by replaying the solver's grid through inverse dynamics (`scara-pin cycle`; "
         "`scara-pin cycle` alone times the study's friction on every joint)."))
     rows, fine, times = [], [], {}
+    ctx.note(f"  timing the standard cycle: {len(ROBOTS) * 2} cycles, each on two grids")
     for name in ROBOTS:
         for p in (0.0, 2.0):
             c = None
@@ -98,7 +99,9 @@ def build(ctx) -> Section:
     grid = {}
     map_rows = []
     sets = tuple(ACTUATOR_SETS)[:1] if ctx.quick else tuple(ACTUATOR_SETS)
+    total, done = len(sets) * 2 * len(pays) * len(ROBOTS), 0
     for aset in sets:
+        ctx.note(f"  timing the cycle map: {aset}, {total} cycles in all ({done} done)")
         for place in ("inner", "outer"):
             last = dict.fromkeys(ROBOTS)
             for p in pays:  # each cycle starts from the last payload's speeds
@@ -106,6 +109,7 @@ def build(ctx) -> Section:
                     last[r] = cycle_time(r, payload=p, actuators=aset, placement=place,
                                          friction=plant_friction(r, aset),
                                          start_from=last[r])
+                    done += 1
                 t = {r: last[r].cycle_time_s for r in ROBOTS}
                 grid[(aset, place, p)] = t
                 faster = min(t, key=t.get)
