@@ -471,7 +471,7 @@ def _cmd_sweep(args) -> int:
 
     results = run_sweep(scenario, out, workers=args.workers, dask=args.dask, progress=note)
     print(results.csv_path)
-    print(out / "summary.md")
+    print(results.folder / "summary.md")  # both paths in the same form
     return 0
 
 
