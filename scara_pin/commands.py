@@ -40,6 +40,7 @@ from .model.params import ROBOT_NAMES
 from .model.published_frame import from_published_frame
 from .model.robot import force_unit, load_robot
 from .motion.cycle import ACROSS, BLEND_RADIUS, PLACEMENTS, RISE, Z_LOW, cycle_time
+from .motion.timing import LIMIT_TOLERANCE
 from .motion.trajectory import (
     SingularPathWarning,
     joint_trajectory,
@@ -196,6 +197,10 @@ def _cmd_cycle(args) -> int:
         print("    peak |torque| / limit: " + ", ".join(
             f"joint {j + 1} {p:.4g}/{lim:.4g}" for j, (p, lim) in
             enumerate(zip(pk["peak"], pk["limit"], strict=True))))
+        over = max(float(np.max(leg.peak_torque_fraction)) for leg in (c.go, c.back))
+        print(f"    replayed through inverse dynamics: the largest use of a limit is "
+              f"{100 * over:.2f} % (the timing holds each within {100 * LIMIT_TOLERANCE:g} %, "
+              "its grid's tolerance)")
     return 0
 
 
