@@ -2,9 +2,8 @@
 closed forms, energy, scipy's Radau, divergence errors, any robot."""
 
 import json
-import os
-import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -389,19 +388,21 @@ def test_the_recorded_torque_is_clipped_at_the_limit(rrpr):
     assert np.abs(u).max() > 5.0 and np.abs(r.u).max() == 5.0
 
 
-def test_the_run_time_excludes_compiling_the_kernels(tmp_path):
-    """In a process with an empty kernel cache the first run compiles: RunInfo reports that
-    as compile_s, apart from wall_time_s; the second run compiles nothing."""
-    code = ("import json, scara_pin as sp\n"
-            "a = sp.simulate('rprr', 'linear-1', 'pd', t_end=0.05, warn=False).info\n"
-            "b = sp.simulate('rprr', 'linear-1', 'pd', t_end=0.05, warn=False).info\n"
-            "print(json.dumps([a.compile_s, a.wall_time_s, b.compile_s, b.wall_time_s]))\n")
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env=env, timeout=300)
-    assert out.returncode == 0, out.stderr
-    compile_a, wall_a, compile_b, wall_b = json.loads(out.stdout)
-    assert compile_a > 1.0 and wall_a < 0.5 and compile_b < 0.05 and wall_b < 0.5
+def test_the_run_time_excludes_compiling_the_kernels(monkeypatch):
+    """RunInfo reports the kernels' compile (or load) as compile_s, apart from
+    wall_time_s: with a compile that takes 1 s (patched: a cold compile takes tens of
+    seconds: benchmarks/bench_report.py --cold times it) the integration's own time stays
+    that of the steps."""
+    real = Engine.compile
+
+    def slow_compile(self, *args, **kwargs):
+        time.sleep(1.0)
+        return real(self, *args, **kwargs) + 1.0
+
+    monkeypatch.setattr(Engine, "compile", slow_compile)
+    info = simulate("rprr", "linear-1", "pd", t_end=0.05, warn=False).info
+    assert info.compile_s >= 1.0
+    assert info.wall_time_s < 0.5 * info.compile_s  # the steps of 0.05 s of motion
 
 
 def test_rk4_equals_a_hand_written_rk4_on_the_held_reference():

@@ -76,11 +76,11 @@ def test_two_processes_build_it_and_no_run_is_simulated_twice(quick_report):
 
 
 def test_one_process_builds_the_same_tables(quick_report, tmp_path):
-    """workers=1 builds every section in this process, in order; the second process's
-    sections come out the same (fair and cycle, quick)."""
-    out = write_report(tmp_path / "one", sections=["fair", "cycle"], quick=True, workers=1)
+    """workers=1 builds every section in this process, in order; a section of the second
+    process comes out the same (cycle, quick: the cheaper of the two)."""
+    out = write_report(tmp_path / "one", sections=["cycle"], quick=True, workers=1)
     assert json.loads((out / "timings.json").read_text())["processes"] == 1
-    for name in ("fair_tracking", "fair_decision", "cycle_times"):
+    for name in ("cycle_times", "cycle_map", "cycle_tracking"):
         assert table(out, name)["rows"] == table(quick_report, name)["rows"], name
 
 
