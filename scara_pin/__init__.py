@@ -22,6 +22,7 @@ from .core.errors import ScaraPinError
 #: The public names, by the module that defines them.
 _EXPORTS = {
     "control.controller": ("CONTROLLERS", "THESIS_GAINS", "Controller", "Gains"),
+    "core.document": ("Table",),
     "design.gain_rule": ("default_gains", "design_gains"),
     "design.stability": ("StabilityMap", "closed_loop_poles", "stability_map"),
     "dynamics.friction": ("Friction", "FrictionParams"),
@@ -43,10 +44,15 @@ _EXPORTS = {
     "motion.timing": ("time_optimal",),
     "motion.trajectory": ("JointTrajectory", "Trajectory", "circle", "joint_trajectory",
                           "linear"),
+    "metrics.tracking": ("joint_error", "missed_joints", "task_error", "task_rms",
+                         "yaw_error"),
     "sim.result": ("SimulationResult",),
     "sim.simulate": ("simulate",),
     "sim.spec": ("RunInfo", "RunSpec"),
     "study.thesis": ("compare",),
+    "sweeps.scenario": ("load_scenario", "parse_scenario"),
+    "sweeps.summary": ("SweepResults", "read_results"),
+    "sweeps.sweep": ("run_sweep",),
     "viz.notebook": ("show",),
 }
 _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}

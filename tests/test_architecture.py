@@ -106,6 +106,7 @@ def test_one_ros2_step_and_one_rk4_step_in_the_package():
 LAZY = {
     "matplotlib": "figures only: matplotlib is imported where a figure is drawn",
     "distributed": "the optional [dask] extra",
+    "pandas": "optional: to_pandas only",
     "scara_pin.viz.scene": "the viewer stack (meshcat, tornado, zmq) costs 0.4 s to import",
     "scara_pin.viz.server": "as scara_pin.viz.scene",
     "scara_pin.commands": "the CLI owns its signals before the library loads (seconds, cold)",

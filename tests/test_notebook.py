@@ -52,3 +52,23 @@ def test_show_plays_the_animation_inline_without_a_server(run):
     assert "<iframe" in out.data and "srcdoc" in out.data
     with pytest.raises(sp.ScaraPinError, match="SimulationResult"):
         sp.show(["not a run"])
+
+
+def test_tables_and_sweeps_as_pandas_frames_with_their_units(tmp_path):
+    """to_pandas: the same rows, each column named with its unit (the dt/4 rows of a
+    checked table by default)."""
+    t = sp.Table("t", ["robot", "payload", "RMS task error [m]"],
+                 [["rprr", 2.0, 1.5e-5]], units=[None, "kg", "m"],
+                 fine=[["rprr", 2.0, 1.4e-5]])
+    df = t.to_pandas()
+    assert list(df.columns) == ["robot", "payload [kg]", "RMS task error [m]"]
+    assert df.iloc[0, 2] == 1.4e-5 and t.to_pandas(fine=False).iloc[0, 2] == 1.5e-5
+    scenario = sp.parse_scenario({"name": "p", "base": {"robot": "rprr",
+                                                        "trajectory": "linear-1",
+                                                        "controller": "pd", "t_end": 0.02},
+                                  "grid": {"payload": [0.0, 1.0]}})
+    results = sp.run_sweep(scenario, tmp_path / "s", workers=1, figures=False)
+    frame = results.to_pandas()
+    assert len(frame) == 2 and "payload [kg]" in frame.columns
+    assert list(frame.columns) == results.header()
+    assert results._repr_html_().startswith('<div style="overflow-x: auto">')

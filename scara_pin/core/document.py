@@ -41,6 +41,12 @@ class Table:
     method of order >= 1, by Richardson's estimate), and every number that has not
     converged (see :func:`converged`) is marked with a dagger, listed in ``marks`` and in
     the JSON.
+
+    name : the table's name (its files' stem); columns : the column names
+    rows : the rows; caption : one sentence; fmt : the number format
+    units : per column, a unit or None; fine : the rows at dt/4; reason : the cause of the
+    values that did not converge
+    marks : (row, column, value, fine value) of each; coarse : the rows at dt, once checked
     """
 
     name: str
@@ -192,6 +198,13 @@ class Table:
     def _repr_html_(self) -> str:  # a notebook shows the table
         return self.html()
 
+    def to_pandas(self, *, fine: bool = True):
+        """The table as a pandas DataFrame, each column named with its unit ("RMS task
+        error [m]" stays, "payload" becomes "payload [kg]"); ``fine``: the dt/4 rows (the
+        ones a checked table quotes), else the rows at the step."""
+        return data_frame(self.columns, self.rows if fine or self.coarse is None
+                          else self.coarse, self.units)
+
     def save(self, folder: Path) -> None:
         folder.mkdir(parents=True, exist_ok=True)
 
@@ -225,6 +238,20 @@ class Table:
 class Figure:
     path: str  #: relative to the report folder
     caption: str
+
+
+def data_frame(columns, rows, units=None):
+    """A pandas DataFrame of ``rows`` under ``columns``, a unit in each column's name where
+    it is not there already; one line naming pandas where it is not installed."""
+    try:
+        import pandas
+    except ImportError:
+        raise ScaraPinError("to_pandas needs pandas: pip install pandas (or "
+                            "'scara-pin[notebook]')") from None
+    units = list(units or [None] * len(columns))
+    names = [c if u is None or f"[{u}]" in c else f"{c} [{u}]"
+             for c, u in zip(columns, units, strict=True)]
+    return pandas.DataFrame([list(r) for r in rows], columns=names)
 
 
 @dataclass

@@ -22,19 +22,28 @@ from ..sim.result import SimulationResult
 
 
 def joint_error(result: SimulationResult) -> dict[str, np.ndarray]:
-    """mean, sd, rms, max_abs of e = q_ref - q per joint (n,) [rad or m]."""
+    """mean, sd, rms, max_abs of e = q_ref - q per joint (n,) [rad or m].
+
+    result : a SimulationResult
+    """
     return error_stats(result.q_ref - result.q)
 
 
 def task_error(result: SimulationResult, frame: str | None = None) -> dict[str, np.ndarray]:
-    """mean, sd, rms, max_abs of FK(q_ref) - FK(q) per axis x, y, z (3,) [m]."""
+    """mean, sd, rms, max_abs of FK(q_ref) - FK(q) per axis x, y, z (3,) [m].
+
+    result : a SimulationResult; frame : "urdf" or "published" (default the run's)
+    """
     p, p_ref = result.task_positions(frame)
     return error_stats(p_ref - p)
 
 
 def yaw_error(result: SimulationResult) -> dict[str, float]:
     """mean, sd, rms, max_abs of the tool's yaw error yaw_ref - yaw [rad] (unwrapped:
-    turns count). The pose error is this and :func:`task_error`, never summed."""
+    turns count). The pose error is this and :func:`task_error`, never summed.
+
+    result : a SimulationResult
+    """
     return {k: float(v[0]) for k, v in error_stats((result.yaw_ref - result.yaw)[:, None]).items()}
 
 
@@ -44,7 +53,10 @@ MISS_TOLERANCE = {"rad": 0.1, "m": 0.01}
 
 def missed_joints(result: SimulationResult) -> list[int]:
     """The joints (1-based) whose ``max |q_ref - q|`` exceeds :data:`MISS_TOLERANCE` of
-    their unit: the run does not follow its reference there."""
+    their unit: the run does not follow its reference there.
+
+    result : a SimulationResult
+    """
     worst = np.abs(result.q_ref - result.q).max(axis=0)
     return [j + 1 for j, (w, u) in enumerate(zip(worst, result.info.joint_units, strict=True))
             if w > MISS_TOLERANCE[u]]
@@ -124,7 +136,10 @@ def bin_means(t: np.ndarray, u: np.ndarray, rate_hz: float):
 
 def task_rms(result: SimulationResult) -> float:
     """RMS task-space position error sqrt(mean ||FK(q_ref) - FK(q)||^2) [m], one number
-    for all axes (the same in either task frame)."""
+    for all axes (the same in either task frame).
+
+    result : a SimulationResult
+    """
     p, p_ref = result.task_positions("urdf")
     return distance_rms(p_ref - p)
 

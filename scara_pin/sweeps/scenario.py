@@ -157,7 +157,10 @@ _PLAIN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 
 def load_scenario(path: str | Path, *, max_runs: int = MAX_RUNS) -> Scenario:
     """Read and validate a scenario file (a regular file of at most 1 MiB); errors
-    name the field. A scenario of more than ``max_runs`` runs is refused."""
+    name the field. A scenario of more than ``max_runs`` runs is refused.
+
+    path : the TOML file; max_runs : the most runs it may expand to
+    """
     path = Path(path)
     try:
         raw = read_input(path, what="scenario", max_bytes=MAX_SCENARIO_BYTES)
@@ -180,7 +183,11 @@ def load_scenario(path: str | Path, *, max_runs: int = MAX_RUNS) -> Scenario:
 def parse_scenario(data: dict, *, source: str = "scenario",
                    max_runs: int = MAX_RUNS) -> Scenario:
     """A scenario from its parsed TOML (see the module docstring); refused, naming the
-    field, when malformed or when it holds more than ``max_runs`` runs."""
+    field, when malformed or when it holds more than ``max_runs`` runs.
+
+    data : the parsed TOML (a dict); source : its name in messages; max_runs : the most
+    runs it may expand to
+    """
     if not isinstance(data, dict):
         raise ScenarioError(f"{source}: a scenario is a table, got {type(data).__name__}")
     known = {"name", "base", "grid", "monte_carlo"}

@@ -15,7 +15,7 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..core.document import Table
+from ..core.document import Table, data_frame
 from ..core.errors import ScaraPinError
 from ..core.io import write_text
 from ..metrics.tracking import flat_metric_names
@@ -115,9 +115,15 @@ class SweepResults:
         units = [self.units.get(c) or None for c in cols]
         rows = [list(r) for r in self.rows[:self.HTML_ROWS]]
         more = len(self.rows) - len(rows)
-        return Table(self.name, cols, rows, repr(self)
-                     + (f"; {more} more rows in {self.csv_path.name}" if more else ""),
-                     fmt="{:.4g}", units=units).html()
+        table = Table(self.name, cols, rows, repr(self)
+                      + (f"; {more} more rows in {self.csv_path.name}" if more else ""),
+                      fmt="{:.4g}", units=units).html()
+        return f'<div style="overflow-x: auto">{table}</div>'  # wide sweeps scroll
+
+    def to_pandas(self):
+        """The runs as a pandas DataFrame, each column named with its unit (as the CSV)."""
+        return data_frame(self.columns, self.rows,
+                          [self.units.get(c) or None for c in self.columns])
 
     def __repr__(self) -> str:
         status = [r["status"] for r in self.records()]
@@ -180,7 +186,10 @@ def write_results(scenario: Scenario, out: Path, records: dict[str, dict], *,
 
 
 def read_results(folder: str | Path) -> SweepResults:
-    """The results of the sweep in ``folder`` (its ``results.json``)."""
+    """The results of the sweep in ``folder`` (its ``results.json``).
+
+    folder : the sweep's output folder
+    """
     folder = Path(folder)
     path = folder / "results.json"
     try:

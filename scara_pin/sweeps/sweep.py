@@ -288,6 +288,12 @@ def run_sweep(scenario: Scenario, out: str | Path, *, workers: int | None = None
 
     Each run is one task (on the local pool or Dask); its record is written to
     ``runs.jsonl`` as it completes. The folder is locked while the sweep runs.
+
+    scenario : a Scenario (:func:`load_scenario`, :func:`parse_scenario`)
+    out : the output folder (a folder of the same scenario resumes)
+    workers : local processes (default all cores); dask : a scheduler's address instead
+    progress : callable(message), a line per run, or None
+    figures : draw the sweep's figures at the end
     """
     note = progress or (lambda m: None)
     runs = scenario.runs()
