@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 import warnings
 
 import numpy as np
@@ -272,3 +273,23 @@ def test_warm_up_says_so_only_when_it_compiles(monkeypatch):
     quiet: list[str] = []
     warmup.warm_up(quiet.append)
     assert quiet == []
+
+
+def test_simulate_takes_every_run_field_with_the_specs_default():
+    """One declaration of a run: simulate's keywords are RunSpec's fields (and its own
+    few: spec, scipy_options, max_steps, warn, progress), each with the spec's default and
+    documented; a field added to RunSpec and not to simulate fails here."""
+    import dataclasses
+    import inspect
+
+    from scara_pin.sim.spec import RunSpec
+    params = inspect.signature(simulate).parameters
+    own = {"spec", "scipy_options", "max_steps", "warn", "progress"}
+    fields = {f.name: f for f in dataclasses.fields(RunSpec)}
+    assert set(params) - own == set(fields)
+    doc = inspect.getdoc(simulate)
+    for name, f in fields.items():
+        default = f.default if f.default is not dataclasses.MISSING else None
+        if f.default is not dataclasses.MISSING:
+            assert params[name].default == default, name
+        assert re.search(rf"\b{name}\b", doc), f"simulate's docstring lacks {name}"
