@@ -292,7 +292,7 @@ def build(ctx) -> Section:
                       fine=pay_rows(pay_fine)))
 
     def draw(fig):
-        axes = fig.subplots(1, 2)
+        axes = fig.subplots(1, 2, sharey=True)  # the two robots on one scale
         x = np.arange(len(names))
         width = 0.8 / len(CONTROLLERS)
         for ax, name in zip(axes, ROBOTS, strict=True):
