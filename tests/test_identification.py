@@ -112,6 +112,7 @@ def test_the_exciting_trajectory_keeps_its_constraints(loaded, excitation):
     assert np.all(np.abs(sp.inverse_dynamics(loaded, q, dq, ddq)) <= 0.6 * peak * 1.02)
     end = traj.joint([0.0, traj.duration])
     np.testing.assert_allclose(end[1], 0.0, atol=1e-9)  # at rest at both ends
+    np.testing.assert_allclose(end[2], 0.0, atol=1e-9)  # and without acceleration
     np.testing.assert_allclose(end[0][0], end[0][1], atol=1e-9)
     assert 1.0 < traj.condition < 200.0
 
