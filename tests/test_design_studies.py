@@ -216,3 +216,48 @@ def test_a_sizing_of_the_split_robot_at_half_is_the_study_robots(sized):
     assert {r: (c.motor, c.transmission) for r, c in again.chosen.items()} == \
         {r: (c.motor, c.transmission) for r, c in sized.chosen.items()}
     assert again.cycle.cycle_time_s == pytest.approx(sized.cycle.cycle_time_s, rel=1e-9)
+
+
+def test_the_split_links_by_hand():
+    """At a split of 0.3: L1 = 0.15 m, L3 = 0.35 m; 16 kg/m gives 2.4 and 5.6 kg; the COM
+    at mid-length; Izz = 0.002 kg m^2 x (m / 4 kg) x (L / 0.25 m)^2."""
+    p = params_for(0.3)
+    assert (p.arm.length, p.forearm.length) == pytest.approx((0.15, 0.35))
+    assert (p.arm.mass, p.forearm.mass) == pytest.approx((2.4, 5.6))
+    assert (p.arm.com, p.forearm.com) == pytest.approx((0.075, 0.175))
+    assert p.arm.izz == pytest.approx(0.002 * 0.6 * 0.36)
+    assert p.forearm.izz == pytest.approx(0.002 * 1.4 * 1.96)
+    assert (p.slider, p.tool) == (params_for(0.5).slider, params_for(0.5).tool)
+
+
+def test_the_pruning_cuts_only_what_cannot_hold_the_robot():
+    """rrpr with 20 kg: its lift carries 24 kg, 235 N; the 100 W motor on the 20 mm screw
+    gives 313.8 N, so it is kept, and with a slow target (2 s: no speed is cut) it is the
+    lift's choice; nothing is pruned but the transmissions beyond two per motor."""
+    s = size_actuators("rrpr", cycle_time_s=2.0, payload=20.0, catalogue=SMALL,
+                       gridpoints=200)
+    assert s.reached and s.chosen["lift"].motor == "servo-100"
+    assert s.pruned == 0
+
+
+def test_the_cycle_at_the_target_time_is_the_same_path_run_slower():
+    """at_cycle_time: the stretched motion's speeds and torques are those of its own q over
+    its own clock, differentiated numerically (inverse dynamics with armature and the
+    friction at the new speeds), not a rescaling of the torques."""
+    from scara_pin.motion.timing import inverse_dynamics as rnea
+    robot = sp.load_robot("rrpr", payload=2.0, actuators="servo-400-200-100")
+    fric = sized_to_actuators(sp.Friction("dissipative"), robot.actuators)
+    c = cycle_time("rrpr", payload=2.0, actuators="servo-400-200-100", friction=fric)
+    run = at_cycle_time(c, robot, fric, 0.8)
+    leg, slow = c.go, run.go
+    # (95 % of the grid: the timing's switches between limits are kinks that central
+    # differences smear over a point or two)
+    dq = np.gradient(leg.q, slow.t, axis=0)
+    err = np.abs(slow.dq - dq)[:, :3] / np.abs(dq[:, :3]).max(axis=0)  # the tool stays
+    assert np.percentile(err, 95, axis=0).max() < 2e-3
+    ddq = np.gradient(slow.dq, slow.t, axis=0)
+    inv = rnea(robot)
+    tau = np.array([inv(a, b, d) for a, b, d in zip(leg.q, slow.dq, ddq, strict=True)]) \
+        + fric.torque(slow.dq)
+    err = np.abs(slow.tau - tau) / np.abs(slow.tau).max(axis=0)
+    assert np.percentile(err[:, :3], 95, axis=0).max() < 0.01  # the tool barely moves
