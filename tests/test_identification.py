@@ -171,3 +171,21 @@ def test_the_simulated_loop_identifies_the_payload():
 def test_base_parameters_need_a_robot():
     with pytest.raises(ScaraPinError, match="load_robot"):
         base_parameters("rprr")
+
+
+def test_the_filtered_derivatives_by_hand():
+    """derivatives(): q = sin(w t) at 2 Hz passes the 20 Hz zero-phase filter whole, with
+    dq = w cos(w t) and ddq = -w^2 sin(w t) (no phase lag); a 100 Hz torque ripple is gone
+    from tau (the same filter on both: forward and back, |H(100 Hz)|^2 = 1 / (1 + 5^8),
+    below 3e-6)."""
+    from scara_pin.dynamics.identification import derivatives
+    t = np.arange(0.0, 4.0, 1.0 / 4000.0)
+    w = 2 * np.pi * 2.0
+    q = np.sin(w * t)[:, None] * np.ones((1, 4))
+    ripple = np.sin(2 * np.pi * 100.0 * t)[:, None] * np.ones((1, 4))
+    qf, dq, ddq, tf = derivatives(t, q, q + ripple, 20.0)
+    inner = slice(2000, -2000)  # away from the ends' transients
+    np.testing.assert_allclose(qf[inner], q[inner], atol=1e-6)
+    np.testing.assert_allclose(dq[inner, 0], w * np.cos(w * t[inner]), atol=1e-3 * w)
+    np.testing.assert_allclose(ddq[inner, 0], -w**2 * np.sin(w * t[inner]), atol=1e-2 * w**2)
+    np.testing.assert_allclose(tf[inner], q[inner], atol=1e-4)  # the ripple filtered out
