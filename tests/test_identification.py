@@ -189,3 +189,15 @@ def test_the_filtered_derivatives_by_hand():
     np.testing.assert_allclose(dq[inner, 0], w * np.cos(w * t[inner]), atol=1e-3 * w)
     np.testing.assert_allclose(ddq[inner, 0], -w**2 * np.sin(w * t[inner]), atol=1e-2 * w**2)
     np.testing.assert_allclose(tf[inner], q[inner], atol=1e-4)  # the ripple filtered out
+
+
+def test_a_tight_torque_share_is_held_everywhere():
+    """torque_fraction = 0.3 on rprr without payload: the lift's gravity alone is 78.5 N of
+    the 94 N allowed (0.3 x 313.8 N); every joint stays within its share on a fine grid."""
+    robot = sp.load_robot("rprr", actuators=SET)
+    traj = exciting_trajectory(robot, torque_fraction=0.3, seed=1)
+    t = np.linspace(0.0, traj.duration, 4001)
+    tau = sp.inverse_dynamics(robot, *traj.joint(t))
+    peak = np.array([a.torque_limit for a in robot.actuators])
+    assert np.all(np.abs(tau) <= 0.3 * peak * 1.0001)
+    assert np.abs(tau[:, 1]).max() > 0.95 * 0.3 * peak[1]  # the lift's share is used
