@@ -99,7 +99,11 @@ def test_path_leaving_the_workspace_is_refused(rrpr):
 
 
 def test_near_singular_circle_warns_with_closest_approach(rprr):
-    with pytest.warns(SingularPathWarning, match=r"closest at t = .* sin\(elbow\) = 0\.46"):
+    """sin(elbow) = 0.466 at the closest point: the manipulability is 47 % of its best,
+    below the stated 50 %, and a tool speed needs 1 / 0.466 = 2.1 times the joint rates."""
+    with pytest.warns(SingularPathWarning, match=r"closest at t = .* manipulability is 47% "
+                                                 r"of its best \(sin\(elbow\) = 0\.466; "
+                                                 r"warned below 50%\).* 2\.1 times"):
         make_reference(rprr, "circle-1")
 
 
