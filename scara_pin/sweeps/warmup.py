@@ -2,7 +2,7 @@
 processes.
 
 numba compiles each kernel on its first use and caches it on disk (``cache=True``): a
-fresh install compiles them all (about 40 s on two cores); after that a process loads
+fresh install compiles them all (a minute or so on two cores); after that a process loads
 them in well under a second. :func:`warm_up` makes one run of a few steps of each kind
 the engine has (the continuous ROS2 loop, sampled-data control, a model-based law, both
 together, RK4, sensor noise, the published closed-form plant; with the generated
@@ -60,7 +60,8 @@ def warm_up(note: Callable[[str], None] | None = None) -> float:
 
     def announce() -> None:
         compiling.set()
-        note("compiling the simulation kernels, once (about 40 s; cached for later runs)")
+        note("compiling the simulation kernels, once (cached for later runs; each kind is "
+             "named as it is done)")
 
     timer = threading.Timer(ANNOUNCE_AFTER_S, announce)
     timer.daemon = True
