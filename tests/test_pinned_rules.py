@@ -86,3 +86,34 @@ def test_the_held_torque_is_the_laws_output_at_the_instant_without_the_friction(
     between = at[:-1] + 2
     np.testing.assert_array_equal(r.u[between], r.u[at[:-1]])  # held over the interval
     assert np.abs(r.friction).max() > 1.0  # friction acts, and is not in u
+
+
+class _Spectrum:
+    """A loop whose closed-loop Jacobian is a given matrix (for rk4_substeps)."""
+
+    def __init__(self, J):
+        self.J = np.asarray(J, dtype=float)
+
+    def jacobian(self, t, y):
+        return self.J
+
+
+def test_every_field_of_the_rk4_step_check_by_hand():
+    """An undamped mode of w = 1000 rad/s (eigenvalues +-1000 j) beside a damped one of
+    -400 1/s: the fastest is the undamped pair (|lambda| = 1000); the stable step is
+    0.9 x 2 sqrt(2) / 1000 s; dt = 5 ms needs ceil(5e-3 / that) substeps; past the limit,
+    the message names the step needed."""
+    from scara_pin.core.errors import ScaraPinError
+    from scara_pin.engine.integrators import rk4_substeps
+    w = 1000.0
+    J = np.array([[0.0, 1.0, 0.0], [-w * w, 0.0, 0.0], [0.0, 0.0, -400.0]])
+    check = rk4_substeps(_Spectrum(J), np.zeros(3), 5e-3, 10)
+    h = 0.9 * 2 * math.sqrt(2) / w
+    assert abs(check.fastest_eigenvalue) == pytest.approx(w)
+    assert check.fastest_eigenvalue.real == pytest.approx(0.0, abs=1e-9)
+    assert check.max_stable_step == pytest.approx(h, rel=1e-6)
+    assert check.substeps == math.ceil(5e-3 / h) == 2
+    d = check.as_dict()
+    assert d["max_stable_step_s"] == pytest.approx(h, rel=1e-6) and d["substeps"] == 2
+    with pytest.raises(ScaraPinError, match=r"RK4 needs dt <= 0\.0025"):
+        rk4_substeps(_Spectrum(J), np.zeros(3), 5e-3, 1)
