@@ -148,6 +148,12 @@ def sized_to_actuators(friction: Friction, actuators) -> Friction:
                     " % of it at rest)")
 
 
+def study_friction_sized(actuators) -> Friction:
+    """The comparison plant's friction: the study's constants with the dissipative sign,
+    on each joint the share of its actuator's rated torque (:func:`sized_to_actuators`)."""
+    return sized_to_actuators(Friction("dissipative"), actuators)
+
+
 def or_dissipative(friction: Friction | None) -> Friction:
     """``friction``, or the study's friction with the dissipative sign when None (the
     default of the gain rule, the stability scans and the timing)."""

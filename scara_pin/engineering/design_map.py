@@ -41,7 +41,7 @@ from ..core.io import (
     write_files,
 )
 from ..core.validation import number
-from ..dynamics.friction import Friction, sized_to_actuators
+from ..dynamics.friction import study_friction_sized
 from ..model.actuators import ACTUATOR_SETS, get_actuator_set
 from ..model.params import RobotParams, get_preset
 from ..model.robot import load_robot
@@ -99,7 +99,7 @@ def point_task(point: dict) -> dict:
         for name in ("rprr", "rrpr"):
             robot = load_robot(name, params=params, payload=point["payload_kg"],
                                actuators=point["actuators"])
-            fric = sized_to_actuators(Friction("dissipative"), robot.actuators)
+            fric = study_friction_sized(robot.actuators)
             times[name] = cycle_time(name, payload=point["payload_kg"], params=params,
                                      actuators=point["actuators"], placement=PLACEMENT,
                                      friction=fric).cycle_time_s

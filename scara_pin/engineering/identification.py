@@ -19,7 +19,7 @@ import numpy as np
 
 from ..core.validation import positive
 from ..design.gain_rule import default_gains
-from ..dynamics.friction import Friction, sized_to_actuators
+from ..dynamics.friction import study_friction_sized
 from ..dynamics.identification import (
     DEFAULT_CUTOFF_HZ,
     Identification,
@@ -79,11 +79,6 @@ class IdentificationRun:
                 **out}
 
 
-def plant_friction(robot) -> Friction:
-    """The loop's plant friction: the study's constants sized to each joint's actuator."""
-    return sized_to_actuators(Friction("dissipative"), robot.actuators)
-
-
 def carried_mass(identification: Identification) -> float:
     """The mass the lift carries [kg]: the base parameter that is a sum of masses only
     (the lift's vertical force is (sum of m) (ddz + g))."""
@@ -114,7 +109,7 @@ def run_identification(robot_name: str = "rprr", *, payload: float = 2.0,
     positive(noise_tau, "torque noise [N m, N]", allow_zero=True)
     positive(noise_q, "encoder noise [rad, m]", allow_zero=True)
     robot = load_robot(robot_name, payload=payload, actuators=ACTUATORS)
-    fric = plant_friction(robot)
+    fric = study_friction_sized(robot.actuators)
     traj = exciting_trajectory(robot, periods=PERIODS, seed=seed)
     gains = default_gains(robot, "pd-gravity", control_rate=RATE_HZ, control_delay=DELAY,
                           friction=fric)
@@ -155,7 +150,7 @@ def control_with(run: IdentificationRun, *, t_end: float | None = None) -> list[
     models = {"true (payload included)": true,
               "identified": run.identification.as_robot(bare),
               "nominal, no payload": bare}
-    fric = plant_friction(true)
+    fric = study_friction_sized(true.actuators)
     rows = []
     for law in MODEL_LAWS:
         gains = default_gains(true, law, control_rate=RATE_HZ, control_delay=DELAY,

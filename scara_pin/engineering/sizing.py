@@ -45,7 +45,7 @@ import numpy as np
 
 from ..core.errors import ScaraPinError
 from ..core.validation import choice, count, positive
-from ..dynamics.friction import Friction, sized_to_actuators
+from ..dynamics.friction import Friction, study_friction_sized
 from ..dynamics.terms import gravity, mass_matrix
 from ..model.actuators import ROLE_ORDER, Actuator, ActuatorSet
 from ..model.params import ROBOT_NAMES, RobotParams
@@ -233,7 +233,7 @@ def size_actuators(robot: str, *, cycle_time_s: float = 0.5, payload: float = 2.
             return cache[key]
         aset = _actuator_set(chosen, f"sized-{len(cache)}")
         acts = aset.for_robot(bare)
-        fric = sized_to_actuators(Friction("dissipative"), acts)
+        fric = study_friction_sized(acts)
         try:
             c = cycle_time(name, payload=payload, actuators=aset, placement=placement,
                            params=params,
@@ -301,7 +301,7 @@ def size_actuators(robot: str, *, cycle_time_s: float = 0.5, payload: float = 2.
     acts = aset.for_robot(bare)
     run = at_cycle_time(cycle, load_robot(name, payload=payload, actuators=aset,
                                           params=params),
-                        sized_to_actuators(Friction("dissipative"), acts), target)
+                        study_friction_sized(acts), target)
     rms = rms_motor_torque(run, acts)
     joints = []
     for j, role in enumerate(roles):  # the uses on the cycle run at the target time

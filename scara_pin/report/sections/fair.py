@@ -17,7 +17,7 @@ from scara_pin.design.gain_rule import (
     default_gains,
     limiting_constraints,
 )
-from scara_pin.dynamics.friction import Friction, sized_to_actuators
+from scara_pin.dynamics.friction import Friction, study_friction_sized
 from scara_pin.metrics.tracking import (
     MISS_TOLERANCE,
     contour_error,
@@ -66,12 +66,11 @@ L1 = 0.25  # [m] the arm's length (both robots)
 def plant_friction(robot_name: str, actuators: str | None = PLANT_ACTUATORS) -> Friction:
     """The friction of the plant of sections 7-10: the study's constants on the base, and on
     each joint the same share of its actuator's rated torque
-    (:func:`~scara_pin.dynamics.friction.sized_to_actuators`); the study's own friction on
+    (:func:`~scara_pin.dynamics.friction.study_friction_sized`); the study's own friction on
     the ideal torque sources (``actuators=None``)."""
     if actuators is None:
         return STUDY_FRICTION
-    return sized_to_actuators(STUDY_FRICTION,
-                              load_robot(robot_name, actuators=actuators).actuators)
+    return study_friction_sized(load_robot(robot_name, actuators=actuators).actuators)
 
 
 def missed(r) -> str:
