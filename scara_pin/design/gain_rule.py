@@ -334,9 +334,11 @@ def design_acceleration_gains(robot, *, control_rate: float | None = None,
 
 
 def _hold(control_rate: float | None, control_delay: int) -> str:
-    """The hold in a gains name: ", 4000 Hz hold" (", 4000 Hz hold, 1-sample delay")."""
-    return "" if control_rate is None else \
-        f", {control_rate:g} Hz hold{_delayed(control_delay).replace(' with', ',')}"
+    """The hold in a gains name: ", 4000 Hz hold" (", 4000 Hz hold, a 1-sample delay")."""
+    if control_rate is None:
+        return ""
+    delayed = f", a {control_delay}-sample delay" if control_delay else ""
+    return f", {control_rate:g} Hz hold{delayed}"
 
 
 def _delayed(control_delay: int) -> str:

@@ -30,6 +30,7 @@ from ..control.controller import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
 from ..core.errors import ScaraPinError, ScaraPinTypeError
 from ..core.validation import MAX_DELAY_SAMPLES, MAX_RATE_HZ, is_number, suggestion
 from ..design.gain_rule import default_gains
+from ..design.stability import check_delay
 from ..dynamics.closed_form import MODELS as PUBLISHED_MODELS
 from ..dynamics.friction import MODELS as FRICTION_MODELS
 from ..dynamics.friction import Friction
@@ -298,9 +299,7 @@ class RunSpec:
             value = f.metadata["check"](getattr(self, f.name), f.name)
             object.__setattr__(self, f.name, value)
 
-        if self.control_delay and self.control_rate is None:
-            raise ScaraPinError(f"control_delay = {self.control_delay} needs sampled-data "
-                                "control: give control_rate [Hz], or control_delay = 0")
+        check_delay(self.control_rate, self.control_delay)  # a delay needs a rate
 
     def replace(self, **changes) -> RunSpec:
         """A copy with some fields changed (checked again)."""
