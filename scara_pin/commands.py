@@ -232,9 +232,11 @@ def _cmd_size(args) -> int:
             continue
         print(f"  {s.robot}: {s.total_power_w:g} W, cycle {s.cycle.cycle_time_s:.4f} s "
               f"({s.timings} timings, {s.pruned} candidates pruned, {s.wall_time_s:.1f} s)")
-        for j, (role, c) in zip(s.joints, s.chosen.items(), strict=False):
-            print(f"    {role:5s} {c.motor} on {c.transmission}: binding {j['binding']}, "
-                  f"margin {100 * j['margin']:.1f} %; one size smaller: {s.smaller[role]}")
+        for j in s.joints:  # in the robot's joint order, each with its role's choice
+            role, c = j["role"], s.chosen[j["role"]]
+            print(f"    joint {j['joint']} ({role}) {c.motor} on {c.transmission}: binding "
+                  f"{j['binding']}, margin {100 * j['margin']:.1f} %; one size smaller: "
+                  f"{s.smaller[role]}")
     return 0
 
 

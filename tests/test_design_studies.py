@@ -261,3 +261,22 @@ def test_the_cycle_at_the_target_time_is_the_same_path_run_slower():
         + fric.torque(slow.dq)
     err = np.abs(slow.tau - tau) / np.abs(slow.tau).max(axis=0)
     assert np.percentile(err[:, :3], 95, axis=0).max() < 0.01  # the tool barely moves
+
+
+def test_the_cli_prints_each_joint_beside_its_own_roles_choice(tmp_path):
+    """rprr's joints run base, lift, elbow, tool: the text output pairs each joint's
+    binding constraint with the motor of its own role (the lift's screw on joint 2)."""
+    path = tmp_path / "c.toml"
+    path.write_text('[motors.m400]\npower_W = 400\nrotor_inertia_kg_m2 = 0.486e-4\n'
+                    'rated_torque_N_m = 1.27\npeak_torque_N_m = 4.46\nrated_speed_rpm = 3000\n'
+                    'max_speed_rpm = 6000\n'
+                    + "".join(f"[transmissions.{r}.g50]\nratio = 50\nefficiency = 0.8\n"
+                              for r in ("base", "elbow", "tool"))
+                    + "[transmissions.lift.screw-20]\nlead_mm = 20\nefficiency = 0.9\n")
+    out = subprocess.run([sys.executable, "-m", "scara_pin.cli", "size", "--robot", "rprr",
+                          "--cycle-time", "3", "--catalogue", str(path), "--quiet"],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    lines = {ln.split()[1]: ln for ln in out.stdout.splitlines() if ln.strip().startswith("joint")}
+    assert "(lift)" in lines["2"] and "screw-20" in lines["2"]
+    assert "(elbow)" in lines["3"] and "g50" in lines["3"]
