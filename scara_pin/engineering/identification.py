@@ -83,9 +83,9 @@ def carried_mass(identification: Identification) -> float:
     """The mass the lift carries [kg]: the base parameter that is a sum of masses only
     (the lift's vertical force is (sum of m) (ddz + g))."""
     base = identification.base
-    for i, e in enumerate(base.expressions()):
-        terms = e.replace("+1 ", "").split()
-        if terms and all(t.endswith(".m") for t in terms):
+    for i, row in enumerate(base.matrix()):
+        acting = [base.names[k] for k in np.flatnonzero(np.abs(row) > 1e-9)]
+        if all(name.endswith(".m") for name in acting):
             return float(identification.estimate[i])
     raise ValueError("no base parameter is a sum of masses (no vertical prismatic joint)")
 
