@@ -201,6 +201,9 @@ def test_convergence_passes_a_value_that_converges(tmp_path):
                   fine=[["h/16", *_u4_e2(h / 16)]])
     assert t.marks == [] and "\u2020" not in t.markdown()
     assert "Values at dt/4; each agrees with the run at dt" in t.caption
+    captioned = ctx.table("check2", ["case", "mean e2 [m]"], [["a", 1e-3]], "a caption",
+                          units=[None, "m"], fine=[["a", 1e-3]])
+    assert captioned.caption.startswith("a caption. Values at dt/4;")  # two sentences
     assert t.rows[0][0] == "h/16" and t.coarse[0][0] == "h/4"  # the finer run is quoted
 
 

@@ -82,6 +82,8 @@ class Table:
                     if not converged(float(v), float(w), units[j]):
                         self.marks.append((i, j, float(v), float(w)))
         self.coarse, self.rows = self.rows, self.fine
+        if self.caption and not self.caption.rstrip().endswith((".", "!", "?")):
+            self.caption = self.caption.rstrip() + "."  # the note below is a sentence of its own
         if self.marks:
             self.caption += (f" Values at dt/4. {MARK} not converged: changes by more than "
                              f"{100 * CONVERGENCE_RTOL:g} % (and more than its unit's floor) "
