@@ -138,12 +138,14 @@ def identify_truth_mass(robot_name: str) -> float:
                                                                   robot.model.njoints)))
 
 
-def control_with(run: IdentificationRun, *, t_end: float | None = None) -> list[list]:
+def control_with(run: IdentificationRun, *, t_end: float | None = None,
+                 dt: float | None = None) -> list[list]:
     """Tracking of :data:`CHECK_PATH` by each of :data:`MODEL_LAWS` on the plant of the
     run (its payload) with three nominal models: the true one (payload included), the
     identified one (:meth:`~scara_pin.dynamics.identification.Identification.as_robot`,
     nearest the nominal CAD model), and the nominal one without payload. Rows: [law,
-    model, RMS task error [m], RMS yaw error [rad], missed joints]."""
+    model, RMS task error [m], RMS yaw error [rad], missed joints]; ``dt`` [s] the step
+    (default the physical conventions', 0.5 ms)."""
     name, p = run.robot, run.payload_kg
     true = load_robot(name, payload=p, actuators=ACTUATORS)
     bare = load_robot(name, actuators=ACTUATORS)
@@ -159,7 +161,7 @@ def control_with(run: IdentificationRun, *, t_end: float | None = None) -> list[
             r = simulate(name, CHECK_PATH, law, conventions="physical", payload=p,
                          actuators=ACTUATORS,
                          friction=fric, gains=gains, control_rate=RATE_HZ,
-                         control_delay=DELAY, nominal=model, t_end=t_end, warn=False)
+                         control_delay=DELAY, nominal=model, t_end=t_end, dt=dt, warn=False)
             rows.append([law, label, task_rms(r), yaw_error(r)["rms"],
                          ", ".join(map(str, missed_joints(r))) or "-"])
     return rows

@@ -15,6 +15,7 @@ from scara_pin.engineering.identification import (
 )
 from scara_pin.engineering.sizing import COST, size_actuators
 from scara_pin.motion.cycle import CATALOGUE as CATALOGUE_ROBOT
+from scara_pin.sim.spec import DEFAULT_DT
 
 ROBOTS = ("rprr", "rrpr")
 NAMES = {"rprr": "the variant", "rrpr": "the standard SCARA"}
@@ -147,12 +148,14 @@ def _identification(ctx, sec) -> None:
                       "/ std above 3 shows the model's bias (filtering, sticking friction), "
                       "not noise", fmt="{:.4g}"))
     control = control_with(run)
+    fine = control_with(run, dt=DEFAULT_DT["physical"] / 4)  # the same at a quarter step
     sec.add(ctx.table("design_control", ["controller", "nominal model", "RMS task error [m]",
                                          "RMS yaw error [rad]", "joints missing"], control,
                       f"linear-1 with 2 kg under {', '.join(MODEL_LAWS)} with three nominal "
-                      "models: the true one, the identified one and the one without payload",
-                      fmt="{:.4g}", units=[None, None, "m", "rad", None]))
-    ct = {m: e for law, m, e, *_ in control if law == "computed-torque"}
+                      "models: the true one, the identified one and the one without payload "
+                      "(at dt/4, checked against dt)",
+                      fmt="{:.4g}", units=[None, None, "m", "rad", None], fine=fine))
+    ct = {m: e for law, m, e, *_ in fine if law == "computed-torque"}  # the dt/4 values
     ctx.finding(f"Identified from 4 s of noisy data, the payload comes back as "
                 f"{run.payload_estimate_kg:.3f} kg (2 kg carried); as computed torque's "
                 f"model it tracks to {ct['identified']:.3g} m RMS against "
