@@ -46,6 +46,7 @@ from ..model.actuators import ACTUATOR_SETS, get_actuator_set
 from ..model.params import RobotParams, get_preset
 from ..model.robot import load_robot
 from ..motion.cycle import cycle_time
+from ..motion.timing import GRIDPOINTS
 from ..sweeps.sweep import point_executor
 from .sizing import size_actuators
 
@@ -88,7 +89,8 @@ def point_id(point: dict) -> str:
 
 
 def point_task(point: dict) -> dict:
-    """One map point: both robots timed; never raises (an error is the record's)."""
+    """One map point: both robots timed (on ``point["gridpoints"]``, default the timing's
+    grid); never raises (an error is the record's)."""
     t0 = time.perf_counter()
     rec = {"id": point_id(point), **point, "L1_m": point["split"] * REACH_M,
            "L3_m": (1 - point["split"]) * REACH_M, "rprr_s": None, "rrpr_s": None,
@@ -102,7 +104,9 @@ def point_task(point: dict) -> dict:
             fric = study_friction_sized(robot.actuators)
             times[name] = cycle_time(name, payload=point["payload_kg"], params=params,
                                      actuators=point["actuators"], placement=PLACEMENT,
-                                     friction=fric).cycle_time_s
+                                     friction=fric,
+                                     gridpoints=point.get("gridpoints", GRIDPOINTS)
+                                     ).cycle_time_s
         rec.update(rprr_s=times["rprr"], rrpr_s=times["rrpr"],
                    ratio=times["rprr"] / times["rrpr"])
         if point.get("sizing"):

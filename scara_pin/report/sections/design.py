@@ -15,6 +15,7 @@ from scara_pin.engineering.identification import (
 )
 from scara_pin.engineering.sizing import COST, size_actuators
 from scara_pin.motion.cycle import CATALOGUE as CATALOGUE_ROBOT
+from scara_pin.motion.timing import GRIDPOINTS
 from scara_pin.sim.spec import DEFAULT_DT
 
 ROBOTS = ("rprr", "rrpr")
@@ -99,9 +100,17 @@ def _map(ctx, sec, full: bool) -> None:
         "the full grid (9 splits x 6 payloads) on the process pool or `--dask ADDRESS`, "
         "resumable" + ("" if full else "; here a coarse grid (`scara-pin report --design`: "
                        "the full one)") + "."))
+    # the timing's grid: one point again on a grid 4 times as fine (as section 9 checks)
+    check = min(result.records, key=lambda r: abs(r["split"] - 0.5) - r["payload_kg"])
+    finer = dm.point_task({"split": check["split"], "payload_kg": check["payload_kg"],
+                           "actuators": result.actuators, "gridpoints": 4 * GRIDPOINTS})
+    change = max(abs(finer[f"{name}_s"] - check[f"{name}_s"]) / check[f"{name}_s"]
+                 for name in ("rprr", "rrpr"))
     sec.add(ctx.table("design_map", list(dm.COLUMNS), result.rows(),
                       "the standard cycle's time of both designs and their ratio (below 1 "
-                      "the variant is faster)", fmt="{:.4g}",
+                      f"the variant is faster); on a TOPP-RA grid of {GRIDPOINTS} points, "
+                      f"which a grid of {4 * GRIDPOINTS} moves by {100 * change:.2g} % at split "
+                      f"{check['split']:g}, {check['payload_kg']:g} kg", fmt="{:.4g}",
                       units=[None, "kg", "m", "m", "s", "s", "1", None]))
     sec.add(ctx.figure("design_map", lambda fig: result.draw(fig.add_subplot()),
                        "cycle time rprr / rrpr over link split and payload (the 1.0 contour "
