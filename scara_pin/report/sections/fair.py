@@ -373,20 +373,21 @@ def decision_table(ctx, trajs, table, t_end):
     study = min(bandwidth_of(gains(r, "pd", friction=STUDY_FRICTION)) for r in ROBOTS)
     study = float(f"{study:.2g}")
     plant = {r: plant_friction(r) for r in ROBOTS}
-    conditions = {  # (gains, plant friction per robot, plant actuators[, delay])
+    d = CONTROL_DELAY
+    conditions = {  # (gains, plant friction per robot, plant actuators, delay)
         "own gains, the rule's bandwidth (table fair_tracking)": None,
         "no computation delay (the command acts at its own sample), own gains for it at "
         "the rule's bandwidth": (own(None, delay=0), plant, PLANT_ACTUATORS, 0),
-        f"own gains, both at {common:g} Hz": (own(common), plant, PLANT_ACTUATORS),
+        f"own gains, both at {common:g} Hz": (own(common), plant, PLANT_ACTUATORS, d),
         f"rrpr's gains by role on both ({common:g} Hz)": (role("rrpr"), plant,
-                                                          PLANT_ACTUATORS),
+                                                          PLANT_ACTUATORS, d),
         f"rprr's gains by role on both ({common:g} Hz)": (role("rprr"), plant,
-                                                          PLANT_ACTUATORS),
+                                                          PLANT_ACTUATORS, d),
         f"friction off, own gains for it at {common:g} Hz":
-            (own(common, "none"), dict.fromkeys(ROBOTS, "none"), PLANT_ACTUATORS),
+            (own(common, "none"), dict.fromkeys(ROBOTS, "none"), PLANT_ACTUATORS, d),
         f"the study's friction on every joint (10 N m on the tool too), own gains for it "
         f"at {study:g} Hz": (own(study, STUDY_FRICTION),
-                             dict.fromkeys(ROBOTS, STUDY_FRICTION), PLANT_ACTUATORS),
+                             dict.fromkeys(ROBOTS, STUDY_FRICTION), PLANT_ACTUATORS, d),
         f"ideal torque sources and the study's friction, no delay (the study's plant), own "
         f"gains for it at {ideal:g} Hz": (own(ideal, actuators=None, delay=0),
                                           dict.fromkeys(ROBOTS, STUDY_FRICTION), None, 0),
@@ -401,9 +402,9 @@ def decision_table(ctx, trajs, table, t_end):
             fine = [[cond, *f] for f, _ in pairs]
             rows = [[cond, *c] for _, c in pairs]
         else:
-            g, friction, actuators, *delay = setup
+            g, friction, actuators, delay = setup
             specs = [RunSpec(r, t, c, "physical", t_end=t_end, gains=g[r][c],
-                             control_rate=RATE_HZ, control_delay=(delay or [CONTROL_DELAY])[0],
+                             control_rate=RATE_HZ, control_delay=delay,
                              friction=friction[r], actuators=actuators)
                      for r in ROBOTS for t in trajs if t.name in DECISION_PATHS
                      for c in DECISION_CONTROLLERS]
