@@ -4,6 +4,9 @@ table. By hand or nightly, not in ``.ci/run`` (each fault recompiles the kernels
 
 Run:  python tools/mutate.py [--only ID ...] [--timeout 900] [--json out.json]
 
+A fault its own tests miss is run against the whole suite (``tests/``) before it is called a
+survivor, unless ``--own-tests-only``.
+
 A fault is *killed* when its tests fail (pytest exit status 1), *survived* when they pass,
 and *error* when they cannot run (exit status >= 2, a timeout). The copy is fresh for each
 fault, so the working tree is never changed.
@@ -73,7 +76,9 @@ def _run_tests(argv: list[str], *, cwd: Path, env: dict, timeout: float) -> tupl
         proc.wait()
 
 
-def run_one(mutant, timeout: float) -> dict:
+def run_one(mutant, timeout: float, whole_suite: bool = True) -> dict:
+    """Apply one fault to a fresh copy and run its tests; a fault they miss is run against
+    the whole suite before it is called a survivor (``whole_suite``)."""
     mid, rel, old, new, tests = mutant
     with tempfile.TemporaryDirectory(prefix=f"mutant-{mid}-") as tmp:
         work = Path(tmp) / "repo"
@@ -90,12 +95,16 @@ def run_one(mutant, timeout: float) -> dict:
         env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba"),
                "SCARA_PIN_CACHE_DIR": str(Path(tmp) / "cache"), "PYTHONPATH": str(work)}
         t0 = time.perf_counter()
-        code, tail = _run_tests([sys.executable, "-m", "pytest", "-x", "-q", "-n", "0",
-                                 "-p", "no:cacheprovider", *tests.split()],
-                                cwd=work, env=env, timeout=timeout)
+        pytest = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider"]
+        code, tail = _run_tests([*pytest, "-n", "0", *tests.split()], cwd=work, env=env,
+                                timeout=timeout)
+        scope = "its tests"
+        if code == 0 and whole_suite:  # a survivor of its own tests meets the whole suite
+            code, tail = _run_tests([*pytest, "tests"], cwd=work, env=env, timeout=timeout)
+            scope = "the whole suite"
         status = "killed" if code == 1 else "survived" if code == 0 else "error"
         return {"id": mid, "file": rel, "status": status, "seconds": time.perf_counter() - t0,
-                "detail": tail}
+                "scope": scope, "detail": tail}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -119,6 +128,9 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=_timeout, default=900.0,
                     help="per fault [s] (default: 900)")
     ap.add_argument("--json", help="write the results as JSON (default: none)")
+    ap.add_argument("--own-tests-only", action="store_true",
+                    help="call a fault its own tests miss a survivor without running the "
+                         "whole suite (default: the whole suite decides)")
     args = ap.parse_args(argv)
     known = {m[0] for m in MUTANTS}
     unknown = [m for m in args.only or () if m not in known]
@@ -130,10 +142,11 @@ def main(argv=None) -> int:
     results = []
     try:
         for k, m in enumerate(todo, start=1):
-            r = run_one(m, args.timeout)
+            r = run_one(m, args.timeout, whole_suite=not args.own_tests_only)
             results.append(r)
             print(f"[{k}/{len(todo)}] {r['status']:8s} {r['id']:24s} "
-                  f"{r.get('seconds', 0):6.1f} s  {r['detail'][:70]}", flush=True)
+                  f"{r.get('seconds', 0):6.1f} s  {r.get('scope', '')}: {r['detail'][:60]}",
+                  flush=True)
     except Stopped as stop:
         signum = stop.args[0]
         print(f"mutate: {'interrupted' if signum == signal.SIGINT else 'terminated'} after "
