@@ -24,7 +24,7 @@ if __name__ == "__main__":
     print(results)
     for rec in results.ok_rows():
         print(f"  {rec['controller']:10s} payload {rec['payload']:.1f} kg: "
-              f"e2 RMS {rec['e2_rms']:.3e} {results.unit('e2_rms')}, "
+              f"lift RMS {rec['e_lift_rms']:.3e} {results.unit('e_lift_rms')}, "
               f"mean contour error {rec['contour_mean']:.3e} m")
     results.plot().savefig(out / "distributions.png")
     print(out / "distributions.png")

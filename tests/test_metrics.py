@@ -175,3 +175,21 @@ def test_a_run_s_figure_has_equal_3d_axes_and_its_powers_of_ten_in_the_titles():
     assert float(label) == pytest.approx(tick / 10.0**k, rel=1e-2)
     u2 = next(a for a in fig.axes if a.get_title().startswith("torque u2"))
     assert u2.get_title() == "torque u2 [N]"  # 0.01 <= |u| < 1000: plain ticks
+
+
+def test_flat_metrics_name_each_joint_by_its_role_with_its_own_unit():
+    """rprr's joint 2 is the lift: 0.01 m sin about its reference gives RMS 0.01/sqrt(2) m
+    (by hand) in e_lift_rms [m], and its force u = 0..2 N peaks at 2 N in u_lift_peak [N];
+    a robot of another name is by joint number."""
+    import dataclasses
+
+    r = fake_result(n=20001)
+    values, units = flat_metrics(r)
+    assert values["e_lift_rms"] == pytest.approx(0.01 / np.sqrt(2), rel=1e-3)
+    assert units["e_lift_rms"] == "m" and units["e_elbow_rms"] == "rad"
+    assert values["u_lift_peak"] == pytest.approx(2.0) and units["u_lift_peak"] == "N"
+    assert values["u_base_peak"] == pytest.approx(1.0) and units["u_base_peak"] == "N m"
+    assert values["e_base_rms"] == 0.0 and "e2_rms" not in values
+    other = dataclasses.replace(r, info=dataclasses.replace(r.info, robot="double_pendulum"))
+    v2, u2 = flat_metrics(other)
+    assert v2["e_joint2_rms"] == values["e_lift_rms"] and u2["e_joint2_rms"] == "m"

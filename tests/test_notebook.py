@@ -44,7 +44,7 @@ def test_a_table_a_comparison_and_a_sweep_render_as_html(tmp_path):
                                "grid": {"controller": ["pd", "pd-smc"]}})
     res = run_sweep(scenario, tmp_path / "sweep", workers=1, figures=False)
     h = res._repr_html_()
-    assert len(cells(h)) == 2 and "e2_rms" in h
+    assert len(cells(h)) == 2 and "e_lift_rms" in h
 
 
 def test_show_plays_the_animation_inline_without_a_server(run):

@@ -15,6 +15,7 @@ import pytest
 from scara_pin.control.controller import THESIS_GAINS
 from scara_pin.core.errors import ScaraPinError
 from scara_pin.sim.simulate import simulate
+from scara_pin.sweeps.summary import MIXED_UNIT, results_table
 from scara_pin.sweeps.sweep import (
     ScenarioError,
     load_scenario,
@@ -66,7 +67,8 @@ def test_grid_on_a_pool_and_on_dask_give_identical_tables(tmp_path):
     row = next(r for r in pool if r["controller"] == "apd-smc" and r["payload"] == "1.5")
     from scara_pin.metrics.tracking import joint_error
 
-    assert float(row["e2_mean"]) == pytest.approx(joint_error(direct)["mean"][1], rel=1e-12)
+    assert float(row["e_lift_mean"]) == pytest.approx(joint_error(direct)["mean"][1],
+                                                      rel=1e-12)  # rprr's joint 2
 
 
 def test_resume_after_a_kill_loses_nothing_and_repeats_nothing(tmp_path):
@@ -294,11 +296,12 @@ def test_results_json_carries_units_and_nulls(tmp_path):
     out = tmp_path / "o"
     run_sweep(scenario, out, workers=1, figures=False)
     data = json.loads((out / "results.json").read_text())
-    assert data["units"]["e2_mean"] == "m" and data["units"]["u1_chattering"] == "N m/s"
+    assert data["units"]["e_lift_mean"] == "m"
+    assert data["units"]["u_base_chattering"] == "N m/s"
     assert data["rows"][0]["error"] is None  # missing numbers and texts are null
     header = (out / "results.csv").read_text().splitlines()[0].split(",")
-    assert {"payload [kg]", "e2_mean [m]", "e1_rms [rad]", "u2_peak [N]",
-            "u1_chattering [N m/s]", "contour_mean [m]", "status"} <= set(header)
+    assert {"payload [kg]", "e_lift_mean [m]", "e_base_rms [rad]", "u_lift_peak [N]",
+            "u_base_chattering [N m/s]", "contour_mean [m]", "status"} <= set(header)
 
 
 def test_sweep_results_load_again_and_plot(tmp_path):
@@ -308,7 +311,7 @@ def test_sweep_results_load_again_and_plot(tmp_path):
     res = run_sweep(scenario, tmp_path / "o", workers=1, figures=False)
     again = read_results(tmp_path / "o")
     assert again.columns == res.columns and again.rows == res.rows
-    assert again.units == res.units and res.unit("e2_rms") == "m"
+    assert again.units == res.units and res.unit("e_lift_rms") == "m"
     assert res.column("payload") == [r["payload"] for r in res.records()]
     assert "4 runs, 4 ok" in repr(res)
     fig = res.plot()
@@ -341,22 +344,61 @@ def test_a_web_server_is_not_taken_for_a_dask_scheduler(monkeypatch):
     assert time.monotonic() - t0 < 10
 
 
-def test_a_sweep_over_both_robots_never_puts_m_and_rad_on_one_axis(tmp_path):
-    """Joint 2 is d2 [m] on rprr and theta2 [rad] on rrpr: its metrics are ranked, tabled
-    and drawn per robot, each in its own unit."""
+def test_a_sweep_over_both_robots_names_joint_columns_by_role_with_one_unit_each(tmp_path):
+    """The lift is joint 2 of rprr and joint 3 of rrpr: its column holds metres for both,
+    the elbow's radians for both, and the summary ranks by the tool's contour error [m]."""
     text = SMALL.replace('payload = [0.0, 1.5]', 'robot = ["rprr", "rrpr"]')
     res = run_sweep(load_scenario(write(tmp_path, text)), tmp_path / "o", workers=1)
-    assert res.unit("e2_rms") == "the joint's unit (differs by robot)"
-    assert (res.unit("e2_rms", "rprr"), res.unit("e2_rms", "rrpr")) == ("m", "rad")
-    assert res.unit("contour_mean") == "m" and list(res.groups("contour_mean")) == [None]
-    groups = res.groups("e2_rms")
-    assert {k: {r["robot"] for r in v} for k, v in groups.items()} == \
-        {"rprr": {"rprr"}, "rrpr": {"rrpr"}}
+    assert MIXED_UNIT not in res.units.values()
+    for column, unit in (("e_lift_rms", "m"), ("e_elbow_rms", "rad"), ("u_lift_peak", "N"),
+                         ("u_elbow_peak", "N m"), ("u_tool_chattering", "N m/s")):
+        assert res.unit(column) == unit
+        assert (res.unit(column, "rprr"), res.unit(column, "rrpr")) == (unit, unit)
+        assert list(res.groups(column)) == [None]  # one unit: compared across robots
+    lift = {r["robot"]: r["e_lift_rms"] for r in res.ok_rows() if r["controller"] == "pd"}
+    for robot, k in (("rprr", 1), ("rrpr", 2)):  # the lift's own joint of each robot
+        direct = simulate(robot, "linear-1", "pd", t_end=0.1)
+        from scara_pin.metrics.tracking import joint_error
+
+        assert lift[robot] == pytest.approx(joint_error(direct)["rms"][k], rel=1e-12)
     fig = res.plot()
-    labels = [ax.get_ylabel() for ax in fig.axes]
-    assert labels == ["RMS error of joint 2 [m]", "RMS error of joint 2 [rad]",
-                      "mean contour error [m]"]
+    assert [ax.get_ylabel() for ax in fig.axes] == ["mean contour error [m]",
+                                                    "RMS yaw error of the tool [rad]"]
     summary = (tmp_path / "o" / "summary.md").read_text()
-    assert "Worst cases of rprr" in summary and "e2 RMS [m]" in summary
-    assert "Worst cases of rrpr" in summary and "e2 RMS [rad]" in summary
+    assert summary.count("## Worst cases") == 1
+    assert "mean contour error [m]" in summary
+    assert "peak abs u of the lift [N]" in summary and "peak abs u of the elbow [N m]" in summary
     assert read_results(tmp_path / "o").robot_units == res.robot_units
+
+
+def test_robots_whose_joint_kinds_differ_by_number_get_the_mixed_unit_and_one_group_each():
+    """Columns by joint number (robots that are not the SCARAs) whose unit differs between
+    two robots are never compared: MIXED_UNIT, and one group per robot."""
+    from scara_pin.sweeps.scenario import Scenario
+
+    scenario = Scenario("two", {"controller": "pd"}, {"robot": ["ur5", "double_pendulum"]}, None)
+    runs = scenario.runs()
+    records = {}
+    for params, unit, value in zip(runs, ("m", "rad"), (1e-3, 2e-3), strict=True):  # as if
+        records[run_id(params)] = {"id": run_id(params), "inputs": params, "status": "ok",
+                                   "metrics": {"e_joint1_rms": value, "contour_mean": value},
+                                   "units": {"e_joint1_rms": unit, "contour_mean": "m"},
+                                   "error": ""}
+    res = results_table(scenario, records, Path("."))
+    assert res.unit("e_joint1_rms") == MIXED_UNIT
+    assert (res.unit("e_joint1_rms", "ur5"),
+            res.unit("e_joint1_rms", "double_pendulum")) == ("m", "rad")
+    assert {k: [r["robot"] for r in v] for k, v in res.groups("e_joint1_rms").items()} == \
+        {"ur5": ["ur5"], "double_pendulum": ["double_pendulum"]}
+    assert list(res.groups("contour_mean")) == [None]
+
+
+def test_records_named_by_joint_number_are_run_again():
+    from scara_pin.sweeps.sweep import record_problem
+
+    params = {"robot": "rprr"}
+    rec = {"id": run_id(params), "inputs": params, "status": "ok", "error": "",
+           "metrics": {"e2_rms": 1e-3}, "units": {"e2_rms": "m"}}
+    assert "joint number" in record_problem(rec)
+    rec["metrics"], rec["units"] = {"e_lift_rms": 1e-3}, {"e_lift_rms": "m"}
+    assert record_problem(rec) is None

@@ -14,10 +14,13 @@ reference path), and chattering as the total variation per second of u averaged 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numba
 import numpy as np
 
 from ..core.error_stats import distance_rms, error_stats
+from ..model.actuators import joint_keys
 from ..sim.result import SimulationResult
 
 
@@ -274,21 +277,25 @@ def contour_error(result: SimulationResult) -> dict[str, float]:
             "max": float(d.max())}
 
 
-def flat_metric_names(n: int) -> list[str]:
-    """The names of :func:`flat_metrics` for ``n`` joints, in their order: e{j}_mean,
-    e{j}_sd, e{j}_rms, task_{x,y,z}_{mean,sd}, u{j}_max, u{j}_peak, contour_mean,
-    contour_max, u{j}_chattering, yaw_{mean,rms,max} (the tool's yaw error, rad) and
-    missed_joints (how many joints miss their reference, :func:`missed_joints`)."""
-    joints = range(1, n + 1)
-    return ([f"e{j}_{s}" for s in ("mean", "sd", "rms") for j in joints]
+def flat_metric_names(joints: Sequence[str]) -> list[str]:
+    """The names of :func:`flat_metrics` for the joints named ``joints`` (their
+    :func:`~scara_pin.model.actuators.joint_keys`: the SCARA's roles base, elbow, lift,
+    tool, else joint1..), in their order: e_{joint}_{mean,sd,rms},
+    task_{x,y,z}_{mean,sd}, u_{joint}_{max,peak}, contour_mean, contour_max,
+    u_{joint}_chattering, yaw_{mean,rms,max} (the tool's yaw error, rad) and missed_joints
+    (how many joints miss their reference, :func:`missed_joints`). Named by role, a
+    column holds one unit on both SCARAs (the lift is joint 2 of rprr and joint 3 of
+    rrpr)."""
+    return ([f"e_{j}_{s}" for s in ("mean", "sd", "rms") for j in joints]
             + [f"task_{a}_{s}" for s in ("mean", "sd") for a in "xyz"]
-            + [f"u{j}_max" for j in joints] + [f"u{j}_peak" for j in joints]
-            + ["contour_mean", "contour_max"] + [f"u{j}_chattering" for j in joints]
+            + [f"u_{j}_max" for j in joints] + [f"u_{j}_peak" for j in joints]
+            + ["contour_mean", "contour_max"] + [f"u_{j}_chattering" for j in joints]
             + [f"yaw_{s}" for s in ("mean", "rms", "max")] + ["missed_joints"])
 
 
 def flat_metrics(result: SimulationResult) -> tuple[dict[str, float], dict[str, str]]:
-    """The metrics of one run as flat name -> value and name -> unit (a sweep's row).
+    """The metrics of one run as flat name -> value and name -> unit (a sweep's row),
+    named as :func:`flat_metric_names`.
 
     Joint metrics are per joint, each in that joint's unit (rad or m; N m or N), and
     never summed over joints.
@@ -298,13 +305,15 @@ def flat_metrics(result: SimulationResult) -> tuple[dict[str, float], dict[str, 
     chat = chattering(result)
     values: dict[str, float] = {}
     units: dict[str, str] = {}
-    for j, (u, force) in enumerate(zip(result.info.joint_units, result.info.torque_units,
-                                       strict=True), start=1):
+    keys = joint_keys(result.info.robot, result.n_joints)
+    for j, (key, u, force) in enumerate(zip(keys, result.info.joint_units,
+                                            result.info.torque_units, strict=True)):
         for s in ("mean", "sd", "rms"):
-            values[f"e{j}_{s}"], units[f"e{j}_{s}"] = float(je[s][j - 1]), u
-        values[f"u{j}_max"], units[f"u{j}_max"] = float(tq["max"][j - 1]), force
-        values[f"u{j}_peak"], units[f"u{j}_peak"] = float(tq["peak_abs"][j - 1]), force
-        values[f"u{j}_chattering"], units[f"u{j}_chattering"] = float(chat[j - 1]), f"{force}/s"
+            values[f"e_{key}_{s}"], units[f"e_{key}_{s}"] = float(je[s][j]), u
+        values[f"u_{key}_max"], units[f"u_{key}_max"] = float(tq["max"][j]), force
+        values[f"u_{key}_peak"], units[f"u_{key}_peak"] = float(tq["peak_abs"][j]), force
+        values[f"u_{key}_chattering"], units[f"u_{key}_chattering"] = (float(chat[j]),
+                                                                     f"{force}/s")
     for k, a in enumerate("xyz"):
         for s in ("mean", "sd"):
             values[f"task_{a}_{s}"], units[f"task_{a}_{s}"] = float(te[s][k]), "m"
@@ -314,7 +323,7 @@ def flat_metrics(result: SimulationResult) -> tuple[dict[str, float], dict[str, 
     for s, key in (("mean", "mean"), ("rms", "rms"), ("max", "max_abs")):
         values[f"yaw_{s}"], units[f"yaw_{s}"] = ye[key], "rad"
     values["missed_joints"], units["missed_joints"] = float(len(missed_joints(result))), "1"
-    order = flat_metric_names(result.n_joints)
+    order = flat_metric_names(keys)
     return {k: values[k] for k in order}, {k: units[k] for k in order}
 
 

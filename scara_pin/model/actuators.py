@@ -159,6 +159,18 @@ RPM = 2 * math.pi / 60  # rad/s per rpm
 #: The joint roles in each SCARA's joint order.
 ROLE_ORDER = {"rprr": ("base", "lift", "elbow", "tool"),
               "rrpr": ("base", "elbow", "lift", "tool")}
+#: The roles in the order the tables give them when both SCARAs appear.
+ROLES = ("base", "elbow", "lift", "tool")
+
+
+def joint_keys(robot: str, n: int) -> tuple[str, ...]:
+    """What names each of a robot's ``n`` joints in a table: the SCARA's joint role (one
+    unit per role on both robots: the lift is metres, the others radians), else
+    ``joint1`` .. ``joint{n}``."""
+    roles = ROLE_ORDER.get(robot)
+    if roles is not None and len(roles) == n:
+        return roles
+    return tuple(f"joint{j}" for j in range(1, n + 1))
 
 
 #: Catalogue-typical low-inertia 3000/6000 rpm AC servo motors by rated power [W]: rotor

@@ -170,8 +170,8 @@ def render_png(path: Path, draw: Callable, *, size=(8, 5), dpi: int = 110) -> No
     save_png(fig, path, dpi=dpi)
 
 
-def plot_sweep(sweep, *, metrics=(("e2_rms", "RMS error of joint 2"),
-                                  ("contour_mean", "mean contour error"))):
+def plot_sweep(sweep, *, metrics=(("contour_mean", "mean contour error"),
+                                  ("yaw_rms", "RMS yaw error of the tool"))):
     """A new Figure of a sweep's metrics, one panel a metric (and a robot, where the
     metric's unit differs between robots), one column a controller: every run as a
     point, with a box plot where a controller has >= MIN_BOX_RUNS runs.
@@ -204,7 +204,7 @@ def plot_sweep(sweep, *, metrics=(("e2_rms", "RMS error of joint 2"),
     return fig
 
 
-def plot_worst_runs(sweep, *, metric: str = "e2_rms", count: int = 10):
+def plot_worst_runs(sweep, *, metric: str = "contour_mean", count: int = 10):
     """A new Figure: the ``count`` runs with the largest ``metric`` (per robot where its
     unit differs between robots), labelled by the inputs that vary across the sweep."""
     groups = sweep.groups(metric)

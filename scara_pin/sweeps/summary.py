@@ -19,15 +19,20 @@ from ..core.document import Table, data_frame
 from ..core.errors import ScaraPinError
 from ..core.io import write_text
 from ..metrics.tracking import flat_metric_names
+from ..model.actuators import ROLES
 from ..sim.figures import plot_sweep, plot_worst_runs, save_png
 from ..sim.spec import PARAMETER_UNITS
 from .scenario import Scenario, run_id
 
-#: Metric columns of a SCARA sweep (robots with more joints add theirs after these).
-METRIC_COLUMNS: list[str] = flat_metric_names(4)
+#: Metric columns of a SCARA sweep, by joint role (other robots add theirs after these).
+METRIC_COLUMNS: list[str] = flat_metric_names(ROLES)
 #: The unit written for a joint metric whose joint is revolute in one robot and
-#: prismatic in another (joint 2 of rprr is d2 [m], of rrpr theta2 [rad]).
+#: prismatic in another: only robots other than the SCARAs, whose columns are by joint
+#: number (a SCARA's are by role, one unit each).
 MIXED_UNIT = "the joint's unit (differs by robot)"
+#: The metric the summary ranks its worst runs by: the tool's distance from the path
+#: [m], one unit and one meaning on every robot.
+WORST_BY = "contour_mean"
 
 
 @dataclass(frozen=True)
@@ -96,11 +101,11 @@ class SweepResults:
         return out
 
     def header(self) -> list[str]:
-        """The CSV header: ``e1_rms [rad]``, ``payload [kg]``, ``status``."""
+        """The CSV header: ``e_base_rms [rad]``, ``payload [kg]``, ``status``."""
         return [f"{c} [{self.units[c]}]" if c in self.units else c for c in self.columns]
 
-    def plot(self, *, metrics=(("e2_rms", "RMS error of joint 2"),
-                               ("contour_mean", "mean contour error"))):
+    def plot(self, *, metrics=(("contour_mean", "mean contour error"),
+                               ("yaw_rms", "RMS yaw error of the tool"))):
         """A matplotlib Figure: each metric per controller, every run a point."""
         if not self.ok_rows():
             raise ScaraPinError(f"sweep {self.name!r} has no finished run to plot")
@@ -232,20 +237,21 @@ def summary_markdown(res: SweepResults) -> str:
         rate = s[1] if s[1] not in ("", None) else "continuous"
         verdict = "stable" if s[-2] == s[-1] else ("unstable" if s[-2] == 0 else "partly")
         lines.append(f"| {s[0]} | {rate} | {gains} | {s[-2]}/{s[-1]} ({verdict}) |")
-    peaks = [c for c in res.columns if c.endswith("_peak") and c.startswith("u")]
+    peaks = [c for c in res.columns if c.endswith("_peak") and c.startswith("u_")]
     inputs = [f"{c} [{res.unit(c)}]" if res.unit(c) else c for c in res.inputs]
-    for robot, group in res.groups("e2_rms").items():
+    worst_label = f"mean contour error [{res.unit(WORST_BY)}]"
+    for robot, group in res.groups(WORST_BY).items():
         where = f" of {robot}" if robot is not None else ""
-        lines += ["", f"## Worst cases{where} (largest RMS error of joint 2)", ""]
-        worst = sorted(group, key=lambda r: -float(r["e2_rms"]))[:5]
+        lines += ["", f"## Worst cases{where} (largest mean contour error)", ""]
+        worst = sorted(group, key=lambda r: -float(r[WORST_BY]))[:5]
         # per joint, each in its own unit: N m and N are never compared or summed
-        lines.append("| " + " | ".join(inputs) + f" | e2 RMS [{res.unit('e2_rms', robot)}] | "
-                     + " | ".join(f"peak abs {c[:-5]} [{res.unit(c, robot)}]" for c in peaks)
-                     + " |")
+        lines.append("| " + " | ".join(inputs) + f" | {worst_label} | "
+                     + " | ".join(f"peak abs u of the {c[2:-5]} [{res.unit(c, robot)}]"
+                                  for c in peaks) + " |")
         lines.append("|" + "---|" * (len(inputs) + 1 + len(peaks)))
         for r in worst:
             lines.append("| " + " | ".join(str(r[c]) for c in res.inputs)
-                         + f" | {float(r['e2_rms']):.3e} | "
+                         + f" | {float(r[WORST_BY]):.3e} | "
                          + " | ".join("" if r[c] is None else f"{float(r[c]):.3g}"
                                       for c in peaks) + " |")
     failed = [r for r in records if r["status"] != "ok"]

@@ -17,6 +17,7 @@ import json
 import logging
 import math
 import os
+import re
 import shutil
 import sys
 import threading
@@ -102,6 +103,8 @@ def record_problem(rec) -> str | None:
         if not all(isinstance(v, (int, float, str)) or v is None
                    for v in rec["metrics"].values()):
             return "a metric that is not a number"
+        if any(re.match(r"[eu]\d+_", k) for k in rec["metrics"]):
+            return "metrics named by joint number (an older scara-pin), not by joint role"
     return None
 
 
