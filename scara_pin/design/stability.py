@@ -33,10 +33,11 @@ from scipy.linalg import expm
 from ..control.controller import Controller
 from ..control.gains import Gains
 from ..core.errors import ScaraPinError, ScaraPinTypeError
-from ..core.validation import MAX_COUNT, as_state, as_vector, count, delay, rate
+from ..core.validation import MAX_COUNT, as_state, as_vector, count, delay, positive, rate
 from ..dynamics.friction import Friction, or_dissipative
 from ..dynamics.plant import PinocchioPlant
 from ..engine.fixed_step import Engine
+from ..model.kinematics import fk
 from ..model.robot import Robot, as_robot, joint_range
 
 
@@ -68,14 +69,23 @@ class _Loop:
     def poles(self, q: np.ndarray, control_rate: float | None, delay: int = 0
               ) -> np.ndarray:
         """The poles at q (see :func:`closed_loop_poles`)."""
+        poles = np.linalg.eigvals(self.matrix(q, control_rate, delay))
+        if control_rate is None:
+            return poles[np.argsort(-poles.real)]
+        return poles[np.argsort(-np.abs(poles))]
+
+    def matrix(self, q: np.ndarray, control_rate: float | None, delay: int = 0
+               ) -> np.ndarray:
+        """The linearised loop at q: d/dt [z; x] = J [z; x] (continuous) or the map
+        [z; x; w]+ = W [z; x; w] of one control period (the module's equations), with
+        z = [q - q_ref, dq]."""
         n, ctrl, engine = self.n, self.ctrl, self.engine
         self.ref.q = q
         y = np.concatenate((q, np.zeros(2 * n)))
         J = engine.jacobian(0.0, y)
         m = 3 * n if ctrl.adaptive else 2 * n
         if control_rate is None:
-            poles = np.linalg.eigvals(J[:m, :m])
-            return poles[np.argsort(-poles.real)]
+            return J[:m, :m]
         T = 1.0 / control_rate
         # the plant's ABA derivatives at the same point, as jacobian() left them in the
         # engine's buffers, and the friction's slope it used
@@ -108,8 +118,7 @@ class _Loop:
         if ctrl.adaptive:
             W[2 * n:m, :2 * n] = T * J[2 * n:, :2 * n]
             W[2 * n:m, 2 * n:m] = np.eye(n)
-        poles = np.linalg.eigvals(W)
-        return poles[np.argsort(-np.abs(poles))]
+        return W
 
 
 def closed_loop_poles(robot: Robot, gains, controller: str, q, *,
@@ -177,11 +186,78 @@ class StabilityMap:
     qs: np.ndarray
     control_rate: float | None
     control_delay: int = 0
+    poles: np.ndarray | None = None
+    tool_xy: np.ndarray | None = None
+    label: str = ""
 
     @property
     def stable(self) -> bool:
         """Every scanned configuration is stable (``|z| < 1``, or ``Re s < 0``)."""
-        return self.worst < (1.0 if self.control_rate is not None else 0.0)
+        return self.worst < self.boundary
+
+    @property
+    def boundary(self) -> float:
+        """The stability boundary of :attr:`worst`: 1 (|z|) or 0 (Re s [1/s])."""
+        return 1.0 if self.control_rate is not None else 0.0
+
+    def describe(self) -> str:
+        """The loop in words: its robot and law, continuous or its rate and delay."""
+        how = ("continuous control" if self.control_rate is None else
+               f"zero-order hold at {self.control_rate:g} Hz, {self.control_delay}-sample "
+               "delay")
+        return f"{self.label + ', ' if self.label else ''}{how}"
+
+    def draw(self, fig) -> None:
+        """Two panels on ``fig``: the worst pole at each scanned configuration over the
+        tool's (x, y) [m] (where the tool is known), and the poles at the worst
+        configuration in the z-plane (or s-plane) with the stability boundary."""
+        discrete = self.control_rate is not None
+        what = "|z| of the worst pole" if discrete else "Re s of the worst pole [1/s]"
+        fig.set_layout_engine("constrained")
+        left, right = fig.subplots(1, 2)
+        if self.tool_xy is not None:
+            order = np.argsort(self.margins)  # the worst drawn last, on top
+            pts = left.scatter(self.tool_xy[order, 0], self.tool_xy[order, 1],
+                               c=self.margins[order], cmap="viridis", s=18)
+            k = int(np.argmax(self.margins))
+            left.plot(*self.tool_xy[k], "rx", ms=10, mew=2,
+                      label=f"worst: {self.worst:.4g}")
+            left.set_xlabel("tool x [m]")
+            left.set_ylabel("tool y [m]")
+            left.set_aspect("equal", adjustable="datalim")
+        else:
+            pts = left.scatter(np.arange(len(self.margins)), self.margins,
+                               c=self.margins, cmap="viridis", s=18)
+            left.axhline(self.boundary, color="k", lw=0.8, label="stability boundary")
+            left.set_xlabel("scanned configuration")
+            left.set_ylabel(what)
+        fig.colorbar(pts, ax=left, label=what)
+        left.legend(loc="best", fontsize=8)
+        left.set_title(f"worst pole over {len(self.margins)} configurations", fontsize=10)
+        if self.poles is not None:
+            p = self.poles
+            if discrete:
+                a = np.linspace(0, 2 * np.pi, 361)
+                right.plot(np.cos(a), np.sin(a), "k-", lw=0.8, label="unit circle")
+                right.set_aspect("equal", adjustable="datalim")
+            else:
+                right.axvline(0.0, color="k", lw=0.8, label="imaginary axis")
+            right.plot(p.real, p.imag, "x", color="tab:blue", ms=7,
+                       label=f"{len(p)} poles at the worst configuration")
+            right.set_xlabel("Re z" if discrete else "Re s [1/s]")
+            right.set_ylabel("Im z" if discrete else "Im s [1/s]")
+            right.legend(loc="best", fontsize=8)
+            right.set_title("poles at q = [" + ", ".join(f"{v:.3g}" for v in self.q) + "]",
+                            fontsize=10)
+        fig.suptitle(f"stability map: {self.describe()}", fontsize=10)
+
+    def plot(self):
+        """The map as a new matplotlib Figure (:meth:`draw`)."""
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(11, 4.5))
+        self.draw(fig)
+        return fig
 
 
 def configurations(robot: Robot, n: int, *, seed: int = 0) -> np.ndarray:
@@ -230,9 +306,122 @@ def stability_map(robot: Robot, gains, controller: str, control_rate: float | No
     loop = _Loop(robot, gains, controller, or_dissipative(friction))
     margins = np.array([measure(loop.poles(q, control_rate, control_delay)) for q in qs])
     k = int(np.argmax(margins))
+    tool = fk(robot, qs)[:, :2] if robot.is_scara else None
     return StabilityMap(float(margins[k]), qs[k].copy(), margins, qs, control_rate,
-                        control_delay)
+                        control_delay, loop.poles(qs[k], control_rate, control_delay), tool,
+                        f"{robot.name}, {controller}")
 
 
-__all__ = ["StabilityMap", "check_delay", "check_gains", "closed_loop_poles", "configurations",
-           "stability_map"]
+@dataclass(frozen=True)
+class StepResponse:
+    """Each joint's response to a step of its own reference, the loop linearised at rest
+    at ``q`` (the other joints' references held).
+
+    t : (N,) time after the step [s]
+    y : (N, n) joint j's position in column j, as a fraction of its own step (1 = on
+        target)
+    q : (n,) the configuration [rad, m]
+    control_rate, control_delay : as :class:`StabilityMap`
+    label : the robot and the law
+    joint_labels : the joints' symbols (theta1, d2, ...)
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    q: np.ndarray
+    control_rate: float | None
+    control_delay: int
+    label: str
+    joint_labels: tuple[str, ...]
+
+    def overshoot(self) -> np.ndarray:
+        """(n,) the largest excursion beyond the target, a fraction of the step (0 when
+        the response never passes it)."""
+        return np.maximum(self.y.max(axis=0) - 1.0, 0.0)
+
+    def settling_time(self, band: float = 0.02) -> np.ndarray:
+        """(n,) the time [s] after which each joint stays within ``band`` of its target
+        (NaN when it has not settled by the end of :attr:`t`)."""
+        out = np.full(self.y.shape[1], np.nan)
+        for j in range(self.y.shape[1]):
+            outside = np.flatnonzero(np.abs(self.y[:, j] - 1.0) > band)
+            if outside.size == 0:
+                out[j] = self.t[0]
+            elif outside[-1] < len(self.t) - 1:
+                out[j] = self.t[outside[-1] + 1]
+        return out
+
+    def draw(self, fig) -> None:
+        """One panel a joint: its response, the target and the 2 % band, each in the
+        panel's legend."""
+        n = self.y.shape[1]
+        fig.set_layout_engine("constrained")
+        axes = np.atleast_1d(fig.subplots(1, n, sharey=True))
+        ts = self.settling_time()
+        for j, ax in enumerate(axes):
+            steps = "steps-post" if self.control_rate is not None else "default"
+            ax.plot(self.t * 1e3, self.y[:, j], color="tab:blue", drawstyle=steps,
+                    label="response")
+            ax.axhline(1.0, color="k", lw=0.8, label="target")
+            ax.axhspan(0.98, 1.02, color="tab:green", alpha=0.2, label="2 % band")
+            ax.set_xlabel("time after the step [ms]")
+            settle = f"{ts[j] * 1e3:.3g} ms" if np.isfinite(ts[j]) else "not settled"
+            ax.set_title(f"{self.joint_labels[j]}: overshoot {100 * self.overshoot()[j]:.3g} "
+                         f"%\n2 % settling {settle}", fontsize=9)
+            ax.legend(loc="lower right", fontsize=8)
+        axes[0].set_ylabel("position / step [1]")
+        how = ("continuous control" if self.control_rate is None else
+               f"zero-order hold at {self.control_rate:g} Hz, {self.control_delay}-sample "
+               "delay")
+        fig.suptitle("step response, linearised at q = [" + ", ".join(
+            f"{v:.3g}" for v in self.q) + f"]: {self.label}, {how}", fontsize=10)
+
+    def plot(self):
+        """The responses as a new matplotlib Figure (:meth:`draw`)."""
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(3.2 * self.y.shape[1] + 1, 3.6))
+        self.draw(fig)
+        return fig
+
+
+def step_response(robot: Robot, gains, controller: str, q, *, duration: float = 0.2,
+                  control_rate: float | None = None, control_delay: int = 0,
+                  friction: Friction | None = None, samples: int = 2001) -> StepResponse:
+    """Each joint's response to a step of its own reference at ``q``, from the loop
+    linearised at rest there (the matrices of :func:`closed_loop_poles`): the state starts
+    at z = [-e_j, 0] (a step of 1 in joint j's reference, the law's state and the commands
+    in flight at rest), and z(t) = exp(J t) z(0) (continuous) or z_k = W^k z(0) at the
+    control instants k T.
+
+    robot, gains, controller, q, control_rate, control_delay, friction : as
+    :func:`closed_loop_poles`
+    duration : how long after the step [s]
+    samples : time samples of a continuous response (a sampled one has one per period)
+    """
+    robot = as_robot(robot)
+    check_gains(gains, robot)
+    q = as_vector(q, robot.nv, "q")
+    control_delay = check_delay(control_rate, control_delay)
+    duration = positive(duration, "duration [s]")
+    count(samples, "samples")
+    loop = _Loop(robot, gains, controller, or_dissipative(friction))
+    A = loop.matrix(q, control_rate, control_delay)
+    n = robot.nv
+    if control_rate is None:
+        t = np.linspace(0.0, duration, samples)
+        step = expm(A * (t[1] - t[0]))
+    else:
+        t = np.arange(int(np.ceil(duration * control_rate)) + 1) / control_rate
+        step = A
+    Z = np.zeros((len(t), A.shape[0], n))
+    Z[0, :n, :] = -np.eye(n)  # column j: the step of joint j
+    for k in range(1, len(t)):
+        Z[k] = step @ Z[k - 1]
+    y = 1.0 + np.stack([Z[:, j, j] for j in range(n)], axis=1)
+    return StepResponse(t, y, q.copy(), control_rate, control_delay,
+                        f"{robot.name}, {controller}", tuple(robot.joint_symbols))
+
+
+__all__ = ["StabilityMap", "StepResponse", "check_delay", "check_gains", "closed_loop_poles",
+           "configurations", "stability_map", "step_response"]

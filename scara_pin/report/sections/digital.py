@@ -9,6 +9,7 @@ from scara_pin.control.controller import CONTROLLERS, THESIS_GAINS, Gains
 from scara_pin.core.document import Section, Text
 from scara_pin.core.errors import ScaraPinError
 from scara_pin.design.gain_rule import ERROR_BOUND, GAIN_MARGIN, MIN_DAMPING
+from scara_pin.design.stability import stability_map, step_response
 from scara_pin.dynamics.terms import mass_matrix
 from scara_pin.metrics.tracking import task_rms, torque, yaw_error
 from scara_pin.model.robot import load_robot
@@ -64,6 +65,55 @@ def _bound_words(robot_name: str = "rprr") -> str:
     return (f"joint {j + 1} (I = {inertia:.2g} {i_unit} with its rotor, {bare:.2g} "
             f"{i_unit} on the study's ideal torque source; Kd = {kd:g} {kd_unit}) would need "
             f"h < {h * 1e6:.2g} us ({h_bare * 1e6:.2g} us on the study's plant)")
+
+
+#: The law whose designed gains the stability maps and step responses show (the torque
+#: laws share the rule's design).
+SHOWN_LAW = "pd-gravity"
+
+
+def _design_figures(ctx, sec: Section, designs: dict) -> None:
+    """Per robot and rate, the designed gains' stability map; per robot, each joint's step
+    response at the map's worst configuration at the highest rate."""
+    for r_name in ROBOTS:
+        robot = load_robot(r_name, actuators=PLANT_ACTUATORS)
+        friction = plant_friction(r_name)
+        for rate in RATES_HZ:
+            g = designs[r_name, rate, SHOWN_LAW]
+            if isinstance(g, str):
+                sec.add(Text(f"No stability map of {SHOWN_LAW} on {r_name} at {rate:g} Hz: "
+                             f"the rule finds no gains there ({g})."))
+                continue
+            m = stability_map(robot, g, SHOWN_LAW, rate, control_delay=CONTROL_DELAY,
+                              friction=friction)
+            sec.add(ctx.figure(
+                f"stability_map_{r_name}_{rate:g}", m.draw,
+                f"The designed gains' stability map: {m.describe()}, bandwidth "
+                f"{bandwidth_of(g):.3g} Hz. Left, the largest pole modulus |z| at each of "
+                f"{len(m.margins)} scanned configurations (each joint's range ends among "
+                f"them), drawn at the tool's (x, y); the worst, {m.worst:.4f}, is marked. "
+                "Right, all poles at that configuration inside the unit circle (|z| < 1 is "
+                "stable).", size=(11, 4.5)))
+        rate = max(RATES_HZ)
+        g = designs[r_name, rate, SHOWN_LAW]
+        if isinstance(g, str):
+            continue
+        worst = stability_map(robot, g, SHOWN_LAW, rate, control_delay=CONTROL_DELAY,
+                              friction=friction).q
+        step = step_response(robot, g, SHOWN_LAW, worst, control_rate=rate,
+                             control_delay=CONTROL_DELAY, friction=friction, duration=0.08)
+        settle = step.settling_time()
+        sec.add(ctx.figure(
+            f"step_response_{r_name}", step.draw,
+            f"Each joint's response to a step of its own reference, {r_name} with "
+            f"{SHOWN_LAW} at {rate:g} Hz and a {CONTROL_DELAY}-sample delay, linearised at "
+            "the stability map's worst configuration q = ["
+            + ", ".join(f"{v:.3g}" for v in worst) + "] (the friction's viscous part; its "
+            "Coulomb part has no slope there). Overshoot "
+            + ", ".join(f"{100 * o:.3g} %" for o in step.overshoot()) + "; 2 % settling "
+            + ", ".join(f"{1e3 * v:.3g} ms" if np.isfinite(v) else "not within 80 ms"
+                        for v in settle) + ", joint by joint.",
+            size=(14, 3.8)))
 
 
 def build(ctx) -> Section:
@@ -149,6 +199,7 @@ def build(ctx) -> Section:
                       "torque with its 5 Hz default), which no digital controller can run",
                       fmt=FMT, units=[None, None, "m"], fine=continuous_rows(cont_fine)))
     ctx.shared["digital"] = {"table": table}
+    _design_figures(ctx, sec, designs)
     ok = [r for r in table.records() if r["status"] not in ("no gains", "diverged")]  # ran
     failed = [f"{r['controller']} on {r['robot']} at {r[RATE]:g} Hz ({r['status']})"
               for r in table.records() if r["status"] in ("no gains", "diverged")]
