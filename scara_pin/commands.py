@@ -1,6 +1,8 @@
 """The ``scara-pin`` commands, a thin layer over the library (:mod:`scara_pin.cli` is the
 entry point: it owns signals and exit status, parses with :mod:`scara_pin.parser`, then
-loads this module and runs the command).
+loads this module and runs the command). A command that needs a heavy floor (the timing's
+TOP-RA and its matplotlib, the design studies, the report, sweeps) imports it itself, so
+that ``simulate`` or ``dynamics`` start without them.
 """
 
 from __future__ import annotations
@@ -20,38 +22,21 @@ from .core.io import check_distinct, check_file_target, write_files
 from .core.progress import Progress
 from .core.validation import rate
 from .design.gain_rule import default_gains
-from .design.stability import stability_map
 from .dynamics.friction import Friction
 from .dynamics.terms import coriolis_matrix, gravity, mass_matrix
-from .engineering.catalogue import CATALOGUE, read_catalogue
-from .engineering.design_map import (
-    PAYLOADS,
-    SIZING_PAYLOADS,
-    SIZING_SPLITS,
-    SIZING_TARGET_S,
-    SPLITS,
-    design_map,
-)
-from .engineering.identification import control_with, run_identification
-from .engineering.sizing import COST, size_actuators
 from .metrics.tracking import MISS_TOLERANCE, summary
 from .model.kinematics import fk, ik, jacobian_det, manipulability
 from .model.params import ROBOT_NAMES
 from .model.published_frame import from_published_frame
 from .model.robot import force_unit, load_robot
-from .motion.cycle import ACROSS, BLEND_RADIUS, PLACEMENTS, RISE, Z_LOW, cycle_time
-from .motion.timing import LIMIT_TOLERANCE
 from .motion.trajectory import (
     SingularPathWarning,
     joint_trajectory,
 )
 from .parser import SIZING_DEFAULT
-from .report.build import write_report
 from .sim.result import SimulationResult
 from .sim.simulate import simulate
 from .sim.spec import CONVENTIONS, RunSpec
-from .sweeps.sweep import load_scenario, run_sweep
-from .sweeps.tuning import YAW_LENGTH_M, tune
 
 
 def _values(values: list[float] | None, n: int, name: str, default: float | None = None):
@@ -169,6 +154,9 @@ def _cmd_kinematics(args) -> int:
 
 
 def _cmd_cycle(args) -> int:
+    from .motion.cycle import ACROSS, BLEND_RADIUS, PLACEMENTS, RISE, Z_LOW, cycle_time
+    from .motion.timing import LIMIT_TOLERANCE
+
     robots = ("rprr", "rrpr") if args.robot == "both" else (args.robot,)
     results = [cycle_time(r, payload=args.payload, actuators=args.actuators,
                           placement=args.placement) for r in robots]
@@ -205,6 +193,9 @@ def _cmd_cycle(args) -> int:
 
 
 def _cmd_size(args) -> int:
+    from .engineering.catalogue import CATALOGUE, read_catalogue
+    from .engineering.sizing import COST, size_actuators
+
     catalogue = CATALOGUE if args.catalogue is None else read_catalogue(args.catalogue)
     robots = ("rprr", "rrpr") if args.robot == "both" else (args.robot,)
     def progress(message: str) -> None:  # one line per timing: the search is long
@@ -241,6 +232,8 @@ def _cmd_size(args) -> int:
 
 
 def _cmd_identify(args) -> int:
+    from .engineering.identification import control_with, run_identification
+
     tau_sd, q_sd = args.noise
     run, _ = run_identification(args.robot, payload=args.payload, noise_tau=tau_sd,
                                 noise_q=q_sd, seed=args.seed, friction=not args.rigid)
@@ -269,6 +262,15 @@ def _cmd_identify(args) -> int:
 
 
 def _cmd_design_map(args) -> int:
+    from .engineering.design_map import (
+        PAYLOADS,
+        SIZING_PAYLOADS,
+        SIZING_SPLITS,
+        SIZING_TARGET_S,
+        SPLITS,
+        design_map,
+    )
+
     def note(message: str) -> None:
         print(f"scara-pin design-map: {message}", file=sys.stderr, flush=True)
 
@@ -455,6 +457,8 @@ def _cmd_view(args) -> int:
 
 
 def _cmd_report(args) -> int:
+    from .report.build import write_report
+
     t0 = time.perf_counter()
 
     def note(message: str) -> None:
@@ -468,6 +472,8 @@ def _cmd_report(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
+    from .sweeps.sweep import load_scenario, run_sweep
+
     scenario = load_scenario(args.scenario, max_runs=args.max_runs)
     out = Path(args.out) if args.out else Path("sweeps") / scenario.name
     t0 = time.perf_counter()
@@ -494,6 +500,9 @@ def base_gains(kind: str, robot, controller: str, control_rate: float | None,
 
 
 def _cmd_tune(args) -> int:
+    from .design.stability import stability_map
+    from .sweeps.tuning import YAW_LENGTH_M, tune
+
     if args.save is not None:
         if len(args.robot) != 1:
             raise ScaraPinError("--save writes the gains of one robot: give one --robot")

@@ -31,3 +31,32 @@ def random_states(robot, rng, n):
     q = rng.uniform(lo, hi, size=(n, robot.nq))
     dq = rng.uniform(-2, 2, size=(n, robot.nv))
     return q, dq
+
+
+def _kernels_cached() -> bool:
+    """numba's on-disk cache holds the engine's main loop for the source as it is (its
+    index exists and its stamp matches); False when it cannot tell."""
+    try:
+        from scara_pin.engine import kernels
+
+        return bool(kernels.ros2_run_packed._cache._cache_file._load_index())
+    except Exception:  # noqa: BLE001 - a probe: compile when unsure
+        return False
+
+
+def pytest_configure(config):
+    """On a cold cache with several xdist workers, compile the kernels once, in two
+    processes at once (each half of them, :func:`scara_pin.sweeps.warmup.compile_part`),
+    before the workers start: each worker then loads them instead of compiling its own."""
+    import subprocess
+    import sys
+
+    workers = getattr(config.option, "numprocesses", None)
+    if hasattr(config, "workerinput") or not isinstance(workers, int) or workers < 2:
+        return
+    if _kernels_cached():
+        return
+    parts = [subprocess.Popen([sys.executable, "-m", "scara_pin.sweeps.warmup", str(k)])
+             for k in (0, 1)]
+    for p in parts:
+        p.wait()

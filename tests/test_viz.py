@@ -289,3 +289,28 @@ def test_an_idle_connection_to_the_viewer_is_closed():
     finally:
         server.kill()
         server.wait()
+
+
+def test_the_still_draws_each_arm_to_its_tool_and_names_every_line(rprr, rrpr):
+    """The chain's last point is the tool by the closed-form FK (independent of
+    Pinocchio); the legend names the two paths and each instant."""
+    from matplotlib.figure import Figure
+
+    from scara_pin.model.kinematics import analytic_fk
+    from scara_pin.viz.scene import ViewItem
+    from scara_pin.viz.still import INSTANTS, chain_points, draw_still
+
+    q = np.array([0.4, 0.12, -0.9, 0.3])
+    for robot in (rprr, rrpr):
+        qr = q if robot.name == "rprr" else q[[0, 2, 1, 3]]
+        pts = chain_points(robot, qr)
+        assert pts.shape == (robot.nv + 2, 3)
+        np.testing.assert_allclose(pts[-1], analytic_fk(robot, qr)[:3], atol=1e-12)
+    runs = [sp.simulate(r.name, "linear-1", "pd", t_end=0.2) for r in (rprr, rrpr)]
+    items = [ViewItem(r, run, (0.0, y, 0.0)) for r, run, y in
+             zip((rprr, rrpr), runs, (-0.6, 0.6), strict=True)]
+    fig = Figure()
+    draw_still(fig, items, title="linear-1")
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert labels[:2] == ["reference path", "actual tool path"]
+    assert len(labels) == 2 + len(INSTANTS)

@@ -40,9 +40,37 @@ LAW_OUTPUTS = 7
 MODEL_TERMS = {"none": 0, "gravity": 1, "inverse-dynamics": 2}
 
 
-def law(fn):
-    """Compile ``fn`` as a controller law (a cached numba cfunc of LAW_SIGNATURE)."""
-    return numba.cfunc(LAW_SIGNATURE, cache=True, nopython=True)(fn)
+class CompiledLaw:
+    """``fn`` as a numba cfunc of LAW_SIGNATURE, compiled (or loaded from numba's cache)
+    on first use of :attr:`address` or :attr:`ctypes`: importing the package compiles
+    nothing, and a command that runs no simulation loads no law."""
+
+    def __init__(self, fn: Callable) -> None:
+        self.fn = fn
+        self._cfunc = None
+
+    @property
+    def cfunc(self):
+        """The compiled cfunc."""
+        if self._cfunc is None:
+            self._cfunc = numba.cfunc(LAW_SIGNATURE, cache=True, nopython=True)(self.fn)
+        return self._cfunc
+
+    @property
+    def address(self) -> int:
+        """The machine address the kernels call."""
+        return self.cfunc.address
+
+    @property
+    def ctypes(self):
+        """The law as a ctypes function (Python calls: :func:`scara_pin.control.evaluate`)."""
+        return self.cfunc.ctypes
+
+
+def law(fn: Callable) -> CompiledLaw:
+    """``fn`` as a controller law: a numba cfunc of LAW_SIGNATURE, compiled on first use
+    (:class:`CompiledLaw`)."""
+    return CompiledLaw(fn)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -76,7 +104,7 @@ class ControllerLaw:
     label : for figures and tables
     colour : a matplotlib colour
     equation : the law, for docs and reports
-    law : the compiled law (a numba cfunc of LAW_SIGNATURE)
+    law : the compiled law (a :class:`CompiledLaw`: a numba cfunc of LAW_SIGNATURE)
     model : the nominal model's term: "none", "gravity" (u + G(q)), "inverse-dynamics"
     stateful : the law carries a state x (its out[4] is integrated)
     gains_used : the :class:`~scara_pin.control.gains.Gains` fields the law reads

@@ -19,6 +19,7 @@ import time
 import warnings
 from collections.abc import Callable
 
+from ..control import REGISTRY
 from ..core.errors import ScaraPinError
 from ..metrics.tracking import contour_error
 from ..sim.simulate import run
@@ -45,6 +46,32 @@ KINDS: tuple[tuple[str, RunSpec], ...] = (
 ANNOUNCE_AFTER_S = 0.5
 
 _done = False
+
+
+def compile_part(part: int) -> None:
+    """Half of what :func:`warm_up` compiles, into numba's on-disk cache, for two processes
+    to compile at once on a cold cache (neither half compiles what the other does): part 0
+    the engine's loops with the variant's generated dynamics (the first six
+    :data:`KINDS`) and every law; part 1 the closed-form plant's steps and the standard
+    SCARA's generated dynamics."""
+    if part == 0:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for _, spec in KINDS[:6]:
+                try:
+                    contour_error(run(spec, warn=False))
+                except ScaraPinError:
+                    pass
+        for law in REGISTRY.values():
+            law.address  # noqa: B018 - compiles (or loads) its cfunc
+    elif part == 1:
+        from ..dynamics.plant import ClosedFormPlant, PinocchioPlant
+        from ..model.robot import load_robot
+
+        ClosedFormPlant("rprr-code")
+        PinocchioPlant(load_robot("rrpr"))
+    else:
+        raise ScaraPinError(f"warm-up part {part!r}: expected 0 or 1")
 
 
 def warm_up(note: Callable[[str], None] | None = None) -> float:
@@ -80,6 +107,8 @@ def warm_up(note: Callable[[str], None] | None = None) -> float:
                 if compiling.is_set():
                     note(f"  compiled {i + 1}/{len(KINDS)}: {what} "
                          f"({time.perf_counter() - t1:.1f} s)")
+            for law in REGISTRY.values():  # every registered law, run above or not
+                law.address  # noqa: B018 - compiles (or loads) its cfunc here
     finally:
         timer.cancel()
     _done = True
@@ -89,4 +118,10 @@ def warm_up(note: Callable[[str], None] | None = None) -> float:
     return elapsed
 
 
-__all__ = ["KINDS", "warm_up"]
+__all__ = ["KINDS", "compile_part", "warm_up"]
+
+
+if __name__ == "__main__":  # python -m scara_pin.sweeps.warmup PART
+    import sys
+
+    compile_part(int(sys.argv[1]))

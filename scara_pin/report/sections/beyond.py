@@ -16,6 +16,7 @@ from scara_pin.motion.trajectory import make_reference
 from scara_pin.report.sections import study
 from scara_pin.sim.figures import CONTROLLER_COLORS
 from scara_pin.viz.scene import ViewItem, viewer, write_html
+from scara_pin.viz.still import draw_still
 
 #: A mean slider error difference below this [m] is round-off (errors are ~1e-6 m).
 ROUND_OFF_M = 1e-12
@@ -251,6 +252,11 @@ def build(ctx) -> Section:
             items = [ViewItem(load_robot(n), by[(n, t, "apd-smc")], (0.0, y, 0.0))
                      for n, y in (("rprr", -0.6), ("rrpr", 0.6))]
             write_html(anim_dir / f"{t}.html", items, overwrite=True, vis=vis)
+            sub.add(ctx.figure(
+                f"animation_{t}", lambda fig, items=items, t=t: draw_still(fig, items, title=t),
+                f"A still of the animation {t}: each arm at the start, the middle and the end "
+                "of its run, the reference path (blue) and the actual tool path (red, "
+                "dashed); rprr at y = -0.6 m, rrpr at y = +0.6 m.", size=(10, 6.5)))
             sub.add(Link(f"animations/{t}.html", f"{t}: rprr (left) and rrpr (right)"))
             ctx.note(f"  animation {t} written")
     sec.subsections.append(sub)
