@@ -72,3 +72,20 @@ def test_tables_and_sweeps_as_pandas_frames_with_their_units(tmp_path):
     assert len(frame) == 2 and "payload [kg]" in frame.columns
     assert list(frame.columns) == results.header()
     assert results._repr_html_().startswith('<div style="overflow-x: auto">')
+
+
+def test_a_long_table_is_collapsed_in_html_and_whole_in_its_files(tmp_path):
+    """More than COLLAPSE_ROWS rows: a <details> block that names the row count and the
+    files; every row is still inside it and in the CSV."""
+    from scara_pin.core.document import COLLAPSE_ROWS
+
+    short = sp.Table("short", ["k"], [[i] for i in range(COLLAPSE_ROWS)], "ok")
+    assert "<details" not in short.html()
+    rows = [[i, 0.5 * i] for i in range(COLLAPSE_ROWS + 1)]
+    long = sp.Table("long", ["k", "x"], rows, "many")
+    h = long.html()
+    assert h.startswith('<details class="long-table"><summary>Table long: '
+                        f"{COLLAPSE_ROWS + 1} rows")
+    assert "tables/long.csv" in h and h.count("<tr>") == COLLAPSE_ROWS + 2  # head + rows
+    long.save(tmp_path)
+    assert len((tmp_path / "long.csv").read_text().splitlines()) == COLLAPSE_ROWS + 2

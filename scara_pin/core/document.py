@@ -30,6 +30,11 @@ def converged(value: float, fine: float, unit: str | None) -> bool:
     return abs(value - fine) <= max(CONVERGENCE_RTOL * abs(fine), floor)
 
 
+#: A table with more rows than this is collapsed in HTML (a ``<details>`` block that opens
+#: on a click); its CSV and JSON hold it whole.
+COLLAPSE_ROWS = 30
+
+
 @dataclass
 class Table:
     """A table: ``columns`` names, ``rows`` of values, a caption; saved as CSV and JSON.
@@ -195,7 +200,12 @@ class Table:
                              for c, num in row) + "</tr>" for row in self._cells())
         cap = f"<caption>Table {html.escape(self.name)}: {html.escape(self.caption)}</caption>" \
             if self.caption else ""
-        return f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+        table = f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+        if len(self.rows) <= COLLAPSE_ROWS:
+            return table
+        return (f'<details class="long-table"><summary>Table {html.escape(self.name)}: '
+                f"{len(self.rows)} rows (click to open; whole in tables/"
+                f"{html.escape(self.name)}.csv and .json)</summary>{table}</details>")
 
     def _repr_html_(self) -> str:  # a notebook shows the table
         return self.html()
