@@ -293,3 +293,43 @@ def test_simulate_takes_every_run_field_with_the_specs_default():
         if f.default is not dataclasses.MISSING:
             assert params[name].default == default, name
         assert re.search(rf"\b{name}\b", doc), f"simulate's docstring lacks {name}"
+
+
+def test_a_spec_round_trips_through_its_dict_with_every_field_set():
+    """from_dict(to_dict(s)) == s with every field away from its default (gains and a
+    friction object by value) and through JSON; a field added to RunSpec and not to the
+    round trip fails here (the spec below must change every field)."""
+    import dataclasses
+    import json
+
+    from scara_pin.dynamics.friction import Friction, FrictionParams
+    from scara_pin.sim.spec import RunSpec
+
+    gains = sp.Gains(kp=[1.0, 2.0, 3.0, 4.0], kd=[0.1] * 4, ks=[0.0] * 4, lam=[5.0] * 4,
+                     phi=0.2, sigma=[0.01] * 4, name="hand")
+    friction = Friction("published", FrictionParams(b=1.0, fc=2.0), 0.05,
+                        (1.0, 0.5, 1.0, 2.0), "by hand")
+    spec = RunSpec("rrpr", "circle-2", "pd-smc", "published", "table-5.1",
+                   "servo-750-400-200", 1.5, (("arm", 1.1),), (("forearm", 0.9),), 0.5,
+                   (("tool", 1.2),), None, gains, (("kp", 2.0),), (10.0, 20.0, 30.0, 40.0),
+                   friction, 0.5, 0.01, "analytic", "rrpr-text", "rk4", 1e-4, 0.5, 3,
+                   2000.0, 1, (1e-6,) * 4, (1e-5,) * 4, 7, -1)
+    defaults = RunSpec()
+    changed = {f.name for f in dataclasses.fields(RunSpec)
+               if getattr(spec, f.name) != getattr(defaults, f.name)}
+    unchanged = {f.name for f in dataclasses.fields(RunSpec)} - changed
+    assert unchanged == {"nominal"}, unchanged
+    again = RunSpec.from_dict(json.loads(json.dumps(spec.to_dict())))
+    assert again == spec and again.gains == gains and again.friction == friction
+    with pytest.raises(ScaraPinError, match=r"unknown run spec field\(s\) dtt"):
+        RunSpec.from_dict({**spec.to_dict(), "dtt": 1e-3})
+    with pytest.raises(ScaraPinError, match="gains lack"):
+        RunSpec.from_dict({**spec.to_dict(), "gains": {"kp": [1.0] * 4}})
+
+
+def test_a_saved_run_loads_back_with_its_gains(tmp_path):
+    g = sp.default_gains(sp.load_robot("rprr"), "pd", control_rate=4000.0)
+    r = simulate("rprr", "linear-1", "pd", t_end=0.01, gains=g, control_rate=4000.0)
+    path = r.save(tmp_path / "run.npz")
+    back = sp.SimulationResult.load(path)
+    assert back.spec == r.spec and back.spec.gains == g

@@ -87,9 +87,21 @@ class Gains:
                    name=f"computed torque ({bandwidth_hz:g} Hz, zeta {damping:g})")
 
     def as_dict(self) -> dict:
+        """JSON-ready: the name and each gain as a list, one value per joint (SI units)."""
         return {"name": self.name, "kp": self.kp.tolist(), "kd": self.kd.tolist(),
                 "ks": self.ks.tolist(), "lam": self.lam.tolist(), "phi": self.phi.tolist(),
                 "sigma": self.sigma.tolist()}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> Gains:
+        """The gains :meth:`as_dict` wrote (``from_dict(g.as_dict()) == g``)."""
+        if not isinstance(data, dict):
+            raise ScaraPinError(f"gains must be a JSON object, got {type(data).__name__}")
+        missing = [k for k in GAIN_NAMES if k not in data]
+        if missing:
+            raise ScaraPinError(f"gains lack {', '.join(missing)}: expected "
+                                f"{', '.join(GAIN_NAMES)} (and a name)")
+        return cls(**{k: data[k] for k in GAIN_NAMES}, name=str(data.get("name", "custom")))
 
     def replace(self, **changes) -> Gains:
         return dataclasses.replace(self, **changes)

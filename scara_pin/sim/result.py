@@ -17,10 +17,9 @@ from ..core.errors import ScaraPinError
 from ..core.io import write_file
 from ..core.validation import choice
 from ..dynamics.closed_form import MODELS
-from ..dynamics.friction import Friction, FrictionParams
 from ..model.published_frame import to_published_frame
 from .figures import plot_result
-from .spec import SCALE_GROUPS, RunInfo, RunSpec
+from .spec import RunInfo, RunSpec
 
 
 @dataclass(frozen=True)
@@ -200,32 +199,16 @@ class SimulationResult:
 
 
 def _spec_from_dict(data) -> RunSpec | None:
-    """The RunSpec a file recorded, or None when it held objects (gains, a plant)."""
+    """The RunSpec a file recorded (:meth:`RunSpec.from_dict`, gains included), or None when
+    it held an object no name stands for (a plant object, a nominal Robot)."""
     if data is None:
         return None
     if not isinstance(data, dict):
         raise ScaraPinError("the recorded spec is not a JSON object")
-    if data.get("gains") is not None or data.get("plant") not in (None, "pinocchio",
-                                                                   *_plant_names()):
+    if data.get("plant") not in (None, "pinocchio", *_plant_names()):
         return None
-    if data.get("nominal") is not None:
-        return None
-    plain = dict(data)
-    plain.pop("gains", None)
-    friction = plain.get("friction")
-    if isinstance(friction, dict):  # a friction model given as an object
-        try:
-            plain["friction"] = Friction(
-                friction["model"], FrictionParams(**friction["params"]),
-                friction.get("smooth_eps"),
-                None if friction.get("joint_scale") is None else tuple(friction["joint_scale"]),
-                friction.get("source", Friction.source))
-        except (KeyError, TypeError, ScaraPinError):
-            return None
-    for k in SCALE_GROUPS:
-        plain[k] = tuple(sorted(dict(plain.get(k) or {}).items()))
     try:
-        return RunSpec(**plain)
+        return RunSpec.from_dict(data)
     except ScaraPinError:
         return None
 

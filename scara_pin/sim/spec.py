@@ -33,7 +33,7 @@ from ..design.gain_rule import default_gains
 from ..design.stability import check_delay
 from ..dynamics.closed_form import MODELS as PUBLISHED_MODELS
 from ..dynamics.friction import MODELS as FRICTION_MODELS
-from ..dynamics.friction import Friction
+from ..dynamics.friction import Friction, FrictionParams
 from ..model.actuators import ACTUATOR_SETS
 from ..model.params import MAX_PAYLOAD_KG, PRESETS, PUBLISHED_GRAVITY, ROBOT_NAMES
 from ..model.robot import EXAMPLE_ROBOTS, force_unit
@@ -319,7 +319,8 @@ class RunSpec:
                          self.conventions))
 
     def as_dict(self) -> dict:
-        """JSON-ready: objects are described by name (gains by value)."""
+        """JSON-ready: objects are described by name (gains and a friction object by
+        value); :meth:`from_dict` reads it back."""
         out = {}
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
@@ -345,6 +346,47 @@ class RunSpec:
                 v = list(v)
             out[f.name] = v
         return out
+
+    to_dict = as_dict
+
+    @classmethod
+    def from_dict(cls, data: dict) -> RunSpec:
+        """The spec :meth:`as_dict` wrote: ``from_dict(s.to_dict()) == s`` for every spec
+        whose robot, trajectory, plant and nominal model are given by name (gains and
+        friction objects come back by value). A field that held another object (a Robot,
+        a plant object) comes back as its name, or is refused when no name stands for it."""
+        if not isinstance(data, dict):
+            raise ScaraPinError(f"a run spec must be a JSON object, got {type(data).__name__}")
+        fields = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(data) - fields
+        if unknown:
+            raise ScaraPinError(f"unknown run spec field(s) {', '.join(sorted(unknown))}; the "
+                                f"fields are {', '.join(sorted(fields))}")
+        plain = dict(data)
+        if plain.get("gains") is not None:
+            plain["gains"] = Gains.from_dict(plain["gains"])
+        friction = plain.get("friction")
+        if isinstance(friction, dict):  # a friction model given as an object
+            try:
+                plain["friction"] = Friction(
+                    friction["model"], FrictionParams(**friction["params"]),
+                    friction.get("smooth_eps"),
+                    None if friction.get("joint_scale") is None
+                    else tuple(friction["joint_scale"]),
+                    friction.get("source", Friction.source))
+            except (KeyError, TypeError) as exc:
+                raise ScaraPinError(f"the spec's friction object is incomplete ({exc})"
+                                    ) from None
+        if plain.get("nominal") is not None:
+            raise ScaraPinError("the spec's nominal model was a Robot object "
+                                f"({plain['nominal']!r}); load it and pass nominal=")
+        for k in SCALE_GROUPS:
+            if k in plain:
+                plain[k] = tuple(sorted(dict(plain[k] or {}).items()))
+        for k in ("torque_limit", "noise_q", "noise_dq"):
+            if isinstance(plain.get(k), list):
+                plain[k] = tuple(plain[k])
+        return cls(**plain)
 
     @classmethod
     def from_params(cls, params: dict) -> RunSpec:
