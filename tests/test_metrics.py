@@ -193,3 +193,25 @@ def test_flat_metrics_name_each_joint_by_its_role_with_its_own_unit():
     other = dataclasses.replace(r, info=dataclasses.replace(r.info, robot="double_pendulum"))
     v2, u2 = flat_metrics(other)
     assert v2["e_joint2_rms"] == values["e_lift_rms"] and u2["e_joint2_rms"] == "m"
+
+
+def test_every_panel_of_a_study_figure_names_its_lines_and_coinciding_lines_differ():
+    """Three controllers in one figure: each 2-D panel has a legend with the three, the
+    3-D panel adds the reference; the runs' lines differ in dash and width, so lines that
+    coincide stay visible."""
+    from matplotlib.figure import Figure
+
+    from scara_pin.sim.figures import plot_runs
+
+    runs = [sp.simulate("rprr", "linear-1", c, t_end=0.1) for c in ("pd", "pd-smc", "apd-smc")]
+    fig = Figure(figsize=(12, 8))
+    plot_runs(fig, runs)
+    flat = [ax for ax in fig.axes if ax.name != "3d"]
+    assert len(flat) == 4 + 4 + 3
+    for ax in flat:
+        assert [t.get_text() for t in ax.get_legend().get_texts()] == \
+            ["pd", "pd-smc", "apd-smc"]
+        styles = {(line.get_linestyle(), line.get_linewidth()) for line in ax.lines}
+        assert len(styles) == 3
+    (ax3,) = [ax for ax in fig.axes if ax.name == "3d"]
+    assert "reference" in [t.get_text() for t in ax3.get_legend().get_texts()]

@@ -24,6 +24,8 @@ from ..model.robot import joint_labels
 
 #: Colours of the controllers, the same in every figure.
 CONTROLLER_COLORS = {name: law.colour for name, law in REGISTRY.items()}
+#: The dash of the first, second, ... run in one panel (the first drawn widest).
+LINE_STYLES = ("-", "--", ":", "-.")
 #: Fewest runs per group for which a sweep figure draws a box plot (else only points).
 MIN_BOX_RUNS = 8
 #: Font sizes of panel titles, axis labels and ticks [pt].
@@ -58,16 +60,18 @@ def plot_runs(fig, results: Sequence, *, title: str = "") -> None:
     axes = fig.subplots(3, cols, squeeze=False, gridspec_kw={"height_ratios": (1, 1, 1.4)})
     labels = result_joint_labels(results[0])
     forces = results[0].info.torque_units
-    for r in results:
+    for i, r in enumerate(results):
         c = r.info.controller
-        color = CONTROLLER_COLORS.get(c)
+        # a colour per controller and a dash per run: lines that coincide stay told apart
+        style = {"color": CONTROLLER_COLORS.get(c), "lw": 0.9 + 0.5 * (len(results) - 1 - i),
+                 "ls": LINE_STYLES[i % len(LINE_STYLES)], "label": c}
         e = r.e
         p, p_ref = r.task_positions()
         for j in range(n):
-            axes[0, j].plot(r.t, e[:, j], color=color, lw=0.9, label=c)
-            axes[1, j].plot(r.t, r.u[:, j], color=color, lw=0.9, label=c)
+            axes[0, j].plot(r.t, e[:, j], **style)
+            axes[1, j].plot(r.t, r.u[:, j], **style)
         for k in range(3):
-            axes[2, k].plot(r.t, p_ref[:, k] - p[:, k], color=color, lw=0.9, label=c)
+            axes[2, k].plot(r.t, p_ref[:, k] - p[:, k], **style)
     for j in range(n):
         axes[0, j].set_title(f"error e{j + 1} = ref - q, {labels[j]}", fontsize=TITLE_PT)
         axes[1, j].set_title(f"torque u{j + 1} [{forces[j]}]",
@@ -100,7 +104,8 @@ def plot_runs(fig, results: Sequence, *, title: str = "") -> None:
             ax.tick_params(labelsize=TICK_PT)
             ax.set_title(ax.get_title() + power_of_ten(ax), fontsize=TITLE_PT)
             ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=TICK_PT)
+            ax.legend(fontsize=TICK_PT - 1)  # every panel: a reader matches its own lines
+    ax3.legend(fontsize=TICK_PT - 1, loc="upper left")
     if title:
         fig.suptitle(title, fontsize=TITLE_PT + 2)
     fig.tight_layout()
