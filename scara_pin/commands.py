@@ -22,6 +22,7 @@ from .core.io import check_distinct, check_file_target, write_files
 from .core.progress import Progress
 from .core.validation import rate
 from .design.gain_rule import default_gains
+from .design.stability import stability_map
 from .dynamics.friction import Friction
 from .dynamics.terms import coriolis_matrix, gravity, mass_matrix
 from .metrics.tracking import MISS_TOLERANCE, summary
@@ -500,7 +501,6 @@ def base_gains(kind: str, robot, controller: str, control_rate: float | None,
 
 
 def _cmd_tune(args) -> int:
-    from .design.stability import stability_map
     from .sweeps.tuning import YAW_LENGTH_M, tune
 
     if args.save is not None:

@@ -133,10 +133,19 @@ def _local_imports(path: Path):
                     yield node.lineno, a.name
 
 
+#: The modules whose functions may import any floor late, and why.
+LAZY_IN = {
+    "scara_pin.commands": "each command loads the floors it needs: simulate and dynamics "
+                          "start without TOPP-RA (and the matplotlib it imports), the design "
+                          "studies, the report or sweeps",
+}
+
+
 def test_imports_are_at_module_level_except_the_lazy_stacks():
     late = [f"{name}:{line} imports {target} inside a function"
             for name, path in MODULES.items() for line, target in _local_imports(path)
-            if not any(target == k or target.startswith(k + ".") for k in LAZY)]
+            if not any(target == k or target.startswith(k + ".") for k in LAZY)
+            and name not in LAZY_IN]
     assert not late, "\n".join(late) + "\n(move them to the top, or name a reason in LAZY)"
 
 

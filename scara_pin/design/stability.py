@@ -178,6 +178,9 @@ class StabilityMap:
     qs : (N, n) the configurations scanned
     control_rate : the rate [Hz], or None (continuous)
     control_delay : the computation delay [control samples]
+    poles : the poles at ``q`` (None when not kept)
+    tool_xy : (N, 2) the tool's (x, y) [m] at each configuration (SCARAs; else None)
+    label : the robot and the law, for figures
     """
 
     worst: float

@@ -21,7 +21,9 @@ from collections.abc import Callable
 
 from ..control import REGISTRY
 from ..core.errors import ScaraPinError
+from ..dynamics.plant import ClosedFormPlant, PinocchioPlant
 from ..metrics.tracking import contour_error
+from ..model.robot import load_robot
 from ..sim.simulate import run
 from ..sim.spec import RunSpec
 
@@ -65,9 +67,6 @@ def compile_part(part: int) -> None:
         for law in REGISTRY.values():
             law.address  # noqa: B018 - compiles (or loads) its cfunc
     elif part == 1:
-        from ..dynamics.plant import ClosedFormPlant, PinocchioPlant
-        from ..model.robot import load_robot
-
         ClosedFormPlant("rprr-code")
         PinocchioPlant(load_robot("rrpr"))
     else:
