@@ -24,6 +24,7 @@ T_VIZ = "tests/test_viz.py"
 T_PROC = "tests/test_processes.py"
 T_CHAIN = "tests/test_chain.py"
 T_DELAY = "tests/test_delay_and_curve.py"
+T_REPRO = "tests/test_reproduction.py"
 T_IDENT = "tests/test_identification.py"
 T_DS = "tests/test_design_studies.py"
 T_PIN = "tests/test_pinned_rules.py"
@@ -310,4 +311,45 @@ MUTANTS = [
     ("excite-torque", "scara_pin/motion/excitation.py",
      "            out.append((1.0 - np.abs(tau) / t_max).ravel())",
      "            out.append((1.0 - np.abs(tau) / (2 * t_max)).ravel())", T_IDENT),
+    # the reproduction's conventions (tests/test_reproduction.py)
+    ("repro-peak", "scara_pin/study/reproduction.py",
+     'return float(torque(run)["max"][fig.index - 1])',
+     'return float(torque(run)["peak_abs"][fig.index - 1])', T_REPRO),
+    ("repro-reldiff", "scara_pin/study/reproduction.py",
+     "return (ours - published) / abs(published)", "return (ours - published) / abs(ours)",
+     T_REPRO),
+    ("repro-abstol", "scara_pin/study/reproduction.py",
+     "abs(ours - pub) <= STUDY_ABS_TOL", "abs(ours - pub) <= 2 * STUDY_ABS_TOL", T_REPRO),
+    ("repro-torque-nc", "scara_pin/study/reproduction.py",
+     'if fig.kind != "torque" and abs(ours - pub)', "if abs(ours - pub)", T_REPRO),
+    ("repro-zero", "scara_pin/study/reproduction.py", "return abs(value) < 5e-5",
+     "return abs(value) < 5e-4", T_REPRO),
+    ("repro-sibling", "scara_pin/study/reproduction.py",
+     '"linear-1": "linear-2", "linear-2": "linear-1", "circle-1"',
+     '"linear-1": "linear-1", "linear-2": "linear-1", "circle-1"', T_REPRO),
+    ("repro-units", "scara_pin/study/published.py",
+     'TORQUE_UNITS = ("N m", "N", "N m", "N m")', 'TORQUE_UNITS = ("N", "N m", "N m", "N m")',
+     T_REPRO),
+    ("repro-not-error", "scara_pin/study/reproduction.py",
+     'f"the mean of {fig.index}_d": float(p_ref.mean())',
+     'f"the mean of {fig.index}_d": float(p_ref.std())', T_REPRO),
+    # the stability map's figures and the step response (tests/test_stability.py)
+    ("step-start", "scara_pin/design/stability.py",
+     "Z[0, :n, :] = -np.eye(n)", "Z[0, :n, :] = np.eye(n)", "tests/test_stability.py"),
+    ("step-settle", "scara_pin/design/stability.py",
+     "out[j] = self.t[outside[-1] + 1]", "out[j] = self.t[outside[-1]]",
+     "tests/test_stability.py"),
+    ("step-overshoot", "scara_pin/design/stability.py",
+     "return np.maximum(self.y.max(axis=0) - 1.0, 0.0)",
+     "return np.maximum(self.y.max(axis=0) - 1.0, 0.0) / 2", "tests/test_stability.py"),
+    ("map-tool", "scara_pin/design/stability.py",
+     "tool = fk(robot, qs)[:, :2]", "tool = fk(robot, qs)[:, 1:3]", "tests/test_stability.py"),
+    # sweep columns by role (tests/test_sweep.py, tests/test_metrics.py)
+    ("role-order", "scara_pin/model/actuators.py",
+     'ROLE_ORDER = {"rprr": ("base", "lift", "elbow", "tool"),',
+     'ROLE_ORDER = {"rprr": ("base", "elbow", "lift", "tool"),',
+     "tests/test_metrics.py tests/test_sweep.py"),
+    ("spec-from-dict-gains", "scara_pin/sim/spec.py",
+     '            plain["gains"] = Gains.from_dict(plain["gains"])',
+     '            plain["gains"] = None', "tests/test_simulation.py"),
 ]
