@@ -74,6 +74,16 @@ def test_unreachable_point_is_refused_with_its_coordinates(rprr):
         sp.ik(rprr, [np.nan, 0.0, 0.3])
 
 
+def test_a_point_given_in_millimetres_is_named_as_such(rprr):
+    """Over 100 times the reach: the message says the input is in metres; a point just
+    outside the reach gets no such hint."""
+    with pytest.raises(UnreachableError, match=r"coordinates are in metres.*millimetres\?"):
+        sp.ik(rprr, [110.0, 90.0, 200.0])
+    with pytest.raises(UnreachableError) as near:
+        sp.ik(rprr, [0.9, 0.0, 0.2])
+    assert "millimetres" not in str(near.value)
+
+
 def test_task_jacobian_against_finite_differences(robot, rng):
     q, _ = random_states(robot, rng, 20)
     h = 1e-6

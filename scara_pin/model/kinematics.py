@@ -132,8 +132,11 @@ def ik(robot: Robot, p, *, elbow: int = +1, theta4=0.0) -> np.ndarray:
         else:
             why = (f"its height needs a stroke of {d[i]:.4f} m, outside the joint limits "
                    f"[{lo:.3f}, {hi:.3f}] m (z in [{par.d0 + lo:.3f}, {par.d0 + hi:.3f}] m)")
+        reach = max(L1 + L3, abs(par.d0) + max(abs(lo), abs(hi)))
+        hint = (" (coordinates are in metres: this one is over 100 times the robot's reach; "
+                "millimetres?)" if np.abs(pts[i]).max() > 100 * reach else "")
         raise UnreachableError(
-            f"point {pts[i].round(6).tolist()} (index {i}) is unreachable: {why}; "
+            f"point {pts[i].round(6).tolist()} (index {i}) is unreachable: {why}{hint}; "
             "choose a point inside the workspace",
             index=i,
         )
