@@ -528,6 +528,7 @@ def _cmd_tune(args) -> int:
     t0 = time.perf_counter()
     result = tune(args.controller, base, parameters=args.param or ["kp", "kd"],
                   bounds=(args.low, args.high), max_peak_torque=args.max_peak_torque,
+                  max_peak_force=args.max_peak_force,
                   method=args.method, points=args.points, max_evals=args.max_evals,
                   workers=args.workers,
                   progress=None if args.json else lambda m: print(m, file=sys.stderr))
@@ -539,16 +540,21 @@ def _cmd_tune(args) -> int:
            "base_gains": kind, "control_rate_hz": args.control_rate,
            "control_delay_samples": args.control_delay,
            "constraint_max_peak_torque": result.max_peak_torque,
+           "constraint_max_peak_force": result.max_peak_force,
            "units": {"objective": "m", "position_rms": "m", "yaw_rms": "rad",
-                     "peak_torque": "N m or N (5 ms means)"},
+                     "peak_torque": "N m (revolute joints, 5 ms means)",
+                     "peak_force": "N (prismatic joints, 5 ms means)",
+                     "constraint_max_peak_torque": "N m", "constraint_max_peak_force": "N"},
            "base": {"scales": thesis.scales, "objective": finite(thesis.objective),
                     "position_rms": finite(thesis.position_rms),
                     "yaw_rms": finite(thesis.yaw_rms),
-                    "peak_torque": finite(thesis.peak_torque)},
+                    "peak_torque": finite(thesis.peak_torque),
+                    "peak_force": finite(thesis.peak_force)},
            "best": {"scales": best.scales, "objective": finite(best.objective),
                     "position_rms": finite(best.position_rms),
                     "yaw_rms": finite(best.yaw_rms),
                     "peak_torque": finite(best.peak_torque),
+                    "peak_force": finite(best.peak_force),
                     "gains": result.best_gains().as_dict()},
            "on_bound": result.on_bound, "feasible": result.feasible,
            "evaluations": len(result.evaluated), "wall_time_s": time.perf_counter() - t0}
@@ -586,13 +592,20 @@ def _cmd_tune(args) -> int:
     print(f"tuned {', '.join(result.parameters)} of {result.controller} ({kind} gains) over "
           f"{len(base)} run(s), {len(result.evaluated)} evaluations "
           f"({out['wall_time_s']:.1f} s); objective: {out['objective']}")
-    limit = "" if result.max_peak_torque is None else f", peak |u| <= {result.max_peak_torque}"
+    limit = "".join(f", {what} <= {v:g} {unit}" for what, v, unit in (
+        ("peak |u| of a revolute joint", result.max_peak_torque, "N m"),
+        ("peak force of a prismatic joint", result.max_peak_force, "N")) if v is not None)
     print(f"  constraint: no divergence{limit}")
+
+    def peaks(c) -> str:
+        return f"peak |u| {c.peak_torque:.4g} N m" + (
+            f", {c.peak_force:.4g} N" if np.isfinite(c.peak_force) else "")
+
     print(f"  base gains:  {thesis.objective:.4e} m (position {thesis.position_rms:.3e} m, "
-          f"yaw {thesis.yaw_rms:.3e} rad), peak |u| {thesis.peak_torque:.4g}")
+          f"yaw {thesis.yaw_rms:.3e} rad), {peaks(thesis)}")
     scales = ", ".join(f"{k} x{v:.3g}" for k, v in best.scales.items())
     print(f"  best:        {best.objective:.4e} m (position {best.position_rms:.3e} m, yaw "
-          f"{best.yaw_rms:.3e} rad), peak |u| {best.peak_torque:.4g} ({scales})")
+          f"{best.yaw_rms:.3e} rad), {peaks(best)} ({scales})")
     g = result.best_gains()
     print(f"  best gains: Kp {g.kp.tolist()}, Kd {g.kd.tolist()}, Ks {g.ks.tolist()}, "
           f"lam {g.lam.tolist()}, phi {g.phi.tolist()}, sigma {g.sigma.tolist()}")

@@ -384,7 +384,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--high", type=float, default=10.0, help="highest scale factor [1]")
     p.add_argument("--max-peak-torque", type=float, default=None,
                    help="accept only gains whose peak |u| (5 ms bin means) stays at or "
-                   "below this on every joint [N m, N] (default: no limit)")
+                   "below this on every revolute joint [N m] (default: no limit)")
+    p.add_argument("--max-peak-force", type=float, default=None,
+                   help="the same on every prismatic joint [N] (default: no limit)")
     p.add_argument("--method", choices=("grid", "nelder-mead"), default="grid",
                    help="log-spaced grid or Nelder-Mead on the log scales")
     p.add_argument("--points", type=_positive_int, default=5, help="grid points per gain")

@@ -41,11 +41,24 @@ def _pose_objective(run) -> float:
     return _task_rms(run) + 0.05 * float(np.sqrt(np.mean(yaw_error**2)))
 
 
-def test_torque_constraint_makes_candidates_infeasible():
+def test_the_force_limit_binds_the_slider_and_the_torque_limit_the_revolute_joints():
+    """The slider alone needs ~80 N against gravity: a 10 N force limit makes every
+    candidate infeasible, a 10 N m torque limit does not look at it; each peak is the
+    largest binned peak of its own kind of joint (by hand from binned_peak)."""
+    from scara_pin.sim.batch import run_many
+    from scara_pin.sweeps.tuning import binned_peak
+
     res = tune("pd", BASE, parameters=["kd"], bounds=(0.5, 2.0), points=2,
-               max_peak_torque=10.0, workers=1)  # the slider alone needs ~80 N
+               max_peak_force=10.0, workers=1)
     assert all(math.isinf(c.objective) for c in res.evaluated)
-    assert "peak |u|" in res.thesis.note
+    assert "peak force" in res.thesis.note and "N > 10 N" in res.thesis.note
+    runs = run_many([s.replace(controller="pd") for s in BASE], workers=1)
+    by_hand = [binned_peak(r) for r in runs]
+    assert res.thesis.peak_force == pytest.approx(max(p[1] for p in by_hand))  # rprr's slider
+    assert res.thesis.peak_torque == pytest.approx(max(p[[0, 2, 3]].max() for p in by_hand))
+    loose = tune("pd", BASE, parameters=["kd"], bounds=(0.5, 2.0), points=2,
+                 max_peak_torque=1.01 * res.thesis.peak_torque, workers=1)
+    assert math.isfinite(loose.thesis.objective)  # its ~80 N force is not held to N m
 
 
 def test_bad_tuning_input():
