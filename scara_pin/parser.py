@@ -78,7 +78,7 @@ _FRICTION_MODELS = _Choices("dynamics.friction", "MODELS")
 _REFERENCE_MODES = _Choices("motion.trajectory", "REFERENCE_MODES")
 _PLACEMENTS = _Choices("motion.cycle", "PLACEMENTS")
 _TRAJECTORIES = _Choices("motion.trajectory", "STUDY_TRAJECTORIES")
-_GAIN_NAMES = _Choices("control.gains", "GAIN_NAMES")
+_GAIN_NAMES = _Choices("control", "PARAMETER_NAMES")
 
 
 def _equations() -> str:

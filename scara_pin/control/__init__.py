@@ -15,11 +15,15 @@ import numpy as np
 from ..core.errors import ScaraPinError
 from ..core.validation import suggestion
 from . import apd_smc, computed_torque, pd, pd_gravity, pd_gravity_ff, pd_smc
+from .gains import GAIN_NAMES
 from .law import LAW_OUTPUTS, ControllerLaw
 
 #: name -> ControllerLaw, in the order tables list them.
 REGISTRY: dict[str, ControllerLaw] = {m.CONTROLLER.name: m.CONTROLLER for m in (
     pd, pd_smc, apd_smc, pd_gravity, computed_torque, pd_gravity_ff)}
+#: Every gain a run can scale or tune: the six gains, then each law's own parameters.
+PARAMETER_NAMES: tuple[str, ...] = GAIN_NAMES + tuple(dict.fromkeys(
+    p.name for c in REGISTRY.values() for p in c.parameters))
 
 
 def get(name: str) -> ControllerLaw:
@@ -46,8 +50,9 @@ def evaluate(name: str, gains, e, de, x=None, vd=None,
     de = np.ascontiguousarray(de, dtype=float)
     x = z if x is None else np.ascontiguousarray(x, dtype=float)
     vd = z if vd is None else np.ascontiguousarray(vd, dtype=float)
-    G = np.ascontiguousarray(c.pack(gains, friction) if c.feeds_friction else c.pack(gains),
-                             dtype=float)
+    G = np.ascontiguousarray(np.concatenate((
+        c.pack(gains, friction) if c.feeds_friction else c.pack(gains),
+        c.packed_parameters(gains))), dtype=float)
     out = np.zeros(LAW_OUTPUTS)
     res = np.zeros((LAW_OUTPUTS, n))
     call = c.law.ctypes
@@ -59,4 +64,4 @@ def evaluate(name: str, gains, e, de, x=None, vd=None,
     return dict(zip(keys, res, strict=True))
 
 
-__all__ = ["REGISTRY", "ControllerLaw", "evaluate", "get"]
+__all__ = ["PARAMETER_NAMES", "REGISTRY", "ControllerLaw", "evaluate", "get"]

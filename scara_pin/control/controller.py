@@ -61,6 +61,7 @@ class Controller:
 
     def __post_init__(self) -> None:
         law = control.get(self.kind)
+        law.with_parameters(self.gains)  # refuses a parameter this law does not take
         if law.model_based and self.model is None:
             raise ScaraPinError(f"controller {self.kind!r} needs the nominal model "
                                 "(Controller(..., model=robot.model))")
@@ -107,9 +108,12 @@ class Controller:
 
     def parameters(self) -> np.ndarray:
         """The law's parameter vector G (its module's ``pack`` of the gains, and of the
-        nominal friction for a law that feeds it forward)."""
+        nominal friction for a law that feeds it forward), then the law's own parameters
+        (:attr:`~scara_pin.control.law.ControllerLaw.parameters`, their defaults where the
+        gains do not give them)."""
         G = self.law.pack(self.gains, self.friction) if self.law.feeds_friction \
             else self.law.pack(self.gains)
+        G = np.concatenate((G, self.law.packed_parameters(self.gains)))
         return np.ascontiguousarray(G, dtype=float)
 
 

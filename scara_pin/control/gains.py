@@ -20,6 +20,9 @@ from ..core.errors import ScaraPinError
 from ..core.io import read_input, text_writer, write_file
 from ..core.validation import as_vector, is_number, number, positive
 
+#: The fields of :class:`Gains` that are gains (not its name or its extra parameters).
+GAIN_FIELDS = ("kp", "kd", "ks", "lam", "phi", "sigma")
+
 
 @dataclass(frozen=True, eq=False)
 class Gains:
@@ -29,6 +32,9 @@ class Gains:
     kp [N m/rad], kd [N m s/rad], ks [N m], lam [1/s], phi [rad/s], sigma [N m/rad]
     (per metre and N for a prismatic joint: :data:`PRISMATIC_UNITS`).
     name : a label of the gain set
+    extra : the parameters a law declares beyond these
+    (:class:`~scara_pin.control.law.Parameter`), as (name, values) pairs, one value per
+    joint (a mapping may be given); unset ones take the law's default rule
     """
 
     kp: np.ndarray
@@ -38,9 +44,27 @@ class Gains:
     phi: np.ndarray
     sigma: np.ndarray
     name: str = "custom"
+    extra: tuple = ()
 
     def __post_init__(self) -> None:
         n = np.size(self.kp)
+        pairs = self.extra.items() if isinstance(self.extra, dict) else self.extra
+        checked = []
+        for pair in pairs:
+            if not (isinstance(pair, tuple) and len(pair) == 2 and isinstance(pair[0], str)):
+                raise ScaraPinError(f"extra gains must be (name, values) pairs, got {pair!r:.60}")
+            k, v = pair
+            if k in GAIN_FIELDS:
+                raise ScaraPinError(f"extra gain {k!r} is one of the six gains: give it as "
+                                    f"{k}=")
+            a = as_vector(v, n, f"gain {k}")
+            if np.any(a < 0):
+                raise ScaraPinError(f"gain {k} must be >= 0, got {a.tolist()}")
+            checked.append((k, a))
+        names = [k for k, _ in checked]
+        if len(set(names)) != len(names):
+            raise ScaraPinError(f"extra gains name {names} with a repeat: give each once")
+        object.__setattr__(self, "extra", tuple(sorted(checked)))
         for k in ("kp", "kd", "ks", "lam", "phi", "sigma"):
             value = getattr(self, k)
             a = np.full(n, number(value, f"gain {k}")) if is_number(value) and k in \
@@ -60,10 +84,30 @@ class Gains:
         """Number of joints."""
         return len(self.kp)
 
+    @property
+    def extra_names(self) -> tuple[str, ...]:
+        """The names of the :attr:`extra` parameters these gains give."""
+        return tuple(k for k, _ in self.extra)
+
+    def extra_value(self, name: str) -> np.ndarray:
+        """The (n,) values of the extra parameter ``name``."""
+        for k, v in self.extra:
+            if k == name:
+                return v
+        raise ScaraPinError(f"the gains give no {name!r}; they give "
+                            f"{', '.join(self.extra_names) or 'no extra parameter'}")
+
+    def with_extra(self, values: dict) -> Gains:
+        """These gains with the extra parameters ``values`` (name -> (n,)) set."""
+        merged = dict(self.extra)
+        merged.update(values)
+        return self.replace(extra=tuple(merged.items()))
+
     def _key(self) -> tuple:
         return (tuple(self.kp.tolist()), tuple(self.kd.tolist()), tuple(self.ks.tolist()),
                 tuple(self.lam.tolist()), tuple(self.phi.tolist()),
-                tuple(self.sigma.tolist()), self.name)
+                tuple(self.sigma.tolist()), self.name,
+                tuple((k, tuple(v.tolist())) for k, v in self.extra))
 
     def __eq__(self, other) -> bool:  # by value (the arrays' elements), so specs compare
         return isinstance(other, Gains) and self._key() == other._key()
@@ -87,10 +131,14 @@ class Gains:
                    name=f"computed torque ({bandwidth_hz:g} Hz, zeta {damping:g})")
 
     def as_dict(self) -> dict:
-        """JSON-ready: the name and each gain as a list, one value per joint (SI units)."""
-        return {"name": self.name, "kp": self.kp.tolist(), "kd": self.kd.tolist(),
-                "ks": self.ks.tolist(), "lam": self.lam.tolist(), "phi": self.phi.tolist(),
-                "sigma": self.sigma.tolist()}
+        """JSON-ready: the name and each gain as a list, one value per joint (SI units),
+        and the extra parameters under ``extra`` (when there are any)."""
+        out = {"name": self.name, "kp": self.kp.tolist(), "kd": self.kd.tolist(),
+               "ks": self.ks.tolist(), "lam": self.lam.tolist(), "phi": self.phi.tolist(),
+               "sigma": self.sigma.tolist()}
+        if self.extra:
+            out["extra"] = {k: v.tolist() for k, v in self.extra}
+        return out
 
     @classmethod
     def from_dict(cls, data: dict) -> Gains:
@@ -101,7 +149,12 @@ class Gains:
         if missing:
             raise ScaraPinError(f"gains lack {', '.join(missing)}: expected "
                                 f"{', '.join(GAIN_NAMES)} (and a name)")
-        return cls(**{k: data[k] for k in GAIN_NAMES}, name=str(data.get("name", "custom")))
+        extra = data.get("extra") or {}
+        if not isinstance(extra, dict):
+            raise ScaraPinError(f"the gains' 'extra' must be an object of name -> values, got "
+                                f"{json.dumps(extra)[:60]}")
+        return cls(**{k: data[k] for k in GAIN_NAMES}, name=str(data.get("name", "custom")),
+                   extra=tuple(extra.items()))
 
     def replace(self, **changes) -> Gains:
         return dataclasses.replace(self, **changes)
@@ -109,14 +162,17 @@ class Gains:
     def scaled(self, factors: dict[str, float], *, name: str | None = None) -> Gains:
         """These gains with some multiplied by factors, e.g. ``{"kp": 2.0}`` (the
         ``gain_scale`` of a run, the scales that ``tune`` searches)."""
-        unknown = set(factors) - set(GAIN_NAMES)
+        known = (*GAIN_NAMES, *self.extra_names)
+        unknown = set(factors) - set(known)
         if unknown:
             raise ScaraPinError(f"unknown gain(s) {', '.join(sorted(map(str, unknown)))}: "
-                                f"expected one of {', '.join(GAIN_NAMES)}")
+                                f"expected one of {', '.join(known)}")
         if not factors:
             return self
+        extra = {k: v * factors[k] for k, v in self.extra if k in factors}
         return self.replace(name=name or f"{self.name} scaled",
-                            **{k: getattr(self, k) * f for k, f in factors.items()})
+                            **{k: getattr(self, k) * f for k, f in factors.items()
+                               if k in GAIN_NAMES}).with_extra(extra)
 
     #: Units of the gains in files (per revolute joint; per metre and N for a slider).
     UNITS = {"kp": "N m/rad", "kd": "N m s/rad", "ks": "N m", "lam": "1/s",
@@ -191,8 +247,14 @@ class Gains:
         if units is not None:
             scalars = tuple(k for k in SCALAR_GAINS if is_number(data[k]))
             _check_units(units, joint_units or (None,) * n, str(path), acceleration, scalars)
+        extra = data.get("extra") or {}
+        if not isinstance(extra, dict) or not all(
+                isinstance(v, list) and v and all(map(is_number, v)) for v in extra.values()):
+            raise ScaraPinError(f"{str(path)!r}: 'extra' must map each of a law's parameters "
+                                "to a list of numbers, one per joint")
         return cls(kp=data["kp"], kd=data["kd"], ks=data["ks"], lam=data["lam"],
-                   phi=data["phi"], sigma=data["sigma"], name=str(data.get("name", path)))
+                   phi=data["phi"], sigma=data["sigma"], name=str(data.get("name", path)),
+                   extra=tuple(extra.items()))
 
     @classmethod
     def unit_of(cls, gain: str, joint_unit: str = "rad", *, acceleration: bool = False) -> str:
@@ -253,8 +315,9 @@ def _renamed(data: dict, where: str) -> dict:
     return data
 
 
-#: The gains file's format: 3 names every gain as the Python field (lam, not lambda).
-FORMAT = 3
+#: The gains file's format: 3 names every gain as the Python field (lam, not lambda); 4
+#: adds ``extra``, the parameters a law declares (a file of format 3 reads as before).
+FORMAT = 4
 #: Largest gains file read [bytes].
 GAINS_FILE_MAX_BYTES = 2**20
 #: The gains, one value per joint, as a file names them; those that a file may also give
@@ -271,10 +334,10 @@ PRISMATIC_UNITS = {"kp": "N/m", "kd": "N s/m", "ks": "N", "lam": "1/s", "phi": "
                    "sigma": "N/m"}
 
 
-#: The names of the gains, as the fields of :class:`Gains` (gain_scale keys, tune's
-#: parameters).
+#: The names of the six gains, as the fields of :class:`Gains` (the laws' own parameters
+#: are :data:`scara_pin.control.PARAMETER_NAMES`).
 GAIN_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(Gains)
-                                    if f.name != "name")
+                                    if f.name not in ("name", "extra"))
 #: The appendix code's gains (Table 5.3 is garbled in print):
 #: kp = [6,10,5,3]*250, kd = [6,10,5,7]*175, K = [20 15 10 10]*5, l = 10*10, phi 0.2, sigma 2000.
 THESIS_GAINS = Gains(

@@ -29,6 +29,8 @@ import numba
 import numpy as np
 from numba import types
 
+from ..core.errors import ScaraPinError
+
 #: (G, n, j, e, de, x, vd, out): G the law's parameters (:attr:`ControllerLaw.pack`),
 #: n joints, j the joint; out the 7 outputs of the module docstring.
 LAW_SIGNATURE = types.void(types.CPointer(types.float64), types.int64, types.int64,
@@ -83,17 +85,44 @@ def stateless(out, u, du_de, du_dde):
         out[k] = 0.0
 
 
+#: The blocks of :func:`pack_gains`'s G, n values each, in order: a law reads joint j's
+#: value of block B at G[B * n + j], with B one of the offsets below (derived here, never
+#: written as a number in a law).
+PACKED = ("kp", "kd", "ks", "lam", "ks_lam_over_phi", "ks_over_phi", "inv_phi", "sigma")
+KP, KD, KS, LAM, KS_LAM_OVER_PHI, KS_OVER_PHI, INV_PHI, SIGMA = range(len(PACKED))
 #: Entries per joint in :func:`pack_gains`'s G (a law's own parameters follow them).
-PACKED_PER_JOINT = 8
+PACKED_PER_JOINT = len(PACKED)
 
 
 def pack_gains(gains) -> np.ndarray:
     """The parameters G of the study's laws, from :class:`~scara_pin.control.gains.Gains`:
-    G = [kp, kd, ks, lam, Ks lam/phi, Ks/phi, 1/phi, sigma], n each (the
+    G = [kp, kd, ks, lam, Ks lam/phi, Ks/phi, 1/phi, sigma], n each (:data:`PACKED`; the
     constants of the hot path computed once)."""
     g = gains
     return np.concatenate((g.kp, g.kd, g.ks, g.lam, g.ks * g.lam / g.phi, g.ks / g.phi,
                            1.0 / g.phi, g.sigma))
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A parameter a law declares beyond the study's six gains: one value per joint.
+
+    name : as gains files, ``gain_scale`` and ``tune --param`` name it
+    units : (on a revolute joint, on a prismatic joint), SI
+    default : Gains -> (n,) values, the rule when the gains do not give it
+    help : what it is, with its equation
+    """
+
+    name: str
+    units: tuple[str, str]
+    default: Callable = field(repr=False)
+    help: str = ""
+
+
+def parameter_offsets(parameters: tuple[Parameter, ...]) -> tuple[int, ...]:
+    """The blocks of G at which a law's declared ``parameters`` sit, in their order, after
+    the :data:`PACKED` gains (joint j's value of the k-th at G[offset_k * n + j])."""
+    return tuple(PACKED_PER_JOINT + k for k in range(len(parameters)))
 
 
 @dataclass(frozen=True)
@@ -112,6 +141,8 @@ class ControllerLaw:
     ``feeds_friction``, (Gains, Friction or None) -> G
     acceleration_gains : kp [1/s^2] and kd [1/s] act through M (read by the gain rule)
     feeds_friction : the law feeds a nominal friction forward (its model of the plant's)
+    parameters : the law's own :class:`Parameter` s, packed after the gains in this order
+    (:func:`parameter_offsets`); a law with parameters packs with :func:`pack_gains`
     """
 
     name: str
@@ -125,10 +156,14 @@ class ControllerLaw:
     pack: Callable = field(default=pack_gains, repr=False)
     acceleration_gains: bool = False
     feeds_friction: bool = False
+    parameters: tuple[Parameter, ...] = ()
 
     def __post_init__(self) -> None:
         if self.model not in MODEL_TERMS:
             raise ValueError(f"{self.name}: model must be one of {', '.join(MODEL_TERMS)}")
+        if self.parameters and (self.pack is not pack_gains or self.feeds_friction):
+            raise ValueError(f"{self.name}: a law with its own parameters packs with "
+                             "pack_gains (its parameters follow the gains)")
         if self.stateful and self.model == "inverse-dynamics":  # its law gives a, not u
             raise ValueError(f"{self.name}: an inverse-dynamics law carries no state")
 
@@ -136,6 +171,26 @@ class ControllerLaw:
     def address(self) -> int:
         """The law's machine address (the kernels call it through this)."""
         return self.law.address
+
+    def with_parameters(self, gains):
+        """``gains`` with each of this law's :attr:`parameters` it lacks set by the
+        parameter's default rule; a parameter no law of this name declares is refused."""
+        declared = {p.name for p in self.parameters}
+        unknown = sorted(set(gains.extra_names) - declared)
+        if unknown:
+            raise ScaraPinError(f"the gains give {', '.join(unknown)}, which {self.name} does "
+                                f"not take (its parameters: "
+                                f"{', '.join(sorted(declared)) or 'none beyond the gains'})")
+        missing = [p for p in self.parameters if p.name not in gains.extra_names]
+        if not missing:
+            return gains
+        return gains.with_extra({p.name: p.default(gains) for p in missing})
+
+    def packed_parameters(self, gains) -> np.ndarray:
+        """The values of this law's :attr:`parameters` as G holds them after the gains."""
+        g = self.with_parameters(gains)
+        return np.concatenate([g.extra_value(p.name) for p in self.parameters]) \
+            if self.parameters else np.zeros(0)
 
     @property
     def model_based(self) -> bool:

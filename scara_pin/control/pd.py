@@ -5,14 +5,14 @@ from __future__ import annotations
 
 import numba
 
-from .law import ControllerLaw, law, stateless
+from .law import KD, KP, ControllerLaw, law, stateless
 
 
 @numba.njit(cache=True, nogil=True)
 def pd_terms(G, n, j, e, de):
     """(Kp e + Kd de, Kp, Kd) of joint j; G starts with kp (n), kd (n)."""
-    kp = G[j]
-    kd = G[n + j]
+    kp = G[KP * n + j]
+    kd = G[KD * n + j]
     return kp * e + kd * de, kp, kd
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numba
 
-from .law import ControllerLaw, law, stateless
+from .law import INV_PHI, KS, KS_LAM_OVER_PHI, KS_OVER_PHI, LAM, ControllerLaw, law, stateless
 from .pd import pd_terms
 
 
@@ -14,12 +14,12 @@ def pd_smc_terms(G, n, j, e, de):
     """(u, du/de, du/d de) of Kp e + Kd de + Ks sat(s / phi); inside the layer
     du/de = Kp + Ks lam/phi and du/d de = Kd + Ks/phi (G as :func:`pack_gains`)."""
     u, due, dude = pd_terms(G, n, j, e, de)
-    z = (de + G[3 * n + j] * e) * G[6 * n + j]
+    z = (de + G[LAM * n + j] * e) * G[INV_PHI * n + j]
     sat = min(max(z, -1.0), 1.0)
-    u += G[2 * n + j] * sat
+    u += G[KS * n + j] * sat
     if sat == z:
-        due = due + G[4 * n + j]
-        dude = dude + G[5 * n + j]
+        due = due + G[KS_LAM_OVER_PHI * n + j]
+        dude = dude + G[KS_OVER_PHI * n + j]
     return u, due, dude
 
 

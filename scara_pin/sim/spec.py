@@ -25,8 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from ..control import PARAMETER_NAMES
 from ..control import get as get_law
-from ..control.controller import CONTROLLERS, GAIN_NAMES, THESIS_GAINS, Gains
+from ..control.controller import CONTROLLERS, THESIS_GAINS, Gains
 from ..core.errors import ScaraPinError, ScaraPinTypeError
 from ..core.validation import MAX_DELAY_SAMPLES, MAX_RATE_HZ, is_number, suggestion
 from ..design.gain_rule import default_gains
@@ -202,7 +203,7 @@ def _robot_or_none(value, name):
 #: The RunSpec fields that hold (key, factor) pairs, with their keys; scenarios write
 #: them dotted (``mass_scale.tool``).
 SCALE_KEYS = {"mass_scale": PARTS, "inertia_scale": PARTS, "nominal_mass_scale": PARTS,
-              "gain_scale": GAIN_NAMES}
+              "gain_scale": PARAMETER_NAMES}
 SCALE_GROUPS = tuple(SCALE_KEYS)
 
 
@@ -256,7 +257,8 @@ class RunSpec:
     gains: Any = field(default=None, metadata=_rule(
         _gains, sweep=False, help="Gains; None = the study's (SCARAs) or the controller's rule"))
     gain_scale: tuple = field(default=(), metadata=_rule(
-        _scales(GAIN_NAMES, allow_zero=True), sweep=False, help="(gain, factor)"))
+        _scales(PARAMETER_NAMES, allow_zero=True), sweep=False,
+        help="(gain, factor): a gain, or a parameter of the controller's law"))
     torque_limit: Any = field(default=None, metadata=_rule(
         _joint_values(positive=True, optional=True), help="|u| limit [N m, N]"))
     friction: Any = field(default=None, metadata=_rule(
@@ -406,14 +408,15 @@ class RunSpec:
     def gains_or_default(self, robot):
         """The gains of this run: ``gains``, else the study's (SCARAs, torque gains) or
         the controller's rule at the run's control rate
-        (:func:`~scara_pin.design.gain_rule.default_gains`); then
-        ``gain_scale`` applied."""
+        (:func:`~scara_pin.design.gain_rule.default_gains`); the law's own parameters
+        by their default rules where not given; then ``gain_scale`` applied."""
         g = self.gains
+        law = get_law(self.controller)
         if g is None:
-            g = THESIS_GAINS if robot.is_scara and not get_law(self.controller).acceleration_gains \
+            g = THESIS_GAINS if robot.is_scara and not law.acceleration_gains \
                 else default_gains(robot, self.controller, control_rate=self.control_rate,
                                    control_delay=self.control_delay)
-        return g.scaled(dict(self.gain_scale))
+        return law.with_parameters(g).scaled(dict(self.gain_scale))
 
 
 RunSpec.__doc__ += "\n    Fields (default):\n\n" + "".join(  # derived from the fields, not restated

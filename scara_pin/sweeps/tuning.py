@@ -24,7 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
-from ..control.controller import GAIN_NAMES, THESIS_GAINS
+from ..control import PARAMETER_NAMES
+from ..control.controller import THESIS_GAINS
 from ..core.errors import ScaraPinError
 from ..metrics.tracking import bin_means, task_rms, yaw_error
 from ..model.robot import Robot, load_robot
@@ -131,8 +132,9 @@ def tune(controller: str, base: Sequence[RunSpec], *, parameters: Sequence[str] 
     """
     note = progress or (lambda m: None)
     for p in parameters:
-        if p not in GAIN_NAMES:
-            raise ScaraPinError(f"unknown gain {p!r}: expected one of {', '.join(GAIN_NAMES)}")
+        if p not in PARAMETER_NAMES:
+            raise ScaraPinError(f"unknown gain {p!r}: expected one of "
+                                f"{', '.join(PARAMETER_NAMES)}")
     lo, hi = bounds
     if not (0 < lo < hi and math.isfinite(hi)):
         raise ScaraPinError(f"bounds must satisfy 0 < low < high, got {bounds}")
