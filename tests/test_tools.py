@@ -67,3 +67,11 @@ def test_sigterm_while_a_faults_tests_run_leaves_nothing_behind(tmp_path):
         time.sleep(0.1)
     assert _processes_in(tmp_path) == []
     assert list(tmp_path.iterdir()) == []
+
+
+def test_every_fault_has_its_own_id():
+    sys.path.insert(0, str(ROOT / "tools"))
+    from mutants import MUTANTS
+
+    ids = [m[0] for m in MUTANTS]
+    assert len(ids) == len(set(ids)), sorted({i for i in ids if ids.count(i) > 1})

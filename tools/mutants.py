@@ -322,7 +322,7 @@ MUTANTS = [
      "abs(ours - pub) <= STUDY_ABS_TOL", "abs(ours - pub) <= 2 * STUDY_ABS_TOL", T_REPRO),
     ("repro-torque-nc", "scara_pin/study/reproduction.py",
      'if fig.kind != "torque" and abs(ours - pub)', "if abs(ours - pub)", T_REPRO),
-    ("repro-zero", "scara_pin/study/reproduction.py", "return abs(value) < 5e-5",
+    ("repro-zero-digit", "scara_pin/study/reproduction.py", "return abs(value) < 5e-5",
      "return abs(value) < 5e-4", T_REPRO),
     ("repro-sibling", "scara_pin/study/reproduction.py",
      '"linear-1": "linear-2", "linear-2": "linear-1", "circle-1"',
