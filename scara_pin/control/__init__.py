@@ -14,13 +14,13 @@ import numpy as np
 
 from ..core.errors import ScaraPinError
 from ..core.validation import suggestion
-from . import apd_smc, computed_torque, pd, pd_gravity, pd_gravity_ff, pd_smc
+from . import apd_smc, computed_torque, pd, pd_gravity, pd_gravity_ff, pd_smc, pid
 from .gains import GAIN_NAMES
 from .law import LAW_OUTPUTS, ControllerLaw
 
 #: name -> ControllerLaw, in the order tables list them.
 REGISTRY: dict[str, ControllerLaw] = {m.CONTROLLER.name: m.CONTROLLER for m in (
-    pd, pd_smc, apd_smc, pd_gravity, computed_torque, pd_gravity_ff)}
+    pd, pd_smc, apd_smc, pd_gravity, computed_torque, pd_gravity_ff, pid)}
 #: Every gain a run can scale or tune: the six gains, then each law's own parameters.
 PARAMETER_NAMES: tuple[str, ...] = GAIN_NAMES + tuple(dict.fromkeys(
     p.name for c in REGISTRY.values() for p in c.parameters))
