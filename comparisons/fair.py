@@ -1,4 +1,5 @@
-"""Variant versus standard with gains designed for each robot by one rule, five controllers.
+"""Variant versus standard with gains designed for each robot by one rule, every registered
+controller.
 
 Runs this report section alone: ``python comparisons/fair.py --out DIR [--quick]``.
 The section lives in ``scara_pin/report/sections/fair.py``.
