@@ -3,6 +3,7 @@ subpackage) imports only the floors below it, no module imports a private name f
 another, and there is no import cycle (lazy imports included)."""
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -244,3 +245,17 @@ def test_the_comparison_sections_run_one_plant():
                     missing.append(f"{path.name}:{node.lineno} {node.func.id}(...) sampled "
                                    "without control_delay= (the digital comparisons' delay)")
     assert not missing, "\n".join(missing)
+
+
+def test_no_dispatch_on_a_class_name_or_a_plant_name():
+    """Types are checked with isinstance, not by their names; a plant is told apart by its
+    class, not by a name string."""
+    bad = []
+    for name, path in MODULES.items():
+        for k, line in enumerate(path.read_text().splitlines(), start=1):
+            code = line.split("#")[0]
+            if re.search(r"__name__\s*(==|in)\s", code) and "__main__" not in code:
+                bad.append(f"{name}:{k}: {line.strip()}")
+            if re.search(r"""name["']?,?\s*["']?["']?\)?\s*==\s*["']pinocchio["']""", code):
+                bad.append(f"{name}:{k}: {line.strip()}")
+    assert not bad, "\n".join(bad)

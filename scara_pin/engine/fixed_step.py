@@ -32,6 +32,7 @@ from ..control.controller import Controller
 from ..core.errors import ScaraPinError
 from ..dynamics.codegen import compiled_dynamics
 from ..dynamics.friction import Friction
+from ..dynamics.plant import PinocchioPlant
 from . import kernels as K
 from .integrators import GAMMA, DivergenceError
 
@@ -136,8 +137,8 @@ class Engine:
         self.controller = controller
         self.friction = friction
         self.table = table
-        pinocchio = getattr(plant, "name", "") == "pinocchio" and hasattr(plant, "data")
-        self.buffers = _PinocchioBuffers(plant) if pinocchio else _CopiedBuffers(plant, n)
+        self.buffers = _PinocchioBuffers(plant) if isinstance(plant, PinocchioPlant) \
+            else _CopiedBuffers(plant, n)
         #: the plant's compiled dynamics (scara_pin.dynamics.codegen, or the closed-form plant's
         #: cfuncs), which the ROS2 loops call from compiled code; None: the plant's
         #: calls from Python

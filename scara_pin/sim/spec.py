@@ -20,7 +20,7 @@ import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
+from pathlib import PurePath
 from typing import Any
 
 import numpy as np
@@ -35,10 +35,16 @@ from ..design.stability import check_delay
 from ..dynamics.closed_form import MODELS as PUBLISHED_MODELS
 from ..dynamics.friction import MODELS as FRICTION_MODELS
 from ..dynamics.friction import Friction, FrictionParams
-from ..model.actuators import ACTUATOR_SETS
+from ..dynamics.plant import ClosedFormPlant, PinocchioPlant
+from ..model.actuators import ACTUATOR_SETS, ActuatorSet
 from ..model.params import MAX_PAYLOAD_KG, PRESETS, PUBLISHED_GRAVITY, ROBOT_NAMES
-from ..model.robot import EXAMPLE_ROBOTS, force_unit
-from ..motion.trajectory import REFERENCE_MODES, STUDY_TRAJECTORIES
+from ..model.robot import EXAMPLE_ROBOTS, Robot, force_unit
+from ..motion.trajectory import (
+    REFERENCE_MODES,
+    STUDY_TRAJECTORIES,
+    JointTrajectory,
+    Trajectory,
+)
 
 #: The conventions switch: ``published`` reproduces the study's setup.
 CONVENTIONS: dict[str, dict[str, Any]] = {
@@ -121,21 +127,18 @@ def _names(kind: str) -> tuple[str, ...]:
             "elbow": (1, -1)}[kind]
 
 
-def _choice(kind: str, *, optional: bool = False, objects: tuple[str, ...] = ()):
+def _choice(kind: str, *, optional: bool = False, objects: tuple[type, ...] = ()):
     def check(value, name):
         if value is None and optional:
             return None
         if not isinstance(value, (str, int)) or isinstance(value, bool):
-            if any(c.__name__ in objects for c in type(value).__mro__):  # or a subclass
+            if isinstance(value, objects):  # or a subclass
                 return value
             if kind == "plant" and hasattr(value, "aba") and hasattr(value, "aba_derivatives"):
                 return value
             raise ScaraPinError(f"{name} must be a name, got {type(value).__name__}")
         if kind == "robot" and isinstance(value, str) and value.lower().endswith(".urdf"):
-            if not Path(value).is_file():
-                raise ScaraPinError(f"{name}: no URDF file {value!r}; give the path of an "
-                                    "existing .urdf file")
-            return value
+            return value  # a path: load_robot reads it (a value object does no I/O)
         options = _names(kind)
         if value not in options:
             raise ScaraPinError(f"unknown {name} {value!r}{suggestion(value, options)}: "
@@ -194,7 +197,7 @@ def _gains(value, name):
 
 
 def _robot_or_none(value, name):
-    if value is None or type(value).__name__ == "Robot":
+    if value is None or isinstance(value, Robot):
         return value
     raise ScaraPinTypeError(f"{name} must be a Robot (sp.load_robot(...)) or None, got "
                             f"{type(value).__name__} {value!r:.60}")
@@ -224,10 +227,10 @@ class RunSpec:
     """
 
     robot: Any = field(default="rprr", metadata=_rule(
-        _choice("robot", objects=("Robot", "PosixPath", "WindowsPath")),
+        _choice("robot", objects=(Robot, PurePath)),
         help="rprr, rrpr, an example-robot-data name or a URDF path"))
     trajectory: Any = field(default="linear-1", metadata=_rule(
-        _choice("trajectory", objects=("Trajectory", "JointTrajectory", "TimedJointTrajectory")),
+        _choice("trajectory", objects=(Trajectory, JointTrajectory)),
         help="a study trajectory"))
     controller: str = field(default="apd-smc", metadata=_rule(
         _choice("controller"), help=", ".join(CONTROLLERS)))
@@ -236,7 +239,7 @@ class RunSpec:
     preset: str = field(default="thesis", metadata=_rule(
         _choice("preset"), help="thesis (the appendix code's parameters) or table-5.1"))
     actuators: Any = field(default=None, metadata=_rule(
-        _choice("actuators", optional=True, objects=("ActuatorSet",)),
+        _choice("actuators", optional=True, objects=(ActuatorSet,)),
         help="an actuator set (rprr, rrpr): armature, torque and speed limits; None = "
              "ideal torque sources"))
     payload: float = field(default=0.0, metadata=_rule(
@@ -262,7 +265,7 @@ class RunSpec:
     torque_limit: Any = field(default=None, metadata=_rule(
         _joint_values(positive=True, optional=True), help="|u| limit [N m, N]"))
     friction: Any = field(default=None, metadata=_rule(
-        _choice("friction", optional=True, objects=("Friction",)),
+        _choice("friction", optional=True, objects=(Friction,)),
         help="None = the conventions' model"))
     friction_scale: float = field(default=1.0, metadata=_rule(
         _num(low=0.0, high=1e6), help="factor on b, fc, fs"))
@@ -271,7 +274,7 @@ class RunSpec:
     reference: str | None = field(default=None, metadata=_rule(
         _choice("reference", optional=True), help="None = the conventions' reference"))
     plant: Any = field(default="pinocchio", metadata=_rule(
-        _choice("plant", objects=("ClosedFormPlant", "PinocchioPlant")),
+        _choice("plant", objects=(ClosedFormPlant, PinocchioPlant)),
         help="pinocchio, a published closed-form model, or a plant object"))
     integrator: str = field(default="ros2", metadata=_rule(
         _choice("integrator"), help="ros2 (L-stable), rk4 (stability-checked) or scipy"))

@@ -49,7 +49,16 @@ class ScenarioError(ScaraPinError):
 
 #: Parameter name -> check(value) (raises ScaraPinError naming the field); derived from
 #: the fields of :class:`~scara_pin.sim.spec.RunSpec`, with dotted scale keys.
-PARAMETERS = SWEEP_PARAMETERS
+def _robot(value):
+    """A scenario's robot, checked as the spec does, and a URDF path also for existence
+    (here, when the scenario is read: a spec, a value, does no I/O)."""
+    value = SWEEP_PARAMETERS["robot"](value)
+    if isinstance(value, str) and value.lower().endswith(".urdf") and not Path(value).is_file():
+        raise ScaraPinError(f"no URDF file {value!r}; give the path of an existing .urdf file")
+    return value
+
+
+PARAMETERS = {**SWEEP_PARAMETERS, "robot": _robot}
 REQUIRED = ("robot", "trajectory", "controller")
 #: Most runs a scenario may hold, unless ``max_runs`` (CLI ``--max-runs``) says more.
 #: Largest scenario file read [bytes].
