@@ -88,8 +88,8 @@ def test_controller_laws_by_hand():
 
 
 def test_an_unknown_controller_is_named_with_the_known_ones():
-    with pytest.raises(ScaraPinError, match="unknown controller 'pid'.*pd-smc"):
-        control.evaluate("pid", THESIS_GAINS, np.zeros(4), np.zeros(4))
+    with pytest.raises(ScaraPinError, match="unknown controller 'pdi'.*pd-smc"):
+        control.evaluate("pdi", THESIS_GAINS, np.zeros(4), np.zeros(4))
 
 
 def test_bad_gains_are_refused():
@@ -100,7 +100,7 @@ def test_bad_gains_are_refused():
     with pytest.raises(ScaraPinError, match="phi"):
         THESIS_GAINS.replace(phi=0.0)
     with pytest.raises(ScaraPinError, match="unknown controller"):
-        Controller("pid")
+        Controller("pdi")
 
 
 def test_scaled_gains_multiply_only_the_named_gains():

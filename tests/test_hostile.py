@@ -553,14 +553,14 @@ def test_a_negative_gain_scale_is_refused(factor):
 
 
 def test_a_gains_file_names_lam_as_python_does_and_an_old_lambda_file_still_loads(tmp_path):
-    """One name for the gain: files written now say 'lam' (format 3), the field's name;
+    """One name for the gain: files written now say 'lam' (format 3 on), the field's name;
     a format-2 file's 'lambda' (in the gains and in 'units') still loads, to the same
     gains."""
     from scara_pin.control.controller import THESIS_GAINS, Gains
     new = tmp_path / "new.json"
     THESIS_GAINS.save(new, joint_units=("rad", "m", "rad", "rad"))
     data = json.loads(new.read_text())
-    assert data["scara_pin_gains"] == 3 and "lam" in data and "lambda" not in data
+    assert data["scara_pin_gains"] >= 3 and "lam" in data and "lambda" not in data
     assert "lam" in data["units"] and "lambda" not in data["units"]
     old = dict(data, scara_pin_gains=2, units={("lambda" if k == "lam" else k): v
                                                 for k, v in data["units"].items()})

@@ -148,7 +148,7 @@ def test_physical_conventions_differ_only_where_they_should():
 @pytest.mark.parametrize("kwargs, message", [
     (dict(robot="scara"), "unknown robot"),
     (dict(trajectory="spiral"), "unknown trajectory"),
-    (dict(controller="pid"), "unknown controller"),
+    (dict(controller="pidd"), "unknown controller"),
     (dict(dt=-1e-3), "dt must be"),
     (dict(dt=float("nan")), "dt must be"),
     (dict(integrator="euler"), "unknown integrator"),

@@ -185,12 +185,14 @@ def _gains(robot, qs, w, zeta, inertia, effective, b, fs, bound, T, name, deriva
 
 def verify(robot, gains, control_rate, friction, qs, controllers=None, control_delay=0):
     """The worst pole (``|z|`` under the hold, or Re s) over ``qs`` for each law that uses
-    torque gains, at ``gains`` times :data:`GAIN_MARGIN` and at ``gains``:
-    ``(worst, controller, q)``; it stops at the first unstable one (the stateful and
-    switching laws, the likeliest, first)."""
+    torque gains and no parameters of its own, at ``gains`` times :data:`GAIN_MARGIN` and
+    at ``gains``: ``(worst, controller, q)``; it stops at the first unstable one (the
+    stateful and switching laws, the likeliest, first). A law with its own parameters
+    (pid's ki, i_max) sets them by its module's rule from these gains, and is not held to
+    this check: the shared gains stay those of the study's laws."""
     if controllers is None:
         controllers = sorted((c for c, law in control.REGISTRY.items()
-                              if not law.acceleration_gains),
+                              if not law.acceleration_gains and not law.parameters),
                              key=lambda c: -len(control.REGISTRY[c].gains_used))
     margin = gains.scaled({"kp": GAIN_MARGIN, "kd": GAIN_MARGIN, "ks": GAIN_MARGIN,
                            "sigma": GAIN_MARGIN})
