@@ -181,6 +181,24 @@ def test_generated_code_is_shared_by_models_of_one_structure():
     close(second.aba(q, v, tau), pin.aba(other, data, q, v, tau))
 
 
+def test_the_process_caches_are_bounded_and_can_be_emptied(monkeypatch):
+    """At most CACHED_STRUCTURES structures kept, the oldest dropped first; a cleared
+    cache rebuilds the same code (from the disk cache) with the same results."""
+    monkeypatch.setattr(codegen, "CACHED_STRUCTURES", 2)
+    cache: dict = {}
+    for k in range(5):
+        codegen._remember(cache, k, str(k))
+    assert list(cache) == [3, 4]
+    model = load_robot("rrpr").model
+    before = codegen.CompiledDynamics(model)
+    codegen.clear_generated()
+    assert codegen._SOURCES == {} and codegen._FUNCTIONS == {}
+    after = codegen.CompiledDynamics(model)
+    q, v, tau = np.array([0.3, -0.7, 0.1, 0.2]), np.ones(4), np.ones(4)
+    close(after.aba(q, v, tau), before.aba(q, v, tau))
+    assert len(codegen._FUNCTIONS) == 1
+
+
 def test_too_large_a_code_falls_back_to_pinocchio():
     assert codegen.compiled_dynamics(MODELS["ur5"]) is None
     with pytest.raises(ScaraPinError, match="operations"):

@@ -358,9 +358,27 @@ class _Compiled:
 
 
 #: Per structure (:func:`structure`): its source and operation count, and its compiled
-#: functions, once per process.
+#: functions, once per process, for the last :data:`CACHED_STRUCTURES` structures used
+#: (:func:`clear_generated` empties them).
 _SOURCES: dict[tuple, tuple[str, int]] = {}
 _FUNCTIONS: dict[tuple, _Compiled] = {}
+#: How many model structures a process keeps generated and compiled.
+CACHED_STRUCTURES = 16
+
+
+def _remember(cache: dict, key, value):
+    """``value`` under ``key``, the oldest entries dropped beyond CACHED_STRUCTURES."""
+    cache[key] = value
+    while len(cache) > CACHED_STRUCTURES:
+        del cache[next(iter(cache))]
+    return value
+
+
+def clear_generated() -> None:
+    """Forget every generated source and compiled function of this process (the disk
+    caches stay: the next use loads them)."""
+    _SOURCES.clear()
+    _FUNCTIONS.clear()
 
 
 def _generated(encoded: chain.Chain) -> tuple[tuple, str, int]:
@@ -368,7 +386,7 @@ def _generated(encoded: chain.Chain) -> tuple[tuple, str, int]:
     structure and process."""
     key = structure(encoded)
     if key not in _SOURCES:
-        _SOURCES[key] = generate(encoded)
+        _remember(_SOURCES, key, generate(encoded))
     return (key, *_SOURCES[key])
 
 
@@ -393,7 +411,7 @@ class CompiledDynamics:
             raise ScaraPinError(f"the generated dynamics would take {operations} operations "
                                 f"(more than {MAX_OPERATIONS}): use Pinocchio's")
         if key not in _FUNCTIONS:
-            _FUNCTIONS[key] = _Compiled(source)
+            _remember(_FUNCTIONS, key, _Compiled(source))
         self._functions = _FUNCTIONS[key]
         self.n = model.nv
         self.operations = operations
@@ -477,4 +495,5 @@ def compiled_dynamics(model: pin.Model) -> CompiledDynamics | None:
 
 __all__ = ["ABA_SIGNATURE", "CHECK_RTOL", "DERIVATIVES_SIGNATURE", "MAX_OPERATIONS",
            "RNEA_DERIVATIVES_SIGNATURE", "RNEA_SIGNATURE", "CompiledDynamics", "Symbol",
-           "CacheWarning", "cache_dir", "compiled_dynamics", "generate", "parameters", "structure"]
+           "CACHED_STRUCTURES", "CacheWarning", "cache_dir", "clear_generated",
+           "compiled_dynamics", "generate", "parameters", "structure"]

@@ -27,6 +27,7 @@ from scara_pin.metrics.tracking import (
     yaw_error,
 )
 from scara_pin.model.actuators import ACTUATOR_SETS
+from scara_pin.model.params import get_preset
 from scara_pin.model.robot import load_robot
 from scara_pin.motion.trajectory import STUDY_TRAJECTORIES, linear
 from scara_pin.report import verdicts
@@ -59,7 +60,7 @@ OUTER = linear((0.42, 0.10, 0.25), (0.10, 0.42, 0.40), frame="published", name="
 #: that spends 70 % of its time inside r = L1, and the outer one beyond it).
 DECISION_CONTROLLERS = ("pd-gravity", "apd-smc", "pd-gravity-ff")
 DECISION_PATHS = ("linear-1", OUTER.name)
-L1 = 0.25  # [m] the arm's length (both robots)
+L1 = get_preset("thesis").L1  # [m] the arm's length (both robots), from the model
 
 
 @functools.cache

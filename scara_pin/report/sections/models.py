@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 
 from scara_pin.core.document import Section, Text
-from scara_pin.model.params import PRESETS
+from scara_pin.model.params import PRESETS, PUBLISHED_GRAVITY, get_preset
 from scara_pin.model.robot import load_robot
 from scara_pin.model.urdf import LINK_HEIGHT, inertia_tensor
 
@@ -34,6 +34,10 @@ def joint_points(robot, q):
     return np.array(pts)
 
 
+#: The model's parameters the section quotes (the code's preset, both robots).
+P = get_preset("thesis")
+
+
 def build(ctx) -> Section:
     sec = Section("models", "1. Models")
     rows = []
@@ -51,8 +55,8 @@ def build(ctx) -> Section:
         "Both robots are built from the same four parts; only the order of joints 2 and 3 "
         "differs. The variant `rprr` is base -R- arm -P- slider -R- forearm -R- tool; the "
         "standard `rrpr` is base -R- arm -R- forearm -P- slider -R- tool. The first axis is "
-        "at d0 = 0.25 m, gravity acts along -z (g = 9.81 m/s^2; the study's code uses 9.8, "
-        "the `published` conventions)."))
+        f"at d0 = {P.d0:g} m, gravity acts along -z (g = {P.gravity:g} m/s^2; the study's "
+        f"code uses {PUBLISHED_GRAVITY:g}, the `published` conventions)."))
     sec.add(t)
     sec.add(Text(
         "Only Izz enters these dynamics (every axis is vertical). The published Izz are far "
@@ -60,9 +64,10 @@ def build(ctx) -> Section:
         "so each URDF part carries the tensor of the solid cylinder about its own axis with "
         "that Izz: Ixx = Iyy = Izz/2 + m h^2/12, which is physically valid (MuJoCo's triangle "
         "inequality holds)."))
-    dh = {"rprr": [["1", "L1 = 0.25", 0, 0, "theta1"], ["2", 0, 0, "d2", 0],
-                   ["3", "L3 = 0.25", 0, 0, "theta3"], ["4", 0, 0, 0, "theta4"]],
-          "rrpr": [["1", "L1 = 0.25", 0, 0, "theta1"], ["2", "L3 = 0.25", 0, 0, "theta2"],
+    a1, a3 = f"L1 = {P.L1:g}", f"L3 = {P.L3:g}"
+    dh = {"rprr": [["1", a1, 0, 0, "theta1"], ["2", 0, 0, "d2", 0],
+                   ["3", a3, 0, 0, "theta3"], ["4", 0, 0, 0, "theta4"]],
+          "rrpr": [["1", a1, 0, 0, "theta1"], ["2", a3, 0, 0, "theta2"],
                    ["3", 0, 0, "d3", 0], ["4", 0, 0, 0, "theta4"]]}
     for name, rows in dh.items():
         origin = "Table 3.1" if name == "rprr" else "the same convention; the thesis prints none"
