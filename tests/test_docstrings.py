@@ -67,3 +67,21 @@ def test_simulate_documents_its_return_and_default_step():
     doc = inspect.getdoc(sp.simulate)
     assert "Returns" in doc and "SimulationResult" in doc
     assert "0.5/1999 s" in doc  # a quarter of the sample spacing, the actual default
+
+
+def test_the_api_page_lists_every_module():
+    """docs/api.rst names each module of the package (one map with the folders)."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    text = (root / "docs" / "api.rst").read_text()
+    missing = []
+    for path in sorted((root / "scara_pin").rglob("*.py")):
+        parts = list(path.relative_to(root).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        if parts[-1] in ("cli", "commands", "parser") or "sections" in parts:
+            continue
+        if f"automodule:: {'.'.join(parts)}\n" not in text + "\n":
+            missing.append(".".join(parts))
+    assert not missing, missing

@@ -321,8 +321,7 @@ class StepResponse:
     at ``q`` (the other joints' references held).
 
     t : (N,) time after the step [s]
-    y : (N, n) joint j's position in column j, as a fraction of its own step (1 = on
-        target)
+    y : (N, n) joint j's position in column j, a fraction of its own step (1: on target)
     q : (n,) the configuration [rad, m]
     control_rate, control_delay : as :class:`StabilityMap`
     label : the robot and the law
