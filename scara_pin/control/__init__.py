@@ -1,7 +1,7 @@
 """The controllers: one module each, registered here (the one list to extend).
 
 Each module defines ``CONTROLLER``, a :class:`~scara_pin.control.law.ControllerLaw`:
-its compiled law and partials, its state, its gains and default-gains rule, its colour
+its compiled law and partials, its state, its gains and its own parameters, its colour
 and label. Everything else (the engine, scipy's right-hand side, results, sweeps, tune,
 the report) reads them from :data:`REGISTRY`.
 """

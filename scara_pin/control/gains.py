@@ -3,8 +3,8 @@ places them for any robot is :mod:`scara_pin.design.gain_rule`.
 
 kp [N m/rad], kd [N m s/rad], ks [N m], lam [1/s], phi [rad/s], sigma [N m/rad] on a
 revolute joint; per metre and N on a prismatic one (:data:`PRISMATIC_UNITS`). Which
-gains a controller reads, and its rule for default gains, are in its module
-(:mod:`scara_pin.control`).
+gains a controller reads, and the parameters of its own with their default rules
+(:class:`~scara_pin.control.law.Parameter`), are in its module (:mod:`scara_pin.control`).
 """
 
 from __future__ import annotations

@@ -127,7 +127,7 @@ def parameter_offsets(parameters: tuple[Parameter, ...]) -> tuple[int, ...]:
 
 @dataclass(frozen=True)
 class ControllerLaw:
-    """One controller: its name, law, model term, gains, default-gains rule and looks.
+    """One controller: its name, law, model term, gains, own parameters and looks.
 
     name : as runs, files and the CLI name it
     label : for figures and tables

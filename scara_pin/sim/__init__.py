@@ -1,13 +1,12 @@
-"""Simulation: the description of a run, the engine, the integrators and the result.
+"""Simulation: the description of a run, planning and running it, and the result (the
+engine, its kernels and integrators are :mod:`scara_pin.engine`, the floor below).
 
 - :mod:`.spec`: :class:`~.spec.RunSpec` (one frozen description of a run) and
   :class:`~.spec.RunInfo` (what a run did);
-- :mod:`.kernels` and :mod:`.engine`: the one fixed-step engine (ROS2 and RK4);
-- :mod:`.loop`: the closed loop's right-hand side and Jacobian in numpy, and the
-  reference table (for the scipy reference and the RK4 stability check);
-- :mod:`.integrators`: RK4's stability region and the variable-step scipy reference;
+- :mod:`.simulate`: :func:`~.simulate.plan_run` and :func:`~.simulate.simulate`;
+- :mod:`.batch`: many runs on a process pool (:func:`~.batch.run_many`);
 - :mod:`.result`: the frozen :class:`~.result.SimulationResult`;
-- :mod:`.simulate`: :func:`~.simulate.simulate`.
+- :mod:`.figures`: a run's and a sweep's matplotlib figures.
 
 This package's ``__init__`` exports nothing, so ``scara_pin.sim.simulate`` is the
 module and ``scara_pin.simulate`` the function.
