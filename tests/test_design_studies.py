@@ -106,14 +106,22 @@ def test_the_rms_torque_of_a_constant_torque_is_that_torque():
     np.testing.assert_allclose(rms, expected, rtol=1e-12)
 
 
+def one_motor_catalogue(motor: str, watts: float, inertia: float, rated: float, peak: float,
+                        *, gear: str, screw: str) -> str:
+    """A catalogue file's text: one 3000/6000 rpm motor, a ratio-50 gear (efficiency 0.8)
+    for the base, elbow and tool, and a 20 mm lead screw (0.9) for the lift."""
+    return (f"[motors.{motor}]\npower_W = {watts}\nrotor_inertia_kg_m2 = {inertia}\n"
+            f"rated_torque_N_m = {rated}\npeak_torque_N_m = {peak}\nrated_speed_rpm = 3000\n"
+            "max_speed_rpm = 6000\n"
+            + "".join(f"[transmissions.{r}.{gear}]\nratio = 50\nefficiency = 0.8\n"
+                      for r in ("base", "elbow", "tool"))
+            + f"[transmissions.lift.{screw}]\nlead_mm = 20\nefficiency = 0.9\n")
+
+
 def test_catalogue_files(tmp_path):
     good = tmp_path / "c.toml"
-    good.write_text('source = "mine"\n[motors.m1]\npower_W = 200\nrotor_inertia_kg_m2 = 2.6e-5'
-                    '\nrated_torque_N_m = 0.637\npeak_torque_N_m = 2.23\nrated_speed_rpm = 3000'
-                    '\nmax_speed_rpm = 6000\n'
-                    + "".join(f'[transmissions.{r}.g]\nratio = 50\nefficiency = 0.8\n'
-                              for r in ("base", "elbow", "tool"))
-                    + '[transmissions.lift.s]\nlead_mm = 20\nefficiency = 0.9\n')
+    good.write_text('source = "mine"\n' + one_motor_catalogue("m1", 200, 2.6e-5, 0.637, 2.23,
+                                                              gear="g", screw="s"))
     c = read_catalogue(good)
     assert c.source == "mine" and c.motors["m1"].rated_speed == pytest.approx(100 * np.pi)
     assert c.transmissions["lift"]["s"].lead == pytest.approx(0.02)
@@ -267,12 +275,8 @@ def test_the_cli_prints_each_joint_beside_its_own_roles_choice(tmp_path):
     """rprr's joints run base, lift, elbow, tool: the text output pairs each joint's
     binding constraint with the motor of its own role (the lift's screw on joint 2)."""
     path = tmp_path / "c.toml"
-    path.write_text('[motors.m400]\npower_W = 400\nrotor_inertia_kg_m2 = 0.486e-4\n'
-                    'rated_torque_N_m = 1.27\npeak_torque_N_m = 4.46\nrated_speed_rpm = 3000\n'
-                    'max_speed_rpm = 6000\n'
-                    + "".join(f"[transmissions.{r}.g50]\nratio = 50\nefficiency = 0.8\n"
-                              for r in ("base", "elbow", "tool"))
-                    + "[transmissions.lift.screw-20]\nlead_mm = 20\nefficiency = 0.9\n")
+    path.write_text(one_motor_catalogue("m400", 400, 0.486e-4, 1.27, 4.46, gear="g50",
+                                        screw="screw-20"))
     out = subprocess.run([sys.executable, "-m", "scara_pin.cli", "size", "--robot", "rprr",
                           "--cycle-time", "3", "--catalogue", str(path), "--quiet"],
                          capture_output=True, text=True)
