@@ -50,9 +50,7 @@ def evaluate(name: str, gains, e, de, x=None, vd=None,
     de = np.ascontiguousarray(de, dtype=float)
     x = z if x is None else np.ascontiguousarray(x, dtype=float)
     vd = z if vd is None else np.ascontiguousarray(vd, dtype=float)
-    G = np.ascontiguousarray(np.concatenate((
-        c.pack(gains, friction) if c.feeds_friction else c.pack(gains),
-        c.packed_parameters(gains))), dtype=float)
+    G = c.packed(gains, friction)
     out = np.zeros(LAW_OUTPUTS)
     res = np.zeros((LAW_OUTPUTS, n))
     call = c.law.ctypes

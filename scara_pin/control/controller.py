@@ -111,10 +111,7 @@ class Controller:
         nominal friction for a law that feeds it forward), then the law's own parameters
         (:attr:`~scara_pin.control.law.ControllerLaw.parameters`, their defaults where the
         gains do not give them)."""
-        G = self.law.pack(self.gains, self.friction) if self.law.feeds_friction \
-            else self.law.pack(self.gains)
-        G = np.concatenate((G, self.law.packed_parameters(self.gains)))
-        return np.ascontiguousarray(G, dtype=float)
+        return self.law.packed(self.gains, self.friction)
 
 
 def torque_curve(actuators) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

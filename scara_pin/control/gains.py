@@ -20,9 +20,6 @@ from ..core.errors import ScaraPinError
 from ..core.io import read_input, text_writer, write_file
 from ..core.validation import as_vector, is_number, number, positive
 
-#: The fields of :class:`Gains` that are gains (not its name or its extra parameters).
-GAIN_FIELDS = ("kp", "kd", "ks", "lam", "phi", "sigma")
-
 
 @dataclass(frozen=True, eq=False)
 class Gains:
@@ -54,7 +51,7 @@ class Gains:
             if not (isinstance(pair, tuple) and len(pair) == 2 and isinstance(pair[0], str)):
                 raise ScaraPinError(f"extra gains must be (name, values) pairs, got {pair!r:.60}")
             k, v = pair
-            if k in GAIN_FIELDS:
+            if k in GAIN_NAMES:
                 raise ScaraPinError(f"extra gain {k!r} is one of the six gains: give it as "
                                     f"{k}=")
             a = as_vector(v, n, f"gain {k}")

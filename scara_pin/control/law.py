@@ -192,6 +192,13 @@ class ControllerLaw:
         return np.concatenate([g.extra_value(p.name) for p in self.parameters]) \
             if self.parameters else np.zeros(0)
 
+    def packed(self, gains, friction=None) -> np.ndarray:
+        """The law's whole parameter vector G: its :attr:`pack` of the gains (and of the
+        nominal ``friction`` for a law that feeds it forward), then its own parameters."""
+        G = self.pack(gains, friction) if self.feeds_friction else self.pack(gains)
+        return np.ascontiguousarray(np.concatenate((G, self.packed_parameters(gains))),
+                                    dtype=float)
+
     @property
     def model_based(self) -> bool:
         """The law uses the nominal rigid-body model."""

@@ -158,6 +158,13 @@ def check_delay(control_rate, control_delay) -> int:
     return control_delay
 
 
+def control_words(control_rate: float | None, control_delay: int) -> str:
+    """The loop's control in words: continuous, or its hold's rate and delay."""
+    if control_rate is None:
+        return "continuous control"
+    return f"zero-order hold at {control_rate:g} Hz, {control_delay}-sample delay"
+
+
 def check_gains(gains, robot: Robot) -> Gains:
     """``gains`` if it is a Gains for ``robot``'s joint count; one line otherwise."""
     if not isinstance(gains, Gains):
@@ -205,9 +212,7 @@ class StabilityMap:
 
     def describe(self) -> str:
         """The loop in words: its robot and law, continuous or its rate and delay."""
-        how = ("continuous control" if self.control_rate is None else
-               f"zero-order hold at {self.control_rate:g} Hz, {self.control_delay}-sample "
-               "delay")
+        how = control_words(self.control_rate, self.control_delay)
         return f"{self.label + ', ' if self.label else ''}{how}"
 
     def draw(self, fig) -> None:
@@ -372,9 +377,7 @@ class StepResponse:
                          f"%\n2 % settling {settle}", fontsize=9)
             ax.legend(loc="lower right", fontsize=8)
         axes[0].set_ylabel("position / step [1]")
-        how = ("continuous control" if self.control_rate is None else
-               f"zero-order hold at {self.control_rate:g} Hz, {self.control_delay}-sample "
-               "delay")
+        how = control_words(self.control_rate, self.control_delay)
         fig.suptitle("step response, linearised at q = [" + ", ".join(
             f"{v:.3g}" for v in self.q) + f"]: {self.label}, {how}", fontsize=10)
 
@@ -426,4 +429,4 @@ def step_response(robot: Robot, gains, controller: str, q, *, duration: float = 
 
 
 __all__ = ["StabilityMap", "StepResponse", "check_delay", "check_gains", "closed_loop_poles",
-           "configurations", "stability_map", "step_response"]
+           "configurations", "control_words", "stability_map", "step_response"]

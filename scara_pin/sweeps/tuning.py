@@ -88,10 +88,10 @@ def binned_peak(result, rate_hz: float = 200.0) -> np.ndarray:
 def peaks_by_kind(results) -> tuple[float, float]:
     """(largest binned peak |u| of a revolute joint [N m], of a prismatic joint [N]) over
     ``results``; NaN for a kind no robot has. Torques and forces are never compared."""
+    peaks = [(binned_peak(r), r.info.joint_units) for r in results]
     out = []
     for unit in ("rad", "m"):
-        vals = [float(binned_peak(r)[j]) for r in results
-                for j, u in enumerate(r.info.joint_units) if u == unit]
+        vals = [float(p[j]) for p, units in peaks for j, u in enumerate(units) if u == unit]
         out.append(max(vals) if vals else math.nan)
     return out[0], out[1]
 

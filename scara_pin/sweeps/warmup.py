@@ -50,6 +50,16 @@ ANNOUNCE_AFTER_S = 0.5
 _done = False
 
 
+def _compile_kind(spec: RunSpec) -> None:
+    """One short run of ``spec`` and its metrics' kernels (a run the spec refuses, e.g. the
+    study's gains under a 4 kHz hold, has compiled all the same)."""
+    try:
+        result = run(spec, warn=False)
+    except ScaraPinError:
+        return
+    contour_error(result)
+
+
 def compile_part(part: int) -> None:
     """Half of what :func:`warm_up` compiles, into numba's on-disk cache, for two processes
     to compile at once on a cold cache (neither half compiles what the other does): part 0
@@ -58,12 +68,9 @@ def compile_part(part: int) -> None:
     SCARA's generated dynamics."""
     if part == 0:
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
+            warnings.simplefilter("ignore")  # a 2 ms run's step and path warnings
             for _, spec in KINDS[:6]:
-                try:
-                    contour_error(run(spec, warn=False))
-                except ScaraPinError:
-                    pass
+                _compile_kind(spec)
         for law in REGISTRY.values():
             law.address  # noqa: B018 - compiles (or loads) its cfunc
     elif part == 1:
@@ -97,12 +104,7 @@ def warm_up(note: Callable[[str], None] | None = None) -> float:
             warnings.simplefilter("ignore")  # a 2 ms run's step and path warnings
             for i, (what, spec) in enumerate(KINDS):
                 t1 = time.perf_counter()
-                try:
-                    result = run(spec, warn=False)
-                except ScaraPinError:
-                    pass  # e.g. the study's gains under a 4 kHz hold: compiled all the same
-                else:
-                    contour_error(result)
+                _compile_kind(spec)
                 if compiling.is_set():
                     note(f"  compiled {i + 1}/{len(KINDS)}: {what} "
                          f"({time.perf_counter() - t1:.1f} s)")

@@ -78,14 +78,15 @@ def _design_figures(ctx, sec: Section, designs: dict) -> None:
     for r_name in ROBOTS:
         robot = load_robot(r_name, actuators=PLANT_ACTUATORS)
         friction = plant_friction(r_name)
+        maps = {}
         for rate in RATES_HZ:
             g = designs[r_name, rate, SHOWN_LAW]
             if isinstance(g, str):
                 sec.add(Text(f"No stability map of {SHOWN_LAW} on {r_name} at {rate:g} Hz: "
                              f"the rule finds no gains there ({g})."))
                 continue
-            m = stability_map(robot, g, SHOWN_LAW, rate, control_delay=CONTROL_DELAY,
-                              friction=friction)
+            m = maps[rate] = stability_map(robot, g, SHOWN_LAW, rate,
+                                           control_delay=CONTROL_DELAY, friction=friction)
             sec.add(ctx.figure(
                 f"stability_map_{r_name}_{rate:g}", m.draw,
                 f"The designed gains' stability map: {m.describe()}, bandwidth "
@@ -95,11 +96,9 @@ def _design_figures(ctx, sec: Section, designs: dict) -> None:
                 "Right, all poles at that configuration inside the unit circle (|z| < 1 is "
                 "stable).", size=(11, 4.5)))
         rate = max(RATES_HZ)
-        g = designs[r_name, rate, SHOWN_LAW]
-        if isinstance(g, str):
+        if rate not in maps:  # no gains at that rate: said above
             continue
-        worst = stability_map(robot, g, SHOWN_LAW, rate, control_delay=CONTROL_DELAY,
-                              friction=friction).q
+        g, worst = designs[r_name, rate, SHOWN_LAW], maps[rate].q
         step = step_response(robot, g, SHOWN_LAW, worst, control_rate=rate,
                              control_delay=CONTROL_DELAY, friction=friction, duration=0.08)
         settle = step.settling_time()
