@@ -15,7 +15,6 @@ layout).
 """
 
 from importlib import import_module
-from importlib.metadata import PackageNotFoundError, version
 
 from .core.errors import ScaraPinError
 
@@ -62,7 +61,12 @@ __all__ = ["ScaraPinError", *_MODULE_OF]
 
 
 def __getattr__(name: str):
-    """A public name, imported from its module on first use (PEP 562)."""
+    """A public name, imported from its module on first use (PEP 562); ``__version__``
+    read from the installed metadata on first use (importlib.metadata costs 50 ms, which
+    the command's first lines do not pay before they own the signals)."""
+    if name == "__version__":
+        globals()[name] = _installed_version()
+        return globals()[name]
     try:
         module = _MODULE_OF[name]
     except KeyError:
@@ -76,7 +80,10 @@ def __dir__() -> list[str]:
     return sorted({*globals(), *__all__})
 
 
-try:
-    __version__ = version("scara-pin")
-except PackageNotFoundError:  # pragma: no cover - a source tree without installation
-    __version__ = "0.0.0+unknown"
+def _installed_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("scara-pin")
+    except PackageNotFoundError:  # pragma: no cover - a source tree without installation
+        return "0.0.0+unknown"

@@ -4,8 +4,10 @@ the commands and their options).
 
 Every user error (bad numbers, unknown names, unreachable points, existing output
 folders) ends in one line on stderr and exit status 2; SIGINT ends it with one line and
-exit status 130, SIGTERM with exit status 143, at any moment, the imports and the first
-compile included; a reader that goes away (``| head``) ends the output, exit status 0.
+exit status 130, SIGTERM with exit status 143, at any moment from the interpreter's first
+40 ms on, the imports and the first compile included (a signal that lands inside an
+import or numba waits for it to end, at most the import's length); a reader that goes
+away (``| head``) ends the output, exit status 0.
 """
 
 from __future__ import annotations
@@ -17,28 +19,35 @@ import threading
 import warnings
 from collections.abc import Sequence
 
-from .core.errors import ScaraPinError
-from .core.io import describe
-
 
 class Terminated(BaseException):
     """SIGTERM, raised in the main thread so that every ``finally`` cleans up."""
 
 
-#: Modules inside which a signal is not raised: numba's compiler calls back into Python
-#: from C (llvmlite's object cache), where an exception is printed and lost, and the
-#: compile goes on. The signal is sent again shortly, until it lands elsewhere.
-_DEFER_IN = ("numba", "llvmlite")
+#: Modules inside which a signal is not raised, because the exception would be lost:
+#: numba's compiler calls back into Python from C (llvmlite's object cache), where an
+#: exception is printed and the compile goes on; and an import (importlib's frames are
+#: below it) may run under ``except BaseException`` (trimesh wraps a failed optional
+#: import and carries on) or under a C extension's ``PyRun_String``, after which Python
+#: ends the process by the signal whatever exit status the command returned. The signal
+#: is sent again shortly, until it lands elsewhere.
+_DEFER_IN = ("numba", "llvmlite", "importlib._bootstrap")
 #: Delay before a deferred signal is sent again [s].
 _DEFER_S = 0.05
+#: The deferred signal's timer, cancelled when the command ends.
+_pending: list[threading.Timer] = []
 
 
 def _terminate(signum, frame):
-    """SIGTERM (Terminated) and SIGINT (KeyboardInterrupt), deferred out of numba."""
+    """SIGTERM (Terminated) and SIGINT (KeyboardInterrupt), deferred out of numba and
+    out of imports."""
     f = frame
     while f is not None:
         if f.f_globals.get("__name__", "").startswith(_DEFER_IN):
-            threading.Timer(_DEFER_S, os.kill, (os.getpid(), signum)).start()
+            timer = threading.Timer(_DEFER_S, os.kill, (os.getpid(), signum))
+            timer.daemon = True
+            _pending[:] = [timer]
+            timer.start()
             return
         f = f.f_back
     raise KeyboardInterrupt if signum == signal.SIGINT else Terminated
@@ -74,6 +83,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{name}: warning: {message}", file=sys.stderr)
 
     warnings.showwarning = one_line
+    from .core.errors import ScaraPinError  # after the handlers: a signal here is theirs
+    from .core.io import describe
+
     try:
         from .parser import build_parser  # light: --help and a bad option answer at once
 
@@ -102,6 +114,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{name}: error: cannot write the output: {describe(exc)}", file=sys.stderr)
         return 2
     finally:
+        for timer in _pending:  # a signal deferred as the command ended is not sent again
+            timer.cancel()
         signal.signal(signal.SIGTERM, previous)
         signal.signal(signal.SIGINT, previous_int)
         warnings.showwarning = shown

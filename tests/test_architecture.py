@@ -139,6 +139,10 @@ LAZY_IN = {
     "scara_pin.commands": "each command loads the floors it needs: simulate and dynamics "
                           "start without TOPP-RA (and the matplotlib it imports), the design "
                           "studies, the report or sweeps",
+    "scara_pin.cli": "the signal handlers come first, every import of the package after "
+                     "them (a signal inside an import waits for it to end)",
+    "scara_pin": "__version__ reads importlib.metadata (50 ms) on first use, not while the "
+                 "command has no signal handlers yet",
 }
 
 

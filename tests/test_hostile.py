@@ -707,6 +707,54 @@ def test_a_signal_while_the_command_starts_is_one_line(signum, code, word):
     assert err.count("\n") == 1 and word in err and "Traceback" not in err, err
 
 
+#: An import that catches BaseException while it is interrupted, as trimesh does for its
+#: optional parts: a KeyboardInterrupt raised inside it would be lost.
+SWALLOWING_IMPORT = """import os, signal, time
+try:
+    os.kill(os.getpid(), signal.SIGINT)
+    time.sleep(0.3)
+except BaseException:
+    caught = True
+else:
+    caught = False
+"""
+
+
+def test_a_signal_inside_an_import_that_swallows_it_still_ends_the_command(tmp_path):
+    """The signal waits for the import to end, then ends the command: exit 130, one line.
+    Raised inside the import, the module's ``except BaseException`` ate it (exit 0)."""
+    (tmp_path / "swallows.py").write_text(SWALLOWING_IMPORT)
+    script = ("import sys, time\n"
+              "import scara_pin.cli as cli, scara_pin.parser as parser\n"
+              "def build_parser():\n"
+              "    import swallows\n"
+              "    print('caught' if swallows.caught else 'not caught')\n"
+              "    time.sleep(1.0)\n"
+              "    raise SystemExit(0)\n"
+              "parser.build_parser = build_parser\n"
+              "sys.exit(cli.main([]))\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60, env={**os.environ, "PYTHONPATH": str(tmp_path)})
+    assert proc.stdout == "not caught\n", (proc.stdout, proc.stderr)
+    assert proc.returncode == 130 and proc.stderr == "scara-pin: interrupted\n", proc
+
+
+def test_a_signal_deferred_as_the_command_ends_is_not_sent_again(monkeypatch, capsys):
+    """A signal deferred out of numba while the command ends is dropped with it: sent
+    again after the handlers are restored, it would kill the process by the signal."""
+    from scara_pin import cli
+
+    sent = []
+    monkeypatch.setattr(cli.os, "kill", lambda pid, signum: sent.append(signum))
+    frame = eval("sys._getframe()", {"__name__": "numba.core.fake", "sys": sys})
+    cli._terminate(signal.SIGINT, frame)  # inside numba: deferred, not raised
+    assert cli._pending and cli._pending[0].is_alive()
+    with pytest.raises(SystemExit):
+        main(["no-such-command"])
+    time.sleep(4 * cli._DEFER_S)
+    assert sent == []
+
+
 def test_a_reader_that_goes_away_ends_the_output_with_exit_0():
     proc = subprocess.Popen([sys.executable, "-m", "scara_pin.cli", "dynamics", "--robot",
                              "rprr", "--q", *Q], stdout=subprocess.PIPE,

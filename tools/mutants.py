@@ -352,4 +352,10 @@ MUTANTS = [
     ("spec-from-dict-gains", "scara_pin/sim/spec.py",
      '            plain["gains"] = Gains.from_dict(plain["gains"])',
      '            plain["gains"] = None', "tests/test_simulation.py"),
+    # the command's signals (tests/test_hostile.py)
+    ("signal-in-import", "scara_pin/cli.py",
+     '_DEFER_IN = ("numba", "llvmlite", "importlib._bootstrap")',
+     '_DEFER_IN = ("numba", "llvmlite")', "tests/test_hostile.py"),
+    ("signal-timer-kept", "scara_pin/cli.py", "            timer.cancel()",
+     "            pass", "tests/test_hostile.py"),
 ]
