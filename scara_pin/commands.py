@@ -23,7 +23,6 @@ from .core.progress import Progress
 from .core.validation import rate
 from .design.gain_rule import default_gains
 from .design.stability import stability_map
-from .dynamics.friction import Friction
 from .dynamics.terms import coriolis_matrix, gravity, mass_matrix
 from .metrics.tracking import MISS_TOLERANCE, summary
 from .model.kinematics import fk, ik, jacobian_det, manipulability
@@ -34,10 +33,10 @@ from .motion.trajectory import (
     SingularPathWarning,
     joint_trajectory,
 )
-from .parser import SIZING_DEFAULT
+from .parser import SIZING_DEFAULT, run_options
 from .sim.result import SimulationResult
 from .sim.simulate import simulate
-from .sim.spec import CONVENTIONS, RunSpec
+from .sim.spec import RunSpec
 
 
 def _values(values: list[float] | None, n: int, name: str, default: float | None = None):
@@ -323,23 +322,12 @@ def _cmd_simulate(args) -> int:
                            acceleration=REGISTRY[args.controller].acceleration_gains)
     progress = Progress(f"simulate {args.robot} {args.trajectory} {args.controller}",
                         enabled=not args.quiet)
-    friction = args.friction
-    if args.smooth_friction is not None:
-        friction = Friction(args.friction or CONVENTIONS[args.conventions]["friction"],
-                            smooth_eps=args.smooth_friction)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", SingularPathWarning)
-        result = simulate(args.robot, _trajectory(args), args.controller,
-                          conventions=args.conventions, preset=args.preset,
-                          payload=args.payload or 0.0, actuators=args.actuators,
-                          integrator=args.integrator,
-                          dt=args.dt, rk4_max_substeps=args.rk4_max_substeps,
-                          friction=friction, reference=args.reference, t_end=args.t_end,
-                          control_rate=args.control_rate, control_delay=args.control_delay,
-                          noise_q=args.noise_q,
-                          noise_dq=args.noise_dq, torque_limit=args.torque_limit,
-                          seed=args.seed, max_steps=args.max_steps, progress=progress,
-                          gains=gains)
+        # every run option's flag (parser.run_options, from sim.options), and the few
+        # taken by hand: the robot's preset, a gains file, a joint trajectory
+        result = simulate(args.robot, _trajectory(args), preset=args.preset, gains=gains,
+                          max_steps=args.max_steps, progress=progress, **run_options(args))
     for w in caught:
         print(f"scara-pin simulate: warning: {w.message}", file=sys.stderr)
     progress.done(f"the integration itself {result.info.wall_time_s:.2f} s")

@@ -9,14 +9,22 @@ from __future__ import annotations
 import argparse
 import re
 from collections import UserString
-from collections.abc import Sequence
 from importlib import import_module
 
 from . import __version__
 from .core.errors import ScaraPinError
+from .core.lazy import LazyNames
 from .core.validation import MAX_DELAY_SAMPLES, MAX_RUNS, delay, suggestion
 from .model.actuators import ACTUATOR_SETS
 from .model.params import PRESETS, ROBOT_NAMES
+from .sim.options import (
+    CONTROLLERS,
+    CONVENTIONS,
+    PARAMETER_NAMES,
+    RUN_OPTIONS,
+    TRAJECTORIES,
+    RunOption,
+)
 
 DESCRIPTION = ("The scara-pin commands: SCARA dynamics, simulation, sizing and the "
                "comparison report")
@@ -44,46 +52,7 @@ class _Lazy(UserString):
         return self._text
 
 
-class _Choices(Sequence):
-    """An option's choices, read from ``scara_pin.<module>.<name>`` (and ``extra``) when
-    the option is used or its help shown; give the option a metavar (argparse formats
-    choices into the usage line otherwise, at once)."""
-
-    def __init__(self, module: str, name: str, *, extra: tuple = ()) -> None:
-        self.module, self.name, self.extra = module, name, extra
-        self._values: list | None = None
-
-    def _get(self) -> list:
-        if self._values is None:
-            self._values = [*getattr(_module(self.module), self.name), *self.extra]
-        return self._values
-
-    def __getitem__(self, i):
-        return self._get()[i]
-
-    def __len__(self) -> int:
-        return len(self._get())
-
-    def __contains__(self, value) -> bool:
-        return value in self._get()
-
-    def __iter__(self):
-        return iter(self._get())
-
-
-_CONTROLLERS = _Choices("control.controller", "CONTROLLERS")
-_CONVENTIONS = _Choices("sim.spec", "CONVENTIONS")
-_INTEGRATORS = _Choices("sim.spec", "INTEGRATORS")
-_FRICTION_MODELS = _Choices("dynamics.friction", "MODELS")
-_REFERENCE_MODES = _Choices("motion.trajectory", "REFERENCE_MODES")
-_PLACEMENTS = _Choices("motion.cycle", "PLACEMENTS")
-_TRAJECTORIES = _Choices("motion.trajectory", "STUDY_TRAJECTORIES")
-_GAIN_NAMES = _Choices("control", "PARAMETER_NAMES")
-
-
-def _equations() -> str:
-    """The registered laws, each with its equation (the --controller help)."""
-    return "; ".join(f"{c}: u = {law.equation}" for c, law in _module("control").REGISTRY.items())
+_PLACEMENTS = LazyNames("motion.cycle", "PLACEMENTS")
 
 
 class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
@@ -130,6 +99,75 @@ def _delay_samples(text: str) -> int:
         raise argparse.ArgumentTypeError(
             f"expected a whole number of control samples from 0 to {MAX_DELAY_SAMPLES}, "
             f"got {text!r}") from None
+
+
+class _RunValue:
+    """argparse type of a run option's number flag: the text as the option's type,
+    checked by the option's own rule (:mod:`scara_pin.sim.options`), its message naming
+    the flag; ``KEY=FACTOR`` for a pairs flag."""
+
+    def __init__(self, option: RunOption) -> None:
+        self.option, self.form = option, option.flag.form
+        self.__name__ = option.flag.type.__name__  # argparse's "invalid float value"
+        #: a number with a unit (tests: its help states the unit)
+        self.numeric = option.flag.type is float
+
+    def __call__(self, text: str):
+        if self.form == "pairs":
+            key, sep, factor = text.partition("=")
+            if not sep:
+                raise argparse.ArgumentTypeError(f"expected {self.option.flag.metavar}, "
+                                                 f"got {text!r}")
+            try:
+                value = ((key, float(factor)),)
+            except ValueError:
+                raise argparse.ArgumentTypeError(
+                    f"expected a number after '=', got {text!r}") from None
+        else:
+            value = self.option.flag.type(text)
+        try:
+            self.option.check(value, self.option.flag_name)
+        except ScaraPinError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+        return value[0] if self.form == "pairs" else value
+
+
+def _add_run_flag(p: argparse.ArgumentParser, option: RunOption) -> None:
+    """The flag of one run option, from its declaration: a name among its choices, or
+    a checked number (one, one per joint, or KEY=FACTOR pairs)."""
+    flag = option.flag
+    help_text = flag.help if flag.help is not None else option.help
+    if flag.form == "pairs":
+        help_text += " (default: none)"
+    kw: dict = {"dest": option.name, "metavar": flag.metavar, "required": flag.required,
+                "help": _Lazy(help_text) if callable(help_text) else help_text}
+    if not flag.required:
+        kw["default"] = None if flag.form == "pairs" else option.default
+    if option.choices is not None:
+        kw.update(type=flag.type, choices=option.choices)
+    else:
+        kw["type"] = _RunValue(option)
+        if flag.form != "value":
+            kw["nargs"] = "+"
+    p.add_argument(option.flag_name, **kw)
+
+
+def run_options(args: argparse.Namespace) -> dict:
+    """The run options the ``simulate`` command's flags gave, as RunSpec keywords (a
+    pairs flag not given is left out)."""
+    out = {}
+    for option in RUN_OPTIONS:
+        if option.flag is None:
+            continue
+        value = getattr(args, option.name)
+        if option.flag.form == "pairs":
+            if value is None:
+                continue
+            value = tuple(value)
+        elif option.flag.form == "joints" and isinstance(value, list):
+            value = value[0] if len(value) == 1 else tuple(value)
+        out[option.name] = value
+    return out
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -180,7 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="simulate one robot, trajectory and controller")
     robot_args(p, any_urdf=True)
     p.add_argument("--trajectory", required=True,
-                   choices=_Choices("motion.trajectory", "STUDY_TRAJECTORIES", extra=("joint",)),
+                   choices=LazyNames("motion.trajectory", "STUDY_TRAJECTORIES", extra=("joint",)),
                    metavar="TRAJECTORY",
                    help="a study trajectory (%(choices)s; 'joint': a joint-space quintic from "
                    "--q-start to --q-end, any robot)")
@@ -190,52 +228,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="end of --trajectory joint [rad or m], one per joint (no default)")
     p.add_argument("--duration", type=float, default=2.0,
                    help="duration of --trajectory joint [s] (default 2)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
     p.add_argument("--gains", metavar="GAINS.json",
                    help="gains from a file (scara-pin tune --save); default: the study's "
                    "for rprr and rrpr, the controller's rule (sp.default_gains) otherwise")
     p.add_argument("--max-steps", type=_positive_int, default=20_000_000,
                    help="refuse a run of more steps (default 2e7)")
-    p.add_argument("--controller", required=True, choices=_CONTROLLERS, metavar="CONTROLLER",
-                   help=_Lazy(_equations))
-    p.add_argument("--conventions", choices=_CONVENTIONS, metavar="CONVENTIONS", default="physical",
-                   help="published = the study's setup; physical = dissipative "
-                   "friction, analytic reference, g = 9.81")
-    p.add_argument("--integrator", choices=_INTEGRATORS, metavar="INTEGRATOR", default="ros2",
-                   help="ros2 (L-stable, default), rk4 (stability-checked) or scipy "
-                   "(solve_ivp Radau, for verification)")
-    p.add_argument("--dt", type=float, default=None,
-                   help="step [s] (default: the conventions', 0.5/1999 s published, 0.5 ms "
-                   "physical)")
-    p.add_argument("--t-end", type=float, default=None,
-                   help="final time [s] (default: the trajectory's duration)")
-    p.add_argument("--control-rate", type=float, default=None,
-                   help="sampled-data control at this rate [Hz] (zero-order hold; default: "
-                   "continuous control)")
-    p.add_argument("--control-delay", type=_delay_samples, default=0, metavar="SAMPLES",
-                   help="computation delay: each command acts this many control samples "
-                   "after its measurement [samples] (default 0; a servo drive: 1)")
-    p.add_argument("--noise-q", type=float, default=0.0,
-                   help="sensor noise SD on q [rad, m]")
-    p.add_argument("--noise-dq", type=float, default=0.0,
-                   help="sensor noise SD on dq [rad/s, m/s]")
-    p.add_argument("--torque-limit", type=float, default=None,
-                   help="|u| limit [N m, N] (default: the actuators' curves, or none)")
-    p.add_argument("--rk4-max-substeps", type=_positive_int, default=1,
-                   help="let RK4 split each step into up to this many substeps")
-    p.add_argument("--friction", choices=_FRICTION_MODELS, metavar="MODEL", default=None,
-                   help="friction model: %(choices)s (default: the conventions'; none on "
-                   "other robots)")
-    p.add_argument("--smooth-friction", type=float, default=None, metavar="EPS",
-                   help="tanh(dq/EPS) instead of sign(dq) in the friction [rad/s] (default: "
-                   "sign)")
-    p.add_argument("--reference", choices=_REFERENCE_MODES, metavar="MODE", default=None,
-                   help="joint reference: %(choices)s (default: the conventions')")
-    p.add_argument("--payload", type=float, default=None,
-                   help="point mass on the tool [kg] (default: none)")
-    p.add_argument("--actuators", choices=tuple(ACTUATOR_SETS), default=None,
-                   help="an actuator set (rprr, rrpr): armature, torque limits (default: "
-                   "ideal torque sources)")
+    for option in RUN_OPTIONS:  # the run's options, declared once (sim.options)
+        if option.flag is not None:
+            _add_run_flag(p, option)
     p.add_argument("--save", metavar="RUN.npz", help="save the run (.npz; default: not saved)")
     p.add_argument("--csv", metavar="RUN.csv",
                    help="export the time series as CSV (default: not exported)")
@@ -325,12 +325,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("view", help="animate robots in Meshcat (server or HTML file)")
     p.add_argument("--robot", required=True, choices=(*ROBOT_NAMES, "both"),
                    help="the robot to show, or both side by side")
-    p.add_argument("--trajectory", choices=_TRAJECTORIES,
+    p.add_argument("--trajectory", choices=TRAJECTORIES,
                    metavar="TRAJECTORY",
                    help="simulate this trajectory (or give --run; no default)")
-    p.add_argument("--controller", choices=_CONTROLLERS, metavar="CONTROLLER",
+    p.add_argument("--controller", choices=CONTROLLERS, metavar="CONTROLLER",
                    help="controller of the simulation: %(choices)s (with --trajectory; no default)")
-    p.add_argument("--conventions", choices=_CONVENTIONS, metavar="CONVENTIONS", default="physical",
+    p.add_argument("--conventions", choices=tuple(CONVENTIONS), metavar="CONVENTIONS",
+                   default="physical",
                    help="conventions of the simulation: %(choices)s")
     p.add_argument("--run", metavar="RUN.npz",
                    help="replay a run saved by simulate --save (no default)")
@@ -369,16 +370,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func="_cmd_sweep")
 
     p = sub.add_parser("tune", help="search gain scale factors for one controller")
-    p.add_argument("--controller", required=True, choices=_CONTROLLERS, metavar="CONTROLLER",
+    p.add_argument("--controller", required=True, choices=CONTROLLERS, metavar="CONTROLLER",
                    help="the controller whose gains to tune")
     p.add_argument("--robot", nargs="+", default=["rprr"], choices=ROBOT_NAMES,
                    help="robots of the scenario")
     p.add_argument("--trajectory", nargs="+", default=["linear-1"],
-                   choices=_TRAJECTORIES,
+                   choices=TRAJECTORIES,
                    metavar="TRAJECTORY", help="trajectories of the scenario: %(choices)s")
-    p.add_argument("--conventions", choices=_CONVENTIONS, metavar="CONVENTIONS", default="physical",
+    p.add_argument("--conventions", choices=tuple(CONVENTIONS), metavar="CONVENTIONS",
+                   default="physical",
                    help="conventions of the runs: %(choices)s")
-    p.add_argument("--param", action="append", choices=_GAIN_NAMES, metavar="GAIN",
+    p.add_argument("--param", action="append", choices=PARAMETER_NAMES, metavar="GAIN",
                    help="a gain to scale: %(choices)s (repeat; default kp and kd)")
     p.add_argument("--low", type=float, default=0.1, help="lowest scale factor [1]")
     p.add_argument("--high", type=float, default=10.0, help="highest scale factor [1]")

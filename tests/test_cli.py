@@ -321,8 +321,78 @@ def test_every_option_states_its_unit_and_its_default():
                     a, (argparse._HelpAction, argparse._StoreTrueAction)):
                 continue
             text = str(a.help or "")
-            if a.type is float and "[" not in text:
+            if (a.type is float or getattr(a.type, "numeric", False)) and "[" not in text:
                 bad.append(f"{name} {a.option_strings[0]}: no unit")
             if not a.required and a.default is None and "default" not in text:
                 bad.append(f"{name} {a.option_strings[0]}: no default")
     assert not bad, bad
+
+
+#: A value off its default for every run option the simulate command takes as a flag, as
+#: the command line gives it: an option given a flag fails the test below until it is here.
+OFF_DEFAULT_FLAGS = {
+    "controller": ["pd-smc"], "conventions": ["published"],
+    "actuators": ["servo-750-400-200"], "payload": ["1.5"],
+    "mass_scale": ["arm=1.1", "tool=1.2"], "inertia_scale": ["forearm=0.9"],
+    "nominal_payload": ["0.5"], "nominal_mass_scale": ["tool=1.2"], "gain_scale": ["kp=2"],
+    "torque_limit": ["10", "20", "30", "40"], "friction": ["published"],
+    "friction_scale": ["0.5"], "smooth_eps": ["0.01"], "reference": ["analytic"],
+    "plant": ["rrpr-text"], "integrator": ["rk4"], "dt": ["1e-4"], "t_end": ["0.5"],
+    "rk4_max_substeps": ["3"], "control_rate": ["2000"], "control_delay": ["1"],
+    "noise_q": ["1e-6"], "noise_dq": ["1e-5", "1e-5", "1e-5", "1e-5"], "seed": ["7"],
+    "elbow": ["-1"],
+}
+
+
+def test_every_run_option_is_a_simulate_flag_or_taken_by_hand():
+    """The simulate command's flags come from the run's one declaration: each option is a
+    flag named as declared, or taken by hand with a reason; every flag given off its
+    default builds the spec written out by hand."""
+    import argparse
+
+    from scara_pin.parser import build_parser, run_options
+    from scara_pin.sim.options import BY_HAND, OPTIONS, RUN_OPTIONS
+    from scara_pin.sim.spec import RunSpec
+
+    parser = build_parser()
+    subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    actions = {a.dest: a for a in subs.choices["simulate"]._actions}
+    for o in RUN_OPTIONS:
+        if o.flag is None:
+            assert o.name in BY_HAND, f"{o.name}: no flag and no reason in BY_HAND"
+        else:
+            assert o.flag_name in actions[o.name].option_strings, o.name
+    assert set(OFF_DEFAULT_FLAGS) == {o.name for o in RUN_OPTIONS if o.flag}
+    argv = ["simulate", "--robot", "rrpr", "--trajectory", "circle-2"]
+    for name, values in OFF_DEFAULT_FLAGS.items():
+        argv += [OPTIONS[name].flag_name, *values]
+    spec = RunSpec("rrpr", "circle-2", **run_options(parser.parse_args(argv)))
+    by_hand = RunSpec(
+        "rrpr", "circle-2", "pd-smc", conventions="published",
+        actuators="servo-750-400-200", payload=1.5, mass_scale={"tool": 1.2, "arm": 1.1},
+        inertia_scale={"forearm": 0.9}, nominal_payload=0.5,
+        nominal_mass_scale={"tool": 1.2}, gain_scale={"kp": 2.0},
+        torque_limit=(10.0, 20.0, 30.0, 40.0), friction="published", friction_scale=0.5,
+        smooth_eps=0.01, reference="analytic", plant="rrpr-text", integrator="rk4",
+        dt=1e-4, t_end=0.5, rk4_max_substeps=3, control_rate=2000.0, control_delay=1,
+        noise_q=1e-6, noise_dq=(1e-5,) * 4, seed=7, elbow=-1)
+    assert spec == by_hand
+    defaults = RunSpec()
+    assert all(getattr(spec, n) != getattr(defaults, n) for n in OFF_DEFAULT_FLAGS)
+
+
+def test_a_run_option_flag_reaches_the_saved_run(tmp_path, capsys):
+    """Flags new to the command (part and gain scales) run and are saved with the run."""
+    path = tmp_path / "run.npz"
+    code = main(["simulate", "--robot", "rprr", "--trajectory", "linear-1", "--controller",
+                 "pd", "--t-end", "0.01", "--mass-scale", "tool=2", "--gain-scale", "kd=0.5",
+                 "--quiet", "--save", str(path)])
+    assert code == 0, capsys.readouterr().err
+    spec = sp.SimulationResult.load(path).spec
+    assert spec.mass_scale == (("tool", 2.0),) and spec.gain_scale == (("kd", 0.5),)
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as bad:  # argparse's own exit, status 2
+        main(["simulate", "--robot", "rprr", "--trajectory", "linear-1", "--controller", "pd",
+              "--mass-scale", "tool"])
+    assert bad.value.code == 2
+    assert "expected PART=FACTOR, got 'tool'" in capsys.readouterr().err

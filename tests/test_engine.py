@@ -411,7 +411,7 @@ def test_rk4_equals_a_hand_written_rk4_on_the_held_reference():
     take the right limit (MATLAB's rounding) and stage 4 the left limit at the end."""
     import pinocchio as pin
 
-    from scara_pin.sim.spec import PUBLISHED_SAMPLE_DT
+    from scara_pin.sim.options import PUBLISHED_SAMPLE_DT
     robot = sp.load_robot("rprr", gravity=9.8)
     h = PUBLISHED_SAMPLE_DT
     g = sp.design_gains(sp.load_robot("rprr"), bandwidth_hz=1.0, friction=Friction("none"))

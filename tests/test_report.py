@@ -12,8 +12,8 @@ from scara_pin.core.errors import ScaraPinError
 from scara_pin.metrics.tracking import joint_error, torque
 from scara_pin.motion.trajectory import SingularPathWarning
 from scara_pin.report.build import SECTIONS, ReportContext, load_section, write_report
+from scara_pin.sim.options import DEFAULT_DT
 from scara_pin.sim.simulate import simulate
-from scara_pin.sim.spec import DEFAULT_DT
 from scara_pin.study import reproduction as R
 from scara_pin.study.thesis import compare
 

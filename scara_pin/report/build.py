@@ -44,7 +44,7 @@ from ..core.io import check_folder_target, os_errors, write_folder
 from ..core.processes import ForkedCall, can_fork
 from ..sim.batch import run_many
 from ..sim.figures import render_png
-from ..sim.spec import DEFAULT_DT
+from ..sim.options import DEFAULT_DT
 from ..sweeps.warmup import warm_up
 from .render import render
 

@@ -1,6 +1,8 @@
 """Simulation: the description of a run, planning and running it, and the result (the
 engine, its kernels and integrators are :mod:`scara_pin.engine`, the floor below).
 
+- :mod:`.options`: the run's options declared once (RunSpec's fields, simulate's
+  keywords, the simulate command's flags);
 - :mod:`.spec`: :class:`~.spec.RunSpec` (one frozen description of a run) and
   :class:`~.spec.RunInfo` (what a run did);
 - :mod:`.simulate`: :func:`~.simulate.plan_run` and :func:`~.simulate.simulate`;

@@ -10,9 +10,12 @@ sampled-data control), runs :class:`~scara_pin.engine.fixed_step.Engine` (or sci
 
 from __future__ import annotations
 
+import inspect
 import math
+import textwrap
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -20,7 +23,8 @@ import numpy as np
 
 from ..control import get as get_law
 from ..control.controller import Controller, torque_curve
-from ..core.errors import ScaraPinError
+from ..core.errors import ScaraPinError, ScaraPinTypeError
+from ..core.validation import suggestion
 from ..design.stability import check_gains
 from ..dynamics.friction import Friction, FrictionParams
 from ..dynamics.plant import ClosedFormPlant, PinocchioPlant
@@ -32,15 +36,15 @@ from ..model.kinematics import analytic_fk, fk
 from ..model.params import ROBOT_NAMES, get_preset
 from ..model.robot import Robot, load_robot
 from ..motion.trajectory import SingularPathWarning, make_reference
+from .options import CONVENTIONS, DEFAULT_DT, MIN_STEPS_PER_SAMPLE, OPTIONS, RUN_OPTIONS
 from .result import SimulationResult
-from .spec import CONVENTIONS, DEFAULT_DT, MIN_STEPS_PER_SAMPLE, RunInfo, RunSpec
+from .spec import RunInfo, RunSpec
 
 #: Default bound on the fixed steps of one run (each stores at most 3n floats);
 #: ``max_steps`` overrides it.
 MAX_STEPS = 20_000_000
 #: Default bound on the memory of one run's arrays [bytes].
 MAX_BYTES = 4 * 2**30
-_D = RunSpec  # the defaults of simulate's keywords are the spec's
 
 
 class StepWarning(UserWarning):
@@ -379,104 +383,22 @@ def execute(plan: RunPlan, *, progress=None, scipy_options: dict | None = None
                             info=info, spec=spec)
 
 
-def simulate(
-    robot: Any = _D.robot,
-    trajectory: Any = _D.trajectory,
-    controller: str = _D.controller,
-    *,
-    spec: RunSpec | None = None,
-    conventions: str = _D.conventions,
-    preset: str = _D.preset,
-    payload: float = _D.payload,
-    actuators=_D.actuators,
-    mass_scale: tuple = _D.mass_scale,
-    inertia_scale: tuple = _D.inertia_scale,
-    nominal_payload: float = _D.nominal_payload,
-    nominal_mass_scale: tuple = _D.nominal_mass_scale,
-    nominal=_D.nominal,
-    gains=_D.gains,
-    gain_scale: tuple = _D.gain_scale,
-    torque_limit=_D.torque_limit,
-    friction=_D.friction,
-    friction_scale: float = _D.friction_scale,
-    smooth_eps: float | None = _D.smooth_eps,
-    reference: str | None = _D.reference,
-    plant=_D.plant,
-    integrator: str = _D.integrator,
-    dt: float | None = _D.dt,
-    t_end: float | None = _D.t_end,
-    rk4_max_substeps: int = _D.rk4_max_substeps,
-    control_rate: float | None = _D.control_rate,
-    control_delay: int = _D.control_delay,
-    noise_q=_D.noise_q,
-    noise_dq=_D.noise_dq,
-    seed: int = _D.seed,
-    elbow: int = _D.elbow,
-    scipy_options: dict | None = None,
-    max_steps: int = MAX_STEPS,
-    warn: bool = True,
-    progress=None,
-) -> SimulationResult:
+def simulate(robot: Any = OPTIONS["robot"].default,
+             trajectory: Any = OPTIONS["trajectory"].default,
+             controller: str = OPTIONS["controller"].default, *,
+             spec: RunSpec | None = None, scipy_options: dict | None = None,
+             max_steps: int = MAX_STEPS, warn: bool = True, progress=None,
+             **options) -> SimulationResult:
     """Simulate one robot tracking one trajectory under one controller.
 
     Give a :class:`~scara_pin.sim.spec.RunSpec` as ``spec``, or the keywords that build
-    one (the defaults are the spec's).
+    one (the run options below, :data:`~scara_pin.sim.options.RUN_OPTIONS`; the defaults
+    are the spec's).
 
     Parameters
     ----------
-    robot : "rprr" | "rrpr" | an example-robot-data name ("ur5", ...) | URDF path | Robot
-    trajectory : a study case ("linear-1", "linear-2", "circle-1", "circle-2"), a
-        Trajectory, or a joint-space ``joint_trajectory(q_start, q_end, duration)``
-        (any robot)
-    controller : a registered controller, :data:`~scara_pin.control.controller.CONTROLLERS`
-        (the study's "pd", "pd-smc", "apd-smc", the baselines "pd-gravity" and
-        "computed-torque", ...)
-    spec : RunSpec, optional; then no other run keyword may be given
-    conventions : "physical" (default: dissipative friction, analytic reference,
-        g = 9.81) or "published" (the study's: published friction sign, held sampled
-        reference, the code's frame for task errors, g = 9.8). The options below
-        override single items.
-    preset : "thesis" (the appendix code's parameters) or "table-5.1"
-    payload : point mass on the tool [kg] (rprr, rrpr)
-    actuators : an actuator set's name (rprr, rrpr; ``sp.ACTUATOR_SETS``): armature and limits
-    mass_scale, inertia_scale : ((part, factor), ...) or {part: factor}; factors
-        multiply, e.g. {"tool": 2} makes the 2 kg tool 4 kg
-    nominal_payload, nominal_mass_scale : the payload [kg] and mass scales of the model
-        that the model-based controllers (:data:`~scara_pin.control.controller.MODEL_BASED`)
-        use, on rprr and rrpr; default: no payload, the nominal parts (the plant's
-        payload and scales are then unmodelled)
-    nominal : that model as a Robot instead (any robot); default: the robot itself for
-        a Robot or URDF given as ``robot``
-    gains : Gains; default: the study's (rprr, rrpr), else ``sp.default_gains``
-    gain_scale : ((gain, factor), ...) on kp, kd, ks, lam, phi, sigma
-    torque_limit : |u| limit per joint [N m, N], one number or one per joint
-    friction : "published" | "dissipative" | "none" | Friction; default: the conventions'
-        on rprr and rrpr, "none" on other robots (the study's constants are the SCARA's)
-    friction_scale : factor on the friction parameters b, fc, fs
-    smooth_eps : tanh(dq / eps) instead of sign(dq) in the friction [rad/s]
-    reference : "analytic" | "published"; default: the conventions'
-    plant : "pinocchio", a published closed-form model ("rprr-code", ...) or an object
-        with ``aba`` and ``aba_derivatives``
-    integrator : "ros2" (L-stable, default), "rk4" (checked for stability first;
-        ``rk4_max_substeps`` > 1 lets it substep instead of failing) or "scipy"
-        (solve_ivp, variable step, for verification; dt then sets only the outputs)
-    dt : step [s]; default: 0.5/1999 s, a quarter of the published sample spacing
-        h = 2/1999 s, under the published conventions (the held reference's jumps fall
-        on step boundaries, 4 steps per sample), 0.5 ms under the physical ones. With a
-        held reference a step that does not divide h, or fewer than 4 steps per
-        sample, gives torques that do not converge: a StepWarning says so
-    t_end : final time [s]; default: the trajectory's duration (the reference holds
-        its end point after it)
-    rk4_max_substeps : most RK4 substeps per dt
-    control_rate : sampled-data control at this rate [Hz] (zero-order hold); None =
-        continuous control
-    control_delay : the computation delay [control samples]: the command computed at an
-        instant acts from that many instants later (a digital drive's one sample: 1)
-    noise_q, noise_dq : SD of Gaussian measurement noise on q and dq [rad, m, rad/s,
-        m/s], one number or one per joint; drawn per control sample (sampled-data) or
-        per step (continuous), seeded by ``seed``
-    seed : integer >= 0 of the noise generator
-    elbow : +1 or -1, the IK branch of the reference
+{options}
+    spec : RunSpec, optional; then no run option may be given beside it
     scipy_options : keywords of :func:`~scara_pin.engine.integrators.integrate_scipy`
     max_steps : refuse a run of more fixed steps than this (default 2e7)
     warn : emit a SingularPathWarning when the path passes near a singularity
@@ -495,29 +417,18 @@ def simulate(
         the bounds; :class:`~scara_pin.engine.integrators.DivergenceError` (a
         ScaraPinError) when the integration diverges, naming the time and the joint.
     """
-    fields = dict(robot=robot, trajectory=trajectory, controller=controller,
-                  conventions=conventions, preset=preset, payload=payload, actuators=actuators,
-                  mass_scale=mass_scale, inertia_scale=inertia_scale,
-                  nominal_payload=nominal_payload, nominal_mass_scale=nominal_mass_scale,
-                  nominal=nominal, gains=gains,
-                  gain_scale=gain_scale, torque_limit=torque_limit, friction=friction,
-                  friction_scale=friction_scale, smooth_eps=smooth_eps, reference=reference,
-                  plant=plant, integrator=integrator, dt=dt, t_end=t_end,
-                  rk4_max_substeps=rk4_max_substeps, control_rate=control_rate,
-                  control_delay=control_delay, noise_q=noise_q, noise_dq=noise_dq, seed=seed,
-                  elbow=elbow)
+    unknown = sorted(set(options) - set(OPTIONS))
+    if unknown:
+        raise ScaraPinTypeError(
+            f"simulate() has no run option {unknown[0]!r}{suggestion(unknown[0], OPTIONS)}; "
+            f"the options are {', '.join(OPTIONS)} (sp.RunSpec's fields)")
+    fields = dict(robot=robot, trajectory=trajectory, controller=controller, **options)
     if spec is not None:
-        changed = [k for k, v in fields.items() if not _same(v, getattr(_D, k))]
+        changed = [k for k, v in fields.items() if not _same(v, OPTIONS[k].default)]
         if changed:
             raise ScaraPinError(f"give either spec or run keywords, not both (got "
                                 f"{', '.join(changed)})")
     else:
-        if isinstance(mass_scale, dict):
-            fields["mass_scale"] = tuple(mass_scale.items())
-        if isinstance(inertia_scale, dict):
-            fields["inertia_scale"] = tuple(inertia_scale.items())
-        if isinstance(gain_scale, dict):
-            fields["gain_scale"] = tuple(gain_scale.items())
         spec = RunSpec(**fields)
     if not isinstance(warn, bool):
         raise TypeError(f"warn must be True or False, got {warn!r}")
@@ -529,6 +440,28 @@ def simulate(
                        max_steps=max_steps)
     return run(spec, progress=progress, warn=True, scipy_options=scipy_options,
                max_steps=max_steps)
+
+
+def _signature_and_doc(func: Callable) -> None:
+    """``func``'s signature and parameter list with every run option in it, from
+    :data:`~scara_pin.sim.options.RUN_OPTIONS` (help, doc, default)."""
+    P = inspect.Parameter
+    own = inspect.signature(func).parameters
+    head = [own[k] for k in ("robot", "trajectory", "controller")]
+    keywords = [P(o.name, P.KEYWORD_ONLY, default=o.default, annotation=o.annotation)
+                for o in RUN_OPTIONS if o.name not in own]
+    tail = [p for k, p in own.items() if p.kind is P.KEYWORD_ONLY]
+    func.__signature__ = inspect.Signature([*head, *keywords, *tail],
+                                           return_annotation="SimulationResult")
+    lines = []
+    for o in RUN_OPTIONS:
+        text = o.help if not o.doc else f"{o.help}. {o.doc}"
+        lines.append(textwrap.fill(f"{o.name} : {text}", width=88, initial_indent="    ",
+                                   subsequent_indent="        ", break_on_hyphens=False))
+    func.__doc__ = func.__doc__.replace("{options}", "\n".join(lines))
+
+
+_signature_and_doc(simulate)
 
 
 def _same(a, b) -> bool:

@@ -16,208 +16,40 @@ wall time and RK4's stability figures. It travels with the result and its files.
 from __future__ import annotations
 
 import dataclasses
-import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import PurePath
-from typing import Any
 
-import numpy as np
-
-from ..control import PARAMETER_NAMES
 from ..control import get as get_law
-from ..control.controller import CONTROLLERS, THESIS_GAINS, Gains
-from ..core.errors import ScaraPinError, ScaraPinTypeError
-from ..core.validation import MAX_DELAY_SAMPLES, MAX_RATE_HZ, is_number, suggestion
+from ..control.controller import THESIS_GAINS, Gains
+from ..core.errors import ScaraPinError
 from ..design.gain_rule import default_gains
 from ..design.stability import check_delay
-from ..dynamics.closed_form import MODELS as PUBLISHED_MODELS
-from ..dynamics.friction import MODELS as FRICTION_MODELS
 from ..dynamics.friction import Friction, FrictionParams
-from ..dynamics.plant import ClosedFormPlant, PinocchioPlant
-from ..model.actuators import ACTUATOR_SETS, ActuatorSet
-from ..model.params import MAX_PAYLOAD_KG, PRESETS, PUBLISHED_GRAVITY, ROBOT_NAMES
-from ..model.robot import EXAMPLE_ROBOTS, Robot, force_unit
-from ..motion.trajectory import (
-    REFERENCE_MODES,
-    STUDY_TRAJECTORIES,
-    JointTrajectory,
-    Trajectory,
-)
-
-#: The conventions switch: ``published`` reproduces the study's setup.
-CONVENTIONS: dict[str, dict[str, Any]] = {
-    "published": {"friction": "published", "reference": "published",
-                  "task_frame": "published", "gravity": PUBLISHED_GRAVITY},
-    "physical": {"friction": "dissipative", "reference": "analytic",
-                 "task_frame": "urdf", "gravity": 9.81},
-}
-#: The published reference's sample spacing, T / (N - 1) with N = 2000, T = 2 s.
-PUBLISHED_SAMPLE_DT = 2.0 / 1999.0
-#: Default steps [s]. ``published``: a quarter of the sample spacing h, so that the held
-#: reference's jumps fall on step boundaries and each jump is followed by 4 steps (with 1
-#: or 2 the stiff joint-4 mode's answer to a jump is damped wrongly and the torques do not
-#: converge; h/4 agrees with h/16, see the report's step study); 0.5 ms otherwise.
-DEFAULT_DT = {"published": PUBLISHED_SAMPLE_DT / 4.0, "physical": 5e-4}
-#: Fewest steps per sample of a held reference that give converged torques.
-MIN_STEPS_PER_SAMPLE = 4
-#: Fixed-step schemes of the engine, and ``scipy`` (solve_ivp, for verification).
-INTEGRATORS = ("ros2", "rk4", "scipy")
-#: Largest payload, horizon and control rate a spec accepts.
-MAX_T_END_S = 1e7
-PARTS = ("arm", "slider", "forearm", "tool")
-
-
-# ------------------------------------------------------------------ field rules
-def _number(value, name: str, *, low: float | None = None, positive: bool = False,
-            high: float | None = None, integer: bool = False):
-    if not is_number(value):
-        raise ScaraPinTypeError(f"{name} must be a number, got {type(value).__name__} "
-                                f"{value!r:.60}")
-    if integer:
-        if isinstance(value, np.integer):
-            value = int(value)
-        if isinstance(value, float) and not value.is_integer():
-            raise ScaraPinError(f"{name} must be an integer, got {value!r}")
-        value = int(value)
-    else:
-        value = float(value)
-    if not math.isfinite(value):
-        raise ScaraPinError(f"{name} must be finite, got {value!r}")
-    if positive and value <= 0:
-        raise ScaraPinError(f"{name} must be > 0, got {value!r}")
-    if low is not None and value < low:
-        raise ScaraPinError(f"{name} must be >= {low:g}, got {value!r}")
-    if high is not None and value > high:
-        raise ScaraPinError(f"{name} must be <= {high:g}, got {value!r}")
-    return value
-
-
-def _per_joint(value, name: str, *, low: float = 0.0, positive: bool = False):
-    """A number or a tuple of numbers (one per joint)."""
-    if isinstance(value, (list, tuple)):
-        if not value:
-            raise ScaraPinError(f"{name} must be a number or a non-empty list, got []")
-        return tuple(_number(v, name, low=low, positive=positive) for v in value)
-    if hasattr(value, "tolist") and not isinstance(value, (int, float)):
-        return _per_joint(tuple(value.tolist()), name, low=low, positive=positive)
-    return _number(value, name, low=low, positive=positive)
-
-
-def _names(kind: str) -> tuple[str, ...]:
-    """The allowed names of a choice field."""
-    if kind == "robot":
-        return (*ROBOT_NAMES, *EXAMPLE_ROBOTS)
-    if kind == "trajectory":
-        return tuple(STUDY_TRAJECTORIES)
-    if kind == "controller":
-        return CONTROLLERS
-    if kind == "friction":
-        return FRICTION_MODELS
-    if kind == "plant":
-        return ("pinocchio", *PUBLISHED_MODELS)
-    if kind == "preset":
-        return tuple(PRESETS)
-    if kind == "reference":
-        return REFERENCE_MODES
-    if kind == "actuators":
-        return tuple(ACTUATOR_SETS)
-    return {"conventions": tuple(CONVENTIONS), "integrator": INTEGRATORS,
-            "elbow": (1, -1)}[kind]
-
-
-def _choice(kind: str, *, optional: bool = False, objects: tuple[type, ...] = ()):
-    def check(value, name):
-        if value is None and optional:
-            return None
-        if not isinstance(value, (str, int)) or isinstance(value, bool):
-            if isinstance(value, objects):  # or a subclass
-                return value
-            if kind == "plant" and hasattr(value, "aba") and hasattr(value, "aba_derivatives"):
-                return value
-            raise ScaraPinError(f"{name} must be a name, got {type(value).__name__}")
-        if kind == "robot" and isinstance(value, str) and value.lower().endswith(".urdf"):
-            return value  # a path: load_robot reads it (a value object does no I/O)
-        options = _names(kind)
-        if value not in options:
-            raise ScaraPinError(f"unknown {name} {value!r}{suggestion(value, options)}: "
-                                "expected one of "
-                                f"{', '.join(map(str, options))}")
-        return value
-    return check
-
-
-def _optional(parse: Callable, **kw):
-    """A field check ``parse(value, name, **kw)`` that lets None through if ``optional``."""
-    optional = kw.pop("optional", False)
-
-    def check(value, name):
-        if value is None and optional:
-            return None
-        return parse(value, name, **kw)
-    return check
-
-
-def _num(**kw):
-    return _optional(_number, **kw)
-
-
-def _joint_values(**kw):
-    return _optional(_per_joint, **kw)
-
-
-def _scales(keys: tuple[str, ...], *, allow_zero: bool):
-    def check(value, name):
-        items = value.items() if isinstance(value, dict) else value
-        try:
-            pairs = tuple(sorted((str(k), v) for k, v in items))
-        except (TypeError, ValueError):
-            raise ScaraPinError(f"{name} must be pairs (name, factor), got {value!r}") from None
-        out = []
-        names = [k for k, _ in pairs]
-        twice = sorted({k for k in names if names.count(k) > 1})
-        if twice:
-            raise ScaraPinError(f"{name} names {twice[0]!r} twice: give each part once")
-        for k, v in pairs:
-            if k not in keys:
-                raise ScaraPinError(f"unknown {name} key {k!r}{suggestion(k, keys)}: "
-                                    "expected one of "
-                                    f"{', '.join(keys)}")
-            out.append((k, _number(v, f"{name}.{k}", low=0.0, positive=not allow_zero)))
-        return tuple(out)
-    return check
-
-
-def _gains(value, name):
-    if value is None or isinstance(value, Gains):
-        return value
-    raise ScaraPinTypeError(f"{name} must be a Gains (sp.Gains(...), Gains.load(path)) or "
-                            f"None, got {type(value).__name__} {value!r:.60}")
-
-
-def _robot_or_none(value, name):
-    if value is None or isinstance(value, Robot):
-        return value
-    raise ScaraPinTypeError(f"{name} must be a Robot (sp.load_robot(...)) or None, got "
-                            f"{type(value).__name__} {value!r:.60}")
-
+from ..model.robot import force_unit
+from .options import RUN_OPTIONS, number
 
 #: The RunSpec fields that hold (key, factor) pairs, with their keys; scenarios write
 #: them dotted (``mass_scale.tool``).
-SCALE_KEYS = {"mass_scale": PARTS, "inertia_scale": PARTS, "nominal_mass_scale": PARTS,
-              "gain_scale": PARAMETER_NAMES}
+SCALE_KEYS = {o.name: o.check.keys for o in RUN_OPTIONS if hasattr(o.check, "keys")}
 SCALE_GROUPS = tuple(SCALE_KEYS)
 
 
-def _rule(check: Callable, *, sweep: bool = True, help: str = "") -> dict:
-    return {"check": check, "sweep": sweep, "help": help}
+def _fields_from_options(cls):
+    """``cls`` as a frozen dataclass with one field per option of
+    :data:`~scara_pin.sim.options.RUN_OPTIONS`, in its order (the one declaration)."""
+    cls.__annotations__ = {o.name: o.annotation for o in RUN_OPTIONS}
+    for o in RUN_OPTIONS:
+        setattr(cls, o.name, field(default=o.default, metadata={
+            "check": o.check, "sweep": o.sweep, "help": o.help, "option": o}))
+    return dataclass(frozen=True)(cls)
 
 
 # ------------------------------------------------------------------ the spec
-@dataclass(frozen=True)
+@_fields_from_options
 class RunSpec:
-    """One simulation, by value. Every field is checked on construction.
+    """One simulation, by value. Every field is checked on construction; the fields are
+    :data:`~scara_pin.sim.options.RUN_OPTIONS`, declared there once.
 
     Objects may stand for names where a library user has them: ``robot`` a
     :class:`~scara_pin.model.robot.Robot` or URDF path, ``trajectory`` a
@@ -225,79 +57,6 @@ class RunSpec:
     :class:`~scara_pin.control.controller.Gains`, ``friction`` a ``Friction``, ``plant`` a
     plant object.
     """
-
-    robot: Any = field(default="rprr", metadata=_rule(
-        _choice("robot", objects=(Robot, PurePath)),
-        help="rprr, rrpr, an example-robot-data name or a URDF path"))
-    trajectory: Any = field(default="linear-1", metadata=_rule(
-        _choice("trajectory", objects=(Trajectory, JointTrajectory)),
-        help="a study trajectory"))
-    controller: str = field(default="apd-smc", metadata=_rule(
-        _choice("controller"), help=", ".join(CONTROLLERS)))
-    conventions: str = field(default="physical", metadata=_rule(
-        _choice("conventions"), help="published = the study's setup"))
-    preset: str = field(default="thesis", metadata=_rule(
-        _choice("preset"), help="thesis (the appendix code's parameters) or table-5.1"))
-    actuators: Any = field(default=None, metadata=_rule(
-        _choice("actuators", optional=True, objects=(ActuatorSet,)),
-        help="an actuator set (rprr, rrpr): armature, torque and speed limits; None = "
-             "ideal torque sources"))
-    payload: float = field(default=0.0, metadata=_rule(
-        _num(low=0.0, high=MAX_PAYLOAD_KG), help="point mass on the tool [kg]"))
-    mass_scale: tuple = field(default=(), metadata=_rule(
-        _scales(PARTS, allow_zero=False), sweep=False, help="(part, factor) on masses"))
-    inertia_scale: tuple = field(default=(), metadata=_rule(
-        _scales(PARTS, allow_zero=False), sweep=False, help="(part, factor) on Izz"))
-    nominal_payload: float = field(default=0.0, metadata=_rule(
-        _num(low=0.0, high=MAX_PAYLOAD_KG),
-        help="the payload the controller's model assumes [kg]"))
-    nominal_mass_scale: tuple = field(default=(), metadata=_rule(
-        _scales(PARTS, allow_zero=False), sweep=False,
-        help="(part, factor) on the masses of the controller's model"))
-    nominal: Any = field(default=None, metadata=_rule(
-        _robot_or_none, sweep=False,
-        help="the controller's model as a Robot; None = the robot without payload"))
-    gains: Any = field(default=None, metadata=_rule(
-        _gains, sweep=False, help="Gains; None = the study's (SCARAs) or the controller's rule"))
-    gain_scale: tuple = field(default=(), metadata=_rule(
-        _scales(PARAMETER_NAMES, allow_zero=True), sweep=False,
-        help="(gain, factor): a gain, or a parameter of the controller's law"))
-    torque_limit: Any = field(default=None, metadata=_rule(
-        _joint_values(positive=True, optional=True), help="|u| limit [N m, N]"))
-    friction: Any = field(default=None, metadata=_rule(
-        _choice("friction", optional=True, objects=(Friction,)),
-        help="None = the conventions' model"))
-    friction_scale: float = field(default=1.0, metadata=_rule(
-        _num(low=0.0, high=1e6), help="factor on b, fc, fs"))
-    smooth_eps: float | None = field(default=None, metadata=_rule(
-        _num(positive=True, optional=True), help="tanh(dq/eps) sign [rad/s]"))
-    reference: str | None = field(default=None, metadata=_rule(
-        _choice("reference", optional=True), help="None = the conventions' reference"))
-    plant: Any = field(default="pinocchio", metadata=_rule(
-        _choice("plant", objects=(ClosedFormPlant, PinocchioPlant)),
-        help="pinocchio, a published closed-form model, or a plant object"))
-    integrator: str = field(default="ros2", metadata=_rule(
-        _choice("integrator"), help="ros2 (L-stable), rk4 (stability-checked) or scipy"))
-    dt: float | None = field(default=None, metadata=_rule(
-        _num(positive=True, optional=True), help="step [s]; None = the conventions'"))
-    t_end: float | None = field(default=None, metadata=_rule(
-        _num(positive=True, high=MAX_T_END_S, optional=True), help="horizon [s]"))
-    rk4_max_substeps: int = field(default=1, metadata=_rule(
-        _num(low=1, integer=True, high=10**6), sweep=False, help="most RK4 substeps per dt"))
-    control_rate: float | None = field(default=None, metadata=_rule(
-        _num(positive=True, high=MAX_RATE_HZ, optional=True),
-        help="sampled-data control rate [Hz]"))
-    control_delay: int = field(default=0, metadata=_rule(
-        _num(low=0, integer=True, high=MAX_DELAY_SAMPLES),
-        help="computation delay of sampled-data control [samples]"))
-    noise_q: Any = field(default=0.0, metadata=_rule(
-        _joint_values(), help="sensor noise SD on q [rad, m]"))
-    noise_dq: Any = field(default=0.0, metadata=_rule(
-        _joint_values(), help="sensor noise SD on dq [rad/s, m/s]"))
-    seed: int = field(default=0, metadata=_rule(_num(low=0, integer=True),
-                                                help="seed of the sensor noise"))
-    elbow: int = field(default=1, metadata=_rule(_choice("elbow"), sweep=False,
-                                                 help="IK branch of the reference, +1 or -1"))
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -438,7 +197,7 @@ def _sweep_parameters() -> dict[str, Callable]:
         for key in keys:
             name = f"{group}.{key}"
             positive = group != "gain_scale"
-            out[name] = (lambda n, p: (lambda v: _number(v, n, low=0.0, positive=p)))(
+            out[name] = (lambda n, p: (lambda v: number(v, n, low=0.0, positive=p)))(
                 name, positive)
     return out
 

@@ -16,7 +16,7 @@ from scara_pin.engineering.identification import (
 from scara_pin.engineering.sizing import COST, size_actuators
 from scara_pin.motion.cycle import CATALOGUE as CATALOGUE_ROBOT
 from scara_pin.motion.timing import GRIDPOINTS
-from scara_pin.sim.spec import DEFAULT_DT
+from scara_pin.sim.options import DEFAULT_DT
 
 ROBOTS = ("rprr", "rrpr")
 NAMES = {"rprr": "the variant", "rrpr": "the standard SCARA"}

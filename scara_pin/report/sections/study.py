@@ -11,7 +11,8 @@ from scara_pin.metrics.tables import joint_error_rows, task_error_rows, torque_r
 from scara_pin.metrics.tracking import joint_error
 from scara_pin.motion.trajectory import STUDY_TRAJECTORIES
 from scara_pin.sim.figures import plot_runs
-from scara_pin.sim.spec import DEFAULT_DT, PUBLISHED_SAMPLE_DT, RunSpec
+from scara_pin.sim.options import DEFAULT_DT, PUBLISHED_SAMPLE_DT
+from scara_pin.sim.spec import RunSpec
 from scara_pin.study import published
 from scara_pin.study import reproduction as R
 
