@@ -16,7 +16,7 @@ from .core.errors import ScaraPinError
 from .core.lazy import LazyNames
 from .core.validation import MAX_DELAY_SAMPLES, MAX_RUNS, delay, suggestion
 from .model.actuators import ACTUATOR_SETS
-from .model.params import PRESETS, ROBOT_NAMES
+from .model.params import MAX_PAYLOAD_KG, PRESETS, ROBOT_NAMES
 from .sim.options import (
     CONTROLLERS,
     CONVENTIONS,
@@ -24,6 +24,7 @@ from .sim.options import (
     RUN_OPTIONS,
     TRAJECTORIES,
     RunOption,
+    number,
 )
 
 DESCRIPTION = ("The scara-pin commands: SCARA dynamics, simulation, sizing and the "
@@ -132,6 +133,28 @@ class _RunValue:
         return value[0] if self.form == "pairs" else value
 
 
+class _Number:
+    """argparse type: a finite number within bounds (:func:`scara_pin.sim.options.number`),
+    refused as the command line is read, before the library loads."""
+
+    __name__ = "float"
+    numeric = True
+
+    def __init__(self, name: str, **bounds) -> None:
+        self.name, self.bounds = name, bounds
+
+    def __call__(self, text: str) -> float:
+        try:
+            return number(float(text), self.name, **self.bounds)
+        except ValueError as exc:  # float() or the bounds (ScaraPinError is a ValueError)
+            raise argparse.ArgumentTypeError(
+                str(exc) if isinstance(exc, ScaraPinError) else
+                f"expected a number, got {text!r}") from None
+
+
+_PAYLOAD = _Number("payload", low=0.0, high=MAX_PAYLOAD_KG)
+
+
 def _add_run_flag(p: argparse.ArgumentParser, option: RunOption) -> None:
     """The flag of one run option, from its declaration: a name among its choices, or
     a checked number (one, one per joint, or KEY=FACTOR pairs)."""
@@ -195,7 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="joint positions [rad or m], one per joint")
     p.add_argument("--dq", type=float, nargs="+", metavar="DQ",
                    help="joint velocities [rad/s or m/s], one per joint (default 0)")
-    p.add_argument("--payload", type=float, default=None,
+    p.add_argument("--payload", type=_PAYLOAD, default=None,
                    help="point mass on the tool [kg] (default: none)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func="_cmd_dynamics")
@@ -226,7 +249,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="start of --trajectory joint [rad or m], one per joint (no default)")
     p.add_argument("--q-end", type=float, nargs="+", metavar="Q",
                    help="end of --trajectory joint [rad or m], one per joint (no default)")
-    p.add_argument("--duration", type=float, default=2.0,
+    p.add_argument("--duration", type=_Number("duration", positive=True), default=2.0,
                    help="duration of --trajectory joint [s] (default 2)")
     p.add_argument("--gains", metavar="GAINS.json",
                    help="gains from a file (scara-pin tune --save); default: the study's "
@@ -247,7 +270,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("cycle", help="the standard cycle's minimum time with real actuators")
     p.add_argument("--robot", choices=("rprr", "rrpr", "both"), default="both",
                    help="which robot (default both)")
-    p.add_argument("--payload", type=float, default=2.0, help="payload [kg] (default 2)")
+    p.add_argument("--payload", type=_PAYLOAD, default=2.0, help="payload [kg] (default 2)")
     p.add_argument("--actuators", choices=tuple(ACTUATOR_SETS),
                    default=next(iter(ACTUATOR_SETS)), help="the actuator set (default: "
                    f"{next(iter(ACTUATOR_SETS))})")
@@ -262,9 +285,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("size", help="the smallest motors and gears for a cycle time")
     p.add_argument("--robot", choices=("rprr", "rrpr", "both"), default="both",
                    help="which robot (default both)")
-    p.add_argument("--cycle-time", type=float, default=0.5, metavar="S",
+    p.add_argument("--cycle-time", type=_Number("cycle time", positive=True), default=0.5,
+                   metavar="S",
                    help="the standard cycle's target time [s] (default 0.5)")
-    p.add_argument("--payload", type=float, default=2.0, help="payload [kg] (default 2)")
+    p.add_argument("--payload", type=_PAYLOAD, default=2.0, help="payload [kg] (default 2)")
     p.add_argument("--placement", choices=_PLACEMENTS, metavar="PLACEMENT", default="mid",
                    help="the cycle's placement: %(choices)s (default mid)")
     p.add_argument("--catalogue", metavar="FILE", default=None,
@@ -280,7 +304,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("identify", help="excite, record and identify the simulated robot")
     p.add_argument("--robot", choices=ROBOT_NAMES, default="rprr",
                    help="which robot (default rprr)")
-    p.add_argument("--payload", type=float, default=2.0, help="payload [kg] (default 2)")
+    p.add_argument("--payload", type=_PAYLOAD, default=2.0, help="payload [kg] (default 2)")
     p.add_argument("--noise", type=float, nargs=2, default=(0.0, 0.0),
                    metavar=("TORQUE", "ENCODER"),
                    help="SD of the recorded torque's noise [N m, N] and of the encoders' "

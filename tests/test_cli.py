@@ -216,6 +216,7 @@ def test_sweep_unreachable_dask_scheduler(capsys, tmp_path):
     code, _, err = _run(capsys, ["sweep", str(scenario), "--out", str(tmp_path / "o"),
                                  "--dask", "tcp://127.0.0.1:1", "--quiet"])
     assert code == 2 and "cannot reach the Dask scheduler" in err
+    assert "the connection was refused" in err  # at once: Dask's own connect retries 10 s
 
 
 def test_simulate_any_urdf_on_a_joint_trajectory(tmp_path, capsys):

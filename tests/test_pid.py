@@ -90,12 +90,3 @@ def test_a_sweep_scales_its_integral_gain(tmp_path):
     assert [r["status"] for r in res.records()] == ["ok", "ok"]
     a, b = (r["e_lift_rms"] for r in res.records())
     assert a != b  # the scale reached the law
-
-
-def test_the_reports_controller_sections_run_it(tmp_path):
-    from scara_pin.report.build import write_report
-
-    out = write_report(tmp_path / "r", sections=["digital"], quick=True, workers=1)
-    rows = json.loads((out / "tables" / "digital.json").read_text())["rows"]
-    assert {r["controller"] for r in rows} >= {"pid"}
-    assert all(r["status"] != "diverged" for r in rows if r["controller"] == "pid")

@@ -75,6 +75,17 @@ def test_two_processes_build_it_and_no_run_is_simulated_twice(quick_report):
     assert timings["simulations"] > 100
 
 
+def test_the_controller_sections_run_every_registered_law(quick_report):
+    """Sections 7 and 8 run every law of the registry (pid, added in its own module, too)
+    and none diverges."""
+    from scara_pin.control import REGISTRY
+
+    for name in ("fair_tracking", "digital"):
+        rows = table(quick_report, name)["rows"]
+        assert {r["controller"] for r in rows} == set(REGISTRY), name
+    assert all(r["status"] != "diverged" for r in table(quick_report, "digital")["rows"])
+
+
 def test_one_process_builds_the_same_tables(quick_report, tmp_path):
     """workers=1 builds every section in this process, in order; a section of the second
     process comes out the same (cycle, quick: the cheaper of the two)."""

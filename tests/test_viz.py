@@ -267,16 +267,17 @@ def test_a_reused_viewer_writes_the_same_file_as_a_fresh_one(tmp_path):
 
 def test_an_idle_connection_to_the_viewer_is_closed():
     """A client that connects to the viewer's web server and sends nothing is dropped
-    after IDLE_CONNECTION_S, not kept open."""
+    after the idle time (IDLE_CONNECTION_S by default; 2 s here), not kept open."""
     import socket
     import subprocess
     import sys
     import time
     from urllib.parse import urlparse
 
-    from scara_pin.viz.server import IDLE_CONNECTION_S
+    idle = 2.0
     server = subprocess.Popen([sys.executable, "-m", "scara_pin.viz.server", "--host",
-                               "127.0.0.1"], stdout=subprocess.PIPE, text=True)
+                               "127.0.0.1", "--idle-seconds", str(idle)],
+                              stdout=subprocess.PIPE, text=True)
     try:
         url = next(line.split("=", 1)[1].strip() for line in server.stdout
                    if line.startswith("web_url="))
@@ -285,7 +286,7 @@ def test_an_idle_connection_to_the_viewer_is_closed():
             t0 = time.monotonic()
             assert s.recv(1) == b""  # the server closed it
             waited = time.monotonic() - t0
-        assert IDLE_CONNECTION_S - 1 <= waited <= IDLE_CONNECTION_S + 10, waited
+        assert idle - 1 <= waited <= idle + 10, waited
     finally:
         server.kill()
         server.wait()

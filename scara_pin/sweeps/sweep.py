@@ -19,6 +19,7 @@ import math
 import os
 import re
 import shutil
+import socket
 import sys
 import threading
 import time
@@ -27,6 +28,7 @@ from collections.abc import Callable
 from concurrent.futures import as_completed as done
 from pathlib import Path
 from typing import Any
+from urllib.parse import urlsplit
 
 from ..core.errors import ScaraPinError
 from ..core.io import FolderLock, check_folder_target, mark_folder, os_errors, write_text
@@ -177,6 +179,18 @@ def _watch_scheduler(client, stop: threading.Event, lost: threading.Event) -> No
             return
 
 
+def _tcp_host_port(address: str) -> tuple[str | None, int | None]:
+    """The host and port of a ``tcp://host:port`` address (or ``host:port``), else None."""
+    parsed = urlsplit(address if "://" in address else f"tcp://{address}")
+    try:
+        port = parsed.port
+    except ValueError:
+        return None, None
+    if parsed.scheme != "tcp" or not parsed.hostname or port is None:
+        return None, None
+    return parsed.hostname, port
+
+
 def _probe(address: str, timeout: float) -> None:
     """Check that ``address`` speaks Dask's protocol (its comm handshake) within
     ``timeout`` seconds; raises on anything else. No Client is made, so a failed probe
@@ -186,6 +200,11 @@ def _probe(address: str, timeout: float) -> None:
     async def handshake() -> None:
         comm = await asyncio.wait_for(connect(address, timeout=f"{timeout:g}s"), timeout)
         await comm.close()
+
+    host, port = _tcp_host_port(address)
+    if host is not None:  # a refused port answers at once; Dask's connect retries it
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
 
     try:
         asyncio.get_running_loop()
@@ -199,6 +218,10 @@ def _connect(Client, address: str):
     least one worker."""
     try:
         _probe(address, DASK_CONNECT_S)
+    except ConnectionRefusedError:
+        raise ScaraPinError(f"cannot reach the Dask scheduler at {address!r}: the connection "
+                            "was refused (nothing listens on that port); start one with "
+                            "`dask scheduler`, or give its address, tcp://host:8786") from None
     except (TimeoutError, OSError):
         raise ScaraPinError(f"cannot reach the Dask scheduler at {address!r}: no Dask "
                             f"handshake within {DASK_CONNECT_S:g} s (nothing listens there, or "

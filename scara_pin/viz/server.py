@@ -60,8 +60,9 @@ def origin_allowed(origin: str | None, host_header: str, allowed: frozenset[str]
 IDLE_CONNECTION_S = 10.0
 
 
-def make_bridge(host: str):
-    """A meshcat ZMQWebSocketBridge whose web server listens on ``host`` only."""
+def make_bridge(host: str, idle_s: float = IDLE_CONNECTION_S):
+    """A meshcat ZMQWebSocketBridge whose web server listens on ``host`` only and closes
+    a connection idle for ``idle_s`` seconds."""
     class OriginCheckedHandler(zs.WebSocketHandler):
         def prepare(self):
             # here, not only in check_origin: tornado skips check_origin when the
@@ -85,8 +86,8 @@ def make_bridge(host: str):
 
             def listen_on_host(port, **kwargs):
                 # a connection that sends no request (or idles between requests) is
-                # closed after IDLE_CONNECTION_S, not kept for tornado's hour
-                kwargs.setdefault("idle_connection_timeout", IDLE_CONNECTION_S)
+                # closed after idle_s, not kept for tornado's hour
+                kwargs.setdefault("idle_connection_timeout", idle_s)
                 return listen(port, address=host, **kwargs)
 
             app.listen = listen_on_host
@@ -105,10 +106,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="scara-pin's meshcat server")
     ap.add_argument("--host", default="127.0.0.1")
     ap.add_argument("--parent", type=int, default=None)
+    ap.add_argument("--idle-seconds", type=float, default=IDLE_CONNECTION_S,
+                    help="close a connection that sends no request for this long [s]")
     args = ap.parse_args(argv)
     if args.parent is not None:
         die_with_parent(args.parent)
-    bridge = make_bridge(args.host)
+    bridge = make_bridge(args.host, args.idle_seconds)
     print(f"zmq_url={bridge.zmq_url}", flush=True)
     print(f"web_url={bridge.web_url}", flush=True)
     try:
