@@ -218,7 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="joint positions [rad or m], one per joint")
     p.add_argument("--dq", type=float, nargs="+", metavar="DQ",
                    help="joint velocities [rad/s or m/s], one per joint (default 0)")
-    p.add_argument("--payload", type=_PAYLOAD, default=None,
+    p.add_argument("--payload", type=float, default=None,
                    help="point mass on the tool [kg] (default: none)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func="_cmd_dynamics")
