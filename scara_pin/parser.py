@@ -1,7 +1,9 @@
 """The ``scara-pin`` command line's options (argparse), built without the library: a
 choice list or a help text that needs a heavy module (numba, Pinocchio, toppra) reads it
-when shown or used (:class:`_Choices`, :class:`_Lazy`), so ``scara-pin --help`` and a
-mistyped option answer at once. The commands themselves are in :mod:`scara_pin.commands`.
+when shown or used (:class:`~scara_pin.core.lazy.LazyNames`, :class:`_Lazy`), so
+``scara-pin --help`` and a mistyped option answer at once; a number is checked by the
+run's own rules (:mod:`scara_pin.sim.options`) as it is read. The commands themselves
+are in :mod:`scara_pin.commands`.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from .sim.options import (
     RUN_OPTIONS,
     TRAJECTORIES,
     RunOption,
-    number,
+    num,
 )
 
 DESCRIPTION = ("The scara-pin commands: SCARA dynamics, simulation, sizing and the "
@@ -102,57 +104,38 @@ def _delay_samples(text: str) -> int:
             f"got {text!r}") from None
 
 
-class _RunValue:
-    """argparse type of a run option's number flag: the text as the option's type,
-    checked by the option's own rule (:mod:`scara_pin.sim.options`), its message naming
-    the flag; ``KEY=FACTOR`` for a pairs flag."""
+class _Checked:
+    """argparse type: the text as ``type`` (``KEY=FACTOR`` for a pairs flag), checked by
+    a rule of :mod:`scara_pin.sim.options` (``check(value, name)``) as the command line is
+    read, before the library loads; the rule's message names ``name``."""
 
-    def __init__(self, option: RunOption) -> None:
-        self.option, self.form = option, option.flag.form
-        self.__name__ = option.flag.type.__name__  # argparse's "invalid float value"
+    def __init__(self, check, name: str, *, type: type = float,
+                 pairs: str | None = None) -> None:
+        self.check, self.name, self.type, self.pairs = check, name, type, pairs
+        self.__name__ = type.__name__  # argparse's "invalid float value"
         #: a number with a unit (tests: its help states the unit)
-        self.numeric = option.flag.type is float
+        self.numeric = type is float
 
     def __call__(self, text: str):
-        if self.form == "pairs":
+        if self.pairs is not None:
             key, sep, factor = text.partition("=")
             if not sep:
-                raise argparse.ArgumentTypeError(f"expected {self.option.flag.metavar}, "
-                                                 f"got {text!r}")
+                raise argparse.ArgumentTypeError(f"expected {self.pairs}, got {text!r}")
             try:
                 value = ((key, float(factor)),)
             except ValueError:
                 raise argparse.ArgumentTypeError(
                     f"expected a number after '=', got {text!r}") from None
         else:
-            value = self.option.flag.type(text)
+            value = self.type(text)  # a ValueError: argparse's "invalid float value: 'x'"
         try:
-            self.option.check(value, self.option.flag_name)
+            checked = self.check(value, self.name)
         except ScaraPinError as exc:
             raise argparse.ArgumentTypeError(str(exc)) from None
-        return value[0] if self.form == "pairs" else value
+        return checked[0] if self.pairs is not None else checked
 
 
-class _Number:
-    """argparse type: a finite number within bounds (:func:`scara_pin.sim.options.number`),
-    refused as the command line is read, before the library loads."""
-
-    __name__ = "float"
-    numeric = True
-
-    def __init__(self, name: str, **bounds) -> None:
-        self.name, self.bounds = name, bounds
-
-    def __call__(self, text: str) -> float:
-        try:
-            return number(float(text), self.name, **self.bounds)
-        except ValueError as exc:  # float() or the bounds (ScaraPinError is a ValueError)
-            raise argparse.ArgumentTypeError(
-                str(exc) if isinstance(exc, ScaraPinError) else
-                f"expected a number, got {text!r}") from None
-
-
-_PAYLOAD = _Number("payload", low=0.0, high=MAX_PAYLOAD_KG)
+_PAYLOAD = _Checked(num(low=0.0, high=MAX_PAYLOAD_KG), "payload")
 
 
 def _add_run_flag(p: argparse.ArgumentParser, option: RunOption) -> None:
@@ -169,7 +152,8 @@ def _add_run_flag(p: argparse.ArgumentParser, option: RunOption) -> None:
     if option.choices is not None:
         kw.update(type=flag.type, choices=option.choices)
     else:
-        kw["type"] = _RunValue(option)
+        kw["type"] = _Checked(option.check, option.flag_name, type=flag.type,
+                              pairs=flag.metavar if flag.form == "pairs" else None)
         if flag.form != "value":
             kw["nargs"] = "+"
     p.add_argument(option.flag_name, **kw)
@@ -249,7 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="start of --trajectory joint [rad or m], one per joint (no default)")
     p.add_argument("--q-end", type=float, nargs="+", metavar="Q",
                    help="end of --trajectory joint [rad or m], one per joint (no default)")
-    p.add_argument("--duration", type=_Number("duration", positive=True), default=2.0,
+    p.add_argument("--duration", type=_Checked(num(positive=True), "duration"), default=2.0,
                    help="duration of --trajectory joint [s] (default 2)")
     p.add_argument("--gains", metavar="GAINS.json",
                    help="gains from a file (scara-pin tune --save); default: the study's "
@@ -285,7 +269,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("size", help="the smallest motors and gears for a cycle time")
     p.add_argument("--robot", choices=("rprr", "rrpr", "both"), default="both",
                    help="which robot (default both)")
-    p.add_argument("--cycle-time", type=_Number("cycle time", positive=True), default=0.5,
+    p.add_argument("--cycle-time", type=_Checked(num(positive=True), "cycle time"), default=0.5,
                    metavar="S",
                    help="the standard cycle's target time [s] (default 0.5)")
     p.add_argument("--payload", type=_PAYLOAD, default=2.0, help="payload [kg] (default 2)")

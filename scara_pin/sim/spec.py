@@ -27,7 +27,7 @@ from ..design.gain_rule import default_gains
 from ..design.stability import check_delay
 from ..dynamics.friction import Friction, FrictionParams
 from ..model.robot import force_unit
-from .options import RUN_OPTIONS, number
+from .options import OPTIONS, RUN_OPTIONS
 
 #: The RunSpec fields that hold (key, factor) pairs, with their keys; scenarios write
 #: them dotted (``mass_scale.tool``).
@@ -40,8 +40,7 @@ def _fields_from_options(cls):
     :data:`~scara_pin.sim.options.RUN_OPTIONS`, in its order (the one declaration)."""
     cls.__annotations__ = {o.name: o.annotation for o in RUN_OPTIONS}
     for o in RUN_OPTIONS:
-        setattr(cls, o.name, field(default=o.default, metadata={
-            "check": o.check, "sweep": o.sweep, "help": o.help, "option": o}))
+        setattr(cls, o.name, field(default=o.default))
     return dataclass(frozen=True)(cls)
 
 
@@ -59,9 +58,8 @@ class RunSpec:
     """
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = f.metadata["check"](getattr(self, f.name), f.name)
-            object.__setattr__(self, f.name, value)
+        for o in RUN_OPTIONS:
+            object.__setattr__(self, o.name, o.check(getattr(self, o.name), o.name))
 
         check_delay(self.control_rate, self.control_delay)  # a delay needs a rate
 
@@ -181,33 +179,30 @@ class RunSpec:
         return law.with_parameters(g).scaled(dict(self.gain_scale))
 
 
-RunSpec.__doc__ += "\n    Fields (default):\n\n" + "".join(  # derived from the fields, not restated
-    f"    {f.name} ({f.default!r}): {f.metadata['help'] or f.name}\n"
-    for f in dataclasses.fields(RunSpec))
+RunSpec.__doc__ += "\n    Fields (default):\n\n" + "".join(  # from the options, not restated
+    f"    {o.name} ({o.default!r}): {o.help}\n" for o in RUN_OPTIONS)
 
 
 def _sweep_parameters() -> dict[str, Callable]:
-    """Scenario parameter -> check(value) -> value, derived from RunSpec's fields."""
+    """Scenario parameter -> check(value) -> value, derived from the run's options; a
+    dotted scale key (``mass_scale.tool``) checked by its group's own rule."""
     out: dict[str, Callable] = {}
-    for f in dataclasses.fields(RunSpec):
-        check = f.metadata["check"]
-        if f.metadata["sweep"]:
-            out[f.name] = (lambda c, n: (lambda v: c(v, n)))(check, f.name)
+    for o in RUN_OPTIONS:
+        if o.sweep:
+            out[o.name] = (lambda c, n: (lambda v: c(v, n)))(o.check, o.name)
     for group, keys in SCALE_KEYS.items():
+        check = OPTIONS[group].check
         for key in keys:
-            name = f"{group}.{key}"
-            positive = group != "gain_scale"
-            out[name] = (lambda n, p: (lambda v: number(v, n, low=0.0, positive=p)))(
-                name, positive)
+            out[f"{group}.{key}"] = (lambda c, g, k: (lambda v: c(((k, v),), g)[0][1]))(
+                check, group, key)
     return out
 
 
 #: Sweep scenario parameters: name -> check(value) (derived from :class:`RunSpec`).
 SWEEP_PARAMETERS = _sweep_parameters()
-#: The unit of each RunSpec field that has one, as its help text states it ("[kg]").
+#: The unit of each run option that has one, as its help text states it ("[kg]").
 PARAMETER_UNITS: dict[str, str] = {
-    f.name: m.group(1) for f in dataclasses.fields(RunSpec)
-    if (m := re.search(r"\[([^\]]+)\]", f.metadata["help"]))}
+    o.name: m.group(1) for o in RUN_OPTIONS if (m := re.search(r"\[([^\]]+)\]", o.help))}
 
 
 # ------------------------------------------------------------------ what a run did
