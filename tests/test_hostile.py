@@ -552,6 +552,21 @@ def test_a_negative_gain_scale_is_refused(factor):
         sp.RunSpec(gain_scale={"kp": factor})
 
 
+def test_a_scenarios_dotted_scale_keys_keep_their_fields_bounds():
+    """A part's factor must be > 0 (a massless part is no robot); a gain's may be 0 (a law
+    term switched off); both refuse a negative factor and a name, naming the key."""
+    from scara_pin.sim.spec import SWEEP_PARAMETERS
+
+    assert SWEEP_PARAMETERS["gain_scale.ks"](0) == 0.0
+    assert SWEEP_PARAMETERS["inertia_scale.arm"](1.5) == 1.5
+    for key, bad, needle in (("mass_scale.tool", 0.0, "must be > 0"),
+                             ("nominal_mass_scale.arm", -1.0, "must be > 0"),
+                             ("gain_scale.kp", -1.0, "must be >= 0"),
+                             ("gain_scale.ki", "x", "must be a number")):
+        with pytest.raises(sp.ScaraPinError, match=f"{key} {needle}"):
+            SWEEP_PARAMETERS[key](bad)
+
+
 def test_a_gains_file_names_lam_as_python_does_and_an_old_lambda_file_still_loads(tmp_path):
     """One name for the gain: files written now say 'lam' (format 3 on), the field's name;
     a format-2 file's 'lambda' (in the gains and in 'units') still loads, to the same
