@@ -4,10 +4,11 @@ the commands and their options).
 
 Every user error (bad numbers, unknown names, unreachable points, existing output
 folders) ends in one line on stderr and exit status 2; SIGINT ends it with one line and
-exit status 130, SIGTERM with exit status 143, at any moment from the interpreter's first
-40 ms on, the imports and the first compile included (a signal that lands inside an
-import or numba waits for it to end, at most the import's length); a reader that goes
-away (``| head``) ends the output, exit status 0.
+exit status 130, SIGTERM with exit status 143, at any moment from about 40 ms after the
+interpreter starts (before that, Python's own start-up has them), the imports and the
+first compile included (a signal that lands inside an import or numba waits for it to
+end, at most the import's length); a reader that goes away (``| head``) ends the
+output, exit status 0.
 """
 
 from __future__ import annotations
