@@ -13,7 +13,7 @@ import scara_pin as sp
 from scara_pin.core.errors import ScaraPinError
 from scara_pin.dynamics.friction import sized_to_actuators
 from scara_pin.engineering.catalogue import Catalogue, read_catalogue
-from scara_pin.engineering.design_map import design_map, params_for
+from scara_pin.engineering.design_map import design_map, params_for, point_id
 from scara_pin.engineering.sizing import at_cycle_time, rms_motor_torque, size_actuators
 from scara_pin.model.actuators import Transmission, servo_motor
 from scara_pin.motion.cycle import cycle_time
@@ -34,7 +34,7 @@ SMALL = Catalogue(
 @pytest.fixture(scope="module")
 def sized():
     return size_actuators("rrpr", cycle_time_s=0.55, payload=2.0, catalogue=SMALL,
-                          gridpoints=400)
+                          gridpoints=200)
 
 
 def _time(chosen, **changes):
@@ -46,7 +46,7 @@ def _time(chosen, **changes):
                                    for r, (m, t) in picks.items()}, source="test")
     robot = sp.load_robot("rrpr", actuators=aset, payload=2.0)
     fric = sized_to_actuators(Friction("dissipative"), robot.actuators)
-    return cycle_time("rrpr", payload=2.0, actuators=aset, friction=fric, gridpoints=400)
+    return cycle_time("rrpr", payload=2.0, actuators=aset, friction=fric, gridpoints=200)
 
 
 def test_the_sizing_meets_its_target_and_one_size_smaller_does_not(sized):
@@ -182,21 +182,22 @@ def test_the_split_robots_are_the_study_robot_at_half_and_reach_half_a_metre():
 
 def test_the_map_writes_records_as_it_goes_and_resumes(tmp_path):
     out = tmp_path / "map"
-    m = design_map(splits=(0.4, 0.6), payloads=(0.0,), out=out, workers=1)
+    m = design_map(splits=(0.4, 0.6), payloads=(0.0,), out=out, workers=1, gridpoints=250)
     assert [r["status"] for r in m.records] == ["ok", "ok"]
     for r in m.records:
         assert r["ratio"] == pytest.approx(r["rprr_s"] / r["rrpr_s"])
     plant = sized_to_actuators(sp.Friction("dissipative"),
                                sp.load_robot("rprr", actuators="servo-400-200-100").actuators)
     direct = cycle_time("rprr", payload=0.0, params=params_for(0.4),
-                        actuators="servo-400-200-100", friction=plant).cycle_time_s
+                        actuators="servo-400-200-100", friction=plant,
+                        gridpoints=250).cycle_time_s
     assert m.records[0]["rprr_s"] == pytest.approx(direct, rel=1e-12)
     lines = (out / "points.jsonl").read_text().splitlines()
     assert len(lines) == 2
     (out / "points.jsonl").write_text(lines[0] + "\n" + lines[1][:20])  # a kill mid-write
     notes = []
     again = design_map(splits=(0.4, 0.6), payloads=(0.0,), out=out, workers=1,
-                       progress=notes.append)
+                       progress=notes.append, gridpoints=250)
     assert any("1 already done, 1 to run" in n for n in notes)
     assert any("damaged" in n for n in notes)
     assert again.rows() == m.rows()
@@ -204,6 +205,13 @@ def test_the_map_writes_records_as_it_goes_and_resumes(tmp_path):
                                                "design_map.json", "design_map.png"}
     with pytest.raises(ScaraPinError, match="splits"):
         design_map(splits=(0.5, 1.5), payloads=(0.0,))
+    # the grid is part of a point: a record on another grid is not resumed as this one's
+    assert all(r["gridpoints"] == 250 for r in m.records)
+    default = {k: m.records[0][k] for k in ("split", "payload_kg", "actuators")}
+    assert m.records[0]["id"] == point_id({**default, "gridpoints": 250}) != point_id(default)
+    for bad in (1, 2.5, True, 10 ** 6):
+        with pytest.raises(ScaraPinError, match="gridpoints must be a whole number"):
+            design_map(splits=(0.5,), payloads=(0.0,), gridpoints=bad)
 
 
 def test_the_map_runs_on_dask_as_on_the_pool():
@@ -211,8 +219,9 @@ def test_the_map_runs_on_dask_as_on_the_pool():
     from distributed import LocalCluster
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster:
-        on_dask = design_map(splits=(0.45,), payloads=(1.0,), dask=cluster.scheduler_address)
-    here = design_map(splits=(0.45,), payloads=(1.0,), workers=1)
+        on_dask = design_map(splits=(0.45,), payloads=(1.0,), dask=cluster.scheduler_address,
+                             gridpoints=250)
+    here = design_map(splits=(0.45,), payloads=(1.0,), workers=1, gridpoints=250)
     assert on_dask.rows() == here.rows()
 
 
@@ -220,7 +229,7 @@ def test_a_sizing_of_the_split_robot_at_half_is_the_study_robots(sized):
     """size_actuators(params=...) builds the robot from those parameters: at a split of 0.5
     they are the study's, and the result is the same set."""
     again = size_actuators("rrpr", cycle_time_s=0.55, payload=2.0, catalogue=SMALL,
-                           gridpoints=400, params=params_for(0.5))
+                           gridpoints=200, params=params_for(0.5))
     assert {r: (c.motor, c.transmission) for r, c in again.chosen.items()} == \
         {r: (c.motor, c.transmission) for r, c in sized.chosen.items()}
     assert again.cycle.cycle_time_s == pytest.approx(sized.cycle.cycle_time_s, rel=1e-9)

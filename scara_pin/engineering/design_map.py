@@ -46,7 +46,7 @@ from ..model.actuators import ACTUATOR_SETS, get_actuator_set
 from ..model.params import RobotParams, get_preset
 from ..model.robot import load_robot
 from ..motion.cycle import cycle_time
-from ..motion.timing import GRIDPOINTS
+from ..motion.timing import GRIDPOINTS, check_gridpoints
 from ..sweeps.sweep import point_executor
 from .sizing import size_actuators
 
@@ -89,14 +89,15 @@ def point_id(point: dict) -> str:
 
 
 def point_task(point: dict) -> dict:
-    """One map point: both robots timed (on ``point["gridpoints"]``, default the timing's
-    grid); never raises (an error is the record's)."""
+    """One map point: both robots timed (and sized, with ``point["sizing"]``) on
+    ``point["gridpoints"]`` (default the timing's grid); never raises (an error is the record's)."""
     t0 = time.perf_counter()
     rec = {"id": point_id(point), **point, "L1_m": point["split"] * REACH_M,
            "L3_m": (1 - point["split"]) * REACH_M, "rprr_s": None, "rrpr_s": None,
            "ratio": None, "status": "ok", "error": ""}
     try:
         params = params_for(point["split"])
+        grid = point.get("gridpoints", GRIDPOINTS)
         times = {}
         for name in ("rprr", "rrpr"):
             robot = load_robot(name, params=params, payload=point["payload_kg"],
@@ -105,15 +106,14 @@ def point_task(point: dict) -> dict:
             times[name] = cycle_time(name, payload=point["payload_kg"], params=params,
                                      actuators=point["actuators"], placement=PLACEMENT,
                                      friction=fric,
-                                     gridpoints=point.get("gridpoints", GRIDPOINTS)
-                                     ).cycle_time_s
+                                     gridpoints=grid).cycle_time_s
         rec.update(rprr_s=times["rprr"], rrpr_s=times["rrpr"],
                    ratio=times["rprr"] / times["rrpr"])
         if point.get("sizing"):
             watts = {}
             for name in ("rprr", "rrpr"):
                 s = size_actuators(name, cycle_time_s=point["sizing"], payload=point["payload_kg"],
-                                   params=params)
+                                   params=params, gridpoints=grid)
                 watts[name] = s.total_power_w  # None: not reachable with the catalogue
             rec.update(rprr_w=watts["rprr"], rrpr_w=watts["rrpr"],
                        power_ratio=None if None in watts.values() else
@@ -196,7 +196,7 @@ def design_map(*, splits: Sequence[float] = SPLITS, payloads: Sequence[float] = 
                actuators: str = next(iter(ACTUATOR_SETS)), out: str | Path | None = None,
                workers: int | None = None, dask: str | None = None,
                progress: Callable[[str], None] | None = None,
-               sizing: float | None = None) -> DesignMap:
+               sizing: float | None = None, gridpoints: int = GRIDPOINTS) -> DesignMap:
     """The map of the module docstring.
 
     splits : L1 / (L1 + L3) values, each in (0, 1)
@@ -209,6 +209,8 @@ def design_map(*, splits: Sequence[float] = SPLITS, payloads: Sequence[float] = 
     sizing : a cycle-time target [s]: each point also sizes both designs for it
     (:func:`~scara_pin.engineering.sizing.size_actuators`, about a minute a point: give a
     coarse grid, e.g. :data:`SIZING_SPLITS` x :data:`SIZING_PAYLOADS`)
+    gridpoints : the TOPP-RA grid over each leg of the cycle (default
+    :data:`~scara_pin.motion.timing.GRIDPOINTS`; a point's record names any other)
     """
     splits = _grid(splits, "splits (L1 / (L1 + L3))", 0.0, 1.0)
     payloads = _grid(payloads, "payloads [kg]", -1e-12, 100.0)
@@ -219,8 +221,10 @@ def design_map(*, splits: Sequence[float] = SPLITS, payloads: Sequence[float] = 
         if not 0 < sizing <= 60:
             raise ScaraPinError(f"sizing (the target cycle time [s]) must lie in (0, 60], got "
                                 f"{sizing:g}")
+    gridpoints = check_gridpoints(gridpoints)
     points = [{"split": s, "payload_kg": p, "actuators": actuators}
               | ({"sizing": sizing} if sizing is not None else {})
+              | ({"gridpoints": gridpoints} if gridpoints != GRIDPOINTS else {})
               for p in payloads for s in splits]
     executor = point_executor(workers, dask, point_task)
     if out is None:

@@ -157,6 +157,16 @@ def replay(robot, friction: Friction, q, dq, ddq, *, direction=None) -> np.ndarr
         + friction.torque(v)
 
 
+def check_gridpoints(gridpoints) -> int:
+    """``gridpoints`` if it is a whole number from 2 to :data:`MAX_GRIDPOINTS` (the TOPP-RA
+    grid over a path); one line otherwise."""
+    if isinstance(gridpoints, bool) or not isinstance(gridpoints, (int, np.integer)) or \
+            not 2 <= gridpoints <= MAX_GRIDPOINTS:
+        raise ScaraPinError(f"gridpoints must be a whole number from 2 to {MAX_GRIDPOINTS:,} "
+                            f"(the TOPP-RA grid over the path), got {gridpoints!r}")
+    return int(gridpoints)
+
+
 def time_optimal(robot, waypoints, *, friction: Friction | None = None,
                  torque_limit=None, speed_limit=None,
                  gridpoints: int = GRIDPOINTS, speed_guess=None) -> TimedMotion:
@@ -178,10 +188,7 @@ def time_optimal(robot, waypoints, *, friction: Friction | None = None,
     Raises ScaraPinError when no timing exists (a limit below what the path needs at
     rest, e.g. a payload no actuator can hold), naming the joint.
     """
-    if isinstance(gridpoints, bool) or not isinstance(gridpoints, (int, np.integer)) or \
-            not 2 <= gridpoints <= MAX_GRIDPOINTS:
-        raise ScaraPinError(f"gridpoints must be a whole number from 2 to {MAX_GRIDPOINTS:,} "
-                            f"(the TOPP-RA grid over the path), got {gridpoints!r}")
+    check_gridpoints(gridpoints)
     waypoints = np.asarray(waypoints, dtype=float)
     if waypoints.ndim != 2 or waypoints.shape[1] != robot.nv or len(waypoints) < 2:
         raise ScaraPinError(f"waypoints must be (N >= 2, {robot.nv}), got {waypoints.shape}")
