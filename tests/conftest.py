@@ -45,18 +45,20 @@ def _kernels_cached() -> bool:
 
 
 def pytest_configure(config):
-    """On a cold cache with several xdist workers, compile the kernels once, in two
-    processes at once (each half of them, :func:`scara_pin.sweeps.warmup.compile_part`),
-    before the workers start: each worker then loads them instead of compiling its own."""
+    """On a cold cache with several xdist workers, compile the kernels and what the tests
+    compile beside them once, in two processes at once (each half of them,
+    ``tests/precompile.py``), before the workers start: each worker then loads them
+    instead of compiling its own."""
     import subprocess
     import sys
+    from pathlib import Path
 
     workers = getattr(config.option, "numprocesses", None)
     if hasattr(config, "workerinput") or not isinstance(workers, int) or workers < 2:
         return
     if _kernels_cached():
         return
-    parts = [subprocess.Popen([sys.executable, "-m", "scara_pin.sweeps.warmup", str(k)])
-             for k in (0, 1)]
+    script = Path(__file__).resolve().parent / "precompile.py"
+    parts = [subprocess.Popen([sys.executable, str(script), str(k)]) for k in (0, 1)]
     for p in parts:
         p.wait()

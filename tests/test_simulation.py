@@ -270,9 +270,22 @@ def test_warm_up_says_so_only_when_it_compiles(monkeypatch):
     monkeypatch.setattr(warmup, "_done", False)
     monkeypatch.setattr(warmup, "run", lambda spec, warn=True: sp.simulate(
         "rprr", "linear-1", "pd", t_end=0.002))
+    sp.simulate("rprr", "linear-1", "pd", t_end=0.002)  # loaded once: the cache is warm
     quiet: list[str] = []
     warmup.warm_up(quiet.append)
     assert quiet == []
+
+
+def test_the_two_warm_up_parts_name_kinds_that_exist():
+    """compile_part's split names kinds of KINDS (a misspelt name would compile nothing in
+    either part); a third part is refused."""
+    from scara_pin.sweeps import warmup
+
+    names = [what for what, _ in warmup.KINDS]
+    assert len(set(names)) == len(names)
+    assert set(warmup.SECOND_PART) < set(names)
+    with pytest.raises(sp.ScaraPinError, match="expected 0 or 1"):
+        warmup.compile_part(2)
 
 
 def test_simulate_takes_every_run_field_with_the_specs_default():

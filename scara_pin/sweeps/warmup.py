@@ -5,8 +5,9 @@ numba compiles each kernel on its first use and caches it on disk (``cache=True`
 fresh install compiles them all (a minute or so on two cores); after that a process loads
 them in well under a second. :func:`warm_up` makes one run of a few steps of each kind
 the engine has (the continuous ROS2 loop, sampled-data control, a model-based law, both
-together, RK4, sensor noise, the published closed-form plant; with the generated
-dynamics of both SCARAs, :mod:`scara_pin.dynamics.codegen`) and the metrics' kernels,
+together, RK4, sensor noise, the published closed-form plants; with the generated
+dynamics of both SCARAs, bare and with the motors' rotor inertia as armature, another
+structure of :mod:`scara_pin.dynamics.codegen`) and the metrics' kernels,
 before a pool forks: the forked workers inherit the compiled code instead of each
 compiling its own copy. When that takes a while (the cache is cold) it says so: one line
 at the start, then one for each kind of run.
@@ -23,10 +24,13 @@ from ..control import REGISTRY
 from ..core.errors import ScaraPinError
 from ..dynamics.plant import ClosedFormPlant, PinocchioPlant
 from ..metrics.tracking import contour_error
+from ..model.actuators import ACTUATOR_SETS
 from ..model.robot import load_robot
 from ..sim.simulate import run
 from ..sim.spec import RunSpec
 
+#: The actuator set of the report's sections 7-10 (its rotors' inertia as armature).
+ACTUATED = next(iter(ACTUATOR_SETS))
 #: One short run of each kind of loop the engine has: (what it compiles, the spec).
 KINDS: tuple[tuple[str, RunSpec], ...] = (
     ("the ROS2 loop", RunSpec("rprr", "linear-1", "apd-smc", "published", t_end=0.002)),
@@ -43,7 +47,19 @@ KINDS: tuple[tuple[str, RunSpec], ...] = (
                                       plant="rprr-code")),
     ("the standard SCARA's generated dynamics", RunSpec("rrpr", "linear-1", "pd", "published",
                                                         t_end=0.002)),
+    ("the standard SCARA's closed-form plant", RunSpec("rrpr", "linear-1", "pd", "published",
+                                                       t_end=0.002, plant="rrpr-text")),
+    # a rotor's inertia as armature is another structure of the generated code
+    ("the actuated variant (motors, sampled, delayed)",
+     RunSpec("rprr", "linear-1", "pd", "physical", t_end=0.002, actuators=ACTUATED,
+             control_rate=4000, control_delay=1)),
+    ("the actuated standard SCARA", RunSpec("rrpr", "linear-1", "pd", "physical", t_end=0.002,
+                                            actuators=ACTUATED)),
 )
+#: The kinds the second of two processes builds (their plants only: the first compiles
+#: every loop), so that a cold cache takes about as long in each.
+SECOND_PART = ("the closed-form plant", "the standard SCARA's generated dynamics",
+               "the standard SCARA's closed-form plant", "the actuated standard SCARA")
 #: After this long [s] without finishing, the kernels are being compiled: say so.
 ANNOUNCE_AFTER_S = 0.5
 
@@ -63,21 +79,28 @@ def _compile_kind(spec: RunSpec) -> None:
 def compile_part(part: int) -> None:
     """Half of what :func:`warm_up` compiles, into numba's on-disk cache, for two processes
     to compile at once on a cold cache (neither half compiles what the other does): part 0
-    the engine's loops with the variant's generated dynamics (the first six
-    :data:`KINDS`) and every law; part 1 the closed-form plant's steps and the standard
-    SCARA's generated dynamics."""
-    if part == 0:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # a 2 ms run's step and path warnings
-            for _, spec in KINDS[:6]:
+    runs the engine's loops of the :data:`KINDS` not in :data:`SECOND_PART` and compiles
+    every law; part 1 builds the plants of :data:`SECOND_PART` (the closed-form plants'
+    steps and the standard SCARA's generated dynamics)."""
+    if part not in (0, 1):
+        raise ScaraPinError(f"warm-up part {part!r}: expected 0 or 1")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a 2 ms run's step and path warnings
+        for what, spec in KINDS:
+            if part == 0 and what not in SECOND_PART:
                 _compile_kind(spec)
+            elif part == 1 and what in SECOND_PART:
+                _plant_of(spec)
+    if part == 0:
         for law in REGISTRY.values():
             law.address  # noqa: B018 - compiles (or loads) its cfunc
-    elif part == 1:
-        ClosedFormPlant("rprr-code")
-        PinocchioPlant(load_robot("rrpr"))
-    else:
-        raise ScaraPinError(f"warm-up part {part!r}: expected 0 or 1")
+
+
+def _plant_of(spec: RunSpec):
+    """The plant a run of ``spec`` simulates (built: its compiled steps loaded)."""
+    if spec.plant == "pinocchio":
+        return PinocchioPlant(load_robot(spec.robot_name, actuators=spec.actuators))
+    return ClosedFormPlant(spec.plant)
 
 
 def warm_up(note: Callable[[str], None] | None = None) -> float:
@@ -119,7 +142,7 @@ def warm_up(note: Callable[[str], None] | None = None) -> float:
     return elapsed
 
 
-__all__ = ["KINDS", "compile_part", "warm_up"]
+__all__ = ["ACTUATED", "KINDS", "SECOND_PART", "compile_part", "warm_up"]
 
 
 if __name__ == "__main__":  # python -m scara_pin.sweeps.warmup PART
