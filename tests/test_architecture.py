@@ -112,6 +112,8 @@ LAZY = {
     "scara_pin.viz.server": "as scara_pin.viz.scene",
     "scara_pin.commands": "the CLI owns its signals before the library loads (seconds, cold)",
     "scara_pin.parser": "the CLI owns its signals before its options are built",
+    "yourdfpy": "only for a yourdfpy.URDF (build_urdf): its trimesh, networkx and "
+                "scipy.spatial cost 0.45 s at every start",
 }
 
 

@@ -18,6 +18,27 @@ def test_committed_urdf_matches_generator(topology):
     )
 
 
+@pytest.mark.parametrize("topology", ["rprr", "rrpr"])
+def test_yourdfpy_reads_the_urdf_and_writes_it_back_the_same(topology):
+    """An independent URDF library (yourdfpy, :func:`build_urdf`) parses what the writer
+    produces, for a payload and for other link lengths, and writes every element and
+    attribute back the same (its FK is checked in test_kinematics)."""
+    from lxml import etree
+
+    from scara_pin.engineering.design_map import params_for
+    from scara_pin.model.urdf import build_urdf
+
+    for params in (sp.get_preset("thesis").replace(payload=2.0), params_for(0.3)):
+        ours = etree.fromstring(urdf_string(topology, params).encode(),
+                                etree.XMLParser(remove_blank_text=True))
+        ours.remove(ours[0])  # the header comment
+        theirs = build_urdf(topology, params).write_xml().getroot()
+        for axis in theirs.findall("joint[@type='fixed']/axis"):  # yourdfpy's default
+            axis.getparent().remove(axis)  # (1 0 0) for a joint given none
+        assert etree.tostring(theirs) == etree.tostring(ours)
+        assert build_urdf(topology, params).robot.name == f"scara_{topology}"
+
+
 @pytest.mark.parametrize("preset", ["thesis", "table-5.1"])
 def test_inertias_are_physically_valid(preset):
     for part in sp.get_preset(preset).parts:

@@ -358,4 +358,16 @@ MUTANTS = [
      '_DEFER_IN = ("numba", "llvmlite")', "tests/test_hostile.py"),
     ("signal-timer-kept", "scara_pin/cli.py", "            timer.cancel()",
      "            pass", "tests/test_hostile.py"),
+    # the URDF writer (scara_pin/model/urdf.py)
+    ("urdf-pitch-sign", "scara_pin/model/urdf.py",
+     "float(np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0])))",
+     "float(np.arctan2(R[2, 0], np.hypot(R[0, 0], R[1, 0])))", "tests/test_urdf.py"),
+    ("urdf-payload-dropped", "scara_pin/model/urdf.py",
+     "lumped = Part(part.name, part.mass + extra_mass, part.length, part.com, part.izz)",
+     "lumped = Part(part.name, part.mass, part.length, part.com, part.izz)",
+     "tests/test_urdf.py tests/test_dynamics.py"),
+    ("urdf-inertia-swapped", "scara_pin/model/urdf.py",
+     '((0, 0, "x", "x"), (0, 1, "x", "y"), (0, 2, "x", "z"), (1, 1, "y", "y"),',
+     '((0, 0, "x", "x"), (1, 1, "x", "y"), (0, 2, "x", "z"), (0, 1, "y", "y"),',
+     "tests/test_urdf.py"),
 ]

@@ -1,4 +1,5 @@
-"""URDF generation for both SCARA topologies from one parameter set (yourdfpy).
+"""URDF generation for both SCARA topologies from one parameter set (lxml; yourdfpy reads
+the result back in the tests, an independent parser, and in :func:`build_urdf`).
 
 ``rprr`` (variant):  base -R(z)- arm -P(z)- slider -R(z)- forearm -R(z)- tool
 ``rrpr`` (standard): base -R(z)- arm -R(z)- forearm -P(z)- slider -R(z)- tool
@@ -19,10 +20,10 @@ real shape.
 from __future__ import annotations
 
 import functools
+import io
 from pathlib import Path
 
 import numpy as np
-import yourdfpy
 from lxml import etree
 
 from ..core.errors import ScaraPinError
@@ -68,117 +69,116 @@ def check_inertia(inertia: np.ndarray) -> None:
         raise ScaraPinError(f"principal moments {principal} break the triangle inequality")
 
 
-def _translation(x=0.0, y=0.0, z=0.0) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, 3] = (x, y, z)
-    return T
+def _numbers(values) -> str:
+    """A URDF attribute of numbers: each as Python prints a float, space-separated."""
+    return " ".join(str(float(v)) for v in np.atleast_1d(values))
 
 
-def _material(name: str) -> yourdfpy.Material:
-    color = yourdfpy.Color(rgba=np.array(_COLORS[name]))
-    return yourdfpy.Material(name=f"{name}_color", color=color)
+def _rpy(R: np.ndarray) -> tuple[float, float, float]:
+    """Roll, pitch, yaw [rad] of a rotation matrix (fixed axes x, y, z: URDF's rpy)."""
+    return (float(np.arctan2(R[2, 1], R[2, 2])),
+            float(np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0]))),
+            float(np.arctan2(R[1, 0], R[0, 0])))
 
 
-def _box_link(part: Part, height: float) -> yourdfpy.Link:
-    """A horizontal link along +x from its proximal axis (arm, forearm)."""
-    inertia = inertia_tensor(part, height)
+def _origin(parent: etree._Element, x=0.0, y=0.0, z=0.0, R=None) -> None:
+    etree.SubElement(parent, "origin", xyz=_numbers((x, y, z)),
+                     rpy=_numbers(_rpy(np.eye(3) if R is None else R)))
+
+
+def _visual(link: etree._Element, name: str, colour: str, origin: dict, geometry: str,
+            **size) -> None:
+    visual = etree.SubElement(link, "visual", name=name)
+    etree.SubElement(etree.SubElement(visual, "geometry"), geometry,
+                     **{k: _numbers(v) for k, v in size.items()})
+    _origin(visual, **origin)
+    material = etree.SubElement(visual, "material", name=f"{colour}_color")
+    etree.SubElement(material, "color", rgba=_numbers(_COLORS[colour]))
+
+
+def _inertial(link: etree._Element, mass: float, inertia: np.ndarray, com=(0.0, 0.0, 0.0)
+              ) -> None:
     check_inertia(inertia)
-    visual = yourdfpy.Visual(
-        name=f"{part.name}_visual",
-        origin=_translation(part.length / 2.0),
-        geometry=yourdfpy.Geometry(box=yourdfpy.Box(size=np.array([part.length, 0.05, height]))),
-        material=_material(part.name),
-    )
-    return yourdfpy.Link(
-        name=part.name,
-        inertial=yourdfpy.Inertial(origin=_translation(part.com), mass=part.mass, inertia=inertia),
-        visuals=[visual],
-        collisions=[],
-    )
+    inertial = etree.SubElement(link, "inertial")
+    _origin(inertial, *com)
+    etree.SubElement(inertial, "mass", value=_numbers(mass))
+    etree.SubElement(inertial, "inertia", **{
+        f"i{a}{b}": _numbers(inertia[i, j]) for i, j, a, b in
+        ((0, 0, "x", "x"), (0, 1, "x", "y"), (0, 2, "x", "z"), (1, 1, "y", "y"),
+         (1, 2, "y", "z"), (2, 2, "z", "z"))})
 
 
-def _axis_link(part: Part, radius: float, *, extra_mass: float = 0.0) -> yourdfpy.Link:
+def _box_link(robot: etree._Element, part: Part, height: float) -> None:
+    """A horizontal link along +x from its proximal axis (arm, forearm)."""
+    link = etree.SubElement(robot, "link", name=part.name)
+    _inertial(link, part.mass, inertia_tensor(part, height), (part.com, 0.0, 0.0))
+    _visual(link, f"{part.name}_visual", part.name, {"x": part.length / 2.0}, "box",
+            size=(part.length, 0.05, height))
+
+
+def _axis_link(robot: etree._Element, part: Part, radius: float, *,
+               extra_mass: float = 0.0) -> None:
     """A vertical part centred on its joint axis (slider, tool); the COM is on the axis."""
     lumped = Part(part.name, part.mass + extra_mass, part.length, part.com, part.izz)
-    inertia = inertia_tensor(lumped, part.length)
-    check_inertia(inertia)
-    visual = yourdfpy.Visual(
-        name=f"{part.name}_visual",
-        origin=_translation(z=-part.length / 2.0 if part.name == "tool" else 0.0),
-        geometry=yourdfpy.Geometry(
-            cylinder=yourdfpy.Cylinder(radius=radius, length=part.length)
-        ),
-        material=_material(part.name),
-    )
-    return yourdfpy.Link(
-        name=part.name,
-        inertial=yourdfpy.Inertial(origin=np.eye(4), mass=lumped.mass, inertia=inertia),
-        visuals=[visual],
-        collisions=[],
-    )
+    link = etree.SubElement(robot, "link", name=part.name)
+    _inertial(link, lumped.mass, inertia_tensor(lumped, part.length))
+    _visual(link, f"{part.name}_visual", part.name,
+            {"z": -part.length / 2.0 if part.name == "tool" else 0.0}, "cylinder",
+            radius=radius, length=part.length)
 
 
-def _joint(name, kind, parent, child, origin) -> yourdfpy.Joint:
+def _joint(robot: etree._Element, name: str, kind: str, parent: str, child: str,
+           **origin) -> None:
+    joint = etree.SubElement(robot, "joint", name=name, type=kind)
+    etree.SubElement(joint, "parent", link=parent)
+    etree.SubElement(joint, "child", link=child)
+    _origin(joint, **origin)
+    if kind == "fixed":
+        return
+    etree.SubElement(joint, "axis", xyz=_numbers((0.0, 0.0, 1.0)))
     lim = _PRISMATIC_LIMIT if kind == "prismatic" else _REVOLUTE_LIMIT
-    return yourdfpy.Joint(
-        name=name,
-        type=kind,
-        parent=parent,
-        child=child,
-        origin=origin,
-        axis=np.array([0.0, 0.0, 1.0]),
-        limit=yourdfpy.Limit(effort=1000.0, velocity=20.0, lower=-lim, upper=lim),
-    )
+    etree.SubElement(joint, "limit", effort=_numbers(1000.0), velocity=_numbers(20.0),
+                     lower=_numbers(-lim), upper=_numbers(lim))
 
 
-def build_urdf(topology: str, params: RobotParams | None = None) -> yourdfpy.URDF:
-    """Build the URDF of ``topology`` ("rprr" or "rrpr") from ``params``.
+def urdf_tree(topology: str, params: RobotParams | None = None) -> etree._Element:
+    """The URDF of ``topology`` ("rprr" or "rrpr") for ``params`` (default the thesis
+    preset), as an lxml element.
 
     The payload, if any, is lumped into the tool (a point mass on its axis).
     """
     if topology not in ROBOT_NAMES:
         raise ScaraPinError(f"unknown robot {topology!r}: expected one of {', '.join(ROBOT_NAMES)}")
     p = params or get_preset("thesis")
-    base = yourdfpy.Link(
-        name="base_link",
-        inertial=None,
-        visuals=[
-            yourdfpy.Visual(
-                name="base_visual",
-                origin=_translation(z=p.d0 / 2.0),
-                geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=0.05, length=p.d0)),
-                material=_material("base"),
-            )
-        ],
-        collisions=[],
-    )
-    links = [
-        base,
-        _box_link(p.arm, LINK_HEIGHT),
-        _axis_link(p.slider, 0.025),
-        _box_link(p.forearm, LINK_HEIGHT),
-        _axis_link(p.tool, 0.015, extra_mass=p.payload),
-        yourdfpy.Link(name="ee", inertial=None, visuals=[], collisions=[]),
-    ]
+    robot = etree.Element("robot", name=f"scara_{topology}")
+    base = etree.SubElement(robot, "link", name="base_link")
+    _visual(base, "base_visual", "base", {"z": p.d0 / 2.0}, "cylinder", radius=0.05,
+            length=p.d0)
+    _box_link(robot, p.arm, LINK_HEIGHT)
+    _axis_link(robot, p.slider, 0.025)
+    _box_link(robot, p.forearm, LINK_HEIGHT)
+    _axis_link(robot, p.tool, 0.015, extra_mass=p.payload)
+    etree.SubElement(robot, "link", name="ee")
+    _joint(robot, "joint1", "revolute", "base_link", "arm", z=p.d0)
     if topology == "rprr":
-        joints = [
-            _joint("joint1", "revolute", "base_link", "arm", _translation(z=p.d0)),
-            _joint("joint2", "prismatic", "arm", "slider", _translation(p.L1)),
-            _joint("joint3", "revolute", "slider", "forearm", np.eye(4)),
-            _joint("joint4", "revolute", "forearm", "tool", _translation(p.L3)),
-        ]
+        _joint(robot, "joint2", "prismatic", "arm", "slider", x=p.L1)
+        _joint(robot, "joint3", "revolute", "slider", "forearm")
+        _joint(robot, "joint4", "revolute", "forearm", "tool", x=p.L3)
     else:
-        joints = [
-            _joint("joint1", "revolute", "base_link", "arm", _translation(z=p.d0)),
-            _joint("joint2", "revolute", "arm", "forearm", _translation(p.L1)),
-            _joint("joint3", "prismatic", "forearm", "slider", _translation(p.L3)),
-            _joint("joint4", "revolute", "slider", "tool", np.eye(4)),
-        ]
-    joints.append(yourdfpy.Joint(name="ee_joint", type="fixed", parent="tool", child="ee",
-                                 origin=np.eye(4)))
-    robot = yourdfpy.Robot(name=f"scara_{topology}", links=links, joints=joints,
-                           materials=[], transmission=[], gazebo=[])
-    return yourdfpy.URDF(robot=robot, build_scene_graph=False, load_meshes=False)
+        _joint(robot, "joint2", "revolute", "arm", "forearm", x=p.L1)
+        _joint(robot, "joint3", "prismatic", "forearm", "slider", x=p.L3)
+        _joint(robot, "joint4", "revolute", "slider", "tool")
+    _joint(robot, "ee_joint", "fixed", "tool", "ee")
+    return robot
+
+
+def build_urdf(topology: str, params: RobotParams | None = None):
+    """The URDF of :func:`urdf_tree` as a ``yourdfpy.URDF`` (its scene graph, forward
+    kinematics and meshes; yourdfpy is imported here, not at start)."""
+    import yourdfpy
+
+    return yourdfpy.URDF.load(io.BytesIO(urdf_string(topology, params).encode()),
+                              build_scene_graph=True, load_meshes=False)
 
 
 def urdf_string(topology: str, params: RobotParams | None = None) -> str:
@@ -189,7 +189,7 @@ def urdf_string(topology: str, params: RobotParams | None = None) -> str:
 @functools.lru_cache(maxsize=256)
 def _urdf_string(topology: str, p: RobotParams) -> str:
     """urdf_string, cached by value (RobotParams is frozen): sweeps load many robots."""
-    root = build_urdf(topology, p).write_xml().getroot()
+    root = urdf_tree(topology, p)
     root.insert(0, etree.Comment(
         f" generated by scara_pin.model.urdf from preset {p.preset!r}"
         f" (payload {p.payload} kg, g {p.gravity} m/s^2 is not part of a URDF); do not edit "
