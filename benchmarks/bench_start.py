@@ -1,11 +1,13 @@
 """The CLI's start: CPU time of ``scara-pin --help``, of a mistyped option (its one-line
-error) and of ``import scara_pin``, each in a fresh process, against a baseline of a bare
-``python -c pass`` measured in the same run.
+error), of ``import scara_pin`` and of a command that loads the library (``dynamics``),
+each in a fresh process, against a baseline of a bare ``python -c pass`` measured in the
+same run.
 
 Run:  python benchmarks/bench_start.py [--repeats 5]
 
 Prints the median CPU time (user + system, of the child) over ``repeats`` starts.
-Goals: ``--help`` and a bad option <= 0.5 s, ``import scara_pin`` <= 1 s.
+Goals: ``--help`` and a bad option <= 0.5 s, ``import scara_pin`` <= 1 s, ``dynamics``
+<= 1.5 s.
 """
 
 from __future__ import annotations
@@ -36,7 +38,11 @@ def main() -> None:
              "scara-pin simulate --robot rprr --contoller pd (bad option)":
                  ([py, "-m", "scara_pin.cli", "simulate", "--robot", "rprr", "--contoller",
                    "pd"], 0.5),
-             "import scara_pin": ([py, "-c", "import scara_pin"], 1.0)}
+             "import scara_pin": ([py, "-c", "import scara_pin"], 1.0),
+             # the library loaded: Pinocchio, numba's cached kernels, one robot's dynamics
+             "scara-pin dynamics --robot rprr --q 0 0 0 0 --json":
+                 ([py, "-m", "scara_pin.cli", "dynamics", "--robot", "rprr", "--q", "0", "0",
+                   "0", "0", "--json"], 1.5)}
     base = None
     for label, (argv, goal) in cases.items():
         med = statistics.median(cpu(argv) for _ in range(args.repeats))
