@@ -148,8 +148,9 @@ MUTANTS = [
      "    aug[:, :n, :n] = Minv * b", f"{T_GAIN}"),
     ("zoh-gamma", "scara_pin/design/stability.py", "        W[:2 * n, :2 * n] = Phi + Gamma @ K",
      "        W[:2 * n, :2 * n] = Phi + T * aug[:2 * n, 2 * n:] @ K", f"{T_GAIN}"),
-    ("stability-worst", "scara_pin/design/stability.py", "        return self.worst < (1.0 if self.control_rate is not None else 0.0)",
-     "        return self.worst <= (1.1 if self.control_rate is not None else 0.0)", f"{T_GAIN}"),
+    ("stability-worst", "scara_pin/design/stability.py",
+     "        return 1.0 if self.control_rate is not None else 0.0",
+     "        return 1.1 if self.control_rate is not None else 0.0", f"{T_GAIN}"),
     # actuators, timing, cycle
     ("armature-n", "scara_pin/model/actuators.py", "return self.motor.rotor_inertia * self.transmission.n ** 2",
      "return self.motor.rotor_inertia * self.transmission.n", f"{T_ACT}"),

@@ -309,10 +309,12 @@ def stability_map(robot: Robot, gains, controller: str, control_rate: float | No
     if not 1 <= len(qs) <= MAX_COUNT:
         raise ScaraPinError(f"qs must hold 1 to {MAX_COUNT:,} configurations, got {len(qs)}")
     control_delay = check_delay(control_rate, control_delay)
-    measure = (lambda p: float(np.abs(p).max())) if control_rate is not None else \
-        (lambda p: float(p.real.max()))
     loop = _Loop(robot, gains, controller, or_dissipative(friction))
-    margins = np.array([measure(loop.poles(q, control_rate, control_delay)) for q in qs])
+    # every configuration's matrix, then their eigenvalues in one batched call
+    poles = np.linalg.eigvals(np.stack([loop.matrix(q, control_rate, control_delay)
+                                        for q in qs]))
+    margins = np.abs(poles).max(axis=1) if control_rate is not None else \
+        poles.real.max(axis=1)
     k = int(np.argmax(margins))
     tool = fk(robot, qs)[:, :2] if robot.is_scara else None
     return StabilityMap(float(margins[k]), qs[k].copy(), margins, qs, control_rate,

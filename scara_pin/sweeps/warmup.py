@@ -61,7 +61,7 @@ KINDS: tuple[tuple[str, RunSpec], ...] = (
 SECOND_PART = ("the closed-form plant", "the standard SCARA's generated dynamics",
                "the standard SCARA's closed-form plant", "the actuated standard SCARA")
 #: After this long [s] without finishing, the kernels are being compiled: say so.
-ANNOUNCE_AFTER_S = 0.5
+ANNOUNCE_AFTER_S = 1.5
 
 _done = False
 
