@@ -19,7 +19,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from ..core.errors import ScaraPinError
 
@@ -129,6 +128,8 @@ def integrate_scipy(loop, y0: np.ndarray, t_out: np.ndarray, *,
         if time.perf_counter() > deadline:
             raise _WallClockExceeded(t)
         return loop.rhs(t, y)
+
+    from scipy.integrate import solve_ivp  # with scipy.optimize: 0.3 s, for this path only
 
     implicit = method in ("Radau", "BDF", "LSODA")
     try:

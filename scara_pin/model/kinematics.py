@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-from scipy.optimize import brentq
 
 from ..core.errors import ScaraPinError
 from ..core.validation import as_float_array, as_state
@@ -253,6 +252,8 @@ def elbow_config(robot: Robot, theta1, theta_elbow) -> np.ndarray:
 def singular_elbow_angles(robot: Robot, *, samples: int = 721) -> np.ndarray:
     """The elbow angles in [-pi, pi] where det J = 0, found numerically (sign changes of
     det along the elbow angle, refined by Brent's method). Expected: -pi, 0, pi (Eq. 3.11)."""
+    from scipy.optimize import brentq  # scipy.optimize costs 0.16 s at every start
+
     grid = np.linspace(-np.pi, np.pi, samples)
     det = jacobian_det(robot, elbow_config(robot, np.zeros_like(grid), grid))
     scale = np.max(np.abs(det))
