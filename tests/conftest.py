@@ -62,3 +62,19 @@ def pytest_configure(config):
     parts = [subprocess.Popen([sys.executable, str(script), str(k)]) for k in (0, 1)]
     for p in parts:
         p.wait()
+
+
+#: The longest test files, longest first: with ``--dist loadfile`` a worker takes files
+#: in the order collected, so these start first and the many short files fill the other
+#: worker around them (longest-first scheduling), instead of one long file ending the
+#: run alone.
+LONGEST_FIRST = ("test_report.py", "test_design_studies.py", "test_processes.py",
+                 "test_hostile.py", "test_examples.py", "test_sweep.py", "test_actuators.py",
+                 "test_delay_and_curve.py", "test_viz.py", "test_timing.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Collect the files of :data:`LONGEST_FIRST` first, in that order; the rest and each
+    file's own tests keep their order."""
+    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
