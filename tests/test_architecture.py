@@ -114,6 +114,8 @@ LAZY = {
     "scara_pin.parser": "the CLI owns its signals before its options are built",
     "scipy.integrate": "the variable-step reference only (integrator 'scipy'): with "
                        "scipy.optimize it costs 0.3 s at every start",
+    "scipy.linalg": "expm for a hold's discrete loop only; scipy.linalg costs 0.2 s at "
+                    "every start",
     "scipy.optimize": "a root or a minimum in a few scans and fits; 0.16 s at every start",
     "yourdfpy": "only for a yourdfpy.URDF (build_urdf): its trimesh, networkx and "
                 "scipy.spatial cost 0.45 s at every start",

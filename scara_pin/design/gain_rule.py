@@ -41,7 +41,6 @@ by steps of 0.8). Otherwise it raises :class:`ScaraPinError` saying why.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm
 
 from .. import control
 from ..control.gains import Gains
@@ -135,6 +134,7 @@ def derivative_scale(robot, qs: np.ndarray, D: np.ndarray, b: np.ndarray,
     aug = np.zeros((len(Minv), 2 * n, 2 * n))
     aug[:, :n, :n] = -Minv * b
     aug[:, :n, n:] = Minv
+    from scipy.linalg import expm  # scipy.linalg: 0.2 s at every start
     E = expm(aug * T)
     Phi, GD = E[:, :n, :n], E[:, :n, n:] * D
     d = control_delay

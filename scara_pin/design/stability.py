@@ -28,7 +28,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 
 from ..control.controller import Controller
 from ..control.gains import Gains
@@ -101,6 +100,7 @@ class _Loop:
         aug = np.zeros((3 * n, 3 * n))
         aug[:2 * n, :2 * n] = Ap
         aug[n:2 * n, 2 * n:] = Minv  # B_p = [0; M^-1]
+        from scipy.linalg import expm  # scipy.linalg: 0.2 s at every start
         E = expm(aug * T)
         Phi, Gamma = E[:2 * n, :2 * n], E[:2 * n, 2 * n:]
         Kx = M @ J[n:2 * n, 2 * n:] if ctrl.adaptive else np.zeros((n, 0))
@@ -417,6 +417,7 @@ def step_response(robot: Robot, gains, controller: str, q, *, duration: float = 
     n = robot.nv
     if control_rate is None:
         t = np.linspace(0.0, duration, samples)
+        from scipy.linalg import expm  # scipy.linalg: 0.2 s at every start
         step = expm(A * (t[1] - t[0]))
     else:
         t = np.arange(int(np.ceil(duration * control_rate)) + 1) / control_rate
