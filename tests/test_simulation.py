@@ -224,6 +224,11 @@ def test_run_many_takes_one_spec_or_many_and_records_failures():
     bad = spec.replace(control_rate=1000.0, gains=THESIS_GAINS, t_end=0.2)  # diverges
     out = run_many([spec, bad], workers=1, failures="record")
     assert isinstance(out[1], Failure) and "diverged" in out[1].message
+    # named as a sweep's record names it: a divergence, or any other error with its type
+    assert out[1].kind == "DivergenceError" and out[1].status == "diverged"
+    assert out[1].error == out[1].message
+    other = Failure(spec, "ScaraPinError", "no timing")
+    assert (other.status, other.error) == ("failed", "ScaraPinError: no timing")
     with pytest.raises(ScaraPinError, match="diverged"):
         run_many([spec, bad], workers=1)
 

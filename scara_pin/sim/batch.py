@@ -30,6 +30,18 @@ class Failure:
     kind: str
     message: str
 
+    @property
+    def status(self) -> str:
+        """As a sweep's record names it: "diverged" (the integration ran away) or
+        "failed" (any other error)."""
+        return "diverged" if self.kind == "DivergenceError" else "failed"
+
+    @property
+    def error(self) -> str:
+        """As a sweep's record words it: the message of a divergence, else the error's
+        type and message."""
+        return self.message if self.status == "diverged" else f"{self.kind}: {self.message}"
+
 
 def run_spec(spec: RunSpec) -> SimulationResult:
     """Run one spec quietly (no singular-path warnings; module-level for workers)."""

@@ -5,10 +5,9 @@ from __future__ import annotations
 from scara_pin.control.controller import STUDY_CONTROLLERS
 from scara_pin.core.document import Section, Text
 from scara_pin.metrics.tracking import joint_error, task_rms, torque
-from scara_pin.report.build import quarter_step
+from scara_pin.sim.batch import Failure
 from scara_pin.sim.figures import CONTROLLER_COLORS
 from scara_pin.sim.spec import RunSpec
-from scara_pin.sweeps.sweep import sweep_task
 
 ROBOTS = ("rprr", "rrpr")
 
@@ -100,19 +99,18 @@ def build(ctx) -> Section:
                     for (w, r, c, v) in data if c == "apd-smc")
     # sampled-data control: do the study's gains survive a digital controller?
     rates = (1e3, 1e4, 1e5)
+    specs = [RunSpec("rprr", traj, c, "physical", t_end=0.05, control_rate=rate)
+             for c in STUDY_CONTROLLERS for rate in rates]
+    runs, fine_runs = ctx.checked_runs(specs, failures="record")  # a divergence recorded
     stab_rows, stab_fine, stable = [], [], {}
-    for c in STUDY_CONTROLLERS:
-        for rate in rates:
-            point = {"robot": "rprr", "trajectory": traj, "controller": c,
-                     "conventions": "physical", "t_end": 0.05, "control_rate": rate}
-            rec = sweep_task(point)
-            finer = sweep_task({**point, "dt": quarter_step(RunSpec(**point)).dt})
-            stable[(c, rate)] = rec["status"] == "ok" and finer["status"] == "ok"
-            # the table quotes the finer run (its fine rows) beside the status at the step
-            stab_rows.append([c, rate, rec["status"], rec["status"],
-                              rec["error"].split(";")[0]])
-            stab_fine.append([c, rate, finer["status"], rec["status"],
-                              finer["error"].split(";")[0]])
+    for s, run, finer in zip(specs, runs, fine_runs, strict=True):
+        status, fine_status = (r.status if isinstance(r, Failure) else "ok"
+                               for r in (run, finer))
+        stable[(s.controller, s.control_rate)] = status == fine_status == "ok"
+        # the table quotes the finer run (its fine rows) beside the status at the step
+        for out, r, st in ((stab_rows, run, status), (stab_fine, finer, fine_status)):
+            detail = r.error.split(";")[0] if isinstance(r, Failure) else ""
+            out.append([s.controller, s.control_rate, st, status, detail])
     sec.add(ctx.table("sampled_data", ["controller", "control rate [Hz]", "status",
                                        "status at the step (4 x)", "detail"],
                       stab_rows, "the study's gains under sampled-data control (zero-order "
