@@ -86,22 +86,26 @@ def test_the_controller_sections_run_every_registered_law(quick_report):
     assert all(r["status"] != "diverged" for r in table(quick_report, "digital")["rows"])
 
 
-def test_one_process_builds_the_same_tables(tmp_path, monkeypatch):
-    """A section built in the forked second process comes out as it does in this one
-    (workers=1 builds every section here, in order); the child's runs are counted, none
-    twice. Shown on two cheap sections, one of them sent to the second process (the quick
-    report above runs the real split)."""
+def test_a_section_built_in_the_second_process_is_the_same(quick_report, tmp_path,
+                                                          monkeypatch):
+    """A section built in the forked second process comes out as it does in this one: the
+    quick report built robustness here; sent to the second process (with equations
+    here), its tables are the same, its runs counted and none twice."""
     monkeypatch.setattr("scara_pin.report.build.SECOND_PROCESS", ("robustness",))
     split = write_report(tmp_path / "two", sections=["equations", "robustness"], quick=True)
-    one = write_report(tmp_path / "one", sections=["equations", "robustness"], quick=True,
+    timings = json.loads((split / "timings.json").read_text())
+    assert timings["processes"] == 2 and timings["simulated_twice"] == 0
+    assert timings["simulations"] > 0
+    for name in ("robustness", "robustness_spread", "sampled_data", "equations_rprr_code"):
+        assert table(split, name)["rows"] == table(quick_report, name)["rows"], name
+
+
+def test_one_process_builds_every_section_here(tmp_path):
+    """workers=1 builds every section in this process, in order (two cheap ones)."""
+    out = write_report(tmp_path / "one", sections=["models", "equations"], quick=True,
                        workers=1)
-    timings = {k: json.loads((out / "timings.json").read_text()) for k, out in
-               (("two", split), ("one", one))}
-    assert (timings["two"]["processes"], timings["one"]["processes"]) == (2, 1)
-    assert timings["two"]["simulations"] == timings["one"]["simulations"] > 0
-    assert timings["two"]["simulated_twice"] == 0
-    for name in ("robustness", "robustness_spread", "equations_rprr_code"):
-        assert table(one, name)["rows"] == table(split, name)["rows"], name
+    timings = json.loads((out / "timings.json").read_text())
+    assert timings["processes"] == 1 and list(timings["sections_s"]) == ["models", "equations"]
 
 
 def test_study_tables_agree_with_direct_library_calls(quick_report):
