@@ -359,6 +359,15 @@ MUTANTS = [
      '_DEFER_IN = ("numba", "llvmlite")', "tests/test_hostile.py"),
     ("signal-timer-kept", "scara_pin/cli.py", "            timer.cancel()",
      "            pass", "tests/test_hostile.py"),
+    # a design map's grid, a failure's status (session 13)
+    ("map-grid-ignored", "scara_pin/engineering/design_map.py",
+     "                                     gridpoints=grid).cycle_time_s",
+     "                                     gridpoints=GRIDPOINTS).cycle_time_s",
+     "tests/test_design_studies.py"),
+    ("failure-status", "scara_pin/sim/batch.py",
+     'return "diverged" if self.kind == "DivergenceError" else "failed"',
+     'return "diverged" if self.kind == "ScaraPinError" else "failed"',
+     "tests/test_simulation.py"),
     # the URDF writer (scara_pin/model/urdf.py)
     ("urdf-pitch-sign", "scara_pin/model/urdf.py",
      "float(np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0])))",
