@@ -109,7 +109,9 @@ def _friction(spec: RunSpec, conv: dict, robot: Robot) -> Friction:
                     FrictionParams().scaled(spec.friction_scale), spec.smooth_eps)
 
 
-def _plant(spec: RunSpec, robot: Robot):
+def plant_of(spec: RunSpec, robot: Robot):
+    """The plant a run of ``spec`` simulates on ``robot`` (its robot as loaded for the
+    run): Pinocchio's model, or a published closed-form one."""
     if not isinstance(spec.plant, str):
         return spec.plant
     if spec.plant == "pinocchio":
@@ -218,7 +220,7 @@ def plan_run(spec: RunSpec, *, warn: bool = True, max_steps: int = MAX_STEPS) ->
                       torque_curve=curve)
     ref_mode = spec.reference or conv["reference"]
     ref = make_reference(robot, spec.trajectory, ref_mode, elbow=spec.elbow, warn=warn)
-    plant = _plant(spec, robot)
+    plant = plant_of(spec, robot)
     integrator = spec.integrator
     dt = DEFAULT_DT[spec.conventions] if spec.dt is None else spec.dt
     T = ref.duration if spec.t_end is None else spec.t_end

@@ -22,11 +22,10 @@ from collections.abc import Callable
 
 from ..control import REGISTRY
 from ..core.errors import ScaraPinError
-from ..dynamics.plant import ClosedFormPlant, PinocchioPlant
 from ..metrics.tracking import contour_error
 from ..model.actuators import ACTUATOR_SETS
 from ..model.robot import load_robot
-from ..sim.simulate import run
+from ..sim.simulate import plant_of, run
 from ..sim.spec import RunSpec
 
 #: The actuator set of the report's sections 7-10 (its rotors' inertia as armature).
@@ -98,9 +97,7 @@ def compile_part(part: int) -> None:
 
 def _plant_of(spec: RunSpec):
     """The plant a run of ``spec`` simulates (built: its compiled steps loaded)."""
-    if spec.plant == "pinocchio":
-        return PinocchioPlant(load_robot(spec.robot_name, actuators=spec.actuators))
-    return ClosedFormPlant(spec.plant)
+    return plant_of(spec, load_robot(spec.robot_name, actuators=spec.actuators))
 
 
 def warm_up(note: Callable[[str], None] | None = None) -> float:
