@@ -17,7 +17,7 @@ from . import __version__
 from .core.errors import ScaraPinError
 from .core.lazy import LazyNames
 from .core.validation import MAX_DELAY_SAMPLES, MAX_RUNS, delay, suggestion
-from .model.actuators import ACTUATOR_SETS
+from .model.actuators import ACTUATOR_SETS, DEFAULT_SET
 from .model.params import MAX_PAYLOAD_KG, PRESETS, ROBOT_NAMES
 from .sim.options import (
     CONTROLLERS,
@@ -256,8 +256,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="which robot (default both)")
     p.add_argument("--payload", type=_PAYLOAD, default=2.0, help="payload [kg] (default 2)")
     p.add_argument("--actuators", choices=tuple(ACTUATOR_SETS),
-                   default=next(iter(ACTUATOR_SETS)), help="the actuator set (default: "
-                   f"{next(iter(ACTUATOR_SETS))})")
+                   default=DEFAULT_SET, help="the actuator set (default: "
+                   f"{DEFAULT_SET})")
     p.add_argument("--placement", choices=_PLACEMENTS, metavar="PLACEMENT", default="mid",
                    help=_Lazy(lambda: "the 305 mm segment's distance from the base axis: "
                               + ", ".join(f"{k} {v:g} m" for k, v
@@ -309,8 +309,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--payloads", type=float, nargs="+", metavar="KG", default=None,
                    help="payloads [kg] (default 0 to 5 by 1)")
     p.add_argument("--actuators", choices=tuple(ACTUATOR_SETS),
-                   default=next(iter(ACTUATOR_SETS)), help="the actuator set of both designs "
-                   f"(default {next(iter(ACTUATOR_SETS))})")
+                   default=DEFAULT_SET, help="the actuator set of both designs "
+                   f"(default {DEFAULT_SET})")
     p.add_argument("--out", metavar="DIR", default=None,
                    help="write points.jsonl as points finish (an interrupted map resumes "
                    "there), then design_map.csv, .json and .png (default: nothing written)")

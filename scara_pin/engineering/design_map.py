@@ -42,7 +42,7 @@ from ..core.io import (
 )
 from ..core.validation import number
 from ..dynamics.friction import study_friction_sized
-from ..model.actuators import ACTUATOR_SETS, get_actuator_set
+from ..model.actuators import DEFAULT_SET, get_actuator_set
 from ..model.params import RobotParams, get_preset
 from ..model.robot import load_robot
 from ..motion.cycle import cycle_time
@@ -193,7 +193,7 @@ def _grid(values, name, low, high) -> tuple[float, ...]:
 
 
 def design_map(*, splits: Sequence[float] = SPLITS, payloads: Sequence[float] = PAYLOADS,
-               actuators: str = next(iter(ACTUATOR_SETS)), out: str | Path | None = None,
+               actuators: str = DEFAULT_SET, out: str | Path | None = None,
                workers: int | None = None, dask: str | None = None,
                progress: Callable[[str], None] | None = None,
                sizing: float | None = None, gridpoints: int = GRIDPOINTS) -> DesignMap:

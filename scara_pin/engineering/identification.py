@@ -27,13 +27,13 @@ from ..dynamics.identification import (
     true_parameters,
 )
 from ..metrics.tracking import missed_joints, task_rms, yaw_error
-from ..model.actuators import ACTUATOR_SETS
+from ..model.actuators import DEFAULT_SET
 from ..model.robot import load_robot
 from ..motion.excitation import exciting_trajectory
 from ..sim.simulate import simulate
 
 #: The loop's plant and control: the comparison's default actuator set, 4 kHz, one sample.
-ACTUATORS = next(iter(ACTUATOR_SETS))
+ACTUATORS = DEFAULT_SET
 RATE_HZ = 4000.0
 DELAY = 1
 PERIODS = 2

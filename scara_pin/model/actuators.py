@@ -218,6 +218,9 @@ ACTUATOR_SETS: Mapping[str, ActuatorSet] = MappingProxyType({
         "servo-750-400-200", {"base": 750, "elbow": 400, "lift": 200, "tool": 100},
         "the same transmissions with the next motor size up: 750/400/200/100 W"),
 })  # read-only: one caller cannot change every later caller's motors
+#: The set a command or study uses when none is named (the first of :data:`ACTUATOR_SETS`):
+#: the plant of the report's sections 7-11.
+DEFAULT_SET: str = next(iter(ACTUATOR_SETS))
 
 
 def get_actuator_set(name: str) -> ActuatorSet:
@@ -239,5 +242,5 @@ def joint_limits(actuators) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             np.array([a.speed_limit for a in actuators]))
 
 
-__all__ = ["ACTUATOR_SETS", "Actuator", "ActuatorSet", "Motor", "SERVO_SIZES", "Transmission",
-           "get_actuator_set", "joint_limits", "servo_motor"]
+__all__ = ["ACTUATOR_SETS", "DEFAULT_SET", "Actuator", "ActuatorSet", "Motor", "SERVO_SIZES",
+           "Transmission", "get_actuator_set", "joint_limits", "servo_motor"]

@@ -18,7 +18,7 @@ import numpy as np
 from ..core.errors import ScaraPinError
 from ..core.validation import choice, positive
 from ..dynamics.friction import Friction
-from ..model.actuators import ACTUATOR_SETS
+from ..model.actuators import DEFAULT_SET
 from ..model.kinematics import ik
 from ..model.robot import Robot, as_robot, load_robot
 from .timing import GRIDPOINTS, TimedMotion, time_optimal
@@ -172,7 +172,7 @@ def cycle_time(robot_name: str, *, payload: float = 2.0, actuators: str | None =
     built into its URDF and loaded through Pinocchio as ``load_robot`` does
     """
     positive(payload, "payload [kg]", allow_zero=True)
-    actuators = actuators or next(iter(ACTUATOR_SETS))
+    actuators = actuators or DEFAULT_SET
     robot = load_robot(robot_name, payload=payload, actuators=actuators, params=params)
     if not robot.is_scara:
         raise ScaraPinError("the standard cycle is for rprr and rrpr")

@@ -23,13 +23,13 @@ from collections.abc import Callable
 from ..control import REGISTRY
 from ..core.errors import ScaraPinError
 from ..metrics.tracking import contour_error
-from ..model.actuators import ACTUATOR_SETS
+from ..model.actuators import DEFAULT_SET
 from ..model.robot import load_robot
 from ..sim.simulate import plant_of, run
 from ..sim.spec import RunSpec
 
 #: The actuator set of the report's sections 7-10 (its rotors' inertia as armature).
-ACTUATED = next(iter(ACTUATOR_SETS))
+ACTUATED = DEFAULT_SET
 #: One short run of each kind of loop the engine has: (what it compiles, the spec).
 KINDS: tuple[tuple[str, RunSpec], ...] = (
     ("the ROS2 loop", RunSpec("rprr", "linear-1", "apd-smc", "published", t_end=0.002)),

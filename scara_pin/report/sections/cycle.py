@@ -7,7 +7,7 @@ import numpy as np
 
 from scara_pin.control.controller import CONTROLLERS
 from scara_pin.core.document import Section, Text
-from scara_pin.model.actuators import ACTUATOR_SETS, ROLE_ORDER
+from scara_pin.model.actuators import ACTUATOR_SETS, DEFAULT_SET, ROLE_ORDER
 from scara_pin.motion.cycle import (
     ACROSS,
     BLEND_RADIUS,
@@ -54,7 +54,7 @@ def settle(r, t_end: float) -> tuple[float, float, float | None]:
 
 def build(ctx) -> Section:
     sec = Section("cycle", "9. Actuators and the standard cycle")
-    default = next(iter(ACTUATOR_SETS))
+    default = DEFAULT_SET
     sec.add(Text(
         "The study's joints are ideal torque sources. Here each joint gets a servo motor "
         "and a transmission by role, the same on both robots (`sp.ACTUATOR_SETS`: "

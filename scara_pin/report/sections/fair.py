@@ -26,7 +26,7 @@ from scara_pin.metrics.tracking import (
     torque,
     yaw_error,
 )
-from scara_pin.model.actuators import ACTUATOR_SETS
+from scara_pin.model.actuators import ACTUATOR_SETS, DEFAULT_SET
 from scara_pin.model.params import get_preset
 from scara_pin.model.robot import load_robot
 from scara_pin.motion.trajectory import STUDY_TRAJECTORIES, linear
@@ -40,7 +40,7 @@ ROBOTS = ("rprr", "rrpr")
 #: The plant of sections 7-10: both robots carry this actuator set (rotor inertia as
 #: armature, the torque-speed curves as the engine's clamp); the study's ideal torque sources
 #: are one condition of table fair_decision.
-PLANT_ACTUATORS = next(iter(ACTUATOR_SETS))
+PLANT_ACTUATORS = DEFAULT_SET
 #: The study's friction (Eq. 4.11, dissipative sign): the same 10 N m static friction on
 #: every joint, a 2e-4 kg m^2 tool included; a condition of table fair_decision.
 STUDY_FRICTION = Friction("dissipative")
