@@ -50,7 +50,7 @@ from ..core.validation import rate as rate_hz
 from ..dynamics.friction import Friction, or_dissipative
 from ..dynamics.terms import mass_matrix
 from ..model.robot import as_robot
-from .stability import check_delay, configurations, stability_map
+from .stability import check_delay, configurations, expm, stability_map
 
 #: The static error bound per joint kind (rad, m): Kp_j >= fs_j / e_j.
 ERROR_BOUND = {"rad": 0.02, "m": 0.002}
@@ -134,7 +134,6 @@ def derivative_scale(robot, qs: np.ndarray, D: np.ndarray, b: np.ndarray,
     aug = np.zeros((len(Minv), 2 * n, 2 * n))
     aug[:, :n, :n] = -Minv * b
     aug[:, :n, n:] = Minv
-    from scipy.linalg import expm  # scipy.linalg: 0.2 s at every start
     E = expm(aug * T)
     Phi, GD = E[:, :n, :n], E[:, :n, n:] * D
     d = control_delay

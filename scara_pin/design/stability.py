@@ -40,6 +40,14 @@ from ..model.kinematics import fk
 from ..model.robot import Robot, as_robot, joint_range
 
 
+def expm(A: np.ndarray) -> np.ndarray:
+    """scipy.linalg.expm (of a stack of matrices too), imported at its first use:
+    scipy.linalg costs 0.2 s at every start of a command that never discretises a loop."""
+    from scipy.linalg import expm as scipy_expm
+
+    return scipy_expm(A)
+
+
 class _HeldReference:
     """The reference held at q: a one-sample table, the same at any t (``q`` may be
     changed: the engine's point evaluations read it)."""
@@ -100,7 +108,6 @@ class _Loop:
         aug = np.zeros((3 * n, 3 * n))
         aug[:2 * n, :2 * n] = Ap
         aug[n:2 * n, 2 * n:] = Minv  # B_p = [0; M^-1]
-        from scipy.linalg import expm  # scipy.linalg: 0.2 s at every start
         E = expm(aug * T)
         Phi, Gamma = E[:2 * n, :2 * n], E[:2 * n, 2 * n:]
         Kx = M @ J[n:2 * n, 2 * n:] if ctrl.adaptive else np.zeros((n, 0))
@@ -417,7 +424,6 @@ def step_response(robot: Robot, gains, controller: str, q, *, duration: float = 
     n = robot.nv
     if control_rate is None:
         t = np.linspace(0.0, duration, samples)
-        from scipy.linalg import expm  # scipy.linalg: 0.2 s at every start
         step = expm(A * (t[1] - t[0]))
     else:
         t = np.arange(int(np.ceil(duration * control_rate)) + 1) / control_rate
