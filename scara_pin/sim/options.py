@@ -60,10 +60,11 @@ PARAMETER_NAMES = LazyNames("control", "PARAMETER_NAMES")
 
 
 # ------------------------------------------------------------------ value checks
-def number(value, name: str, *, low: float | None = None, positive: bool = False,
+def bounded_number(value, name: str, *, low: float | None = None, positive: bool = False,
            high: float | None = None, integer: bool = False) -> float | int:
     """``value`` as a finite float (or int), within its bounds; else a ScaraPinError
-    that names ``name``."""
+    that names ``name`` (:func:`scara_pin.core.validation.number` with bounds, in the
+    words the run options' errors use)."""
     if not is_number(value):
         raise ScaraPinTypeError(f"{name} must be a number, got {type(value).__name__} "
                                 f"{value!r:.60}")
@@ -91,10 +92,10 @@ def _per_joint(value, name: str, *, low: float = 0.0, positive: bool = False):
     if isinstance(value, (list, tuple)):
         if not value:
             raise ScaraPinError(f"{name} must be a number or a non-empty list, got []")
-        return tuple(number(v, name, low=low, positive=positive) for v in value)
+        return tuple(bounded_number(v, name, low=low, positive=positive) for v in value)
     if hasattr(value, "tolist") and not isinstance(value, (int, float)):
         return _per_joint(tuple(value.tolist()), name, low=low, positive=positive)
-    return number(value, name, low=low, positive=positive)
+    return bounded_number(value, name, low=low, positive=positive)
 
 
 def _optional(parse: Callable, **kw) -> Callable:
@@ -109,8 +110,8 @@ def _optional(parse: Callable, **kw) -> Callable:
 
 
 def num(**kw) -> Callable:
-    """A number check (:func:`number`'s bounds; ``optional`` lets None through)."""
-    return _optional(number, **kw)
+    """A number check (:func:`bounded_number`'s bounds; ``optional`` lets None through)."""
+    return _optional(bounded_number, **kw)
 
 
 def joint_values(**kw) -> Callable:
@@ -165,7 +166,7 @@ def scales(keys: Sequence[str], *, allow_zero: bool) -> Callable:
             if k not in keys:
                 raise ScaraPinError(f"unknown {name} key {k!r}{suggestion(k, tuple(keys))}: "
                                     f"expected one of {', '.join(keys)}")
-            out.append((k, number(v, f"{name}.{k}", low=0.0, positive=not allow_zero)))
+            out.append((k, bounded_number(v, f"{name}.{k}", low=0.0, positive=not allow_zero)))
         return tuple(out)
     check.keys = keys
     return check
