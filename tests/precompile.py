@@ -47,14 +47,12 @@ def generated_dynamics() -> None:
 
 
 if __name__ == "__main__":
-    from scara_pin.core.errors import ScaraPinError
     from scara_pin.sweeps.warmup import compile_part
 
     part = int(sys.argv[1])
     compile_part(part)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        try:
-            (chain_functions if part == 0 else generated_dynamics)()
-        except ScaraPinError:
-            pass  # a model the generated code refuses: the tests say so
+        # compiled_dynamics returns None for a model it refuses; an error is a fault the
+        # tests name too
+        (chain_functions if part == 0 else generated_dynamics)()

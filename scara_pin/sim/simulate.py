@@ -109,9 +109,12 @@ def _friction(spec: RunSpec, conv: dict, robot: Robot) -> Friction:
                     FrictionParams().scaled(spec.friction_scale), spec.smooth_eps)
 
 
-def plant_of(spec: RunSpec, robot: Robot):
+def plant_of(spec: RunSpec, robot: Robot | None = None):
     """The plant a run of ``spec`` simulates on ``robot`` (its robot as loaded for the
-    run): Pinocchio's model, or a published closed-form one."""
+    run; by default loaded here as the run loads it): Pinocchio's model, or a published
+    closed-form one."""
+    if robot is None:
+        robot = _robot(spec, CONVENTIONS[spec.conventions]["gravity"])
     if not isinstance(spec.plant, str):
         return spec.plant
     if spec.plant == "pinocchio":

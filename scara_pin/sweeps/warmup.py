@@ -24,7 +24,6 @@ from ..control import REGISTRY
 from ..core.errors import ScaraPinError
 from ..metrics.tracking import contour_error
 from ..model.actuators import DEFAULT_SET
-from ..model.robot import load_robot
 from ..sim.simulate import plant_of, run
 from ..sim.spec import RunSpec
 
@@ -89,15 +88,11 @@ def compile_part(part: int) -> None:
             if part == 0 and what not in SECOND_PART:
                 _compile_kind(spec)
             elif part == 1 and what in SECOND_PART:
-                _plant_of(spec)
+                plant_of(spec)  # built: its compiled steps loaded
     if part == 0:
         for law in REGISTRY.values():
             law.address  # noqa: B018 - compiles (or loads) its cfunc
 
-
-def _plant_of(spec: RunSpec):
-    """The plant a run of ``spec`` simulates (built: its compiled steps loaded)."""
-    return plant_of(spec, load_robot(spec.robot_name, actuators=spec.actuators))
 
 
 def warm_up(note: Callable[[str], None] | None = None) -> float:
