@@ -135,7 +135,11 @@ class _Checked:
         return checked[0] if self.pairs is not None else checked
 
 
-_PAYLOAD = _Checked(num(low=0.0, high=MAX_PAYLOAD_KG), "payload")
+def _add_payload_flag(p: argparse.ArgumentParser) -> None:
+    """``--payload`` of the cycle, size and identify commands: 2 kg by default, checked by
+    the run's own rule as it is read."""
+    p.add_argument("--payload", type=_Checked(num(low=0.0, high=MAX_PAYLOAD_KG), "payload"),
+                   default=2.0, help="payload [kg] (default 2)")
 
 
 def _add_run_flag(p: argparse.ArgumentParser, option: RunOption) -> None:
@@ -254,7 +258,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("cycle", help="the standard cycle's minimum time with real actuators")
     p.add_argument("--robot", choices=("rprr", "rrpr", "both"), default="both",
                    help="which robot (default both)")
-    p.add_argument("--payload", type=_PAYLOAD, default=2.0, help="payload [kg] (default 2)")
+    _add_payload_flag(p)
     p.add_argument("--actuators", choices=tuple(ACTUATOR_SETS),
                    default=DEFAULT_SET, help="the actuator set (default: "
                    f"{DEFAULT_SET})")
@@ -272,7 +276,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cycle-time", type=_Checked(num(positive=True), "cycle time"), default=0.5,
                    metavar="S",
                    help="the standard cycle's target time [s] (default 0.5)")
-    p.add_argument("--payload", type=_PAYLOAD, default=2.0, help="payload [kg] (default 2)")
+    _add_payload_flag(p)
     p.add_argument("--placement", choices=_PLACEMENTS, metavar="PLACEMENT", default="mid",
                    help="the cycle's placement: %(choices)s (default mid)")
     p.add_argument("--catalogue", metavar="FILE", default=None,
@@ -288,7 +292,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("identify", help="excite, record and identify the simulated robot")
     p.add_argument("--robot", choices=ROBOT_NAMES, default="rprr",
                    help="which robot (default rprr)")
-    p.add_argument("--payload", type=_PAYLOAD, default=2.0, help="payload [kg] (default 2)")
+    _add_payload_flag(p)
     p.add_argument("--noise", type=float, nargs=2, default=(0.0, 0.0),
                    metavar=("TORQUE", "ENCODER"),
                    help="SD of the recorded torque's noise [N m, N] and of the encoders' "
