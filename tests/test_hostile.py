@@ -92,7 +92,7 @@ def test_a_run_with_non_finite_metrics_is_a_failed_record(monkeypatch):
     import scara_pin.sweeps.sweep as sw
 
     monkeypatch.setattr(sw, "flat_metrics", lambda r: ({"e_base_rms": float("nan")}, {}))
-    monkeypatch.setattr(sw, "run_spec", lambda spec: object())
+    monkeypatch.setattr(sw, "run_recorded", lambda spec: object())
     rec = sweep_task({"robot": "rprr", "trajectory": "linear-1", "controller": "pd"})
     assert rec["status"] == "failed" and "non-finite metric e_base_rms" in rec["error"]
     json.dumps(rec, allow_nan=False)  # a sweep can always write it

@@ -254,43 +254,6 @@ def test_shipped_scenarios_parse():
         assert load_scenario(path).runs()
 
 
-def test_an_address_that_is_not_a_dask_scheduler_is_a_clear_error(monkeypatch):
-    import socket
-    import threading
-
-    from distributed import Client
-
-    import scara_pin.sweeps.sweep as sw
-
-    monkeypatch.setattr(sw, "DASK_CONNECT_S", 1.0)
-    server = socket.create_server(("127.0.0.1", 0))
-    held = []
-
-    def http_like():  # answers like a web server, then keeps the connection open
-        while True:
-            conn, _ = server.accept()
-            conn.sendall(b"HTTP/1.1 200 OK\r\nContent-Length: 100000\r\n\r\n")
-            held.append(conn)
-
-    threading.Thread(target=http_like, daemon=True).start()
-    t0 = time.monotonic()
-    with pytest.raises(ScaraPinError, match="cannot reach the Dask scheduler"):
-        sw._connect(Client, f"tcp://127.0.0.1:{server.getsockname()[1]}")
-    assert time.monotonic() - t0 < 20
-
-
-def test_a_scheduler_without_workers_is_a_clear_error(monkeypatch, capsys):
-    from distributed import Client, LocalCluster
-
-    import scara_pin.sweeps.sweep as sw
-
-    monkeypatch.setattr(sw, "DASK_WORKERS_S", 1.0)
-    with LocalCluster(n_workers=0, dashboard_address=None) as cluster:
-        with pytest.raises(ScaraPinError, match="has no workers"):
-            sw._connect(Client, cluster.scheduler_address)
-    assert "waiting up to 1 s for a worker" in capsys.readouterr().err
-
-
 def test_results_json_carries_units_and_nulls(tmp_path):
     scenario = load_scenario(write(tmp_path, SMALL))
     out = tmp_path / "o"
@@ -322,26 +285,6 @@ def test_sweep_results_load_again_and_plot(tmp_path):
         res.column("nope")
     with pytest.raises(ScaraPinError, match="holds no sweep results"):
         read_results(tmp_path)
-
-
-def test_a_web_server_is_not_taken_for_a_dask_scheduler(monkeypatch):
-    import http.server
-    import socketserver
-    import threading
-
-    from distributed import Client
-
-    import scara_pin.sweeps.sweep as sw
-
-    monkeypatch.setattr(sw, "DASK_CONNECT_S", 1.0)
-    srv = socketserver.ThreadingTCPServer(("127.0.0.1", 0),
-                                          http.server.SimpleHTTPRequestHandler)
-    srv.daemon_threads = True
-    threading.Thread(target=srv.serve_forever, daemon=True).start()
-    t0 = time.monotonic()
-    with pytest.raises(ScaraPinError, match="no Dask handshake within 1 s"):
-        sw._connect(Client, f"tcp://127.0.0.1:{srv.server_address[1]}")
-    assert time.monotonic() - t0 < 10
 
 
 def test_a_sweep_over_both_robots_names_joint_columns_by_role_with_one_unit_each(tmp_path):

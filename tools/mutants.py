@@ -368,6 +368,18 @@ MUTANTS = [
      'return "diverged" if self.kind == "DivergenceError" else "failed"',
      'return "diverged" if self.kind == "ScaraPinError" else "failed"',
      "tests/test_simulation.py"),
+    # the one executor of every batch (scara_pin/core/executor.py, session 14)
+    ("executor-index", "scara_pin/core/executor.py",
+     "                    yield index[fut], fut.result()",
+     "                    yield 0, fut.result()", "tests/test_executor.py"),
+    ("executor-task-error", "scara_pin/core/executor.py",
+     '                if fut.status == "error":  # the task\'s own error, raised as it was',
+     '                if False:  # the task\'s own error, raised as it was',
+     "tests/test_executor.py"),
+    ("sweep-record-status", "scara_pin/sweeps/sweep.py",
+     "record.update(status=result.status, metrics={}, error=result.error)",
+     'record.update(status="failed", metrics={}, error=result.error)',
+     "tests/test_sweep.py tests/test_hostile.py"),
     # the URDF writer (scara_pin/model/urdf.py)
     ("urdf-pitch-sign", "scara_pin/model/urdf.py",
      "float(np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0])))",

@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import ScaraPinError
+from ..core.executor import Executor
 from ..core.io import (
     FolderLock,
     check_folder_target,
@@ -47,7 +48,6 @@ from ..model.params import RobotParams, get_preset
 from ..model.robot import load_robot
 from ..motion.cycle import cycle_time
 from ..motion.timing import GRIDPOINTS, check_gridpoints
-from ..sweeps.sweep import point_executor
 from .sizing import size_actuators
 
 REACH_M = 0.5
@@ -226,10 +226,18 @@ def design_map(*, splits: Sequence[float] = SPLITS, payloads: Sequence[float] = 
               | ({"sizing": sizing} if sizing is not None else {})
               | ({"gridpoints": gridpoints} if gridpoints != GRIDPOINTS else {})
               for p in payloads for s in splits]
-    executor = point_executor(workers, dask, point_task)
-    if out is None:
-        recs = list(executor(points))
-        return DesignMap(splits, payloads, actuators, tuple(recs))
+    with Executor(workers, dask, resume="the finished points are kept in the --out folder, "
+                  "if one was given; run the map again to resume") as executor:
+        if out is None:
+            recs = sorted(executor.imap(point_task, points))
+            return DesignMap(splits, payloads, actuators, tuple(r for _, r in recs))
+        return _map_into(Path(out), executor, points, splits, payloads, actuators, note)
+
+
+def _map_into(out: Path, executor: Executor, points: list[dict], splits: tuple,
+              payloads: tuple, actuators: str, note: Callable[[str], None]) -> DesignMap:
+    """The map in the folder ``out``: the points not yet recorded, then the table,
+    JSON and figure."""
     out = check_folder_target(out, kind="design-map", force=False, resume=True)
     created = not out.exists()
     with os_errors(out):
@@ -245,8 +253,8 @@ def design_map(*, splits: Sequence[float] = SPLITS, payloads: Sequence[float] = 
                  f"{len(todo)} to run")
             t0 = time.perf_counter()
             with os_errors(jsonl), open(jsonl, "a") as fh, \
-                    contextlib.closing(executor(todo)) as results:
-                for k, rec in enumerate(results, start=1):
+                    contextlib.closing(executor.imap(point_task, todo)) as results:
+                for k, (_, rec) in enumerate(results, start=1):
                     fh.write(json.dumps(rec, allow_nan=False) + "\n")
                     fh.flush()
                     os.fsync(fh.fileno())

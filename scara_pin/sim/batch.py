@@ -1,21 +1,23 @@
-"""Many runs: a list of :class:`~scara_pin.sim.spec.RunSpec` on a process pool (the
-result tables of the study's layout are :mod:`scara_pin.metrics.tracking.tables`).
+"""Many runs: a list of :class:`~scara_pin.sim.spec.RunSpec` on a process pool or a
+Dask cluster (the result tables of the study's layout are
+:mod:`scara_pin.metrics.tracking.tables`).
 
-:func:`run_many` runs specs in a deterministic order, on all cores by default (one
-run per task: single compiled runs beat lockstep batches, see
+:func:`run_many` runs specs on all cores by default, or on Dask, and returns them in
+the order given (one run per task: single compiled runs beat lockstep batches, see
 ``benchmarks/bench_simulation.py``). A failed run raises its error, or, with
-``failures="record"``, comes back as a :class:`Failure` with its message.
+``failures="record"``, comes back as a :class:`Failure` with its message: the one
+outcome type of the report, ``tune``, sweeps and the design studies
+(:func:`run_recorded`; all of them run on :class:`~scara_pin.core.executor.Executor`).
 """
 
 from __future__ import annotations
 
-import os
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from ..core.errors import ScaraPinError
-from ..core.processes import worker_pool
+from ..core.executor import Executor
 from ..motion.trajectory import SingularPathWarning
 from .result import SimulationResult
 from .simulate import run
@@ -24,11 +26,17 @@ from .spec import RunSpec
 
 @dataclass(frozen=True)
 class Failure:
-    """A run that failed: its spec, the error's type name and message."""
+    """A run that failed: its spec (None when the spec itself could not be built), the
+    error's type name and message."""
 
-    spec: RunSpec
+    spec: RunSpec | None
     kind: str
     message: str
+
+    @classmethod
+    def of(cls, spec: RunSpec | None, exc: BaseException) -> Failure:
+        """The failure of ``spec`` by ``exc``."""
+        return cls(spec, type(exc).__name__, str(exc))
 
     @property
     def status(self) -> str:
@@ -50,46 +58,37 @@ def run_spec(spec: RunSpec) -> SimulationResult:
         return run(spec, warn=False)
 
 
-def _run_recorded(spec: RunSpec) -> SimulationResult | Failure:
+def run_recorded(spec: RunSpec) -> SimulationResult | Failure:
+    """Run one spec quietly; a ScaraPinError (a divergence, a refused spec) comes back
+    as its :class:`Failure` (module-level for workers)."""
     try:
         return run_spec(spec)
     except ScaraPinError as exc:
-        return Failure(spec, type(exc).__name__, str(exc))
+        return Failure.of(spec, exc)
 
 
 def run_many(specs: RunSpec | Sequence[RunSpec], *, workers: int | None = None,
-             failures: str = "raise",
+             dask: str | None = None, failures: str = "raise",
              progress: Callable[[float], None] | None = None) -> list:
     """Run one spec or many, on a process pool (``workers`` processes, default: all
-    cores; 1 runs in this process): the one way the report, tune and the library run
-    1..N simulations. Results come back in the order of ``specs`` (a list of one for a
-    single spec).
+    cores; 1 runs in this process) or on the Dask scheduler at ``dask``: the one way
+    the report, tune and the library run 1..N simulations. Results come back in the
+    order of ``specs`` (a list of one for a single spec).
 
     failures : "raise" (the first failed run raises its ScaraPinError) or "record"
         (a failed run is a :class:`Failure` in the list)
+
+    progress : callable(fraction done), or None
     """
     if failures not in ("raise", "record"):
         raise ScaraPinError(f"failures must be 'raise' or 'record', got {failures!r}")
     specs = [specs] if isinstance(specs, RunSpec) else list(specs)
-    workers = (os.cpu_count() or 1) if workers is None else workers
     out: list = [None] * len(specs)
-    done = 0
-
-    def store(i, r):
-        nonlocal done
-        if isinstance(r, Failure) and failures == "raise":
-            raise ScaraPinError(f"{r.spec.label()}: {r.message}")
-        out[i] = r
-        done += 1
-        if progress:
-            progress(done / len(specs))
-
-    if workers <= 1 or len(specs) <= 1:
-        for i, spec in enumerate(specs):
-            store(i, _run_recorded(spec))
-        return out
-    with worker_pool(min(workers, len(specs))) as pool:
-        futures = [pool.submit(_run_recorded, s) for s in specs]
-        for i, f in enumerate(futures):
-            store(i, f.result())
+    with Executor(workers, dask) as executor:
+        for done, (i, r) in enumerate(executor.imap(run_recorded, specs), start=1):
+            if isinstance(r, Failure) and failures == "raise":
+                raise ScaraPinError(f"{r.spec.label()}: {r.message}")
+            out[i] = r
+            if progress:
+                progress(done / len(specs))
     return out

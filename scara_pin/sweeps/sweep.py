@@ -11,31 +11,24 @@ At the end :mod:`scara_pin.sweeps.summary` writes ``results.csv``,
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 import json
-import logging
 import math
 import os
 import re
 import shutil
-import socket
-import sys
-import threading
 import time
 import warnings
 from collections.abc import Callable
-from concurrent.futures import as_completed as done
 from pathlib import Path
 from typing import Any
-from urllib.parse import urlsplit
 
 from ..core.errors import ScaraPinError
+from ..core.executor import Executor
 from ..core.io import FolderLock, check_folder_target, mark_folder, os_errors, write_text
-from ..core.processes import worker_pool
-from ..engine.integrators import DivergenceError
 from ..metrics.tracking import flat_metrics
-from ..sim.batch import run_spec
+from ..sim.batch import Failure, run_recorded
+from ..sim.result import SimulationResult
 from ..sim.spec import RunSpec
 from .scenario import (  # noqa: F401 - the scenario API, also reachable from here
     PARAMETERS,
@@ -62,13 +55,11 @@ def spec_of(params: dict) -> RunSpec:
     return RunSpec.from_params(params)
 
 
-def _record(params: dict, result, wall: float) -> dict:
+def _record(params: dict, result: SimulationResult | Failure, wall: float) -> dict:
     """The runs.jsonl record of one run: its inputs, status, metrics and error."""
     record: dict[str, Any] = {"id": run_id(params), "inputs": params}
-    if isinstance(result, DivergenceError):
-        record.update(status="diverged", metrics={}, error=str(result))
-    elif isinstance(result, Exception):
-        record.update(status="failed", metrics={}, error=f"{type(result).__name__}: {result}")
+    if isinstance(result, Failure):
+        record.update(status=result.status, metrics={}, error=result.error)
     else:
         values, units = flat_metrics(result)
         bad = [k for k, v in values.items() if isinstance(v, float) and not math.isfinite(v)]
@@ -114,10 +105,12 @@ def sweep_task(params: dict) -> dict:
     """Run one sweep point; never raises: a failure comes back as a record with its
     error (a spec that cannot be built, a divergence, any other error)."""
     t0 = time.perf_counter()
+    spec = None
     try:
-        result = run_spec(spec_of(params))
+        spec = spec_of(params)
+        result = run_recorded(spec)
     except Exception as exc:  # noqa: BLE001 - recorded, and the sweep goes on
-        result = exc
+        result = Failure.of(spec, exc)
     return _record(params, result, time.perf_counter() - t0)
 
 
@@ -156,156 +149,6 @@ def read_records(path: Path, *, note: Callable[[str], None] | None = None
     return records
 
 
-#: How long to wait for a Dask scheduler to answer, and for its first worker [s].
-DASK_CONNECT_S = 10.0
-DASK_WORKERS_S = 60.0
-#: How long a sweep waits for a scheduler that stopped answering mid-sweep [s].
-DASK_LOST_S = 10.0
-
-
-def _watch_scheduler(client, stop: threading.Event, lost: threading.Event) -> None:
-    """Close ``client`` (waking the sweep's wait) once its scheduler has not answered for
-    :data:`DASK_LOST_S`, instead of distributed's own, minute-long reconnection."""
-    since = None
-    while not stop.wait(0.25):
-        if client.status == "running":
-            since = None
-            continue
-        since = time.monotonic() if since is None else since
-        if time.monotonic() - since > DASK_LOST_S:
-            lost.set()
-            with contextlib.suppress(Exception):
-                client.close(timeout=1)
-            return
-
-
-def _tcp_host_port(address: str) -> tuple[str | None, int | None]:
-    """The host and port of a ``tcp://host:port`` address (or ``host:port``), else None."""
-    parsed = urlsplit(address if "://" in address else f"tcp://{address}")
-    try:
-        port = parsed.port
-    except ValueError:
-        return None, None
-    if parsed.scheme != "tcp" or not parsed.hostname or port is None:
-        return None, None
-    return parsed.hostname, port
-
-
-def _probe(address: str, timeout: float) -> None:
-    """Check that ``address`` speaks Dask's protocol (its comm handshake) within
-    ``timeout`` seconds; raises on anything else. No Client is made, so a failed probe
-    leaves no half-made client whose clean-up could hang the process later."""
-    from distributed.comm import connect  # distributed: the optional [dask] extra
-
-    async def handshake() -> None:
-        comm = await asyncio.wait_for(connect(address, timeout=f"{timeout:g}s"), timeout)
-        await comm.close()
-
-    host, port = _tcp_host_port(address)
-    if host is not None:  # a refused port answers at once; Dask's connect retries it
-        with socket.create_connection((host, port), timeout=timeout):
-            pass
-
-    try:
-        asyncio.get_running_loop()
-    except RuntimeError:  # no loop running here (the CLI, a script): probe
-        asyncio.run(handshake())
-
-
-def _connect(Client, address: str):
-    """A Dask client, after a protocol probe with a hard timeout (an address that answers
-    with something else, an HTTP server say, would otherwise hang), and a wait for at
-    least one worker."""
-    try:
-        _probe(address, DASK_CONNECT_S)
-    except ConnectionRefusedError:
-        raise ScaraPinError(f"cannot reach the Dask scheduler at {address!r}: the connection "
-                            "was refused (nothing listens on that port); start one with "
-                            "`dask scheduler`, or give its address, tcp://host:8786") from None
-    except (TimeoutError, OSError):
-        raise ScaraPinError(f"cannot reach the Dask scheduler at {address!r}: no Dask "
-                            f"handshake within {DASK_CONNECT_S:g} s (nothing listens there, or "
-                            "it is not a scheduler, a web server say); give the scheduler's "
-                            "address, tcp://host:8786") from None
-    except Exception as exc:  # noqa: BLE001 - a bad address, a protocol error
-        raise ScaraPinError(f"cannot reach the Dask scheduler at {address!r}: "
-                            f"{type(exc).__name__}: {exc}") from None
-    try:
-        client = Client(address, timeout=f"{DASK_CONNECT_S:g}s")
-    except Exception as exc:  # noqa: BLE001 - any connection failure
-        raise ScaraPinError(f"cannot reach the Dask scheduler at {address!r}: {exc}") from None
-    if not client.scheduler_info().get("workers"):
-        print(f"sweep: waiting up to {DASK_WORKERS_S:g} s for a worker of {address}",
-              file=sys.stderr, flush=True)
-        try:
-            client.wait_for_workers(1, timeout=DASK_WORKERS_S)
-        except Exception:  # noqa: BLE001 - TimeoutError in several flavours
-            with contextlib.suppress(Exception):
-                client.close(timeout=5)
-            raise ScaraPinError(f"the Dask scheduler at {address!r} has no workers (waited "
-                                f"{DASK_WORKERS_S:g} s); start some with `dask worker "
-                                f"{address}`") from None
-    return client
-
-
-def point_executor(workers: int | None, dask: str | None,
-                   task: Callable[[dict], dict] | None = None):
-    """A function mapping sweep points to an iterator of records (as they complete), on
-    a local process pool or a Dask cluster; each point is ``task(point)`` (default
-    :func:`sweep_task`: one run; a picklable module-level function that never raises)."""
-    task = sweep_task if task is None else task
-    if dask is not None:
-        try:
-            from distributed import Client, as_completed
-        except ImportError:
-            raise ScaraPinError("--dask needs the 'distributed' package: pip install "
-                                "'scara-pin[dask]'") from None
-        client = _connect(Client, dask)
-
-        def run(tasks):
-            futures = client.map(task, tasks, pure=False)
-            # a lost scheduler: our one line, not distributed's ERROR lines
-            quiet = [logging.getLogger(name) for name in
-                     {"distributed", *logging.root.manager.loggerDict}
-                     if name.split(".", 1)[0] == "distributed"]
-            levels = [q.level for q in quiet]
-            for q in quiet:
-                q.setLevel(logging.CRITICAL + 1)
-            stop, lost = threading.Event(), threading.Event()
-            threading.Thread(target=_watch_scheduler, args=(client, stop, lost),
-                             name="dask-watch", daemon=True).start()
-            try:
-                for fut in as_completed(futures):
-                    try:
-                        yield fut.result()
-                    except Exception as exc:  # noqa: BLE001 - the cluster, not a run
-                        why = (f"its scheduler stopped answering for {DASK_LOST_S:g} s"
-                               if lost.is_set() else
-                               f"{type(exc).__name__}: {' '.join(str(exc).split())}")
-                        raise ScaraPinError(
-                            f"the Dask cluster at {dask!r} failed mid-sweep ({why}); the "
-                            "finished runs are kept, "
-                            "run the sweep again to resume") from None
-            finally:
-                stop.set()
-                with contextlib.suppress(Exception):
-                    client.close(timeout=5)
-                for q, level in zip(quiet, levels, strict=True):
-                    q.setLevel(level)
-        return run
-    n = (os.cpu_count() or 1) if workers is None else workers
-
-    def run(tasks):
-        if n <= 1:
-            for params in tasks:
-                yield task(params)
-            return
-        with worker_pool(n) as pool:
-            for fut in done([pool.submit(task, p) for p in tasks]):
-                yield fut.result()
-    return run
-
-
 def run_sweep(scenario: Scenario, out: str | Path, *, workers: int | None = None,
               dask: str | None = None, progress: Callable[[str], None] | None = None,
               figures: bool = True) -> SweepResults:
@@ -335,7 +178,16 @@ def run_sweep(scenario: Scenario, out: str | Path, *, workers: int | None = None
         if found != fingerprint:
             raise ScaraPinError(f"{out} holds the sweep of another scenario; choose another "
                                 "--out (a folder of this scenario resumes)")
-    executor = point_executor(workers, dask)  # contacts the scheduler before any folder exists
+    # contacts the scheduler before any folder exists
+    with Executor(workers, dask, resume="the finished runs are kept, run the sweep again "
+                  "to resume") as executor:
+        return _run_into(scenario, out, executor, runs, fingerprint, note, figures)
+
+
+def _run_into(scenario: Scenario, out: Path, executor: Executor, runs: list[dict],
+              fingerprint: str, note: Callable[[str], None], figures: bool) -> SweepResults:
+    """The sweep in a checked folder ``out``: the runs not yet recorded, then the results."""
+    meta = out / "scenario.json"
     created = not out.exists()
     with os_errors(out):
         out.mkdir(exist_ok=True)
@@ -359,8 +211,8 @@ def run_sweep(scenario: Scenario, out: str | Path, *, workers: int | None = None
                  f"done, {len(todo)} to run")
             t0 = time.perf_counter()
             with os_errors(jsonl), open(jsonl, "a") as fh, \
-                    contextlib.closing(executor(todo)) as results:
-                for rec in results:
+                    contextlib.closing(executor.imap(sweep_task, todo)) as results:
+                for _, rec in results:
                     fh.write(json.dumps(rec, allow_nan=False) + "\n")
                     fh.flush()
                     os.fsync(fh.fileno())
