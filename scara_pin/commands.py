@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from .control import REGISTRY
-from .control.controller import THESIS_GAINS, Gains
+from .control.controller import Gains
 from .core.errors import ScaraPinError
 from .core.io import check_distinct, check_file_target, write_files
 from .core.progress import Progress
 from .core.validation import rate
-from .design.gain_rule import default_gains
+from .design.gain_rule import resolve_gains
 from .design.stability import stability_map
 from .dynamics.terms import coriolis_matrix, gravity, mass_matrix
 from .metrics.tracking import MISS_TOLERANCE, summary
@@ -482,10 +482,8 @@ def base_gains(kind: str, robot, controller: str, control_rate: float | None,
     """The gains ``tune`` scales: the study's, or the controller's rule
     (:func:`~scara_pin.design.gain_rule.default_gains`: at the control rate and delay,
     verified stable over the workspace; 5 Hz for continuous control)."""
-    if kind == "thesis":
-        return THESIS_GAINS
-    return default_gains(robot, controller, control_rate=control_rate,
-                         control_delay=control_delay)
+    return resolve_gains(robot, controller, source="thesis" if kind == "thesis" else "rule",
+                         control_rate=control_rate, control_delay=control_delay)
 
 
 def _cmd_tune(args) -> int:

@@ -243,8 +243,8 @@ ONE_PLANT_SECTIONS = ("fair", "digital", "cycle", "conclusions")
 
 def test_the_comparison_sections_run_one_plant():
     missing = []
-    for key in ONE_PLANT_SECTIONS:
-        path = PACKAGE / "report" / "sections" / f"{key}.py"
+    for path in [PACKAGE / "report" / "plant.py",
+                 *(PACKAGE / "report" / "sections" / f"{key}.py" for key in ONE_PLANT_SECTIONS)]:
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Call) and getattr(node.func, "id", None) in (
                     "RunSpec", "load_robot", "cycle_time"):
@@ -256,6 +256,21 @@ def test_the_comparison_sections_run_one_plant():
                     missing.append(f"{path.name}:{node.lineno} {node.func.id}(...) sampled "
                                    "without control_delay= (the digital comparisons' delay)")
     assert not missing, "\n".join(missing)
+
+
+def test_a_section_imports_no_other_section():
+    """What sections share lives below them (the plant, the study's runs, the verdicts);
+    what one computes for another is handed on as a typed record, never imported."""
+    crossed = []
+    for name, path in MODULES.items():
+        if not name.startswith("scara_pin.report.sections."):
+            continue
+        for target, names in imports(path):
+            for t in [f"{target}.{n}" for n in names if f"{target}.{n}" in MODULES] or [target]:
+                dep = _resolve(t)
+                if dep and dep.startswith("scara_pin.report.sections.") and dep != name:
+                    crossed.append(f"{name} imports {dep}")
+    assert not crossed, "\n".join(crossed)
 
 
 def test_no_dispatch_on_a_class_name_or_a_plant_name():

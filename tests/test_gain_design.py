@@ -149,3 +149,27 @@ def test_the_rules_friction_bounds_carry_each_joints_factor():
     np.testing.assert_allclose(b, 3.0 * np.array(k), rtol=1e-15)
     np.testing.assert_allclose(fc, 6.0 * np.array(k), rtol=1e-15)
     np.testing.assert_allclose(fs, 10.0 * np.array(k), rtol=1e-15)
+
+
+def test_one_rule_decides_a_runs_gains():
+    """resolve_gains, which runs, tune and the report all call: given gains stay (with
+    the law's own parameters added); else the study's on a SCARA for a torque law, the
+    rule for an acceleration law or on request; a scale is applied last."""
+    from scara_pin.design.gain_rule import resolve_gains
+
+    rprr = sp.load_robot("rprr")
+    assert resolve_gains(rprr, "pd") is sp.THESIS_GAINS
+    assert resolve_gains(rprr, "pd", source="thesis") is sp.THESIS_GAINS
+    rule = resolve_gains(rprr, "pd", source="rule", control_rate=2000.0)
+    assert rule == sp.default_gains(rprr, "pd", control_rate=2000.0)
+    ct = resolve_gains(rprr, "computed-torque")
+    assert ct == sp.default_gains(rprr, "computed-torque")
+    pid = resolve_gains(rprr, "pid", gains=sp.THESIS_GAINS, gain_scale=(("kp", 2.0),))
+    np.testing.assert_array_equal(pid["kp"], 2.0 * sp.THESIS_GAINS.kp)
+    np.testing.assert_allclose(pid["ki"], sp.THESIS_GAINS.kp**2 / (10 * sp.THESIS_GAINS.kd))
+    with pytest.raises(ScaraPinError, match="takes acceleration gains"):
+        resolve_gains(rprr, "computed-torque", source="thesis")
+    with pytest.raises(ScaraPinError, match="unknown gain source 'study'"):
+        resolve_gains(rprr, "pd", source="study")
+    spec = sp.RunSpec("rprr", "linear-1", "pd", control_rate=2000.0)
+    assert spec.gains_or_default(rprr) is sp.THESIS_GAINS  # the study's, at any rate

@@ -80,3 +80,45 @@ def test_every_scalable_name_is_a_gain_or_a_declared_parameter():
     declared = {p.name for c in sp.control.REGISTRY.values() for p in c.parameters}
     assert set(PARAMETER_NAMES) == set(GAIN_NAMES) | declared
     assert PARAMETER_NAMES[:len(GAIN_NAMES)] == GAIN_NAMES
+
+
+def test_gains_are_a_mapping_of_every_parameter_to_its_values():
+    """g[name] is the field or the extra parameter; the names run over the six gains,
+    then the extra ones; an unknown name is a KeyError naming what the gains give."""
+    g = G4.with_extra({"ki": [1.0, 2.0, 3.0, 4.0]})
+    assert list(g) == [*GAIN_NAMES, "ki"] and len(g) == 7
+    np.testing.assert_array_equal(g["kp"], [1.0, 2.0, 3.0, 4.0])
+    np.testing.assert_array_equal(g["phi"], [0.2] * 4)  # one number, spread per joint
+    np.testing.assert_array_equal(g["ki"], [1.0, 2.0, 3.0, 4.0])
+    assert "ki" in g and "i_max" not in g and g.get("i_max") is None
+    with pytest.raises(KeyError, match="the gains give no 'nope'; they give kp, kd"):
+        g["nope"]
+    again = sp.Gains(**{k: v for k, v in g.items() if k in GAIN_NAMES}, name=g.name,
+                     extra={"ki": g["ki"]})
+    assert again == g
+
+
+def test_reordered_gains_move_every_parameter_with_its_joint():
+    g = G4.with_extra({"ki": [10.0, 20.0, 30.0, 40.0]})
+    r = g.reordered([0, 2, 1, 3], name="swapped")
+    np.testing.assert_array_equal(r["kp"], [1.0, 3.0, 2.0, 4.0])
+    np.testing.assert_array_equal(r["sigma"], [7.0, 9.0, 8.0, 10.0])
+    np.testing.assert_array_equal(r["ki"], [10.0, 30.0, 20.0, 40.0])  # the extra one too
+    assert r.name == "swapped" and r.reordered([0, 2, 1, 3]).replace(name="hand") == g
+    with pytest.raises(ScaraPinError, match="order must list each of the 4 joints once"):
+        g.reordered([0, 1, 1, 3])
+
+
+def test_a_law_reads_its_gains_and_its_own_parameters_by_name():
+    """pd-smc reads kp, kd, ks, lam, phi; pid reads kp, kd and its ki, i_max (by their
+    rules where not given: Kp^2 / (10 Kd) and 0.05 Kp); a parameter a law does not take
+    is refused."""
+    reads = sp.control.get("pd-smc").reads(G4)
+    assert list(reads) == ["kp", "kd", "ks", "lam", "phi"]
+    pid = sp.control.get("pid")
+    assert pid.parameter_names == ("kp", "kd", "ki", "i_max")
+    got = pid.reads(G4)
+    np.testing.assert_allclose(got["ki"], G4.kp**2 / (10 * G4.kd), rtol=1e-15)
+    np.testing.assert_allclose(got["i_max"], 0.05 * G4.kp, rtol=1e-15)
+    with pytest.raises(ScaraPinError, match="which pd-smc does not take"):
+        sp.control.get("pd-smc").reads(G4.with_extra({"ki": [1.0] * 4}))

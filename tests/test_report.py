@@ -333,8 +333,8 @@ def test_the_digital_sections_step_bound_is_computed_from_the_model_and_the_gain
     tool, the study's Kd = 7 * 175), by hand."""
     from scara_pin.model.params import get_preset
     from scara_pin.model.robot import load_robot
+    from scara_pin.report.plant import PLANT_ACTUATORS
     from scara_pin.report.sections.digital import study_step_bound
-    from scara_pin.report.sections.fair import PLANT_ACTUATORS
 
     j, inertia, kd, h = study_step_bound(actuators=None)  # the study's ideal torque source
     assert j == 3 and kd == 7 * 175

@@ -1,11 +1,15 @@
 """The report's conclusions read its tables by column name: each is checked on a small
 table whose answer is known, and on the same table with the answer inverted."""
 
+from pathlib import Path
+
 import pytest
 
 from scara_pin.core.document import Table
 from scara_pin.core.errors import ScaraPinError
 from scara_pin.report import verdicts
+from scara_pin.report.build import ReportContext
+from scara_pin.report.handoff import CycleResults, DigitalResults, FairResults
 from scara_pin.report.sections import conclusions
 
 TRAJS = ["linear-1", "circle-1"]
@@ -78,23 +82,21 @@ def decision(winners) -> Table:
                                    "margin", "uncertainty", "beyond the uncertainty"], rows)
 
 
-class FakeContext:
+class FakeContext(ReportContext):
+    """A report context holding by-hand tables of sections 7 and 8."""
+
     def __init__(self, variant_better, winners=None):
+        super().__init__(Path("unused"))
         winners = winners or (["rprr"] * 3 if variant_better else ["rrpr"] * 3)
-        self.shared = {"fair": {"tracking": tracking(variant_better), "payload": payload(True),
-                                "trajs": TRAJS, "decision": decision(winners)},
-                       "digital": {"table": Table("digital", ["robot", "control rate [Hz]",
-                                                              "controller", "status",
-                                                              "RMS task error [m]"],
-                                                  [["rprr", 1000.0, "pd", "ok", 1e-3]])}}
-        self.findings = []
-        self.answers = []
+        self.hand_on(FairResults(tracking=tracking(variant_better), payload=payload(True),
+                                 trajs=tuple(TRAJS), decision=decision(winners),
+                                 decision_controllers=("pd", "pd-smc"),
+                                 bandwidth={"rprr": 10.0, "rrpr": 10.0}))
+        self.hand_on(DigitalResults(Table("digital", ["robot", "control rate [Hz]",
+                                                      "controller", "status",
+                                                      "RMS task error [m]"],
+                                          [["rprr", 1000.0, "pd", "ok", 1e-3]])))
 
-    def finding(self, text):
-        self.findings.append(text)
-
-    def answer(self, text):
-        self.answers.append(text)
 
 
 @pytest.mark.parametrize("variant_better, says", [
@@ -239,10 +241,23 @@ def test_the_answers_follow_the_tables(variant_better, says):
     """The three answers read the same tables as the text: the pairs, the first-ranked
     controller of each robot, and the cycle's answer passed through."""
     ctx = FakeContext(variant_better)
-    ctx.shared["cycle"] = {"answer": "Which is faster? By hand (section 9).", "words": "x"}
+    ctx.hand_on(CycleResults(words="x", times={"rprr": 1.0, "rrpr": 1.1},
+                             map_wins={"rprr": 1, "rrpr": 0}, cases=1,
+                             answer="Which is faster? By hand (section 9)."))
     conclusions.build(ctx)
     first, second, third = ctx.answers
     assert first.startswith("Variant or standard?") and says in first
     best = "pd" if variant_better else "pd-smc"  # lowest mean RMS on rprr (by hand)
     assert second.startswith(f"Which controller? {best} on the variant")
     assert third == "Which is faster? By hand (section 9)."
+
+
+def test_a_section_hands_on_a_declared_record_only():
+    """Hand-offs are typed: a record of another type (a dict, say) is refused, and a
+    section that was not built reads as None."""
+    ctx = ReportContext(Path("unused"))
+    assert ctx.handed(CycleResults) is None
+    with pytest.raises(ScaraPinError, match="hands on one of FairResults, DigitalResults, "
+                       "CycleResults, not a dict"):
+        ctx.hand_on({"words": "x"})
+

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,9 +23,10 @@ from ..core.validation import as_vector, is_number, number, positive
 
 
 @dataclass(frozen=True, eq=False)
-class Gains:
+class Gains(Mapping):
     """Controller gains, one per joint (n joints, any n; phi and sigma may be given as
-    one number for every joint).
+    one number for every joint). A read-only mapping of every parameter's name (the six
+    gains, then the :attr:`extra` ones) to its (n,) values: ``g["kp"]``, ``dict(g)``.
 
     kp [N m/rad], kd [N m s/rad], ks [N m], lam [1/s], phi [rad/s], sigma [N m/rad]
     (per metre and N for a prismatic joint: :data:`PRISMATIC_UNITS`).
@@ -81,6 +83,22 @@ class Gains:
         """Number of joints."""
         return len(self.kp)
 
+    def __getitem__(self, name: str) -> np.ndarray:
+        """The (n,) values of the gain or extra parameter ``name``."""
+        if name in GAIN_NAMES:
+            return getattr(self, name)
+        for k, v in self.extra:
+            if k == name:
+                return v
+        raise KeyError(f"the gains give no {name!r}; they give {', '.join(self)}")
+
+    def __iter__(self) -> Iterator[str]:
+        """The parameters' names: the six gains, then the extra ones."""
+        return iter((*GAIN_NAMES, *self.extra_names))
+
+    def __len__(self) -> int:
+        return len(GAIN_NAMES) + len(self.extra)
+
     @property
     def extra_names(self) -> tuple[str, ...]:
         """The names of the :attr:`extra` parameters these gains give."""
@@ -88,11 +106,21 @@ class Gains:
 
     def extra_value(self, name: str) -> np.ndarray:
         """The (n,) values of the extra parameter ``name``."""
-        for k, v in self.extra:
-            if k == name:
-                return v
-        raise ScaraPinError(f"the gains give no {name!r}; they give "
-                            f"{', '.join(self.extra_names) or 'no extra parameter'}")
+        if name in GAIN_NAMES or name not in self:
+            raise ScaraPinError(f"the gains give no {name!r}; they give "
+                                f"{', '.join(self.extra_names) or 'no extra parameter'}")
+        return self[name]
+
+    def reordered(self, order, *, name: str | None = None) -> Gains:
+        """These gains with every parameter's joints taken in ``order`` (joint k of the
+        result is joint order[k] of these), the extra ones included."""
+        order = list(order)
+        if sorted(order) != list(range(self.n)):
+            raise ScaraPinError(f"order must list each of the {self.n} joints once, got "
+                                f"{order}")
+        return self.replace(name=self.name if name is None else name,
+                            **{k: self[k][order] for k in GAIN_NAMES},
+                            extra=tuple((k, v[order]) for k, v in self.extra))
 
     def with_extra(self, values: dict) -> Gains:
         """These gains with the extra parameters ``values`` (name -> (n,)) set."""

@@ -186,6 +186,19 @@ class ControllerLaw:
             return gains
         return gains.with_extra({p.name: p.default(gains) for p in missing})
 
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        """Every parameter the law reads: the gains it uses, then its own."""
+        return (*self.gains_used, *(p.name for p in self.parameters))
+
+    def reads(self, gains) -> dict[str, np.ndarray]:
+        """What this law reads of ``gains`` (a :class:`~scara_pin.control.gains.Gains`
+        mapping), by name: the gains it uses, then its own parameters (by their default
+        rules where the gains do not give them); a parameter it does not take is refused
+        (:meth:`with_parameters`)."""
+        g = self.with_parameters(gains)
+        return {k: g[k] for k in self.parameter_names}
+
     def packed_parameters(self, gains) -> np.ndarray:
         """The values of this law's :attr:`parameters` as G holds them after the gains."""
         g = self.with_parameters(gains)

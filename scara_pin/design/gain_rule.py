@@ -43,7 +43,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import control
-from ..control.gains import Gains
+from ..control.gains import THESIS_GAINS, Gains
 from ..core.errors import ScaraPinError
 from ..core.validation import count, positive
 from ..core.validation import rate as rate_hz
@@ -413,7 +413,43 @@ def default_gains(robot, controller: str, *, bandwidth_hz: float | None = None,
                   control_rate=control_rate, control_delay=control_delay, friction=friction)
 
 
-__all__ = ["default_gains", "ERROR_BOUND", "GAIN_MARGIN", "damping_ratio", "derivative_limit",
-           "limiting_constraints",
+#: Where a run's gains come from when none are given: "auto" (the study's on the study's
+#: SCARAs for a torque law, else the rule), "thesis" (the study's), "rule" (:func:`default_gains`).
+GAIN_SOURCES = ("auto", "thesis", "rule")
+
+
+def resolve_gains(robot, controller: str, *, gains: Gains | None = None,
+                  source: str = "auto", control_rate: float | None = None,
+                  control_delay: int = 0, friction: Friction | None = None,
+                  bandwidth_hz: float | None = None, damping: float = 1.0,
+                  gain_scale=()) -> Gains:
+    """The gains a run of ``controller`` on ``robot`` uses, decided here only (runs,
+    ``tune`` and the report): ``gains`` if given, else by ``source`` (one of
+    :data:`GAIN_SOURCES`; the rule at ``control_rate`` and ``control_delay`` against
+    ``friction``, at ``bandwidth_hz`` and ``damping``); then the law's own parameters by
+    their default rules where not given, then ``gain_scale`` ((name, factor) pairs)
+    applied."""
+    robot = as_robot(robot)
+    law = control.get(controller)
+    if source not in GAIN_SOURCES:
+        raise ScaraPinError(f"unknown gain source {source!r}: expected one of "
+                            f"{', '.join(GAIN_SOURCES)}")
+    if gains is None:
+        thesis = source == "thesis" or (source == "auto" and robot.is_scara
+                                        and not law.acceleration_gains)
+        if thesis and law.acceleration_gains:
+            raise ScaraPinError(f"the study's gains are torque gains, and {controller} takes "
+                                "acceleration gains: use the rule's (source 'rule')")
+        if thesis and robot.nv != THESIS_GAINS.n:
+            raise ScaraPinError(f"the study's gains are for its 4 joints; {robot.name} has "
+                                f"{robot.nv}: use the rule's (source 'rule')")
+        gains = THESIS_GAINS if thesis else default_gains(
+            robot, controller, bandwidth_hz=bandwidth_hz, damping=damping,
+            control_rate=control_rate, control_delay=control_delay, friction=friction)
+    return law.with_parameters(gains).scaled(dict(gain_scale))
+
+
+__all__ = ["default_gains", "GAIN_SOURCES", "resolve_gains", "ERROR_BOUND", "GAIN_MARGIN",
+           "damping_ratio", "derivative_limit", "limiting_constraints",
            "derivative_scale", "design_acceleration_gains", "design_gains",
            "friction_bounds", "inertia_bounds", "verify"]

@@ -46,6 +46,7 @@ from ..sim.batch import run_many
 from ..sim.figures import render_png
 from ..sim.options import DEFAULT_DT
 from ..sweeps.warmup import warm_up
+from .handoff import HANDOFFS
 from .render import render
 
 #: The sections of the default report, in order (files in comparisons/).
@@ -56,7 +57,7 @@ SECTIONS = ("models", "equations", "dynamics_comparison", "study", "beyond", "ro
 #: so each distinct run is still simulated once (``timings.json`` counts any run
 #: simulated in both), and the halves take about as long.
 SECOND_PROCESS = ("fair", "cycle")
-#: Sections that read what every earlier section left in ``ctx.shared``: built last.
+#: Sections that read what every earlier section handed on (:mod:`.handoff`): built last.
 READS_ALL = ("conclusions",)
 
 
@@ -76,8 +77,22 @@ class ReportContext:
         self.tables: list[Table] = []
         self.findings: list[str] = []
         self.answers: list[str] = []
-        #: what a section computed for later ones (the conclusions read it)
-        self.shared: dict[str, Any] = {}
+        #: what sections handed on, by record type (:mod:`scara_pin.report.handoff`)
+        self.handoffs: dict[type, Any] = {}
+
+    def hand_on(self, record) -> None:
+        """Hand ``record`` (one of :data:`~scara_pin.report.handoff.HANDOFFS`) to the
+        sections built after this one."""
+        if type(record) not in HANDOFFS:
+            raise ScaraPinError(f"a section hands on one of "
+                                f"{', '.join(h.__name__ for h in HANDOFFS)}, not a "
+                                f"{type(record).__name__}")
+        self.handoffs[type(record)] = record
+
+    def handed(self, kind: type):
+        """The record of type ``kind`` an earlier section handed on, or None if that
+        section was not built."""
+        return self.handoffs.get(kind)
 
     def answer(self, text: str) -> None:
         """One of the answers that open the report: one sentence with its number, its
@@ -177,9 +192,9 @@ def write_report(out: str | Path, *, sections: Sequence[str] = SECTIONS, quick: 
                                     [k for k in order if k not in READS_ALL], order)[0]
                 theirs: list = []
                 if child is not None:
-                    done, shared, theirs = child.result()
+                    done, handed, theirs = child.result()
                     parts.update(done)
-                    ctx.shared.update(shared)
+                    ctx.handoffs.update(handed)
                 parts.update(_build_part(ctx, [k for k in order if k in READS_ALL], order)[0])
             finally:
                 if child is not None:
@@ -226,9 +241,9 @@ def headline(doc: str) -> str:
 
 
 def _build_part(ctx: ReportContext, keys: Sequence[str], order: Sequence[str]):
-    """Build ``keys`` in order into ``ctx``; returns ({key: _Built}, what they left in
-    ``ctx.shared``, the specs simulated), the value a second process sends back."""
-    parts, shared_before = {}, set(ctx.shared)
+    """Build ``keys`` in order into ``ctx``; returns ({key: _Built}, the records they
+    handed on, the specs simulated), the value a second process sends back."""
+    parts, handed_before = {}, set(ctx.handoffs)
     for key in keys:
         module = load_section(key)
         note = f"[{order.index(key) + 1}/{len(order)}] {key}: {headline(module.__doc__)}"
@@ -238,8 +253,8 @@ def _build_part(ctx: ReportContext, keys: Sequence[str], order: Sequence[str]):
         section = module.build(ctx)
         parts[key] = _Built(section, ctx.findings[n_findings:], time.perf_counter() - t1,
                             time.process_time() - c1, ctx.answers[n_answers:])
-    shared = {k: v for k, v in ctx.shared.items() if k not in shared_before}
-    return parts, shared, list(ctx.cached_runs())
+    handed = {k: v for k, v in ctx.handoffs.items() if k not in handed_before}
+    return parts, handed, list(ctx.cached_runs())
 
 
 def section_main(key: str, argv=None) -> int:

@@ -20,10 +20,9 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from ..control import get as get_law
-from ..control.controller import THESIS_GAINS, Gains
+from ..control.controller import Gains
 from ..core.errors import ScaraPinError
-from ..design.gain_rule import default_gains
+from ..design.gain_rule import resolve_gains
 from ..design.stability import check_delay
 from ..dynamics.friction import Friction, FrictionParams
 from ..model.robot import force_unit
@@ -166,17 +165,13 @@ class RunSpec:
         return cls(**plain)
 
     def gains_or_default(self, robot):
-        """The gains of this run: ``gains``, else the study's (SCARAs, torque gains) or
-        the controller's rule at the run's control rate
-        (:func:`~scara_pin.design.gain_rule.default_gains`); the law's own parameters
-        by their default rules where not given; then ``gain_scale`` applied."""
-        g = self.gains
-        law = get_law(self.controller)
-        if g is None:
-            g = THESIS_GAINS if robot.is_scara and not law.acceleration_gains \
-                else default_gains(robot, self.controller, control_rate=self.control_rate,
-                                   control_delay=self.control_delay)
-        return law.with_parameters(g).scaled(dict(self.gain_scale))
+        """The gains of this run (:func:`~scara_pin.design.gain_rule.resolve_gains`):
+        ``gains``, else the study's (SCARAs, torque gains) or the controller's rule at the
+        run's control rate and delay; the law's own parameters by their default rules
+        where not given; then ``gain_scale`` applied."""
+        return resolve_gains(robot, self.controller, gains=self.gains,
+                             control_rate=self.control_rate, control_delay=self.control_delay,
+                             gain_scale=self.gain_scale)
 
 
 RunSpec.__doc__ += "\n    Fields (default):\n\n" + "".join(  # from the options, not restated

@@ -13,7 +13,7 @@ from scara_pin.metrics.tables import extra_rows
 from scara_pin.metrics.tracking import joint_error, task_rms, torque
 from scara_pin.model.robot import load_robot
 from scara_pin.motion.trajectory import make_reference
-from scara_pin.report.sections import study
+from scara_pin.report import study_runs
 from scara_pin.sim.figures import CONTROLLER_COLORS
 from scara_pin.viz.scene import ViewItem, viewer, write_html
 from scara_pin.viz.still import draw_still
@@ -52,7 +52,7 @@ def _compare_rows(left, right, left_name, right_name):
 
 def build(ctx) -> Section:
     sec = Section("beyond", "5. Beyond the study")
-    published, published_fine = ctx.checked_runs(study.specs(ctx))
+    published, published_fine = ctx.checked_runs(study_runs.specs(ctx))
 
     # 5.1 physical conventions
     sub = Section("beyond-physical", "5.1 The same matrix under physical conventions")
@@ -61,20 +61,20 @@ def build(ctx) -> Section:
         "the motion in full), the analytic reference (velocity and acceleration from the "
         "Jacobian, no sample hold), g = 9.81, task errors in the URDF frame; ROS2 at 0.5 ms. "
         "Everything else as in section 4."))
-    physical, physical_fine = ctx.checked_runs(study.specs(ctx, conventions="physical"))
+    physical, physical_fine = ctx.checked_runs(study_runs.specs(ctx, conventions="physical"))
     cols, rows, units = _compare_rows(published, physical, "published", "physical")
     _, fine_rows, _ = _compare_rows(published_fine, physical_fine, "published", "physical")
     sub.add(ctx.table("physical_vs_published", cols, rows,
                       "variant: published versus physical conventions", fmt="{:.3e}",
-                      units=units, fine=fine_rows, reason=study.HELD_REASON))
-    study.matrix_tables(ctx, sub, physical, physical_fine, prefix="physical",
+                      units=units, fine=fine_rows, reason=study_runs.HELD_REASON))
+    study_runs.matrix_tables(ctx, sub, physical, physical_fine, prefix="physical",
                         what="physical conventions")
     sec.subsections.append(sub)
 
     # 5.2 the standard SCARA
     sub = Section("beyond-standard", "5.2 The standard SCARA under the same controllers")
-    std_pub, std_pub_fine = ctx.checked_runs(study.specs(ctx, robot="rrpr"))
-    std_phy, std_phy_fine = ctx.checked_runs(study.specs(ctx, robot="rrpr",
+    std_pub, std_pub_fine = ctx.checked_runs(study_runs.specs(ctx, robot="rrpr"))
+    std_phy, std_phy_fine = ctx.checked_runs(study_runs.specs(ctx, robot="rrpr",
                                                          conventions="physical"))
     sub.add(Text(
         "The standard SCARA (rrpr) with the study's gains, vector for vector. This is not a "
@@ -87,7 +87,7 @@ def build(ctx) -> Section:
     sub.add(ctx.table("standard_vs_variant_published", cols, rows,
                       "variant versus standard with the study's gains, published "
                       "conventions", fmt="{:.3e}", units=units, fine=fine_rows,
-                      reason=study.HELD_REASON))
+                      reason=study_runs.HELD_REASON))
     def vertical_rows(*runs):
         return [[a.info.trajectory, a.info.controller,
                  *(float(np.abs(x.task_positions()[1][:, 2] - x.task_positions()[0][:, 2])
@@ -102,8 +102,8 @@ def build(ctx) -> Section:
                       units=[None, None, "m", "m", "m", "m"],
                       fine=vertical_rows(published_fine, std_pub_fine, physical_fine,
                                          std_phy_fine)))
-    study.matrix_tables(ctx, sub, std_pub, std_pub_fine, prefix="standard",
-                        what="standard SCARA, published conventions", reason=study.HELD_REASON)
+    study_runs.matrix_tables(ctx, sub, std_pub, std_pub_fine, prefix="standard",
+                        what="standard SCARA, published conventions", reason=study_runs.HELD_REASON)
     sec.subsections.append(sub)
 
     # 5.3 contour error and chattering
@@ -151,7 +151,7 @@ def build(ctx) -> Section:
 
     # 5.4 the adaptive estimate against the torque the plant needs
     sub = Section("beyond-adaptive", "5.4 The adaptive estimate against the needed torque")
-    traj = study.trajectories(ctx)[0]
+    traj = study_runs.trajectories(ctx)[0]
     runs = {c: r for c, r in (("published", published), ("physical", physical))
             for r in r if r.info.controller == "apd-smc"
             and r.info.trajectory == traj}
@@ -188,7 +188,7 @@ def build(ctx) -> Section:
 
     # 5.5 the published closed-form model as the plant
     sub = Section("beyond-closed-form", "5.5 The published closed-form model as the plant")
-    cf, cf_fine = ctx.checked_runs(study.specs(ctx, plant="rprr-code"))
+    cf, cf_fine = ctx.checked_runs(study_runs.specs(ctx, plant="rprr-code"))
 
     def plant_rows(pinocchio, closed_form):
         rows = []
@@ -216,7 +216,7 @@ def build(ctx) -> Section:
                                "published closed-form plant", fmt="{:.3e}",
                                units=[None, None, *["rad"] * 6, "m", "N m", "N m"],
                                fine=plant_rows(published_fine, cf_fine),
-                               reason=study.HELD_REASON))
+                               reason=study_runs.HELD_REASON))
     changes = []  # every planar joint: the largest change of its mean error, sign flips
     for j in (1, 3, 4):
         a = np.array(plants.column(f"mean e{j} Pinocchio [rad]"))
@@ -248,7 +248,7 @@ def build(ctx) -> Section:
                  "robots side by side under APD-SMC, physical conventions, with the reference "
                  "path (blue) and the actual tool path (red)."))
     with viewer() as vis:  # one server for every file
-        for t in study.trajectories(ctx):
+        for t in study_runs.trajectories(ctx):
             items = [ViewItem(load_robot(n), by[(n, t, "apd-smc")], (0.0, y, 0.0))
                      for n, y in (("rprr", -0.6), ("rrpr", 0.6))]
             write_html(anim_dir / f"{t}.html", items, overwrite=True, vis=vis)

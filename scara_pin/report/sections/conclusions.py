@@ -6,12 +6,8 @@ from __future__ import annotations
 from scara_pin.core.document import Section, Text
 from scara_pin.metrics.tracking import MISS_TOLERANCE
 from scara_pin.report import verdicts
-from scara_pin.report.sections.fair import (
-    CONTROL_DELAY,
-    DECISION_CONTROLLERS,
-    PLANT_ACTUATORS,
-    RATE_HZ,
-)
+from scara_pin.report.handoff import CycleResults, DigitalResults, FairResults
+from scara_pin.report.plant import CONTROL_DELAY, PLANT_ACTUATORS, RATE_HZ
 from scara_pin.report.verdicts import RATE, RMS, STANDARD, VARIANT
 
 #: The miss tolerance in words, as :func:`~scara_pin.metrics.tracking.missed_joints` uses it.
@@ -20,15 +16,15 @@ MISS_WORDS = f"{MISS_TOLERANCE['rad']:g} rad or {MISS_TOLERANCE['m']:g} m"
 
 def build(ctx) -> Section:
     sec = Section("conclusions", "10. Conclusions")
-    fair = ctx.shared.get("fair")
-    digital = ctx.shared.get("digital")
+    fair = ctx.handed(FairResults)
+    digital = ctx.handed(DigitalResults)
     if fair is None or digital is None:
         sec.add(Text("The conclusions read the tables of sections 7 and 8; build the whole "
                      "report (`scara-pin report`) to see them."))
         return sec
-    tracking, trajs, decision = fair["tracking"], fair["trajs"], fair["decision"]
+    tracking, trajs, decision = fair.tracking, fair.trajs, fair.decision
     n = len(trajs)
-    v = verdicts.robot_verdict(tracking, fair["payload"])
+    v = verdicts.robot_verdict(tracking, fair.payload)
     better, wins, total = v["better"], v["wins"], v["total"]
     e_v, e_s = v["energy"][VARIANT], v["energy"][STANDARD]
     s_v, s_s = v["slider"][VARIANT], v["slider"][STANDARD]
@@ -85,7 +81,7 @@ def build(ctx) -> Section:
         return "; ".join(f"{c} {rms:.2e} m, {e:.1f} J, base peak {base:.1f} N m"
                          for c, rms, e, base in verdicts.controller_costs(tracking, robot))
 
-    table = digital["table"]
+    table = digital.table
     bests = []
     for robot in dict.fromkeys(table.column("robot")):
         for rate in dict.fromkeys(table.column(RATE, robot=robot)):
@@ -118,21 +114,23 @@ def build(ctx) -> Section:
                      f"converged (sign friction sticking near zero velocity): {changes} "
                      "between dt and dt/4. The tables quote the dt/4 values, and every win "
                      "above is counted only beyond the two values' dt-to-dt/4 change.")
-    cycle = ctx.shared.get("cycle")
+    cycle = ctx.handed(CycleResults)
     if cycle is not None:
         lines.append("Which design is faster, where, and why? With real actuators (section "
-                     "9): " + cycle["words"])
+                     "9): " + cycle.words)
     for line in lines:
         sec.add(Text(line))
     ctx.finding(f"Variant or standard: {verdict} (section 10).")
-    for answer in answers(tracking, decision, v, out, cycle):
+    for answer in answers(fair, v, out, cycle):
         ctx.answer(answer)
     return sec
 
 
-def answers(tracking, decision, v: dict, dropped: dict, cycle: dict | None) -> list[str]:
+def answers(fair: FairResults, v: dict, dropped: dict,
+            cycle: CycleResults | None) -> list[str]:
     """The three answers that open the report, each one sentence with its number, its
     condition and its margin: variant or standard; which controller; which is faster."""
+    tracking, decision = fair.tracking, fair.decision
     plant = (f"on the built robot ({PLANT_ACTUATORS} actuators, the friction sized to them, "
              f"each robot's rule gains at {RATE_HZ:g} Hz with a {CONTROL_DELAY}-sample "
              "computation delay)")
@@ -140,7 +138,7 @@ def answers(tracking, decision, v: dict, dropped: dict, cycle: dict | None) -> l
     ratio = "" if main is None or main["rprr [m]"] is None else (
         f"; its RMS task error is {main['rprr [m]'] / main['rrpr [m]']:.2f} times the "
         f"standard's on the study paths (geometric mean over "
-        f"{', '.join(DECISION_CONTROLLERS)}, dt-to-dt/4 uncertainty "
+        f"{', '.join(fair.decision_controllers)}, dt-to-dt/4 uncertainty "
         f"{100 * main['uncertainty']:.1f} %)")
     winners = [str(r["winner"]) for r in decision.records()]
     tally = {VARIANT: winners.count(VARIANT), STANDARD: winners.count(STANDARD)}
@@ -166,6 +164,6 @@ def answers(tracking, decision, v: dict, dropped: dict, cycle: dict | None) -> l
               + (f"; not ranked, for a joint left behind: {n_out} controller-robot "
                  f"pair{'' if n_out == 1 else 's'}" if n_out else "")
               + " (table fair_tracking, section 7).")
-    third = cycle["answer"] if cycle is not None and "answer" in cycle else (
+    third = cycle.answer if cycle is not None else (
         "Which is faster? The cycle section was not built (run the whole report).")
     return [first, second, third]

@@ -19,11 +19,10 @@ from scara_pin.motion.cycle import (
     speed_bound,
 )
 from scara_pin.motion.timing import GRIDPOINTS
-from scara_pin.report.sections.fair import CONTROL_DELAY, gains, plant_friction
+from scara_pin.report.handoff import CycleResults
+from scara_pin.report.plant import CONTROL_DELAY, RATE_HZ, ROBOTS, gains, plant_friction
 from scara_pin.sim.spec import RunSpec
 
-ROBOTS = ("rprr", "rrpr")
-RATE_HZ = 4000.0
 #: Settle time after the motion's end [s], and the repeatability-class tolerances.
 SETTLE_S = 0.2
 TOLERANCE_MM = 0.02
@@ -261,7 +260,7 @@ def build(ctx) -> Section:
         f"section 7; a 4x finer grid moves a time by at most {100 * grid_change:.2g} %), and "
         f"it is faster in {wins[faster2]} of {len(map_rows)} payload-placement cases "
         "(section 9).")
-    ctx.shared["cycle"] = {"words": words, "times": t2, "map_wins": wins,
-                           "cases": len(map_rows), "answer": answer}
+    ctx.hand_on(CycleResults(words=words, times=t2, map_wins=wins, cases=len(map_rows),
+                             answer=answer))
     ctx.finding(words + " (section 9)")
     return sec

@@ -14,7 +14,8 @@ from scara_pin.dynamics.terms import mass_matrix
 from scara_pin.metrics.tracking import task_rms, torque, yaw_error
 from scara_pin.model.robot import load_robot
 from scara_pin.report import verdicts
-from scara_pin.report.sections.fair import (
+from scara_pin.report.handoff import DigitalResults
+from scara_pin.report.plant import (
     CONTROL_DELAY,
     PLANT_ACTUATORS,
     bandwidth_of,
@@ -197,7 +198,7 @@ def build(ctx) -> Section:
                       "beside it: continuous-time control with the study's gains (computed "
                       "torque with its 5 Hz default), which no digital controller can run",
                       fmt=FMT, units=[None, None, "m"], fine=continuous_rows(cont_fine)))
-    ctx.shared["digital"] = {"table": table}
+    ctx.hand_on(DigitalResults(table))
     _design_figures(ctx, sec, designs)
     ok = [r for r in table.records() if r["status"] not in ("no gains", "diverged")]  # ran
     failed = [f"{r['controller']} on {r['robot']} at {r[RATE]:g} Hz ({r['status']})"

@@ -219,7 +219,6 @@ def build(ctx) -> Section:
     m11 = {r[0]: r[2] for r in ws.rows}
     m11_min = {r[0]: r[1] for r in ws.rows}
     paths_v = sum(by[(t, "rprr")][2] > by[(t, "rrpr")][2] for t in STUDY_TRAJECTORIES)
-    ctx.shared["workspace"] = {"m11_max": m11, "m11_min": m11_min}
 
     def more(a, b):
         return "more" if a > b else "less"

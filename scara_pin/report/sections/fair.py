@@ -4,8 +4,6 @@ rerun with each of its assumptions changed."""
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
 from scara_pin.control import REGISTRY
@@ -14,43 +12,38 @@ from scara_pin.core.document import Section, Text
 from scara_pin.design.gain_rule import (
     GAIN_MARGIN,
     MIN_DAMPING,
-    default_gains,
     limiting_constraints,
 )
-from scara_pin.dynamics.friction import Friction, study_friction_sized
 from scara_pin.metrics.tracking import (
     MISS_TOLERANCE,
     contour_error,
-    missed_joints,
     task_rms,
     torque,
     yaw_error,
 )
-from scara_pin.model.actuators import ACTUATOR_SETS, DEFAULT_SET
+from scara_pin.model.actuators import ACTUATOR_SETS
 from scara_pin.model.params import get_preset
 from scara_pin.model.robot import load_robot
 from scara_pin.motion.trajectory import STUDY_TRAJECTORIES, linear
 from scara_pin.report import verdicts
+from scara_pin.report.handoff import FairResults
+from scara_pin.report.plant import (
+    CONTROL_DELAY,
+    DAMPING,
+    PLANT_ACTUATORS,
+    RATE_HZ,
+    ROBOTS,
+    STUDY_FRICTION,
+    bandwidth_of,
+    gains,
+    missed,
+    plant_friction,
+)
 from scara_pin.report.verdicts import BASE, ENERGY, MISSED, RMS, SLIDER, YAW
 from scara_pin.sim.batch import Failure
 from scara_pin.sim.figures import CONTROLLER_COLORS
 from scara_pin.sim.spec import RunSpec
 
-ROBOTS = ("rprr", "rrpr")
-#: The plant of sections 7-10: both robots carry this actuator set (rotor inertia as
-#: armature, the torque-speed curves as the engine's clamp); the study's ideal torque sources
-#: are one condition of table fair_decision.
-PLANT_ACTUATORS = DEFAULT_SET
-#: The study's friction (Eq. 4.11, dissipative sign): the same 10 N m static friction on
-#: every joint, a 2e-4 kg m^2 tool included; a condition of table fair_decision.
-STUDY_FRICTION = Friction("dissipative")
-#: The hold both robots are compared under [Hz].
-RATE_HZ = 4000.0
-#: The computation delay of the digital comparisons [control samples]: a servo drive
-#: applies the command one sample after the measurement it comes from (the study's runs,
-#: sections 2-6, have none); table fair_decision reruns the verdict without it.
-CONTROL_DELAY = 1
-DAMPING = 1.0
 PAYLOADS = (0.0, 2.0)  # [kg] for the sensitivity (unmodelled: the nominal model has none)
 FMT = "{:.4g}"
 #: A path beyond r = L1 = 0.25 m all the way (published frame, planar radius 0.37-0.43 m),
@@ -63,55 +56,6 @@ DECISION_PATHS = ("linear-1", OUTER.name)
 L1 = get_preset("thesis").L1  # [m] the arm's length (both robots), from the model
 
 
-@functools.cache
-def plant_friction(robot_name: str, actuators: str | None = PLANT_ACTUATORS) -> Friction:
-    """The friction of the plant of sections 7-10: the study's constants on the base, and on
-    each joint the same share of its actuator's rated torque
-    (:func:`~scara_pin.dynamics.friction.study_friction_sized`); the study's own friction on
-    the ideal torque sources (``actuators=None``)."""
-    if actuators is None:
-        return STUDY_FRICTION
-    return study_friction_sized(load_robot(robot_name, actuators=actuators).actuators)
-
-
-def missed(r) -> str:
-    """The joints (1-based) a run leaves behind (:func:`~scara_pin.metrics.tracking.missed_joints`),
-    or "-"."""
-    return ", ".join(map(str, missed_joints(r))) or "-"
-
-
-@functools.cache
-def _designed(robot_name: str, acceleration: bool, rate: float | None,
-              bandwidth_hz: float | None, friction: Friction, actuators: str | None,
-              delay: int) -> Gains:
-    controller = "computed-torque" if acceleration else "pd"
-    return default_gains(load_robot(robot_name, actuators=actuators), controller,
-                         bandwidth_hz=bandwidth_hz, damping=DAMPING, control_rate=rate,
-                         control_delay=delay if rate is not None else 0, friction=friction)
-
-
-def gains(robot_name: str, controller: str, *, rate: float | None = RATE_HZ,
-          bandwidth_hz: float | None = None, friction: Friction | str | None = None,
-          actuators: str | None = PLANT_ACTUATORS, delay: int = CONTROL_DELAY) -> Gains:
-    """The rule's gains (:func:`~scara_pin.design.gain_rule.default_gains`) for one robot and
-    controller at ``rate`` against the plant's ``friction`` (default
-    :func:`plant_friction`; a model's name for the study's constants), with ``actuators``
-    (a set's name, :data:`PLANT_ACTUATORS` by default; None for the study's ideal torque
-    sources), for a computation delay of ``delay`` control samples; the bandwidth the
-    rule picks unless one is given (cached: the torque laws share one design)."""
-    friction = plant_friction(robot_name, actuators) if friction is None else \
-        Friction(friction) if isinstance(friction, str) else friction
-    return _designed(robot_name, REGISTRY[controller].acceleration_gains, rate, bandwidth_hz,
-                     friction, actuators, delay)
-
-
-def bandwidth_of(g: Gains) -> float:
-    """The bandwidth [Hz] a rule's gains were placed at (lam = w; computed torque's
-    Kp = w^2)."""
-    w = g.lam[0] if g.lam[0] > 0 else np.sqrt(g.kp[0])
-    return float(w / (2 * np.pi))
-
-
 #: Joint order by role: both robots have base, then (rprr) slider, elbow or (rrpr)
 #: elbow, slider, then tool; the same permutation maps either robot's gains onto the other.
 ROLE_SWAP = [0, 2, 1, 3]
@@ -120,9 +64,7 @@ ROLE_SWAP = [0, 2, 1, 3]
 def by_role(g: Gains, name: str) -> Gains:
     """``g`` reordered for the other robot: each joint's gains go to the joint with the
     same role (base, elbow, slider, tool)."""
-    return g.replace(kp=g.kp[ROLE_SWAP], kd=g.kd[ROLE_SWAP], ks=g.ks[ROLE_SWAP],
-                     lam=g.lam[ROLE_SWAP], phi=g.phi[ROLE_SWAP], sigma=g.sigma[ROLE_SWAP],
-                     name=name)
+    return g.reordered(ROLE_SWAP, name=name)
 
 
 def energy(r) -> float:
@@ -323,8 +265,9 @@ def build(ctx) -> Section:
     lead = {name: verdicts.leaders(table, RMS, by="controller", robot=name) for name in ROBOTS}
     dropped = "; ".join(f"{c} on {r} ({why})" for r in ROBOTS for c, why in
                         verdicts.disqualified(table, by="controller", robot=r).items())
-    ctx.shared["fair"] = {"tracking": table, "payload": pay_table, "trajs": names,
-                          "decision": decision, "bandwidth": bw}
+    ctx.hand_on(FairResults(tracking=table, payload=pay_table, trajs=tuple(names),
+                            decision=decision, decision_controllers=DECISION_CONTROLLERS,
+                            bandwidth=bw))
     n = len(names)
     sec.add(Text(
         "In words. With each robot's own rule gains, the variant tracks better than the "

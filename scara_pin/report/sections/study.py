@@ -4,67 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from scara_pin.control.controller import STUDY_CONTROLLERS
 from scara_pin.core.document import Section, Text
 from scara_pin.dynamics.friction import Friction
-from scara_pin.metrics.tables import joint_error_rows, task_error_rows, torque_rows
 from scara_pin.metrics.tracking import joint_error
-from scara_pin.motion.trajectory import STUDY_TRAJECTORIES
+from scara_pin.report.study_runs import HELD_REASON, horizon, matrix_tables, specs, trajectories
 from scara_pin.sim.figures import plot_runs
 from scara_pin.sim.options import DEFAULT_DT, PUBLISHED_SAMPLE_DT
 from scara_pin.sim.spec import RunSpec
 from scara_pin.study import published
 from scara_pin.study import reproduction as R
-
-FMT = "{:.3e}"
-#: Why published-convention numbers may not converge (found in the step study below).
-HELD_REASON = ("Cause: the held reference jumps every 1/999.5 s and each jump kicks the "
-               "stiff joint-4 mode (see the step study); quantities marked here depend on "
-               "how a step resolves that kick.")
-
-
-def trajectories(ctx) -> tuple[str, ...]:
-    return ("linear-1", "circle-2") if ctx.quick else tuple(STUDY_TRAJECTORIES)
-
-
-def horizon(ctx) -> float | None:
-    return 1.0 if ctx.quick else None
-
-
-def specs(ctx, robot="rprr", conventions="published", controllers=STUDY_CONTROLLERS,
-          **kw) -> list[RunSpec]:
-    return [RunSpec(robot, t, c, conventions, t_end=horizon(ctx), **kw)
-            for t in trajectories(ctx) for c in controllers]
-
-
-def matrix_tables(ctx, sec: Section, results, fine, *, prefix: str, what: str,
-                  reason: str = "") -> int:
-    """The study's three tables per trajectory (joint errors, torques, task errors), each
-    checked against the runs at dt/4. Returns the number of unconverged values."""
-    by_traj: dict[str, list] = {}
-    fine_by: dict[str, list] = {}
-    for r, f in zip(results, fine, strict=True):
-        by_traj.setdefault(r.info.trajectory, []).append(r)
-        fine_by.setdefault(r.info.trajectory, []).append(f)
-    marks = 0
-    for traj, runs in by_traj.items():
-        s = runs[0].info
-        setup = (f"{what}; {s.robot}, {traj}; friction {s.friction}, reference "
-                 f"{s.reference}, g = {s.gravity}; {s.integrator}, dt = {s.dt:.4g} s, "
-                 f"t_end = {runs[0].t[-1]:.3g} s.")
-        sub = Section(f"{prefix}-{traj}", f"{traj}")
-        for kind, fn in (("joint_errors", joint_error_rows), ("torques", torque_rows),
-                         ("task_errors", task_error_rows)):
-            cols, rows, units = fn(runs)
-            _, fine_rows, _ = fn(fine_by[traj])
-            frame = f" ({s.task_frame} frame)" if kind == "task_errors" else ""
-            t = ctx.table(f"{prefix}_{traj}_{kind}".replace("-", "_"), cols, rows,
-                          f"{kind.replace('_', ' ')}{frame}: {setup}", fmt=FMT, units=units,
-                          fine=fine_rows, reason=reason)
-            marks += len(t.marks)
-            sub.add(t)
-        sec.subsections.append(sub)
-    return marks
 
 
 def step_study(ctx, sec: Section) -> dict:
@@ -272,7 +220,6 @@ def build(ctx) -> Section:
         "than its unit's floor (1e-5 rad, 1e-6 m, 0.05 N m)."))
     steps = step_study(ctx, sec)
     repro = published_against_ours(ctx, sec)
-    ctx.shared["reproduction"] = repro["score"]
     runs, fine = ctx.checked_runs(specs(ctx))
     marks = matrix_tables(ctx, sec, runs, fine, prefix="study", what="published conventions",
                           reason=HELD_REASON)
