@@ -293,6 +293,42 @@ def test_the_two_warm_up_parts_name_kinds_that_exist():
         warmup.compile_part(2)
 
 
+def test_the_warm_up_covers_every_loop_and_plant_the_registries_name():
+    """KINDS is checked against the registries, so that a new integrator, closed-form
+    plant, robot or kind of law cannot be left out of the warm-up: every fixed-step
+    integrator; every law's model term (none, gravity, inverse dynamics) in some run, and
+    model-free and model-based laws each continuous and sampled; every closed-form plant's
+    topology; each SCARA's generated dynamics bare and with the report's actuators; noise
+    and a computation delay."""
+    from scara_pin.control import REGISTRY
+    from scara_pin.dynamics.closed_form import MODELS
+    from scara_pin.model.params import ROBOT_NAMES
+    from scara_pin.sim.options import INTEGRATORS
+    from scara_pin.sweeps import warmup
+
+    specs = [spec for _, spec in warmup.KINDS]
+    have = set()
+    for s in specs:
+        law = REGISTRY[s.controller]
+        have |= {("integrator", s.integrator), ("model", law.model),
+                 ("sampled", law.model_based, s.control_rate is not None)}
+        if s.plant == "pinocchio":
+            have.add(("generated", s.robot, s.actuators is not None))
+        else:
+            have.add(("closed form", s.plant.split("-")[0]))
+        if s.noise_q or s.noise_dq:
+            have.add(("noise",))
+        if s.control_delay:
+            have.add(("delay",))
+    need = {("integrator", i) for i in INTEGRATORS if i != "scipy"}  # scipy: no kernel
+    need |= {("model", law.model) for law in REGISTRY.values()}
+    need |= {("sampled", b, c) for b in (False, True) for c in (False, True)}
+    need |= {("closed form", m.split("-")[0]) for m in MODELS}
+    need |= {("generated", r, a) for r in ROBOT_NAMES for a in (False, True)}
+    need |= {("noise",), ("delay",)}
+    assert need <= have, sorted(need - have)
+
+
 def test_simulate_takes_every_run_field_with_the_specs_default():
     """One declaration of a run: simulate's keywords are RunSpec's fields (and its own
     few: spec, scipy_options, max_steps, warn, progress), each with the spec's default and
