@@ -52,64 +52,84 @@ def _compare_rows(left, right, left_name, right_name):
 
 def build(ctx) -> Section:
     sec = Section("beyond", "5. Beyond the study")
-    published, published_fine = ctx.checked_runs(study_runs.specs(ctx))
+    published = ctx.checked_runs(study_runs.specs(ctx))
+    physical = ctx.checked_runs(study_runs.specs(ctx, conventions="physical"))
+    sec.subsections.append(physical_conventions(ctx, published, physical))
+    sub, standard = standard_scara(ctx, published, physical)
+    sec.subsections += [sub, contour_and_chattering(ctx, physical),
+                        adaptive_estimate(ctx, published[0], physical[0]),
+                        closed_form_plant(ctx, published), animations(ctx, physical[0] + standard)]
+    return sec
 
-    # 5.1 physical conventions
+
+def physical_conventions(ctx, published, physical) -> Section:
+    """5.1: the study's matrix under physical conventions, beside the published one
+    (``published``, ``physical``: runs at dt and at dt/4)."""
     sub = Section("beyond-physical", "5.1 The same matrix under physical conventions")
     sub.add(Text(
         "Conventions `physical`: dissipative Stribeck friction (the same magnitudes, resisting "
         "the motion in full), the analytic reference (velocity and acceleration from the "
         "Jacobian, no sample hold), g = 9.81, task errors in the URDF frame; ROS2 at 0.5 ms. "
         "Everything else as in section 4."))
-    physical, physical_fine = ctx.checked_runs(study_runs.specs(ctx, conventions="physical"))
-    cols, rows, units = _compare_rows(published, physical, "published", "physical")
-    _, fine_rows, _ = _compare_rows(published_fine, physical_fine, "published", "physical")
+    cols, rows, units = _compare_rows(published[0], physical[0], "published", "physical")
+    _, fine_rows, _ = _compare_rows(published[1], physical[1], "published", "physical")
     sub.add(ctx.table("physical_vs_published", cols, rows,
                       "variant: published versus physical conventions", fmt="{:.3e}",
                       units=units, fine=fine_rows, reason=study_runs.HELD_REASON))
-    study_runs.matrix_tables(ctx, sub, physical, physical_fine, prefix="physical",
-                        what="physical conventions")
-    sec.subsections.append(sub)
+    study_runs.matrix_tables(ctx, sub, *physical, prefix="physical",
+                             what="physical conventions")
+    return sub
 
-    # 5.2 the standard SCARA
+
+def _vertical_rows(*runs) -> list[list]:
+    """Per path and controller: the tool's mean |z error| [m] of each of ``runs``."""
+    rows = []
+    for group in zip(*runs, strict=True):
+        a = group[0]
+        rows.append([a.info.trajectory, a.info.controller,
+                     *(float(np.abs(x.task_positions()[1][:, 2] - x.task_positions()[0][:, 2])
+                             .mean()) for x in group)])
+    return rows
+
+
+def standard_scara(ctx, published, physical) -> tuple[Section, list]:
+    """5.2: the standard SCARA with the study's gains, vector for vector; returns the
+    subsection and the standard SCARA's physical-convention runs (at dt)."""
     sub = Section("beyond-standard", "5.2 The standard SCARA under the same controllers")
     std_pub, std_pub_fine = ctx.checked_runs(study_runs.specs(ctx, robot="rrpr"))
     std_phy, std_phy_fine = ctx.checked_runs(study_runs.specs(ctx, robot="rrpr",
-                                                         conventions="physical"))
+                                                              conventions="physical"))
     sub.add(Text(
         "The standard SCARA (rrpr) with the study's gains, vector for vector. This is not a "
         "fair comparison: joint 2 is now the elbow and joint 3 the slider, so the slider "
         "gets Kp 1250 instead of 2500 and every gain meets a different inertia. Section 7 "
         "compares the two robots with gains designed for each by one rule. Here the slider "
         "is compared with the slider (joint 2 of rprr, joint 3 of rrpr)."))
-    cols, rows, units = _compare_rows(published, std_pub, "rprr", "rrpr")
-    _, fine_rows, _ = _compare_rows(published_fine, std_pub_fine, "rprr", "rrpr")
+    cols, rows, units = _compare_rows(published[0], std_pub, "rprr", "rrpr")
+    _, fine_rows, _ = _compare_rows(published[1], std_pub_fine, "rprr", "rrpr")
     sub.add(ctx.table("standard_vs_variant_published", cols, rows,
                       "variant versus standard with the study's gains, published "
                       "conventions", fmt="{:.3e}", units=units, fine=fine_rows,
                       reason=study_runs.HELD_REASON))
-    def vertical_rows(*runs):
-        return [[a.info.trajectory, a.info.controller,
-                 *(float(np.abs(x.task_positions()[1][:, 2] - x.task_positions()[0][:, 2])
-                         .mean()) for x in (a, b, c, d))]
-                for a, b, c, d in zip(*runs, strict=True)]
     sub.add(ctx.table("vertical_error", ["trajectory", "controller", "rprr published [m]",
                                          "rrpr published [m]", "rprr physical [m]",
                                          "rrpr physical [m]"],
-                      vertical_rows(published, std_pub, physical, std_phy),
+                      _vertical_rows(published[0], std_pub, physical[0], std_phy),
                       "mean |z error| of the tool: the vertical axis that the variant "
                       "moves with joint 2 and the standard SCARA with joint 3", fmt="{:.3e}",
                       units=[None, None, "m", "m", "m", "m"],
-                      fine=vertical_rows(published_fine, std_pub_fine, physical_fine,
-                                         std_phy_fine)))
+                      fine=_vertical_rows(published[1], std_pub_fine, physical[1],
+                                          std_phy_fine)))
     study_runs.matrix_tables(ctx, sub, std_pub, std_pub_fine, prefix="standard",
-                        what="standard SCARA, published conventions", reason=study_runs.HELD_REASON)
-    sec.subsections.append(sub)
+                             what="standard SCARA, published conventions",
+                             reason=study_runs.HELD_REASON)
+    return sub, std_phy
 
-    # 5.3 contour error and chattering
+
+def contour_and_chattering(ctx, physical) -> Section:
+    """5.3: contour error and chattering of the variant under physical conventions."""
     sub = Section("beyond-contour", "5.3 Contour error and chattering")
-    variant = physical
-    fine = physical_fine
+    variant, fine = physical
     cols, rows, units = extra_rows(variant)
     _, fine_rows, _ = extra_rows(fine)
     sub.add(Text(
@@ -147,9 +167,12 @@ def build(ctx) -> Section:
     sub.add(ctx.figure("contour_chattering", draw_bars, "variant, physical conventions: mean "
                        "contour error and joint 1's chattering per trajectory and controller",
                        size=(11, 4.5)))
-    sec.subsections.append(sub)
+    return sub
 
-    # 5.4 the adaptive estimate against the torque the plant needs
+
+def adaptive_estimate(ctx, published, physical) -> Section:
+    """5.4: APD-SMC's estimate against the torque the plant needs, on the first path
+    (``published``, ``physical``: the runs at dt)."""
     sub = Section("beyond-adaptive", "5.4 The adaptive estimate against the needed torque")
     traj = study_runs.trajectories(ctx)[0]
     runs = {c: r for c, r in (("published", published), ("physical", physical))
@@ -184,40 +207,27 @@ def build(ctx) -> Section:
         "needed Coulomb part has the opposite sign to the dissipative one."))
     sub.add(ctx.figure("adaptive_estimate", draw_adaptive, f"tau_hat, u and the needed torque, "
                        f"variant, {traj}, APD-SMC", size=(13, 6)))
-    sec.subsections.append(sub)
+    return sub
 
-    # 5.5 the published closed-form model as the plant
-    sub = Section("beyond-closed-form", "5.5 The published closed-form model as the plant")
-    cf, cf_fine = ctx.checked_runs(study_runs.specs(ctx, plant="rprr-code"))
 
-    def plant_rows(pinocchio, closed_form):
-        rows = []
-        for a, b in zip(pinocchio, closed_form, strict=True):  # both at the same step
-            ja, jb = joint_error(a), joint_error(b)
-            rows.append([a.info.trajectory, a.info.controller,
-                         *(x for j in (0, 2, 3) for x in (ja["mean"][j], jb["mean"][j])),
-                         ja["mean"][1] - jb["mean"][1],
-                         float(torque(a)["peak_abs"][[0, 2, 3]].max()),
-                         float(torque(b)["peak_abs"][[0, 2, 3]].max())])
-        return rows
+def _plant_rows(pinocchio, closed_form) -> list[list]:
+    """Per run pair (both at the same step): the planar joints' mean errors on each plant
+    [rad], the slider's difference [m], the revolute peaks [N m]."""
+    rows = []
+    for a, b in zip(pinocchio, closed_form, strict=True):
+        ja, jb = joint_error(a), joint_error(b)
+        rows.append([a.info.trajectory, a.info.controller,
+                     *(x for j in (0, 2, 3) for x in (ja["mean"][j], jb["mean"][j])),
+                     ja["mean"][1] - jb["mean"][1],
+                     float(torque(a)["peak_abs"][[0, 2, 3]].max()),
+                     float(torque(b)["peak_abs"][[0, 2, 3]].max())])
+    return rows
 
-    cols = ["trajectory", "controller"] + [f"mean e{j} {p} [rad]" for j in (1, 3, 4)
-                                           for p in ("Pinocchio", "closed form")] + \
-        ["mean e2 difference [m]", "peak |u| revolute Pinocchio [N m]",
-         "peak |u| revolute closed form [N m]"]
-    sub.add(Text(
-        "The study's matrix again, with everything equal except the plant: the appendix "
-        "code's M, C, G (with its errors, section 2) instead of Pinocchio's rigid-body model. "
-        "The difference is what the equation errors did to the published tracking results. "
-        "The slider (joint 2) is decoupled and its row is right in both models, so its error "
-        "is unchanged; the errors act on the planar joints."))
-    plants = sub.add(ctx.table("closed_form_plant", cols, plant_rows(published, cf),
-                               "variant, published conventions: Pinocchio plant versus the "
-                               "published closed-form plant", fmt="{:.3e}",
-                               units=[None, None, *["rad"] * 6, "m", "N m", "N m"],
-                               fine=plant_rows(published_fine, cf_fine),
-                               reason=study_runs.HELD_REASON))
-    changes = []  # every planar joint: the largest change of its mean error, sign flips
+
+def _plant_changes(plants) -> str:
+    """What the closed-form plant changes, from table closed_form_plant: each planar
+    joint's largest change of its mean error (and its sign flips), and the slider's."""
+    changes = []
     for j in (1, 3, 4):
         a = np.array(plants.column(f"mean e{j} Pinocchio [rad]"))
         b_ = np.array(plants.column(f"mean e{j} closed form [rad]"))
@@ -228,22 +238,47 @@ def build(ctx) -> Section:
     # the two plants compute the slider's row in different code: equal up to round-off
     slider_words = (f"{slider:.2g} m, round-off (its row of the model is right)"
                     if slider < ROUND_OFF_M else f"{slider:.2g} m")
-    words = (f"changes the mean joint errors against the Pinocchio plant: {', '.join(changes)}"
-             f"; the slider's by {slider_words}")
+    return (f"changes the mean joint errors against the Pinocchio plant: {', '.join(changes)}"
+            f"; the slider's by {slider_words}")
+
+
+def closed_form_plant(ctx, published) -> Section:
+    """5.5: the study's matrix with the appendix code's M, C, G as the plant."""
+    sub = Section("beyond-closed-form", "5.5 The published closed-form model as the plant")
+    cf, cf_fine = ctx.checked_runs(study_runs.specs(ctx, plant="rprr-code"))
+    cols = ["trajectory", "controller"] + [f"mean e{j} {p} [rad]" for j in (1, 3, 4)
+                                           for p in ("Pinocchio", "closed form")] + \
+        ["mean e2 difference [m]", "peak |u| revolute Pinocchio [N m]",
+         "peak |u| revolute closed form [N m]"]
+    sub.add(Text(
+        "The study's matrix again, with everything equal except the plant: the appendix "
+        "code's M, C, G (with its errors, section 2) instead of Pinocchio's rigid-body model. "
+        "The difference is what the equation errors did to the published tracking results. "
+        "The slider (joint 2) is decoupled and its row is right in both models, so its error "
+        "is unchanged; the errors act on the planar joints."))
+    plants = sub.add(ctx.table("closed_form_plant", cols, _plant_rows(published[0], cf),
+                               "variant, published conventions: Pinocchio plant versus the "
+                               "published closed-form plant", fmt="{:.3e}",
+                               units=[None, None, *["rad"] * 6, "m", "N m", "N m"],
+                               fine=_plant_rows(published[1], cf_fine),
+                               reason=study_runs.HELD_REASON))
+    words = _plant_changes(plants)
     ctx.finding("Running the study with its own erroneous closed-form model as the plant "
                 + words + ".")
     peaks = (max(plants.column("peak |u| revolute Pinocchio [N m]")),
              max(plants.column("peak |u| revolute closed form [N m]")))
     sub.add(Text(f"The closed-form plant {words}. The largest revolute torque peak moves from "
                  f"{peaks[0]:.3g} to {peaks[1]:.3g} N m."))
-    sec.subsections.append(sub)
+    return sub
 
-    # 5.6 animations
+
+def animations(ctx, runs) -> Section:
+    """5.6: self-contained HTML animations of both robots under APD-SMC (``runs``: both
+    robots' physical-convention runs)."""
     sub = Section("beyond-animations", "5.6 Animations (Meshcat)")
     anim_dir = ctx.out / "animations"
     anim_dir.mkdir(exist_ok=True)
-    by = {(r.info.robot, r.info.trajectory, r.info.controller): r
-          for r in physical + std_phy}
+    by = {(r.info.robot, r.info.trajectory, r.info.controller): r for r in runs}
     sub.add(Text("Self-contained HTML animations (open in a browser; no server needed): both "
                  "robots side by side under APD-SMC, physical conventions, with the reference "
                  "path (blue) and the actual tool path (red)."))
@@ -259,5 +294,4 @@ def build(ctx) -> Section:
                 "dashed); rprr at y = -0.6 m, rrpr at y = +0.6 m.", size=(10, 6.5)))
             sub.add(Link(f"animations/{t}.html", f"{t}: rprr (left) and rrpr (right)"))
             ctx.note(f"  animation {t} written")
-    sec.subsections.append(sub)
-    return sec
+    return sub

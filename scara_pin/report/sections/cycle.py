@@ -54,7 +54,38 @@ def settle(r, t_end: float) -> tuple[float, float, float | None]:
 def build(ctx) -> Section:
     sec = Section("cycle", "9. Actuators and the standard cycle")
     default = DEFAULT_SET
-    sec.add(Text(
+    sec.add(Text(_intro(default)))
+    times, grid_change = cycle_times(ctx, sec, default)
+    cmap, cases = cycle_map(ctx, sec, grid_change)
+    track, n_runs = cycle_tracking(ctx, sec, times, default)
+    words, t2, wins = verdict_words(times, cmap, track, n_runs, cases, default)
+    sec.add(Text("In words. " + words))
+    held_against_the_catalogue(ctx, sec, times, t2, default)
+    answer = answer_words(t2, wins, cases, grid_change, default)
+    ctx.hand_on(CycleResults(words=words, times=t2, map_wins=wins, cases=cases,
+                             answer=answer))
+    ctx.finding(words + " (section 9)")
+    return sec
+
+
+def answer_words(t2: dict, wins: dict, cases: int, grid_change: float, default: str) -> str:
+    """The report's opening answer to "which is faster?", from the cycle times at 2 kg
+    [s], the map's wins of ``cases``, and the grid's largest change."""
+    faster2 = min(t2, key=t2.get)
+    margin = max(t2.values()) / min(t2.values()) - 1
+    return (
+        f"Which is faster? {NAMES[faster2][0].upper()}{NAMES[faster2][1:]}, by "
+        f"{100 * margin:.1f} %: the "
+        f"standard cycle with 2 kg at the mid placement takes {t2[faster2]:.3f} s against "
+        f"{max(t2.values()):.3f} s (time-optimal, {default} actuators, the friction of "
+        f"section 7; a 4x finer grid moves a time by at most {100 * grid_change:.2g} %), and "
+        f"it is faster in {wins[faster2]} of {cases} payload-placement cases "
+        "(section 9).")
+
+
+def _intro(default: str) -> str:
+    """The section's opening paragraph: the actuators by role and the standard cycle."""
+    return (
         "The study's joints are ideal torque sources. Here each joint gets a servo motor "
         "and a transmission by role, the same on both robots (`sp.ACTUATOR_SETS`: "
         + "; ".join(f"`{k}`: {s.source}" for k, s in ACTUATOR_SETS.items())
@@ -68,7 +99,13 @@ def build(ctx) -> Section:
         "section 7 at the speed the motion runs) within each motor's torque-speed curve, "
         "and the speed limits, by TOPP-RA passes until the time settles to 0.1 %, verified "
         "by replaying the solver's grid through inverse dynamics (`scara-pin cycle`; "
-        "`scara-pin cycle` alone times the study's friction on every joint)."))
+        "`scara-pin cycle` alone times the study's friction on every joint).")
+
+
+def cycle_times(ctx, sec: Section, default: str) -> tuple[dict, float]:
+    """Table cycle_times: each robot's cycle at 0 and 2 kg, mid placement, on the TOPP-RA
+    grid and one 4x finer; returns the finer grid's timings by (robot, payload) and the
+    largest relative change of a cycle time between the grids."""
     rows, fine, times = [], [], {}
     ctx.note(f"  timing the standard cycle: {len(ROBOTS) * 2} cycles, each on two grids")
     for name in ROBOTS:
@@ -93,6 +130,13 @@ def build(ctx) -> Section:
                       f"against {GRIDPOINTS} (the 'dt/4' of this table)",
                       fmt="{:.4g}", units=[None, "kg", "s", "s", "s", None, "1", "1", "1",
                                            "1", "J"], fine=fine))
+    grid_change = max(abs(a[2] - b[2]) / b[2] for a, b in zip(rows, fine, strict=True))
+    return times, grid_change
+
+
+def cycle_map(ctx, sec: Section, grid_change: float):
+    """Table and figure cycle_map: which design is faster over payload and placement, for
+    each actuator set (one in a quick report); returns the table and its cases."""
     # the verdict map: payload x placement, two actuator sets
     pays = payloads(ctx)
     grid = {}
@@ -114,7 +158,6 @@ def build(ctx) -> Section:
                 faster = min(t, key=t.get)
                 map_rows.append([aset, place, p, t["rprr"], t["rrpr"], faster,
                                  max(t.values()) / min(t.values()) - 1.0])
-    grid_change = max(abs(a[2] - b[2]) / b[2] for a, b in zip(rows, fine, strict=True))
     cmap = sec.add(ctx.table("cycle_map", ["actuators", "placement", "payload [kg]",
                                            "rprr [s]", "rrpr [s]", "faster", "margin"],
                              map_rows, "which design is faster over payload and placement, "
@@ -144,6 +187,12 @@ def build(ctx) -> Section:
     sec.add(ctx.figure("cycle_map", draw, "minimum standard-cycle time of both robots over "
                        f"payload, inner and outer placement, {len(sets)} actuator set(s)",
                        size=(11, 4)))
+    return cmap, len(map_rows)
+
+
+def cycle_tracking(ctx, sec: Section, times: dict, default: str):
+    """Table cycle_tracking: the time-optimal motion there (2 kg) tracked under every
+    controller; returns the table and the number of runs."""
     # tracking the time-optimal motion there, at 2 kg, under every controller
     specs = []
     for name in ROBOTS:
@@ -179,9 +228,17 @@ def build(ctx) -> Section:
                               "after': from when the position error stays within it",
                               fmt="{:.4g}", units=[None, None, "mm", "deg", None, "s"],
                               fine=track_rows(fine)))
+    return track, len(specs)
+
+
+def verdict_words(times: dict, cmap, track, n_runs: int, cases: int,
+                  default: str) -> tuple[str, dict, dict]:
+    """The section's verdict in words, from its tables; returns (the words, each robot's
+    cycle time at 2 kg [s], the cases of table cycle_map each robot wins)."""
     wins = {r: sum(1 for row in cmap.records() if row["faster"] == r) for r in ROBOTS}
     t0, t2 = ({r: times[(r, p)].cycle_time_s for r in ROBOTS} for p in (0.0, 2.0))
     faster2 = min(t2, key=t2.get)
+
     def limit_words(r, k):  # the k-th limit met on robot r, by joint role
         d = times[(r, 2.0)].limited_by[k]
         role = ROLE_ORDER[r][d["joint"] - 1]
@@ -212,11 +269,15 @@ def build(ctx) -> Section:
            "mass" if lift_first else "")
         + f"; then {both(second)}. Over payload and "
         f"placement (table cycle_map) the variant is faster in {wins['rprr']} and the "
-        f"standard SCARA in {wins['rrpr']} of {len(map_rows)} cases. Tracking the motion "
-        f"at {RATE_HZ:g} Hz, {len(settled)} of {len(specs)} controller runs end within "
+        f"standard SCARA in {wins['rrpr']} of {cases} cases. Tracking the motion "
+        f"at {RATE_HZ:g} Hz, {len(settled)} of {n_runs} controller runs end within "
         f"{TOLERANCE_MM:g} mm and {TOLERANCE_DEG:g} deg"
         + (f" ({', '.join(settled)})" if settled else "") + " (table cycle_tracking).")
-    sec.add(Text("In words. " + words))
+    return words, t2, wins
+
+
+def held_against_the_catalogue(ctx, sec: Section, times: dict, t2: dict, default: str) -> None:
+    """Table cycle_catalogue and its words: the model's cycle beside a catalogue SCARA."""
     gap_rows = []
     for r in ROBOTS:
         c = times[(r, 2.0)]
@@ -251,16 +312,3 @@ def build(ctx) -> Section:
         "With the same top speeds, the catalogue arm must reach them sooner: more torque "
         f"per unit of inertia than `{default}` gives the study's parts (section 1); its "
         f"cycle is also 300 mm across where this one is {1e3 * ACROSS:g} mm."))
-    margin = max(t2.values()) / min(t2.values()) - 1
-    answer = (
-        f"Which is faster? {NAMES[faster2][0].upper()}{NAMES[faster2][1:]}, by "
-        f"{100 * margin:.1f} %: the "
-        f"standard cycle with 2 kg at the mid placement takes {t2[faster2]:.3f} s against "
-        f"{max(t2.values()):.3f} s (time-optimal, {default} actuators, the friction of "
-        f"section 7; a 4x finer grid moves a time by at most {100 * grid_change:.2g} %), and "
-        f"it is faster in {wins[faster2]} of {len(map_rows)} payload-placement cases "
-        "(section 9).")
-    ctx.hand_on(CycleResults(words=words, times=t2, map_wins=wins, cases=len(map_rows),
-                             answer=answer))
-    ctx.finding(words + " (section 9)")
-    return sec
