@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -69,8 +70,17 @@ def torque_profile(robot, traj_name, n=2001):
 def build(ctx) -> Section:
     sec = Section("dynamics", "3. Variant versus standard dynamics")
     robots = {name: load_robot(name) for name in ROBOTS}
+    structure(ctx, sec, robots)
+    grav = gravity(ctx, sec)
+    ws, planar_max = workspace(ctx, sec, robots)
+    singularities(ctx, sec, robots)
+    rows = inverse_dynamics_along_the_paths(ctx, sec, robots)
+    words(ctx, sec, comparison(grav, ws, rows, planar_max))
+    return sec
 
-    # structure
+
+def structure(ctx, sec: Section, robots: dict) -> None:
+    """Table structure: each non-zero entry of M, C, G of both robots, by what it depends on."""
     deps = {name: dependence(r) for name, r in robots.items()}
     rows = []
     for key in deps["rprr"]:
@@ -87,7 +97,9 @@ def build(ctx) -> Section:
                       "structure of the dynamics; q = (theta1, d2, theta3, theta4) for rprr, "
                       "(theta1, theta2, d3, theta4) for rrpr"))
 
-    # gravity
+
+def gravity(ctx, sec: Section):
+    """Table gravity: the prismatic joint's gravity load of both robots, both presets."""
     rows = []
     for preset in ("thesis", "table-5.1"):
         for name in ROBOTS:
@@ -101,8 +113,12 @@ def build(ctx) -> Section:
                      "gravity load of the prismatic joint (g = 9.81); it is constant, and zero "
                      "on every revolute joint")
     sec.add(grav)
+    return grav
 
-    # workspace maps
+
+def workspace(ctx, sec: Section, robots: dict):
+    """Table and figure workspace: M's ranges and conditioning over the reachable
+    workspace; returns the table and each robot's largest revolute-block eigenvalue."""
     n = 31 if ctx.quick else 81
     scans = {name: workspace_scan(r, n=n) for name, r in robots.items()}
     rows = []
@@ -161,8 +177,11 @@ def build(ctx) -> Section:
                        "and largest eigenvalue of the revolute block M_rev of M, and the "
                        "manipulability of the task Jacobian",
                        size=(12, 7)))
+    return ws, planar_max
 
-    # singularities
+
+def singularities(ctx, sec: Section, robots: dict) -> None:
+    """Table singularities: the elbow angles where det J = 0, found numerically."""
     rows = []
     for name, r in robots.items():
         roots = singular_elbow_angles(r)
@@ -175,7 +194,10 @@ def build(ctx) -> Section:
                       "elbow angle); both robots: elbow = 0, +-pi (Eq. 3.11), det J = "
                       "-+L1 L3 sin(elbow)"))
 
-    # inverse dynamics along the study trajectories
+
+def inverse_dynamics_along_the_paths(ctx, sec: Section, robots: dict) -> list[list]:
+    """Table and figure inverse_dynamics: the torques each robot needs on each study
+    path; returns the table's rows."""
     rows = []
     profiles = {}
     for traj in STUDY_TRAJECTORIES:
@@ -209,8 +231,35 @@ def build(ctx) -> Section:
 
     sec.add(ctx.figure("inverse_dynamics_torques", draw_torques,
                        "inverse-dynamics torques along linear-1 and circle-1", size=(11, 7)))
+    return rows
 
-    # words
+
+@dataclass(frozen=True)
+class Comparison:
+    """The figures the section's words quote, from its tables.
+
+    g_v, g_s : the variant's and the standard's gravity load on the slider [N]
+    w_v, w_s : their |work| summed over the study paths [J]
+    peak1 : robot -> the largest joint-1 torque on the study paths [N m]
+    m11, m11_min : robot -> M11's largest and smallest value over the workspace [kg m^2]
+    paths_v : the study paths on which the variant needs the larger joint-1 peak
+    planar_max : robot -> the revolute block's largest eigenvalue [kg m^2]
+    """
+
+    g_v: float
+    g_s: float
+    w_v: float
+    w_s: float
+    peak1: dict
+    m11: dict
+    m11_min: dict
+    paths_v: int
+    planar_max: dict
+
+
+def comparison(grav, ws, rows: list[list], planar_max: dict) -> Comparison:
+    """The :class:`Comparison` of tables gravity, workspace and inverse_dynamics (its
+    ``rows``)."""
     g_v, g_s = grav.rows[0][4], grav.rows[1][4]
     by = {(r[0], r[1]): r for r in rows}
     w_v = sum(by[(t, "rprr")][-1] for t in STUDY_TRAJECTORIES)
@@ -219,6 +268,14 @@ def build(ctx) -> Section:
     m11 = {r[0]: r[2] for r in ws.rows}
     m11_min = {r[0]: r[1] for r in ws.rows}
     paths_v = sum(by[(t, "rprr")][2] > by[(t, "rrpr")][2] for t in STUDY_TRAJECTORIES)
+    return Comparison(g_v, g_s, w_v, w_s, peak1, m11, m11_min, int(paths_v), planar_max)
+
+
+def words(ctx, sec: Section, c: Comparison) -> None:
+    """The section's finding and its words, from :func:`comparison`."""
+    g_v, g_s, w_v, w_s = c.g_v, c.g_s, c.w_v, c.w_s
+    peak1, m11, m11_min, paths_v, planar_max = c.peak1, c.m11, c.m11_min, c.paths_v, \
+        c.planar_max
 
     def more(a, b):
         return "more" if a > b else "less"
@@ -250,4 +307,3 @@ def build(ctx) -> Section:
         "The thesis's remark that the variant's equations have fewer terms, and so that it "
         "is easier to control, holds only for the printed (erroneous) forms: the corrected "
         "closed forms have the same structure for both robots, with the masses moved."))
-    return sec

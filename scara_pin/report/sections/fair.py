@@ -117,13 +117,30 @@ UNITS = [None, None, None, "m", "rad", "m", "N m", "N m", "N", "N m", "N", "J", 
 
 def build(ctx) -> Section:
     sec = Section("fair", "7. Variant versus standard, with gains designed by one rule")
-    plant = ACTUATOR_SETS[PLANT_ACTUATORS]
     t_end = 1.0 if ctx.quick else None
     trajs = trajectories(ctx)
     names = [t.name for t in trajs]
-    own = {r: gains(r, "pd") for r in ROBOTS}
-    bw = {r: bandwidth_of(g) for r, g in own.items()}
-    sec.add(Text(
+    bw = {r: bandwidth_of(gains(r, "pd")) for r in ROBOTS}
+    sec.add(Text(_intro(bw)))
+    gains_table(ctx, sec)
+    paths_table(ctx, sec, trajs)
+    table = tracking(ctx, sec, trajs, t_end)
+    pay_table = payload_sensitivity(ctx, sec, trajs, t_end)
+    tracking_figure(ctx, sec, table, names, bw)
+    decision = decision_table(ctx, trajs, table, t_end)
+    sec.add(decision)
+    ctx.hand_on(FairResults(tracking=table, payload=pay_table, trajs=tuple(names),
+                            decision=decision, decision_controllers=DECISION_CONTROLLERS,
+                            bandwidth=bw))
+    words(ctx, sec, table, pay_table, len(names), bw)
+    return sec
+
+
+def _intro(bw: dict) -> str:
+    """The section's opening paragraph: the one plant, the rule and its bandwidths
+    (``bw``: robot -> Hz)."""
+    plant = ACTUATOR_SETS[PLANT_ACTUATORS]
+    return (
         "Section 5.2 runs the standard SCARA with the variant's gains, which is unfair: its "
         "slider gets the variant's elbow gains. From here on (sections 7-10) both robots are "
         f"the built machine: each joint carries the actuator set `{PLANT_ACTUATORS}` "
@@ -154,7 +171,11 @@ def build(ctx) -> Section:
         + "; ".join(f"`{c}`: u = {REGISTRY[c].equation}" for c in CONTROLLERS)
         + "). The model-based laws use the nominal model (no payload). Values are at dt/4, "
         "checked against dt; a robot or controller wins only by more than the combined "
-        "dt-to-dt/4 change of the two values (otherwise a tie)."))
+        "dt-to-dt/4 change of the two values (otherwise a tie).")
+
+
+def gains_table(ctx, sec: Section) -> None:
+    """Table fair_gains: each robot's distinct rule gains and the constraint that set each."""
     rows = []
     for name in ROBOTS:  # one row per distinct gain set, naming its controllers
         sets: dict[tuple, list[str]] = {}
@@ -183,12 +204,19 @@ def build(ctx) -> Section:
                       "(capped, or the highest that passes), Kp (the bandwidth or the friction "
                       "bound fs / e), Kd (the damping asked for, the viscous friction alone, "
                       "or lowered for the hold: `limiting_constraints`)", fmt=FMT))
+
+
+def paths_table(ctx, sec: Section, trajs) -> None:
+    """Table fair_paths: each path's planar radius against L1."""
     sec.add(ctx.table("fair_paths", ["trajectory", "r min [m]", "r max [m]",
                                      "time inside r < L1"],
                       [[t.name, *radii(t)] for t in trajs],
                       f"the paths' planar radius (L1 = {L1:g} m: the variant has the lower "
                       "M11 only beyond it)", fmt="{:.3g}", units=[None, "m", "m", "1"]))
 
+
+def tracking(ctx, sec: Section, trajs, t_end: float | None):
+    """Table fair_tracking: both robots, every controller, every path, on the one plant."""
     specs = [RunSpec(r, t, c, "physical", t_end=t_end, gains=gains(r, c),
                      control_rate=RATE_HZ, control_delay=CONTROL_DELAY,
                      actuators=PLANT_ACTUATORS,
@@ -205,7 +233,11 @@ def build(ctx) -> Section:
                       reason="Cause: sign() friction under the physical conventions sticks "
                       "and slips near zero velocity, which a fixed step resolves differently.")
     sec.add(table)
+    return table
 
+
+def payload_sensitivity(ctx, sec: Section, trajs, t_end: float | None):
+    """Table fair_payload: how an unmodelled payload moves each robot's error and force."""
     # payload sensitivity (unmodelled: the nominal model has no payload)
     pay_specs = [RunSpec(r, trajs[0], c, "physical", t_end=t_end, gains=gains(r, c),
                          control_rate=RATE_HZ, control_delay=CONTROL_DELAY, payload=p,
@@ -228,11 +260,15 @@ def build(ctx) -> Section:
                                        f"RMS task error at {PAYLOADS[0]:g} kg [m]",
                                        f"RMS task error at {PAYLOADS[-1]:g} kg [m]",
                                        "change [m]", "change of the slider's peak [N]"],
-                      pay_rows(pay), f"payload sensitivity on {names[0]}, rule gains; the "
+                      pay_rows(pay), f"payload sensitivity on {trajs[0].name}, rule gains; the "
                       "payload is unmodelled (the model-based laws' nominal model has none)",
                       fmt=FMT, units=[None, None, "m", "m", "m", "N"],
                       fine=pay_rows(pay_fine)))
+    return pay_table
 
+
+def tracking_figure(ctx, sec: Section, table, names: list[str], bw: dict) -> None:
+    """Figure fair_tracking: RMS task error per path and controller, both robots."""
     def draw(fig):
         axes = fig.subplots(1, 2, sharey=True)  # the two robots on one scale
         x = np.arange(len(names))
@@ -256,19 +292,16 @@ def build(ctx) -> Section:
                        f"{len(CONTROLLERS)} controllers with the rule's gains at "
                        f"{RATE_HZ:g} Hz (physical conventions)", size=(12, 4.5)))
 
-    decision = decision_table(ctx, trajs, table, t_end)
-    sec.add(decision)
 
+def words(ctx, sec: Section, table, pay_table, n: int, bw: dict) -> None:
+    """The section's words and finding, from tables fair_tracking and fair_payload over
+    ``n`` paths."""
     v = verdicts.robot_verdict(table, pay_table)
     slider_v, slider_s = (v["slider"][r] for r in ROBOTS)
     e_v, e_s = (v["energy"][r] for r in ROBOTS)
     lead = {name: verdicts.leaders(table, RMS, by="controller", robot=name) for name in ROBOTS}
     dropped = "; ".join(f"{c} on {r} ({why})" for r in ROBOTS for c, why in
                         verdicts.disqualified(table, by="controller", robot=r).items())
-    ctx.hand_on(FairResults(tracking=table, payload=pay_table, trajs=tuple(names),
-                            decision=decision, decision_controllers=DECISION_CONTROLLERS,
-                            bandwidth=bw))
-    n = len(names)
     sec.add(Text(
         "In words. With each robot's own rule gains, the variant tracks better than the "
         "standard SCARA on " + ", ".join(f"{v['better'][c]} of {n} paths under {c}"
@@ -291,7 +324,6 @@ def build(ctx) -> Section:
         + (f" ({v['unjudged']} not compared: a run misses a joint)" if v["unjudged"] else "")
         + "; table fair_decision reruns the verdict with "
         "each assumption changed (section 7).")
-    return sec
 
 
 def decision_table(ctx, trajs, table, t_end):
