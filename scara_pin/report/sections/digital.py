@@ -122,7 +122,18 @@ def build(ctx) -> Section:
     t_end = 1.0 if ctx.quick else None
     designs = {(r, rate, c): digital_gains(r, c, rate)
                for r in ROBOTS for rate in RATES_HZ for c in CONTROLLERS}
-    sec.add(Text(
+    sec.add(Text(_intro(traj)))
+    table, done = sampled_data(ctx, sec, designs, traj, t_end)
+    continuous(ctx, sec, traj, t_end)
+    ctx.hand_on(DigitalResults(table))
+    _design_figures(ctx, sec, designs)
+    words(ctx, sec, table, done)
+    return sec
+
+
+def _intro(traj: str) -> str:
+    """The section's opening paragraph: the hold's bound, the rule at each rate, the plant."""
+    return (
         "The study's gains are continuous-time gains: under a zero-order hold at rate 1/h "
         "a joint with inertia I and derivative gain Kd needs Kd h / I < 2, and "
         f"{_bound_words()}. Here the gains are "
@@ -142,7 +153,13 @@ def build(ctx) -> Section:
         f"{len(CONTROLLERS)} controllers; values at a quarter of the integration step, "
         "checked against it. `scara-pin tune --control-rate 4000 --save gains.json` "
         "searches scale factors of these gains, and `scara-pin simulate --control-rate "
-        "4000 --gains gains.json` runs them."))
+        "4000 --gains gains.json` runs them.")
+
+
+def sampled_data(ctx, sec: Section, designs: dict, traj: str, t_end: float | None):
+    """Table digital: every robot, rate and controller under a zero-order hold with the
+    rule's gains for the rate (``designs``; a string: the rule's reason for none);
+    returns the table and the runs (at dt, at dt/4) by (robot, rate, controller)."""
     runnable = [k for k, g in designs.items() if not isinstance(g, str)]
     specs = [RunSpec(r, traj, c, "physical", t_end=t_end, control_rate=rate,
                      control_delay=CONTROL_DELAY, gains=designs[r, rate, c],
@@ -183,7 +200,11 @@ def build(ctx) -> Section:
                                       None],
                       fine=rows_of(1))
     sec.add(table)
-    # the study's continuous-time result beside it: the study's gains, continuous control
+    return table, done
+
+
+def continuous(ctx, sec: Section, traj: str, t_end: float | None) -> None:
+    """Table digital_continuous: the study's gains under continuous control, beside it."""
     cont, cont_fine = ctx.checked_runs([RunSpec(r, traj, c, "physical", t_end=t_end,
                                                 actuators=PLANT_ACTUATORS,
                                                 friction=plant_friction(r))
@@ -198,8 +219,20 @@ def build(ctx) -> Section:
                       "beside it: continuous-time control with the study's gains (computed "
                       "torque with its 5 Hz default), which no digital controller can run",
                       fmt=FMT, units=[None, None, "m"], fine=continuous_rows(cont_fine)))
-    ctx.hand_on(DigitalResults(table))
-    _design_figures(ctx, sec, designs)
+
+
+def tool_against_its_limit(done: dict) -> tuple[float, float, float, bool]:
+    """(the tool's peak reference speed [rad/s], the friction torque there [N m], the
+    tool actuator's torque limit [N m], whether the friction alone needs more)."""
+    run = next(r for r, _ in done.values() if not isinstance(r, Failure))
+    speed = float(np.abs(run.dq_ref[:, 3]).max())
+    needed = float(np.abs(plant_friction(ROBOTS[0]).torque(np.full(4, speed)))[3])
+    tool_limit = limits(ROBOTS[0])[3]  # the tool's actuator, the same on both robots
+    return speed, needed, tool_limit, needed > tool_limit
+
+
+def words(ctx, sec: Section, table, done: dict) -> None:
+    """The section's words and finding, from table digital and its runs."""
     ok = [r for r in table.records() if r["status"] not in ("no gains", "diverged")]  # ran
     failed = [f"{r['controller']} on {r['robot']} at {r[RATE]:g} Hz ({r['status']})"
               for r in table.records() if r["status"] in ("no gains", "diverged")]
@@ -212,17 +245,12 @@ def build(ctx) -> Section:
         return f"{tied}, {b[RMS]:.3g} m" + (" (a tie within the uncertainty)"
                                              if len(b["tied"]) > 1 else "")
 
-    words = "; ".join(f"{rb} at {rate:g} Hz: {named(b)}"
+    ranked = "; ".join(f"{rb} at {rate:g} Hz: {named(b)}"
                       for (rb, rate), b in best.items() if b is not None) or (
         f"none, since every run that ran leaves a joint behind (column '{MISSED}'), and a "
         "run that misses a joint is not ranked")
-    # the tool against its torque limit: the friction alone at the reference's speed
-    run = next(r for r, _ in done.values() if not isinstance(r, Failure))
-    speed = float(np.abs(run.dq_ref[:, 3]).max())
-    needed = float(np.abs(plant_friction(ROBOTS[0]).torque(np.full(4, speed)))[3])
+    speed, needed, tool_limit, starved = tool_against_its_limit(done)
     tool_missed = [r for r in ok if "4" in str(r[MISSED]).split(", ")]
-    tool_limit = limits(ROBOTS[0])[3]  # the tool's actuator, the same on both robots
-    starved = needed > tool_limit  # the friction alone needs more than the limit
     if starved:
         why_tool = (f"its {tool_limit:.4g} N m limit is below the {needed:.1f} N m that "
                     f"the friction alone takes at the reference's peak speed of {speed:.2f} "
@@ -233,11 +261,11 @@ def build(ctx) -> Section:
                     f"friction takes at the reference's peak speed of {speed:.2f} rad/s")
     sec.add(Text(
         "In words. With gains designed for the rate, "
-        f"{len(ok)} of {len(rows)} robot-rate-controller cases run"
+        f"{len(ok)} of {len(table.rows)} robot-rate-controller cases run"
         + (f"; not run or failed: {len(failed)}" if failed else "") + ". "
         + "".join(f"The rule finds no torque gains for {rb} at {rate:g} Hz: {why} "
                   for (rb, rate), why in list(none.items())[:1])
-        + "The best RMS task error per robot and rate: " + words + ". The tool joint "
+        + "The best RMS task error per robot and rate: " + ranked + ". The tool joint "
         f"misses its reference in {len(tool_missed)} of {len(ok)} runs: {why_tool}."))
     pairs = sorted({(r["robot"], r[RATE]) for r in ok})
     ctx.finding(
@@ -247,7 +275,6 @@ def build(ctx) -> Section:
         + ", ".join(f"{rb} at {rate:g} Hz" for rb, rate in pairs)
         + (" but no torque gains for " + ", ".join(f"{rb} at {rate:g} Hz" for rb, rate in none)
            + " (computed torque's acceleration gains exist there)" if none else "")
-        + f"; best per robot and rate: {words}"
+        + f"; best per robot and rate: {ranked}"
         + (f"; the tool's {tool_limit:.4g} N m limit cannot carry the {needed:.0f} N m "
            "its friction takes" if starved else "") + " (section 8).")
-    return sec

@@ -18,7 +18,19 @@ def build(ctx) -> Section:
     frictions = (0.5, 2.0) if ctx.quick else (0.5, 0.75, 1.0, 1.5, 2.0)
     t_end = 1.0 if ctx.quick else None
     traj = "linear-1"
-    sec.add(Text(
+    sec.add(Text(_intro(traj, payloads, frictions)))
+    coarse_data, data = perturbations(ctx, sec, traj, payloads, frictions, t_end)
+    worst_apd, worst_pd, apd_vs_pd = spread_table(ctx, sec, coarse_data, data, payloads,
+                                                  frictions)
+    rates = (1e3, 1e4, 1e5)
+    survivors = sampled_data(ctx, sec, traj, rates)
+    words(ctx, sec, worst_apd, worst_pd, apd_vs_pd, survivors, rates)
+    return sec
+
+
+def _intro(traj: str, payloads, frictions) -> str:
+    """The section's opening paragraph: the perturbations, the metric, the friction."""
+    return (
         "The study calls APD-SMC model free and robust with fixed gains but tests only the "
         "nominal robot. Here the same gains run the variant and the standard SCARA along "
         f"{traj} (published conventions) with a payload of {payloads[0]:g} to "
@@ -30,7 +42,13 @@ def build(ctx) -> Section:
         "so scaling it up can lower PD's error; the physical, dissipative friction is "
         "studied with designed gains in sections 7 and 8. The same study as a resumable "
         "sweep: `scara-pin sweep scenarios/payload_friction.toml`. Values at dt/4, checked "
-        "against dt."))
+        "against dt.")
+
+
+def perturbations(ctx, sec: Section, traj: str, payloads, frictions, t_end: float | None):
+    """Table and figure robustness: the study's gains under payload and friction
+    scaling; returns the RMS task errors [m] at dt and at dt/4 by (perturbation, robot,
+    controller, value)."""
     studies = {"payload": [RunSpec(r, traj, c, "published", payload=p, t_end=t_end) for r in ROBOTS
                            for c in STUDY_CONTROLLERS for p in payloads],
                "friction_scale": [RunSpec(r, traj, c, "published", friction_scale=f,
@@ -78,27 +96,40 @@ def build(ctx) -> Section:
 
     sec.add(ctx.figure("robustness", draw, "RMS task-space error against payload and friction "
                        "scaling, fixed study gains", size=(10, 7)))
-    def spread(values_of):
-        out = []
-        for what, values in (("payload", payloads), ("friction_scale", frictions)):
-            for robot in ROBOTS:
-                for c in STUDY_CONTROLLERS:
-                    errs = [values_of[(what, robot, c, v)] for v in values]
-                    out.append([what, robot, c, min(errs), max(errs), max(errs) / min(errs)])
-        return out
+    return coarse_data, data
 
-    growth = spread(data)
+
+def _spread_rows(values_of: dict, payloads, frictions) -> list[list]:
+    """Per perturbation, robot and controller: the best and worst RMS error [m] and
+    their ratio."""
+    out = []
+    for what, values in (("payload", payloads), ("friction_scale", frictions)):
+        for robot in ROBOTS:
+            for c in STUDY_CONTROLLERS:
+                errs = [values_of[(what, robot, c, v)] for v in values]
+                out.append([what, robot, c, min(errs), max(errs), max(errs) / min(errs)])
+    return out
+
+
+def spread_table(ctx, sec: Section, coarse_data: dict, data: dict, payloads, frictions):
+    """Table robustness_spread; returns (APD-SMC's worst/best ratio, PD's, and the
+    largest ratio of APD-SMC's error to PD's at the same perturbation)."""
+    growth = _spread_rows(data, payloads, frictions)
     sec.add(ctx.table("robustness_spread", ["perturbation", "robot", "controller",
                                             "best RMS [m]", "worst RMS [m]", "worst/best"],
-                      spread(coarse_data), "spread of the RMS task error over each "
-                      "perturbation range", units=[None, None, None, "m", "m", "1"],
-                      fine=growth))
+                      _spread_rows(coarse_data, payloads, frictions), "spread of the RMS "
+                      "task error over each perturbation range",
+                      units=[None, None, None, "m", "m", "1"], fine=growth))
     worst_apd = max(g[5] for g in growth if g[2] == "apd-smc")
     worst_pd = max(g[5] for g in growth if g[2] == "pd")
     apd_vs_pd = max(data[(w, r, "apd-smc", v)] / data[(w, r, "pd", v)]
                     for (w, r, c, v) in data if c == "apd-smc")
-    # sampled-data control: do the study's gains survive a digital controller?
-    rates = (1e3, 1e4, 1e5)
+    return worst_apd, worst_pd, apd_vs_pd
+
+
+def sampled_data(ctx, sec: Section, traj: str, rates) -> list[str]:
+    """Table sampled_data: the study's gains under a zero-order hold at each of ``rates``
+    [Hz]; returns the controller-rate pairs that stayed stable at dt and at dt/4."""
     specs = [RunSpec("rprr", traj, c, "physical", t_end=0.05, control_rate=rate)
              for c in STUDY_CONTROLLERS for rate in rates]
     runs, fine_runs = ctx.checked_runs(specs, failures="record")  # a divergence recorded
@@ -116,7 +147,12 @@ def build(ctx) -> Section:
                       stab_rows, "the study's gains under sampled-data control (zero-order "
                       "hold, variant, linear-1, first 50 ms, physical conventions), at a "
                       "quarter of the integration step and at the step", fine=stab_fine))
-    survivors = [f"{c} at {r:g} Hz" for (c, r), ok in stable.items() if ok]
+    return [f"{c} at {r:g} Hz" for (c, r), ok in stable.items() if ok]
+
+
+def words(ctx, sec: Section, worst_apd: float, worst_pd: float, apd_vs_pd: float,
+          survivors: list[str], rates) -> None:
+    """The section's finding and words, from its tables' figures."""
     ctx.finding(f"With fixed study gains, APD-SMC's RMS task error changes by at most a factor "
                 f"{worst_apd:.2f} over 0-2 kg of payload or 0.5-2x friction and stays below "
                 f"{apd_vs_pd:.3f} times PD's; but the gains do not survive a digital "
@@ -135,4 +171,3 @@ def build(ctx) -> Section:
         "-7e6 1/s; a zero-order hold is stable only for sample periods well below its time "
         "constant, i.e. rates of MHz. See `scenarios/controller_rate.toml` for the gains and "
         "rates that are stable."))
-    return sec
