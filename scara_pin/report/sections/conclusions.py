@@ -22,21 +22,30 @@ def build(ctx) -> Section:
         sec.add(Text("The conclusions read the tables of sections 7 and 8; build the whole "
                      "report (`scara-pin report`) to see them."))
         return sec
-    tracking, trajs, decision = fair.tracking, fair.trajs, fair.decision
-    n = len(trajs)
-    v = verdicts.robot_verdict(tracking, fair.payload)
-    better, wins, total = v["better"], v["wins"], v["total"]
-    e_v, e_s = v["energy"][VARIANT], v["energy"][STANDARD]
-    s_v, s_s = v["slider"][VARIANT], v["slider"][STANDARD]
+    v = verdicts.robot_verdict(fair.tracking, fair.payload)
+    verdict = decision_verdict(fair.decision)
+    dropped = {r: verdicts.disqualified(fair.tracking, by="controller", robot=r)
+               for r in (VARIANT, STANDARD)}
+    lines = [variant_or_standard(fair, v, verdict),
+             which_controller(fair.tracking, digital.table, dropped)]
+    if fair.tracking.marks:
+        lines.append(convergence(fair.tracking))
+    cycle = ctx.handed(CycleResults)
+    if cycle is not None:
+        lines.append("Which design is faster, where, and why? With real actuators (section "
+                     "9): " + cycle.words)
+    for line in lines:
+        sec.add(Text(line))
+    ctx.finding(f"Variant or standard: {verdict} (section 10).")
+    for answer in answers(fair, v, dropped, cycle):
+        ctx.answer(answer)
+    return sec
+
+
+def decision_verdict(decision) -> str:
+    """Which robot tracks better across table fair_decision's conditions, in words."""
     rows = decision.records()
     held = {w for w in (r["winner"] for r in rows)}
-    beyond = [r for r in rows if r["beyond the uncertainty"] == "yes"]
-
-    def cond(r):
-        return (f"{r['condition']}, {r['paths']}: {r['winner']}"
-                + (f" by {100 * r['margin']:.0f} % (uncertainty {100 * r['uncertainty']:.1f} %)"
-                   if r["margin"] is not None else ""))
-
     names = {VARIANT: "the variant", STANDARD: "the standard SCARA", "tie": "a tie"}
     if held == {VARIANT} or held == {STANDARD}:
         verdict = (f"{names[held.pop()]} tracks better under every condition of table "
@@ -60,7 +69,19 @@ def build(ctx) -> Section:
         parts += [f"{r['winner']} under {r['condition']}" for r in other]
         verdict = ("which robot tracks better depends on the condition (table "
                    "fair_decision): " + ", ".join(parts))
-    lines = [
+    return verdict
+
+
+def variant_or_standard(fair: FairResults, v: dict, verdict: str) -> str:
+    """The first conclusion: variant or standard, for what (tables fair_tracking,
+    fair_payload, fair_decision; ``v``: :func:`~scara_pin.report.verdicts.robot_verdict`)."""
+    n = len(fair.trajs)
+    better, wins, total = v["better"], v["wins"], v["total"]
+    e_v, e_s = v["energy"][VARIANT], v["energy"][STANDARD]
+    s_v, s_s = v["slider"][VARIANT], v["slider"][STANDARD]
+    rows = fair.decision.records()
+    beyond = [r for r in rows if r["beyond the uncertainty"] == "yes"]
+    return (
         f"Variant or standard, for what? With each robot's own gains by the rule (table "
         f"fair_gains), the variant tracks better on {wins}, worse on {v['losses']} and "
         f"ties on {v['ties']} of {total} path-controller pairs"
@@ -74,14 +95,17 @@ def build(ctx) -> Section:
         "controllers (table fair_payload). Rerun with each assumption changed (the "
         "bandwidth, the same gains by joint role, friction off, paths inside and beyond "
         f"r = L1), {verdict}. {len(beyond)} of {len(rows)} conditions have a margin beyond "
-        "the dt-to-dt/4 uncertainty."]
+        "the dt-to-dt/4 uncertainty.")
 
-    # 2. which controller, at what cost?
+
+def which_controller(tracking, table, out: dict) -> str:
+    """The second conclusion: which controller, at what cost (table fair_tracking, and
+    table digital per robot and rate; ``out``: robot -> the controllers not ranked)."""
+
     def show(robot):
         return "; ".join(f"{c} {rms:.2e} m, {e:.1f} J, base peak {base:.1f} N m"
                          for c, rms, e, base in verdicts.controller_costs(tracking, robot))
 
-    table = digital.table
     bests = []
     for robot in dict.fromkeys(table.column("robot")):
         for rate in dict.fromkeys(table.column(RATE, robot=robot)):
@@ -91,10 +115,8 @@ def build(ctx) -> Section:
                 bests.append(f"{robot} at {rate:g} Hz: {tied} ({b[RMS]:.2e} m)")
     lead = {r: " = ".join(verdicts.leaders(tracking, RMS, by="controller", robot=r))
             for r in (VARIANT, STANDARD)}
-    out = {r: verdicts.disqualified(tracking, by="controller", robot=r)
-           for r in (VARIANT, STANDARD)}
     dropped = "; ".join(f"{c} on {r} ({why})" for r, d in out.items() for c, why in d.items())
-    lines.append(
+    return (
         "Which controller, at what cost? Ranked by mean RMS task error, with the energy and "
         f"the base joint's peak torque (table fair_tracking): variant: {show(VARIANT)}. "
         f"Standard: {show(STANDARD)}. First place, ties within the uncertainty named "
@@ -107,23 +129,16 @@ def build(ctx) -> Section:
         + ("; ".join(bests) or "no run keeps every joint on its reference, so none is "
            "ranked (section 8 says why)")
         + "; the study's gains run on none of them (table sampled_data).")
-    if tracking.marks:
-        changes = ", ".join(f"{c} by up to {100 * x:.1f} %"
-                            for c, x in tracking.largest_changes().items())
-        lines.append(f"{len(tracking.marks)} values of table fair_tracking are marked as not "
-                     f"converged (sign friction sticking near zero velocity): {changes} "
-                     "between dt and dt/4. The tables quote the dt/4 values, and every win "
-                     "above is counted only beyond the two values' dt-to-dt/4 change.")
-    cycle = ctx.handed(CycleResults)
-    if cycle is not None:
-        lines.append("Which design is faster, where, and why? With real actuators (section "
-                     "9): " + cycle.words)
-    for line in lines:
-        sec.add(Text(line))
-    ctx.finding(f"Variant or standard: {verdict} (section 10).")
-    for answer in answers(fair, v, out, cycle):
-        ctx.answer(answer)
-    return sec
+
+
+def convergence(tracking) -> str:
+    """What the marks of table fair_tracking (values not converged at dt/4) mean."""
+    changes = ", ".join(f"{c} by up to {100 * x:.1f} %"
+                        for c, x in tracking.largest_changes().items())
+    return (f"{len(tracking.marks)} values of table fair_tracking are marked as not "
+            f"converged (sign friction sticking near zero velocity): {changes} "
+            "between dt and dt/4. The tables quote the dt/4 values, and every win "
+            "above is counted only beyond the two values' dt-to-dt/4 change.")
 
 
 def answers(fair: FairResults, v: dict, dropped: dict,
