@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from scara_pin.core.document import Section, Text
+from scara_pin.core.document import Section, Table, Text
 from scara_pin.dynamics.friction import Friction
 from scara_pin.metrics.tracking import joint_error
 from scara_pin.report.study_runs import HELD_REASON, horizon, matrix_tables, specs, trajectories
@@ -84,10 +86,40 @@ def step_study(ctx, sec: Section) -> dict:
     return {"u4_half": half[1], "u4_quarter": quarter[1], "u4_sixteenth": sixteenth[1]}
 
 
-def published_against_ours(ctx, sec: Section) -> dict:
+@dataclass(frozen=True)
+class Reproduction:
+    """What section 4.2 found: the figures by cause, whether the circle tables read
+    better exchanged (hypothesis 1), and table reproduction_apd_smc_slider (hypothesis 2)."""
+
+    score: dict
+    swap: bool
+    h2: Table
+
+
+def published_against_ours(ctx, sec: Section) -> Reproduction:
     """4.2: every figure of Tables 5.4-5.16 beside ours, with its computed cause, the two
     hypotheses tested, and the score. Whole in a quick report too (all four paths)."""
     sub = Section("study-reproduction", "4.2 The study's tables beside ours")
+    runs, fine, printed, exchanged = _reproduced(ctx)
+    swap = _circles(exchanged) > _circles(printed)
+    rows = exchanged if swap else printed
+    score, kinds = _reproduction_tables(ctx, sub, rows, swap)
+    h2_table = _hypothesis_2(ctx, sub, runs, fine, swap)
+    sub.add(Text(_reproduction_words(rows, runs, printed, exchanged, swap, score, kinds,
+                                     h2_table.rows)))
+    sec.subsections.append(sub)
+    return Reproduction(score, swap, h2_table)
+
+
+def _circles(rows) -> int:
+    """The circle tables' figures reproduced among ``rows``."""
+    return sum(r.cause == R.CAUSES[0] for r in rows if r.figure.table in CIRCLE_TABLES)
+
+
+def _reproduced(ctx):
+    """The published runs (at dt, at dt/4) by (path, controller), and every published
+    figure against them (:func:`scara_pin.study.reproduction.reproduction`) as printed
+    and with the circles exchanged."""
     base = [RunSpec("rprr", t, c, "published") for t in published.TRAJECTORIES
             for c in published.CONTROLLERS]
     runs, fine = ctx.checked_runs(base)
@@ -99,13 +131,12 @@ def published_against_ours(ctx, sec: Section) -> dict:
     runs, fine, cf = by_key(runs), by_key(fine), by_key(cf)
     printed = R.reproduction(runs, fine, cf)
     exchanged = R.reproduction(runs, fine, cf, exchange_circles=True)
+    return runs, fine, printed, exchanged
 
-    def circles(rows):
-        return sum(r.cause == R.CAUSES[0] for r in rows
-                   if r.figure.table in CIRCLE_TABLES)
 
-    swap = circles(exchanged) > circles(printed)
-    rows = exchanged if swap else printed
+def _reproduction_tables(ctx, sub: Section, rows, swap: bool) -> tuple[dict, dict]:
+    """Tables reproduction and its scores (by cause, by table, by joint); returns the
+    counts by cause, overall and by kind of figure."""
     sub.add(ctx.table("reproduction", [
         "table", "printed for", "our run", "controller", "figure", "unit", "published",
         "ours", "ours at dt/4", "rel_diff", "cause", "evidence"],
@@ -135,7 +166,12 @@ def published_against_ours(ctx, sec: Section) -> dict:
     sub.add(ctx.table("reproduction_by_joint", ["joint or axis", *R.CAUSES],
                       [[j, *(n[c] for c in R.CAUSES)] for j, n in per_joint.items()],
                       "figures per cause, by joint (1-4) or task axis (x, y, z)", fmt="{:g}"))
-    # hypothesis 2: APD-SMC's joint-2 maximum, about the same on every path
+    return score, kinds
+
+
+def _hypothesis_2(ctx, sub: Section, runs: dict, fine: dict, swap: bool) -> Table:
+    """Table reproduction_apd_smc_slider: which signal of APD-SMC's slider the published
+    maximum is."""
     def slider_rows(by):
         out = []
         for t in published.TRAJECTORIES:
@@ -152,7 +188,13 @@ def published_against_ours(ctx, sec: Section) -> dict:
         slider_rows(runs),
         "hypothesis 2: which signal of APD-SMC's slider the published maximum is",
         fmt="{:.4g}", units=[None, None, "N", "N", "N", "N", "N"], fine=slider_rows(fine)))
-    h2 = h2_table.rows  # the quoted values, at dt/4
+    return h2_table
+
+
+def _reproduction_words(rows, runs: dict, printed, exchanged, swap: bool, score: dict,
+                        kinds: dict, h2: list) -> str:
+    """Section 4.2's words: the score, and each hypothesis tested (``h2``: the rows of
+    table reproduction_apd_smc_slider, at dt/4)."""
     u2_printed = sorted(published.TORQUES[t]["apd-smc"][1] for t in published.TRAJECTORIES)
     printed_range = f"{u2_printed[0]:.0f}-{u2_printed[-1]:.0f}"
     worst = max(abs(r[4] - r[2]) / r[2] for r in h2)
@@ -161,14 +203,14 @@ def published_against_ours(ctx, sec: Section) -> dict:
               and r.figure.index in (1, 3) and r.figure.trajectory.startswith("linear")]
     minus = [(r, R.signals(r.figure, runs[(r.figure.trajectory, "apd-smc")])["max of u - tau_hat"])
              for r in apd_13]
-    sub.add(Text(
+    return (
         f"Score: {score[R.CAUSES[0]]} of {len(rows)} figures are reproduced within "
         f"{100 * R.TOLERANCE:g} % ("
         + ", ".join(f"{kinds[k][R.CAUSES[0]]} of {sum(kinds[k].values())} {k}s" for k in kinds)
         + "); " + ", ".join(f"{score[c]} {c}" for c in R.CAUSES[1:]) + " (table "
         "reproduction_score; by table and by joint beside it). Hypothesis 1, the circle "
-        f"tables exchanged: read as printed, {circles(printed)} of the circle tables' "
-        f"figures are reproduced; with circle I and II exchanged, {circles(exchanged)}. "
+        f"tables exchanged: read as printed, {_circles(printed)} of the circle tables' "
+        f"figures are reproduced; with circle I and II exchanged, {_circles(exchanged)}. "
         + ("The hypothesis holds: the table above uses the exchanged reading (the slider's "
            "peak force, which grows with the radius, is larger in the tables printed for "
            "circle II, whose radius Table 5.10 gives as the smaller). " if swap else
@@ -184,9 +226,7 @@ def published_against_ours(ctx, sec: Section) -> dict:
         + "; ".join(f"{r.figure.value:g} published, {r.ours:.3g} ours, {m:.3g} for u - tau_hat"
                     f" ({r.figure.trajectory}, joint {r.figure.index})" for r, m in minus)
         + ". The study's appendix overwrites torque.td3 with the friction in the APD-SMC "
-        "function; the friction column above rules that signal out for the slider."))
-    sec.subsections.append(sub)
-    return {"score": score, "swap": swap, "h2": h2_table}
+        "function; the friction column above rules that signal out for the slider.")
 
 
 def printed_for(fig, swap: bool) -> str:
@@ -201,7 +241,17 @@ CIRCLE_TABLES = {t for c in ("circle-1", "circle-2") for t in published.TABLE_NU
 def build(ctx) -> Section:
     sec = Section("study", "4. The study's experiment, reproduced")
     dt = DEFAULT_DT["published"]
-    sec.add(Text(
+    sec.add(Text(_intro(dt)))
+    steps = step_study(ctx, sec)
+    repro = published_against_ours(ctx, sec)
+    runs, marks = study_matrix(ctx, sec)
+    observations(ctx, sec, runs, repro, steps, marks, dt)
+    return sec
+
+
+def _intro(dt: float) -> str:
+    """The section's opening paragraph: the published conventions, one by one."""
+    return (
         "Conventions `published`: the variant (rprr) with the appendix code's parameters, "
         "friction with the published sign (Eq. 4.11, factor 2: its Coulomb/Stribeck part "
         "pushes along the velocity), the published reference (2000 samples on [0, 2] s, "
@@ -217,9 +267,12 @@ def build(ctx) -> Section:
         "is the signed maximum over time (u(0) = 0, so a joint whose torque stays negative "
         "shows 0, as published), 'peak |u|' beside it. Every number is checked against "
         f"the same run at dt/4 and marked \u2020 where it changes by more than 1 % and more "
-        "than its unit's floor (1e-5 rad, 1e-6 m, 0.05 N m)."))
-    steps = step_study(ctx, sec)
-    repro = published_against_ours(ctx, sec)
+        "than its unit's floor (1e-5 rad, 1e-6 m, 0.05 N m).")
+
+
+def study_matrix(ctx, sec: Section) -> tuple[list, int]:
+    """The study's three tables per path and a figure per path; returns the runs (at dt)
+    and the number of values marked as not converged."""
     runs, fine = ctx.checked_runs(specs(ctx))
     marks = matrix_tables(ctx, sec, runs, fine, prefix="study", what="published conventions",
                           reason=HELD_REASON)
@@ -229,6 +282,12 @@ def build(ctx) -> Section:
             fig, g, title=f"rprr, {t}, published conventions"),
             f"{traj}: joint errors, control torques, task-space errors and tool paths of "
             "the three controllers (variant, published conventions)", size=(14, 9)))
+    return runs, marks
+
+
+def observations(ctx, sec: Section, runs: list, repro: Reproduction, steps: dict,
+                 marks: int, dt: float) -> None:
+    """The section's findings and observations, from its runs and tables."""
     apd = {r.info.trajectory: r for r in runs if r.info.controller == "apd-smc"}
     pd = {r.info.trajectory: r for r in runs if r.info.controller == "pd"}
     gap = {t: abs(joint_error(pd[t])["mean"][1]) - abs(joint_error(apd[t])["mean"][1])
@@ -240,11 +299,11 @@ def build(ctx) -> Section:
         "lifts, since the study's PD has no gravity compensation (section 7 adds "
         "PD + G(q) and computed torque).")
     ctx.finding(
-        f"Against the study's Tables 5.4-5.16, {repro['score'][R.CAUSES[0]]} of 216 figures "
+        f"Against the study's Tables 5.4-5.16, {repro.score[R.CAUSES[0]]} of 216 figures "
         f"are reproduced within {100 * R.TOLERANCE:g} %; every other one has a computed "
         "cause or is marked unexplained (table reproduction)"
         + ("; the circle tables match better read with circle I and II exchanged" if
-           repro["swap"] else "") + ", and APD-SMC's published slider maximum is the "
+           repro.swap else "") + ", and APD-SMC's published slider maximum is the "
         "control without its adaptive term, u2 - tau_hat2 (section 4.2).")
     sec.add(Text(
         "Observations. On every trajectory the sliding-mode controllers reduce the slider's "
@@ -258,4 +317,3 @@ def build(ctx) -> Section:
         "torque.td3(j,:) is assigned u and then overwritten with the friction f in the "
         "same call; if the published APD-SMC torques were read from td3, they are "
         "friction torques."))
-    return sec
