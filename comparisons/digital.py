@@ -1,4 +1,5 @@
-"""Gains a digital controller can run: zero-order hold at 1 and 4 kHz, two robots, 5 controllers.
+"""Gains a digital controller can run: zero-order hold at 1 and 4 kHz, two robots, every
+registered controller.
 
 Runs this report section alone: ``python comparisons/digital.py --out DIR [--quick]``.
 The section lives in ``scara_pin/report/sections/digital.py``.

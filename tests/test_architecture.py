@@ -285,3 +285,13 @@ def test_no_dispatch_on_a_class_name_or_a_plant_name():
             if re.search(r"""name["']?,?\s*["']?["']?\)?\s*==\s*["']pinocchio["']""", code):
                 bad.append(f"{name}:{k}: {line.strip()}")
     assert not bad, "\n".join(bad)
+
+
+def test_the_controllers_docstring_names_every_registered_law():
+    """The list of laws in scara_pin.control.controller's docstring is the registry's."""
+    from scara_pin.control import REGISTRY, controller
+
+    listed = [line.split()[0] for line in controller.__doc__.splitlines()
+              if line.startswith("    ") and line.split() and line.split()[0] in REGISTRY]
+    assert listed == list(REGISTRY)
+

@@ -10,6 +10,9 @@ the registered laws are (each in its own module of :mod:`scara_pin.control`)::
                      d tau_hat / dt = sigma s,  tau_hat(0) = 0     (Eqs. 4.9, 4.10)
     pd-gravity       u = Kp e + Kd de + G(q)                        (baseline)
     computed-torque  u = rnea(q, dq, ddq_ref + Kp e + Kd de)        (baseline)
+    pd-gravity-ff    u = Kp e + Kd de + G(q) + f_hat(dq_ref)        (friction fed forward)
+    pid              u = Kp e + Kd de + Ki x, dx/dt = e unless Ki x is at +-I_max
+                                                                    (anti-windup)
 
 The study's PD has no gravity compensation: its vertical joint sags by about G/Kp. The
 model-based laws evaluate the nominal Pinocchio model (``model``) at the measured state.
