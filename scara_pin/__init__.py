@@ -22,7 +22,7 @@ from .core.errors import ScaraPinError
 _EXPORTS = {
     "control.controller": ("CONTROLLERS", "THESIS_GAINS", "Controller", "Gains"),
     "core.document": ("Table",),
-    "design.gain_rule": ("default_gains", "design_gains"),
+    "design.gain_rule": ("default_gains", "design_gains", "resolve_gains"),
     "design.stability": ("StabilityMap", "StepResponse", "closed_loop_poles", "stability_map",
                          "step_response"),
     "dynamics.friction": ("Friction", "FrictionParams"),

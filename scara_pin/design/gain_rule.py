@@ -424,11 +424,20 @@ def resolve_gains(robot, controller: str, *, gains: Gains | None = None,
                   bandwidth_hz: float | None = None, damping: float = 1.0,
                   gain_scale=()) -> Gains:
     """The gains a run of ``controller`` on ``robot`` uses, decided here only (runs,
-    ``tune`` and the report): ``gains`` if given, else by ``source`` (one of
-    :data:`GAIN_SOURCES`; the rule at ``control_rate`` and ``control_delay`` against
-    ``friction``, at ``bandwidth_hz`` and ``damping``); then the law's own parameters by
-    their default rules where not given, then ``gain_scale`` ((name, factor) pairs)
-    applied."""
+    ``tune`` and the report): given, the study's, or the rule's; then the law's own
+    parameters by their default rules where not given; then the scale.
+
+    robot : Robot
+    controller : one of :data:`~scara_pin.control.controller.CONTROLLERS`
+    gains : the run's gains, or None to take them from ``source``
+    source : one of :data:`GAIN_SOURCES` ("auto": the study's on a SCARA for a torque law)
+    control_rate : the hold's rate [Hz] the rule designs for, or None (continuous)
+    control_delay : the computation delay [control samples] the rule's gains hold with
+    friction : the plant's friction the rule's gains hold against (default the study's)
+    bandwidth_hz : the rule's bandwidth [Hz]; None: the largest that passes
+    damping : the rule's damping ratio
+    gain_scale : (name, factor) pairs applied last, as a run's ``gain_scale``
+    """
     robot = as_robot(robot)
     law = control.get(controller)
     if source not in GAIN_SOURCES:
