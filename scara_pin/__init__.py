@@ -46,6 +46,7 @@ _EXPORTS = {
                           "linear"),
     "metrics.tracking": ("joint_error", "missed_joints", "task_error", "task_rms",
                          "yaw_error"),
+    "sim.batch": ("Failure", "run_many"),
     "sim.result": ("SimulationResult",),
     "sim.simulate": ("simulate",),
     "sim.spec": ("RunInfo", "RunSpec"),

@@ -26,8 +26,12 @@ from .spec import RunSpec
 
 @dataclass(frozen=True)
 class Failure:
-    """A run that failed: its spec (None when the spec itself could not be built), the
-    error's type name and message."""
+    """A run that failed.
+
+    spec : its RunSpec (None when the spec itself could not be built)
+    kind : the error's type name ("DivergenceError", "ScaraPinError", ...)
+    message : the error's message
+    """
 
     spec: RunSpec | None
     kind: str
@@ -70,14 +74,14 @@ def run_recorded(spec: RunSpec) -> SimulationResult | Failure:
 def run_many(specs: RunSpec | Sequence[RunSpec], *, workers: int | None = None,
              dask: str | None = None, failures: str = "raise",
              progress: Callable[[float], None] | None = None) -> list:
-    """Run one spec or many, on a process pool (``workers`` processes, default: all
-    cores; 1 runs in this process) or on the Dask scheduler at ``dask``: the one way
-    the report, tune and the library run 1..N simulations. Results come back in the
-    order of ``specs`` (a list of one for a single spec).
+    """Run one spec or many: the one way the report, tune and the library run 1..N
+    simulations. Results come back in the order of ``specs`` (a list of one for a single
+    spec).
 
-    failures : "raise" (the first failed run raises its ScaraPinError) or "record"
-        (a failed run is a :class:`Failure` in the list)
-
+    specs : a RunSpec, or a sequence of them
+    workers : local processes (default: all cores; 1 runs in this process)
+    dask : a Dask scheduler's address (``tcp://host:8786``) to run on instead
+    failures : "raise" (the first failed run raises) or "record" (a :class:`Failure`)
     progress : callable(fraction done), or None
     """
     if failures not in ("raise", "record"):
