@@ -26,28 +26,38 @@ def build(ctx) -> Section:
         "toolkit (COM at r from the proximal axis). That last rung equals Pinocchio to "
         "round-off, so every difference in the tables below is accounted for by the causes "
         "listed; an entry no step explains would be marked 'unexplained'."))
-    summary_rows = []
-    for model in MODELS:
-        c = compare(model, n_samples=n, seed=1)
-        rows = [[e.matrix, ",".join(map(str, e.index)), e.max_abs, e.pinocchio_max_abs,
-                 e.max_abs / e.pinocchio_max_abs if e.pinocchio_max_abs > 0 else float("inf"),
-                 "; ".join(e.causes)] for e in c.disagreements()]
-        sub = Section(f"equations-{model}", f"{model}: {DESCRIPTION[model]}")
-        sub.add(ctx.table(f"equations_{model.replace('-', '_')}",
-                          ["matrix", "entry", "max |published - Pinocchio|",
-                           "max |Pinocchio|", "relative", "cause(s)"], rows,
-                          f"entries of {model} that disagree with Pinocchio (largest "
-                          f"difference over {n} states; SI units); all other entries agree "
-                          "to 1e-9"))
-        steps = [[i, s.name, s.cause] for i, s in enumerate(c.steps)]
-        sub.add(ctx.table(f"ladder_{model.replace('-', '_')}", ["step", "name", "what it fixes"],
-                          steps, f"error ladder of {model}"))
-        res = c.derived_residual
-        sub.add(Text(f"Last rung versus Pinocchio: max |difference| M {res['M']:.1e}, "
-                     f"C {res['C']:.1e}, G {res['G']:.1e}."))
-        sec.subsections.append(sub)
-        summary_rows.append([model, len(c.disagreements()), len(c.steps) - 1,
-                             max(res.values())])
+    summary_rows = [model_against_pinocchio(ctx, sec, model, n) for model in MODELS]
+    summary(ctx, sec, summary_rows)
+    error_figure(ctx, sec, n)
+    return sec
+
+
+def model_against_pinocchio(ctx, sec: Section, model: str, n: int) -> list:
+    """One published model's subsection: the entries that disagree with Pinocchio at ``n``
+    states, its error ladder and the last rung's residual; returns its summary row."""
+    c = compare(model, n_samples=n, seed=1)
+    rows = [[e.matrix, ",".join(map(str, e.index)), e.max_abs, e.pinocchio_max_abs,
+             e.max_abs / e.pinocchio_max_abs if e.pinocchio_max_abs > 0 else float("inf"),
+             "; ".join(e.causes)] for e in c.disagreements()]
+    sub = Section(f"equations-{model}", f"{model}: {DESCRIPTION[model]}")
+    sub.add(ctx.table(f"equations_{model.replace('-', '_')}",
+                      ["matrix", "entry", "max |published - Pinocchio|",
+                       "max |Pinocchio|", "relative", "cause(s)"], rows,
+                      f"entries of {model} that disagree with Pinocchio (largest "
+                      f"difference over {n} states; SI units); all other entries agree "
+                      "to 1e-9"))
+    steps = [[i, s.name, s.cause] for i, s in enumerate(c.steps)]
+    sub.add(ctx.table(f"ladder_{model.replace('-', '_')}", ["step", "name", "what it fixes"],
+                      steps, f"error ladder of {model}"))
+    res = c.derived_residual
+    sub.add(Text(f"Last rung versus Pinocchio: max |difference| M {res['M']:.1e}, "
+                 f"C {res['C']:.1e}, G {res['G']:.1e}."))
+    sec.subsections.append(sub)
+    return [model, len(c.disagreements()), len(c.steps) - 1, max(res.values())]
+
+
+def summary(ctx, sec: Section, summary_rows: list) -> None:
+    """Table equations_summary (first in the section) and the section's finding."""
     code = next(r for r in summary_rows if r[0] == "rprr-code")
     ctx.finding(f"The appendix code's closed-form model (the one behind the published results) "
                 f"disagrees with Pinocchio in {code[1]} entries of M, C and G, from "
@@ -58,6 +68,9 @@ def build(ctx) -> Section:
                                                          "errors found", "corrected residual"],
                                    summary_rows, "summary of the check"))
 
+
+def error_figure(ctx, sec: Section, n: int) -> None:
+    """Figure equations_mass_matrix_error: each published M entry's relative error."""
     def draw(fig):
         rels = {}
         for model in MODELS:
@@ -87,4 +100,3 @@ def build(ctx) -> Section:
     sec.add(ctx.figure("equations_mass_matrix_error", draw,
                        "relative error of each published mass-matrix entry against Pinocchio",
                        size=(12, 3.8)))
-    return sec

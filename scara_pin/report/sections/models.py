@@ -40,6 +40,15 @@ P = get_preset("thesis")
 
 def build(ctx) -> Section:
     sec = Section("models", "1. Models")
+    parameters(ctx, sec)
+    dh_tables(ctx, sec)
+    joint_trees(ctx, sec)
+    poses_figure(ctx, sec)
+    return sec
+
+
+def parameters(ctx, sec: Section) -> None:
+    """Table parameters (both presets, part by part) and the words on the parts' inertia."""
     rows = []
     for name, p in PRESETS.items():
         for part in p.parts:
@@ -64,6 +73,10 @@ def build(ctx) -> Section:
         "so each URDF part carries the tensor of the solid cylinder about its own axis with "
         "that Izz: Ixx = Iyy = Izz/2 + m h^2/12, which is physically valid (MuJoCo's triangle "
         "inequality holds)."))
+
+
+def dh_tables(ctx, sec: Section) -> None:
+    """Tables dh_rprr and dh_rrpr: the DH parameters of both robots."""
     a1, a3 = f"L1 = {P.L1:g}", f"L3 = {P.L3:g}"
     dh = {"rprr": [["1", a1, 0, 0, "theta1"], ["2", 0, 0, "d2", 0],
                    ["3", a3, 0, 0, "theta3"], ["4", 0, 0, 0, "theta4"]],
@@ -74,6 +87,11 @@ def build(ctx) -> Section:
         sec.add(ctx.table(f"dh_{name}", ["frame", "a_i [m]", "alpha_i", "d_i [m]", "theta_i"],
                           rows, f"DH parameters of {name} ({origin}); the base frame sits at "
                           "height d0 above the floor"))
+
+
+def joint_trees(ctx, sec: Section) -> None:
+    """Tables joint_tree_rprr and joint_tree_rrpr: the URDF joint trees as Pinocchio reads
+    them."""
     for name in ("rprr", "rrpr"):
         robot = load_robot(name)
         m = robot.model
@@ -90,6 +108,9 @@ def build(ctx) -> Section:
                                                  "limits [rad or m]"], rows,
                           f"URDF joint tree of {name} (urdf/scara_{name}.urdf), all axes +z"))
 
+
+def poses_figure(ctx, sec: Section) -> None:
+    """Figure robot_poses: both robots in three poses."""
     def draw(fig):
         for k, name in enumerate(("rprr", "rrpr")):
             robot = load_robot(name)
@@ -110,4 +131,3 @@ def build(ctx) -> Section:
     sec.add(ctx.figure("robot_poses", draw, "the two robots in three poses (joint origins "
                        "and tool tip; URDF frame). Same planar geometry, the slider sits at "
                        "the elbow (rprr) or at the tool (rrpr)", size=(10, 4.5)))
-    return sec
