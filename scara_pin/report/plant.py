@@ -18,6 +18,7 @@ from ..metrics.tracking import missed_joints
 from ..model.actuators import DEFAULT_SET
 from ..model.robot import load_robot
 
+#: The robots compared: the variant, then the standard SCARA.
 ROBOTS = ("rprr", "rrpr")
 #: The plant of sections 7-10: both robots carry this actuator set (rotor inertia as
 #: armature, the torque-speed curves as the engine's clamp); the study's ideal torque sources
