@@ -10,6 +10,7 @@ from scara_pin.metrics.tracking import (
     flat_metrics,
     joint_error,
     missed_joints,
+    missed_words,
     point_to_polyline,
     task_rms,
     torque,
@@ -148,6 +149,18 @@ def test_a_slider_5_mm_behind_misses_its_reference():
     assert 2 in missed_joints(dataclasses.replace(r, q_ref=q_ref))
     q_ref[:, 1] = r.q_ref[:, 1] * 0.5  # max |e| 0.005 m: within
     assert 2 not in missed_joints(dataclasses.replace(r, q_ref=q_ref))
+
+
+def test_the_missed_joints_are_written_as_a_table_writes_them():
+    """The joints a run misses, comma-separated (1-based), or "-" for none (by hand)."""
+    import dataclasses
+    r = fake_result()
+    q = r.q.copy()
+    q[:, 0] += 0.5  # joint 1 (rad) 0.5 rad behind, joint 4 too
+    q[:, 3] += 0.5
+    missing = dataclasses.replace(r, q=q)
+    assert missed_joints(missing) == [1, 4] and missed_words(missing) == "1, 4"
+    assert missed_joints(r) == [] and missed_words(r) == "-"
 
 
 def test_a_run_s_figure_has_equal_3d_axes_and_its_powers_of_ten_in_the_titles():

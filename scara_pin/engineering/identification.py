@@ -26,7 +26,7 @@ from ..dynamics.identification import (
     identify,
     true_parameters,
 )
-from ..metrics.tracking import missed_joints, task_rms, yaw_error
+from ..metrics.tracking import missed_words, task_rms, yaw_error
 from ..model.actuators import DEFAULT_SET
 from ..model.robot import load_robot
 from ..motion.excitation import exciting_trajectory
@@ -163,7 +163,7 @@ def control_with(run: IdentificationRun, *, t_end: float | None = None,
                          friction=fric, gains=gains, control_rate=RATE_HZ,
                          control_delay=DELAY, nominal=model, t_end=t_end, dt=dt, warn=False)
             rows.append([law, label, task_rms(r), yaw_error(r)["rms"],
-                         ", ".join(map(str, missed_joints(r))) or "-"])
+                         missed_words(r)])
     return rows
 
 

@@ -65,6 +65,11 @@ def missed_joints(result: SimulationResult) -> list[int]:
             if w > MISS_TOLERANCE[u]]
 
 
+def missed_words(result: SimulationResult) -> str:
+    """:func:`missed_joints` as a table writes it: "2, 4", or "-" for none."""
+    return ", ".join(map(str, missed_joints(result))) or "-"
+
+
 def torque(result: SimulationResult) -> dict[str, np.ndarray]:
     """max (signed, as published), min, peak_abs, mean_abs, rms of u per joint [N m, N]."""
     u = result.u

@@ -14,7 +14,6 @@ from ..control import REGISTRY
 from ..control.controller import Gains
 from ..design.gain_rule import resolve_gains
 from ..dynamics.friction import Friction, study_friction_sized
-from ..metrics.tracking import missed_joints
 from ..model.actuators import DEFAULT_SET
 from ..model.robot import load_robot
 
@@ -46,12 +45,6 @@ def plant_friction(robot_name: str, actuators: str | None = PLANT_ACTUATORS) -> 
     if actuators is None:
         return STUDY_FRICTION
     return study_friction_sized(load_robot(robot_name, actuators=actuators).actuators)
-
-
-def missed(r) -> str:
-    """The joints (1-based) a run leaves behind (:func:`~scara_pin.metrics.tracking.missed_joints`),
-    or "-"."""
-    return ", ".join(map(str, missed_joints(r))) or "-"
 
 
 @functools.cache

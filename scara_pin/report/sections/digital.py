@@ -11,7 +11,7 @@ from scara_pin.core.errors import ScaraPinError
 from scara_pin.design.gain_rule import ERROR_BOUND, GAIN_MARGIN, MIN_DAMPING
 from scara_pin.design.stability import stability_map, step_response
 from scara_pin.dynamics.terms import mass_matrix
-from scara_pin.metrics.tracking import task_rms, torque, yaw_error
+from scara_pin.metrics.tracking import missed_words, task_rms, torque, yaw_error
 from scara_pin.model.robot import load_robot
 from scara_pin.report import verdicts
 from scara_pin.report.handoff import DigitalResults
@@ -20,7 +20,6 @@ from scara_pin.report.plant import (
     PLANT_ACTUATORS,
     bandwidth_of,
     gains,
-    missed,
     plant_friction,
 )
 from scara_pin.report.verdicts import MISSED, RATE, RMS, YAW
@@ -183,10 +182,10 @@ def sampled_data(ctx, sec: Section, designs: dict, traj: str, t_end: float | Non
                 continue
             slider = r.info.joint_units.index("m")
             rev = [j for j, u in enumerate(r.info.joint_units) if u == "rad"]
-            status = "ok" if missed(r) == "-" else f"missed joint {missed(r)}"
+            status = "ok" if missed_words(r) == "-" else f"missed joint {missed_words(r)}"
             out.append([r_name, rate, c, status, bandwidth_of(g), task_rms(r),
                         yaw_error(r)["rms"], float(torque(r)["peak_abs"][rev].max()),
-                        float(torque(r)["peak_abs"][slider]), missed(r)])
+                        float(torque(r)["peak_abs"][slider]), missed_words(r)])
         return out
 
     rows = rows_of(0)

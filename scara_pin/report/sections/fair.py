@@ -17,6 +17,7 @@ from scara_pin.design.gain_rule import (
 from scara_pin.metrics.tracking import (
     MISS_TOLERANCE,
     contour_error,
+    missed_words,
     task_rms,
     torque,
     yaw_error,
@@ -36,7 +37,6 @@ from scara_pin.report.plant import (
     STUDY_FRICTION,
     bandwidth_of,
     gains,
-    missed,
     plant_friction,
 )
 from scara_pin.report.verdicts import BASE, ENERGY, MISSED, RMS, SLIDER, YAW
@@ -105,7 +105,7 @@ def metric_rows(results, condition: str | None = None) -> list[list]:
         out.append([*head, r.info.robot, r.info.trajectory, r.info.controller, task_rms(r),
                     yaw_error(r)["rms"], contour_error(r)["mean"], float(pk[ro["base"]]),
                     float(pk[ro["elbow"]]), float(pk[ro["slider"]]), float(rms[ro["base"]]),
-                    float(rms[ro["slider"]]), energy(r), missed(r)])
+                    float(rms[ro["slider"]]), energy(r), missed_words(r)])
     return out
 
 
