@@ -7,7 +7,7 @@ import numpy as np
 
 from scara_pin.control.controller import CONTROLLERS
 from scara_pin.core.document import Section, Text
-from scara_pin.model.actuators import ACTUATOR_SETS, DEFAULT_SET, ROLE_ORDER
+from scara_pin.model.actuators import ACTUATOR_SETS, ROLE_ORDER
 from scara_pin.motion.cycle import (
     ACROSS,
     BLEND_RADIUS,
@@ -20,7 +20,14 @@ from scara_pin.motion.cycle import (
 )
 from scara_pin.motion.timing import GRIDPOINTS
 from scara_pin.report.handoff import CycleResults
-from scara_pin.report.plant import CONTROL_DELAY, RATE_HZ, ROBOTS, gains, plant_friction
+from scara_pin.report.plant import (
+    CONTROL_DELAY,
+    PLANT_ACTUATORS,
+    RATE_HZ,
+    ROBOTS,
+    gains,
+    plant_friction,
+)
 from scara_pin.sim.spec import RunSpec
 
 #: Settle time after the motion's end [s], and the repeatability-class tolerances.
@@ -53,22 +60,21 @@ def settle(r, t_end: float) -> tuple[float, float, float | None]:
 
 def build(ctx) -> Section:
     sec = Section("cycle", "9. Actuators and the standard cycle")
-    default = DEFAULT_SET
-    sec.add(Text(_intro(default)))
-    times, grid_change = cycle_times(ctx, sec, default)
+    sec.add(Text(_intro()))
+    times, grid_change = cycle_times(ctx, sec)
     cmap, cases = cycle_map(ctx, sec, grid_change)
-    track, n_runs = cycle_tracking(ctx, sec, times, default)
-    words, t2, wins = verdict_words(times, cmap, track, n_runs, cases, default)
+    track, n_runs = cycle_tracking(ctx, sec, times)
+    words, t2, wins = verdict_words(times, cmap, track, n_runs, cases)
     sec.add(Text("In words. " + words))
-    held_against_the_catalogue(ctx, sec, times, t2, default)
-    answer = answer_words(t2, wins, cases, grid_change, default)
+    held_against_the_catalogue(ctx, sec, times, t2)
+    answer = answer_words(t2, wins, cases, grid_change)
     ctx.hand_on(CycleResults(words=words, times=t2, map_wins=wins, cases=cases,
                              answer=answer))
     ctx.finding(words + " (section 9)")
     return sec
 
 
-def answer_words(t2: dict, wins: dict, cases: int, grid_change: float, default: str) -> str:
+def answer_words(t2: dict, wins: dict, cases: int, grid_change: float) -> str:
     """The report's opening answer to "which is faster?", from the cycle times at 2 kg
     [s], the map's wins of ``cases``, and the grid's largest change."""
     faster2 = min(t2, key=t2.get)
@@ -77,13 +83,13 @@ def answer_words(t2: dict, wins: dict, cases: int, grid_change: float, default: 
         f"Which is faster? {NAMES[faster2][0].upper()}{NAMES[faster2][1:]}, by "
         f"{100 * margin:.1f} %: the "
         f"standard cycle with 2 kg at the mid placement takes {t2[faster2]:.3f} s against "
-        f"{max(t2.values()):.3f} s (time-optimal, {default} actuators, the friction of "
+        f"{max(t2.values()):.3f} s (time-optimal, {PLANT_ACTUATORS} actuators, the friction of "
         f"section 7; a 4x finer grid moves a time by at most {100 * grid_change:.2g} %), and "
         f"it is faster in {wins[faster2]} of {cases} payload-placement cases "
         "(section 9).")
 
 
-def _intro(default: str) -> str:
+def _intro() -> str:
     """The section's opening paragraph: the actuators by role and the standard cycle."""
     return (
         "The study's joints are ideal torque sources. Here each joint gets a servo motor "
@@ -102,7 +108,7 @@ def _intro(default: str) -> str:
         "`scara-pin cycle` alone times the study's friction on every joint).")
 
 
-def cycle_times(ctx, sec: Section, default: str) -> tuple[dict, float]:
+def cycle_times(ctx, sec: Section) -> tuple[dict, float]:
     """Table cycle_times: each robot's cycle at 0 and 2 kg, mid placement, on the TOPP-RA
     grid and one 4x finer; returns the finer grid's timings by (robot, payload) and the
     largest relative change of a cycle time between the grids."""
@@ -112,8 +118,8 @@ def cycle_times(ctx, sec: Section, default: str) -> tuple[dict, float]:
         for p in (0.0, 2.0):
             c = None
             for grid, out in ((GRIDPOINTS, rows), (4 * GRIDPOINTS, fine)):
-                c = cycle_time(name, payload=p, actuators=default, gridpoints=grid,
-                               friction=plant_friction(name, default), start_from=c)
+                c = cycle_time(name, payload=p, actuators=PLANT_ACTUATORS, gridpoints=grid,
+                               friction=plant_friction(name, PLANT_ACTUATORS), start_from=c)
                 if grid != GRIDPOINTS:  # the words quote the finer grid's, as the table
                     times[(name, p)] = c
                 first = c.limited_by[0] if c.limited_by else None
@@ -125,7 +131,7 @@ def cycle_times(ctx, sec: Section, default: str) -> tuple[dict, float]:
                                       "back [s]", "first active limit",
                                       *(f"peak/limit joint {j}" for j in range(1, 5)),
                                       "energy [J]"], rows,
-                      f"the standard cycle's minimum time, actuators {default}, mid "
+                      f"the standard cycle's minimum time, actuators {PLANT_ACTUATORS}, mid "
                       f"placement; checked on a TOPP-RA grid of {4 * GRIDPOINTS} points "
                       f"against {GRIDPOINTS} (the 'dt/4' of this table)",
                       fmt="{:.4g}", units=[None, "kg", "s", "s", "s", None, "1", "1", "1",
@@ -190,7 +196,7 @@ def cycle_map(ctx, sec: Section, grid_change: float):
     return cmap, len(map_rows)
 
 
-def cycle_tracking(ctx, sec: Section, times: dict, default: str):
+def cycle_tracking(ctx, sec: Section, times: dict):
     """Table cycle_tracking: the time-optimal motion there (2 kg) tracked under every
     controller; returns the table and the number of runs."""
     # tracking the time-optimal motion there, at 2 kg, under every controller
@@ -199,9 +205,10 @@ def cycle_tracking(ctx, sec: Section, times: dict, default: str):
         c = times[(name, 2.0)]
         traj = c.go.as_trajectory(f"cycle there ({name})")
         for ctrl in CONTROLLERS:
-            g = gains(name, ctrl, rate=RATE_HZ, actuators=default)
-            specs.append(RunSpec(name, traj, ctrl, "physical", payload=2.0, actuators=default,
-                                 friction=plant_friction(name, default),
+            g = gains(name, ctrl, rate=RATE_HZ, actuators=PLANT_ACTUATORS)
+            specs.append(RunSpec(name, traj, ctrl, "physical", payload=2.0,
+                                 actuators=PLANT_ACTUATORS,
+                                 friction=plant_friction(name, PLANT_ACTUATORS),
                                  gains=g, control_rate=RATE_HZ,
                                  control_delay=CONTROL_DELAY,
                                  t_end=c.go.duration + SETTLE_S))
@@ -221,7 +228,7 @@ def cycle_tracking(ctx, sec: Section, times: dict, default: str):
                                                  "end error after settle [mm]",
                                                  "end yaw error [deg]", "within tolerance",
                                                  "settled after [s]"], track_rows(runs),
-                              f"the time-optimal motion there (2 kg, {default}) tracked at "
+                              f"the time-optimal motion there (2 kg, {PLANT_ACTUATORS}) tracked at "
                               f"{RATE_HZ:g} Hz with the rule's gains for the actuated robot; "
                               f"errors {SETTLE_S:g} s after the motion ends; tolerance "
                               f"{TOLERANCE_MM:g} mm and {TOLERANCE_DEG:g} deg; 'settled "
@@ -231,8 +238,7 @@ def cycle_tracking(ctx, sec: Section, times: dict, default: str):
     return track, len(specs)
 
 
-def verdict_words(times: dict, cmap, track, n_runs: int, cases: int,
-                  default: str) -> tuple[str, dict, dict]:
+def verdict_words(times: dict, cmap, track, n_runs: int, cases: int) -> tuple[str, dict, dict]:
     """The section's verdict in words, from its tables; returns (the words, each robot's
     cycle time at 2 kg [s], the cases of table cycle_map each robot wins)."""
     wins = {r: sum(1 for row in cmap.records() if row["faster"] == r) for r in ROBOTS}
@@ -260,7 +266,7 @@ def verdict_words(times: dict, cmap, track, n_runs: int, cases: int,
     settled = [f"{r['controller']} on {r['robot']}" for r in track.records()
                if r["within tolerance"] == "yes"]
     words = (
-        f"With {default} at the mid placement, the standard cycle takes {t0['rprr']:.3f} s "
+        f"With {PLANT_ACTUATORS} at the mid placement, the standard cycle takes {t0['rprr']:.3f} s "
         f"on the variant and {t0['rrpr']:.3f} s on the standard SCARA at 0 kg, and "
         f"{t2['rprr']:.3f} s against {t2['rrpr']:.3f} s at 2 kg: {NAMES[faster2]} is "
         f"faster by {100 * (max(t2.values()) / min(t2.values()) - 1):.1f} %. The first limit "
@@ -276,7 +282,7 @@ def verdict_words(times: dict, cmap, track, n_runs: int, cases: int,
     return words, t2, wins
 
 
-def held_against_the_catalogue(ctx, sec: Section, times: dict, t2: dict, default: str) -> None:
+def held_against_the_catalogue(ctx, sec: Section, times: dict, t2: dict) -> None:
     """Table cycle_catalogue and its words: the model's cycle beside a catalogue SCARA."""
     gap_rows = []
     for r in ROBOTS:
@@ -290,7 +296,7 @@ def held_against_the_catalogue(ctx, sec: Section, times: dict, t2: dict, default
         "cycle_catalogue", ["robot", "leg", "joint", "leg time [s]",
                             "speed limits alone [s]", "at its torque limit [s]",
                             "at its speed limit [s]"], gap_rows,
-        f"the model's cycle (2 kg, mid placement, {default}, on the TOPP-RA grid of "
+        f"the model's cycle (2 kg, mid placement, {PLANT_ACTUATORS}, on the TOPP-RA grid of "
         f"{4 * GRIDPOINTS} points) beside a catalogue SCARA of like reach and payload: "
         f"{CATALOGUE.name}, {CATALOGUE.cycle_time_s:g} s with {CATALOGUE.payload_kg:g} kg "
         f"({CATALOGUE.source}; speeds "
@@ -310,5 +316,5 @@ def held_against_the_catalogue(ctx, sec: Section, times: dict, t2: dict, default
         + " and ".join(f"{bound[r]:.3f} s on {r}" for r in ROBOTS)
         + "; the rest is time spent accelerating at a torque limit (table cycle_catalogue). "
         "With the same top speeds, the catalogue arm must reach them sooner: more torque "
-        f"per unit of inertia than `{default}` gives the study's parts (section 1); its "
+        f"per unit of inertia than `{PLANT_ACTUATORS}` gives the study's parts (section 1); its "
         f"cycle is also 300 mm across where this one is {1e3 * ACROSS:g} mm."))
